@@ -1,0 +1,208 @@
+// The bake driver: the stages in order, top to bottom. Each tile is independent once the grid
+// is planned, so tiles run in parallel; everything a tile needs is a pure function of the DEM and
+// the plan, which makes the output byte-identical whatever the thread count or order.
+#include "bake.h"
+
+#include "bake_error.h"
+#include "build_mesh.h"
+#include "checksum.h"
+#include "encode_tile.h"
+#include "fill_voids.h"
+#include "open_dem.h"
+#include "paint_texture.h"
+#include "plan_grid.h"
+#include "progress.h"
+#include "sample_dem.h"
+#include "write_file.h"
+#include "write_tileset.h"
+
+#include <clearroute/glb.h>
+#include <clearroute/tile.h>
+
+#include <gdal_priv.h>
+#include <nlohmann/json.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iterator>
+#include <mutex>
+#include <thread>
+
+namespace clearroute::bake {
+namespace {
+
+// GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
+constexpr const char* kGdalCacheMegabytes = "256";
+
+std::vector<std::uint8_t> readBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A tile left by an earlier bake is reused only if it decodes, is the tile we want, and was made
+// from the same inputs and settings (same bake id).
+std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddress address, const std::string& bakeId) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
+  const auto bytes = readBytes(path);
+  const auto tile = decodeTile(bytes);
+  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
+  const auto glb = parseGlb(bytes);
+  TileRecord record;
+  record.address = address;
+  record.bytes = bytes.size();
+  try {
+    record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  // Bounds of the positions, which are ENU after decodeTile; the same floats the writer saw.
+  record.minEnu = {1e300, 1e300, 1e300};
+  record.maxEnu = {-1e300, -1e300, -1e300};
+  const auto& p = tile.value->positions;
+  for (std::size_t v = 0; v + 2 < p.size(); v += 3)
+    for (int a = 0; a < 3; ++a) {
+      record.minEnu[a] = std::min(record.minEnu[a], static_cast<double>(p[v + a]));
+      record.maxEnu[a] = std::max(record.maxEnu[a], static_cast<double>(p[v + a]));
+    }
+  return record;
+}
+
+// Vertices a tile owns for statistics: its west and south borders, plus the east and north
+// borders only on the last tile of the grid, so each grid vertex is counted once.
+bool ownsVertex(const GridPlan& plan, const VertexRange& tile, int i, int j) {
+  const bool eastOk = i < tile.i1 || tile.i1 == plan.verticesX - 1;
+  const bool northOk = j < tile.j1 || tile.j1 == plan.verticesY - 1;
+  return tile.contains(i, j) && eastOk && northOk;
+}
+
+TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+                    const std::string& bakeId, const std::filesystem::path& path) {
+  const std::string name = tileName(address);
+  const VertexRange tile = tileVertices(plan, address);
+  const VertexRange around = grownRange(plan, tile, 1);
+  VertexWindow window = sampler.sample(grownRange(plan, tile, settings.voidSearchCells + 1));
+  fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
+
+  TileRecord record;
+  record.address = address;
+  for (int j = around.j0; j <= around.j1; ++j)
+    for (int i = around.i0; i <= around.i1; ++i) {
+      const std::uint8_t s = window.state[window.index(i, j)];
+      if (s == kVoidCell) {
+        throw BakeError(ExitCode::BadData, "fill_voids", "",
+                        "a DEM void near grid vertex (" + std::to_string(i) + ", " + std::to_string(j) +
+                            ") is larger than --void-search " + std::to_string(settings.voidSearchCells) +
+                            " cells in every direction",
+                        name);
+      }
+      if (s == kFilledCell && ownsVertex(plan, tile, i, j)) ++record.filledVertices;
+    }
+
+  const TileGeometry geometry = buildMesh(window, tile, plan);
+  const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
+  const auto png = encodePng(rgb, tile.width(), tile.height());
+  TileEncoding encoding;
+  encoding.normalBits = settings.normalBits;
+  encoding.texcoordBits = settings.texcoordBits;
+  const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
+                                         TileMetadata{address, bakeId, record.filledVertices});
+  writeFileAtomically(path, encoded.glb);
+  record.minEnu = encoded.minEnu;
+  record.maxEnu = encoded.maxEnu;
+  record.bytes = encoded.glb.size();
+  return record;
+}
+
+}  // namespace
+
+BakeReport runBake(const BakeSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  GDALAllRegister();
+  CPLSetConfigOption("GDAL_CACHEMAX", kGdalCacheMegabytes);
+  CPLSetErrorHandler(CPLQuietErrorHandler);  // GDAL's messages reach the user through BakeError
+
+  // 1. Inputs, checked before anything is written.
+  const DemSource dem = openDem(settings.demPaths);
+  if (settings.outDir.empty()) throw BakeError(ExitCode::Usage, "bake", "", "no --out given");
+  ensureWritableDirectory(settings.outDir);
+  const DemStats stats = scanDem(dem);
+
+  // 2. The grid, the tiles and the shared quantisation.
+  const GridPlan plan = planGrid(dem, stats, settings);
+
+  // 3. Identity of this bake: inputs and the settings that shape the output.
+  TilesetContent content;
+  content.plan = &plan;
+  content.dem = &dem;
+  content.settings = &settings;
+  for (const auto& p : settings.demPaths)
+    content.inputs.push_back({p.string(), static_cast<std::uint64_t>(std::filesystem::file_size(p)), sha256File(p)});
+  content.bakeParametersJson = bakeParameters(settings, plan);
+  std::string identity = "clearroute tile format " + std::to_string(kTileFormatVersion) + "\n" + content.bakeParametersJson;
+  for (const auto& in : content.inputs) identity += "\n" + in.sha256;
+  content.bakeId = sha256Text(identity);
+
+  // 4. Tiles, in parallel. The old tileset.json goes first: until the new one is written, the
+  //    directory does not claim to hold a complete tileset.
+  const std::filesystem::path tilesDir = settings.outDir / "tiles";
+  ensureWritableDirectory(tilesDir);
+  removeTemporaryFiles(settings.outDir);
+  std::filesystem::remove(settings.outDir / "tileset.json");
+
+  std::vector<TileAddress> addresses;
+  for (int y = 0; y < plan.tilesY; ++y)
+    for (int x = 0; x < plan.tilesX; ++x) addresses.push_back({x, y});
+  std::vector<TileRecord> records(addresses.size());
+  std::vector<char> resumed(addresses.size(), 0);
+  Progress progress(static_cast<int>(addresses.size()), settings.progressBar);
+  const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  tbb::task_arena arena(threads);
+  tbb::enumerable_thread_specific<std::unique_ptr<DemSampler>> samplers;
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, addresses.size(), [&](std::size_t k) {
+      const TileAddress a = addresses[k];
+      const std::filesystem::path path = tilesDir / (tileName(a) + ".glb");
+      if (settings.resume) {
+        if (auto kept = reuseTile(path, a, content.bakeId)) {
+          records[k] = *kept;
+          resumed[k] = 1;
+          progress.tick(tileName(a) + " kept");
+          return;
+        }
+      }
+      auto& sampler = samplers.local();
+      if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
+      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path);
+      progress.tick(tileName(a));
+    });
+  });
+  progress.finish();
+
+  // 5. The tileset, last.
+  BakeReport& report = content.report;
+  report.tilesTotal = static_cast<int>(addresses.size());
+  for (std::size_t k = 0; k < records.size(); ++k) {
+    report.filledVertices += records[k].filledVertices;
+    report.bytesWritten += resumed[k] ? 0 : records[k].bytes;
+    (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
+  }
+  report.gridVertices = static_cast<std::int64_t>(plan.verticesX) * plan.verticesY;
+  report.sourcePosts = stats.posts;
+  report.sourceVoidPosts = stats.voidPosts;
+  report.heightMinM = stats.minM;
+  report.heightMaxM = stats.maxM;
+  report.crsName = plan.crsName;
+  content.tiles = std::move(records);
+  const std::string tileset = makeTilesetJson(content);
+  writeFileAtomically(settings.outDir / "tileset.json", tileset);
+  report.bytesWritten += tileset.size();
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace clearroute::bake

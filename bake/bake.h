@@ -1,0 +1,50 @@
+// clearroute-bake: settings and the top-level driver.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace clearroute::bake {
+
+/// Everything that controls a bake. Defaults are the documented product defaults.
+struct BakeSettings {
+  std::vector<std::filesystem::path> demPaths;  ///< one or more rasters; several form a mosaic
+  std::filesystem::path outDir;                 ///< receives tileset.json and tiles/
+  double gridSpacingM = 50.0;     ///< grid step in the bake CRS, metres (the paper's 50 m DEMs)
+  std::string crs;                ///< "EPSG:n" of a projected metric CRS; empty: UTM zone of the DEM centre
+  int tileCells = 256;            ///< cells per tile side
+  std::optional<std::array<double, 4>> bboxDeg;  ///< west, south, east, north (WGS84 degrees)
+  double positionStepM = 0.25;    ///< Draco position quantisation step, metres (must be <= 0.5)
+  int normalBits = 12;            ///< Draco octahedral normal quantisation bits
+  int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
+  /// Voids are filled from valid cells found along 8 rays of at most this many cells. It also
+  /// sets each tile's read margin, so that a filled height never depends on which tile asked.
+  int voidSearchCells = 64;
+  int threads = 0;                ///< worker threads; 0: all cores
+  bool resume = false;            ///< keep tiles already complete and valid for these settings
+  bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
+};
+
+/// What a finished bake reports (also recorded in tileset.json extras).
+struct BakeReport {
+  int tilesTotal = 0;
+  int tilesWritten = 0;
+  int tilesResumed = 0;
+  std::int64_t gridVertices = 0;     ///< vertices of the bake grid (each counted once)
+  std::int64_t sourcePosts = 0;      ///< posts (pixels) of the input DEM
+  std::int64_t sourceVoidPosts = 0;  ///< of which nodata
+  std::int64_t filledVertices = 0;   ///< grid vertices whose height was filled by interpolation
+  double heightMinM = 0, heightMaxM = 0;
+  std::string crsName;
+  double seconds = 0;
+  std::uint64_t bytesWritten = 0;
+};
+
+/// Runs the whole bake. Throws BakeError (bake_error.h) on any failure.
+BakeReport runBake(const BakeSettings& settings);
+
+}  // namespace clearroute::bake

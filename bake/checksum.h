@@ -1,0 +1,16 @@
+// SHA-256 of files and strings (OpenSSL), for the tileset's input checksums and the bake id.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace clearroute::bake {
+
+/// Lower-case hex SHA-256 of a file, read in chunks. Throws BakeError(InputMissing).
+std::string sha256File(const std::filesystem::path& path);
+
+/// Lower-case hex SHA-256 of a string.
+std::string sha256Text(std::string_view text);
+
+}  // namespace clearroute::bake

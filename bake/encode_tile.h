@@ -1,0 +1,44 @@
+// Stage "encode_tile": Draco-compress the tile mesh and wrap it, with its texture, in a GLB
+// (schemas/tile-format.md). Positions are quantised on the tileset-wide grid of GridPlan, so a
+// border vertex decodes to the same floats in both of its tiles.
+#pragma once
+
+#include "build_mesh.h"
+#include "plan_grid.h"
+
+#include <clearroute/tile.h>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace clearroute::bake {
+
+struct TileEncoding {
+  int normalBits = 12;
+  int texcoordBits = 12;
+  /// 0 (smallest) .. 10 (fastest). Measured on Andorra: 7 is 25 % faster than 5 at the same size;
+  /// 9 and 10 switch off prediction schemes and grow tiles by 25 %.
+  int dracoEncodingSpeed = 7;
+};
+
+/// What a tile records about itself, so that --resume can rebuild the tileset from the tiles.
+struct TileMetadata {
+  TileAddress address;
+  std::string bakeId;
+  std::int64_t filledVertices = 0;  ///< vertices of this tile whose height was interpolated into a void
+};
+
+struct EncodedTile {
+  std::vector<std::uint8_t> glb;
+  std::array<double, 3> minEnu{}, maxEnu{};  ///< bounds of the decoded positions, ENU metres
+  std::size_t vertices = 0, triangles = 0;
+};
+
+/// Builds the tile's GLB. Throws BakeError(Internal) if Draco fails.
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
+                       const TileEncoding& encoding, const TileMetadata& meta);
+
+}  // namespace clearroute::bake

@@ -1,0 +1,25 @@
+// Stage helper "write_file": every output file is written under a temporary name in its final
+// directory and renamed into place, so a reader (or a killed bake) never sees a partial file.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string_view>
+
+namespace clearroute::bake {
+
+/// Suffix of temporary files; a new bake removes leftovers with it.
+inline constexpr std::string_view kTempSuffix = ".partial";
+
+/// Writes `bytes` to `path` atomically. Throws BakeError(OutputUnwritable).
+void writeFileAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+void writeFileAtomically(const std::filesystem::path& path, std::string_view text);
+
+/// Creates `dir` (and parents) and proves it writable. Throws BakeError(OutputUnwritable).
+void ensureWritableDirectory(const std::filesystem::path& dir);
+
+/// Removes leftover temporary files of an interrupted bake under `dir`.
+void removeTemporaryFiles(const std::filesystem::path& dir);
+
+}  // namespace clearroute::bake

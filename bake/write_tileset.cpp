@@ -1,0 +1,116 @@
+#include "write_tileset.h"
+
+#include "paint_texture.h"
+
+#include <nlohmann/json.hpp>
+
+namespace clearroute::bake {
+namespace {
+
+using nlohmann::json;
+
+json box(const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
+  const double c[3] = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
+  const double h[3] = {(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2};
+  return {c[0], c[1], c[2], h[0], 0.0, 0.0, 0.0, h[1], 0.0, 0.0, 0.0, h[2]};
+}
+
+}  // namespace
+
+std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
+  const TextureStyle style;
+  json bake = {
+      {"grid_spacing_m", settings.gridSpacingM},
+      {"tile_cells", settings.tileCells},
+      {"crs_requested", settings.crs},
+      {"crs", plan.crsName},
+      {"position_step_m", settings.positionStepM},
+      {"normal_bits", settings.normalBits},
+      {"texcoord_bits", settings.texcoordBits},
+      {"void_search_cells", settings.voidSearchCells},
+      {"texture",
+       {{"kind", "hypsometric-tint+hillshade"},
+        {"sun_azimuth_deg", style.sunAzimuthDeg},
+        {"sun_elevation_deg", style.sunElevationDeg},
+        {"ambient", style.ambient}}},
+  };
+  bake["bbox_deg"] = settings.bboxDeg ? json(*settings.bboxDeg) : json(nullptr);
+  return bake.dump();
+}
+
+std::string makeTilesetJson(const TilesetContent& content) {
+  const GridPlan& plan = *content.plan;
+  const double tileSizeM = plan.tileCells * plan.spacingM;
+
+  std::array<double, 3> lo = content.tiles.front().minEnu, hi = content.tiles.front().maxEnu;
+  json children = json::array();
+  for (const TileRecord& t : content.tiles) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], t.minEnu[a]);
+      hi[a] = std::max(hi[a], t.maxEnu[a]);
+    }
+    children.push_back({{"boundingVolume", {{"box", box(t.minEnu, t.maxEnu)}}},
+                        {"geometricError", 0.0},
+                        {"content", {{"uri", "tiles/" + tileName(t.address) + ".glb"}}},
+                        {"extras", {{"clearroute", {{"tile", {t.address.x, t.address.y}}}}}}});
+  }
+
+  json inputs = json::array();
+  for (const InputRecord& in : content.inputs)
+    inputs.push_back({{"path", in.path}, {"bytes", in.bytes}, {"sha256", in.sha256}});
+
+  const Geodetic& o = plan.frame.origin();
+  const BakeReport& r = content.report;
+  json meta = {
+      {"format_version", kTileFormatVersion},
+      {"generator", "clearroute-bake 0.1.0"},
+      {"bake_id", content.bakeId},
+      {"frame",
+       {{"kind", "ENU"},
+        {"origin", {{"lat_deg", o.latDeg}, {"lon_deg", o.lonDeg}, {"height_m", o.heightM}}},
+        {"gltf_up_axis", "Y"},
+        {"description",
+         "Tile positions are metres in a local east-north-up frame tangent to the WGS84 ellipsoid at "
+         "origin; glTF (x, y, z) = (east, up, -north). root.transform maps ENU to ECEF."}}},
+      {"crs", {{"name", plan.crsName}, {"wkt", plan.crsWkt}}},
+      {"vertical_datum", content.dem->verticalDatum + "; heights are stored unchanged as heights above the ellipsoid"},
+      {"grid",
+       {{"spacing_m", plan.spacingM},
+        {"origin_m", {plan.originE, plan.originN}},
+        {"vertices", {plan.verticesX, plan.verticesY}},
+        {"tile_cells", plan.tileCells},
+        {"tiles", {plan.tilesX, plan.tilesY}}}},
+      {"quantization",
+       {{"position_step_m", plan.quantization.stepM},
+        {"position_bits", plan.quantization.bits},
+        {"position_origin", plan.quantization.origin},
+        {"position_range_m", plan.quantization.rangeM},
+        {"normal_bits", content.settings->normalBits},
+        {"texcoord_bits", content.settings->texcoordBits}}},
+      {"bake", json::parse(content.bakeParametersJson)},
+      {"inputs", inputs},
+      {"statistics",
+       {{"source_posts", r.sourcePosts},
+        {"source_void_posts", r.sourceVoidPosts},
+        {"grid_vertices", r.gridVertices},
+        {"filled_vertices", r.filledVertices},
+        {"height_min_m", r.heightMinM},
+        {"height_max_m", r.heightMaxM}}},
+  };
+
+  const auto transform = plan.frame.enuToEcefColumnMajor();
+  json tileset = {
+      {"asset", {{"version", "1.1"}, {"generator", "clearroute-bake 0.1.0"}}},
+      {"geometricError", tileSizeM},
+      {"root",
+       {{"transform", transform},
+        {"boundingVolume", {{"box", box(lo, hi)}}},
+        {"geometricError", tileSizeM},
+        {"refine", "ADD"},
+        {"children", children}}},
+      {"extras", {{"clearroute", meta}}},
+  };
+  return tileset.dump(1) + "\n";
+}
+
+}  // namespace clearroute::bake

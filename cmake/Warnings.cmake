@@ -1,0 +1,8 @@
+# One place for the warning flags of our own targets (never applied to third-party code).
+function(clearroute_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                           -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast)
+  if(CLEARROUTE_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()

@@ -1,0 +1,61 @@
+// ENU <-> ECEF <-> WGS84, on GeographicLib's exact geocentric conversion.
+#include <clearroute/geodesy.h>
+
+#include <GeographicLib/Geocentric.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace clearroute {
+
+Ecef geodeticToEcef(const Geodetic& g) {
+  Ecef p;
+  GeographicLib::Geocentric::WGS84().Forward(g.latDeg, g.lonDeg, g.heightM, p.x, p.y, p.z);
+  return p;
+}
+
+Geodetic ecefToGeodetic(const Ecef& p) {
+  Geodetic g;
+  GeographicLib::Geocentric::WGS84().Reverse(p.x, p.y, p.z, g.latDeg, g.lonDeg, g.heightM);
+  return g;
+}
+
+LocalFrame::LocalFrame(Geodetic origin) : origin_(origin), originEcef_(geodeticToEcef(origin)) {
+  const double lat = origin.latDeg * std::numbers::pi / 180.0;
+  const double lon = origin.lonDeg * std::numbers::pi / 180.0;
+  const double sp = std::sin(lat), cp = std::cos(lat), sl = std::sin(lon), cl = std::cos(lon);
+  axes_[0] = {-sl, cl, 0.0};                // east
+  axes_[1] = {-sp * cl, -sp * sl, cp};      // north
+  axes_[2] = {cp * cl, cp * sl, sp};        // up
+}
+
+Enu LocalFrame::fromEcef(const Ecef& p) const {
+  const double d[3] = {p.x - originEcef_.x, p.y - originEcef_.y, p.z - originEcef_.z};
+  Enu out;
+  out.e = axes_[0][0] * d[0] + axes_[0][1] * d[1] + axes_[0][2] * d[2];
+  out.n = axes_[1][0] * d[0] + axes_[1][1] * d[1] + axes_[1][2] * d[2];
+  out.u = axes_[2][0] * d[0] + axes_[2][1] * d[1] + axes_[2][2] * d[2];
+  return out;
+}
+
+Ecef LocalFrame::toEcef(const Enu& p) const {
+  Ecef out = originEcef_;
+  out.x += axes_[0][0] * p.e + axes_[1][0] * p.n + axes_[2][0] * p.u;
+  out.y += axes_[0][1] * p.e + axes_[1][1] * p.n + axes_[2][1] * p.u;
+  out.z += axes_[0][2] * p.e + axes_[1][2] * p.n + axes_[2][2] * p.u;
+  return out;
+}
+
+Enu LocalFrame::toEnu(const Geodetic& g) const { return fromEcef(geodeticToEcef(g)); }
+
+Geodetic LocalFrame::toGeodetic(const Enu& p) const { return ecefToGeodetic(toEcef(p)); }
+
+std::array<double, 16> LocalFrame::enuToEcefColumnMajor() const {
+  // Columns: east, north, up axes in ECEF, then the origin.
+  return {axes_[0][0], axes_[0][1], axes_[0][2], 0.0,  //
+          axes_[1][0], axes_[1][1], axes_[1][2], 0.0,  //
+          axes_[2][0], axes_[2][1], axes_[2][2], 0.0,  //
+          originEcef_.x, originEcef_.y, originEcef_.z, 1.0};
+}
+
+}  // namespace clearroute

@@ -1,0 +1,91 @@
+# Tests (ctest). Unit tests are small and exact; real-data tests use ../shared/data/andorra and
+# fail when CI=true and it is missing, skip otherwise (CLEARROUTE_REQUIRE_DATA).
+include(GoogleTest)
+get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(CLEARROUTE_SHARED_DIR "${_shared}" CACHE PATH "shared/ beside the checkout (papers, real data, schemas)")
+set(CLEARROUTE_TEST_SCRATCH "${CMAKE_BINARY_DIR}/test-scratch")
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+find_program(NODE_EXECUTABLE node REQUIRED)
+
+add_library(clearroute_test_support STATIC support/test_support.cpp)
+target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_definitions(clearroute_test_support PUBLIC
+  CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}" CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
+  CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>")
+target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL)
+clearroute_set_warnings(clearroute_test_support)
+
+# clearroute_add_gtest(name source... LIBS lib...): one test executable, its tests discovered.
+function(clearroute_add_gtest name)
+  cmake_parse_arguments(ARG "" "" "LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE clearroute_test_support GTest::gtest_main ${ARG_LIBS})
+  clearroute_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()
+
+# tinygltf, compiled once in its own file with Draco decoding and hidden symbols (see
+# ../shared/docs/dependencies.md: libdraco exports its own tinygltf). Tests use it as an
+# independent second reader of our tiles.
+add_library(clearroute_tinygltf STATIC support/tinygltf_impl.cpp)
+target_compile_definitions(clearroute_tinygltf PUBLIC TINYGLTF_ENABLE_DRACO TINYGLTF_NO_STB_IMAGE
+                                                      TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+target_link_libraries(clearroute_tinygltf PUBLIC draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json)
+set_target_properties(clearroute_tinygltf PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+# --- unit tests (exact answers) ---
+clearroute_add_gtest(test_glb runtime/test_glb.cpp LIBS clearroute::runtime)
+clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runtime)
+clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_bake_small bake/test_bake_small.cpp LIBS clearroute_bake_core clearroute_tinygltf)
+if(TARGET clearroute_synth_core)
+  clearroute_add_gtest(test_synth_region bake/test_synth_region.cpp LIBS clearroute_synth_core)
+endif()
+
+# --- real data: one Andorra bake shared by the checks below (ctest fixture) ---
+set(ANDORRA_DEM "${CLEARROUTE_SHARED_DIR}/data/andorra/N42E001.hgt")
+set(ANDORRA_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra")
+set(_py ${Python3_EXECUTABLE})
+add_test(NAME andorra_bake
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
+                 -- $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --out ${ANDORRA_OUT} --no-progress)
+set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra SKIP_RETURN_CODE 77 LABELS realdata)
+
+# Built as a plain executable: its checks need the fixture's bake, so ctest runs it as one test.
+add_executable(test_bake_andorra bake/test_bake_andorra.cpp)
+target_link_libraries(test_bake_andorra PRIVATE clearroute_test_support GTest::gtest_main clearroute::runtime
+                                                clearroute_bake_core)
+clearroute_set_warnings(test_bake_andorra)
+# gtest_discover_tests cannot attach fixtures per test; run the whole binary as one ctest test instead.
+add_test(NAME andorra_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_bake_andorra>)
+set_tests_properties(andorra_tiles PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
+                     LABELS realdata SKIP_RETURN_CODE 77)
+
+set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM} --)
+add_test(NAME andorra_gltf_validator
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${ANDORRA_OUT}/tiles)
+add_test(NAME andorra_tileset_schema
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/py/validate_tileset.py ${ANDORRA_OUT}/tileset.json
+                 --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1
+                 --extras-schema ${PROJECT_SOURCE_DIR}/schemas/tileset-extras.schema.json)
+add_test(NAME andorra_threejs_render
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/3_4.glb
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_3_4.png)
+set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render
+                     PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+
+# Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
+add_test(NAME andorra_deterministic_resume
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>
+                 ${ANDORRA_DEM} ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/resume)
+set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata
+                     SKIP_RETURN_CODE 77)
+
+# Bad input: one failure class each, distinct exit codes, one line naming the file, nothing written.
+add_test(NAME bake_bad_input
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
+                 ${CLEARROUTE_TEST_SCRATCH}/bad_input)

@@ -1,0 +1,171 @@
+// Real data: checks on the Andorra bake made by the ctest fixture `andorra_bake`
+// (../shared/data/andorra/N42E001.hgt, SRTM3 with 7,652 voids).
+//  - every tile is present and decodes; the extras count the DEM's voids;
+//  - border vertices of every pair of neighbouring tiles decode to identical floats, normals too;
+//  - the georeference: a vertex taken through the tileset transform to ECEF and WGS84 lies within
+//    1 m of its grid node, and within 1 m vertically of GDAL's own bilinear sample there.
+#include "test_support.h"
+
+#include <clearroute/geodesy.h>
+#include <clearroute/tile.h>
+#include <clearroute/tileset.h>
+
+#include <gdal_priv.h>
+#include <gdal_utils.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <ogr_spatialref.h>
+
+#include <cmath>
+#include <map>
+
+using namespace clearroute;
+
+namespace {
+
+std::filesystem::path outDir() {
+  const char* d = std::getenv("CLEARROUTE_ANDORRA_OUT");
+  return d ? std::filesystem::path(d) : std::filesystem::path(CLEARROUTE_TEST_SCRATCH) / "andorra";
+}
+
+std::filesystem::path demPath() { return test::sharedDir() / "data/andorra/N42E001.hgt"; }
+
+struct Fixture {
+  TilesetInfo tileset;
+  nlohmann::json extras;
+  std::map<std::pair<int, int>, TileMesh> tiles;
+};
+
+const Fixture& fixture() {
+  static Fixture f = [] {
+    Fixture x;
+    const std::string text = test::readText(outDir() / "tileset.json");
+    auto ts = parseTileset(text);
+    if (!ts.ok()) throw std::runtime_error("tileset.json: " + ts.errors.joinedErrors());
+    x.tileset = *ts.value;
+    x.extras = nlohmann::json::parse(text)["extras"]["clearroute"];
+    for (const auto& t : x.tileset.tiles) {
+      auto tile = decodeTile(test::readBytes(outDir() / t.uri));
+      if (!tile.ok()) throw std::runtime_error(t.uri + ": " + tile.errors.joinedErrors());
+      x.tiles.emplace(std::make_pair(t.address.x, t.address.y), std::move(*tile.value));
+    }
+    return x;
+  }();
+  return f;
+}
+
+// ENU -> ECEF through the tileset's own root transform (column-major), not through our frame code.
+Ecef throughRootTransform(const std::array<double, 16>& m, const float* p) {
+  return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
+          m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
+}
+
+}  // namespace
+
+TEST(BakeAndorra, AllTilesAndStatistics) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const Fixture& f = fixture();
+  EXPECT_EQ(f.tileset.crsName, "EPSG:32631");  // UTM zone of 1.5 E
+  EXPECT_EQ(f.tileset.tiles.size(), static_cast<std::size_t>(f.tileset.tileCount[0] * f.tileset.tileCount[1]));
+  EXPECT_EQ(f.tiles.size(), f.tileset.tiles.size());
+  EXPECT_EQ(f.extras["statistics"]["source_void_posts"].get<int>(), 7652);
+  EXPECT_EQ(f.extras["statistics"]["source_posts"].get<int>(), 1201 * 1201);
+  EXPECT_GT(f.extras["statistics"]["filled_vertices"].get<int>(), 7652);
+  EXPECT_DOUBLE_EQ(f.extras["statistics"]["height_max_m"].get<double>(), 3100.0);
+  EXPECT_LE(f.extras["quantization"]["position_step_m"].get<double>(), 0.5);
+}
+
+TEST(BakeAndorra, NeighbourBordersAreIdentical) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const Fixture& f = fixture();
+  int pairs = 0;
+  for (const auto& [key, tile] : f.tiles)
+    for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+      const auto other = f.tiles.find({key.first + dx, key.second + dy});
+      if (other == f.tiles.end()) continue;
+      std::map<std::pair<float, float>, std::array<float, 4>> theirs;
+      const TileMesh& o = other->second;
+      for (std::size_t v = 0; v < o.vertexCount(); ++v)
+        theirs[{o.positions[v * 3], o.positions[v * 3 + 1]}] = {o.positions[v * 3 + 2], o.normals[v * 3],
+                                                                 o.normals[v * 3 + 1], o.normals[v * 3 + 2]};
+      int common = 0, mismatched = 0;
+      for (std::size_t v = 0; v < tile.vertexCount(); ++v) {
+        const auto it = theirs.find({tile.positions[v * 3], tile.positions[v * 3 + 1]});
+        if (it == theirs.end()) continue;
+        ++common;
+        const std::array<float, 4> mine = {tile.positions[v * 3 + 2], tile.normals[v * 3], tile.normals[v * 3 + 1],
+                                           tile.normals[v * 3 + 2]};
+        mismatched += mine != it->second;
+      }
+      EXPECT_GE(common, 2) << "tiles " << key.first << "," << key.second << " share no border";
+      EXPECT_EQ(mismatched, 0) << "tiles " << key.first << "," << key.second << " +(" << dx << "," << dy << ")";
+      ++pairs;
+    }
+  EXPECT_GT(pairs, 100);
+}
+
+TEST(BakeAndorra, GeoreferenceWithinOneMetre) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const Fixture& f = fixture();
+  GDALAllRegister();
+  GDALDataset* dem = GDALDataset::Open(demPath().c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY);
+  ASSERT_NE(dem, nullptr);
+  double gt[6];
+  dem->GetGeoTransform(gt);
+  OGRSpatialReference geo, utm;
+  geo.importFromEPSG(4326);
+  utm.importFromEPSG(32631);
+  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  auto* toUtm = OGRCreateCoordinateTransformation(&geo, &utm);
+  const double g = f.tileset.gridSpacingM;
+  int checked = 0;
+  double worstHorizontal = 0, worstVertical = 0;
+  for (const auto& key : {std::pair{0, 0}, std::pair{3, 4}, std::pair{6, 8}, std::pair{1, 7}, std::pair{5, 1}}) {
+    const TileMesh& tile = f.tiles.at(key);
+    for (std::size_t v = 0; v < tile.vertexCount(); v += 613) {
+      const Geodetic p = ecefToGeodetic(throughRootTransform(f.tileset.rootTransform, &tile.positions[v * 3]));
+      double x = p.lonDeg, y = p.latDeg;
+      toUtm->Transform(1, &x, &y);
+      const double nodeE = f.tileset.gridOriginM[0] + std::round((x - f.tileset.gridOriginM[0]) / g) * g;
+      const double nodeN = f.tileset.gridOriginM[1] + std::round((y - f.tileset.gridOriginM[1]) / g) * g;
+      const double horizontal = std::hypot(x - nodeE, y - nodeN);
+      worstHorizontal = std::max(worstHorizontal, horizontal);
+      EXPECT_LT(horizontal, 1.0);
+
+      // Skip nodes near a void: there GDAL renormalises its weights while we fill.
+      const double px = (p.lonDeg - gt[0]) / gt[1] - 0.5, py = (p.latDeg - gt[3]) / gt[5] - 0.5;
+      double posts[16];
+      const int c0 = static_cast<int>(std::floor(px)) - 1, r0 = static_cast<int>(std::floor(py)) - 1;
+      if (dem->GetRasterBand(1)->RasterIO(GF_Read, c0, r0, 4, 4, posts, 4, 4, GDT_Float64, 0, 0) != CE_None) continue;
+      bool nearVoid = false;
+      for (double post : posts) nearVoid |= post == -32768;
+      if (nearVoid) continue;
+
+      // GDAL's bilinear sample at the node: warp a one-pixel grid centred on it, exactly (-et 0).
+      const std::string te[4] = {std::to_string(nodeE - g / 2), std::to_string(nodeN - g / 2),
+                                 std::to_string(nodeE + g / 2), std::to_string(nodeN + g / 2)};
+      const std::string tr = std::to_string(g);
+      const char* args[] = {"-of", "MEM", "-t_srs", "EPSG:32631", "-r", "bilinear", "-et", "0",
+                            "-te", te[0].c_str(), te[1].c_str(), te[2].c_str(), te[3].c_str(),
+                            "-tr", tr.c_str(), tr.c_str(), nullptr};
+      GDALWarpAppOptions* options = GDALWarpAppOptionsNew(const_cast<char**>(args), nullptr);
+      GDALDatasetH src = GDALDataset::ToHandle(dem);
+      GDALDatasetH out = GDALWarp("", nullptr, 1, &src, options, nullptr);
+      GDALWarpAppOptionsFree(options);
+      ASSERT_NE(out, nullptr);
+      double reference = 0;
+      ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(out, 1), GF_Read, 0, 0, 1, 1, &reference, 1, 1, GDT_Float64, 0, 0), CE_None);
+      GDALClose(out);
+      const double vertical = std::abs(p.heightM - reference);
+      worstVertical = std::max(worstVertical, vertical);
+      EXPECT_LT(vertical, 1.0) << "at node " << nodeE << ", " << nodeN;
+      ++checked;
+    }
+  }
+  OGRCoordinateTransformation::DestroyCT(toUtm);
+  GDALClose(dem);
+  EXPECT_GT(checked, 300);
+  std::printf("georeference: %d vertices checked, worst horizontal %.3f m, worst vertical %.3f m\n", checked,
+              worstHorizontal, worstVertical);
+}

@@ -1,0 +1,79 @@
+// Resampling: bilinear interpolation reproduces a plane exactly, whether the DEM is in the bake
+// CRS (UTM) or geographic (like SRTM); voids make their four neighbours invalid; the window
+// read does not change any value.
+#include "fill_voids.h"
+#include "open_dem.h"
+#include "plan_grid.h"
+#include "sample_dem.h"
+#include "test_support.h"
+
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+#include <ogr_spatialref.h>
+
+using namespace clearroute;
+using namespace clearroute::bake;
+
+TEST(SampleDem, PlaneInSameCrsIsExact) {
+  GDALAllRegister();
+  const auto dir = test::scratchDir("sample_plane_utm");
+  // Pixel centres at E = 380000 + 30 (c + 0.5), N = 4710000 - 30 (r + 0.5).
+  auto planeAt = [](double e, double n) { return 500.0 + 0.01 * (e - 380000) + 0.02 * (n - 4700000); };
+  test::writeRaster(dir / "dem.tif", 100, 80, {380000, 30, 0, 4710000, 0, -30}, 32631,
+                    [&](int c, int r) { return planeAt(380000 + 30 * (c + 0.5), 4710000 - 30 * (r + 0.5)); });
+  const DemSource dem = openDem({dir / "dem.tif"});
+  BakeSettings s;
+  s.tileCells = 16;
+  const GridPlan plan = planGrid(dem, scanDem(dem), s);
+  DemSampler sampler(dem, plan);
+  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
+  for (int j = 0; j < plan.verticesY; ++j)
+    for (int i = 0; i < plan.verticesX; ++i) {
+      const std::size_t k = w.index(i, j);
+      ASSERT_EQ(w.state[k], kValidCell);
+      EXPECT_NEAR(w.heightM[k], planeAt(plan.originE + i * 50.0, plan.originN + j * 50.0), 1e-9);
+    }
+  // A sub-window gives bit-identical values: heights do not depend on the tile asking.
+  const VertexWindow sub = sampler.sample({7, 5, 20, 30});
+  for (int j = 5; j <= 30; ++j)
+    for (int i = 7; i <= 20; ++i) EXPECT_EQ(sub.heightM[sub.index(i, j)], w.heightM[w.index(i, j)]);
+}
+
+TEST(SampleDem, PlaneInGeographicDemIsExactAtProjectedVertices) {
+  GDALAllRegister();
+  const auto dir = test::scratchDir("sample_plane_geo");
+  // A 3-arc-second geographic grid like SRTM: height linear in lon and lat.
+  const double step = 1.0 / 1200;
+  auto planeAt = [](double lon, double lat) { return 1000.0 + 2000.0 * (lon - 1.5) + 500.0 * (lat - 42.5); };
+  test::writeRaster(dir / "dem.tif", 121, 121, {1.5 - step / 2, step, 0, 42.6 + step / 2, 0, -step}, 4326,
+                    [&](int c, int r) { return planeAt(1.5 + c * step, 42.6 - r * step); });
+  const DemSource dem = openDem({dir / "dem.tif"});
+  BakeSettings s;
+  const GridPlan plan = planGrid(dem, scanDem(dem), s);
+  EXPECT_EQ(plan.crsName, "EPSG:32631");
+  DemSampler sampler(dem, plan);
+  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
+  for (std::size_t k = 0; k < w.heightM.size(); ++k) {
+    ASSERT_EQ(w.state[k], kValidCell);
+    EXPECT_NEAR(w.heightM[k], planeAt(w.lonDeg[k], w.latDeg[k]), 1e-7);
+  }
+}
+
+TEST(SampleDem, VoidInvalidatesItsNeighbourhoodOnly) {
+  GDALAllRegister();
+  const auto dir = test::scratchDir("sample_void");
+  // 50 m pixels aligned so that grid vertices fall exactly between post centres.
+  test::writeRaster(
+      dir / "dem.tif", 40, 40, {380000, 50, 0, 4702000, 0, -50}, 32631,
+      [](int c, int r) { return (c == 20 && r == 20) ? -32768.0 : 700.0; }, -32768.0);
+  const DemSource dem = openDem({dir / "dem.tif"});
+  const DemStats stats = scanDem(dem);
+  EXPECT_EQ(stats.voidPosts, 1);
+  BakeSettings s;
+  const GridPlan plan = planGrid(dem, stats, s);
+  DemSampler sampler(dem, plan);
+  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
+  int invalid = 0;
+  for (std::size_t k = 0; k < w.state.size(); ++k) invalid += w.state[k] == kVoidCell;
+  EXPECT_EQ(invalid, 4);  // the four vertices whose bilinear cell touches the void post
+}

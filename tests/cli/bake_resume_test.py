@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Determinism and resume of clearroute-bake on real data.
+
+usage: bake_resume_test.py BAKE_EXE DEM REFERENCE_OUT SCRATCH
+
+REFERENCE_OUT is a finished bake of DEM (the ctest fixture). This test bakes DEM again and checks
+that every output file is byte-identical; then starts a third bake, kills it (SIGKILL) once some
+tiles are written, checks that no tileset.json and no partial file is left that a reader could
+mistake for output, resumes it with --resume, and checks the result is byte-identical too."""
+import filecmp
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+
+def tree(root: pathlib.Path) -> dict:
+    return {str(p.relative_to(root)): p for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
+    ta, tb = tree(a), tree(b)
+    problems = []
+    if set(ta) != set(tb):
+        problems.append(f"file sets differ: only in {a}: {sorted(set(ta) - set(tb))[:5]}, only in {b}: {sorted(set(tb) - set(ta))[:5]}")
+    for name in sorted(set(ta) & set(tb)):
+        if not filecmp.cmp(ta[name], tb[name], shallow=False):
+            problems.append(f"{name} differs")
+    return problems
+
+
+def main() -> int:
+    exe, dem, reference, scratch = sys.argv[1], sys.argv[2], pathlib.Path(sys.argv[3]), pathlib.Path(sys.argv[4])
+    if not os.path.exists(dem):
+        if os.environ.get("CI") == "true":
+            print(f"missing real data (CI=true): {dem}")
+            return 1
+        print(f"real data not found, skipping: {dem}")
+        return 77
+    shutil.rmtree(scratch, ignore_errors=True)
+    scratch.mkdir(parents=True)
+    failures = []  # (check, message)
+
+    # 1. A second bake is byte-identical (different output directory, same inputs).
+    again = scratch / "again"
+    subprocess.run([exe, "--dem", dem, "--out", str(again), "--no-progress"], check=True, capture_output=True)
+    failures += [("determinism", p) for p in same_tree(reference, again)]
+
+    # 2. Kill a bake halfway, then resume.
+    killed = scratch / "killed"
+    proc = subprocess.Popen([exe, "--dem", dem, "--out", str(killed), "--no-progress", "--threads", "1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    total = len(list((reference / "tiles").glob("*.glb")))
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if len(list((killed / "tiles").glob("*.glb"))) >= total // 3:
+            break
+        time.sleep(0.02)
+    if proc.poll() is not None:
+        failures.append(("resume", "the bake finished before it could be killed"))
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    written = len(list((killed / "tiles").glob("*.glb")))
+    print(f"killed after {written}/{total} tiles")
+    if (killed / "tileset.json").exists():
+        failures.append(("resume", "a killed bake left a tileset.json"))
+    resumed = subprocess.run([exe, "--dem", dem, "--out", str(killed), "--no-progress", "--resume"],
+                             check=True, capture_output=True, text=True)
+    print(resumed.stdout.strip())
+    if f"{written} kept" not in resumed.stdout:
+        failures.append(("resume", f"--resume did not keep the {written} finished tiles: {resumed.stdout.strip()}"))
+    leftovers = [p for p in killed.rglob("*.partial")]
+    if leftovers:
+        failures.append(("resume", f"partial files left after resume: {leftovers[:3]}"))
+    failures += [("resume", p) for p in same_tree(reference, killed)]
+
+    for check, message in failures:
+        print(f"FAIL ({check}): {message}")
+    failed = len({check for check, _ in failures})
+    print(f"{2 - failed} passed, {failed} failed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

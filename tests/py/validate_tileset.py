@@ -1,0 +1,218 @@
+#!/usr/bin/env python3
+"""validate_tileset.py: check a baked tileset.json.
+
+    python3 validate_tileset.py TILESET_JSON --schema-dir DIR --extras-schema FILE
+
+Checks, in order:
+  1. tileset.json against the official 3D Tiles 1.1 JSON schema
+     (DIR/tileset.schema.json and the schemas it references; they use bare
+     relative $ids and relative $refs, so every *.schema.json under DIR is
+     registered under its real file:// URI and under its bare $id);
+  2. tileset["extras"]["clearroute"] against our extras schema, and each
+     content tile's extras.clearroute against its $defs/tileExtras;
+  3. a few facts no schema can express: every content uri names an existing
+     file relative to the tileset, tile indices are unique and inside
+     grid.tiles, and the statistics are self-consistent.
+
+It does not look inside the tiles: validate_gltf.mjs and render_tile.mjs do.
+Prints each error as "JSON-path: message" and exits 1 on any error; prints
+"tileset.json valid: N tiles (C with content)" (N = all tiles in the tree)
+on success.
+"""
+
+import argparse
+import json
+import pathlib
+import sys
+import urllib.parse
+
+import jsonschema
+import referencing
+import referencing.jsonschema
+
+
+def load_json(path):
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def build_registry(schema_dir):
+    """Registry of every *.schema.json under schema_dir.
+
+    Each schema's $id is rewritten to its absolute file URI so relative
+    $refs ("../common/rootProperty.schema.json", "featureTable.schema.json#/...")
+    resolve against the file's real location; the original bare $id is kept as
+    a second key."""
+    resources = []
+    for path in sorted(pathlib.Path(schema_dir).resolve().rglob("*.schema.json")):
+        contents = load_json(path)
+        bare_id = contents.get("$id", path.name)
+        uri = path.as_uri()
+        contents["$id"] = uri
+        spec = referencing.jsonschema.specification_with(
+            contents.get("$schema", "https://json-schema.org/draft/2020-12/schema"))
+        resource = spec.create_resource(contents)
+        resources.append((uri, resource))
+        resources.append((bare_id, resource))
+    if not resources:
+        raise SystemExit(f"no *.schema.json files in {schema_dir}")
+    return referencing.Registry().with_resources(resources)
+
+
+def json_path(error, prefix="$"):
+    return prefix + "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
+
+
+def schema_errors(schema, instance, registry=None, prefix="$"):
+    """'path: message' for every schema violation (prefix = path of instance)."""
+    cls = jsonschema.validators.validator_for(schema)
+    validator = cls(schema, registry=registry) if registry is not None else cls(schema)
+    out = []
+    for e in sorted(validator.iter_errors(instance), key=lambda e: [str(p) for p in e.absolute_path]):
+        msg = e.message
+        if e.context:  # oneOf/anyOf: say why each alternative failed
+            msg += " (" + "; ".join(sorted({c.message for c in e.context})) + ")"
+        out.append(f"{json_path(e, prefix)}: {msg}")
+    return out
+
+
+def get(obj, *keys):
+    """obj[k1][k2]... or None if any level is missing or not an object."""
+    for k in keys:
+        if not isinstance(obj, dict):
+            return None
+        obj = obj.get(k)
+    return obj
+
+
+def walk(tile, path="$.root", parent=None):
+    """(path, tile, parent) for every tile object in the tree."""
+    if not isinstance(tile, dict):
+        return
+    yield path, tile, parent
+    children = tile.get("children")
+    for i, child in enumerate(children if isinstance(children, list) else []):
+        yield from walk(child, f"{path}.children[{i}]", tile)
+
+
+def content_uris(tile, path):
+    if "content" in tile:
+        yield f"{path}.content.uri", get(tile, "content", "uri")
+    contents = tile.get("contents")
+    for i, c in enumerate(contents if isinstance(contents, list) else []):
+        yield f"{path}.contents[{i}].uri", get(c, "uri")
+
+
+def check_semantics(tileset, tileset_path, extras_schema):
+    errors = []
+    base = pathlib.Path(tileset_path).resolve().parent
+    grid_tiles = get(tileset, "extras", "clearroute", "grid", "tiles")
+    tile_schema = dict(extras_schema["$defs"]["tileExtras"])
+    tile_schema["$defs"] = extras_schema["$defs"]
+    tile_schema["$schema"] = extras_schema.get("$schema")
+    seen = {}
+    count = 0
+    if isinstance(tileset["root"], dict) and "refine" not in tileset["root"]:
+        errors.append("$.root.refine: required on the root tile")
+    for path, tile, parent in walk(tileset["root"]):
+        count += 1
+        # The schema allows any string here (extensible enum); clients know two.
+        if "refine" in tile and tile["refine"] not in ("ADD", "REPLACE"):
+            errors.append(f"{path}.refine: {tile['refine']!r} is not ADD or REPLACE")
+        ge, parent_ge = tile.get("geometricError"), get(parent, "geometricError")
+        if isinstance(ge, (int, float)) and isinstance(parent_ge, (int, float)) and ge > parent_ge:
+            errors.append(f"{path}.geometricError: {ge} is larger than its parent's {parent_ge}")
+        has_content = False
+        for upath, uri in content_uris(tile, path):
+            has_content = True
+            if not isinstance(uri, str):
+                continue  # the schema check reports it
+            if "implicitTiling" in tile:
+                continue  # a template uri, not a file
+            parsed = urllib.parse.urlsplit(uri)
+            if parsed.scheme or parsed.netloc:
+                errors.append(f"{upath}: {uri!r} is not a relative file uri")
+                continue
+            if not (base / urllib.parse.unquote(parsed.path)).is_file():
+                errors.append(f"{upath}: {uri!r} does not exist (relative to {base})")
+        if not has_content:
+            continue
+        extras = get(tile, "extras", "clearroute")
+        if extras is None:
+            errors.append(f"{path}.extras.clearroute: missing on a content tile")
+            continue
+        errs = schema_errors(tile_schema, extras, prefix=f"{path}.extras.clearroute")
+        errors += errs
+        if errs:
+            continue
+        xy = tuple(extras["tile"])
+        if xy in seen:
+            errors.append(f"{path}.extras.clearroute.tile: {list(xy)} already used by {seen[xy]}")
+        seen[xy] = path
+        if isinstance(grid_tiles, list) and len(grid_tiles) == 2 and not (
+                xy[0] < grid_tiles[0] and xy[1] < grid_tiles[1]):
+            errors.append(f"{path}.extras.clearroute.tile: {list(xy)} outside grid.tiles {grid_tiles}")
+
+    st = get(tileset, "extras", "clearroute", "statistics")
+    grid = get(tileset, "extras", "clearroute", "grid")
+    try:
+        if st["height_min_m"] > st["height_max_m"]:
+            errors.append("$.extras.clearroute.statistics: height_min_m > height_max_m")
+        if st["source_void_posts"] > st["source_posts"]:
+            errors.append("$.extras.clearroute.statistics: source_void_posts > source_posts")
+        if st["filled_vertices"] > st["grid_vertices"]:
+            errors.append("$.extras.clearroute.statistics: filled_vertices > grid_vertices")
+        if st["grid_vertices"] != grid["vertices"][0] * grid["vertices"][1]:
+            errors.append("$.extras.clearroute.statistics.grid_vertices: "
+                          f"{st['grid_vertices']} != grid.vertices product {grid['vertices'][0] * grid['vertices'][1]}")
+    except (KeyError, TypeError, IndexError, AttributeError):
+        pass  # missing or mistyped fields: the schema check reports them
+    return count, len(seen), errors
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("tileset")
+    ap.add_argument("--schema-dir", required=True, help="directory of the 3D Tiles 1.1 *.schema.json files")
+    ap.add_argument("--extras-schema", required=True, help="schema of tileset.extras.clearroute")
+    args = ap.parse_args()
+
+    try:
+        tileset = load_json(args.tileset)
+    except (OSError, ValueError) as e:
+        print(f"{args.tileset}: cannot read JSON: {e}")
+        return 1
+    root_schema = pathlib.Path(args.schema_dir).resolve() / "tileset.schema.json"
+    if not root_schema.is_file():
+        print(f"{root_schema}: not found (--schema-dir must be the 3D Tiles 1.1 schema directory)")
+        return 2
+    registry = build_registry(args.schema_dir)
+    root_uri = root_schema.as_uri()
+    tileset_schema = registry.contents(root_uri)
+    extras_schema = load_json(args.extras_schema)
+
+    errors = schema_errors(tileset_schema, tileset, registry)
+    if not isinstance(tileset, dict):
+        errors.append("$: tileset is not a JSON object")
+        tileset = {}
+    extras = get(tileset, "extras", "clearroute")
+    if extras is None:
+        errors.append("$.extras.clearroute: missing")
+    else:
+        errors += schema_errors(extras_schema, extras, prefix="$.extras.clearroute")
+    count, with_content = 0, 0
+    if "root" in tileset:
+        count, with_content, errs = check_semantics(tileset, args.tileset, extras_schema)
+        errors += errs
+
+    for e in errors:
+        print(e)
+    if errors:
+        print(f"{args.tileset}: {len(errors)} error(s)")
+        return 1
+    print(f"tileset.json valid: {count} tiles ({with_content} with content)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
