@@ -23,7 +23,8 @@ struct BakeSettings {
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
   /// Voids are filled from valid cells found along 8 rays of at most this many cells. It also
   /// sets each tile's read margin, so that a filled height never depends on which tile asked.
-  int voidSearchCells = 64;
+  /// 32 cells (1.6 km at 50 m) is twice what the SRTM voids of Andorra need.
+  int voidSearchCells = 32;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
