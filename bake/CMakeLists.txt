@@ -1,4 +1,9 @@
 # clearroute-bake: the offline tool. bake_core holds the stages so tests can call them directly.
+# libosmium (OSM PBF/XML input) is header-only; it needs zlib, bzip2 and expat.
+find_package(ZLIB REQUIRED)
+find_package(BZip2 REQUIRED)
+find_package(EXPAT REQUIRED)
+
 add_library(clearroute_bake_core STATIC
   open_dem.cpp
   plan_grid.cpp
@@ -6,18 +11,25 @@ add_library(clearroute_bake_core STATIC
   fill_voids.cpp
   build_mesh.cpp
   paint_texture.cpp
+  extract_terrain_landmarks.cpp
+  read_roads.cpp
+  build_road_network.cpp
+  extract_road_landmarks.cpp
+  place_roads.cpp
   encode_tile.cpp
+  write_routing_graph.cpp
   write_tileset.cpp
   write_file.cpp
   checksum.cpp
   progress.cpp
+  inspect.cpp
   bake.cpp
 )
 target_include_directories(clearroute_bake_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(clearroute_bake_core
   PUBLIC clearroute::runtime GDAL::GDAL
   PRIVATE draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json GeographicLib::GeographicLib
-          OpenImageIO::OpenImageIO TBB::tbb OpenSSL::Crypto Threads::Threads)
+          OpenImageIO::OpenImageIO TBB::tbb OpenSSL::Crypto ZLIB::ZLIB BZip2::BZip2 EXPAT::EXPAT Threads::Threads)
 clearroute_set_warnings(clearroute_bake_core)
 
 # CLI11 is heavy to parse: it lives in main.cpp only.
@@ -25,7 +37,6 @@ add_executable(clearroute-bake main.cpp)
 target_link_libraries(clearroute-bake PRIVATE clearroute_bake_core CLI11::CLI11)
 clearroute_set_warnings(clearroute-bake)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/synth_main.cpp)  # TEMP(lead): until the generator lands
 # The deterministic synthetic mountain region used by the demo and the large-DEM benchmark.
 add_library(clearroute_synth_core STATIC synth_region.cpp)
 target_include_directories(clearroute_synth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -35,4 +46,3 @@ clearroute_set_warnings(clearroute_synth_core)
 add_executable(clearroute-synth synth_main.cpp)
 target_link_libraries(clearroute-synth PRIVATE clearroute_synth_core CLI11::CLI11)
 clearroute_set_warnings(clearroute-synth)
-endif()

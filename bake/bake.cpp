@@ -10,6 +10,8 @@
 #include "fill_voids.h"
 #include "open_dem.h"
 #include "paint_texture.h"
+#include "place_roads.h"
+#include "write_routing_graph.h"
 #include "plan_grid.h"
 #include "progress.h"
 #include "sample_dem.h"
@@ -56,7 +58,8 @@ std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddre
   record.address = address;
   record.bytes = bytes.size();
   try {
-    record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+    record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
+  record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
   } catch (const std::exception&) {
     return std::nullopt;
   }
@@ -80,12 +83,49 @@ bool ownsVertex(const GridPlan& plan, const VertexRange& tile, int i, int j) {
   return tile.contains(i, j) && eastOk && northOk;
 }
 
+// Terrain silhouette landmarks owned by `tile`, from the filled heights around it.
+std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EnuGrid& enu,
+                                                       const VertexRange& tile, const GridPlan& plan,
+                                                       const SilhouetteOptions& options) {
+  const VertexRange& r = enu.range;
+  std::vector<double> heights, xyz;
+  heights.reserve(enu.points.size());
+  xyz.reserve(enu.points.size() * 3);
+  for (int j = r.j0; j <= r.j1; ++j)
+    for (int i = r.i0; i <= r.i1; ++i) {
+      heights.push_back(window.heightM[window.index(i, j)]);
+      const Enu& p = enu.at(i, j);
+      xyz.insert(xyz.end(), {p.e, p.n, p.u});
+    }
+  TerrainWindow w;
+  w.width = r.width();
+  w.height = r.height();
+  w.i0 = r.i0;
+  w.j0 = r.j0;
+  w.spacingM = plan.spacingM;
+  w.heightM = heights;
+  w.enu = xyz;
+  // Half-open ownership; the last tile of a row or column also owns the grid's far edge.
+  const int ownI1 = tile.i1 == plan.verticesX - 1 ? plan.verticesX : tile.i1;
+  const int ownJ1 = tile.j1 == plan.verticesY - 1 ? plan.verticesY : tile.j1;
+  std::vector<TerrainLandmarkPoint> out;
+  for (const TerrainLandmark& l : extractTerrainLandmarks(w, tile.i0, tile.j0, ownI1, ownJ1, options))
+    out.push_back({l.id, {static_cast<float>(l.enu[0]), static_cast<float>(l.enu[1]), static_cast<float>(l.enu[2])},
+                   l.viewMask});
+  return out;
+}
+
 TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                    const std::string& bakeId, const std::filesystem::path& path) {
+                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
-  VertexWindow window = sampler.sample(grownRange(plan, tile, settings.voidSearchCells + 1));
+  // Heights must be final (window-independent) wherever a later stage looks: one ring for the
+  // normals, the landmark margin for the silhouettes. A filled height is final once all its
+  // search rays fit in the window, hence the void search on top.
+  const bool silhouettes = settings.silhouettes.directionCount > 0;
+  const int lookMargin = silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
+  VertexWindow window = sampler.sample(grownRange(plan, tile, settings.voidSearchCells + lookMargin));
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
   TileRecord record;
@@ -103,14 +143,17 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
       if (s == kFilledCell && ownsVertex(plan, tile, i, j)) ++record.filledVertices;
     }
 
-  const TileGeometry geometry = buildMesh(window, tile, plan);
+  const EnuGrid enu = toEnuGrid(window, grownRange(plan, tile, lookMargin), plan);
+  const TileGeometry geometry = buildMesh(window, enu, tile, plan);
+  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, enu, tile, plan, settings.silhouettes);
+  record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
   const auto png = encodePng(rgb, tile.width(), tile.height());
   TileEncoding encoding;
   encoding.normalBits = settings.normalBits;
   encoding.texcoordBits = settings.texcoordBits;
   const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
-                                         TileMetadata{address, bakeId, record.filledVertices});
+                                         TileMetadata{address, bakeId, record.filledVertices}, overlay);
   writeFileAtomically(path, encoded.glb);
   record.minEnu = encoded.minEnu;
   record.maxEnu = encoded.maxEnu;
@@ -129,30 +172,74 @@ BakeReport runBake(const BakeSettings& settings) {
   // 1. Inputs, checked before anything is written.
   const DemSource dem = openDem(settings.demPaths);
   if (settings.outDir.empty()) throw BakeError(ExitCode::Usage, "bake", "", "no --out given");
+  if (settings.silhouettes.directionCount < 0 || settings.silhouettes.directionCount > kViewMaskWords * 32)
+    throw BakeError(ExitCode::Usage, "bake", "", "--view-directions must be 0 (no terrain landmarks) to 128");
   ensureWritableDirectory(settings.outDir);
   const DemStats stats = scanDem(dem);
 
   // 2. The grid, the tiles and the shared quantisation.
   const GridPlan plan = planGrid(dem, stats, settings);
 
-  // 3. Identity of this bake: inputs and the settings that shape the output.
+  // 3. Roads: read, projected and clipped to the grid. A road file that cannot be used costs the
+  //    roads, not the terrain: the bake goes on and the tool reports the error at the end.
   TilesetContent content;
+  BakeReport& report = content.report;
+  std::optional<RoadNetwork> network;
+  if (!settings.roadsPath.empty()) {
+    RoadReadOutcome roads = tryReadRoads(settings.roadsPath, settings.roadOptions);
+    if (roads.error) {
+      report.roadsError = roads.error;
+    } else {
+      network = buildRoadNetwork(*roads.roads, plan);
+      for (const auto& w : roads.roads->warnings) report.warnings.push_back(settings.roadsPath.string() + ": " + w);
+      if (network->edges.empty()) {
+        report.warnings.push_back(settings.roadsPath.string() + ": no road lies inside the DEM; baked terrain only");
+        network.reset();
+      }
+    }
+  }
+
+  // 4. Identity of this bake: inputs and the settings that shape the output.
   content.plan = &plan;
   content.dem = &dem;
   content.settings = &settings;
-  for (const auto& p : settings.demPaths)
+  std::vector<std::filesystem::path> inputPaths = settings.demPaths;
+  if (network) inputPaths.push_back(settings.roadsPath);
+  for (const auto& p : inputPaths)
     content.inputs.push_back({p.string(), static_cast<std::uint64_t>(std::filesystem::file_size(p)), sha256File(p)});
   content.bakeParametersJson = bakeParameters(settings, plan);
   std::string identity = "clearroute tile format " + std::to_string(kTileFormatVersion) + "\n" + content.bakeParametersJson;
   for (const auto& in : content.inputs) identity += "\n" + in.sha256;
   content.bakeId = sha256Text(identity);
 
-  // 4. Tiles, in parallel. The old tileset.json goes first: until the new one is written, the
+  // 5. Roads on the terrain: draped from the same filled grid as the tiles, their landmarks,
+  //    and each tile's share.
+  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tilesX) * static_cast<std::size_t>(plan.tilesY));
+  if (network) {
+    drapeRoads(*network, dem, plan, settings);
+    const RoadLandmarks landmarks = findRoadLandmarks(*network, plan, settings.roadLandmarks);
+    overlays = cutRoads(*network, landmarks, plan);
+    std::copy(std::begin(landmarks.countByKind), std::end(landmarks.countByKind), std::begin(report.roadLandmarksByKind));
+    const NetworkCounts& c = network->counts;
+    report.roadWays = c.waysKept;
+    report.roadWaysClipped = c.waysClipped;
+    report.roadKm = c.kmKept;
+    report.roadKmClipped = c.kmClipped;
+    report.junctions = c.junctions;
+    report.deadEnds = c.deadEnds;
+    report.tunnelEdges = c.tunnelEdges;
+    if (c.waysClipped > 0)
+      report.warnings.push_back(settings.roadsPath.string() + ": " + std::to_string(c.waysClipped) +
+                                " ways leave the DEM and were clipped at its edge");
+  }
+
+  // 6. Tiles, in parallel. The old tileset.json goes first: until the new one is written, the
   //    directory does not claim to hold a complete tileset.
   const std::filesystem::path tilesDir = settings.outDir / "tiles";
   ensureWritableDirectory(tilesDir);
   removeTemporaryFiles(settings.outDir);
   std::filesystem::remove(settings.outDir / "tileset.json");
+  std::filesystem::remove(settings.outDir / kRoutingGraphFileName);
 
   std::vector<TileAddress> addresses;
   for (int y = 0; y < plan.tilesY; ++y)
@@ -177,17 +264,26 @@ BakeReport runBake(const BakeSettings& settings) {
       }
       auto& sampler = samplers.local();
       if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
-      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path);
+      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]));
       progress.tick(tileName(a));
     });
   });
   progress.finish();
 
-  // 5. The tileset, last.
-  BakeReport& report = content.report;
+  // 7. The routing graph of the whole region, then the tileset, last.
+  if (network) {
+    auto toEnu = std::make_shared<GridToEnu>(plan);
+    const RoutingGraphReport g = writeRoutingGraph(settings.outDir / kRoutingGraphFileName, *network,
+                                                   [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); },
+                                                   plan.frame.origin());
+    content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(settings.outDir / kRoutingGraphFileName)};
+    content.routingGraphEdges = g.directedEdges;
+    report.bytesWritten += g.bytes;
+  }
   report.tilesTotal = static_cast<int>(addresses.size());
   for (std::size_t k = 0; k < records.size(); ++k) {
     report.filledVertices += records[k].filledVertices;
+    report.terrainLandmarks += records[k].terrainLandmarks;
     report.bytesWritten += resumed[k] ? 0 : records[k].bytes;
     (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
   }

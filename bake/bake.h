@@ -1,6 +1,10 @@
 // clearroute-bake: settings and the top-level driver.
 #pragma once
 
+#include "extract_road_landmarks.h"
+#include "extract_terrain_landmarks.h"
+#include "read_roads.h"
+
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -25,6 +29,11 @@ struct BakeSettings {
   /// sets each tile's read margin, so that a filled height never depends on which tile asked.
   /// 32 cells (1.6 km at 50 m) is twice what the SRTM voids of Andorra need.
   int voidSearchCells = 32;
+  std::filesystem::path roadsPath;  ///< OSM PBF/XML or any OGR vector file; empty: terrain only
+  RoadReadOptions roadOptions;      ///< which highway classes are kept
+  RoadLandmarkOptions roadLandmarks;  ///< curvature landmarks (Takahashi et al. 2006, Sec. 4.3)
+  /// Terrain silhouette landmarks (Takahashi et al. 2006, Sec. 4.2); see SilhouetteOptions.
+  SilhouetteOptions silhouettes;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
@@ -39,7 +48,14 @@ struct BakeReport {
   std::int64_t sourcePosts = 0;      ///< posts (pixels) of the input DEM
   std::int64_t sourceVoidPosts = 0;  ///< of which nodata
   std::int64_t filledVertices = 0;   ///< grid vertices whose height was filled by interpolation
-  double heightMinM = 0, heightMaxM = 0;
+  std::int64_t terrainLandmarks = 0;
+  std::int64_t roadLandmarksByKind[5] = {0, 0, 0, 0, 0};  ///< indexed by RoadLandmarkKind
+  std::int64_t roadWays = 0, junctions = 0, deadEnds = 0, tunnelEdges = 0, roadWaysClipped = 0;
+  double roadKm = 0, roadKmClipped = 0;
+  std::vector<std::string> warnings;   ///< problems that did not stop the bake
+  /// A road input that could not be used: the terrain is baked without roads, and the tool exits
+  /// with this error's code.
+  std::optional<BakeError> roadsError;  double heightMinM = 0, heightMaxM = 0;
   std::string crsName;
   double seconds = 0;
   std::uint64_t bytesWritten = 0;

@@ -23,6 +23,11 @@ enum class ExitCode : int {
   EmptyIntersection = 7,  ///< the requested area and the DEM do not overlap
   OutputUnwritable = 8,   ///< the output directory or a file in it cannot be written
   BadData = 9,            ///< the input is readable but unusable (for example a void too large to fill)
+  // Road input (stage read_roads; a missing road file is InputMissing). See read_roads.h:
+  // isRoadInputError() lets the bake downgrade these to warnings.
+  RoadsUnreadable = 10,   ///< the road file is not a readable OSM or vector file (corrupt PBF/XML, unknown format)
+  RoadsNoCrs = 11,        ///< a vector road layer has no coordinate reference system
+  RoadsEmpty = 12,        ///< the road file is empty or holds no drivable road
 };
 
 class BakeError : public std::runtime_error {

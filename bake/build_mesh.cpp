@@ -13,19 +13,23 @@ std::array<double, 3> vertexNormal(const Enu& west, const Enu& east, const Enu& 
   return {nx / len, ny / len, nz / len};
 }
 
-TileGeometry buildMesh(const VertexWindow& window, const VertexRange& tile, const GridPlan& plan) {
-  const VertexRange around = grownRange(plan, tile, 1);
-  assert(window.range.contains(around.i0, around.j0) && window.range.contains(around.i1, around.j1));
-
-  // ENU positions of the tile and its one-vertex ring.
-  const int aw = around.width();
-  std::vector<Enu> enu(static_cast<std::size_t>(aw) * static_cast<std::size_t>(around.height()));
-  auto at = [&](int i, int j) -> Enu& { return enu[static_cast<std::size_t>(j - around.j0) * aw + (i - around.i0)]; };
-  for (int j = around.j0; j <= around.j1; ++j)
-    for (int i = around.i0; i <= around.i1; ++i) {
+EnuGrid toEnuGrid(const VertexWindow& window, const VertexRange& range, const GridPlan& plan) {
+  assert(window.range.contains(range.i0, range.j0) && window.range.contains(range.i1, range.j1));
+  EnuGrid grid;
+  grid.range = range;
+  grid.points.reserve(static_cast<std::size_t>(range.width()) * static_cast<std::size_t>(range.height()));
+  for (int j = range.j0; j <= range.j1; ++j)
+    for (int i = range.i0; i <= range.i1; ++i) {
       const std::size_t k = window.index(i, j);
-      at(i, j) = plan.frame.toEnu(Geodetic{window.latDeg[k], window.lonDeg[k], window.heightM[k]});
+      grid.points.push_back(plan.frame.toEnu(Geodetic{window.latDeg[k], window.lonDeg[k], window.heightM[k]}));
     }
+  return grid;
+}
+
+TileGeometry buildMesh(const VertexWindow& window, const EnuGrid& enu, const VertexRange& tile, const GridPlan& plan) {
+  const VertexRange around = grownRange(plan, tile, 1);
+  assert(enu.range.contains(around.i0, around.j0) && enu.range.contains(around.i1, around.j1));
+  auto at = [&](int i, int j) -> const Enu& { return enu.at(i, j); };
 
   TileGeometry g;
   g.range = tile;

@@ -25,13 +25,27 @@ struct TileGeometry {
   std::vector<double> normalEnu;     ///< per vertex unit normal, ENU, for the texture
 };
 
+/// ENU positions of a rectangle of grid vertices, row-major from its south-west corner.
+struct EnuGrid {
+  VertexRange range;
+  std::vector<Enu> points;
+  [[nodiscard]] const Enu& at(int i, int j) const {
+    return points[static_cast<std::size_t>(j - range.j0) * static_cast<std::size_t>(range.width()) +
+                  static_cast<std::size_t>(i - range.i0)];
+  }
+};
+
+/// The ENU position of every vertex of `range` (inside `window`), from its geodetic position
+/// and height. Pure, thread-safe.
+EnuGrid toEnuGrid(const VertexWindow& window, const VertexRange& range, const GridPlan& plan);
+
 /// Unit normal at a grid vertex from its four neighbours (central differences, which are exact
 /// for quadratic surfaces): normalise((east - west) x (north - south)). Pure.
 std::array<double, 3> vertexNormal(const Enu& west, const Enu& east, const Enu& south, const Enu& north);
 
-/// Builds the mesh of `tile` from a filled window that contains tile grown by one vertex (within
-/// the grid). Vertex normals are the normalised cross product of central differences
-/// (one-sided at the grid's outer edge). Pure, thread-safe.
-TileGeometry buildMesh(const VertexWindow& window, const VertexRange& tile, const GridPlan& plan);
+/// Builds the mesh of `tile` from a filled window and the ENU grid of at least the tile grown by
+/// one vertex (within the grid). Vertex normals are the normalised cross product of central
+/// differences (one-sided at the grid's outer edge). Pure, thread-safe.
+TileGeometry buildMesh(const VertexWindow& window, const EnuGrid& enu, const VertexRange& tile, const GridPlan& plan);
 
 }  // namespace clearroute::bake

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
 
 namespace clearroute::bake {
 namespace {
@@ -29,10 +30,168 @@ int addAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, int dim
   return id;
 }
 
+using nlohmann::json;
+
+constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+
+// Appends plain (uncompressed) glTF data for the overlay primitives: points and lines are small,
+// and KHR_draco_mesh_compression is defined for triangles only.
+class GltfAppender {
+ public:
+  GltfAppender(json& doc, std::vector<std::uint8_t>& bin) : doc_(doc), bin_(bin) {}
+
+  int view(const void* data, std::size_t bytes, int target) {
+    bin_.resize((bin_.size() + 7) & ~std::size_t{7}, 0);  // 8-byte aligned: fits every component type
+    const std::size_t offset = bin_.size();
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    bin_.insert(bin_.end(), p, p + bytes);
+    doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
+    return static_cast<int>(doc_["bufferViews"].size()) - 1;
+  }
+
+  int accessor(int viewIndex, int componentType, std::size_t count, const char* type) {
+    doc_["accessors"].push_back({{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
+    return static_cast<int>(doc_["accessors"].size()) - 1;
+  }
+
+  // ENU points as glTF (e, u, -n) floats, with the min/max POSITION requires.
+  int positions(const std::vector<std::array<float, 3>>& enu) {
+    std::vector<float> xyz;
+    xyz.reserve(enu.size() * 3);
+    std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
+    for (const auto& p : enu) {
+      const float v[3] = {p[0], p[2], -p[1]};
+      for (int a = 0; a < 3; ++a) {
+        xyz.push_back(v[a]);
+        lo[a] = std::min(lo[a], v[a]);
+        hi[a] = std::max(hi[a], v[a]);
+      }
+    }
+    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, enu.size(), "VEC3");
+    doc_["accessors"][static_cast<std::size_t>(a)]["min"] = lo;
+    doc_["accessors"][static_cast<std::size_t>(a)]["max"] = hi;
+    return a;
+  }
+
+  // 64-bit values as four little-endian 16-bit limbs (a VEC4 of UNSIGNED_SHORT), since glTF
+  // vertex attributes have no 64-bit (or 32-bit integer) component type.
+  int limbs64(const std::vector<std::uint64_t>& values) {
+    std::vector<std::uint16_t> limbs;
+    limbs.reserve(values.size() * 4);
+    for (std::uint64_t v : values)
+      for (int k = 0; k < 4; ++k) limbs.push_back(static_cast<std::uint16_t>(v >> (16 * k)));
+    return accessor(view(limbs.data(), limbs.size() * 2, kArrayBuffer), kUint16, values.size(), "VEC4");
+  }
+
+  int bytes4(const std::vector<std::array<std::uint8_t, 4>>& values) {
+    return accessor(view(values.data(), values.size() * 4, kArrayBuffer), kUint8, values.size(), "VEC4");
+  }
+
+  int indices(const std::vector<std::uint32_t>& values) {
+    return accessor(view(values.data(), values.size() * 4, kElementArrayBuffer), kUint32, values.size(), "SCALAR");
+  }
+
+  int unlitMaterial(const std::string& name, std::array<double, 3> rgb) {
+    doc_["materials"].push_back({{"name", name},
+                                 {"pbrMetallicRoughness", {{"baseColorFactor", {rgb[0], rgb[1], rgb[2], 1.0}},
+                                                           {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}},
+                                 {"extensions", {{"KHR_materials_unlit", json::object()}}}});
+    return static_cast<int>(doc_["materials"].size()) - 1;
+  }
+
+  void node(const std::string& name, json primitive) {
+    doc_["meshes"].push_back({{"name", name}, {"primitives", {std::move(primitive)}}});
+    doc_["nodes"].push_back({{"name", name}, {"mesh", doc_["meshes"].size() - 1}});
+    doc_["scenes"][0]["nodes"].push_back(doc_["nodes"].size() - 1);
+  }
+
+ private:
+  json& doc_;
+  std::vector<std::uint8_t>& bin_;
+};
+
+// Colours of the overlay primitives: landmarks bright and distinct from the terrain palette,
+// roads ordered from major (dark red) to minor (grey).
+std::array<double, 3> roadColour(RoadClass c) {
+  switch (c) {
+    case RoadClass::Motorway: case RoadClass::MotorwayLink: return {0.55, 0.05, 0.05};
+    case RoadClass::Trunk: case RoadClass::TrunkLink: return {0.75, 0.15, 0.05};
+    case RoadClass::Primary: case RoadClass::PrimaryLink: return {0.9, 0.35, 0.05};
+    case RoadClass::Secondary: case RoadClass::SecondaryLink: return {0.95, 0.6, 0.1};
+    case RoadClass::Tertiary: case RoadClass::TertiaryLink: return {0.95, 0.85, 0.3};
+    default: return {0.6, 0.6, 0.6};
+  }
+}
+
+void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
+  if (!overlay.terrainLandmarks.empty()) {
+    std::vector<std::array<float, 3>> pos;
+    std::vector<std::uint64_t> ids, lo, hi;
+    for (const auto& l : overlay.terrainLandmarks) {
+      pos.push_back(l.position);
+      ids.push_back(l.id);
+      lo.push_back(l.viewMask[0] | (std::uint64_t{l.viewMask[1]} << 32));
+      hi.push_back(l.viewMask[2] | (std::uint64_t{l.viewMask[3]} << 32));
+    }
+    json attributes = {{"POSITION", out.positions(pos)}, {"_LANDMARK_ID", out.limbs64(ids)},
+                       {"_VIEW_MASK_LO", out.limbs64(lo)}, {"_VIEW_MASK_HI", out.limbs64(hi)}};
+    out.node("terrain_landmarks", {{"attributes", attributes}, {"mode", 0},
+                                   {"material", out.unlitMaterial("terrain_landmarks", {1.0, 0.45, 0.0})}});
+  }
+  if (!overlay.roadLandmarks.empty()) {
+    std::vector<std::array<float, 3>> pos;
+    std::vector<std::uint64_t> ids, ways, nodes;
+    std::vector<std::array<std::uint8_t, 4>> info;
+    for (const auto& l : overlay.roadLandmarks) {
+      pos.push_back(l.position);
+      ids.push_back(l.id);
+      ways.push_back(static_cast<std::uint64_t>(l.wayId));
+      nodes.push_back(static_cast<std::uint64_t>(l.osmNodeId));
+      info.push_back({static_cast<std::uint8_t>(l.kind), static_cast<std::uint8_t>(l.roadClass),
+                      static_cast<std::uint8_t>(l.owned ? 1 : 0), 0});
+    }
+    const int position = out.positions(pos);
+    json attributes = {{"POSITION", position}, {"_LANDMARK_ID", out.limbs64(ids)}, {"_OSM_WAY", out.limbs64(ways)},
+                       {"_OSM_NODE", out.limbs64(nodes)}, {"_LANDMARK_INFO", out.bytes4(info)}};
+    out.node("road_landmarks", {{"attributes", attributes}, {"mode", 0},
+                                {"material", out.unlitMaterial("road_landmarks", {1.0, 0.0, 0.8})}});
+    if (!overlay.landmarkLinks.empty()) {
+      std::vector<std::uint32_t> idx;
+      for (const auto& link : overlay.landmarkLinks) idx.insert(idx.end(), {link[0], link[1]});
+      out.node("landmark_links", {{"attributes", {{"POSITION", position}}}, {"indices", out.indices(idx)}, {"mode", 1},
+                                  {"material", out.unlitMaterial("landmark_links", {1.0, 1.0, 0.2})}});
+    }
+  }
+  // One LINES primitive per road class, so viewers can colour and toggle classes.
+  std::map<RoadClass, std::vector<const TileRoad*>> byClass;
+  for (const auto& r : overlay.roads)
+    if (r.points.size() >= 2) byClass[r.roadClass].push_back(&r);
+  for (const auto& [roadClass, roads] : byClass) {
+    std::vector<std::array<float, 3>> pos;
+    std::vector<std::uint64_t> ways;
+    std::vector<std::array<std::uint8_t, 4>> info;
+    std::vector<std::uint32_t> idx;
+    for (const TileRoad* r : roads) {
+      const auto first = static_cast<std::uint32_t>(pos.size());
+      for (std::size_t k = 0; k < r->points.size(); ++k) {
+        pos.push_back(r->points[k]);
+        ways.push_back(static_cast<std::uint64_t>(r->wayId));
+        info.push_back({static_cast<std::uint8_t>(roadClass), r->flags, 0, 0});
+        if (k > 0) idx.insert(idx.end(), {first + static_cast<std::uint32_t>(k) - 1, first + static_cast<std::uint32_t>(k)});
+      }
+    }
+    const std::string name = "roads_" + std::string(roadClassName(roadClass));
+    json attributes = {{"POSITION", out.positions(pos)}, {"_OSM_WAY", out.limbs64(ways)}, {"_ROAD_INFO", out.bytes4(info)}};
+    out.node(name, {{"attributes", attributes}, {"indices", out.indices(idx)}, {"mode", 1},
+                    {"material", out.unlitMaterial(name, roadColour(roadClass))}});
+  }
+}
+
 }  // namespace
 
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
-                       const TileEncoding& encoding, const TileMetadata& meta) {
+                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
   const std::string tile = tileName(meta.address);
   const std::size_t n = geometry.positionsGltf.size() / 3;
   draco::Mesh mesh;
@@ -91,7 +250,6 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   const std::size_t pngOffset = bin.size();
   bin.insert(bin.end(), png.begin(), png.end());
 
-  using nlohmann::json;
   json doc;
   doc["asset"] = {{"version", "2.0"},
                   {"generator", "clearroute-bake"},
@@ -118,7 +276,6 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                        {"material", 0},
                        {"mode", 4},
                        {"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", dracoAttributes}}}}}}}}}};
-  constexpr int kFloat = 5126, kUint32 = 5125;
   doc["accessors"] = {
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}},
@@ -127,7 +284,6 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   };
   doc["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", dracoLength}},
                         {{"buffer", 0}, {"byteOffset", pngOffset}, {"byteLength", png.size()}}};
-  doc["buffers"] = {{{"byteLength", bin.size()}}};
   doc["images"] = {{{"bufferView", 1}, {"mimeType", "image/png"}}};
   constexpr int kLinear = 9729, kClampToEdge = 33071;
   doc["samplers"] = {{{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", kClampToEdge}, {"wrapT", kClampToEdge}}};
@@ -135,6 +291,12 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   doc["materials"] = {{{"name", "terrain"},
                        {"pbrMetallicRoughness",
                         {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
+
+  GltfAppender appender(doc, bin);
+  appendOverlay(appender, overlay);
+  const bool unlit = doc["materials"].size() > 1;
+  if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
+  doc["buffers"] = {{{"byteLength", bin.size()}}};
 
   EncodedTile out;
   out.glb = composeGlb(doc.dump(), bin);

@@ -31,6 +31,15 @@ struct TileMetadata {
   std::int64_t filledVertices = 0;  ///< vertices of this tile whose height was interpolated into a void
 };
 
+/// Everything a tile carries besides its terrain mesh, positions in ENU metres (runtime tile.h
+/// types, so the writer and the reader share one definition).
+struct TileOverlay {
+  std::vector<TerrainLandmarkPoint> terrainLandmarks;
+  std::vector<RoadLandmarkPoint> roadLandmarks;
+  std::vector<std::array<std::uint32_t, 2>> landmarkLinks;
+  std::vector<TileRoad> roads;
+};
+
 struct EncodedTile {
   std::vector<std::uint8_t> glb;
   std::array<double, 3> minEnu{}, maxEnu{};  ///< bounds of the decoded positions, ENU metres
@@ -39,6 +48,6 @@ struct EncodedTile {
 
 /// Builds the tile's GLB. Throws BakeError(Internal) if Draco fails.
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
-                       const TileEncoding& encoding, const TileMetadata& meta);
+                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay = {});
 
 }  // namespace clearroute::bake

@@ -35,6 +35,24 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
         {"ambient", style.ambient}}},
   };
   bake["bbox_deg"] = settings.bboxDeg ? json(*settings.bboxDeg) : json(nullptr);
+  if (!settings.roadsPath.empty()) {
+    const RoadLandmarkOptions& ro = settings.roadLandmarks;
+    bake["roads"] = {{"highway_classes", settings.roadOptions.highwayClasses},
+                     {"resample_step_m", ro.resampleStepM},
+                     {"smoothing_sigma_m", ro.smoothingSigmaM},
+                     {"min_curvature_per_m", ro.minCurvature},
+                     {"extremum_prominence", ro.extremumProminence},
+                     {"inflection_hysteresis_per_m", ro.inflectionHysteresis},
+                     {"min_inflection_separation_m", ro.minInflectionSeparationM},
+                     {"min_bend_turn_deg", ro.minBendTurnDeg},
+                     {"end_margin_m", ro.endMarginM}};
+  }
+  const SilhouetteOptions& so = settings.silhouettes;
+  bake["terrain_landmarks"] = {{"direction_count", so.directionCount},
+                               {"min_elevation_deg", so.minElevationDeg},
+                               {"max_elevation_deg", so.maxElevationDeg},
+                               {"smoothing_sigma_m", so.smoothingSigmaM},
+                               {"min_spacing_m", so.minSpacingM}};
   return bake.dump();
 }
 
@@ -88,16 +106,40 @@ std::string makeTilesetJson(const TilesetContent& content) {
         {"normal_bits", content.settings->normalBits},
         {"texcoord_bits", content.settings->texcoordBits}}},
       {"bake", json::parse(content.bakeParametersJson)},
+      // Bit k of a terrain landmark's view mask is direction k: unit ENU vectors along which
+      // the camera looks (downwards), Takahashi et al. 2006, Sec. 4.2.
+      {"view_directions", content.settings->silhouettes.directionCount > 0
+                              ? json(sampleViewDirections(content.settings->silhouettes))
+                              : json::array()},
       {"inputs", inputs},
       {"statistics",
        {{"source_posts", r.sourcePosts},
         {"source_void_posts", r.sourceVoidPosts},
         {"grid_vertices", r.gridVertices},
         {"filled_vertices", r.filledVertices},
+        {"terrain_landmarks", r.terrainLandmarks},
         {"height_min_m", r.heightMinM},
         {"height_max_m", r.heightMaxM}}},
   };
 
+  if (content.routingGraph) {
+    const auto& k = r.roadLandmarksByKind;
+    meta["roads"] = {{"ways", r.roadWays},
+                     {"ways_clipped", r.roadWaysClipped},
+                     {"length_km", r.roadKm},
+                     {"length_clipped_km", r.roadKmClipped},
+                     {"junctions", r.junctions},
+                     {"dead_ends", r.deadEnds},
+                     {"tunnel_edges", r.tunnelEdges},
+                     {"road_landmarks",
+                      {{"curvature_extremum", k[1]}, {"inflection", k[2]}, {"dead_end", k[3]}, {"junction", k[4]}}},
+                     {"routing_graph",
+                      {{"uri", content.routingGraph->path},
+                       {"bytes", content.routingGraph->bytes},
+                       {"sha256", content.routingGraph->sha256},
+                       {"directed_edges", content.routingGraphEdges},
+                       {"format", "schemas/routing-graph.md"}}}};
+  }
   const auto transform = plan.frame.enuToEcefColumnMajor();
   json tileset = {
       {"asset", {{"version", "1.1"}, {"generator", "clearroute-bake 0.1.0"}}},

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@ struct TileRecord {
   TileAddress address;
   std::array<double, 3> minEnu{}, maxEnu{};  ///< decoded bounds, ENU metres
   std::int64_t filledVertices = 0;           ///< owned vertices that were filled
+  std::int64_t terrainLandmarks = 0;
   std::uint64_t bytes = 0;
 };
 
@@ -40,6 +42,8 @@ struct TilesetContent {
   std::vector<TileRecord> tiles;  ///< sorted by address (y, then x)
   BakeReport report;
   std::string bakeParametersJson;  ///< the "bake" object, as made by bakeParameters()
+  std::optional<InputRecord> routingGraph;  ///< path relative to tileset.json, when roads were baked
+  std::int64_t routingGraphEdges = 0;
 };
 
 /// The settings that shape the output, as JSON text. It feeds the bake id and the extras, so

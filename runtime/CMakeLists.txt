@@ -3,7 +3,9 @@ add_library(clearroute_runtime
   src/format/glb.cpp
   src/format/tile_reader.cpp
   src/format/tileset_reader.cpp
+  src/format/routing_graph_reader.cpp
   src/geo/geodesy.cpp
+  src/nav/route.cpp
 )
 add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -42,17 +42,28 @@ clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_bake_small bake/test_bake_small.cpp LIBS clearroute_bake_core clearroute_tinygltf)
-if(TARGET clearroute_synth_core)
-  clearroute_add_gtest(test_synth_region bake/test_synth_region.cpp LIBS clearroute_synth_core)
-endif()
+clearroute_add_gtest(test_synth_region bake/test_synth_region.cpp LIBS clearroute_synth_core)
+clearroute_add_gtest(test_terrain_landmarks bake/test_terrain_landmarks.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_road_landmarks bake/test_road_landmarks.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_road_network bake/test_road_network.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_route runtime/test_route.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_roads_andorra bake/test_roads_andorra.cpp LIBS clearroute::runtime clearroute_bake_core
+                     LABELS realdata)
+
+# --- benchmarks: print numbers, not ctest tests ---
+add_executable(bench_terrain_landmarks bench/bench_terrain_landmarks.cpp)
+target_link_libraries(bench_terrain_landmarks PRIVATE clearroute_bake_core benchmark::benchmark)
+clearroute_set_warnings(bench_terrain_landmarks)
 
 # --- real data: one Andorra bake shared by the checks below (ctest fixture) ---
 set(ANDORRA_DEM "${CLEARROUTE_SHARED_DIR}/data/andorra/N42E001.hgt")
+set(ANDORRA_PBF "${CLEARROUTE_SHARED_DIR}/data/andorra/andorra.osm.pbf")
 set(ANDORRA_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra")
 set(_py ${Python3_EXECUTABLE})
 add_test(NAME andorra_bake
-         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
-                 -- $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --out ${ANDORRA_OUT} --no-progress)
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM} --require ${ANDORRA_PBF}
+                 -- $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF} --out ${ANDORRA_OUT}
+                 --no-progress)
 set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra SKIP_RETURN_CODE 77 LABELS realdata)
 
 # Built as a plain executable: its checks need the fixture's bake, so ctest runs it as one test.
@@ -81,7 +92,7 @@ set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_three
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>
-                 ${ANDORRA_DEM} ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/resume)
+                 ${ANDORRA_DEM} ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/resume --roads ${ANDORRA_PBF})
 set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata
                      SKIP_RETURN_CODE 77)
 

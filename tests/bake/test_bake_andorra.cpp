@@ -6,7 +6,11 @@
 //    1 m of its grid node, and within 1 m vertically of GDAL's own bilinear sample there.
 #include "test_support.h"
 
+#include "extract_road_landmarks.h"
+
 #include <clearroute/geodesy.h>
+#include <clearroute/route.h>
+#include <clearroute/routing_graph.h>
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
 
@@ -18,6 +22,7 @@
 
 #include <cmath>
 #include <map>
+#include <set>
 
 using namespace clearroute;
 
@@ -168,4 +173,117 @@ TEST(BakeAndorra, GeoreferenceWithinOneMetre) {
   EXPECT_GT(checked, 300);
   std::printf("georeference: %d vertices checked, worst horizontal %.3f m, worst vertical %.3f m\n", checked,
               worstHorizontal, worstVertical);
+}
+
+// --- Roads and landmarks (Takahashi et al. 2006, Sec. 4.2 and 4.3), baked with --roads andorra.osm.pbf.
+
+namespace {
+
+const RoutingGraph& graph() {
+  static RoutingGraph g = [] {
+    auto parsed = parseRoutingGraph(test::readBytes(outDir() / "routing_graph.bin"));
+    if (!parsed.ok()) throw std::runtime_error("routing_graph.bin: " + parsed.errors.joinedErrors());
+    return *parsed.value;
+  }();
+  return g;
+}
+
+nlohmann::json routesJson() { return nlohmann::json::parse(test::readText(test::sharedDir() / "data/andorra/routes.json")); }
+
+}  // namespace
+
+TEST(BakeAndorra, RoutesOnTheBakedGraphMatchTheirLengths) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  for (const auto& r : routesJson()["routes"]) {
+    const auto route = findRoute(graph(), r["start"]["node"].get<std::int64_t>(), r["end"]["node"].get<std::int64_t>());
+    ASSERT_TRUE(route.ok()) << r["name"] << ": " << route.errors.joinedErrors();
+    const double expected = r["length_km"].get<double>() * 1000;
+    EXPECT_NEAR(route.value->lengthM, expected, 0.02 * expected) << r["name"];
+    std::printf("%s: %.0f m (routes.json %.0f m)\n", r["name"].get<std::string>().c_str(), route.value->lengthM, expected);
+  }
+}
+
+TEST(BakeAndorra, TunnelsAreFlagged) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  std::set<std::int64_t> tunnelWays;
+  for (const auto& e : graph().edges)
+    if (e.tunnel()) tunnelWays.insert(e.wayId);
+  EXPECT_EQ(tunnelWays.size(), 14u);  // the data set's 14 car-road tunnel ways
+  EXPECT_TRUE(tunnelWays.count(6176755));  // Tunel d'Envalira
+  // Tunnel pieces in the tiles carry the flag too.
+  int tunnelPieces = 0;
+  for (const auto& [key, tile] : fixture().tiles)
+    for (const auto& road : tile.roads) tunnelPieces += (road.flags & kEdgeTunnel) != 0;
+  EXPECT_GE(tunnelPieces, 14);  // every tunnel way is stored in at least one tile
+}
+
+TEST(BakeAndorra, LandmarksAreOwnedByExactlyOneTile) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  std::set<std::uint64_t> terrain, road;
+  std::int64_t junctions = 0, deadEnds = 0, terrainCount = 0;
+  for (const auto& [key, tile] : fixture().tiles) {
+    for (const auto& l : tile.terrainLandmarks) {
+      EXPECT_TRUE(terrain.insert(l.id).second) << "terrain landmark " << l.id << " is in two tiles";
+      ++terrainCount;
+    }
+    for (const auto& l : tile.roadLandmarks) {
+      if (!l.owned) continue;
+      EXPECT_TRUE(road.insert(l.id).second) << "road landmark " << l.id << " (kind " << int(l.kind) << ", way " << l.wayId
+                                            << ", node " << l.osmNodeId << ") is owned twice";
+      junctions += l.kind == RoadLandmarkKind::Junction;
+      deadEnds += l.kind == RoadLandmarkKind::DeadEnd;
+    }
+    for (const auto& link : tile.landmarkLinks) EXPECT_TRUE(tile.roadLandmarks[link[0]].owned);
+  }
+  const auto& roads = fixture().extras["roads"];
+  // Junction and dead-end landmarks are exactly the OSM topology's (test_roads_andorra checks
+  // the network against an independent count over the OSM node references).
+  EXPECT_EQ(junctions, roads["junctions"].get<std::int64_t>());
+  EXPECT_EQ(deadEnds, roads["dead_ends"].get<std::int64_t>());
+  EXPECT_EQ(terrainCount, fixture().extras["statistics"]["terrain_landmarks"].get<std::int64_t>());
+  EXPECT_GT(terrainCount, 100000);
+}
+
+TEST(BakeAndorra, EnvaliraHairpinsCarryCurvatureExtrema) {
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const nlohmann::json r1 = routesJson()["routes"].at(0);
+  const auto route = findRoute(graph(), r1["start"]["node"].get<std::int64_t>(), r1["end"]["node"].get<std::int64_t>());
+  ASSERT_TRUE(route.ok());
+  std::vector<std::array<double, 2>> xy;
+  for (const auto& p : route.value->points) xy.push_back({p.e, p.n});
+  const std::vector<double> hairpins = bake::findHairpins(xy);
+  EXPECT_EQ(static_cast<int>(hairpins.size()), r1["hairpins"].get<int>());
+
+  std::vector<std::array<float, 3>> extrema, junctions;
+  for (const auto& [key, tile] : fixture().tiles)
+    for (const auto& l : tile.roadLandmarks) {
+      if (l.owned && l.kind == RoadLandmarkKind::CurvatureExtremum) extrema.push_back(l.position);
+      if (l.owned && l.kind == RoadLandmarkKind::Junction) junctions.push_back(l.position);
+    }
+  auto nearest = [](const std::vector<std::array<float, 3>>& set, const std::array<double, 2>& p) {
+    double best = 1e9;
+    for (const auto& l : set) best = std::min(best, std::hypot(l[0] - p[0], l[1] - p[1]));
+    return best;
+  };
+  std::vector<double> arc{0};
+  for (std::size_t k = 1; k < xy.size(); ++k) arc.push_back(arc.back() + std::hypot(xy[k][0] - xy[k - 1][0], xy[k][1] - xy[k - 1][1]));
+  int byExtremum = 0, byJunctionTurn = 0;
+  for (double s : hairpins) {
+    const std::size_t k = std::min(static_cast<std::size_t>(std::lower_bound(arc.begin(), arc.end(), s) - arc.begin()), xy.size() - 1);
+    if (nearest(extrema, xy[k]) < 75.0) {
+      ++byExtremum;
+      continue;
+    }
+    // A reversal the route makes by turning at a junction from one road into another (route 1
+    // leaves CG-2 through a residential loop near Encamp): no road curves there, so no road
+    // has a curvature extremum; the junction landmark where the route changes way carries it.
+    bool junctionTurn = false;
+    for (std::size_t q = (k > 8 ? k - 8 : 0); q < std::min(k + 8, xy.size()); ++q)
+      junctionTurn |= std::hypot(xy[q][0] - xy[k][0], xy[q][1] - xy[k][1]) < 75.0 && nearest(junctions, xy[q]) < 1.0;
+    EXPECT_TRUE(junctionTurn) << "hairpin at " << s << " m along route 1 has no curvature extremum nearby";
+    byJunctionTurn += junctionTurn;
+  }
+  std::printf("route 1: %zu hairpins, %d at a curvature extremum, %d turned at a junction\n", hairpins.size(), byExtremum,
+              byJunctionTurn);
+  EXPECT_GE(byExtremum, 12);
 }

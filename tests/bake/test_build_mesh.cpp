@@ -49,7 +49,7 @@ TEST(BuildMesh, TopologyWindingAndTexcoords) {
       w.heightM.push_back(1000.0);
       w.state.push_back(1);
     }
-  const TileGeometry g = buildMesh(w, {0, 0, 2, 1}, plan);
+  const TileGeometry g = buildMesh(w, toEnuGrid(w, w.range, plan), {0, 0, 2, 1}, plan);
   ASSERT_EQ(g.positionsGltf.size(), 18u);
   ASSERT_EQ(g.indices.size(), 2u * 2 * 3);  // 2 cells, 2 triangles each
   for (std::size_t t = 0; t < g.indices.size(); t += 3) {

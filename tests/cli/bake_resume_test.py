@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Determinism and resume of clearroute-bake on real data.
 
-usage: bake_resume_test.py BAKE_EXE DEM REFERENCE_OUT SCRATCH
+usage: bake_resume_test.py BAKE_EXE DEM REFERENCE_OUT SCRATCH [BAKE ARGS...]
 
 REFERENCE_OUT is a finished bake of DEM (the ctest fixture). This test bakes DEM again and checks
 that every output file is byte-identical; then starts a third bake, kills it (SIGKILL) once some
@@ -34,6 +34,7 @@ def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
 
 def main() -> int:
     exe, dem, reference, scratch = sys.argv[1], sys.argv[2], pathlib.Path(sys.argv[3]), pathlib.Path(sys.argv[4])
+    extra = sys.argv[5:]  # further bake arguments, the same as the reference bake's
     if not os.path.exists(dem):
         if os.environ.get("CI") == "true":
             print(f"missing real data (CI=true): {dem}")
@@ -46,12 +47,12 @@ def main() -> int:
 
     # 1. A second bake is byte-identical (different output directory, same inputs).
     again = scratch / "again"
-    subprocess.run([exe, "--dem", dem, "--out", str(again), "--no-progress"], check=True, capture_output=True)
+    subprocess.run([exe, "--dem", dem, *extra, "--out", str(again), "--no-progress"], check=True, capture_output=True)
     failures += [("determinism", p) for p in same_tree(reference, again)]
 
     # 2. Kill a bake halfway, then resume.
     killed = scratch / "killed"
-    proc = subprocess.Popen([exe, "--dem", dem, "--out", str(killed), "--no-progress", "--threads", "1"],
+    proc = subprocess.Popen([exe, "--dem", dem, *extra, "--out", str(killed), "--no-progress", "--threads", "1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     total = len(list((reference / "tiles").glob("*.glb")))
     deadline = time.time() + 120
@@ -67,7 +68,7 @@ def main() -> int:
     print(f"killed after {written}/{total} tiles")
     if (killed / "tileset.json").exists():
         failures.append(("resume", "a killed bake left a tileset.json"))
-    resumed = subprocess.run([exe, "--dem", dem, "--out", str(killed), "--no-progress", "--resume"],
+    resumed = subprocess.run([exe, "--dem", dem, *extra, "--out", str(killed), "--no-progress", "--resume"],
                              check=True, capture_output=True, text=True)
     print(resumed.stdout.strip())
     if f"{written} kept" not in resumed.stdout:

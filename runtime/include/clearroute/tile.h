@@ -1,14 +1,18 @@
 // clearroute runtime: one baked terrain tile, decoded.
 //
 // Tile format (version kTileFormatVersion; full spec in schemas/tile-format.md): one GLB per
-// tile with a single triangle primitive compressed with KHR_draco_mesh_compression (POSITION,
-// NORMAL, TEXCOORD_0, indices) and an embedded PNG base-colour texture. glTF positions are in the
-// tileset's ENU frame (see geodesy.h) in glTF's y-up convention: glTF (x, y, z) = (east, up,
-// -north). decodeTile converts them back to ENU (z up), which is what the runtime works in.
+// tile. Its terrain is a triangle primitive compressed with KHR_draco_mesh_compression (POSITION,
+// NORMAL, TEXCOORD_0, indices) with an embedded PNG base-colour texture. Further nodes hold the
+// landmarks of Takahashi et al. 2006 (Sec. 4.2 terrain silhouettes, Sec. 4.3 road landmarks) as
+// POINTS, their connectivity and the roads as LINES. glTF positions are in the tileset's ENU
+// frame (see geodesy.h) in glTF's y-up convention: glTF (x, y, z) = (east, up, -north).
+// decodeTile converts them back to ENU (z up), which is what the runtime works in.
 #pragma once
 
 #include <clearroute/result.h>
+#include <clearroute/routing_graph.h>
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -29,6 +33,42 @@ struct TileAddress {
 /// "x_y", the file stem used for a tile ("tiles/3_4.glb").
 std::string tileName(TileAddress a);
 
+/// Sampled view directions per terrain landmark mask: bit k of word k / 32 is direction k of
+/// the bake's direction set (schemas/tile-format.md lists how directions are numbered).
+inline constexpr int kViewMaskWords = 4;
+
+/// A terrain silhouette landmark (Sec. 4.2): a point of the terrain that lies on a silhouette
+/// for at least one sampled view direction.
+struct TerrainLandmarkPoint {
+  std::uint64_t id = 0;                          ///< stable across tiles and bakes of the same grid
+  std::array<float, 3> position{};               ///< ENU metres, on the terrain surface
+  std::array<std::uint32_t, kViewMaskWords> viewMask{};  ///< directions it is a silhouette for
+};
+
+/// Road landmark kinds (Sec. 4.3). The numeric values are stored in tiles: never renumber.
+enum class RoadLandmarkKind : std::uint8_t { CurvatureExtremum = 1, Inflection = 2, DeadEnd = 3, Junction = 4 };
+
+/// A road landmark. `owned` is false for a neighbour tile's landmark repeated here because one of
+/// this tile's links ends at it; the runtime keeps the owned copy.
+struct RoadLandmarkPoint {
+  std::uint64_t id = 0;             ///< stable: derived from OSM ids, see schemas/tile-format.md
+  std::array<float, 3> position{};  ///< ENU metres, on the draped road
+  RoadLandmarkKind kind = RoadLandmarkKind::CurvatureExtremum;
+  RoadClass roadClass = RoadClass::Other;
+  std::int64_t wayId = 0;           ///< OSM way (or OGR feature) of the road
+  std::int64_t osmNodeId = 0;       ///< OSM node at or nearest the landmark (synthetic ids are negative)
+  bool owned = true;
+};
+
+/// A road piece inside the tile, draped on the terrain. Tunnel pieces run at the interpolated
+/// road height, below the terrain surface.
+struct TileRoad {
+  std::int64_t wayId = 0;
+  RoadClass roadClass = RoadClass::Other;
+  std::uint8_t flags = 0;  ///< kEdgeTunnel, kEdgeBridge (routing_graph.h)
+  std::vector<std::array<float, 3>> points;  ///< ENU metres
+};
+
 /// A decoded terrain tile. Plain value; not synchronised.
 struct TileMesh {
   TileAddress address;
@@ -39,6 +79,12 @@ struct TileMesh {
   std::vector<std::uint32_t> indices;  ///< three per triangle, counter-clockwise seen from above
   std::vector<std::uint8_t> texturePng;  ///< the embedded base-colour image, PNG bytes
   std::string bakeId;                ///< identifies the bake settings and inputs that made it
+  std::vector<TerrainLandmarkPoint> terrainLandmarks;
+  std::vector<RoadLandmarkPoint> roadLandmarks;
+  /// Connectivity of road landmarks (consecutive along a road, and through junctions), as index
+  /// pairs into roadLandmarks. The runtime's arrangement keeps these as constraint edges.
+  std::vector<std::array<std::uint32_t, 2>> landmarkLinks;
+  std::vector<TileRoad> roads;
 
   [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }

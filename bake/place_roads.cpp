@@ -1,0 +1,342 @@
+#include "place_roads.h"
+
+#include "bake_error.h"
+#include "fill_voids.h"
+#include "sample_dem.h"
+
+#include <ogr_spatialref.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <thread>
+
+namespace clearroute::bake {
+
+struct GridToEnu::Impl {
+  std::unique_ptr<OGRCoordinateTransformation, void (*)(OGRCoordinateTransformation*)> toGeo{
+      nullptr, [](OGRCoordinateTransformation* t) { OGRCoordinateTransformation::DestroyCT(t); }};
+};
+
+GridToEnu::GridToEnu(const GridPlan& plan) : impl_(std::make_unique<Impl>()), plan_(plan) {
+  OGRSpatialReference target, geo;
+  target.importFromWkt(plan.crsWkt.c_str());
+  geo.importFromEPSG(4326);
+  target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  impl_->toGeo.reset(OGRCreateCoordinateTransformation(&target, &geo));
+  if (!impl_->toGeo) throw BakeError(ExitCode::Internal, "place_roads", "", "cannot transform the bake CRS to WGS84");
+}
+
+GridToEnu::~GridToEnu() = default;
+
+Enu GridToEnu::operator()(double easting, double northing, double heightM) const {
+  double x = easting, y = northing;
+  impl_->toGeo->Transform(1, &x, &y);
+  return plan_.frame.toEnu(Geodetic{y, x, heightM});
+}
+
+namespace {
+
+// Fractional grid coordinates of a bake-CRS point.
+std::array<double, 2> gridCoordinates(const GridPlan& plan, double e, double n) {
+  return {(e - plan.originE) / plan.spacingM, (n - plan.originN) / plan.spacingM};
+}
+
+// Height on the terrain mesh: linear on the cell's triangle (the bake splits cell (c, r) into
+// (v00, v10, v01) and (v10, v11, v01)), from heights that are final in `window`.
+double meshHeight(const VertexWindow& window, const GridPlan& plan, double fi, double fj) {
+  const int c = std::clamp(static_cast<int>(std::floor(fi)), 0, plan.verticesX - 2);
+  const int r = std::clamp(static_cast<int>(std::floor(fj)), 0, plan.verticesY - 2);
+  const double tx = std::clamp(fi - c, 0.0, 1.0), ty = std::clamp(fj - r, 0.0, 1.0);
+  const double h00 = window.heightM[window.index(c, r)], h10 = window.heightM[window.index(c + 1, r)];
+  const double h01 = window.heightM[window.index(c, r + 1)], h11 = window.heightM[window.index(c + 1, r + 1)];
+  if (tx + ty <= 1.0) return h00 + tx * (h10 - h00) + ty * (h01 - h00);
+  return h11 + (1 - tx) * (h01 - h11) + (1 - ty) * (h10 - h11);
+}
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Stable 64-bit ids from OSM ids: each value goes through the splitmix64 finaliser before it is
+// combined, so nearby inputs (consecutive node ids) do not collide.
+std::uint64_t mix(std::uint64_t h, std::uint64_t v) { return splitmix64(splitmix64(h) ^ splitmix64(v + 0x632be59bd9b4e019ULL)); }
+
+std::size_t tileIndex(const GridPlan& plan, TileAddress a) {
+  return static_cast<std::size_t>(a.y) * static_cast<std::size_t>(plan.tilesX) + static_cast<std::size_t>(a.x);
+}
+
+}  // namespace
+
+TileAddress owningTile(const GridPlan& plan, double easting, double northing) {
+  const auto [fi, fj] = gridCoordinates(plan, easting, northing);
+  return {std::clamp(static_cast<int>(std::floor(fi / plan.tileCells)), 0, plan.tilesX - 1),
+          std::clamp(static_cast<int>(std::floor(fj / plan.tileCells)), 0, plan.tilesY - 1)};
+}
+
+void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings) {
+  // Every height to fill, grouped by the tile that owns it: one window read per tile.
+  std::map<std::size_t, std::vector<double*>> heights;
+  std::map<std::size_t, std::vector<std::array<double, 2>>> where;
+  auto add = [&](double e, double n, double& h) {
+    const std::size_t t = tileIndex(plan, owningTile(plan, e, n));
+    heights[t].push_back(&h);
+    where[t].push_back(gridCoordinates(plan, e, n));
+  };
+  for (auto& node : network.nodes) add(node.easting, node.northing, node.heightM);
+  for (auto& edge : network.edges)
+    for (auto& p : edge.points) add(p.easting, p.northing, p.heightM);
+  std::vector<std::size_t> tiles;
+  for (const auto& [t, unused] : heights) tiles.push_back(t);
+
+  const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  tbb::task_arena arena(threads);
+  tbb::enumerable_thread_specific<std::unique_ptr<DemSampler>> samplers;
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
+      const std::size_t t = tiles[k];
+      const TileAddress address{static_cast<int>(t % static_cast<std::size_t>(plan.tilesX)),
+                                static_cast<int>(t / static_cast<std::size_t>(plan.tilesX))};
+      auto& sampler = samplers.local();
+      if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
+      // The same window and fill as the terrain tile, so heights agree with its mesh.
+      const VertexRange tile = tileVertices(plan, address);
+      VertexWindow window = sampler->sample(grownRange(plan, tile, settings.voidSearchCells + 1));
+      fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
+      const auto& targets = heights.at(t);
+      const auto& coords = where.at(t);
+      for (std::size_t p = 0; p < targets.size(); ++p) *targets[p] = meshHeight(window, plan, coords[p][0], coords[p][1]);
+    });
+  });
+  interpolateTunnelHeights(network);
+}
+
+RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan, const RoadLandmarkOptions& options) {
+  // Incident edges of every node.
+  std::vector<std::vector<std::uint32_t>> incident(network.nodes.size());
+  for (std::uint32_t e = 0; e < network.edges.size(); ++e) {
+    incident[network.edges[e].from].push_back(e);
+    incident[network.edges[e].to].push_back(e);
+  }
+  RoadLandmarks out;
+  GridToEnu toEnu(plan);
+  std::map<std::int64_t, std::uint32_t> nodeLandmark;  // node id -> landmark index (one per place)
+
+  auto addLandmark = [&](RoadLandmarkKind kind, double e, double n, double h, std::uint64_t id, const NetworkEdge& road,
+                         std::int64_t osmNode) {
+    const Enu p = toEnu(e, n, h);
+    PlacedLandmark l;
+    l.point = {id, {static_cast<float>(p.e), static_cast<float>(p.n), static_cast<float>(p.u)}, kind, road.roadClass,
+               road.wayId, osmNode, true};
+    l.tile = owningTile(plan, e, n);
+    out.landmarks.push_back(l);
+    ++out.countByKind[static_cast<int>(kind)];
+    return static_cast<std::uint32_t>(out.landmarks.size() - 1);
+  };
+  auto endLandmark = [&](std::uint32_t node, const NetworkEdge& road) -> std::optional<std::uint32_t> {
+    const NetworkNode& nd = network.nodes[node];
+    if (nd.kind != NodeKind::Junction && nd.kind != NodeKind::DeadEnd) return std::nullopt;
+    if (const auto it = nodeLandmark.find(nd.id); it != nodeLandmark.end()) return it->second;
+    const auto kind = nd.kind == NodeKind::Junction ? RoadLandmarkKind::Junction : RoadLandmarkKind::DeadEnd;
+    const std::uint32_t index = addLandmark(kind, nd.easting, nd.northing, nd.heightM,
+                                            mix(static_cast<std::uint64_t>(kind), static_cast<std::uint64_t>(nd.id)), road, nd.id);
+    nodeLandmark[nd.id] = index;
+    return index;
+  };
+
+  // Walk roads: from every node that is not a joint, along each unused incident edge, through
+  // joints, and through junctions where the same OSM way goes on (a side road joining at a
+  // hairpin must not cut the hairpin in two: the end margins would hide its extremum).
+  std::vector<char> used(network.edges.size(), 0);
+  auto walk = [&](std::uint32_t startNode, std::uint32_t firstEdge) {
+    std::vector<NetworkPoint> chain;
+    std::vector<std::pair<std::size_t, std::uint32_t>> passed;  // (chain point, junction node) passed through
+    std::uint32_t node = startNode, edge = firstEdge;
+    while (true) {
+      used[edge] = 1;
+      const NetworkEdge& e = network.edges[edge];
+      const bool forward = e.from == node;
+      const std::size_t n = e.points.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        if (k == 0 && !chain.empty()) continue;  // the shared node is already the chain's last point
+        chain.push_back(e.points[forward ? k : n - 1 - k]);
+      }
+      node = forward ? e.to : e.from;
+      if (node == startNode) break;  // a loop
+      const NodeKind kind = network.nodes[node].kind;
+      if (kind != NodeKind::Joint && kind != NodeKind::Junction) break;
+      const auto& next = incident[node];
+      const auto it = std::find_if(next.begin(), next.end(), [&](std::uint32_t c) {
+        return !used[c] && (kind == NodeKind::Joint || network.edges[c].wayId == e.wayId);
+      });
+      if (it == next.end()) break;
+      if (kind == NodeKind::Junction) passed.emplace_back(chain.size() - 1, node);
+      edge = *it;
+    }
+    const NetworkEdge& road = network.edges[firstEdge];
+    std::vector<std::array<double, 2>> xy;
+    std::vector<double> arc{0.0};
+    for (const auto& p : chain) {
+      if (!xy.empty()) arc.push_back(arc.back() + std::hypot(p.easting - xy.back()[0], p.northing - xy.back()[1]));
+      xy.push_back({p.easting, p.northing});
+    }
+    // Stable across bakes: the way, both end nodes and the first node after the start (two
+    // roads between the same nodes of one way differ there).
+    std::uint64_t chainKey = mix(static_cast<std::uint64_t>(road.wayId), static_cast<std::uint64_t>(network.nodes[startNode].id));
+    chainKey = mix(chainKey, static_cast<std::uint64_t>(network.nodes[node].id));
+    chainKey = mix(chainKey, static_cast<std::uint64_t>(chain.size() > 1 ? chain[1].nodeId : 0));
+
+    std::vector<CurvatureLandmark> curvature = findCurvatureLandmarks(xy, options);
+    // A short sharp piece of road between two junctions (a roundabout's arc, a hairpin with side
+    // roads at both ends) lies within the kernel's end margins or has constant curvature; its
+    // turn still needs a landmark: one at its middle, where a route through it turns most.
+    // Departure from the paper, which has no roundabouts.
+    std::vector<std::size_t> cuts{0};
+    for (const auto& [point, junction] : passed) cuts.push_back(point);
+    cuts.push_back(chain.size() - 1);
+    for (std::size_t c = 1; c < cuts.size(); ++c) {
+      const std::size_t p0 = cuts[c - 1], p1 = cuts[c];
+      const double a = arc[p0], b = arc[p1], length = b - a;
+      if (p1 < p0 + 2 || length <= 0 || length > 4 * options.endMarginM) continue;
+      if (std::any_of(curvature.begin(), curvature.end(), [&](const CurvatureLandmark& l) {
+            return l.kind == RoadLandmarkKind::CurvatureExtremum && l.arcLengthM >= a && l.arcLengthM <= b;
+          }))
+        continue;
+      double turning = 0;
+      for (std::size_t k = p0 + 2; k <= p1; ++k) {
+        const double h0 = std::atan2(xy[k - 1][1] - xy[k - 2][1], xy[k - 1][0] - xy[k - 2][0]);
+        const double h1 = std::atan2(xy[k][1] - xy[k - 1][1], xy[k][0] - xy[k - 1][0]);
+        turning += std::remainder(h1 - h0, 2 * std::numbers::pi);
+      }
+      if (std::abs(turning) / length <= options.minCurvature || std::abs(turning) <= std::numbers::pi / 4) continue;
+      const double mid = a + length / 2;
+      const auto at = std::upper_bound(arc.begin(), arc.end(), mid);
+      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(at - arc.begin()), 1, arc.size() - 1);
+      const double t = arc[k] > arc[k - 1] ? (mid - arc[k - 1]) / (arc[k] - arc[k - 1]) : 0.0;
+      CurvatureLandmark l;
+      l.kind = RoadLandmarkKind::CurvatureExtremum;
+      l.arcLengthM = mid;
+      l.xy = {xy[k - 1][0] + t * (xy[k][0] - xy[k - 1][0]), xy[k - 1][1] + t * (xy[k][1] - xy[k - 1][1])};
+      l.curvature = turning / length;
+      l.nearestVertex = t < 0.5 ? k - 1 : k;
+      curvature.push_back(l);
+    }
+
+    // The road's landmarks in order: its start, curvature landmarks and junctions passed
+    // through (by arc length), its end.
+    std::vector<std::pair<double, std::uint32_t>> ordered;
+    std::uint64_t ordinal = 0;
+    for (const CurvatureLandmark& c : curvature) {
+      // Height at the landmark's arc length, linear between the draped chain points.
+      const auto at = std::upper_bound(arc.begin(), arc.end(), c.arcLengthM);
+      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(at - arc.begin()), 1, arc.size() - 1);
+      const double span = arc[k] - arc[k - 1];
+      const double t = span > 0 ? std::clamp((c.arcLengthM - arc[k - 1]) / span, 0.0, 1.0) : 0.0;
+      const double h = chain[k - 1].heightM + t * (chain[k].heightM - chain[k - 1].heightM);
+      ordered.emplace_back(c.arcLengthM, addLandmark(c.kind, c.xy[0], c.xy[1], h, mix(chainKey, ++ordinal), road,
+                                                     chain[std::min(c.nearestVertex, chain.size() - 1)].nodeId));
+    }
+    for (const auto& [point, junction] : passed)
+      if (auto l = endLandmark(junction, road)) ordered.emplace_back(arc[point], *l);
+    std::stable_sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::uint32_t> sequence;
+    if (auto a = endLandmark(startNode, road)) sequence.push_back(*a);
+    for (const auto& [s, l] : ordered) sequence.push_back(l);
+    if (auto b = endLandmark(node, road)) sequence.push_back(*b);  // a loop closes on its start
+    for (std::size_t k = 1; k < sequence.size(); ++k)
+      if (sequence[k - 1] != sequence[k]) out.links.push_back({sequence[k - 1], sequence[k]});
+  };
+  for (std::uint32_t n = 0; n < network.nodes.size(); ++n)
+    if (network.nodes[n].kind != NodeKind::Joint)
+      for (std::uint32_t e : incident[n])
+        if (!used[e]) walk(n, e);
+  // Loops made only of joints (a closed way with no junction).
+  for (std::uint32_t e = 0; e < network.edges.size(); ++e)
+    if (!used[e]) walk(network.edges[e].from, e);
+  return out;
+}
+
+std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmarks& landmarks, const GridPlan& plan) {
+  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tilesX) * static_cast<std::size_t>(plan.tilesY));
+  GridToEnu toEnu(plan);
+
+  // Road pieces: every segment clipped (Liang-Barsky) to each tile rectangle it crosses.
+  for (const NetworkEdge& edge : network.edges) {
+    std::map<std::size_t, std::size_t> open;  // tile -> index of its piece of this edge being extended
+    std::map<std::size_t, std::array<double, 3>> lastEnd;
+    const std::uint8_t flags = static_cast<std::uint8_t>((edge.tunnel ? kEdgeTunnel : 0) | (edge.bridge ? kEdgeBridge : 0));
+    for (std::size_t k = 1; k < edge.points.size(); ++k) {
+      const NetworkPoint& a = edge.points[k - 1];
+      const NetworkPoint& b = edge.points[k];
+      const TileAddress ta = owningTile(plan, a.easting, a.northing), tb = owningTile(plan, b.easting, b.northing);
+      for (int ty = std::min(ta.y, tb.y); ty <= std::max(ta.y, tb.y); ++ty)
+        for (int tx = std::min(ta.x, tb.x); tx <= std::max(ta.x, tb.x); ++tx) {
+          const VertexRange r = tileVertices(plan, {tx, ty});
+          const double x0 = plan.originE + r.i0 * plan.spacingM, x1 = plan.originE + r.i1 * plan.spacingM;
+          const double y0 = plan.originN + r.j0 * plan.spacingM, y1 = plan.originN + r.j1 * plan.spacingM;
+          double t0 = 0, t1 = 1;
+          const double dx = b.easting - a.easting, dy = b.northing - a.northing;
+          const double p[4] = {-dx, dx, -dy, dy};
+          const double q[4] = {a.easting - x0, x1 - a.easting, a.northing - y0, y1 - a.northing};
+          bool inside = true;
+          for (int s = 0; s < 4 && inside; ++s) {
+            if (p[s] == 0) {
+              inside = q[s] >= 0;
+            } else {
+              const double t = q[s] / p[s];
+              if (p[s] < 0) t0 = std::max(t0, t);
+              else t1 = std::min(t1, t);
+            }
+          }
+          if (!inside || t0 > t1) continue;
+          auto lerp = [&](double t) -> std::array<double, 3> {
+            return {a.easting + t * dx, a.northing + t * dy, a.heightM + t * (b.heightM - a.heightM)};
+          };
+          const auto start = lerp(t0), end = lerp(t1);
+          const std::size_t ti = tileIndex(plan, {tx, ty});
+          auto& tile = overlays[ti];
+          const auto it = open.find(ti);
+          if (it == open.end() || lastEnd[ti] != start) {
+            tile.roads.push_back({edge.wayId, edge.roadClass, flags, {}});
+            open[ti] = tile.roads.size() - 1;
+            const Enu s = toEnu(start[0], start[1], start[2]);
+            tile.roads.back().points.push_back({static_cast<float>(s.e), static_cast<float>(s.n), static_cast<float>(s.u)});
+          }
+          const Enu e = toEnu(end[0], end[1], end[2]);
+          tile.roads[open[ti]].points.push_back({static_cast<float>(e.e), static_cast<float>(e.n), static_cast<float>(e.u)});
+          lastEnd[ti] = end;
+        }
+    }
+  }
+
+  // Landmarks to their owners; each link to the tile of its first landmark, with the far end
+  // repeated (not owned) where it lies in another tile.
+  std::vector<std::map<std::uint32_t, std::uint32_t>> local(overlays.size());
+  auto place = [&](std::size_t tile, std::uint32_t global, bool owned) {
+    auto& m = local[tile];
+    if (const auto it = m.find(global); it != m.end()) return it->second;
+    RoadLandmarkPoint p = landmarks.landmarks[global].point;
+    p.owned = owned;
+    overlays[tile].roadLandmarks.push_back(p);
+    const auto index = static_cast<std::uint32_t>(overlays[tile].roadLandmarks.size() - 1);
+    m[global] = index;
+    return index;
+  };
+  for (std::uint32_t g = 0; g < landmarks.landmarks.size(); ++g) place(tileIndex(plan, landmarks.landmarks[g].tile), g, true);
+  for (const auto& [a, b] : landmarks.links) {
+    const std::size_t tile = tileIndex(plan, landmarks.landmarks[a].tile);
+    const bool sameTile = tileIndex(plan, landmarks.landmarks[b].tile) == tile;
+    overlays[tile].landmarkLinks.push_back({place(tile, a, true), place(tile, b, sameTile)});
+  }
+  return overlays;
+}
+
+}  // namespace clearroute::bake

@@ -1,0 +1,69 @@
+// Stages "drape_roads", "find_road_landmarks" and "cut_roads": the road network on the terrain,
+// its landmarks (Takahashi et al. 2006, Sec. 4.3) and the pieces each tile stores.
+//
+// Draping samples the same filled DEM grid as the terrain tiles and interpolates on the mesh's
+// own triangles, so a road lies exactly on the surface a viewer draws. Tunnels are then
+// re-interpolated between their portals (build_road_network.h).
+#pragma once
+
+#include "bake.h"
+#include "build_road_network.h"
+#include "encode_tile.h"
+#include "extract_road_landmarks.h"
+#include "open_dem.h"
+#include "plan_grid.h"
+
+#include <clearroute/tile.h>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace clearroute::bake {
+
+/// Bake-CRS metres and a height to the tileset ENU frame. Owns a PROJ transformation, so one
+/// instance per thread.
+class GridToEnu {
+ public:
+  explicit GridToEnu(const GridPlan& plan);
+  ~GridToEnu();
+  GridToEnu(const GridToEnu&) = delete;
+  GridToEnu& operator=(const GridToEnu&) = delete;
+  [[nodiscard]] Enu operator()(double easting, double northing, double heightM) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  const GridPlan& plan_;
+};
+
+/// The tile whose owned area holds a bake-CRS point (the same rule as terrain vertices).
+TileAddress owningTile(const GridPlan& plan, double easting, double northing);
+
+/// Fills every node and point height of `network` from the filled DEM (in parallel over tiles),
+/// then interpolates tunnel heights. Throws BakeError like the terrain stages.
+void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings);
+
+/// A road landmark of the whole network, with the tile that owns it.
+struct PlacedLandmark {
+  RoadLandmarkPoint point;  ///< position in ENU
+  TileAddress tile;
+};
+
+struct RoadLandmarks {
+  std::vector<PlacedLandmark> landmarks;
+  std::vector<std::array<std::uint32_t, 2>> links;  ///< indices into landmarks
+  std::int64_t countByKind[5] = {0, 0, 0, 0, 0};   ///< indexed by RoadLandmarkKind
+};
+
+/// Road landmarks of a draped network: junctions and dead ends from the topology, curvature
+/// extrema and inflections along each road (a chain of edges between junctions, dead ends and
+/// clip points, continued through degree-2 joints), linked consecutively along each road.
+RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan, const RoadLandmarkOptions& options);
+
+/// The overlay of every tile, indexed y * tilesX + x: the road pieces clipped to the tile (ends on
+/// the tile border are interpolated, so both tiles share them), and the road landmarks it owns
+/// with the links that start at them (a link's far end is repeated here, not owned).
+std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmarks& landmarks, const GridPlan& plan);
+
+}  // namespace clearroute::bake

@@ -1,0 +1,489 @@
+#include "read_roads.h"
+
+#include <gdal_priv.h>
+#include <ogr_spatialref.h>
+#include <ogrsf_frmts.h>
+
+#include <osmium/handler.hpp>
+#include <osmium/io/any_input.hpp>
+#include <osmium/visitor.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <numeric>
+#include <system_error>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace clearroute::bake {
+namespace {
+
+constexpr const char* kStage = "read_roads";
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+bool isOsmFile(const std::filesystem::path& path) {
+  const std::string name = lower(path.filename().string());
+  for (const char* suffix : {".osm", ".osm.pbf", ".pbf", ".osm.bz2", ".osm.gz", ".o5m"})
+    if (endsWith(name, suffix)) return true;
+  return false;
+}
+
+/// The way attributes both readers share.
+struct WayTags {
+  std::string highway, oneway, junction, tunnel, bridge, name, ref, area;
+};
+
+/// Applies the kept-class filter and the tag rules; false when the way is not kept.
+bool makeWay(const WayTags& t, bool haveHighway, const std::unordered_set<std::string>& classes, RoadWay& way) {
+  if (haveHighway && classes.count(t.highway) == 0) return false;
+  if (t.area == "yes") return false;
+  way.highway = t.highway;
+  way.roadClass = roadClassFromHighway(t.highway);
+  way.name = t.name;
+  way.ref = t.ref;
+  const int dir = onewayDirection(t.oneway, t.highway, t.junction);
+  way.oneway = dir != 0;
+  way.reversed = dir < 0;
+  way.tunnel = tagIsTrue(t.tunnel);
+  way.bridge = tagIsTrue(t.bridge);
+  return true;
+}
+
+/// Removes consecutive repeats; reverses for oneway=-1. False when fewer than 2 nodes remain.
+bool finishNodes(RoadWay& way) {
+  way.nodes.erase(std::unique(way.nodes.begin(), way.nodes.end()), way.nodes.end());
+  if (way.nodes.size() < 2) return false;
+  if (way.reversed) std::reverse(way.nodes.begin(), way.nodes.end());
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// OSM via libosmium: pass 1 keeps the ways and collects their node ids, pass 2 reads only the
+// locations of those nodes.
+
+struct WayPass : osmium::handler::Handler {
+  const std::unordered_set<std::string>* classes = nullptr;
+  RoadSet* set = nullptr;
+  std::vector<std::vector<std::int64_t>> wayRefs;  // node ids per kept way
+  std::unordered_map<std::int64_t, std::uint32_t> index;  // node id -> RoadSet::nodes index
+
+  void way(const osmium::Way& w) {
+    ++set->stats.waysRead;
+    const char* highway = w.tags().get_value_by_key("highway");
+    if (highway == nullptr) {
+      ++set->stats.waysOtherClass;
+      return;
+    }
+    auto tag = [&](const char* key) {
+      const char* v = w.tags().get_value_by_key(key);
+      return v ? std::string(v) : std::string();
+    };
+    WayTags t{highway, tag("oneway"), tag("junction"), tag("tunnel"), tag("bridge"), tag("name"), tag("ref"),
+              tag("area")};
+    RoadWay way;
+    way.id = w.id();
+    if (!makeWay(t, true, *classes, way)) {
+      ++set->stats.waysOtherClass;
+      return;
+    }
+    std::vector<std::int64_t> refs;
+    refs.reserve(w.nodes().size());
+    for (const auto& nr : w.nodes()) refs.push_back(nr.ref());
+    set->ways.push_back(std::move(way));
+    wayRefs.push_back(std::move(refs));
+  }
+};
+
+struct NodePass : osmium::handler::Handler {
+  const std::unordered_map<std::int64_t, std::uint32_t>* index = nullptr;
+  std::vector<RoadNode>* nodes = nullptr;
+  std::vector<std::uint8_t>* found = nullptr;
+
+  void node(const osmium::Node& n) {
+    const auto it = index->find(n.id());
+    if (it == index->end() || !n.location().valid()) return;
+    RoadNode& out = (*nodes)[it->second];
+    out.lonDeg = n.location().lon_without_check();
+    out.latDeg = n.location().lat_without_check();
+    (*found)[it->second] = 1;
+  }
+};
+
+RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std::string>& classes) {
+  RoadSet set;
+  set.source = path.string();
+  set.format = "osm";
+  set.hasOsmNodeIds = true;
+  const osmium::io::File file(path.string());
+
+  WayPass ways;
+  ways.classes = &classes;
+  ways.set = &set;
+  {
+    osmium::io::Reader reader(file, osmium::osm_entity_bits::way);
+    osmium::apply(reader, ways);
+    reader.close();
+  }
+  // Nodes in order of first use by the kept ways.
+  std::vector<std::int64_t> ids;
+  for (const auto& refs : ways.wayRefs)
+    for (std::int64_t id : refs)
+      if (ways.index.emplace(id, static_cast<std::uint32_t>(ids.size())).second) ids.push_back(id);
+  set.nodes.resize(ids.size());
+  for (std::size_t k = 0; k < ids.size(); ++k) set.nodes[k].id = ids[k];
+  std::vector<std::uint8_t> found(ids.size(), 0);
+  if (!ids.empty()) {
+    NodePass nodes;
+    nodes.index = &ways.index;
+    nodes.nodes = &set.nodes;
+    nodes.found = &found;
+    osmium::io::Reader reader(file, osmium::osm_entity_bits::node);
+    osmium::apply(reader, nodes);
+    reader.close();
+  }
+
+  // Way node lists; refs without a node are dropped. Unused (missing) nodes are then removed.
+  std::vector<RoadWay> kept;
+  for (std::size_t w = 0; w < set.ways.size(); ++w) {
+    RoadWay& way = set.ways[w];
+    for (std::int64_t id : ways.wayRefs[w]) {
+      const std::uint32_t k = ways.index.at(id);
+      if (found[k]) {
+        way.nodes.push_back(k);
+      } else {
+        ++set.stats.nodeRefsMissing;
+      }
+    }
+    if (finishNodes(way)) {
+      kept.push_back(std::move(way));
+    } else {
+      ++set.stats.waysDegenerate;
+    }
+  }
+  set.ways = std::move(kept);
+  if (set.stats.nodeRefsMissing > 0) {
+    std::vector<std::uint32_t> remap(set.nodes.size(), 0);
+    std::vector<RoadNode> compact;
+    for (std::size_t k = 0; k < set.nodes.size(); ++k)
+      if (found[k]) {
+        remap[k] = static_cast<std::uint32_t>(compact.size());
+        compact.push_back(set.nodes[k]);
+      }
+    for (auto& way : set.ways)
+      for (auto& n : way.nodes) n = remap[n];
+    set.nodes = std::move(compact);
+    set.warnings.push_back(std::to_string(set.stats.nodeRefsMissing) +
+                           " way node references have no node in the file; they were dropped");
+  }
+  return set;
+}
+
+// ---------------------------------------------------------------------------------------------
+// OGR vector input.
+
+struct DatasetCloser {
+  void operator()(GDALDataset* ds) const { GDALClose(ds); }
+};
+struct TransformDeleter {
+  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
+};
+
+/// Local metric coordinates (equirectangular at the point's own latitude), good to well below
+/// a millimetre over the 1 cm merge distance.
+struct Metric {
+  double x, y;
+};
+Metric metric(double lon, double lat) {
+  constexpr double kMPerDeg = 6378137.0 * std::numbers::pi / 180.0;
+  return {lon * kMPerDeg * std::cos(lat * std::numbers::pi / 180.0), lat * kMPerDeg};
+}
+
+/// A hash grid of points with cell size kCoincidentM.
+class PointGrid {
+ public:
+  void insert(Metric p, std::uint32_t value) { cells_[key(cell(p.x), cell(p.y))].push_back({p, value}); }
+  /// Every stored value within kCoincidentM of p.
+  template <typename F>
+  void near(Metric p, F&& f) const {
+    const std::int64_t cx = cell(p.x), cy = cell(p.y);
+    for (std::int64_t dy = -1; dy <= 1; ++dy)
+      for (std::int64_t dx = -1; dx <= 1; ++dx) {
+        const auto it = cells_.find(key(cx + dx, cy + dy));
+        if (it == cells_.end()) continue;
+        for (const auto& [q, v] : it->second)
+          if (std::hypot(q.x - p.x, q.y - p.y) <= kCoincidentM) f(v);
+      }
+  }
+
+ private:
+  static std::int64_t cell(double v) { return static_cast<std::int64_t>(std::floor(v / kCoincidentM)); }
+  static std::uint64_t key(std::int64_t x, std::int64_t y) {
+    return static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull ^ static_cast<std::uint64_t>(y);
+  }
+  std::unordered_map<std::uint64_t, std::vector<std::pair<Metric, std::uint32_t>>> cells_;
+};
+
+struct OgrLine {
+  RoadWay way;
+  std::vector<std::pair<double, double>> lonLat;
+};
+
+std::string fieldString(OGRFeature& f, int index) {
+  if (index < 0 || !f.IsFieldSetAndNotNull(index)) return {};
+  const char* s = f.GetFieldAsString(index);
+  return s ? std::string(s) : std::string();
+}
+
+RoadSet readOgr(const std::filesystem::path& path, const std::unordered_set<std::string>& classes) {
+  RoadSet set;
+  set.source = path.string();
+  GDALAllRegister();
+  CPLErrorReset();
+  std::unique_ptr<GDALDataset, DatasetCloser> ds(
+      GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  if (!ds) {
+    const std::string msg = CPLGetLastErrorMsg();
+    throw BakeError(ExitCode::RoadsUnreadable, kStage, path.string(),
+                    "not a road file GDAL/OGR can read" + (msg.empty() ? std::string() : ": " + msg));
+  }
+  set.format = std::string("ogr:") + (ds->GetDriver() ? ds->GetDriver()->GetDescription() : "?");
+
+  OGRSpatialReference wgs84;
+  wgs84.importFromEPSG(4326);
+  wgs84.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+
+  std::vector<OgrLine> lines;
+  bool anyLineLayer = false;
+  for (int l = 0; l < ds->GetLayerCount(); ++l) {
+    OGRLayer* layer = ds->GetLayer(l);
+    if (layer == nullptr) continue;
+    const OGRwkbGeometryType gtype = wkbFlatten(layer->GetGeomType());
+    const bool maybeLines = gtype == wkbLineString || gtype == wkbMultiLineString || gtype == wkbUnknown ||
+                            gtype == wkbGeometryCollection;
+    if (!maybeLines) continue;
+    OGRFeatureDefn* defn = layer->GetLayerDefn();
+    const int iHighway = defn->GetFieldIndex("highway"), iOneway = defn->GetFieldIndex("oneway"),
+              iJunction = defn->GetFieldIndex("junction"), iTunnel = defn->GetFieldIndex("tunnel"),
+              iBridge = defn->GetFieldIndex("bridge"), iName = defn->GetFieldIndex("name"),
+              iRef = defn->GetFieldIndex("ref"), iArea = defn->GetFieldIndex("area");
+    int iId = defn->GetFieldIndex("osm_id");
+    if (iId < 0) iId = defn->GetFieldIndex("id");
+    const bool haveHighway = iHighway >= 0;
+
+    std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> toWgs;
+    bool checkedSrs = false;
+    std::int64_t counter = 0;
+    layer->ResetReading();
+    while (std::unique_ptr<OGRFeature> f{layer->GetNextFeature()}) {
+      ++counter;
+      const OGRGeometry* g = f->GetGeometryRef();
+      if (g == nullptr) continue;
+      std::vector<const OGRLineString*> parts;
+      const OGRwkbGeometryType ft = wkbFlatten(g->getGeometryType());
+      if (ft == wkbLineString) {
+        parts.push_back(g->toLineString());
+      } else if (ft == wkbMultiLineString) {
+        for (const OGRLineString* p : *g->toMultiLineString()) parts.push_back(p);
+      } else {
+        continue;
+      }
+      anyLineLayer = true;
+      if (!checkedSrs) {
+        checkedSrs = true;
+        const OGRSpatialReference* srs = layer->GetSpatialRef();
+        if (srs == nullptr) srs = g->getSpatialReference();
+        if (srs == nullptr || srs->IsEmpty())
+          throw BakeError(ExitCode::RoadsNoCrs, kStage, path.string(),
+                          std::string("layer '") + layer->GetName() + "' has no coordinate reference system");
+        OGRSpatialReference source(*srs);
+        source.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+        toWgs.reset(OGRCreateCoordinateTransformation(&source, &wgs84));
+        if (!toWgs)
+          throw BakeError(ExitCode::RoadsNoCrs, kStage, path.string(),
+                          std::string("layer '") + layer->GetName() + "': its CRS cannot be transformed to WGS84");
+      }
+      WayTags t{fieldString(*f, iHighway), fieldString(*f, iOneway), fieldString(*f, iJunction),
+                fieldString(*f, iTunnel),  fieldString(*f, iBridge), fieldString(*f, iName),
+                fieldString(*f, iRef),     fieldString(*f, iArea)};
+      std::int64_t id = f->GetFID();
+      if (iId >= 0 && f->IsFieldSetAndNotNull(iId)) id = f->GetFieldAsInteger64(iId);
+      if (id == OGRNullFID) id = counter;
+      for (const OGRLineString* part : parts) {
+        ++set.stats.waysRead;
+        OgrLine line;
+        line.way.id = id;
+        if (!makeWay(t, haveHighway, classes, line.way)) {
+          ++set.stats.waysOtherClass;
+          continue;
+        }
+        const int n = part->getNumPoints();
+        std::vector<double> xs(static_cast<std::size_t>(n)), ys(static_cast<std::size_t>(n));
+        for (int k = 0; k < n; ++k) {
+          xs[static_cast<std::size_t>(k)] = part->getX(k);
+          ys[static_cast<std::size_t>(k)] = part->getY(k);
+        }
+        std::vector<int> ok(static_cast<std::size_t>(n), 0);
+        if (n > 0) toWgs->Transform(n, xs.data(), ys.data(), nullptr, ok.data());
+        for (std::size_t k = 0; k < xs.size(); ++k)
+          if (ok[k] && std::isfinite(xs[k]) && std::isfinite(ys[k])) line.lonLat.emplace_back(xs[k], ys[k]);
+        lines.push_back(std::move(line));
+      }
+    }
+  }
+  if (!anyLineLayer)
+    throw BakeError(ExitCode::RoadsEmpty, kStage, path.string(), "holds no LineString or MultiLineString features");
+
+  // End points first: clusters of end points within 1 cm (union-find) become one node each.
+  std::vector<Metric> ends;
+  for (const auto& line : lines)
+    if (line.lonLat.size() >= 2) {
+      ends.push_back(metric(line.lonLat.front().first, line.lonLat.front().second));
+      ends.push_back(metric(line.lonLat.back().first, line.lonLat.back().second));
+    }
+  std::vector<std::uint32_t> parent(ends.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](std::uint32_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  PointGrid grid;
+  for (std::uint32_t k = 0; k < ends.size(); ++k) {
+    grid.near(ends[k], [&](std::uint32_t other) {
+      const std::uint32_t a = find(k), b = find(other);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    });
+    grid.insert(ends[k], k);
+  }
+  std::vector<std::int64_t> clusterNode(ends.size(), -1);  // root end -> RoadSet node index
+  auto endNode = [&](std::uint32_t k, double lon, double lat) {
+    const std::uint32_t root = find(k);
+    if (clusterNode[root] < 0) {
+      clusterNode[root] = static_cast<std::int64_t>(set.nodes.size());
+      set.nodes.push_back({-static_cast<std::int64_t>(set.nodes.size()) - 1, lon, lat});
+    }
+    return static_cast<std::uint32_t>(clusterNode[root]);
+  };
+
+  std::uint32_t endIndex = 0;
+  for (auto& line : lines) {
+    if (line.lonLat.size() < 2) {
+      ++set.stats.waysDegenerate;
+      continue;
+    }
+    const std::uint32_t first = endIndex, last = endIndex + 1;
+    endIndex += 2;
+    RoadWay& way = line.way;
+    const std::size_t n = line.lonLat.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto [lon, lat] = line.lonLat[k];
+      if (k == 0 || k + 1 == n) {
+        way.nodes.push_back(endNode(k == 0 ? first : last, lon, lat));
+        continue;
+      }
+      // An interior vertex on an end point joins that end point's node.
+      std::int64_t merged = -1;
+      grid.near(metric(lon, lat), [&](std::uint32_t e) {
+        if (merged < 0) merged = e;
+      });
+      if (merged >= 0) {
+        ++set.stats.verticesMerged;
+        way.nodes.push_back(endNode(static_cast<std::uint32_t>(merged), lon, lat));
+      } else {
+        way.nodes.push_back(static_cast<std::uint32_t>(set.nodes.size()));
+        set.nodes.push_back({-static_cast<std::int64_t>(set.nodes.size()) - 1, lon, lat});
+      }
+    }
+    if (finishNodes(way)) {
+      set.ways.push_back(std::move(way));
+    } else {
+      ++set.stats.waysDegenerate;
+    }
+  }
+  // Coincident end points merged, too.
+  set.stats.verticesMerged += static_cast<std::int64_t>(ends.size()) -
+                              std::count_if(clusterNode.begin(), clusterNode.end(), [](std::int64_t v) { return v >= 0; });
+  return set;
+}
+
+}  // namespace
+
+std::vector<std::string> defaultCarHighwayClasses() {
+  return {"motorway",     "motorway_link", "trunk",        "trunk_link",   "primary",
+          "primary_link", "secondary",     "secondary_link", "tertiary",   "tertiary_link",
+          "unclassified", "residential",   "living_street", "service"};
+}
+
+int onewayDirection(const std::string& oneway, const std::string& highway, const std::string& junction) {
+  const std::string v = lower(oneway);
+  if (v == "yes" || v == "1" || v == "true") return 1;
+  if (v == "-1" || v == "reverse") return -1;
+  if (v == "no" || v == "false" || v == "0") return 0;
+  if (v.empty()) {
+    if (highway == "motorway" || highway == "motorway_link") return 1;
+    if (junction == "roundabout" || junction == "circular") return 1;
+  }
+  return 0;  // reversible, alternating, unknown values: usable both ways
+}
+
+bool tagIsTrue(const std::string& value) {
+  const std::string v = lower(value);
+  return !(v.empty() || v == "no" || v == "false" || v == "0" || v == "f" || v == "n");
+}
+
+bool isRoadInputError(ExitCode code) {
+  return code == ExitCode::RoadsUnreadable || code == ExitCode::RoadsNoCrs || code == ExitCode::RoadsEmpty;
+}
+
+RoadSet readRoads(const std::filesystem::path& path, const RoadReadOptions& options) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw BakeError(ExitCode::InputMissing, kStage, path.string(), "no such road file");
+  const bool osm = isOsmFile(path);
+  if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) == 0)
+    throw BakeError(ExitCode::RoadsEmpty, kStage, path.string(), "the road file is empty");
+  if (osm && std::filesystem::is_directory(path, ec))
+    throw BakeError(ExitCode::RoadsUnreadable, kStage, path.string(), "is a directory, not an OSM file");
+  const std::unordered_set<std::string> classes(options.highwayClasses.begin(), options.highwayClasses.end());
+
+  RoadSet set;
+  try {
+    set = osm ? readOsm(path, classes) : readOgr(path, classes);
+  } catch (const BakeError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw BakeError(ExitCode::Internal, kStage, path.string(), "out of memory reading roads");
+  } catch (const std::exception& e) {
+    throw BakeError(ExitCode::RoadsUnreadable, kStage, path.string(),
+                    std::string(osm ? "not a readable OSM file: " : "cannot read roads: ") + e.what());
+  }
+  set.stats.waysKept = static_cast<std::int64_t>(set.ways.size());
+  if (set.ways.empty())
+    throw BakeError(ExitCode::RoadsEmpty, kStage, path.string(),
+                    "no drivable road (of " + std::to_string(set.stats.waysRead) + " ways read)");
+  return set;
+}
+
+RoadReadOutcome tryReadRoads(const std::filesystem::path& path, const RoadReadOptions& options) {
+  RoadReadOutcome out;
+  try {
+    out.roads = readRoads(path, options);
+  } catch (const BakeError& e) {
+    out.error = e;
+  } catch (const std::exception& e) {
+    out.error = BakeError(ExitCode::Internal, kStage, path.string(), e.what());
+  }
+  return out;
+}
+
+}  // namespace clearroute::bake

@@ -1,0 +1,110 @@
+// Stage "read_roads": read the road input (OpenStreetMap or any OGR line layer) and keep the
+// drivable ways, in WGS84 longitude/latitude degrees, with node ids so that junctions are exact.
+//
+// Inputs, chosen by file name:
+//   *.osm, *.osm.pbf, *.pbf, *.osm.bz2, *.osm.gz, *.o5m  libosmium, two passes (ways, then only the
+//       nodes those ways use). Node ids are the OSM node ids (> 0); a way node missing from the
+//       file is dropped from its way (counted in RoadReadStats::nodeRefsMissing).
+//   anything else  GDAL/OGR vector data (GeoJSON, GeoPackage, Shapefile, ...): every LineString or
+//       MultiLineString feature of every layer (other geometries are skipped). Attributes used if
+//       present: highway, oneway, junction, tunnel, bridge, name, ref, and osm_id or id (else the
+//       FID) as the way id. A layer without a "highway" field keeps all its lines (class Other).
+//       Vertices get synthetic node ids (< 0). End points closer than kCoincidentM (1 cm) are one
+//       node, and so is an interior vertex within 1 cm of an end point (an un-noded T junction).
+//       Interior vertices never merge with each other: crossing lines without a shared end point
+//       are over/under-passes, as in OSM.
+// Kept ways: tag highway in RoadReadOptions::highwayClasses (default: the car classes below) and
+// not area=yes. Attributes:
+//   oneway  yes/1/true: as digitised; -1/reverse: against it (the node list is then reversed, so
+//           every oneway way runs in its driving direction, and `reversed` records it); no/false/0:
+//           two-way; empty: implied oneway for motorway, motorway_link and junction=roundabout or
+//           junction=circular; anything else (reversible, alternating): two-way.
+//   tunnel, bridge  any value other than no/false/0 (yes, building_passage, viaduct, ...) is true.
+// Consecutive repeats of a node in a way are removed; ways left with fewer than 2 nodes are dropped.
+//
+// Errors: BakeError with stage "read_roads" and the file: InputMissing (no such file),
+// RoadsUnreadable (not a readable OSM or vector file, corrupt PBF/XML), RoadsNoCrs (an OGR line
+// layer without a spatial reference), RoadsEmpty (an empty file, or no kept way at all).
+// isRoadInputError(code) is true for all four, so the bake can downgrade them to warnings
+// (the terrain bake is not lost); tryReadRoads() returns the error instead of throwing it.
+#pragma once
+
+#include "bake_error.h"
+
+#include <clearroute/routing_graph.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace clearroute::bake {
+
+/// Two OGR end points closer than this (metres) are the same node.
+inline constexpr double kCoincidentM = 0.01;
+
+/// The highway classes kept by default: drivable by car.
+std::vector<std::string> defaultCarHighwayClasses();
+
+struct RoadReadOptions {
+  std::vector<std::string> highwayClasses = defaultCarHighwayClasses();  ///< highway=* values to keep
+};
+
+/// A road node: WGS84 degrees. id > 0: OSM node id; id < 0: synthetic (OGR input).
+struct RoadNode {
+  std::int64_t id = 0;
+  double lonDeg = 0, latDeg = 0;
+};
+
+struct RoadWay {
+  std::int64_t id = 0;                ///< OSM way id, or the OGR feature's osm_id/id/FID
+  std::string highway;                ///< the highway=* value ("" when the layer has none)
+  RoadClass roadClass = RoadClass::Other;
+  std::string name, ref;
+  bool oneway = false;                ///< one direction only: the order of `nodes`
+  bool reversed = false;              ///< oneway=-1: `nodes` is the reverse of the source order
+  bool tunnel = false, bridge = false;
+  std::vector<std::uint32_t> nodes;   ///< indices into RoadSet::nodes, in driving order if oneway
+};
+
+struct RoadReadStats {
+  std::int64_t waysRead = 0;          ///< ways (OSM) or line parts (OGR) seen
+  std::int64_t waysKept = 0;
+  std::int64_t waysOtherClass = 0;    ///< dropped: highway not in the kept list (or absent, OSM)
+  std::int64_t waysDegenerate = 0;    ///< dropped: fewer than 2 distinct nodes
+  std::int64_t nodeRefsMissing = 0;   ///< OSM way node refs without a node in the file
+  std::int64_t verticesMerged = 0;    ///< OGR vertices merged into a coincident end point
+};
+
+/// The kept roads of one input file.
+struct RoadSet {
+  std::string source;                 ///< the file, for messages
+  std::string format;                 ///< "osm" or "ogr:<GDAL driver>"
+  bool hasOsmNodeIds = false;
+  std::vector<RoadNode> nodes;        ///< every node used by a kept way, each once
+  std::vector<RoadWay> ways;
+  RoadReadStats stats;
+  std::vector<std::string> warnings;  ///< non-fatal problems (missing nodes, skipped layers)
+};
+
+/// Reads `path`. Throws BakeError (see the header comment for the codes).
+RoadSet readRoads(const std::filesystem::path& path, const RoadReadOptions& options = {});
+
+/// readRoads without the throw: exactly one of `roads` and `error` is set.
+struct RoadReadOutcome {
+  std::optional<RoadSet> roads;
+  std::optional<BakeError> error;
+};
+RoadReadOutcome tryReadRoads(const std::filesystem::path& path, const RoadReadOptions& options = {});
+
+/// True for the exit codes of a road input problem (InputMissing from read_roads counts only
+/// together with stage() == "read_roads"): RoadsUnreadable, RoadsNoCrs, RoadsEmpty.
+bool isRoadInputError(ExitCode code);
+
+/// OSM oneway/tunnel/bridge value parsing, shared with the tests. Pure.
+/// onewayDirection: +1 as digitised, -1 reversed, 0 two-way, given the highway and junction tags.
+int onewayDirection(const std::string& oneway, const std::string& highway, const std::string& junction);
+bool tagIsTrue(const std::string& value);  ///< tunnel/bridge: set and not no/false/0
+
+}  // namespace clearroute::bake
