@@ -4,6 +4,7 @@ naming the file and the problem, and leaves no tileset or tile behind.
 
 usage: bake_bad_input_test.py BAKE_EXE SCRATCH
 Fixtures are made with gdal-bin's gdal_create (installed by scripts/setup)."""
+import json
 import pathlib
 import shutil
 import subprocess
@@ -11,6 +12,7 @@ import sys
 
 # bake/bake_error.h
 USAGE, INPUT_MISSING, NOT_A_RASTER, NO_CRS, ALL_NODATA, EMPTY_INTERSECTION, OUTPUT_UNWRITABLE = 2, 3, 4, 5, 6, 7, 8
+ROADS_UNREADABLE, ROADS_NO_CRS, ROADS_EMPTY = 10, 11, 12
 
 
 def gdal_create(path: pathlib.Path, *args: str) -> None:
@@ -33,6 +35,29 @@ def main() -> int:
     text.write_text("this is not a raster\n")
     blocker = scratch / "a_file"
     blocker.write_text("x")
+
+    # Road inputs. A road problem must not lose the terrain: the tileset is still written.
+    def geojson(path: pathlib.Path, coords) -> None:
+        feature = {"type": "Feature", "properties": {"highway": "primary"},
+                   "geometry": {"type": "LineString", "coordinates": coords}}
+        path.write_text(json.dumps({"type": "FeatureCollection", "features": [feature] if coords else []}))
+    outside = scratch / "outside.geojson"
+    geojson(outside, [[10.0, 10.0], [10.01, 10.01]])
+    empty = scratch / "empty.geojson"
+    geojson(empty, [])
+    corrupt = scratch / "corrupt.osm.pbf"
+    corrupt.write_bytes(b"\x00\x00\x00\x0dOSMHeader" + bytes(range(256)) * 4)
+    inside = scratch / "inside.geojson"
+    geojson(inside, [[1.5375, 42.4365], [1.5390, 42.4370]])
+    subprocess.run(["ogr2ogr", "-f", "ESRI Shapefile", str(scratch / "noprj.shp"), str(inside)], check=True,
+                   capture_output=True)
+    (scratch / "noprj.prj").unlink()
+    road_cases = [
+        ("roads wholly outside the DEM", outside, 0, "outside.geojson"),
+        ("empty road file", empty, ROADS_EMPTY, "empty.geojson"),
+        ("corrupt PBF", corrupt, ROADS_UNREADABLE, "corrupt.osm.pbf"),
+        ("roads without CRS", scratch / "noprj.shp", ROADS_NO_CRS, "noprj.shp"),
+    ]
 
     cases = [
         ("missing file", ["--dem", str(scratch / "nope.hgt")], INPUT_MISSING, "nope.hgt"),
@@ -65,6 +90,25 @@ def main() -> int:
             problems.append(f"output written: {sorted(str(p) for p in out.rglob('*'))[:3]}")
         codes.setdefault(code, name)
         print(f"{'ok  ' if not problems else 'FAIL'} {name}: exit {run.returncode}: {lines[0] if lines else ''}")
+        for p in problems:
+            print("     ", p)
+        passed += not problems
+        failed += bool(problems)
+    for name, roads, code, mention in road_cases:
+        out = scratch / ("out_" + name.replace(" ", "_"))
+        run = subprocess.run([exe, "--dem", str(good), "--roads", str(roads), "--out", str(out), "--no-progress"],
+                             capture_output=True, text=True)
+        lines = [l for l in run.stderr.splitlines() if l.strip()]
+        problems = []
+        if run.returncode != code:
+            problems.append(f"exit {run.returncode}, expected {code}")
+        if not any(mention in l for l in lines):
+            problems.append(f"no message names {mention!r}: {lines}")
+        if not (out / "tileset.json").exists():
+            problems.append("the terrain bake was lost (no tileset.json)")
+        if (out / "routing_graph.bin").exists():
+            problems.append("a routing graph was written without roads")
+        print(f"{'ok  ' if not problems else 'FAIL'} {name}: exit {run.returncode}: {lines[-1] if lines else ''}")
         for p in problems:
             print("     ", p)
         passed += not problems
