@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 #include <ogrsf_frmts.h>
 
+#include "road_fixtures.h"
+
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -22,33 +24,9 @@ using namespace clearroute::bake;
 
 namespace {
 
-/// Identity "projection": longitude/latitude fields are used directly as metres.
-bool identity(double lon, double lat, double& e, double& n) {
-  e = lon;
-  n = lat;
-  return true;
-}
+using test::identityProjection;
+using SetBuilder = test::RoadSetBuilder;
 
-/// A RoadSet in metres: nodes by id, ways as id lists.
-struct SetBuilder {
-  RoadSet set;
-  std::map<std::int64_t, std::uint32_t> index;
-  void node(std::int64_t id, double e, double n) {
-    index[id] = static_cast<std::uint32_t>(set.nodes.size());
-    set.nodes.push_back({id, e, n});
-  }
-  RoadWay& way(std::int64_t id, std::vector<std::int64_t> nodes, bool oneway = false, bool tunnel = false) {
-    RoadWay w;
-    w.id = id;
-    w.highway = "primary";
-    w.roadClass = RoadClass::Primary;
-    w.oneway = oneway;
-    w.tunnel = tunnel;
-    for (auto n : nodes) w.nodes.push_back(index.at(n));
-    set.ways.push_back(std::move(w));
-    return set.ways.back();
-  }
-};
 
 const ClipRect kBig{-1e8, -1e8, 1e8, 1e8};  // no clipping, in metres or UTM
 
@@ -81,7 +59,7 @@ TEST(RoadNetwork, TJunctionAndStub) {
   b.node(4, 100, 80);
   b.way(10, {1, 2, 3});
   b.way(11, {2, 4});  // the stub
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   EXPECT_EQ(net.counts.junctions, 1);
   EXPECT_EQ(net.counts.deadEnds, 3);
   EXPECT_EQ(net.counts.edges, 3);
@@ -103,7 +81,7 @@ TEST(RoadNetwork, InteriorDegreeTwoNodesStayInsideEdges) {
   b.node(5, 40, 0);
   b.way(10, {1, 2, 3});
   b.way(11, {3, 4, 5});  // continues the first: node 3 is a Joint
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   EXPECT_EQ(net.counts.nodes, 3);
   EXPECT_EQ(net.counts.junctions, 0);
   EXPECT_EQ(net.counts.deadEnds, 2);
@@ -122,7 +100,7 @@ TEST(RoadNetwork, WayCrossingItself) {
   b.node(4, 150, -50);
   b.node(5, 200, 0);
   b.way(10, {1, 2, 3, 4, 2, 5});
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   EXPECT_EQ(net.counts.junctions, 1);
   EXPECT_EQ(nodeById(net, 2)->degree, 4);
   EXPECT_EQ(net.counts.deadEnds, 2);
@@ -138,7 +116,7 @@ TEST(RoadNetwork, ClosedWayAlone) {
   b.node(2, 10, 0);
   b.node(3, 10, 10);
   b.way(10, {1, 2, 3, 1}, true);
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   ASSERT_EQ(net.counts.nodes, 1);
   EXPECT_EQ(net.nodes[0].kind, NodeKind::Joint);
   EXPECT_EQ(net.nodes[0].degree, 2);
@@ -163,7 +141,7 @@ TEST(RoadNetwork, ClippingAtTheGridBoundary) {
   b.node(9, 300, 300);
   b.way(13, {8, 9});     // wholly outside
   b.way(14, {2, 3});     // shares the segment 2-3 with way 10: one boundary node
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, rect);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, rect);
   EXPECT_EQ(net.counts.waysIn, 5);
   EXPECT_EQ(net.counts.waysKept, 3);
   EXPECT_EQ(net.counts.waysClipped, 3);
@@ -211,7 +189,7 @@ TEST(RoadNetwork, OnewayGivesOneDirectedEdgeTwoWayGivesTwo) {
   b.node(3, 200, 0);
   b.way(10, {1, 2}, /*oneway=*/true);
   b.way(11, {2, 3}, /*oneway=*/false);
-  const RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  const RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   const RoutingGraph g = roundTrip(net);
   int way10 = 0, way11 = 0;
   for (const auto& e : g.edges) {
@@ -421,7 +399,7 @@ TEST(RoadNetwork, TunnelHeightsInterpolateExactlyOnAStraightTunnel) {
   b.way(11, {2, 101, 102, 103, 3}, false, true);
   b.way(12, {3, 105, 106, 107, 108, 109, 4}, false, true);
   b.way(13, {4, 5});
-  RoadNetwork net = buildRoadNetwork(b.set, identity, kBig);
+  RoadNetwork net = buildRoadNetwork(b.set, identityProjection, kBig);
   auto grade = [](double x) { return 1000.0 + 0.1 * x; };
   auto dem = [&](double x, double) { return grade(x) + 400.0 * std::max(0.0, std::sin(3.14159265358979 * x / 1000.0)); };
   EXPECT_EQ(drapeRoadNetwork(net, dem), 0);

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include "road_fixtures.h"
+
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -18,11 +20,6 @@ using namespace clearroute::bake;
 
 namespace {
 
-bool identity(double lon, double lat, double& e, double& n) {
-  e = lon;
-  n = lat;
-  return true;
-}
 
 //   D(0,1200) -> C(1000,1000)     D -> C and B -> C are oneway; so is the diagonal C -> A.
 //   |           /  ^              D - A is a tunnel. Heights rise 1 m per 100 m eastwards.
@@ -30,25 +27,14 @@ bool identity(double lon, double lat, double& e, double& n) {
 //   |       /      |
 //   A(0,0) - 7 - 8 - B(1000,0)       E(5000,0) -- F(6000,0) (disconnected)
 RoadSet squareSet() {
-  RoadSet set;
+  test::RoadSetBuilder b;
   const std::vector<std::pair<std::int64_t, std::pair<double, double>>> nodes = {
       {1, {0, 0}}, {2, {1000, 0}}, {3, {1000, 1000}}, {4, {0, 1200}}, {5, {5000, 0}}, {6, {6000, 0}}, {7, {500, 0}}, {8, {750, 0}}};
-  std::map<std::int64_t, std::uint32_t> index;
-  for (const auto& [id, p] : nodes) {
-    index[id] = static_cast<std::uint32_t>(set.nodes.size());
-    set.nodes.push_back({id, p.first, p.second});
-  }
-  auto way = [&](std::int64_t id, std::vector<std::int64_t> ids, bool oneway, bool tunnel, std::string name) {
-    RoadWay w;
-    w.id = id;
-    w.highway = "secondary";
-    w.roadClass = RoadClass::Secondary;
-    w.oneway = oneway;
-    w.tunnel = tunnel;
-    w.name = std::move(name);
+  for (const auto& [id, p] : nodes) b.node(id, p.first, p.second);
+  auto way = [&](std::int64_t id, const std::vector<std::int64_t>& ids, bool oneway, bool tunnel, const std::string& name) {
+    RoadWay& w = b.way(id, ids, oneway, tunnel, RoadClass::Secondary, "secondary");
+    w.name = name;
     w.ref = "CS-" + std::to_string(id);
-    for (auto n : ids) w.nodes.push_back(index.at(n));
-    set.ways.push_back(std::move(w));
   };
   way(100, {1, 7, 8, 2}, false, false, "Avinguda");
   way(101, {2, 3}, true, false, "Pujada");
@@ -56,13 +42,13 @@ RoadSet squareSet() {
   way(103, {4, 1}, false, true, "Túnel");
   way(104, {3, 1}, true, false, "");
   way(105, {5, 6}, false, false, "Aïllat");
-  return set;
+  return b.set;
 }
 
 Enu toEnu(double e, double n, double h) { return {e, n, h}; }
 
 std::vector<std::uint8_t> squareBytes() {
-  RoadNetwork net = buildRoadNetwork(squareSet(), identity, ClipRect{-1e5, -1e5, 1e5, 1e5});
+  RoadNetwork net = buildRoadNetwork(squareSet(), test::identityProjection, ClipRect{-1e5, -1e5, 1e5, 1e5});
   drapeRoadNetwork(net, [](double e, double) { return 0.01 * e; });  // a gentle east-rising slope
   return encodeRoutingGraph(net, toEnu, Geodetic{42.5, 1.5, 0});
 }
@@ -207,7 +193,7 @@ TEST(Route, OnewayInteriorPointIsOneWay) {
   w.oneway = true;
   w.nodes = {0, 1, 2};
   set.ways.push_back(w);
-  const RoadNetwork net = buildRoadNetwork(set, identity, ClipRect{-1e5, -1e5, 1e5, 1e5});
+  const RoadNetwork net = buildRoadNetwork(set, test::identityProjection, ClipRect{-1e5, -1e5, 1e5, 1e5});
   auto parsed = parseRoutingGraph(encodeRoutingGraph(net, toEnu));
   ASSERT_TRUE(parsed.ok());
   EXPECT_TRUE(findRoute(*parsed.value, 1, 2).ok());
