@@ -22,9 +22,7 @@ get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTO
 list(FILTER _oiio_inc EXCLUDE REGEX "opencv4")
 set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_inc}")
 
-if(CLEARROUTE_BUILD_BAKE)
-  find_package(CLI11 CONFIG REQUIRED)
-endif()
+find_package(CLI11 CONFIG REQUIRED)  # the tools' command lines
 if(CLEARROUTE_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   find_package(benchmark CONFIG REQUIRED)

@@ -1,4 +1,6 @@
 # The runtime library. Public headers: include/clearroute/. It never depends on bake/.
+# libcurl for HTTP(S) tile fetching; threads for the prefetch loader.
+find_package(CURL REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
   src/format/tile_reader.cpp
@@ -6,11 +8,30 @@ add_library(clearroute_runtime
   src/format/routing_graph_reader.cpp
   src/geo/geodesy.cpp
   src/nav/route.cpp
+  src/nav/camera.cpp
+  src/nav/drive.cpp
+  src/stream/fetch.cpp
+  src/stream/tile_cache.cpp
 )
 add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(clearroute_runtime
-  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib)
+  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl Threads::Threads)
 set_target_properties(clearroute_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_runtime)
+
+
+# The deterministic CPU reference renderer and the route-visibility metric (render.h, visibility.h).
+add_library(clearroute_render STATIC
+  src/render/rasterizer.cpp
+  src/render/lines.cpp
+  src/render/png_io.cpp
+  src/render/route_visibility.cpp
+)
+target_include_directories(clearroute_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                             PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(clearroute_render PUBLIC clearroute_runtime PRIVATE OpenImageIO::OpenImageIO)
+set_target_properties(clearroute_render PROPERTIES POSITION_INDEPENDENT_CODE ON)
+clearroute_set_warnings(clearroute_render)
+add_subdirectory(tools)

@@ -100,3 +100,24 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
+clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
+clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
+
+# --- reference renderer and route visibility (render.h, visibility.h) ---
+clearroute_add_gtest(test_render runtime/test_render.cpp LIBS clearroute_render)
+clearroute_add_gtest(test_visibility runtime/test_visibility.cpp LIBS clearroute_render)
+add_executable(bench_render bench/bench_render.cpp)
+target_link_libraries(bench_render PRIVATE clearroute_render benchmark::benchmark)
+clearroute_set_warnings(bench_render)
+
+# clearroute-drive on the Andorra bake: cache budget over a whole drive, determinism, HTTP equals
+# disk, damaged tiles reported (tests/cli/drive_test.py).
+add_test(NAME andorra_drive
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
+                 ${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json ${CLEARROUTE_TEST_SCRATCH}/drive)
+set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+add_executable(bench_decode bench/bench_decode.cpp)
+target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
+target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_decode)

@@ -26,6 +26,12 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
   }
   const std::size_t n = mesh.num_points();
   out.resize(n * static_cast<std::size_t>(dims));
+  // Fast path: decoded float values, one per point, packed (what our bake writes).
+  if (attr->data_type() == draco::DT_FLOAT32 && attr->is_mapping_identity() &&
+      attr->byte_stride() == static_cast<std::int64_t>(sizeof(float)) * dims && attr->size() >= n) {
+    if (n > 0) std::memcpy(out.data(), attr->GetAddress(draco::AttributeValueIndex(0)), n * sizeof(float) * static_cast<std::size_t>(dims));
+    return true;
+  }
   for (std::size_t p = 0; p < n; ++p) {
     const auto index = attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p)));
     bool converted = false;

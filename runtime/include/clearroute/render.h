@@ -1,0 +1,145 @@
+// clearroute runtime: the deterministic CPU reference renderer.
+//
+// It is the product's measuring instrument (route visibility, visibility.h) and the picture of
+// Takahashi et al. 2006, Sec. 3.1: textured, Lambert-shaded terrain, the route as thick red lines,
+// other roads grey, past positions light blue, the car as a green wedge. Exactness over features:
+// z-buffered triangles with perspective-correct texture coordinates, homogeneous near-plane
+// clipping and the top-left fill rule on a 1/256-pixel fixed-point grid (adjacent triangles never
+// double-cover a pixel or leave a gap). Single-threaded and free of floating-point reordering
+// tricks, so the same inputs give the same bytes on every run.
+//
+// Frames and conventions:
+//   World   the tileset ENU frame (geodesy.h), metres, z up.
+//   Eye     OpenGL eye space: the camera at the origin looking down -z, y up, metres.
+//   Clip    OpenGL clip space; NDC = clip.xyz / clip.w, NDC z in [-1, 1] from near to far.
+//   Screen  pixels: x right, y DOWN, row 0 at the top, pixel (i, j) has its centre at
+//           (i + 0.5, j + 0.5). Depth buffers hold NDC z mapped to [0, 1] (1 = far / empty).
+// Matrices are 4x4, column-major (element (row r, column c) at index c * 4 + r), as in OpenGL.
+// The camera types (Mat4, CameraView, lookAt, perspective, ScreenPoint, projectToScreen) are
+// camera.h's; the renderer reads CameraView's view, projection, width and height only.
+//
+// Thread-safety: every function is reentrant. Functions writing a FrameBuffers must not be called
+// concurrently on the same FrameBuffers; distinct buffers may be rendered in parallel.
+// Bad data (out-of-range indices, short attribute arrays, NaNs) never throws: it is skipped.
+#pragma once
+
+#include <clearroute/camera.h>
+#include <clearroute/geodesy.h>
+#include <clearroute/result.h>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace clearroute {
+
+using Rgb8 = std::array<std::uint8_t, 3>;
+
+/// An 8-bit RGB image, rows top to bottom, 3 bytes per pixel. Valid when
+/// rgb.size() == width * height * 3; functions treat anything else as "no image".
+struct Image {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+};
+
+/// a * b (apply b first), column-major.
+Mat4 multiply(const Mat4& a, const Mat4& b);
+
+/// Depth-buffer value ([0, 1], as stored in FrameBuffers::depth) of the world point `p` moved
+/// `biasM` metres towards the eye along its line of sight (a bias in metres, whatever the
+/// distance). Points at or behind the near plane after the move give 0 (nearest). Pure.
+double biasedDepth01(const CameraView& camera, const Enu& p, double biasM);
+
+/// A triangle mesh to draw, borrowed (spans must outlive the call). Vertex i has position
+/// positions[3i..3i+2] (ENU metres), normal normals[3i..3i+2] (unit, ENU; optional: without it
+/// the mesh is unshaded), texcoords[2i..2i+1] (glTF convention: u right, v DOWN the image;
+/// optional). Triangles are index triples, counter-clockwise seen from the front (from above
+/// for terrain, as in tile.h). texture may be null (the mesh then has ShadingOptions::baseColor).
+struct RenderMesh {
+  std::span<const float> positions;
+  std::span<const float> normals;
+  std::span<const float> texcoords;
+  std::span<const std::uint32_t> indices;
+  const Image* texture = nullptr;
+};
+
+/// Terrain shading. Lambert per vertex from the mesh's normals (Gouraud, interpolated
+/// perspective-correctly): shade = ambient + (1 - ambient) * max(0, n . sun), times the
+/// bilinearly sampled texture (clamped to the edge). The default sun comes from the north-west
+/// (azimuth 315 deg) at 45 deg elevation, the cartographic hillshade convention, so relief reads
+/// the way it does on maps and in the baked textures.
+struct ShadingOptions {
+  Rgb8 sky{170, 200, 235};        ///< background colour
+  Rgb8 baseColor{200, 200, 190};  ///< colour of untextured meshes
+  std::array<double, 3> sunDirection{-0.5, 0.5, 0.70710678118654752};  ///< ENU, towards the sun, unit
+  double ambient = 0.35;          ///< in [0, 1]; 1 disables shading
+  bool cullBackFaces = true;      ///< skip triangles seen from behind (never visible on terrain)
+};
+
+/// Colour and depth. depth has width * height entries, row-major from the top, values in
+/// [0, 1] (NDC z mapped, 1 = far / empty).
+struct FrameBuffers {
+  Image color;
+  std::vector<float> depth;
+};
+
+/// Largest viewport side, pixels. Cameras with a larger (or non-positive) width or height give
+/// empty buffers, and every drawing call on them does nothing.
+inline constexpr int kMaxViewportPx = 8192;
+
+/// Sizes the buffers to the camera's viewport and clears them to the sky colour and depth 1.
+void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading);
+
+/// Clears the frame (clearFrame) and draws the meshes, z-buffered: a pixel takes the nearest
+/// surface, on exact depth ties the first drawn. Triangles are clipped against the near plane in
+/// homogeneous space (clip z >= -w, i.e. eye distance >= near for perspective()), so geometry
+/// behind the camera never wraps around; parts beyond the far plane are not drawn. Keeps
+/// per-thread scratch memory (the projected vertices) between calls, so steady frames do not
+/// allocate.
+void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
+                   const ShadingOptions& shading);
+
+/// A polyline drawn as a thick line: every pixel whose centre is within widthPx / 2 of the
+/// projected polyline is painted (so joins and ends are round). depthTested: a pixel is painted
+/// only where the line, moved depthBiasM metres towards the eye, is not behind the depth buffer
+/// (so a route behind a ridge is hidden, while a route draped on the terrain, which the mesh's
+/// triangles may cover by a metre or two, is not). The test is made at the nearest point of the
+/// centre line with terrainDepthAt, so the whole width of the line shows or hides together, just
+/// as the visibility metric (visibility.h) decides. Lines do not write depth.
+struct RenderLine {
+  std::vector<Enu> points;  ///< ENU metres
+  Rgb8 rgb{220, 20, 20};
+  double widthPx = 6;
+  bool depthTested = true;
+  double depthBiasM = 2.0;  ///< metres along the line of sight
+};
+
+/// Draws the lines in order over the frame (which renderTerrain filled). Segments are clipped
+/// against the near plane.
+void drawLines(const CameraView& camera, std::span<const RenderLine> lines, FrameBuffers& frame);
+
+/// The car: a green wedge (flat triangle in the horizontal plane at position.u) pointing along
+/// headingRad (camera.h's convention: radians from east towards north, 0 = east, pi / 2 = north),
+/// kCarLengthM long and kCarWidthM wide,
+/// its centroid at `position` (ENU metres). Drawn on top of everything, depth not written.
+inline constexpr double kCarLengthM = 40;
+inline constexpr double kCarWidthM = 24;
+inline constexpr Rgb8 kCarColor{20, 200, 40};
+void drawCar(const CameraView& camera, const Enu& position, double headingRad, FrameBuffers& frame);
+
+/// Depth-buffer value ([0, 1]) at screen point (x, y) (pixels, Screen frame), interpolated
+/// bilinearly between the four pixel centres around it (clamped at the border): exact on planar
+/// surfaces, where the nearest pixel's value would be half a pixel's depth gradient off (hundreds
+/// of metres at grazing angles kilometres away). Across a silhouette it blends the two depths.
+/// 1 (far / empty) outside the viewport or for buffers of the wrong size.
+float terrainDepthAt(const FrameBuffers& frame, double x, double y);
+
+/// Decodes PNG bytes (any bit depth / channel count OpenImageIO reads) to RGB8. Never throws.
+Result<Image> decodePng(std::span<const std::uint8_t> png);
+
+/// Writes an RGB8 image as a PNG file. False (and nothing thrown) on failure.
+bool writePng(const std::string& path, const Image& image);
+
+}  // namespace clearroute
