@@ -182,7 +182,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     std::vector<TileAddress> wanted;
     for (const TileAddress& a : tilesAround(tileset, frame.car, o.viewRadiusM)) {
       const auto it = std::find_if(tileset.tiles.begin(), tileset.tiles.end(),
-                                   [&](const TilesetTile& t) { return t.address == a; });
+                                   [&](const TilesetTile& entry) { return entry.address == a; });
       if (it != tileset.tiles.end() && boxInView(view, it->box)) wanted.push_back(a);
     }
     const auto ahead = routeSlice(*route.value, frame.distanceM, frame.distanceM + o.prefetchAheadM);

@@ -44,7 +44,9 @@ TEST(FillVoids, CentreOfSymmetricBlockIsExactAndAllFilled) {
   EXPECT_EQ(r.filled, 9);
   EXPECT_NEAR(heights[5 * w + 5], plane(5, 5), 1e-9);
   for (int k = 0; k < w * h; ++k) {
-    if (state[k] == kValidCell) EXPECT_EQ(heights[k], before[k]);  // valid cells never change
+    if (state[k] == kValidCell) {
+      EXPECT_EQ(heights[k], before[k]);  // valid cells never change
+    }
   }
   for (int y = 4; y <= 6; ++y)
     for (int x = 4; x <= 6; ++x) {

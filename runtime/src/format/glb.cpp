@@ -17,8 +17,9 @@ std::uint32_t readU32(std::span<const std::uint8_t> b, std::size_t at) {
 }
 
 void appendU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-  out.insert(out.end(), p, p + 4);
+  const std::size_t at = out.size();
+  out.resize(at + 4);
+  std::memcpy(out.data() + at, &v, 4);  // little-endian, as GLB
 }
 
 std::size_t padded4(std::size_t n) { return (n + 3) & ~std::size_t{3}; }
