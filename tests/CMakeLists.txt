@@ -60,9 +60,12 @@ set(ANDORRA_DEM "${CLEARROUTE_SHARED_DIR}/data/andorra/N42E001.hgt")
 set(ANDORRA_PBF "${CLEARROUTE_SHARED_DIR}/data/andorra/andorra.osm.pbf")
 set(ANDORRA_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra")
 set(_py ${Python3_EXECUTABLE})
+set(ANDORRA_ROUTES "${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json")
+# Prefix of every real-data test: skips (exit 77) without the data, fails under CI=true.
+set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
+                   --require ${ANDORRA_PBF} --require ${ANDORRA_ROUTES} --)
 add_test(NAME andorra_bake
-         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM} --require ${ANDORRA_PBF}
-                 -- $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF} --out ${ANDORRA_OUT}
+         COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF} --out ${ANDORRA_OUT}
                  --no-progress)
 set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra SKIP_RETURN_CODE 77 LABELS realdata)
 
@@ -76,7 +79,6 @@ add_test(NAME andorra_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_bake_an
 set_tests_properties(andorra_tiles PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
                      LABELS realdata SKIP_RETURN_CODE 77)
 
-set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM} --)
 add_test(NAME andorra_gltf_validator
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${ANDORRA_OUT}/tiles)
 add_test(NAME andorra_tileset_schema
@@ -91,7 +93,7 @@ set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_three
 
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
-         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>
                  ${ANDORRA_DEM} ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/resume --roads ${ANDORRA_PBF})
 set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata
                      SKIP_RETURN_CODE 77)
@@ -114,8 +116,8 @@ clearroute_set_warnings(bench_render)
 # clearroute-drive on the Andorra bake: cache budget over a whole drive, determinism, HTTP equals
 # disk, damaged tiles reported (tests/cli/drive_test.py).
 add_test(NAME andorra_drive
-         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
-                 ${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json ${CLEARROUTE_TEST_SCRATCH}/drive)
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
+                 ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)

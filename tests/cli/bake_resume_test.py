@@ -35,12 +35,6 @@ def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
 def main() -> int:
     exe, dem, reference, scratch = sys.argv[1], sys.argv[2], pathlib.Path(sys.argv[3]), pathlib.Path(sys.argv[4])
     extra = sys.argv[5:]  # further bake arguments, the same as the reference bake's
-    if not os.path.exists(dem):
-        if os.environ.get("CI") == "true":
-            print(f"missing real data (CI=true): {dem}")
-            return 1
-        print(f"real data not found, skipping: {dem}")
-        return 77
     shutil.rmtree(scratch, ignore_errors=True)
     scratch.mkdir(parents=True)
     failures = []  # (check, message)

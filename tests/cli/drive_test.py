@@ -38,12 +38,6 @@ def drive(exe, tiles, out, route, *extra):
 
 def main() -> int:
     exe, tiles, routes_json, scratch = sys.argv[1:5]
-    if not os.path.exists(routes_json):
-        if os.environ.get("CI") == "true":
-            print(f"missing real data (CI=true): {routes_json}")
-            return 1
-        print(f"real data not found, skipping: {routes_json}")
-        return 77
     shutil.rmtree(scratch, ignore_errors=True)
     os.makedirs(scratch)
     route = json.load(open(routes_json))["routes"][0]
