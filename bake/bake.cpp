@@ -29,8 +29,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <fstream>
-#include <iterator>
 #include <mutex>
 #include <thread>
 
@@ -40,17 +38,12 @@ namespace {
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
 
-std::vector<std::uint8_t> readBytes(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 // A tile left by an earlier bake is reused only if it decodes, is the tile we want, and was made
 // from the same inputs and settings (same bake id).
 std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddress address, const std::string& bakeId) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
-  const auto bytes = readBytes(path);
+  const auto bytes = readFileBytes(path);
   const auto tile = decodeTile(bytes);
   if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
   const auto glb = parseGlb(bytes);
@@ -75,17 +68,9 @@ std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddre
   return record;
 }
 
-// Vertices a tile owns for statistics: its west and south borders, plus the east and north
-// borders only on the last tile of the grid, so each grid vertex is counted once.
-bool ownsVertex(const GridPlan& plan, const VertexRange& tile, int i, int j) {
-  const bool eastOk = i < tile.i1 || tile.i1 == plan.verticesX - 1;
-  const bool northOk = j < tile.j1 || tile.j1 == plan.verticesY - 1;
-  return tile.contains(i, j) && eastOk && northOk;
-}
-
 // Terrain silhouette landmarks owned by `tile`, from the filled heights around it.
 std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EnuGrid& enu,
-                                                       const VertexRange& tile, const GridPlan& plan,
+                                                       const OwnedRange& own, const GridPlan& plan,
                                                        const SilhouetteOptions& options) {
   const VertexRange& r = enu.range;
   std::vector<double> heights, xyz;
@@ -105,11 +90,8 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   w.spacingM = plan.spacingM;
   w.heightM = heights;
   w.enu = xyz;
-  // Half-open ownership; the last tile of a row or column also owns the grid's far edge.
-  const int ownI1 = tile.i1 == plan.verticesX - 1 ? plan.verticesX : tile.i1;
-  const int ownJ1 = tile.j1 == plan.verticesY - 1 ? plan.verticesY : tile.j1;
   std::vector<TerrainLandmarkPoint> out;
-  for (const TerrainLandmark& l : extractTerrainLandmarks(w, tile.i0, tile.j0, ownI1, ownJ1, options))
+  for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options))
     out.push_back({l.id, {static_cast<float>(l.enu[0]), static_cast<float>(l.enu[1]), static_cast<float>(l.enu[2])},
                    l.viewMask});
   return out;
@@ -120,6 +102,7 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
+  const OwnedRange own = ownedRange(plan, address);
   // Heights must be final (window-independent) wherever a later stage looks: one ring for the
   // normals, the landmark margin for the silhouettes. A filled height is final once all its
   // search rays fit in the window, hence the void search on top.
@@ -140,12 +123,12 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
                             " cells in every direction",
                         name);
       }
-      if (s == kFilledCell && ownsVertex(plan, tile, i, j)) ++record.filledVertices;
+      if (s == kFilledCell && own.contains(i, j)) ++record.filledVertices;
     }
 
   const EnuGrid enu = toEnuGrid(window, grownRange(plan, tile, lookMargin), plan);
   const TileGeometry geometry = buildMesh(window, enu, tile, plan);
-  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, enu, tile, plan, settings.silhouettes);
+  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, enu, own, plan, settings.silhouettes);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
   const auto png = encodePng(rgb, tile.width(), tile.height());

@@ -1,3 +1,4 @@
+#include "coordinate_transform.h"
 #include "build_road_network.h"
 
 #include "bake_error.h"
@@ -227,9 +228,6 @@ std::vector<Vertex> baseVertices(const RoadSet& roads) {
   return verts;
 }
 
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
 
 }  // namespace
 
@@ -256,7 +254,7 @@ RoadNetwork buildRoadNetwork(const RoadSet& roads, const std::string& crsWkt, co
     throw BakeError(ExitCode::Internal, kStage, roads.source, "the bake CRS is not a valid CRS definition");
   geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> ct(OGRCreateCoordinateTransformation(&geo, &target));
+  TransformPtr ct(OGRCreateCoordinateTransformation(&geo, &target));
   if (!ct) throw BakeError(ExitCode::Internal, kStage, roads.source, "cannot transform WGS84 into the bake CRS");
 
   std::vector<Vertex> verts = baseVertices(roads);

@@ -1,6 +1,7 @@
 #include "inspect.h"
 
 #include "bake_error.h"
+#include "write_file.h"
 #include "write_routing_graph.h"
 
 #include <clearroute/routing_graph.h>
@@ -11,16 +12,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 
 namespace clearroute::bake {
 namespace {
-
-std::vector<std::uint8_t> readBytes(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 void add(TileCounts& into, const TileCounts& t) {
   into.bytes += t.bytes;
@@ -39,7 +33,7 @@ InspectReport inspectTileset(const std::filesystem::path& dir) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(tilesetPath, ec))
     throw BakeError(ExitCode::InputMissing, "inspect", tilesetPath.string(), "no such file (not a baked tileset)");
-  const auto text = readBytes(tilesetPath);
+  const auto text = readFileBytes(tilesetPath);
   const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.data()), text.size()));
   if (!tileset.ok()) throw BakeError(ExitCode::BadData, "inspect", tilesetPath.string(), tileset.errors.joinedErrors());
 
@@ -48,7 +42,7 @@ InspectReport inspectTileset(const std::filesystem::path& dir) {
   for (const TilesetTile& entry : tileset.value->tiles) {
     TileCounts t;
     t.name = tileName(entry.address);
-    const auto bytes = readBytes(dir / entry.uri);
+    const auto bytes = readFileBytes(dir / entry.uri);
     t.bytes = bytes.size();
     const auto tile = decodeTile(bytes);
     if (!tile.ok()) {
@@ -75,7 +69,7 @@ InspectReport inspectTileset(const std::filesystem::path& dir) {
   }
   const std::filesystem::path graphPath = dir / kRoutingGraphFileName;
   if (std::filesystem::is_regular_file(graphPath, ec)) {
-    const auto bytes = readBytes(graphPath);
+    const auto bytes = readFileBytes(graphPath);
     report.routingGraphBytes = bytes.size();
     const auto graph = parseRoutingGraph(bytes);
     if (graph.ok()) {

@@ -1,6 +1,7 @@
 #include "place_roads.h"
 
 #include "bake_error.h"
+#include "coordinate_transform.h"
 #include "fill_voids.h"
 #include "sample_dem.h"
 
@@ -18,8 +19,7 @@
 namespace clearroute::bake {
 
 struct GridToEnu::Impl {
-  std::unique_ptr<OGRCoordinateTransformation, void (*)(OGRCoordinateTransformation*)> toGeo{
-      nullptr, [](OGRCoordinateTransformation* t) { OGRCoordinateTransformation::DestroyCT(t); }};
+  TransformPtr toGeo;
 };
 
 GridToEnu::GridToEnu(const GridPlan& plan) : impl_(std::make_unique<Impl>()), plan_(plan) {
@@ -75,12 +75,6 @@ std::size_t tileIndex(const GridPlan& plan, TileAddress a) {
 }
 
 }  // namespace
-
-TileAddress owningTile(const GridPlan& plan, double easting, double northing) {
-  const auto [fi, fj] = gridCoordinates(plan, easting, northing);
-  return {std::clamp(static_cast<int>(std::floor(fi / plan.tileCells)), 0, plan.tilesX - 1),
-          std::clamp(static_cast<int>(std::floor(fj / plan.tileCells)), 0, plan.tilesY - 1)};
-}
 
 void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings) {
   // Every height to fill, grouped by the tile that owns it: one window read per tile.
@@ -194,6 +188,13 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
     chainKey = mix(chainKey, static_cast<std::uint64_t>(network.nodes[node].id));
     chainKey = mix(chainKey, static_cast<std::uint64_t>(chain.size() > 1 ? chain[1].nodeId : 0));
 
+    // The chain segment holding arc length `s`, and the fraction along it.
+    auto locate = [&](double s) {
+      const auto at = std::upper_bound(arc.begin(), arc.end(), s);
+      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(at - arc.begin()), 1, arc.size() - 1);
+      const double span = arc[k] - arc[k - 1];
+      return std::pair{k, span > 0 ? std::clamp((s - arc[k - 1]) / span, 0.0, 1.0) : 0.0};
+    };
     std::vector<CurvatureLandmark> curvature = findCurvatureLandmarks(xy, options);
     // A short sharp piece of road between two junctions (a roundabout's arc, a hairpin with side
     // roads at both ends) lies within the kernel's end margins or has constant curvature; its
@@ -218,9 +219,7 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
       }
       if (std::abs(turning) / length <= options.minCurvature || std::abs(turning) <= std::numbers::pi / 4) continue;
       const double mid = a + length / 2;
-      const auto at = std::upper_bound(arc.begin(), arc.end(), mid);
-      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(at - arc.begin()), 1, arc.size() - 1);
-      const double t = arc[k] > arc[k - 1] ? (mid - arc[k - 1]) / (arc[k] - arc[k - 1]) : 0.0;
+      const auto [k, t] = locate(mid);
       CurvatureLandmark l;
       l.kind = RoadLandmarkKind::CurvatureExtremum;
       l.arcLengthM = mid;
@@ -236,10 +235,7 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
     std::uint64_t ordinal = 0;
     for (const CurvatureLandmark& c : curvature) {
       // Height at the landmark's arc length, linear between the draped chain points.
-      const auto at = std::upper_bound(arc.begin(), arc.end(), c.arcLengthM);
-      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(at - arc.begin()), 1, arc.size() - 1);
-      const double span = arc[k] - arc[k - 1];
-      const double t = span > 0 ? std::clamp((c.arcLengthM - arc[k - 1]) / span, 0.0, 1.0) : 0.0;
+      const auto [k, t] = locate(c.arcLengthM);
       const double h = chain[k - 1].heightM + t * (chain[k].heightM - chain[k - 1].heightM);
       ordered.emplace_back(c.arcLengthM, addLandmark(c.kind, c.xy[0], c.xy[1], h, mix(chainKey, ++ordinal), road,
                                                      chain[std::min(c.nearestVertex, chain.size() - 1)].nodeId));

@@ -37,9 +37,6 @@ class GridToEnu {
   const GridPlan& plan_;
 };
 
-/// The tile whose owned area holds a bake-CRS point (the same rule as terrain vertices).
-TileAddress owningTile(const GridPlan& plan, double easting, double northing);
-
 /// Fills every node and point height of `network` from the filled DEM (in parallel over tiles),
 /// then interpolates tunnel heights. Throws BakeError like the terrain stages.
 void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings);

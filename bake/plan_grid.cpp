@@ -1,3 +1,4 @@
+#include "coordinate_transform.h"
 #include "plan_grid.h"
 
 #include "bake_error.h"
@@ -15,10 +16,6 @@ namespace {
 
 constexpr const char* kStage = "plan_grid";
 
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
-using TransformPtr = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
 
 TransformPtr makeTransform(const OGRSpatialReference& from, const OGRSpatialReference& to) {
   TransformPtr t(OGRCreateCoordinateTransformation(&from, &to));
@@ -55,6 +52,18 @@ VertexRange tileVertices(const GridPlan& plan, TileAddress tile) {
   r.i1 = std::min(r.i0 + plan.tileCells, plan.verticesX - 1);
   r.j1 = std::min(r.j0 + plan.tileCells, plan.verticesY - 1);
   return r;
+}
+
+OwnedRange ownedRange(const GridPlan& plan, TileAddress tile) {
+  const VertexRange r = tileVertices(plan, tile);
+  return {r.i0, r.j0, r.i1 == plan.verticesX - 1 ? plan.verticesX : r.i1,
+          r.j1 == plan.verticesY - 1 ? plan.verticesY : r.j1};
+}
+
+TileAddress owningTile(const GridPlan& plan, double easting, double northing) {
+  const double fi = (easting - plan.originE) / plan.spacingM, fj = (northing - plan.originN) / plan.spacingM;
+  return {std::clamp(static_cast<int>(std::floor(fi / plan.tileCells)), 0, plan.tilesX - 1),
+          std::clamp(static_cast<int>(std::floor(fj / plan.tileCells)), 0, plan.tilesY - 1)};
 }
 
 VertexRange grownRange(const GridPlan& plan, const VertexRange& range, int margin) {

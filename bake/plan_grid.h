@@ -55,6 +55,18 @@ GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSetting
 /// Vertices owned by tile (tx, ty), borders included. Pure.
 VertexRange tileVertices(const GridPlan& plan, TileAddress tile);
 
+/// What a tile owns, for everything that must have exactly one tile: the half-open vertex range
+/// [i0, i1) x [j0, j1) of tileVertices, closed on the grid's east and north edges (i1 and j1 then
+/// equal the grid size). Fractional grid coordinates use the same rule. Pure.
+struct OwnedRange {
+  int i0 = 0, j0 = 0, i1 = 0, j1 = 0;
+  [[nodiscard]] bool contains(double i, double j) const { return i >= i0 && i < i1 && j >= j0 && j < j1; }
+};
+OwnedRange ownedRange(const GridPlan& plan, TileAddress tile);
+
+/// The tile that owns a bake-CRS point (metres); points off the grid go to the nearest edge tile.
+TileAddress owningTile(const GridPlan& plan, double easting, double northing);
+
 /// `range` grown by `margin` vertices on every side, clipped to the grid. Pure.
 VertexRange grownRange(const GridPlan& plan, const VertexRange& range, int margin);
 

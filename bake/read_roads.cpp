@@ -1,3 +1,4 @@
+#include "coordinate_transform.h"
 #include "read_roads.h"
 
 #include <gdal_priv.h>
@@ -195,9 +196,6 @@ RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std:
 struct DatasetCloser {
   void operator()(GDALDataset* ds) const { GDALClose(ds); }
 };
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
 
 /// Local metric coordinates (equirectangular at the point's own latitude), good to well below
 /// a millimetre over the 1 cm merge distance.
@@ -281,7 +279,7 @@ RoadSet readOgr(const std::filesystem::path& path, const std::unordered_set<std:
     if (iId < 0) iId = defn->GetFieldIndex("id");
     const bool haveHighway = iHighway >= 0;
 
-    std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> toWgs;
+    TransformPtr toWgs;
     bool checkedSrs = false;
     std::int64_t counter = 0;
     layer->ResetReading();

@@ -1,3 +1,4 @@
+#include "coordinate_transform.h"
 #include "sample_dem.h"
 
 #include "bake_error.h"
@@ -12,10 +13,6 @@ namespace clearroute::bake {
 namespace {
 
 constexpr const char* kStage = "sample_dem";
-
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
 
 }  // namespace
 
@@ -41,8 +38,8 @@ struct DemSampler::Impl {
   const DemSource& dem;
   const GridPlan& plan;
   GDALDataset* dataset = nullptr;
-  std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> toSource;  // null when the same CRS
-  std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> toGeo;
+  TransformPtr toSource;  // null when the same CRS
+  TransformPtr toGeo;
   bool sourceIsGeo = false;
   std::vector<double> posts;
 

@@ -6,8 +6,12 @@
 #include <filesystem>
 #include <span>
 #include <string_view>
+#include <vector>
 
 namespace clearroute::bake {
+
+/// The whole file, or empty when it cannot be read (callers then report what they expected).
+std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path);
 
 /// Suffix of temporary files; a new bake removes leftovers with it.
 inline constexpr std::string_view kTempSuffix = ".partial";

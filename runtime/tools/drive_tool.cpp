@@ -151,6 +151,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const std::vector<DriveFrame>& frames = *drive.value;
   if (frames.empty()) return fail("the drive has no frames");
 
+  std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;  // tile address -> bounding box, ENU
+  for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
+
   std::error_code ec;
   std::filesystem::create_directories(o.outDir / "frames", ec);
   if (ec) return fail(o.outDir.string() + ": cannot create the output directory: " + ec.message());
@@ -181,9 +184,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     auto t = Clock::now();
     std::vector<TileAddress> wanted;
     for (const TileAddress& a : tilesAround(tileset, frame.car, o.viewRadiusM)) {
-      const auto it = std::find_if(tileset.tiles.begin(), tileset.tiles.end(),
-                                   [&](const TilesetTile& entry) { return entry.address == a; });
-      if (it != tileset.tiles.end() && boxInView(view, it->box)) wanted.push_back(a);
+      const auto it = boxes.find({a.x, a.y});
+      if (it != boxes.end() && boxInView(view, *it->second)) wanted.push_back(a);
     }
     const auto ahead = routeSlice(*route.value, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
