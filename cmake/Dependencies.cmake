@@ -23,6 +23,18 @@ list(FILTER _oiio_inc EXCLUDE REGEX "opencv4")
 set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_inc}")
 
 find_package(CLI11 CONFIG REQUIRED)  # the tools' command lines
+
+# CGAL (header-only; exact predicates for the landmark triangulation, whose road constraints can
+# cross). Its headers are slow to parse: only runtime/src/deform/cdt.cpp includes them.
+find_package(CGAL CONFIG REQUIRED)
+
+# LBFGS++ (header-only, no CMake config in Debian) for the variational panorama solver.
+find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
+if(NOT TARGET LBFGSpp)
+  add_library(LBFGSpp INTERFACE)
+  target_include_directories(LBFGSpp INTERFACE ${LBFGSPP_INCLUDE_DIR})
+  target_link_libraries(LBFGSpp INTERFACE Eigen3::Eigen)
+endif()
 if(CLEARROUTE_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   find_package(benchmark CONFIG REQUIRED)

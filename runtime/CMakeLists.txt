@@ -34,4 +34,18 @@ target_include_directories(clearroute_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(clearroute_render PUBLIC clearroute_runtime PRIVATE OpenImageIO::OpenImageIO)
 set_target_properties(clearroute_render PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_render)
+
+# The occlusion-free deformation (Takahashi et al. 2006, Sec. 4.4 to 7): landmark selection,
+# 2D arrangement (CGAL only in cdt.cpp), multilevel B-spline displacement, temporal blending.
+add_library(clearroute_deform STATIC
+  src/deform/mba.cpp
+  src/deform/cdt.cpp
+  src/deform/arrange_landmarks.cpp
+)
+target_include_directories(clearroute_deform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                             PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(clearroute_deform PUBLIC clearroute_runtime PRIVATE CGAL::CGAL)
+set_target_properties(clearroute_deform PROPERTIES POSITION_INDEPENDENT_CODE ON)
+clearroute_set_warnings(clearroute_deform)
+
 add_subdirectory(tools)
