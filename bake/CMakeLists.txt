@@ -46,3 +46,6 @@ clearroute_set_warnings(clearroute_synth_core)
 add_executable(clearroute-synth synth_main.cpp)
 target_link_libraries(clearroute-synth PRIVATE clearroute_synth_core CLI11::CLI11)
 clearroute_set_warnings(clearroute-synth)
+
+# clearroute-panorama (issue 6): variational panoramic maps; needs the bake's DEM and OSM reading.
+add_subdirectory(panorama)

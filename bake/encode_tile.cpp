@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
 
@@ -188,6 +189,52 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
   }
 }
 
+// The tile's texture coordinates as a plain glTF accessor must follow Draco's decoded point order,
+// which Draco chooses (edgebreaker reorders vertices). Each decoded point is matched to its source
+// grid vertex by position: quantisation moves a vertex by at most half a step (<= 0.25 m), the grid
+// spacing is tens of metres, so the nearest source vertex in plan is unambiguous. Values are
+// UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
+std::vector<std::uint16_t> texcoordsInDecodedOrder(const draco::Mesh& decoded, const draco::PointAttribute& pos,
+                                                   const TileGeometry& geometry, const std::string& tile) {
+  const std::size_t sources = geometry.positionsGltf.size() / 3;
+  // Buckets of kCellM x kCellM in plan (glTF x, z); a point's match lies in its bucket or a neighbour.
+  constexpr double kCellM = 4;
+  auto cellOf = [](double x, double z) {
+    return std::pair<std::int64_t, std::int64_t>{static_cast<std::int64_t>(std::floor(x / kCellM)),
+                                                 static_cast<std::int64_t>(std::floor(z / kCellM))};
+  };
+  std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint32_t>> buckets;
+  for (std::size_t v = 0; v < sources; ++v)
+    buckets[cellOf(geometry.positionsGltf[v * 3], geometry.positionsGltf[v * 3 + 2])].push_back(
+        static_cast<std::uint32_t>(v));
+  auto toU16 = [](float t) {
+    const double q = std::round(static_cast<double>(t) * 65535.0);
+    return static_cast<std::uint16_t>(std::clamp(q, 0.0, 65535.0));
+  };
+  std::vector<std::uint16_t> out(static_cast<std::size_t>(decoded.num_points()) * 2);
+  for (draco::PointIndex p(0); p < decoded.num_points(); ++p) {
+    float v[3];
+    pos.ConvertValue<float, 3>(pos.mapped_index(p), v);
+    const auto [cx, cz] = cellOf(v[0], v[2]);
+    double best = 1.0;  // metres squared: far more than any quantisation error
+    std::int64_t match = -1;
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dz = -1; dz <= 1; ++dz) {
+        const auto it = buckets.find({cx + dx, cz + dz});
+        if (it == buckets.end()) continue;
+        for (std::uint32_t s : it->second) {
+          const double ex = geometry.positionsGltf[s * 3] - v[0], ez = geometry.positionsGltf[s * 3 + 2] - v[2];
+          if (ex * ex + ez * ez < best) best = ex * ex + ez * ez, match = s;
+        }
+      }
+    if (match < 0) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
+    const auto m = static_cast<std::size_t>(match);
+    out[p.value() * 2] = toU16(geometry.texcoords[m * 2]);
+    out[p.value() * 2 + 1] = toU16(geometry.texcoords[m * 2 + 1]);
+  }
+  return out;
+}
+
 }  // namespace
 
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
@@ -198,7 +245,6 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   mesh.set_num_points(static_cast<std::uint32_t>(n));
   const int posId = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, geometry.positionsGltf);
   const int norId = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, geometry.normalsGltf);
-  const int uvId = addAttribute(mesh, draco::GeometryAttribute::TEX_COORD, 2, geometry.texcoords);
   const std::size_t faces = geometry.indices.size() / 3;
   mesh.SetNumFaces(faces);
   for (std::size_t f = 0; f < faces; ++f) {
@@ -213,7 +259,6 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, q.bits, 3, origin,
                                            static_cast<float>(q.rangeM));
   encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normalBits);
-  encoder.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, encoding.texcoordBits);
   encoder.SetSpeedOptions(encoding.dracoEncodingSpeed, encoding.dracoEncodingSpeed);
   encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
   draco::EncoderBuffer buffer;
@@ -242,10 +287,16 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     }
   }
   const std::size_t points = back->num_points();
+  const std::vector<std::uint16_t> texcoords = texcoordsInDecodedOrder(*back, *pos, geometry, tile);
 
-  // Binary chunk: the Draco bitstream, then the PNG, each 4-byte aligned.
+  // Binary chunk: the Draco bitstream, the texture coordinates, then the PNG, each 4-byte aligned.
   std::vector<std::uint8_t> bin(buffer.data(), buffer.data() + buffer.size());
   const std::size_t dracoLength = bin.size();
+  bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
+  const std::size_t uvOffset = bin.size();
+  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(texcoords.data());
+  bin.insert(bin.end(), uvBytes, uvBytes + texcoords.size() * sizeof(std::uint16_t));
+  const std::size_t uvLength = bin.size() - uvOffset;
   bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
   const std::size_t pngOffset = bin.size();
   bin.insert(bin.end(), png.begin(), png.end());
@@ -266,9 +317,10 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   doc["scenes"] = {{{"nodes", {0}}}};
   doc["nodes"] = {{{"name", "terrain " + tile}, {"mesh", 0}}};
   json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
+  // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
+  // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
   json dracoAttributes = {{"POSITION", mesh.attribute(posId)->unique_id()},
-                          {"NORMAL", mesh.attribute(norId)->unique_id()},
-                          {"TEXCOORD_0", mesh.attribute(uvId)->unique_id()}};
+                          {"NORMAL", mesh.attribute(norId)->unique_id()}};
   doc["meshes"] = {{{"name", "terrain"},
                     {"primitives",
                      {{{"attributes", attributes},
@@ -279,12 +331,13 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   doc["accessors"] = {
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}},
-      {{"componentType", kFloat}, {"count", points}, {"type", "VEC2"}},
+      {{"bufferView", 1}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}},
       {{"componentType", kUint32}, {"count", back->num_faces() * 3}, {"type", "SCALAR"}},
   };
   doc["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", dracoLength}},
+                        {{"buffer", 0}, {"byteOffset", uvOffset}, {"byteLength", uvLength}, {"target", kArrayBuffer}},
                         {{"buffer", 0}, {"byteOffset", pngOffset}, {"byteLength", png.size()}}};
-  doc["images"] = {{{"bufferView", 1}, {"mimeType", "image/png"}}};
+  doc["images"] = {{{"bufferView", 2}, {"mimeType", "image/png"}}};
   constexpr int kLinear = 9729, kClampToEdge = 33071;
   doc["samplers"] = {{{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", kClampToEdge}, {"wrapT", kClampToEdge}}};
   doc["textures"] = {{{"sampler", 0}, {"source", 0}}};

@@ -18,6 +18,8 @@ namespace clearroute::bake {
 
 struct TileEncoding {
   int normalBits = 12;
+  /// Only format 1 tiles quantised TEXCOORD_0 in Draco; format 2 writes it as a 16-bit plain
+  /// accessor and ignores this (the tileset still records the setting).
   int texcoordBits = 12;
   /// 0 (smallest) .. 10 (fastest). Measured on Andorra: 7 is 25 % faster than 5 at the same size;
   /// 9 and 10 switch off prediction schemes and grow tiles by 25 %.

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <numeric>
@@ -45,10 +46,15 @@ struct WayTags {
   std::string highway, oneway, junction, tunnel, bridge, name, ref, area;
 };
 
-/// Applies the kept-class filter and the tag rules; false when the way is not kept.
-bool makeWay(const WayTags& t, bool haveHighway, const std::unordered_set<std::string>& classes, RoadWay& way) {
+/// The kept-class filter: highway in `classes` (when the input has a highway attribute at all)
+/// and not area=yes.
+bool isKeptRoad(const WayTags& t, bool haveHighway, const std::unordered_set<std::string>& classes) {
   if (haveHighway && classes.count(t.highway) == 0) return false;
-  if (t.area == "yes") return false;
+  return t.area != "yes";
+}
+
+/// The tag rules: class, names, oneway direction, tunnel and bridge.
+void setRoadTags(const WayTags& t, RoadWay& way) {
   way.highway = t.highway;
   way.roadClass = roadClassFromHighway(t.highway);
   way.name = t.name;
@@ -58,7 +64,6 @@ bool makeWay(const WayTags& t, bool haveHighway, const std::unordered_set<std::s
   way.reversed = dir < 0;
   way.tunnel = tagIsTrue(t.tunnel);
   way.bridge = tagIsTrue(t.bridge);
-  return true;
 }
 
 /// Removes consecutive repeats; reverses for oneway=-1. False when fewer than 2 nodes remain.
@@ -70,45 +75,32 @@ bool finishNodes(RoadWay& way) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// OSM via libosmium: pass 1 keeps the ways and collects their node ids, pass 2 reads only the
-// locations of those nodes.
+// OSM via libosmium: pass 1 keeps the selected ways and collects their node ids, pass 2 reads
+// only the locations of those nodes. Shared by the roads below and clearroute-panorama.
 
 struct WayPass : osmium::handler::Handler {
-  const std::unordered_set<std::string>* classes = nullptr;
-  RoadSet* set = nullptr;
-  std::vector<std::vector<std::int64_t>> wayRefs;  // node ids per kept way
-  std::unordered_map<std::int64_t, std::uint32_t> index;  // node id -> RoadSet::nodes index
+  const OsmWayQuery* query = nullptr;
+  std::int64_t waysRead = 0;
+  std::vector<OsmWay> ways;                        // selected, `nodes` still empty
+  std::vector<std::vector<std::int64_t>> wayRefs;  // node ids per selected way, as in the file
 
   void way(const osmium::Way& w) {
-    ++set->stats.waysRead;
-    const char* highway = w.tags().get_value_by_key("highway");
-    if (highway == nullptr) {
-      ++set->stats.waysOtherClass;
-      return;
-    }
-    auto tag = [&](const char* key) {
-      const char* v = w.tags().get_value_by_key(key);
-      return v ? std::string(v) : std::string();
-    };
-    WayTags t{highway, tag("oneway"), tag("junction"), tag("tunnel"), tag("bridge"), tag("name"), tag("ref"),
-              tag("area")};
-    RoadWay way;
-    way.id = w.id();
-    if (!makeWay(t, true, *classes, way)) {
-      ++set->stats.waysOtherClass;
-      return;
-    }
+    ++waysRead;
+    OsmTags tags;
+    for (const std::string& key : query->keys)
+      if (const char* value = w.tags().get_value_by_key(key.c_str())) tags.emplace(key, value);
+    if (!query->select(tags)) return;
     std::vector<std::int64_t> refs;
     refs.reserve(w.nodes().size());
     for (const auto& nr : w.nodes()) refs.push_back(nr.ref());
-    set->ways.push_back(std::move(way));
+    ways.push_back({w.id(), std::move(tags), {}});
     wayRefs.push_back(std::move(refs));
   }
 };
 
 struct NodePass : osmium::handler::Handler {
-  const std::unordered_map<std::int64_t, std::uint32_t>* index = nullptr;
-  std::vector<RoadNode>* nodes = nullptr;
+  const std::unordered_map<std::int64_t, std::uint32_t>* index = nullptr;  // node id -> slot
+  std::vector<RoadNode>* nodes = nullptr;  // by slot
   std::vector<std::uint8_t>* found = nullptr;
 
   void node(const osmium::Node& n) {
@@ -121,72 +113,96 @@ struct NodePass : osmium::handler::Handler {
   }
 };
 
-RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std::string>& classes) {
-  RoadSet set;
-  set.source = path.string();
-  set.format = "osm";
-  set.hasOsmNodeIds = true;
+/// The two passes; libosmium's exceptions pass through.
+OsmWaySet readOsmPasses(const std::filesystem::path& path, const OsmWayQuery& query) {
   const osmium::io::File file(path.string());
-
   WayPass ways;
-  ways.classes = &classes;
-  ways.set = &set;
+  ways.query = &query;
   {
     osmium::io::Reader reader(file, osmium::osm_entity_bits::way);
     osmium::apply(reader, ways);
     reader.close();
   }
-  // Nodes in order of first use by the kept ways.
-  std::vector<std::int64_t> ids;
+  // One slot per node in order of first use by the selected ways.
+  std::unordered_map<std::int64_t, std::uint32_t> index;
+  std::vector<RoadNode> slots;
   for (const auto& refs : ways.wayRefs)
     for (std::int64_t id : refs)
-      if (ways.index.emplace(id, static_cast<std::uint32_t>(ids.size())).second) ids.push_back(id);
-  set.nodes.resize(ids.size());
-  for (std::size_t k = 0; k < ids.size(); ++k) set.nodes[k].id = ids[k];
-  std::vector<std::uint8_t> found(ids.size(), 0);
-  if (!ids.empty()) {
+      if (index.emplace(id, static_cast<std::uint32_t>(slots.size())).second) slots.push_back({id, 0, 0});
+  std::vector<std::uint8_t> found(slots.size(), 0);
+  if (!slots.empty()) {
     NodePass nodes;
-    nodes.index = &ways.index;
-    nodes.nodes = &set.nodes;
+    nodes.index = &index;
+    nodes.nodes = &slots;
     nodes.found = &found;
     osmium::io::Reader reader(file, osmium::osm_entity_bits::node);
     osmium::apply(reader, nodes);
     reader.close();
   }
 
-  // Way node lists; refs without a node are dropped. Unused (missing) nodes are then removed.
-  std::vector<RoadWay> kept;
-  for (std::size_t w = 0; w < set.ways.size(); ++w) {
-    RoadWay& way = set.ways[w];
+  // Only the nodes found in the file, order kept; way refs without a node are dropped.
+  OsmWaySet out;
+  out.waysRead = ways.waysRead;
+  constexpr std::uint32_t kMissing = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> remap(slots.size(), kMissing);
+  for (std::size_t k = 0; k < slots.size(); ++k)
+    if (found[k]) {
+      remap[k] = static_cast<std::uint32_t>(out.nodes.size());
+      out.nodes.push_back(slots[k]);
+    }
+  for (std::size_t w = 0; w < ways.ways.size(); ++w) {
+    OsmWay& way = ways.ways[w];
+    way.nodes.reserve(ways.wayRefs[w].size());
     for (std::int64_t id : ways.wayRefs[w]) {
-      const std::uint32_t k = ways.index.at(id);
-      if (found[k]) {
-        way.nodes.push_back(k);
+      const std::uint32_t k = remap[index.at(id)];
+      if (k == kMissing) {
+        ++out.nodeRefsMissing;
       } else {
-        ++set.stats.nodeRefsMissing;
+        way.nodes.push_back(k);
       }
     }
+  }
+  out.ways = std::move(ways.ways);
+  return out;
+}
+
+RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std::string>& classes) {
+  auto wayTags = [](const OsmTags& tags) {
+    auto value = [&](const char* key) {
+      const auto it = tags.find(key);
+      return it == tags.end() ? std::string() : it->second;
+    };
+    return WayTags{value("highway"), value("oneway"), value("junction"), value("tunnel"),
+                   value("bridge"),  value("name"),   value("ref"),      value("area")};
+  };
+  const OsmWayQuery query{{"highway", "oneway", "junction", "tunnel", "bridge", "name", "ref", "area"},
+                          [&](const OsmTags& tags) {
+                            return tags.contains("highway") && isKeptRoad(wayTags(tags), true, classes);
+                          }};
+  OsmWaySet osm = readOsmWays(path, query, kStage);
+
+  RoadSet set;
+  set.source = path.string();
+  set.format = "osm";
+  set.hasOsmNodeIds = true;
+  set.nodes = std::move(osm.nodes);
+  set.stats.waysRead = osm.waysRead;
+  set.stats.waysOtherClass = osm.waysRead - static_cast<std::int64_t>(osm.ways.size());
+  set.stats.nodeRefsMissing = osm.nodeRefsMissing;
+  for (OsmWay& selected : osm.ways) {
+    RoadWay way;
+    way.id = selected.id;
+    setRoadTags(wayTags(selected.tags), way);
+    way.nodes = std::move(selected.nodes);
     if (finishNodes(way)) {
-      kept.push_back(std::move(way));
+      set.ways.push_back(std::move(way));
     } else {
       ++set.stats.waysDegenerate;
     }
   }
-  set.ways = std::move(kept);
-  if (set.stats.nodeRefsMissing > 0) {
-    std::vector<std::uint32_t> remap(set.nodes.size(), 0);
-    std::vector<RoadNode> compact;
-    for (std::size_t k = 0; k < set.nodes.size(); ++k)
-      if (found[k]) {
-        remap[k] = static_cast<std::uint32_t>(compact.size());
-        compact.push_back(set.nodes[k]);
-      }
-    for (auto& way : set.ways)
-      for (auto& n : way.nodes) n = remap[n];
-    set.nodes = std::move(compact);
+  if (set.stats.nodeRefsMissing > 0)
     set.warnings.push_back(std::to_string(set.stats.nodeRefsMissing) +
                            " way node references have no node in the file; they were dropped");
-  }
   return set;
 }
 
@@ -321,10 +337,11 @@ RoadSet readOgr(const std::filesystem::path& path, const std::unordered_set<std:
         ++set.stats.waysRead;
         OgrLine line;
         line.way.id = id;
-        if (!makeWay(t, haveHighway, classes, line.way)) {
+        if (!isKeptRoad(t, haveHighway, classes)) {
           ++set.stats.waysOtherClass;
           continue;
         }
+        setRoadTags(t, line.way);
         const int n = part->getNumPoints();
         std::vector<double> xs(static_cast<std::size_t>(n)), ys(static_cast<std::size_t>(n));
         for (int k = 0; k < n; ++k) {
@@ -441,6 +458,22 @@ bool tagIsTrue(const std::string& value) {
 
 bool isRoadInputError(ExitCode code) {
   return code == ExitCode::RoadsUnreadable || code == ExitCode::RoadsNoCrs || code == ExitCode::RoadsEmpty;
+}
+
+OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& query, const std::string& stage) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw BakeError(ExitCode::InputMissing, stage, path.string(), "no such OSM file");
+  if (std::filesystem::is_directory(path, ec))
+    throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(), "is a directory, not an OSM file");
+  try {
+    return readOsmPasses(path, query);
+  } catch (const BakeError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw BakeError(ExitCode::Internal, stage, path.string(), "out of memory reading OSM ways");
+  } catch (const std::exception& e) {
+    throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(), std::string("not a readable OSM file: ") + e.what());
+  }
 }
 
 RoadSet readRoads(const std::filesystem::path& path, const RoadReadOptions& options) {

@@ -22,6 +22,9 @@
 //   tunnel, bridge  any value other than no/false/0 (yes, building_passage, viaduct, ...) is true.
 // Consecutive repeats of a node in a way are removed; ways left with fewer than 2 nodes are dropped.
 //
+// The OSM passes are readOsmWays(), a generic libosmium way reader that other tools (the
+// panorama's pistes and lifts) share: readRoads is readOsmWays with a highway selector.
+//
 // Errors: BakeError with stage "read_roads" and the file: InputMissing (no such file),
 // RoadsUnreadable (not a readable OSM or vector file, corrupt PBF/XML), RoadsNoCrs (an OGR line
 // layer without a spatial reference), RoadsEmpty (an empty file, or no kept way at all).
@@ -35,6 +38,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,6 +61,39 @@ struct RoadNode {
   std::int64_t id = 0;
   double lonDeg = 0, latDeg = 0;
 };
+
+/// Tag key -> value of one OSM way, only the keys a query asks for (a key absent from the way is
+/// absent here). std::less<> lets callers look up a key given as a C string without a copy.
+using OsmTags = std::map<std::string, std::string, std::less<>>;
+
+/// What readOsmWays keeps.
+struct OsmWayQuery {
+  std::vector<std::string> keys;                    ///< the tag keys read from every way
+  std::function<bool(const OsmTags& tags)> select;  ///< the way's `keys` tags -> keep it; must not throw
+};
+
+/// One selected way.
+struct OsmWay {
+  std::int64_t id = 0;                ///< OSM way id
+  OsmTags tags;                       ///< its values of OsmWayQuery::keys
+  std::vector<std::uint32_t> nodes;   ///< indices into OsmWaySet::nodes, in the file's order (repeats kept)
+};
+
+/// The selected ways of one OSM file.
+struct OsmWaySet {
+  std::vector<RoadNode> nodes;        ///< the nodes of the selected ways found in the file (OSM ids, WGS84
+                                      ///< degrees), each once, in order of first use by the ways
+  std::vector<OsmWay> ways;           ///< in file order
+  std::int64_t waysRead = 0;          ///< every way of the file
+  std::int64_t nodeRefsMissing = 0;   ///< way node refs without a node in the file (dropped from `nodes`)
+};
+
+/// Reads the ways of an OSM file (PBF, XML, o5m; libosmium picks by the name) that `query.select`
+/// keeps, in two passes: the ways, then the locations of only the nodes those ways use. `select`
+/// is called once per way, in file order, on the calling thread. Reentrant (each call opens its
+/// own readers). Throws BakeError with `stage` and the file: InputMissing (no such file),
+/// RoadsUnreadable (a directory, or libosmium cannot parse it), Internal (out of memory).
+OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& query, const std::string& stage);
 
 struct RoadWay {
   std::int64_t id = 0;                ///< OSM way id, or the OGR feature's osm_id/id/FID

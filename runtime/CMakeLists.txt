@@ -3,6 +3,7 @@
 find_package(CURL REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
+  src/format/glb_writer.cpp
   src/format/tile_reader.cpp
   src/format/tileset_reader.cpp
   src/format/routing_graph_reader.cpp
@@ -41,6 +42,9 @@ add_library(clearroute_deform STATIC
   src/deform/mba.cpp
   src/deform/cdt.cpp
   src/deform/arrange_landmarks.cpp
+  src/deform/select_landmarks.cpp
+  src/deform/deform_terrain.cpp
+  src/deform/temporal_blend.cpp
 )
 target_include_directories(clearroute_deform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -49,3 +53,16 @@ set_target_properties(clearroute_deform PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_deform)
 
 add_subdirectory(tools)
+
+# The variational panorama solver (Degener & Klein 2009; panorama.h): energies with analytic
+# gradients, a coarse-to-fine control grid and L-BFGS (LBFGS++, header-only).
+add_library(clearroute_panorama STATIC
+  src/panorama/control_grid.cpp
+  src/panorama/energy.cpp
+  src/panorama/solve.cpp
+)
+target_include_directories(clearroute_panorama PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(clearroute_panorama PUBLIC clearroute_runtime PRIVATE LBFGSpp Eigen3::Eigen)
+set_target_properties(clearroute_panorama PROPERTIES POSITION_INDEPENDENT_CODE ON)
+clearroute_set_warnings(clearroute_panorama)

@@ -123,3 +123,52 @@ add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_decode)
+
+# --- GLB writer (glb_write.h): tinygltf read-back, camera pixels, Khronos validator on a sample ---
+clearroute_add_gtest(test_glb_write runtime/test_glb_write.cpp LIBS clearroute_render clearroute_tinygltf)
+add_executable(glb_write_sample runtime/glb_write_sample.cpp)
+target_link_libraries(glb_write_sample PRIVATE clearroute_render)
+clearroute_set_warnings(glb_write_sample)
+add_test(NAME glb_write_sample COMMAND glb_write_sample ${CLEARROUTE_TEST_SCRATCH}/glb_write_sample)
+set_tests_properties(glb_write_sample PROPERTIES FIXTURES_SETUP glb_sample)
+add_test(NAME glb_write_validator
+         COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${CLEARROUTE_TEST_SCRATCH}/glb_write_sample)
+set_tests_properties(glb_write_validator PROPERTIES FIXTURES_REQUIRED glb_sample)
+
+# --- multilevel B-spline displacement field (mba.h; Lee et al. 1997, Takahashi et al. 2006 Sec. 6) ---
+clearroute_add_gtest(test_mba runtime/test_mba.cpp LIBS clearroute_deform)
+add_executable(bench_mba bench/bench_mba.cpp)
+target_link_libraries(bench_mba PRIVATE clearroute_deform benchmark::benchmark)
+clearroute_set_warnings(bench_mba)
+
+# --- renderer speed on the real Andorra drive (tests/bench/bench_drive_render.cpp) ---
+add_executable(bench_drive_render bench/bench_drive_render.cpp)
+target_link_libraries(bench_drive_render PRIVATE clearroute_render benchmark::benchmark)
+target_compile_definitions(bench_drive_render PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_drive_render)
+
+# --- variational panorama solver (Degener & Klein 2009; panorama.h) ---
+clearroute_add_gtest(test_panorama runtime/test_panorama.cpp LIBS clearroute_panorama clearroute_render)
+add_executable(bench_panorama bench/bench_panorama.cpp)
+target_link_libraries(bench_panorama PRIVATE clearroute_panorama benchmark::benchmark)
+clearroute_set_warnings(bench_panorama)
+
+# --- 2D landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) ---
+clearroute_add_gtest(test_arrange runtime/test_arrange.cpp LIBS clearroute_deform)
+add_executable(bench_arrange bench/bench_arrange.cpp)
+target_link_libraries(bench_arrange PRIVATE clearroute_deform benchmark::benchmark)
+clearroute_set_warnings(bench_arrange)
+
+# --- clearroute-panorama (issue 6, bake/panorama): feature map, region, the tool end to end ---
+clearroute_add_gtest(test_panorama_features bake/test_panorama_features.cpp LIBS clearroute_panorama_core)
+clearroute_add_gtest(test_panorama_tool bake/test_panorama_tool.cpp LIBS clearroute_panorama_core)
+# clearroute-panorama on Andorra: the Grandvalira viewpoint's acceptance (>= 20 % hidden before,
+# >= 95 % visible after), the --dem path, and bad input (tests/cli/panorama_test.py).
+add_test(NAME andorra_panorama
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/panorama_test.py $<TARGET_FILE:clearroute-panorama>
+                 ${ANDORRA_OUT} ${ANDORRA_PBF} ${ANDORRA_DEM} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs
+                 ${CLEARROUTE_TEST_SCRATCH}/panorama)
+set_tests_properties(andorra_panorama PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+
+# --- the shared libosmium way reader (read_roads.h: readOsmWays, used by roads and the panorama) ---
+clearroute_add_gtest(test_read_osm_ways bake/test_read_osm_ways.cpp LIBS clearroute_bake_core)

@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace {
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   std::string from, to, out;
   double cacheMb = static_cast<double>(o.cache.budgetBytes) / (1 << 20);
   bool noFrames = false, noVideo = false;
+  std::string mode = "perspective";
   CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility"};
   app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL")->required();
   app.add_option("--from", from, "start LAT,LON (WGS84 degrees), snapped to the nearest road node");
@@ -43,6 +45,31 @@ int main(int argc, char** argv) {
   app.add_option("--height", o.camera.height, "frame height, pixels")->capture_default_str();
   app.add_option("--cache-mb", cacheMb, "tile cache budget, MB")->capture_default_str();
   app.add_flag("--synchronous", o.cache.synchronous, "load tiles inline (reproducible runs) instead of prefetching");
+  app.add_option("--mode", mode,
+                 "perspective (the ordinary view), nonperspective (occlusion-free, Takahashi et al. 2006) or both "
+                 "(side by side)")
+      ->check(CLI::IsMember({"perspective", "nonperspective", "both"}))
+      ->capture_default_str();
+  app.add_option("--export-glb-every", o.exportGlbEvery,
+                 "write every K-th frame's terrain, route and camera as glb/NNNNN.glb (0: never)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--deform-radius", o.deform.selection.region.radiusM,
+                 "radius of the deformation area around the car, metres")
+      ->capture_default_str();
+  app.add_option("--temporal-m", o.deform.temporalM, "frames blended on each side (Sec. 7.2: 2M + 1 frames)")
+      ->capture_default_str();
+  app.add_option("--route-sample-spacing", o.deform.selection.routeSampleSpacingM,
+                 "route points every this many metres become road landmarks (0: the paper's landmarks only)")
+      ->capture_default_str();
+  app.add_option("--lattice-cells", o.deform.latticeCells, "finest B-spline cells across the deformation area")
+      ->capture_default_str();
+  app.add_option("--mba-levels", o.deform.mba.levels, "levels of the B-spline hierarchy")->capture_default_str();
+  bool noFloor = false;
+  app.add_flag("--no-floor", noFloor, "no visibility floor (the paper's landmarks only)");
+  bool allTerrainLandmarks = false;
+  app.add_flag("--all-terrain-landmarks", allTerrainLandmarks,
+               "use every terrain landmark in the area, not only those on a silhouette seen from the eye");
   app.add_flag("--no-frames", noFrames, "do not write frame PNGs (metrics only)");
   app.add_flag("--no-video", noVideo, "do not encode drive.mp4");
   try {
@@ -62,6 +89,10 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   o.outDir = out;
+  o.deform.selection.silhouettesForView = !allTerrainLandmarks;
+  o.deform.floor.enabled = !noFloor;
+  o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
+  o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
   o.writeFrames = !noFrames;
   o.writeVideo = !noVideo;
@@ -72,11 +103,20 @@ int main(int argc, char** argv) {
     return 1;
   }
   const DriveSummary& s = *r.value;
-  std::printf(
-      "clearroute-drive: drove %d frames over a %.1f km route; the terrain left on average %.1f %% of the route "
-      "ahead (3 km) visible, %.1f %% in the worst frame; %d frames had tiles missing and %d tile errors were "
-      "reported. Metrics: %s; report: %s%s%s.\n",
-      s.frames, s.routeLengthM / 1000, 100 * s.visibleMean, 100 * s.visibleMin, s.framesWithMissingTiles, s.errors,
-      s.metrics.c_str(), s.report.c_str(), s.video.empty() ? "" : "; video: ", s.video.c_str());
+  std::printf("clearroute-drive: drove %d frames over a %.1f km route.", s.frames, s.routeLengthM / 1000);
+  if (s.perspective.present)
+    std::printf(" In the ordinary perspective view the terrain left on average %.1f %% of the route ahead (%.0f m) "
+                "visible, %.1f %% in the worst frame.",
+                100 * s.perspective.visibleMean, o.visibility.lookAheadM, 100 * s.perspective.visibleMin);
+  if (s.nonperspective.present)
+    std::printf(" In the occlusion-free view %.1f %% was visible on average and %.1f %% in the worst frame, with at "
+                "most %d side violations and %d fold-overs in a frame, jitter %.3f px (perspective %.3f px), and a "
+                "median deformation time of %.2f ms per frame.",
+                100 * s.nonperspective.visibleMean, 100 * s.nonperspective.visibleMin,
+                s.nonperspective.sideViolationsMax, s.nonperspective.foldOversMax, s.nonperspective.jitterMedianPx,
+                s.perspective.jitterMedianPx, s.nonperspective.deformMsMedian);
+  std::printf(" %d frames had tiles missing and %d tile errors were reported. Metrics: %s; report: %s%s%s.\n",
+              s.framesWithMissingTiles, s.errors, s.metrics.c_str(), s.report.c_str(),
+              s.video.empty() ? "" : "; video: ", s.video.c_str());
   return 0;
 }

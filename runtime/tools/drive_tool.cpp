@@ -1,6 +1,9 @@
 #include "drive_tool.h"
 
+#include "drive_report.h"
+
 #include <clearroute/fetch.h>
+#include <clearroute/glb_write.h>
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 #include <clearroute/routing_graph.h>
@@ -11,15 +14,22 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <numbers>
+#include <set>
 
 namespace clearroute::tools {
 namespace {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+
+// Height rasters for the visibility floor: half a DEM cell, so the sight-line walk sees every
+// grid post's relief.
+constexpr double kHeightRasterStepM = 25;
 
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
@@ -34,85 +44,171 @@ std::vector<Enu> routeSlice(const Route& route, double from, double to) {
   return out;
 }
 
-std::string frameName(int index) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%05d.png", index);
-  return name;
-}
-
-// Tile-level frustum culling: a tile is skipped when all 8 corners of its box lie outside the
-// same clip plane (left, right, bottom, top, near or far). The renderer culls per triangle too;
-// this saves it the tiles behind and beside the camera.
-bool boxInView(const CameraView& view, const std::array<double, 12>& box) {
-  const Mat4 m = multiply(view.projection, view.view);
-  int outside[6] = {0, 0, 0, 0, 0, 0};
-  for (int corner = 0; corner < 8; ++corner) {
-    double p[3];
-    for (int a = 0; a < 3; ++a)
-      p[a] = box[a] + ((corner & 1) ? 1 : -1) * box[3 + a] + ((corner & 2) ? 1 : -1) * box[6 + a] +
-             ((corner & 4) ? 1 : -1) * box[9 + a];
-    double c[4];
-    for (int r = 0; r < 4; ++r) c[r] = m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r];
-    outside[0] += c[0] < -c[3];
-    outside[1] += c[0] > c[3];
-    outside[2] += c[1] < -c[3];
-    outside[3] += c[1] > c[3];
-    outside[4] += c[2] < -c[3];
-    outside[5] += c[2] > c[3];
-  }
-  for (int plane : outside)
-    if (plane == 8) return false;
-  return true;
+// Whether a tile's box (ENU) overlaps a field's domain in plan.
+bool boxTouchesField(const std::array<double, 12>& box, const SampledField& field) {
+  const double halfE = std::abs(box[3]) + std::abs(box[6]) + std::abs(box[9]);
+  const double halfN = std::abs(box[4]) + std::abs(box[7]) + std::abs(box[10]);
+  return box[0] + halfE >= field.x0 && box[0] - halfE <= field.x0 + (field.nx - 1) * field.step &&
+         box[1] + halfN >= field.y0 && box[1] - halfN <= field.y0 + (field.ny - 1) * field.step;
 }
 
 json matrixJson(const std::array<double, 16>& m) { return json(std::vector<double>(m.begin(), m.end())); }
 
-// What the report needs of each frame (the full per-frame metrics go straight to the file).
-struct FrameBrief {
-  double distanceM = 0, visibleFraction = 1;
-  int hiddenStretches = 0;
+json nullable(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// What one view of one frame measured.
+struct ViewFrame {
+  VisibilityResult vis;
+  double renderMs = 0, metricsMs = 0;
+  double jitterPx = std::numeric_limits<double>::quiet_NaN();
 };
 
-// The offline report: an SVG chart of the visible fraction per frame and the worst frames.
-std::string reportHtml(const json& summary, const std::vector<FrameBrief>& frames, const std::vector<int>& worst,
-                       bool haveFrames) {
-  const double w = 900, h = 240;
-  std::string points;
-  const std::size_t n = frames.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = n > 1 ? w * static_cast<double>(i) / static_cast<double>(n - 1) : 0;
-    points += std::to_string(x) + "," + std::to_string(h - frames[i].visibleFraction * h) + " ";
+json visibilityJson(const ViewFrame& v) {
+  const double fraction = v.vis.samples > 0 ? v.vis.visibleFraction : 1.0;
+  return {{"route_visible_fraction", fraction},
+          {"route_samples", v.vis.samples},
+          {"hidden_stretches", v.vis.hiddenStretches},
+          {"first_hidden_m", v.vis.firstHiddenDistanceM >= 0 ? nullable(v.vis.firstHiddenDistanceM) : json(nullptr)},
+          {"jitter_px", nullable(v.jitterPx)}};
+}
+
+// The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not).
+struct ViewScene {
+  std::vector<RenderMesh> meshes;
+  std::vector<RenderLine> lines;
+  Enu car;
+};
+
+// Renders a view and measures the route in it (the depth buffer holds the terrain only when the
+// metric runs: lines and the car do not write depth).
+ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route& route, double carDistanceM,
+                     double headingRad, const VisibilityOptions& visibility, const ShadingOptions& shading,
+                     FrameBuffers& buffers) {
+  ViewFrame out;
+  auto t = Clock::now();
+  renderTerrain(view, scene.meshes, buffers, shading);
+  out.renderMs = msSince(t);
+  t = Clock::now();
+  out.vis = measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
+  out.metricsMs = msSince(t);
+  t = Clock::now();
+  drawLines(view, scene.lines, buffers);
+  drawCar(view, scene.car, headingRad, buffers);
+  out.renderMs += msSince(t);
+  return out;
+}
+
+// The lines of a view: other roads grey, past positions light blue, the route ahead red.
+std::vector<RenderLine> viewLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
+                                  double carDistanceM, double depthBiasM, const ViewDeformation* field) {
+  std::vector<RenderLine> lines;
+  for (const auto& tile : tiles)
+    for (const auto& road : tile->roads) {
+      std::vector<Enu> pts;
+      pts.reserve(road.points.size());
+      for (const auto& p : road.points) {
+        const Enu e{p[0], p[1], p[2]};
+        pts.push_back(field != nullptr ? deformPoint(*field, e) : e);
+      }
+      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM});
+    }
+  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM});
+  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM});
+  return lines;
+}
+
+// Two images side by side (same height), left then right.
+Image sideBySide(const Image& left, const Image& right) {
+  Image out;
+  if (left.height != right.height) return left;
+  out.width = left.width + right.width;
+  out.height = left.height;
+  out.rgb.resize(static_cast<std::size_t>(out.width) * out.height * 3);
+  for (int y = 0; y < out.height; ++y) {
+    auto* row = out.rgb.data() + static_cast<std::size_t>(y) * out.width * 3;
+    std::copy_n(left.rgb.data() + static_cast<std::size_t>(y) * left.width * 3, left.width * 3, row);
+    std::copy_n(right.rgb.data() + static_cast<std::size_t>(y) * right.width * 3, right.width * 3, row + left.width * 3);
   }
-  const auto& s = summary;
-  std::string html =
-      "<!doctype html><html><head><meta charset=\"utf-8\"><title>clearroute drive report</title>"
-      "<style>body{font-family:sans-serif;margin:2em}svg{background:#f7f7f7}figure{display:inline-block;margin:.5em}"
-      "figcaption{font-size:.85em}</style></head><body><h1>clearroute drive report</h1><p>";
-  char line[512];
-  std::snprintf(line, sizeof line,
-                "%d frames over %.0f m of route. Route visible fraction (3 km ahead): mean %.3f, min %.3f.",
-                s["frames"].get<int>(), s["route_length_m"].get<double>(), s["route_visible_fraction_mean"].get<double>(),
-                s["route_visible_fraction_min"].get<double>());
-  html += line;
-  html += "</p><h2>Visible fraction of the route ahead, per frame</h2>";
-  html += "<svg width=\"" + std::to_string(int(w)) + "\" height=\"" + std::to_string(int(h) + 20) +
-          "\" viewBox=\"0 -10 " + std::to_string(int(w)) + " " + std::to_string(int(h) + 20) + "\">";
-  for (double g : {0.0, 0.25, 0.5, 0.75, 1.0})
-    html += "<line x1=\"0\" x2=\"" + std::to_string(w) + "\" y1=\"" + std::to_string(h - g * h) + "\" y2=\"" +
-            std::to_string(h - g * h) + "\" stroke=\"#ccc\"/><text x=\"2\" y=\"" + std::to_string(h - g * h - 2) +
-            "\" font-size=\"10\">" + std::to_string(int(g * 100)) + "%</text>";
-  html += "<polyline fill=\"none\" stroke=\"#c00\" stroke-width=\"1.5\" points=\"" + points + "\"/></svg>";
-  html += "<h2>Worst frames</h2>";
-  for (int i : worst) {
-    const FrameBrief& f = frames[static_cast<std::size_t>(i)];
-    std::snprintf(line, sizeof line, "frame %d: %.0f m, visible %.2f, %d hidden stretches", i, f.distanceM,
-                  f.visibleFraction, f.hiddenStretches);
-    html += "<figure>";
-    if (haveFrames) html += "<img width=\"320\" src=\"frames/" + frameName(i) + "\">";
-    html += std::string("<figcaption>") + line + "</figcaption></figure>";
+  return out;
+}
+
+// A frame's view for the jitter metric: its camera and its blended field (none: perspective).
+struct PastView {
+  CameraView camera;
+  std::optional<ViewDeformation> field;
+};
+
+// Temporal jitter (issue 5's metric): the median over tracked terrain vertices of |x_f - 2 x_{f-1} +
+// x_{f-2}|, screen pixels, each x projected with its own frame's camera (and field).
+double jitterPx(std::span<const Enu> tracked, const PastView& a, const PastView& b, const PastView& c) {
+  std::vector<double> d;
+  d.reserve(tracked.size());
+  for (const Enu& p : tracked) {
+    ScreenPoint s[3];
+    const PastView* views[3] = {&a, &b, &c};
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      const Enu w = views[k]->field ? deformPoint(*views[k]->field, p) : p;
+      s[k] = projectToScreen(views[k]->camera, w);
+      ok = ok && s[k].inFront;
+    }
+    if (ok) d.push_back(std::hypot(s[2].x - 2 * s[1].x + s[0].x, s[2].y - 2 * s[1].y + s[0].y));
   }
-  html += "</body></html>\n";
-  return html;
+  return d.empty() ? std::numeric_limits<double>::quiet_NaN() : median(std::move(d));
+}
+
+// Per-view totals over the drive.
+struct ViewTotals {
+  double visibleSum = 0, visibleMin = 1;
+  std::vector<double> jitter, deformMs;
+  int sideViolationsMax = 0, foldOversMax = 0, sideViolationsTotal = 0, foldOversTotal = 0;
+  std::vector<double> displacementMedian;
+  double displacementMax = 0;
+  std::map<std::string, std::vector<double>> stageMs;
+
+  void add(const ViewFrame& v) {
+    const double fraction = v.vis.samples > 0 ? v.vis.visibleFraction : 1.0;
+    visibleSum += fraction;
+    visibleMin = std::min(visibleMin, fraction);
+    if (std::isfinite(v.jitterPx)) jitter.push_back(v.jitterPx);
+  }
+  ModeSummary summary(int frames) const {
+    ModeSummary s;
+    s.present = true;
+    s.visibleMean = frames > 0 ? visibleSum / frames : 1;
+    s.visibleMin = visibleMin;
+    s.jitterMedianPx = median(jitter);
+    s.sideViolationsMax = sideViolationsMax;
+    s.foldOversMax = foldOversMax;
+    s.deformMsMedian = median(deformMs);
+    return s;
+  }
+};
+
+json summaryJson(const ModeSummary& s, const ViewTotals& t, bool deformed) {
+  json j = {{"route_visible_fraction_mean", s.visibleMean},
+            {"route_visible_fraction_min", s.visibleMin},
+            {"jitter_px_median", s.jitterMedianPx}};
+  if (deformed) {
+    j["side_violations_max"] = s.sideViolationsMax;
+    j["side_violations_total"] = t.sideViolationsTotal;
+    j["fold_overs_max"] = s.foldOversMax;
+    j["fold_overs_total"] = t.foldOversTotal;
+    j["landmark_displacement_px_median"] = median(t.displacementMedian);
+    j["landmark_displacement_px_max"] = t.displacementMax;
+    j["deform_ms_median"] = s.deformMsMedian;
+    json stages = json::object();
+    for (const auto& [name, v] : t.stageMs) stages[name] = median(v);
+    j["timings_ms_median"] = stages;
+  }
+  return j;
 }
 
 }  // namespace
@@ -123,6 +219,12 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     result.errors.addError(message);
     return result;
   };
+  const bool wantPerspective = o.mode != DriveMode::NonPerspective;
+  const bool wantDeformed = o.mode != DriveMode::Perspective;
+  if (wantDeformed) {
+    const ErrorList e = validate(o.deform);
+    if (e.hasErrors()) return fail(e.joinedErrors());
+  }
 
   // Tileset, cache and routing graph through the same fetcher a head unit would use.
   auto opened = TileStream::open(makeFetcher(o.tiles), o.cache);
@@ -143,19 +245,34 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     from = graph.value->nodes[*a].id;
     to = graph.value->nodes[*b].id;
   }
-  const auto route = findRoute(*graph.value, from, to);
-  if (!route.ok()) return fail("no route from node " + std::to_string(from) + " to " + std::to_string(to) + ": " +
-                               route.errors.joinedErrors());
-  const auto drive = simulateDrive(*route.value, o.drive);
+  const auto foundRoute = findRoute(*graph.value, from, to);
+  if (!foundRoute.ok()) return fail("no route from node " + std::to_string(from) + " to " + std::to_string(to) + ": " +
+                                    foundRoute.errors.joinedErrors());
+  const Route& route = *foundRoute.value;
+  const auto drive = simulateDrive(route, o.drive);
   if (!drive.ok()) return fail(drive.errors.joinedErrors());
   const std::vector<DriveFrame>& frames = *drive.value;
   if (frames.empty()) return fail("the drive has no frames");
+  const int frameCount = o.maxFrames >= 0 ? std::min<int>(o.maxFrames, static_cast<int>(frames.size()))
+                                          : static_cast<int>(frames.size());
+
+  // Every frame's camera up front: the temporal blend (Sec. 7.2) deforms frames ahead of the
+  // current one, which the known route allows.
+  std::vector<CameraView> cameras;
+  cameras.reserve(static_cast<std::size_t>(frameCount));
+  for (int fi = 0; fi < frameCount; ++fi) {
+    const DriveFrame& f = frames[static_cast<std::size_t>(fi)];
+    auto camera = navigationCamera(o.camera, f.car, f.headingRad);
+    if (!camera.ok()) return fail(camera.errors.joinedErrors());
+    cameras.push_back(*camera.value);
+  }
 
   std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;  // tile address -> bounding box, ENU
   for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
 
   std::error_code ec;
   std::filesystem::create_directories(o.outDir / "frames", ec);
+  if (!ec && o.exportGlbEvery > 0) std::filesystem::create_directories(o.outDir / "glb", ec);
   if (ec) return fail(o.outDir.string() + ": cannot create the output directory: " + ec.message());
 
   // The baked texture already carries a hillshade; the renderer's own Lambert term only adds the
@@ -168,26 +285,38 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const std::filesystem::path framesPath = o.outDir / "metrics.frames.partial";
   std::ofstream framesOut(framesPath);
   std::vector<FrameBrief> briefs;
-  std::map<std::string, Image> textures;  // decoded once per tile while it stays in view
-  FrameBuffers buffers;
-  double visibleSum = 0, visibleMin = 1;
-  int framesWithMissing = 0, errorCount = 0;
-  const int frameCount = o.maxFrames >= 0 ? std::min<int>(o.maxFrames, static_cast<int>(frames.size()))
-                                          : static_cast<int>(frames.size());
+  std::map<std::string, Image> textures;                 // decoded once per tile while it stays in view
+  std::map<std::string, std::vector<float>> deformedXyz;  // per tile, reused from frame to frame
+  FrameBuffers perspectiveBuffers, deformedBuffers;
+  ViewTotals perspectiveTotals, deformedTotals;
+  int framesWithMissing = 0, errorCount = 0, deformErrors = 0, glbWritten = 0;
+  const std::vector<double> temporalWeights = gaussianWeights(o.deform.temporalM, o.deform.temporalSigmaFrames);
+  const int m = o.deform.temporalM;
+  std::map<int, std::optional<MbaLattice>> rawFields, rawFloors;  // frame -> its own field and floor
+  int nextRaw = 0;
+  std::deque<PastView> pastPerspective, pastDeformed;  // the two frames before the current one
+  std::map<std::string, HeightRaster> heights;          // per tile, for the visibility floor
+
   for (int fi = 0; fi < frameCount; ++fi) {
     const DriveFrame& frame = frames[static_cast<std::size_t>(fi)];
-    auto camera = navigationCamera(o.camera, frame.car, frame.headingRad);
-    if (!camera.ok()) return fail(camera.errors.joinedErrors());
-    const CameraView& view = *camera.value;
+    const CameraView& view = cameras[static_cast<std::size_t>(fi)];
 
-    // cull: the tiles near the car; prefetch those along the next stretch of the route.
+    // cull: the tiles near the car in view, and for the deformation those within its radius;
+    // prefetch those along the next stretch of the route.
     auto t = Clock::now();
     std::vector<TileAddress> wanted;
+    std::set<std::pair<int, int>> drawn;
     for (const TileAddress& a : tilesAround(tileset, frame.car, o.viewRadiusM)) {
       const auto it = boxes.find({a.x, a.y});
-      if (it != boxes.end() && boxInView(view, *it->second)) wanted.push_back(a);
+      if (it != boxes.end() && boxInView(view, *it->second)) {
+        wanted.push_back(a);
+        drawn.insert({a.x, a.y});
+      }
     }
-    const auto ahead = routeSlice(*route.value, frame.distanceM, frame.distanceM + o.prefetchAheadM);
+    if (wantDeformed)
+      for (const TileAddress& a : tilesAround(tileset, frame.car, o.deform.selection.region.radiusM))
+        if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
+    const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
     const double cullMs = msSince(t);
 
@@ -196,11 +325,16 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     const double waitMs = msSince(t);
     errorCount += static_cast<int>(got.errors.errors.size());
     framesWithMissing += got.missing.empty() ? 0 : 1;
-
-    t = Clock::now();
-    std::vector<RenderMesh> meshes;
-    std::map<std::string, Image> keep;
+    std::vector<std::shared_ptr<const TileMesh>> visible;
+    std::vector<const TileMesh*> all;
     for (const auto& tile : got.tiles) {
+      all.push_back(tile.get());
+      if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
+    }
+
+    // Textures of the drawn tiles, decoded once while they stay in view.
+    std::map<std::string, Image> keep;
+    for (const auto& tile : visible) {
       const std::string key = tileName(tile->address);
       auto it = textures.find(key);
       if (it == textures.end()) {
@@ -210,69 +344,256 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       keep.emplace(key, std::move(it->second));
     }
     textures = std::move(keep);
-    for (const auto& tile : got.tiles) {
-      const Image& texture = textures.at(tileName(tile->address));
-      meshes.push_back({tile->positions, tile->normals, tile->texcoords, tile->indices,
-                        texture.width > 0 ? &texture : nullptr});
-    }
-    renderTerrain(view, meshes, buffers, shading);
-    const double renderTerrainMs = msSince(t);
+    auto meshOf = [&](const TileMesh& tile, std::span<const float> positions) {
+      const Image& texture = textures.at(tileName(tile.address));
+      return RenderMesh{positions, tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr};
+    };
 
-    t = Clock::now();
-    const VisibilityResult vis = measureRouteVisibility(view, buffers, *route.value, frame.distanceM, o.visibility);
-    const double metricsMs = msSince(t);
-
-    t = Clock::now();
-    std::vector<RenderLine> lines;
-    for (const auto& tile : got.tiles)
-      for (const auto& road : tile->roads) {
-        std::vector<Enu> pts;
-        for (const auto& p : road.points) pts.push_back({p[0], p[1], p[2]});
-        lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, o.visibility.depthBiasM});
+    // Terrain vertices tracked for the jitter metric: on screen, within the deformation radius.
+    std::vector<Enu> tracked;
+    for (const auto& tile : visible)
+      for (std::size_t v = 0; v < tile->vertexCount(); v += static_cast<std::size_t>(std::max(1, o.jitterStride))) {
+        const Enu p{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]};
+        if (std::hypot(p.e - frame.car.e, p.n - frame.car.n) > o.deform.selection.region.radiusM) continue;
+        const ScreenPoint s = projectToScreen(view, p);
+        if (s.inFront && s.x >= 0 && s.y >= 0 && s.x < view.width && s.y < view.height) tracked.push_back(p);
       }
-    lines.push_back({routeSlice(*route.value, 0, frame.distanceM), {150, 200, 255}, 4.0, true, o.visibility.depthBiasM});
-    lines.push_back({routeSlice(*route.value, frame.distanceM, route.value->lengthM), {220, 0, 0}, 6.0, true,
-                     o.visibility.depthBiasM});
-    drawLines(view, lines, buffers);
-    drawCar(view, frame.car, frame.headingRad, buffers);
-    const double renderMs = renderTerrainMs + msSince(t);
+
+    // The ordinary perspective view.
+    ViewFrame perspective;
+    if (wantPerspective) {
+      ViewScene scene;
+      for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
+      scene.lines = viewLines(visible, route, frame.distanceM, o.visibility.depthBiasM, nullptr);
+      scene.car = frame.car;
+      perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
+                               perspectiveBuffers);
+      if (pastPerspective.size() == 2)
+        perspective.jitterPx = jitterPx(tracked, pastPerspective[0], pastPerspective[1], {view, std::nullopt});
+      pastPerspective.push_back({view, std::nullopt});
+      if (pastPerspective.size() > 2) pastPerspective.pop_front();
+      perspectiveTotals.add(perspective);
+    }
+
+    // The non-perspective view (Takahashi et al. 2006): deform the frames up to M ahead, blend
+    // the 2M + 1 fields around this one, displace the terrain and everything drawn on it.
+    ViewFrame deformed;
+    json deformJson;
+    std::optional<ViewDeformation> field;
+    Route deformedRoute;
+    if (wantDeformed) {
+      std::map<std::string, double> stage = {{"select", 0}, {"cdt", 0},      {"springs", 0},
+                                             {"mba_fit", 0}, {"mba_eval", 0}, {"blend", 0},
+                                             {"floor", 0}};
+      FrameDeformation latest;
+      bool haveLatest = false;
+      // Height rasters of the tiles around, for the visibility floor; built once per tile.
+      t = Clock::now();
+      std::map<std::string, HeightRaster> keepHeights;
+      std::vector<const HeightRaster*> rasters;
+      for (const TileMesh* tile : all) {
+        const std::string key = tileName(tile->address);
+        auto it = heights.find(key);
+        auto& r = keepHeights[key] =
+            it != heights.end() ? std::move(it->second) : rasterizeHeights(*tile, kHeightRasterStepM);
+        (void)r;
+      }
+      heights = std::move(keepHeights);
+      for (const auto& [key, r] : heights) rasters.push_back(&r);
+      stage["select"] += msSince(t);
+      for (; nextRaw <= std::min(fi + m, frameCount - 1); ++nextRaw) {
+        const DriveFrame& later = frames[static_cast<std::size_t>(nextRaw)];
+        auto d = deformFrame(o.deform, cameras[static_cast<std::size_t>(nextRaw)], later.car, all,
+                             tileset.viewDirections, route, later.distanceM, rasters);
+        if (!d.ok()) {
+          ++deformErrors;
+          rawFields[nextRaw] = std::nullopt;
+          rawFloors[nextRaw] = std::nullopt;
+          continue;
+        }
+        stage["select"] += d.value->selectMs;
+        stage["cdt"] += d.value->cdtMs;
+        stage["springs"] += d.value->springsMs;
+        stage["mba_fit"] += d.value->mbaFitMs;
+        stage["floor"] += d.value->floorMs;
+        latest = std::move(*d.value);
+        rawFields[nextRaw] = std::move(latest.field);
+        rawFloors[nextRaw] = std::move(latest.floorField);
+        haveLatest = true;
+      }
+      while (!rawFields.empty() && rawFields.begin()->first < fi - m) rawFields.erase(rawFields.begin());
+      while (!rawFloors.empty() && rawFloors.begin()->first < fi - m) rawFloors.erase(rawFloors.begin());
+
+      t = Clock::now();
+      // Each frame's field and floor, blended over the 2M + 1 frames around this one; the frame's
+      // flattening is the larger of the two.
+      auto blendWindow = [&](const std::map<int, std::optional<MbaLattice>>& raw) -> std::optional<MbaLattice> {
+        std::vector<const MbaLattice*> window;
+        for (int k = -m; k <= m; ++k) {
+          const auto it = raw.find(fi + k);
+          window.push_back(it != raw.end() && it->second ? &*it->second : nullptr);
+        }
+        const MbaLattice* base = window[static_cast<std::size_t>(m)];
+        for (const MbaLattice* w : window)
+          if (base == nullptr && w != nullptr) base = w;
+        if (base == nullptr) return std::nullopt;
+        auto blended = blendFields(*base, window, temporalWeights);
+        if (!blended.ok()) {
+          ++deformErrors;
+          return std::nullopt;
+        }
+        return std::move(*blended.value);
+      };
+      const auto blendedField = blendWindow(rawFields);
+      const auto blendedFloor = blendWindow(rawFloors);
+      if (blendedField) {
+        SampledField phi = sampleField(*blendedField, blendedField->spacing * o.deform.sampleStepKnots);
+        if (blendedFloor) {
+          const SampledField floor = sampleField(*blendedFloor, blendedField->spacing * o.deform.sampleStepKnots);
+          if (floor.nx == phi.nx && floor.ny == phi.ny)
+            for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], floor.v[k]);
+        }
+        field = ViewDeformation{view, frame.car.u, std::move(phi)};
+      }
+      stage["blend"] = msSince(t);
+
+      // Apply: the drawn tiles' vertices, the route, the roads and the car.
+      t = Clock::now();
+      ViewScene scene;
+      std::map<std::string, std::vector<float>> keepXyz;
+      for (const auto& tile : visible) {
+        const std::string key = tileName(tile->address);
+        const auto box = boxes.find({tile->address.x, tile->address.y});
+        if (!field || box == boxes.end() || !boxTouchesField(*box->second, field->flattening)) {
+          scene.meshes.push_back(meshOf(*tile, tile->positions));
+          continue;
+        }
+        std::vector<float> xyz = std::move(deformedXyz[key]);
+        xyz.resize(tile->positions.size());
+        deformPositions(*field, tile->positions, xyz);
+        auto& stored = keepXyz[key] = std::move(xyz);
+        scene.meshes.push_back(meshOf(*tile, stored));
+      }
+      deformedXyz = std::move(keepXyz);
+      deformedRoute = route;
+      if (field)
+        for (Enu& p : deformedRoute.points) p = deformPoint(*field, p);
+      scene.lines = viewLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, field ? &*field : nullptr);
+      scene.car = field ? deformPoint(*field, frame.car) : frame.car;
+      stage["mba_eval"] = msSince(t);
+
+      deformed = renderView(view, scene, deformedRoute, frame.distanceM, frame.headingRad, o.visibility, shading,
+                            deformedBuffers);
+      if (pastDeformed.size() == 2) deformed.jitterPx = jitterPx(tracked, pastDeformed[0], pastDeformed[1], {view, field});
+      pastDeformed.push_back({view, field});
+      if (pastDeformed.size() > 2) pastDeformed.pop_front();
+      deformedTotals.add(deformed);
+
+      double total = 0;
+      for (const auto& [name, ms] : stage) {
+        total += ms;
+        deformedTotals.stageMs[name].push_back(ms);
+      }
+      deformedTotals.deformMs.push_back(total);
+      deformJson = {{"timings_ms", stage}, {"deform_ms", total}};
+      if (haveLatest) {
+        // The arrangement measured for the newest deformed frame (fi + M, whose field this frame
+        // computed): landmarks, their displacement on screen, and the two guarantees.
+        deformedTotals.sideViolationsMax = std::max(deformedTotals.sideViolationsMax, latest.sideViolations);
+        deformedTotals.foldOversMax = std::max(deformedTotals.foldOversMax, latest.foldOvers);
+        deformedTotals.sideViolationsTotal += latest.sideViolations;
+        deformedTotals.foldOversTotal += latest.foldOvers;
+        deformedTotals.displacementMedian.push_back(latest.displacementPxMedian);
+        deformedTotals.displacementMax = std::max(deformedTotals.displacementMax, latest.displacementPxMax);
+        deformJson["arranged_frame"] = std::min(fi + m, frameCount - 1);
+        deformJson["landmarks"] = {{"terrain", latest.terrainLandmarks}, {"road", latest.roadLandmarks},
+                                   {"edges", latest.edges}};
+        deformJson["landmark_displacement_px"] = {{"median", latest.displacementPxMedian},
+                                                  {"max", latest.displacementPxMax}};
+        deformJson["side_violations"] = latest.sideViolations;
+        deformJson["fold_overs"] = latest.foldOvers;
+        deformJson["fallbacks"] = latest.fallbacks;
+        deformJson["fit_max_residual"] = latest.fitMaxResidual;
+        deformJson["floor_samples"] = latest.floorSamples;
+        deformJson["floor_max"] = latest.floorMax;
+      }
+    }
+
+    // The frame image: one view, or both side by side (perspective left).
     t = Clock::now();
-    if (o.writeFrames) writePng((o.outDir / "frames" / frameName(fi)).string(), buffers.color);
+    if (o.writeFrames) {
+      const std::string path = (o.outDir / "frames" / frameName(fi)).string();
+      if (wantPerspective && wantDeformed) writePng(path, sideBySide(perspectiveBuffers.color, deformedBuffers.color));
+      else writePng(path, wantDeformed ? deformedBuffers.color : perspectiveBuffers.color);
+    }
     const double writeMs = msSince(t);
 
-    const double fraction = vis.samples > 0 ? vis.visibleFraction : 1.0;
-    visibleSum += fraction;
-    visibleMin = std::min(visibleMin, fraction);
+    // A snapshot of the drawn terrain, the route ahead and the camera, for glTF viewers.
+    if (o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0) {
+      GlbScene scene;
+      static const std::map<std::string, std::vector<float>> kUndeformed;
+      const auto& meshesFrom = wantDeformed ? deformedXyz : kUndeformed;
+      for (const auto& tile : visible) {
+        const auto it = meshesFrom.find(tileName(tile->address));
+        const std::span<const float> xyz = it != meshesFrom.end() ? std::span<const float>(it->second)
+                                                                  : std::span<const float>(tile->positions);
+        scene.meshes.push_back({"terrain_" + tileName(tile->address), xyz, tile->normals, tile->texcoords,
+                                tile->indices, tile->texturePng, {0.8f, 0.8f, 0.75f, 1.0f}, true});
+      }
+      const Route& shown = wantDeformed ? deformedRoute : route;
+      scene.lines.push_back({"route", {routeSlice(shown, frame.distanceM, frame.distanceM + o.visibility.lookAheadM)}});
+      scene.camera = view;
+      char name[32];
+      std::snprintf(name, sizeof name, "%05d.glb", fi);
+      const ErrorList e = writeSceneGlb(o.outDir / "glb" / name, scene);
+      if (e.hasErrors()) return fail(e.joinedErrors());
+      ++glbWritten;
+    }
+
     json missing = json::array();
     for (const auto& a : got.missing) missing.push_back(tileName(a));
-    briefs.push_back({frame.distanceM, fraction, vis.hiddenStretches});
-    const json frameJson =
-        {{"index", fi},
-         {"time_s", frame.timeS},
-         {"distance_m", frame.distanceM},
-         {"route_visible_fraction", fraction},
-         {"route_samples", vis.samples},
-         {"hidden_stretches", vis.hiddenStretches},
-         {"first_hidden_m", std::isfinite(vis.firstHiddenDistanceM) && vis.firstHiddenDistanceM >= 0
-                                ? json(vis.firstHiddenDistanceM)
-                                : json(nullptr)},
-         {"timings_ms",
-          {{"cull", cullMs}, {"decode_wait", waitMs}, {"render", renderMs}, {"metrics", metricsMs}, {"write_png", writeMs}}},
-         {"camera",
-          {{"frame", "tileset ENU (metres, z up); view and projection column-major, OpenGL clip space; "
-                     "screen pixels x right, y down"},
-           {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
-           {"view", matrixJson(view.view)},
-           {"projection", matrixJson(view.projection)},
-           {"viewport", {0, 0, view.width, view.height}}}},
-         {"tiles_drawn", got.tiles.size()},
-         {"tile_names", [&] {
-            json names = json::array();
-            for (const auto& tile : got.tiles) names.push_back(tileName(tile->address));
-            return names;
-          }()},
-         {"missing_tiles", missing},
-         {"errors", got.errors.errors}};
+    const ViewFrame& main = wantDeformed ? deformed : perspective;
+    FrameBrief brief{frame.distanceM, -1, -1, main.vis.hiddenStretches};
+    if (wantPerspective) brief.perspective = perspective.vis.samples > 0 ? perspective.vis.visibleFraction : 1.0;
+    if (wantDeformed) brief.nonperspective = deformed.vis.samples > 0 ? deformed.vis.visibleFraction : 1.0;
+    briefs.push_back(brief);
+    json frameJson = visibilityJson(main);
+    frameJson.update(json{{"index", fi},
+                          {"time_s", frame.timeS},
+                          {"distance_m", frame.distanceM},
+                          {"timings_ms",
+                           {{"cull", cullMs},
+                            {"decode_wait", waitMs},
+                            {"render", perspective.renderMs + deformed.renderMs},
+                            {"metrics", perspective.metricsMs + deformed.metricsMs},
+                            {"write_png", writeMs}}},
+                          {"camera",
+                           {{"frame", "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
+                                      "space; screen pixels x right, y down"},
+                            {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
+                            {"view", matrixJson(view.view)},
+                            {"projection", matrixJson(view.projection)},
+                            {"viewport", {0, 0, view.width, view.height}}}},
+                          {"tiles_drawn", visible.size()},
+                          {"tile_names",
+                           [&] {
+                             json names = json::array();
+                             for (const auto& tile : visible) names.push_back(tileName(tile->address));
+                             return names;
+                           }()},
+                          {"missing_tiles", missing},
+                          {"errors", got.errors.errors}});
+    if (wantPerspective) {
+      frameJson["perspective"] = visibilityJson(perspective);
+      frameJson["perspective"]["timings_ms"] = {{"render", perspective.renderMs}, {"metrics", perspective.metricsMs}};
+    }
+    if (wantDeformed) {
+      json d = visibilityJson(deformed);
+      d.update(deformJson);
+      d["timings_ms"]["render"] = deformed.renderMs;
+      d["timings_ms"]["metrics"] = deformed.metricsMs;
+      frameJson["nonperspective"] = d;
+    }
     framesOut << frameJson.dump() << "\n";
   }
   framesOut.close();
@@ -280,20 +601,28 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const CacheStats cache = stream.stats();
   DriveSummary& s = result.value.emplace();
   s.frames = frameCount;
-  s.routeLengthM = route.value->lengthM;
-  s.visibleMean = visibleSum / frameCount;
-  s.visibleMin = visibleMin;
+  s.routeLengthM = route.lengthM;
+  if (wantPerspective) s.perspective = perspectiveTotals.summary(frameCount);
+  if (wantDeformed) s.nonperspective = deformedTotals.summary(frameCount);
+  const ModeSummary& mainSummary = wantDeformed ? s.nonperspective : s.perspective;
+  s.visibleMean = mainSummary.visibleMean;
+  s.visibleMin = mainSummary.visibleMin;
   s.framesWithMissingTiles = framesWithMissing;
   s.errors = errorCount;
-  json metrics = {{"summary",
-                   {{"frames", s.frames},
-                    {"route_length_m", s.routeLengthM},
-                    {"route_from_node", from},
-                    {"route_to_node", to},
-                    {"route_visible_fraction_mean", s.visibleMean},
-                    {"route_visible_fraction_min", s.visibleMin},
-                    {"frames_with_missing_tiles", framesWithMissing},
-                    {"tile_errors", errorCount}}},
+  json summary = {{"frames", s.frames},
+                  {"route_length_m", s.routeLengthM},
+                  {"route_from_node", from},
+                  {"route_to_node", to},
+                  {"mode", wantPerspective && wantDeformed ? "both" : wantDeformed ? "nonperspective" : "perspective"},
+                  {"route_visible_fraction_mean", s.visibleMean},
+                  {"route_visible_fraction_min", s.visibleMin},
+                  {"frames_with_missing_tiles", framesWithMissing},
+                  {"tile_errors", errorCount},
+                  {"deform_errors", deformErrors},
+                  {"glb_written", glbWritten}};
+  if (wantPerspective) summary["perspective"] = summaryJson(s.perspective, perspectiveTotals, false);
+  if (wantDeformed) summary["nonperspective"] = summaryJson(s.nonperspective, deformedTotals, true);
+  json metrics = {{"summary", summary},
                   {"cache",
                    {{"hits", cache.hits},
                     {"misses", cache.misses},
@@ -319,14 +648,34 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   }
   std::filesystem::remove(framesPath, ec);
 
+  // The worst frames of the main view.
   std::vector<int> order(static_cast<std::size_t>(frameCount));
   for (int i = 0; i < frameCount; ++i) order[static_cast<std::size_t>(i)] = i;
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return briefs[static_cast<std::size_t>(a)].visibleFraction < briefs[static_cast<std::size_t>(b)].visibleFraction;
-  });
+  auto mainFraction = [&](int i) {
+    const FrameBrief& b = briefs[static_cast<std::size_t>(i)];
+    return wantDeformed ? b.nonperspective : b.perspective;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mainFraction(a) < mainFraction(b); });
   order.resize(std::min<std::size_t>(order.size(), 6));
+  char line[512];
+  std::snprintf(line, sizeof line, "%d frames over %.0f m of route. Route visible fraction (%.0f m ahead):", s.frames,
+                s.routeLengthM, o.visibility.lookAheadM);
+  std::string summaryLine = line;
+  if (wantPerspective) {
+    std::snprintf(line, sizeof line, " perspective mean %.3f, min %.3f;", s.perspective.visibleMean,
+                  s.perspective.visibleMin);
+    summaryLine += line;
+  }
+  if (wantDeformed) {
+    std::snprintf(line, sizeof line,
+                  " non-perspective mean %.3f, min %.3f, worst side violations %d, worst fold-overs %d, median "
+                  "deformation time %.2f ms per frame.",
+                  s.nonperspective.visibleMean, s.nonperspective.visibleMin, s.nonperspective.sideViolationsMax,
+                  s.nonperspective.foldOversMax, s.nonperspective.deformMsMedian);
+    summaryLine += line;
+  }
   s.report = o.outDir / "report.html";
-  std::ofstream(s.report) << reportHtml(metrics["summary"], briefs, order, o.writeFrames);
+  std::ofstream(s.report) << reportHtml(summaryLine, briefs, order, o.writeFrames);
 
   if (o.writeFrames && o.writeVideo && std::system("command -v ffmpeg >/dev/null 2>&1") == 0) {
     const std::string command = "ffmpeg -loglevel error -y -framerate " + std::to_string(o.drive.framesPerSecond) +

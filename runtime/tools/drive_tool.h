@@ -1,9 +1,12 @@
 // clearroute-drive: drives a route over a baked tileset like a head unit would, renders every
-// frame with the reference renderer and measures how much of the route ahead the terrain hides.
+// frame with the reference renderer and measures how much of the route ahead the terrain hides,
+// in the ordinary perspective view, in the occlusion-free non-perspective view of Takahashi et
+// al. 2006 (deform.h), or both side by side.
 // The library half of the tool (drive_main.cpp is the command line), so tests can call it.
 #pragma once
 
 #include <clearroute/camera.h>
+#include <clearroute/deform.h>
 #include <clearroute/drive.h>
 #include <clearroute/tile_cache.h>
 #include <clearroute/visibility.h>
@@ -22,13 +25,19 @@ struct RouteEnds {
   std::int64_t fromNode = 0, toNode = 0;
 };
 
+/// Which views a drive renders and measures. Both: the perspective view on the left of each frame
+/// and the non-perspective one on the right.
+enum class DriveMode { Perspective, NonPerspective, Both };
+
 struct DriveToolOptions {
   std::string tiles;                 ///< a tileset directory, or an http(s) URL of one
   RouteEnds ends;
   std::filesystem::path outDir;
+  DriveMode mode = DriveMode::Perspective;
   NavCameraOptions camera;           ///< Takahashi 2006 Sec. 3.1 navigation camera, 640 x 480
   DriveOptions drive;                ///< 50 km/h, 10 frames per second
   VisibilityOptions visibility;      ///< every 10 m up to 3 km ahead
+  DeformOptions deform;              ///< the non-perspective deformation (Takahashi 2006 Sec. 4.4 to 7)
   TileCacheOptions cache;            ///< 64 MB head-unit budget
   double viewRadiusM = 8000;         ///< tiles within this distance of the car (and in the frustum) are drawn
   /// Tiles within prefetchRadiusM of the next prefetchAheadM of route are loaded in the background:
@@ -37,19 +46,36 @@ struct DriveToolOptions {
   int maxFrames = -1;                ///< stop after this many frames (-1: the whole route)
   bool writeFrames = true;           ///< frames/NNNNN.png
   bool writeVideo = true;            ///< drive.mp4 when ffmpeg is installed
+  /// Every K-th frame (K > 0) the drawn terrain (deformed in the non-perspective modes), the route
+  /// ahead as a LINES primitive and the frame's camera go to glb/NNNNN.glb. 0: never.
+  int exportGlbEvery = 0;
+  /// Terrain vertices tracked for the temporal jitter metric: every jitterStride-th vertex of each
+  /// drawn tile within the deformation radius and on screen (a prime, so it does not alias the grid).
+  int jitterStride = 61;
+};
+
+/// What one view measured over the drive.
+struct ModeSummary {
+  bool present = false;
+  double visibleMean = 0, visibleMin = 1;  ///< route visible fraction, over frames
+  double jitterMedianPx = 0;   ///< median over frames of the per-frame jitter (pixels)
+  int sideViolationsMax = 0, foldOversMax = 0;  ///< non-perspective only: worst frame
+  double deformMsMedian = 0;   ///< non-perspective only: all four steps per frame, ms
 };
 
 struct DriveSummary {
   int frames = 0;
   double routeLengthM = 0;
+  /// The main view's (non-perspective when it was rendered, else perspective) route visibility.
   double visibleMean = 0, visibleMin = 0;
+  ModeSummary perspective, nonperspective;
   int framesWithMissingTiles = 0;
   int errors = 0;
   std::filesystem::path metrics, report, video;
 };
 
-/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4). Never throws
-/// for bad data: a route or tileset that cannot be used comes back as errors.
+/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/). Never
+/// throws for bad data: a route or tileset that cannot be used comes back as errors.
 Result<DriveSummary> runDrive(const DriveToolOptions& options);
 
 }  // namespace clearroute::tools

@@ -2,7 +2,8 @@
 //   Terrain: 4 tiles of 257 x 257 vertices at 50 m (2 x 2, 25.6 km square, 524k triangles),
 //     each with a 256 x 256 texture, rough synthetic relief; 640 x 480, 60 deg vertical fov,
 //     camera 1 km behind the car at 30 deg tilt (Takahashi et al. 2006, Sec. 3.1).
-//   RenderTerrain: renderTerrain per frame; counter median_ms over the iterations.
+//   RenderTerrain/1 (with MeshClusters), /0 (without): renderTerrain per frame; counter median_ms
+//     over the iterations.
 //   DrawLines: a 3 km route (10 m points, 6 px) plus 20 km of other roads (4 px) and 100 past
 //     positions; counter median_ms.
 //   MeasureRouteVisibility: 301 samples over 3 km; counter median_ms.
@@ -70,7 +71,8 @@ constexpr double kHeading = 0.97;  // radians from east towards north: north-eas
 
 struct World {
   std::vector<Tile> tiles;
-  std::vector<RenderMesh> meshes;
+  std::vector<MeshClusters> clusters;
+  std::vector<RenderMesh> meshes, clusteredMeshes;
   CameraView camera;
   Route route;
   std::vector<RenderLine> lines;
@@ -78,6 +80,10 @@ struct World {
     for (int ty = 0; ty < 2; ++ty)
       for (int tx = 0; tx < 2; ++tx) tiles.push_back(makeTile(tx, ty));
     for (const Tile& t : tiles) meshes.push_back({t.positions, t.normals, t.texcoords, t.indices, &t.texture});
+    for (const Tile& t : tiles) clusters.push_back(buildMeshClusters(t.indices));
+    for (std::size_t k = 0; k < tiles.size(); ++k)
+      clusteredMeshes.push_back({tiles[k].positions, tiles[k].normals, tiles[k].texcoords, tiles[k].indices,
+                                 &tiles[k].texture, &clusters[k]});
     // The car near the middle heading north-east; the camera 1 km behind at 30 deg tilt.
     const double cx = 11000, cy = 11000;
     const Enu car{cx, cy, heightAt(cx, cy) + 1};
@@ -139,13 +145,15 @@ double medianMs(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// state.range(0): 1 with buildMeshClusters per tile (what a drive passes), 0 without.
 void RenderTerrain(benchmark::State& state) {
   World& w = world();
   FrameBuffers frame;
   std::vector<double> ms;
+  const std::vector<RenderMesh>& meshes = state.range(0) != 0 ? w.clusteredMeshes : w.meshes;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    renderTerrain(w.camera, w.meshes, frame, {});
+    renderTerrain(w.camera, meshes, frame, {});
     benchmark::DoNotOptimize(frame.depth.data());
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -154,7 +162,7 @@ void RenderTerrain(benchmark::State& state) {
   for (float d : frame.depth) covered += d < 1.0f;
   state.counters["terrain_px"] = covered;
 }
-BENCHMARK(RenderTerrain)->Unit(benchmark::kMillisecond);
+BENCHMARK(RenderTerrain)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 void DrawLines(benchmark::State& state) {
   World& w = world();

@@ -224,3 +224,55 @@ TEST(Camera, OnRouteUsesPositionAndSmoothedHeading) {
   EXPECT_NEAR(std::atan2(d[1], d[0]), heading, 1e-12);
   EXPECT_FALSE(navigationCameraOnRoute(NavCameraOptions{}, Route{}, 0).ok());
 }
+
+// orthographic(): the glOrtho matrix. The box corners map to the NDC cube corners, w stays 1, and
+// projectToScreen puts the box's left/top edge at pixel 0 and its centre at the viewport centre.
+TEST(Camera, OrthographicMapsTheBoxToTheNdcCube) {
+  const Mat4 p = orthographic(-200, 600, -100, 300, 10, 5010);
+  auto apply = [&](double x, double y, double z) {
+    std::array<double, 4> c{};
+    for (int r = 0; r < 4; ++r) c[r] = p[0 * 4 + r] * x + p[1 * 4 + r] * y + p[2 * 4 + r] * z + p[3 * 4 + r];
+    return c;
+  };
+  const auto lo = apply(-200, -100, -10);
+  EXPECT_NEAR(lo[0], -1, 1e-12);
+  EXPECT_NEAR(lo[1], -1, 1e-12);
+  EXPECT_NEAR(lo[2], -1, 1e-12);
+  EXPECT_DOUBLE_EQ(lo[3], 1);
+  const auto hi = apply(600, 300, -5010);
+  EXPECT_NEAR(hi[0], 1, 1e-12);
+  EXPECT_NEAR(hi[1], 1, 1e-12);
+  EXPECT_NEAR(hi[2], 1, 1e-12);
+  EXPECT_DOUBLE_EQ(hi[3], 1);
+  // Depth is linear in eye distance: halfway between near and far is NDC z 0.
+  EXPECT_NEAR(apply(0, 0, -2510)[2], 0, 1e-12);
+
+  CameraView cam;
+  cam.width = 800;
+  cam.height = 400;
+  cam.view = lookAt(std::array<double, 3>{0, 0, 1000}, std::array<double, 3>{0, 0, 0}, std::array<double, 3>{0, 1, 0});
+  cam.projection = orthographic(-400, 400, -200, 200, 1, 2000);
+  const ScreenPoint centre = projectToScreen(cam, std::array<double, 3>{0, 0, 0});
+  ASSERT_TRUE(centre.inFront);
+  EXPECT_NEAR(centre.x, 400, 1e-9);
+  EXPECT_NEAR(centre.y, 200, 1e-9);
+  // Looking straight down with north up: a point 400 m west and 200 m north is the top-left corner.
+  const ScreenPoint corner = projectToScreen(cam, std::array<double, 3>{-400, 200, 500});
+  EXPECT_NEAR(corner.x, 0, 1e-9);
+  EXPECT_NEAR(corner.y, 0, 1e-9);
+  // Same pixel whatever the distance (no perspective division).
+  const ScreenPoint far = projectToScreen(cam, std::array<double, 3>{-400, 200, -900});
+  EXPECT_NEAR(far.x, 0, 1e-9);
+  EXPECT_NEAR(far.y, 0, 1e-9);
+}
+
+TEST(Camera, OrthographicInvalidInputGivesIdentity) {
+  Mat4 id{};
+  id[0] = id[5] = id[10] = id[15] = 1;
+  EXPECT_EQ(orthographic(1, 1, -1, 1, 0, 1), id);
+  EXPECT_EQ(orthographic(-1, 1, 2, 1, 0, 1), id);
+  EXPECT_EQ(orthographic(-1, 1, -1, 1, 5, 5), id);
+  EXPECT_EQ(orthographic(-1, std::numeric_limits<double>::infinity(), -1, 1, 0, 1), id);
+  // glOrtho allows a negative near distance.
+  EXPECT_NE(orthographic(-1, 1, -1, 1, -10, 10), id);
+}

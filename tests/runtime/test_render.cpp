@@ -625,3 +625,167 @@ TEST(RenderPng, WriteAndDecodeRoundTrip) {
   EXPECT_FALSE(decodePng({}).ok());
   EXPECT_FALSE(writePng(path, Image{}));
 }
+
+// --- orthographic projections (clip w = 1), as the panorama tool uses -----------------------
+
+namespace {
+
+// OpenGL glOrtho(l, r, b, t, n, f), column-major: eye x in [l, r] -> NDC [-1, 1], eye distance
+// (-z) in [n, f] -> NDC z [-1, 1], clip w = 1.
+Mat4 orthographicMatrix(double l, double r, double b, double t, double n, double f) {
+  Mat4 m{};
+  m[0] = 2 / (r - l);
+  m[5] = 2 / (t - b);
+  m[10] = -2 / (f - n);
+  m[12] = -(r + l) / (r - l);
+  m[13] = -(t + b) / (t - b);
+  m[14] = -(f + n) / (f - n);
+  m[15] = 1;
+  return m;
+}
+
+// Depth-buffer value of eye distance d under orthographicMatrix(..., n, f): linear in d.
+double orthoDepth01(double d, double n, double f) { return 0.5 * ((2 * d - (f + n)) / (f - n)) + 0.5; }
+
+}  // namespace
+
+TEST(RenderTerrain, OrthographicFlatPlaneCoversExactlyItsSquare) {
+  // Looking straight down from 1000 m at a plane at 100 m: 640 x 480 px over 640 x 480 m, so
+  // 1 m = 1 px, screen x = e + 320, y = 240 - n. The plane is the square [-100, 100]^2 (two
+  // triangles): its edges fall between pixel centres, so exactly 200 x 200 pixels are covered.
+  const double n = 1, f = 2000;
+  CameraView cam;
+  cam.view = lookAt(Enu{0, 0, 1000}, Enu{0, 0, 0}, Enu{0, 1, 0});
+  cam.projection = orthographicMatrix(-320, 320, -240, 240, n, f);
+  cam.width = 640;
+  cam.height = 480;
+  OwnedMesh plane;
+  plane.vertex(-100, -100, 100);
+  plane.vertex(100, -100, 100);
+  plane.vertex(100, 100, 100);
+  plane.vertex(-100, 100, 100);
+  plane.tri(0, 1, 2);
+  plane.tri(0, 2, 3);
+  const RenderMesh mesh = plane.view();
+  ShadingOptions shading;
+  shading.ambient = 1;  // unshaded: every covered pixel is exactly baseColor
+  FrameBuffers fb;
+  renderTerrain(cam, std::span(&mesh, 1), fb, shading);
+  const double expected = orthoDepth01(900, n, f);
+  int covered = 0;
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) {
+      const bool inside = x >= 220 && x < 420 && y >= 140 && y < 340;
+      const float d = fb.depth[px(fb, x, y)];
+      if (d < 1.0f) ++covered;
+      ASSERT_EQ(d < 1.0f, inside) << x << "," << y;
+      if (inside) {
+        EXPECT_NEAR(d, expected, 1e-6);
+        EXPECT_EQ(fb.color.rgb[px(fb, x, y) * 3], shading.baseColor[0]);
+      }
+    }
+  EXPECT_EQ(covered, 200 * 200);
+  // The depth bias runs along the (parallel) line of sight: a point on the plane pulled 50 m
+  // towards the viewer has the depth of eye distance 850 m, wherever it is on the screen.
+  EXPECT_NEAR(biasedDepth01(cam, {90, -60, 100}, 50), orthoDepth01(850, n, f), 1e-9);
+  EXPECT_NEAR(biasedDepth01(cam, {0, 0, 100}, 50), orthoDepth01(850, n, f), 1e-9);
+}
+
+TEST(RenderTerrain, OrthographicZBufferMatchesRayCasting) {
+  // An oblique orthographic view of a ridged grid: each pixel's depth equals a parallel ray
+  // cast through its centre (pixelRay unprojects with w = 1 just as well).
+  const OwnedMesh terrain = gridTerrain(48, 48, 20, 60);
+  const double n = 1, f = 4000;
+  CameraView cam;
+  cam.view = lookAt(Enu{-600, -500, 900}, Enu{470, 470, 0}, Enu{0, 0, 1});
+  cam.projection = orthographicMatrix(-500, 500, -375, 375, n, f);
+  cam.width = 160;
+  cam.height = 120;
+  const RenderMesh mesh = terrain.view();
+  FrameBuffers fb;
+  renderTerrain(cam, std::span(&mesh, 1), fb, {});
+  std::mt19937 rng(777);
+  int hits = 0, mismatches = 0;
+  for (int k = 0; k < 200; ++k) {
+    const int x = static_cast<int>(rng() % 160), y = static_cast<int>(rng() % 120);
+    const Ray r = pixelRay(cam, x + 0.5, y + 0.5);
+    const auto hit = castRay(r, terrain);
+    const float d = fb.depth[px(fb, x, y)];
+    if (!hit) {
+      mismatches += d != 1.0f;
+      continue;
+    }
+    ++hits;
+    // Depth is linear in eye distance here: 1e-6 of the [n, f] range is 4 mm.
+    if (!(std::abs(d - depth01Of(cam, r, *hit)) <= 1e-6)) ++mismatches;
+  }
+  EXPECT_GT(hits, 100);
+  EXPECT_LE(mismatches, 4);  // pixels on a silhouette, where the 1/256 px snap may decide
+}
+
+// --- triangle clusters (buildMeshClusters): a pure speed-up --------------------------------
+
+TEST(RenderTerrain, ClustersHoldEveryTriangleAndItsVertices) {
+  const OwnedMesh terrain = gridTerrain(30, 20, 10, 5);
+  const MeshClusters c = buildMeshClusters(terrain.indices);
+  const std::size_t nt = terrain.indices.size() / 3;
+  ASSERT_EQ(c.indexCount, terrain.indices.size());
+  ASSERT_EQ(c.firstTriangle.size(), (nt + kClusterTriangles - 1) / kClusterTriangles);
+  ASSERT_EQ(c.firstVertex.size(), c.firstTriangle.size());
+  for (std::size_t k = 0; k < c.firstTriangle.size(); ++k) {
+    const std::size_t t0 = c.firstTriangle[k], t1 = k + 1 < c.firstTriangle.size() ? c.firstTriangle[k + 1] : nt;
+    const std::size_t v0 = c.firstVertex[k], v1 = k + 1 < c.firstVertex.size() ? c.firstVertex[k + 1] : c.vertices.size();
+    EXPECT_EQ(t0, k * kClusterTriangles);
+    const std::vector<std::uint32_t> used(c.vertices.begin() + static_cast<std::ptrdiff_t>(v0),
+                                          c.vertices.begin() + static_cast<std::ptrdiff_t>(v1));
+    EXPECT_TRUE(std::is_sorted(used.begin(), used.end()));
+    EXPECT_EQ(std::adjacent_find(used.begin(), used.end()), used.end());  // distinct
+    for (std::size_t i = 3 * t0; i < 3 * t1; ++i)
+      EXPECT_TRUE(std::binary_search(used.begin(), used.end(), terrain.indices[i]));
+  }
+}
+
+TEST(RenderTerrain, ClustersGiveBitIdenticalFrames) {
+  // Views that keep all, part or almost none of the mesh, one crossing the near plane; the
+  // frames with and without clusters must be the same bytes (clusters only skip triangles that
+  // per-triangle rejection would skip), and so must any metric read from them.
+  OwnedMesh terrain = gridTerrain(64, 64, 20, 80);
+  // Shuffle the triangles in runs, so clusters are not neat grid rows.
+  std::mt19937 rng(99);
+  std::vector<std::size_t> order(terrain.indices.size() / 3);
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<std::uint32_t> shuffled;
+  for (std::size_t k : order)
+    shuffled.insert(shuffled.end(), terrain.indices.begin() + static_cast<std::ptrdiff_t>(3 * k),
+                    terrain.indices.begin() + static_cast<std::ptrdiff_t>(3 * k + 3));
+  terrain.indices = shuffled;
+  const MeshClusters clusters = buildMeshClusters(terrain.indices);
+  const MeshClusters stale = buildMeshClusters(std::span(terrain.indices).first(terrain.indices.size() - 3));
+  Image texture;
+  texture.width = texture.height = 16;
+  for (int k = 0; k < 16 * 16 * 3; ++k) texture.rgb.push_back(static_cast<std::uint8_t>(k * 37));
+  const std::vector<CameraView> cams = {
+      makeCamera({640, 640, 3000}, {640, 640, 0}, {0, 1, 0}, 60, 160, 120, 1, 8000),   // all of it
+      makeCamera({100, 100, 200}, {900, 700, 0}, {0, 0, 1}, 45, 160, 120, 1, 5000),    // part of it
+      makeCamera({-50, 640, 40}, {-900, 640, 0}, {0, 0, 1}, 30, 160, 120, 1, 5000),    // looking away
+      makeCamera({600, 600, 30}, {700, 650, -20}, {0, 0, 1}, 90, 160, 120, 5, 5000),   // near-plane cuts
+  };
+  int drawn = 0;
+  for (const CameraView& cam : cams) {
+    RenderMesh plain = terrain.view(&texture);
+    RenderMesh withClusters = plain;
+    withClusters.clusters = &clusters;
+    RenderMesh withStale = plain;
+    withStale.clusters = &stale;  // built from another index count: ignored
+    FrameBuffers a, b, c;
+    renderTerrain(cam, std::span(&plain, 1), a, {});
+    renderTerrain(cam, std::span(&withClusters, 1), b, {});
+    renderTerrain(cam, std::span(&withStale, 1), c, {});
+    EXPECT_EQ(a.color.rgb, b.color.rgb);
+    EXPECT_EQ(a.depth, b.depth);
+    EXPECT_EQ(a.depth, c.depth);
+    for (float d : a.depth) drawn += d < 1.0f;
+  }
+  EXPECT_GT(drawn, 10000);
+}

@@ -8,7 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <string>
+#include <vector>
 
 using namespace clearroute;
 
@@ -90,7 +93,7 @@ TEST(TileReader, DamagedJsonIsAnError) {
   const std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
            {"\"bufferView\":0", "\"bufferView\":9"},
-           {"\"format_version\":1", "\"format_version\":99"},
+           {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":99"},
            {"KHR_draco_mesh_compression\":{", "KHR_draco_mesh_compressionX\":{"},
            {"{", "["}}) {
     std::string bad = json;
@@ -100,4 +103,46 @@ TEST(TileReader, DamagedJsonIsAnError) {
     const auto tile = decodeTile(composeGlb(bad, bin));
     EXPECT_FALSE(tile.ok()) << "accepted JSON with " << to;
   }
+}
+
+TEST(TileReader, TexcoordsArePlainAndOnTheTexelCentres) {
+  // Format 2: TEXCOORD_0 is not in the Draco data but a plain UNSIGNED_SHORT normalised accessor
+  // in Draco's point order. Each vertex must still sit on its own texel centre ((k + 0.5) / 23
+  // for the 23 x 23 grid), every texel once, ordered like the positions (u east, v south).
+  const auto bytes = bakeOneTile();
+  const auto glb = parseGlb(bytes);
+  ASSERT_TRUE(glb.ok());
+  const std::string json(glb.value->json);
+  const std::string dracoAttributes = "\"KHR_draco_mesh_compression\":{\"attributes\":{";
+  const auto at = json.find(dracoAttributes);
+  ASSERT_NE(at, std::string::npos);
+  const std::string compressed = json.substr(at, json.find('}', at) - at);
+  EXPECT_EQ(compressed.find("TEXCOORD_0"), std::string::npos) << compressed;
+  EXPECT_NE(compressed.find("POSITION"), std::string::npos) << compressed;
+  EXPECT_NE(json.find("\"componentType\":5123,\"count\":529,\"normalized\":true,\"type\":\"VEC2\""), std::string::npos);
+  const auto tile = decodeTile(bytes);
+  ASSERT_TRUE(tile.ok()) << tile.errors.joinedErrors();
+  const std::size_t n = tile.value->vertexCount();
+  ASSERT_EQ(tile.value->texcoords.size(), n * 2);
+  std::vector<int> seen(23 * 23, 0);
+  std::vector<std::array<int, 2>> texel(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const double tx = tile.value->texcoords[v * 2] * 23 - 0.5, ty = tile.value->texcoords[v * 2 + 1] * 23 - 0.5;
+    const long ix = std::lround(tx), iy = std::lround(ty);
+    EXPECT_NEAR(tx, static_cast<double>(ix), 1e-3);
+    EXPECT_NEAR(ty, static_cast<double>(iy), 1e-3);
+    ASSERT_TRUE(ix >= 0 && ix < 23 && iy >= 0 && iy < 23);
+    ++seen[static_cast<std::size_t>(iy * 23 + ix)];
+    texel[v] = {static_cast<int>(ix), static_cast<int>(iy)};
+  }
+  for (int count : seen) EXPECT_EQ(count, 1);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b) {
+      if (texel[a][1] == texel[b][1] && texel[a][0] < texel[b][0]) {
+        EXPECT_LT(tile.value->positions[a * 3], tile.value->positions[b * 3]);  // east with u
+      }
+      if (texel[a][0] == texel[b][0] && texel[a][1] < texel[b][1]) {
+        EXPECT_GT(tile.value->positions[a * 3 + 1], tile.value->positions[b * 3 + 1]);  // north against v
+      }
+    }
 }

@@ -4,7 +4,7 @@
 // of the 2D screen").
 //
 // This header owns the camera types shared by the runtime (render.h uses them too): CameraView,
-// Mat4, lookAt, perspective, projectToScreen.
+// Mat4, lookAt, perspective, orthographic, projectToScreen.
 //
 // Conventions (OpenGL):
 //   Mat4      4x4 matrix, column-major: element (row r, column c) is m[c * 4 + r].
@@ -53,6 +53,14 @@ Mat4 lookAt(const Enu& eye, const Enu& target, const Enu& up);
 /// angle, degrees, in (0, 180); aspect = width / height > 0; 0 < nearM < farM, metres. Invalid
 /// input gives the identity.
 Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM);
+
+/// The orthographic projection matrix (glOrtho): eye -> clip, clip w = 1, NDC z in [-1, 1]. The
+/// view volume is the box x in [left, right], y in [bottom, top] (eye metres) and eye distance
+/// (-z) in [nearM, farM]; nearM may be 0 or negative (glOrtho allows it). Needs left < right,
+/// bottom < top, nearM < farM, all finite; invalid input gives the identity. For a camera of
+/// width x height pixels and a visible height of H metres: right = -left = H / 2 * width / height,
+/// top = -bottom = H / 2.
+Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM);
 
 /// A world point projected to the screen.
 struct ScreenPoint {

@@ -15,6 +15,8 @@
 //   Screen  pixels: x right, y DOWN, row 0 at the top, pixel (i, j) has its centre at
 //           (i + 0.5, j + 0.5). Depth buffers hold NDC z mapped to [0, 1] (1 = far / empty).
 // Matrices are 4x4, column-major (element (row r, column c) at index c * 4 + r), as in OpenGL.
+// Projections may be perspective or orthographic (bottom row 0 0 0 1, clip w = 1): clipping,
+// depth and the attribute interpolation are written in homogeneous terms and hold for both.
 // The camera types (Mat4, CameraView, lookAt, perspective, ScreenPoint, projectToScreen) are
 // camera.h's; the renderer reads CameraView's view, projection, width and height only.
 //
@@ -49,7 +51,8 @@ Mat4 multiply(const Mat4& a, const Mat4& b);
 
 /// Depth-buffer value ([0, 1], as stored in FrameBuffers::depth) of the world point `p` moved
 /// `biasM` metres towards the eye along its line of sight (a bias in metres, whatever the
-/// distance). Points at or behind the near plane after the move give 0 (nearest). Pure.
+/// distance; for an orthographic projection, clip w = 1, the line of sight is parallel to the
+/// view axis). Points at or behind the near plane after the move give 0 (nearest). Pure.
 double biasedDepth01(const CameraView& camera, const Enu& p, double biasM);
 
 /// A triangle mesh to draw, borrowed (spans must outlive the call). Vertex i has position
@@ -57,13 +60,38 @@ double biasedDepth01(const CameraView& camera, const Enu& p, double biasM);
 /// the mesh is unshaded), texcoords[2i..2i+1] (glTF convention: u right, v DOWN the image;
 /// optional). Triangles are index triples, counter-clockwise seen from the front (from above
 /// for terrain, as in tile.h). texture may be null (the mesh then has ShadingOptions::baseColor).
+struct MeshClusters;
 struct RenderMesh {
   std::span<const float> positions;
   std::span<const float> normals;
   std::span<const float> texcoords;
   std::span<const std::uint32_t> indices;
   const Image* texture = nullptr;
+  /// Optional (buildMeshClusters(indices)): lets renderTerrain skip whole groups of triangles
+  /// outside the view without transforming their vertices. Same pixels with or without it; it is
+  /// ignored when it was built from an index buffer of another size.
+  const MeshClusters* clusters = nullptr;
 };
+
+/// Consecutive runs of a mesh's triangles with the distinct vertices each run uses. Derived from
+/// the indices only, never from positions, so one build serves every frame while the positions
+/// change (deformed terrain): renderTerrain bounds each run's vertices as they are in that call
+/// and skips the run when its box lies wholly outside one frustum plane, which is then true of
+/// every triangle in it. Triangles keep their order, so the image is bit-identical. Plain value.
+struct MeshClusters {
+  std::size_t indexCount = 0;                ///< indices.size() of the buffer it was built from
+  std::vector<std::uint32_t> firstTriangle;  ///< run c: triangles [firstTriangle[c], firstTriangle[c + 1])
+  std::vector<std::uint32_t> firstVertex;    ///< run c: vertices[firstVertex[c] .. firstVertex[c + 1])
+  std::vector<std::uint32_t> vertices;       ///< distinct vertex indices of each run, ascending
+};
+
+/// Triangles per run of buildMeshClusters. A tile's triangles come in Draco's edgebreaker order,
+/// which walks the surface, so a run of 64 is a compact patch of a few cells (measured on Andorra:
+/// the drive's frames skip over 95 % of the triangles at the run level).
+inline constexpr std::size_t kClusterTriangles = 64;
+
+/// Splits the triangles (index triples) into runs of kClusterTriangles. Pure; O(indices).
+MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices);
 
 /// Terrain shading. Lambert per vertex from the mesh's normals (Gouraud, interpolated
 /// perspective-correctly): shade = ambient + (1 - ambient) * max(0, n . sun), times the
@@ -88,6 +116,12 @@ struct FrameBuffers {
 /// Largest viewport side, pixels. Cameras with a larger (or non-positive) width or height give
 /// empty buffers, and every drawing call on them does nothing.
 inline constexpr int kMaxViewportPx = 8192;
+
+/// Tile-level frustum culling: false when all 8 corners of the oriented box (3D Tiles layout:
+/// centre, then the three half-axis vectors; ENU metres, as TilesetTile::box) lie outside the same
+/// clip plane (left, right, bottom, top, near or far) of camera.projection * camera.view, so
+/// nothing of the box can be drawn. Conservative: true may still draw nothing. Pure.
+bool boxInView(const CameraView& camera, const std::array<double, 12>& box);
 
 /// Sizes the buffers to the camera's viewport and clears them to the sky colour and depth 1.
 void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading);

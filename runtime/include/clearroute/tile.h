@@ -2,7 +2,8 @@
 //
 // Tile format (version kTileFormatVersion; full spec in schemas/tile-format.md): one GLB per
 // tile. Its terrain is a triangle primitive compressed with KHR_draco_mesh_compression (POSITION,
-// NORMAL, TEXCOORD_0, indices) with an embedded PNG base-colour texture. Further nodes hold the
+// NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) with an embedded PNG
+// base-colour texture. Further nodes hold the
 // landmarks of Takahashi et al. 2006 (Sec. 4.2 terrain silhouettes, Sec. 4.3 road landmarks) as
 // POINTS, their connectivity and the roads as LINES. glTF positions are in the tileset's ENU
 // frame (see geodesy.h) in glTF's y-up convention: glTF (x, y, z) = (east, up, -north).
@@ -21,7 +22,9 @@
 namespace clearroute {
 
 /// Version of the tile format this code writes. Readers accept every version up to this one.
-inline constexpr int kTileFormatVersion = 1;
+/// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
+/// beside it (Draco's texture-coordinate decoder took a fifth of the decode time).
+inline constexpr int kTileFormatVersion = 2;
 
 /// A tile's place in the tileset's tile grid: x counts eastwards, y northwards, from 0.
 struct TileAddress {

@@ -32,6 +32,9 @@ struct TilesetInfo {
   std::array<double, 2> gridOriginM{};   ///< CRS easting/northing of grid vertex (0, 0)
   std::array<int, 2> gridVertices{};     ///< vertices along east and north
   std::array<int, 2> tileCount{};        ///< tiles along east and north
+  /// The bake's sampled view directions (unit ENU vectors along which a camera looks): bit k of a
+  /// terrain landmark's view mask (tile.h) is direction k. Empty for tilesets baked without them.
+  std::vector<std::array<double, 3>> viewDirections;
   std::vector<TilesetTile> tiles;
 };
 

@@ -4,9 +4,14 @@
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
 
+#include <draco/attributes/attribute_octahedron_transform.h>
+#include <draco/attributes/attribute_quantization_transform.h>
+#include <draco/compression/attributes/normal_compression_utils.h>
 #include <draco/compression/decode.h>
+#include <draco/core/quantization_utils.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstring>
 #include <exception>
 #include <map>
@@ -17,21 +22,69 @@ namespace {
 using nlohmann::json;
 
 // Copies one decoded Draco attribute into a flat float array with `dims` values per point.
+// The decoder runs with Draco's attribute transforms skipped (SetSkipAttributeTransform), so a
+// quantised attribute arrives as its portable integers and is dequantised here in one pass per
+// point, with the very float expressions of Draco's AttributeQuantizationTransform
+// (q * (range / (2^bits - 1)) + min, via draco::Dequantizer) and AttributeOctahedronTransform
+// (OctahedronToolBox): bit-identical to Draco's own output, but without its per-value buffer
+// writes, which took a fifth of the decode time. Anything else (unquantised data) goes through
+// Draco's generic conversion.
 bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<float>& out,
                    ErrorList& errors, const char* name) {
   const draco::PointAttribute* attr = mesh.GetAttributeByUniqueId(static_cast<uint32_t>(uniqueId));
-  if (attr == nullptr || attr->num_components() != dims) {
+  if (attr == nullptr) {
     errors.addError(std::string("tile: Draco data has no usable ") + name + " attribute");
     return false;
   }
   const std::size_t n = mesh.num_points();
   out.resize(n * static_cast<std::size_t>(dims));
-  // Fast path: decoded float values, one per point, packed (what our bake writes).
-  if (attr->data_type() == draco::DT_FLOAT32 && attr->is_mapping_identity() &&
-      attr->byte_stride() == static_cast<std::int64_t>(sizeof(float)) * dims && attr->size() >= n) {
-    if (n > 0) std::memcpy(out.data(), attr->GetAddress(draco::AttributeValueIndex(0)), n * sizeof(float) * static_cast<std::size_t>(dims));
+  const draco::AttributeTransformData* transform = attr->GetAttributeTransformData();
+  const int components = attr->num_components();
+  const bool portable = transform != nullptr && attr->data_type() == draco::DT_INT32 &&
+                        attr->byte_stride() == static_cast<std::int64_t>(sizeof(std::int32_t)) * components &&
+                        attr->buffer() != nullptr &&
+                        attr->buffer()->data_size() >= attr->size() * sizeof(std::int32_t) * static_cast<std::size_t>(components);
+  auto valueIndex = [&](std::size_t p) { return attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p))).value(); };
+  auto fail = [&] {
+    errors.addError(std::string("tile: cannot read ") + name + " values");
+    return false;
+  };
+  if (portable && transform->transform_type() == draco::ATTRIBUTE_QUANTIZATION_TRANSFORM && components == dims) {
+    draco::AttributeQuantizationTransform quantization;
+    draco::Dequantizer dequantizer;
+    if (!quantization.InitFromAttribute(*attr) || quantization.quantization_bits() < 1 ||
+        quantization.quantization_bits() > 30 ||
+        !dequantizer.Init(quantization.range(), (std::int32_t{1} << quantization.quantization_bits()) - 1))
+      return fail();
+    const auto* q = reinterpret_cast<const std::int32_t*>(attr->GetAddress(draco::AttributeValueIndex(0)));
+    float minValue[3] = {0, 0, 0};
+    for (int c = 0; c < dims; ++c) minValue[c] = quantization.min_value(c);
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::size_t v = valueIndex(p);
+      if (v >= attr->size()) return fail();
+      for (int c = 0; c < dims; ++c)
+        out[p * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)] =
+            dequantizer.DequantizeFloat(q[v * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)]) + minValue[c];
+    }
     return true;
   }
+  if (portable && transform->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM && components == 2 && dims == 3) {
+    draco::AttributeOctahedronTransform octahedron;
+    draco::OctahedronToolBox toolBox;
+    if (!octahedron.InitFromAttribute(*attr) || !toolBox.SetQuantizationBits(octahedron.quantization_bits())) return fail();
+    const auto* q = reinterpret_cast<const std::int32_t*>(attr->GetAddress(draco::AttributeValueIndex(0)));
+    const std::int32_t maxValue = toolBox.max_quantized_value();
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::size_t v = valueIndex(p);
+      if (v >= attr->size()) return fail();
+      const std::int32_t s = q[v * 2], t = q[v * 2 + 1];
+      if (s < 0 || t < 0 || s > maxValue || t > maxValue) return fail();  // outside the octahedron's square
+      toolBox.QuantizedOctahedralCoordsToUnitVector(s, t, out.data() + p * 3);
+    }
+    return true;
+  }
+  if (transform != nullptr && attr->data_type() == draco::DT_INT32) return fail();  // an unknown transform
+  if (components != dims) return fail();
   for (std::size_t p = 0; p < n; ++p) {
     const auto index = attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p)));
     bool converted = false;
@@ -40,10 +93,7 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
     } else if (dims == 2) {
       converted = attr->ConvertValue<float, 2>(index, out.data() + p * 2);
     }
-    if (!converted) {
-      errors.addError(std::string("tile: cannot read ") + name + " values");
-      return false;
-    }
+    if (!converted) return fail();
   }
   return true;
 }
@@ -239,6 +289,9 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
   draco::Decoder decoder;
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
   auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
   if (!decoded.ok()) {
     result.errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
@@ -247,24 +300,40 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
   const auto& ids = draco.at("attributes");
   if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, tile.normals, result.errors, "NORMAL") ||
-      !copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, tile.texcoords, result.errors, "TEXCOORD_0"))
+      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, tile.normals, result.errors, "NORMAL"))
     return;
+  if (ids.contains("TEXCOORD_0")) {
+    // Format 1: inside the Draco data.
+    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, tile.texcoords, result.errors, "TEXCOORD_0")) return;
+  } else {
+    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
+    constexpr int kUint16 = 5123;
+    std::vector<std::uint16_t> uv;
+    if (!readAccessor(doc, glb.value->bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv,
+                      result.errors))
+      return;
+    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
+      result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
+      return;
+    }
+    tile.texcoords.resize(uv.size());
+    for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
+  }
   yUpToEnu(tile.positions);
   yUpToEnu(tile.normals);
 
+  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
+  // vectorisable range check.
+  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
   const std::uint32_t points = mesh->num_points();
   tile.indices.resize(static_cast<std::size_t>(mesh->num_faces()) * 3);
-  for (draco::FaceIndex f(0); f < mesh->num_faces(); ++f) {
-    const auto& face = mesh->face(f);
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t v = face[k].value();
-      if (v >= points) {
-        result.errors.addError("tile: triangle index out of range");
-        return;
-      }
-      tile.indices[f.value() * 3 + static_cast<std::size_t>(k)] = v;
-    }
+  if (mesh->num_faces() > 0)
+    std::memcpy(tile.indices.data(), &mesh->face(draco::FaceIndex(0)), tile.indices.size() * sizeof(std::uint32_t));
+  std::uint32_t largest = 0;
+  for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
+  if (!tile.indices.empty() && largest >= points) {
+    result.errors.addError("tile: triangle index out of range");
+    return;
   }
 
   if (doc.contains("images") && !doc["images"].empty()) {

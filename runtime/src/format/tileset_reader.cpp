@@ -60,6 +60,12 @@ Result<TilesetInfo> parseTileset(std::string_view text) {
     info.gridOriginM = readArray<2>(grid.at("origin_m"));
     info.gridVertices = {grid.at("vertices").at(0).get<int>(), grid.at("vertices").at(1).get<int>()};
     info.tileCount = {grid.at("tiles").at(0).get<int>(), grid.at("tiles").at(1).get<int>()};
+    if (meta.contains("view_directions"))
+      for (const auto& d : meta.at("view_directions")) info.viewDirections.push_back(readArray<3>(d));
+    if (info.viewDirections.size() > static_cast<std::size_t>(kViewMaskWords) * 32) {
+      result.errors.addError("tileset: more view directions than a landmark mask holds");
+      return result;
+    }
     collectTiles(doc.at("root"), info);
     if (info.gridSpacingM <= 0 || info.tileCells <= 0) {
       result.errors.addError("tileset: grid spacing and tile size must be positive");

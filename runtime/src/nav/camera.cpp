@@ -79,6 +79,21 @@ Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM) {
   return m;
 }
 
+Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM) {
+  const bool finite = std::isfinite(left) && std::isfinite(right) && std::isfinite(bottom) && std::isfinite(top) &&
+                      std::isfinite(nearM) && std::isfinite(farM);
+  if (!finite || !(left < right) || !(bottom < top) || !(nearM < farM)) return identity();
+  Mat4 m{};
+  m[0] = 2.0 / (right - left);
+  m[5] = 2.0 / (top - bottom);
+  m[10] = -2.0 / (farM - nearM);
+  m[12] = -(right + left) / (right - left);
+  m[13] = -(top + bottom) / (top - bottom);
+  m[14] = -(farM + nearM) / (farM - nearM);
+  m[15] = 1;
+  return m;
+}
+
 ScreenPoint projectToScreen(const CameraView& camera, const V3& world) {
   const Mat4& v = camera.view;
   const Mat4& p = camera.projection;

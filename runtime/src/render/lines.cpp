@@ -57,7 +57,7 @@ void paintSegment(const CameraView& camera, const LineEnd& p, const LineEnd& q, 
         const double iw = p.invW + t * (q.invW - p.invW);
         const double s = iw > 0 ? t * q.invW / iw : t;
         const Vec4 eye = render_detail::lerp(p.eye, q.eye, s);
-        const double d = render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(eye, biasM));
+        const double d = render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, biasM));
         if (!(d <= terrainDepthAt(frame, p.x + t * dx, p.y + t * dy))) continue;
       }
       frame.color.rgb[idx * 3] = line.rgb[0];

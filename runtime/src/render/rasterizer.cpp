@@ -13,6 +13,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -183,24 +186,37 @@ void rasterTriangle(const ScreenVert& v0, const ScreenVert& v1, const ScreenVert
     }
     planes = true;
   };
+  // Each row's covered pixels form one run; it is solved exactly from the integer edge functions
+  // (pixel px0 + i is inside edge k when row_k + bias_k + i * stepX_k >= 0), so the loop visits
+  // only covered pixels, with no per-pixel edge test and no mispredicted branch at the run's ends.
+  const std::int64_t lastI = px1 - px0;
+  auto clampRun = [](const Edge& e, std::int64_t& lo, std::int64_t& hi) {
+    const std::int64_t v = e.row + e.bias;
+    if (e.stepX > 0) {
+      if (v < 0) lo = std::max(lo, (-v + e.stepX - 1) / e.stepX);
+    } else if (e.stepX < 0) {
+      if (v < 0) hi = -1;
+      else hi = std::min(hi, v / -e.stepX);
+    } else if (v < 0) {
+      hi = -1;
+    }
+  };
   for (std::int64_t py = py0; py <= py1; ++py) {
-    std::int64_t w0 = e0.row, w1 = e1.row, w2 = e2.row;
+    std::int64_t lo = 0, hi = lastI;
+    clampRun(e0, lo, hi);
+    clampRun(e1, lo, hi);
+    clampRun(e2, lo, hi);
     const std::size_t rowBase = static_cast<std::size_t>(py) * static_cast<std::size_t>(width);
-    for (std::int64_t px = px0; px <= px1; ++px) {
-      if (((w0 + e0.bias) | (w1 + e1.bias) | (w2 + e2.bias)) >= 0) {
-        if (!planes) setupPlanes();
-        const double xc = static_cast<double>(px) + 0.5 - ax, yc = static_cast<double>(py) + 0.5 - ay;
-        const std::size_t idx = rowBase + static_cast<std::size_t>(px);
-        // Depth first, from its own plane: most covered pixels that fail need nothing else.
-        const float z = static_cast<float>(a.z01 + zdx * xc + zdy * yc);
-        if (depth == nullptr || z < depth[idx]) {
-          if (depth != nullptr) depth[idx] = z;
-          fn(idx, attr, xc, yc);
-        }
+    for (std::int64_t px = px0 + lo; px <= px0 + hi; ++px) {
+      if (!planes) setupPlanes();
+      const double xc = static_cast<double>(px) + 0.5 - ax, yc = static_cast<double>(py) + 0.5 - ay;
+      const std::size_t idx = rowBase + static_cast<std::size_t>(px);
+      // Depth first, from its own plane: most covered pixels that fail need nothing else.
+      const float z = static_cast<float>(a.z01 + zdx * xc + zdy * yc);
+      if (depth == nullptr || z < depth[idx]) {
+        if (depth != nullptr) depth[idx] = z;
+        fn(idx, attr, xc, yc);
       }
-      w0 += e0.stepX;
-      w1 += e1.stepX;
-      w2 += e2.stepX;
     }
     e0.row += e0.stepY;
     e1.row += e1.stepY;
@@ -276,28 +292,100 @@ bool validImage(const Image* img) {
          img->rgb.size() == static_cast<std::size_t>(img->width) * static_cast<std::size_t>(img->height) * 3;
 }
 
+// A texture's constants for the per-pixel sampler, copied out of the Image into plain values so
+// the compiler keeps them in registers: the frame's byte stores may alias anything reached
+// through a reference, which made it reload them for every pixel.
+struct TextureView {
+  const std::uint8_t* rgb = nullptr;
+  int width = 0, height = 0;
+  double w = 0, h = 0, maxX = 0, maxY = 0;  // width, height, width - 1, height - 1
+};
+
+TextureView viewOf(const Image& img) {
+  return {img.rgb.data(), img.width, img.height, static_cast<double>(img.width), static_cast<double>(img.height),
+          static_cast<double>(img.width - 1), static_cast<double>(img.height - 1)};
+}
+
 // Bilinear sample, clamped to the edge, u right and v down the image (glTF), texel centres at
 // (i + 0.5) / size, in fixed point: 8-bit sub-texel weights, result scaled by 65536 (exact when
 // the four texels agree). Integer arithmetic halves the cost of the float version, and the
 // texture lookup is the single largest per-pixel cost. Non-finite coordinates clamp to texel 0.
-void sampleBilinear(const Image& img, double u, double v, std::uint32_t out[3]) {
-  double tx = u * img.width - 0.5, ty = v * img.height - 0.5;
-  tx = tx > 0 ? (tx < img.width - 1 ? tx : img.width - 1) : 0;
-  ty = ty > 0 ? (ty < img.height - 1 ? ty : img.height - 1) : 0;
+inline void sampleBilinear(const TextureView& img, double u, double v, std::uint32_t out[3]) {
+  double tx = u * img.w - 0.5, ty = v * img.h - 0.5;
+  tx = tx > 0 ? (tx < img.maxX ? tx : img.maxX) : 0;
+  ty = ty > 0 ? (ty < img.maxY ? ty : img.maxY) : 0;
   const int ix = static_cast<int>(tx * 256), iy = static_cast<int>(ty * 256);
   const int x0 = ix >> 8, y0 = iy >> 8;
   const int fx = ix & 255, fy = iy & 255;
-  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
-  const std::size_t w = static_cast<std::size_t>(img.width);
-  const std::uint8_t* p00 = &img.rgb[(static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x0)) * 3];
-  const std::uint8_t* p10 = &img.rgb[(static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x1)) * 3];
-  const std::uint8_t* p01 = &img.rgb[(static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x0)) * 3];
-  const std::uint8_t* p11 = &img.rgb[(static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x1)) * 3];
-  for (int k = 0; k < 3; ++k) {
-    const int top = p00[k] * 256 + (p10[k] - p00[k]) * fx;
-    const int bottom = p01[k] * 256 + (p11[k] - p01[k]) * fx;
-    out[k] = static_cast<std::uint32_t>(top * 256 + (bottom - top) * fy);
+  const std::size_t stride = static_cast<std::size_t>(img.width) * 3;
+  const std::uint8_t* p00 = img.rgb + static_cast<std::size_t>(y0) * stride + static_cast<std::size_t>(x0) * 3;
+  const std::uint8_t* p10 = x0 + 1 < img.width ? p00 + 3 : p00;
+  const std::size_t down = y0 + 1 < img.height ? stride : 0;
+  const std::uint8_t* p01 = p00 + down;
+  const std::uint8_t* p11 = p10 + down;
+  // top = p00 * 256 + (p10 - p00) * fx, bottom likewise, out = top * 256 + (bottom - top) * fy,
+  // expanded into four texel weights (the same integers, fewer dependent steps).
+  const int w00 = (256 - fx) * (256 - fy), w10 = fx * (256 - fy), w01 = (256 - fx) * fy, w11 = fx * fy;
+  for (int k = 0; k < 3; ++k)
+    out[k] = static_cast<std::uint32_t>(p00[k] * w00 + p10[k] * w10 + p01[k] * w01 + p11[k] * w11);
+}
+
+// The six frustum planes of a view-projection matrix as world-space half-spaces a . p + b >= 0
+// (left, right, bottom, top, near, far): clip x + w, w - x, y + w, w - y, z + w, w - z.
+struct FrustumPlanes {
+  std::array<std::array<double, 4>, 6> p{};
+};
+
+FrustumPlanes frustumPlanes(const Mat4& m) {
+  auto row = [&](int r) { return std::array<double, 4>{m[static_cast<std::size_t>(r)], m[static_cast<std::size_t>(4 + r)],
+                                                       m[static_cast<std::size_t>(8 + r)], m[static_cast<std::size_t>(12 + r)]}; };
+  const auto x = row(0), y = row(1), z = row(2), w = row(3);
+  FrustumPlanes f;
+  for (std::size_t k = 0; k < 4; ++k) {
+    f.p[0][k] = w[k] + x[k];
+    f.p[1][k] = w[k] - x[k];
+    f.p[2][k] = w[k] + y[k];
+    f.p[3][k] = w[k] - y[k];
+    f.p[4][k] = w[k] + z[k];
+    f.p[5][k] = w[k] - z[k];
   }
+  return f;
+}
+
+// True when the axis-aligned box of the listed vertices lies wholly on the outside of one plane,
+// by a margin far above the rounding of the per-vertex outcodes (1e-6 relative), so each of those
+// vertices has that plane's outcode bit and every triangle made of them would be rejected anyway.
+// A NaN coordinate is left out of the box (the comparisons below are false for it): its
+// triangles are dropped per triangle anyway (kInvalid). An infinite one makes the box infinite,
+// and the plane test then fails (NaN or -inf + inf), so the run is drawn triangle by triangle.
+bool boxOutsideFrustum(const FrustumPlanes& f, std::span<const float> positions, std::span<const std::uint32_t> used,
+                       std::size_t nv) {
+  float lo[3] = {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(),
+                 std::numeric_limits<float>::infinity()};
+  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  for (const std::uint32_t i : used) {
+    if (i >= nv) continue;
+    const float* p = positions.data() + 3 * static_cast<std::size_t>(i);
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = p[a] < lo[a] ? p[a] : lo[a];
+      hi[a] = p[a] > hi[a] ? p[a] : hi[a];
+    }
+  }
+  if (!(lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2])) return true;  // no finite vertex: nothing drawable
+  const double c[3] = {0.5 * (static_cast<double>(lo[0]) + hi[0]), 0.5 * (static_cast<double>(lo[1]) + hi[1]),
+                       0.5 * (static_cast<double>(lo[2]) + hi[2])};
+  const double h[3] = {0.5 * (static_cast<double>(hi[0]) - lo[0]), 0.5 * (static_cast<double>(hi[1]) - lo[1]),
+                       0.5 * (static_cast<double>(hi[2]) - lo[2])};
+  for (const auto& q : f.p) {
+    double centre = q[3], reach = 0, scale = std::abs(q[3]);
+    for (std::size_t a = 0; a < 3; ++a) {
+      centre += q[a] * c[a];
+      reach += std::abs(q[a]) * h[a];
+      scale += std::abs(q[a]) * (std::abs(c[a]) + h[a]);
+    }
+    if (centre + reach < -1e-6 * scale) return true;
+  }
+  return false;
 }
 
 void drawMesh(const CameraView& camera, const Mat4& viewProj, const RenderMesh& mesh, FrameBuffers& frame,
@@ -325,34 +413,43 @@ void drawMesh(const CameraView& camera, const Mat4& viewProj, const RenderMesh& 
     }
     return v;
   };
-  // Outcodes for every vertex; screen positions and attributes only for the vertices of
-  // triangles that survive frustum rejection (a navigation view keeps about a third of them).
+  // Outcodes per vertex (lazily with clusters, else for all); screen positions and attributes only
+  // for the vertices of triangles that survive frustum rejection.
   screen.resize(nv);
   codes.resize(nv);
-  for (std::size_t i = 0; i < nv; ++i)
-    codes[i] = outcode(transformPoint(viewProj, mesh.positions[3 * i], mesh.positions[3 * i + 1],
-                                      mesh.positions[3 * i + 2]));
   std::vector<std::uint8_t>& done = doneScratch;
-  done.assign(nv, 0);
+  done.assign(nv, 0);  // bit 1: screen[i] is set; bit 2: codes[i] is set
+  auto codeOf = [&](std::size_t i) {
+    return outcode(transformPoint(viewProj, mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]));
+  };
+  const MeshClusters* clusters = mesh.clusters;
+  if (clusters != nullptr && (clusters->indexCount != mesh.indices.size() || clusters->firstTriangle.empty() ||
+                              clusters->firstVertex.size() != clusters->firstTriangle.size()))
+    clusters = nullptr;
+  if (clusters == nullptr)
+    for (std::size_t i = 0; i < nv; ++i) codes[i] = codeOf(i);
   auto screenOf = [&](std::uint32_t i) -> const ScreenVert& {
-    if (!done[i]) {
+    if (!(done[i] & 1)) {
       screen[i] = toScreen(vertex(i), width, height);
-      done[i] = 1;
+      done[i] |= 1;
     }
     return screen[i];
   };
 
   float* depth = frame.depth.data();
-  std::uint8_t* rgb = frame.color.rgb.data();
+  std::uint8_t* const rgb = frame.color.rgb.data();
   const Rgb8 base = shading.baseColor;
-  auto pixel = [&](std::size_t idx, const AttributePlanes& p, double xc, double yc) {
+  const bool textured = tex != nullptr;
+  const TextureView texture = textured ? viewOf(*tex) : TextureView{};
+  // Captures by value: see TextureView.
+  auto pixel = [rgb, base, textured, texture](std::size_t idx, const AttributePlanes& p, double xc, double yc) {
     auto at = [&](std::size_t k) { return p.base[k] + p.dx[k] * xc + p.dy[k] * yc; };
     const double w = 1 / at(0);
     const double s = at(3) * w;
     std::uint8_t* out = rgb + idx * 3;
-    if (tex != nullptr) {
+    if (textured) {
       std::uint32_t t[3];
-      sampleBilinear(*tex, at(1) * w, at(2) * w, t);
+      sampleBilinear(texture, at(1) * w, at(2) * w, t);
       // Shade in 1/256 steps (below one 8-bit level of error), saturated.
       const double s256 = s * 256 + 0.5;
       const std::uint64_t shade = s256 > 0 ? (s256 < 1024 ? static_cast<std::uint64_t>(s256) : 1024) : 0;
@@ -369,18 +466,44 @@ void drawMesh(const CameraView& camera, const Mat4& viewProj, const RenderMesh& 
   };
 
   const std::size_t nt = mesh.indices.size() / 3;
-  for (std::size_t t = 0; t < nt; ++t) {
-    const std::uint32_t i0 = mesh.indices[3 * t], i1 = mesh.indices[3 * t + 1], i2 = mesh.indices[3 * t + 2];
-    if (i0 >= nv || i1 >= nv || i2 >= nv) continue;  // bad data: skip the triangle
-    const std::uint8_t c0 = codes[i0], c1 = codes[i1], c2 = codes[i2];
-    if ((c0 | c1 | c2) & kInvalid) continue;
-    if (c0 & c1 & c2 & kFrustumBits) continue;
-    if ((c0 | c1 | c2) & kNeedsClip) {
-      const ClipVert poly[3] = {vertex(i0), vertex(i1), vertex(i2)};
-      clipAndRaster(poly, 3, width, height, shading.cullBackFaces, depth, pixel);
-    } else {
-      rasterTriangle(screenOf(i0), screenOf(i1), screenOf(i2), width, height, shading.cullBackFaces, depth, pixel);
+  auto drawTriangles = [&](std::size_t first, std::size_t last) {
+    for (std::size_t t = first; t < last; ++t) {
+      const std::uint32_t i0 = mesh.indices[3 * t], i1 = mesh.indices[3 * t + 1], i2 = mesh.indices[3 * t + 2];
+      if (i0 >= nv || i1 >= nv || i2 >= nv) continue;  // bad data: skip the triangle
+      const std::uint8_t c0 = codes[i0], c1 = codes[i1], c2 = codes[i2];
+      if ((c0 | c1 | c2) & kInvalid) continue;
+      if (c0 & c1 & c2 & kFrustumBits) continue;
+      if ((c0 | c1 | c2) & kNeedsClip) {
+        const ClipVert poly[3] = {vertex(i0), vertex(i1), vertex(i2)};
+        clipAndRaster(poly, 3, width, height, shading.cullBackFaces, depth, pixel);
+      } else {
+        rasterTriangle(screenOf(i0), screenOf(i1), screenOf(i2), width, height, shading.cullBackFaces, depth, pixel);
+      }
     }
+  };
+  if (clusters == nullptr) {
+    drawTriangles(0, nt);
+    return;
+  }
+  const FrustumPlanes planes = frustumPlanes(viewProj);
+  const std::size_t runs = clusters->firstTriangle.size();
+  for (std::size_t c = 0; c < runs; ++c) {
+    const std::size_t first = clusters->firstTriangle[c];
+    const std::size_t last = c + 1 < runs ? clusters->firstTriangle[c + 1] : nt;
+    const std::size_t v0 = clusters->firstVertex[c];
+    const std::size_t v1 = c + 1 < runs ? clusters->firstVertex[c + 1] : clusters->vertices.size();
+    if (first > last || last > nt || v0 > v1 || v1 > clusters->vertices.size()) {
+      drawTriangles(first, nt);  // a malformed cluster list: draw the rest without it
+      return;
+    }
+    const std::span<const std::uint32_t> used(clusters->vertices.data() + v0, v1 - v0);
+    if (boxOutsideFrustum(planes, mesh.positions, used, nv)) continue;
+    for (const std::uint32_t i : used)
+      if (i < nv && !(done[i] & 2)) {
+        codes[i] = codeOf(i);
+        done[i] |= 2;
+      }
+    drawTriangles(first, last);
   }
 }
 
@@ -397,9 +520,47 @@ Mat4 multiply(const Mat4& a, const Mat4& b) {
   return m;
 }
 
+MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices) {
+  MeshClusters out;
+  out.indexCount = indices.size();
+  const std::size_t nt = indices.size() / 3;
+  for (std::size_t first = 0; first < nt; first += kClusterTriangles) {
+    const std::size_t last = std::min(nt, first + kClusterTriangles);
+    out.firstTriangle.push_back(static_cast<std::uint32_t>(first));
+    out.firstVertex.push_back(static_cast<std::uint32_t>(out.vertices.size()));
+    const auto begin = out.vertices.end() - out.vertices.begin();
+    out.vertices.insert(out.vertices.end(), indices.begin() + static_cast<std::ptrdiff_t>(3 * first),
+                        indices.begin() + static_cast<std::ptrdiff_t>(3 * last));
+    std::sort(out.vertices.begin() + begin, out.vertices.end());
+    out.vertices.erase(std::unique(out.vertices.begin() + begin, out.vertices.end()), out.vertices.end());
+  }
+  return out;
+}
+
 double biasedDepth01(const CameraView& camera, const Enu& p, double biasM) {
   const Vec4 eye = transformPoint(camera.view, p.e, p.n, p.u);
-  return render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(eye, biasM));
+  return render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, biasM));
+}
+
+bool boxInView(const CameraView& camera, const std::array<double, 12>& box) {
+  const Mat4 m = multiply(camera.projection, camera.view);
+  int outside[6] = {0, 0, 0, 0, 0, 0};
+  for (int corner = 0; corner < 8; ++corner) {
+    double p[3];
+    for (std::size_t a = 0; a < 3; ++a)
+      p[a] = box[a] + ((corner & 1) ? 1 : -1) * box[3 + a] + ((corner & 2) ? 1 : -1) * box[6 + a] +
+             ((corner & 4) ? 1 : -1) * box[9 + a];
+    const Vec4 c = transformPoint(m, p[0], p[1], p[2]);
+    outside[0] += c.x < -c.w;
+    outside[1] += c.x > c.w;
+    outside[2] += c.y < -c.w;
+    outside[3] += c.y > c.w;
+    outside[4] += c.z < -c.w;
+    outside[5] += c.z > c.w;
+  }
+  for (int plane : outside)
+    if (plane == 8) return false;
+  return true;
 }
 
 void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading) {
@@ -408,11 +569,17 @@ void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOpti
   frame.color.width = ok ? camera.width : 0;
   frame.color.height = ok ? camera.height : 0;
   frame.color.rgb.resize(n * 3);
-  for (std::size_t i = 0; i < n; ++i) {
-    frame.color.rgb[3 * i] = shading.sky[0];
-    frame.color.rgb[3 * i + 1] = shading.sky[1];
-    frame.color.rgb[3 * i + 2] = shading.sky[2];
+  // One row of sky, then row copies: a byte loop through the vector reloads its data pointer
+  // after every store (bytes may alias it).
+  std::uint8_t* const rgb = frame.color.rgb.data();
+  const std::size_t row = ok ? static_cast<std::size_t>(camera.width) * 3 : 0;
+  const Rgb8 sky = shading.sky;
+  for (std::size_t i = 0; i < row; i += 3) {
+    rgb[i] = sky[0];
+    rgb[i + 1] = sky[1];
+    rgb[i + 2] = sky[2];
   }
+  for (std::size_t r = 1; ok && r < static_cast<std::size_t>(camera.height); ++r) std::memcpy(rgb + r * row, rgb, row);
   frame.depth.assign(n, 1.0f);
 }
 

@@ -41,9 +41,17 @@ inline double eyeToDepth01(const Mat4& projection, const Vec4& eye) {
   return 0.5 * c.z / c.w + 0.5;
 }
 
-/// The eye-space point moved biasM metres towards the eye (the origin); the eye itself when the
-/// point is closer than that.
-inline Vec4 pullTowardsEye(const Vec4& eye, double biasM) {
+/// True for a projection whose clip w does not depend on the point (bottom row 0 0 0 1: an
+/// orthographic matrix, clip w = 1): every line of sight is then parallel to the eye's -z axis.
+inline bool isAffineProjection(const Mat4& projection) {
+  return projection[3] == 0 && projection[7] == 0 && projection[11] == 0 && projection[15] == 1;
+}
+
+/// The eye-space point moved biasM metres towards the viewer along its line of sight: towards
+/// the eye (the origin) for a perspective projection, the eye itself when the point is closer
+/// than that; along +z (the parallel line of sight) for an orthographic one.
+inline Vec4 pullTowardsEye(const Mat4& projection, const Vec4& eye, double biasM) {
+  if (isAffineProjection(projection)) return {eye.x, eye.y, eye.z + biasM, 1};
   const double d = std::sqrt(eye.x * eye.x + eye.y * eye.y + eye.z * eye.z);
   const double s = d > biasM ? 1 - biasM / d : 0;
   return {eye.x * s, eye.y * s, eye.z * s, 1};

@@ -1,0 +1,215 @@
+// clearroute runtime: the occlusion-free per-frame terrain deformation of Takahashi et al. 2006.
+//
+// One frame (deformFrame):
+//   1. select the landmarks of the frame's area (Sec. 4.4; landmark_selection.h);
+//   2. arrange them on the screen between their perspective positions p_i and their positions
+//      q_i on the horizontal plane at the car's height, r_i = (1 - t_i) q_i + t_i p_i (Sec. 5;
+//      arrange.h);
+//   3. fit a smooth field to the arrangement with multilevel B-splines (Sec. 6.1; mba.h) over the
+//      deformation area, zero outside it (Sec. 6.2), and move every terrain point on the screen
+//      the way the field says, at its own eye depth (Sec. 6.1, Fig. 9).
+// Over frames (Sec. 7.2): the fields of 2M + 1 frames are blended with Gaussian weights
+// (blendFields). B-splines are linear in their control points and every frame's lattice lies on
+// one world-aligned knot grid, so blending the lattices blends the fields exactly.
+//
+// Where we depart from Sec. 6.1, and why. The paper fits the 3D displacements w_i - s_i of the
+// landmarks and adds the fitted displacement surface to every vertex. We fit the flattening
+// phi_i = 1 - t_i instead (the fraction of the way from p_i to q_i) and give every terrain point
+// s its own screen position r(s) = p(s) + phi(s) (q(s) - p(s)), unprojected at its own eye depth
+// (Fig. 9), which is exactly where the landmarks' r_i came from. Why: the displacement of a point
+// moved from p towards q grows with its height above the car, so the displacement surface carries
+// the terrain's own relief (neighbouring landmarks on a ridge and in the valley beside it need
+// displacements tens of metres apart), which a smooth B-spline cannot follow at 80 m knots: it
+// smears a ridge's lowering into the road beside it, dents the road into the slope and hides it
+// (we measured 86 % route visibility that way on Andorra, against 98 % with phi). phi varies
+// smoothly, carries no relief, and a landmark whose phi is fitted exactly lands at its r_i.
+// Blending the phi fields of 2M + 1 frames and applying them in the current frame's view is the
+// shape blend of Sec. 7.2 up to the change of view over those frames (a few metres of driving).
+//
+// Frames and units: world = the tileset ENU frame, metres, z up; phi is dimensionless, over the
+// ORIGINAL horizontal position (e, n). Screen = pixels, x right, y down (camera.h).
+// Texture and shading keep coming from the original geometry (the renderer is given the original
+// normals and texcoords).
+// Thread-safety: pure functions; safe to call concurrently.
+#pragma once
+
+#include <clearroute/arrange.h>
+#include <clearroute/camera.h>
+#include <clearroute/landmark_selection.h>
+#include <clearroute/mba.h>
+#include <clearroute/result.h>
+#include <clearroute/route.h>
+#include <clearroute/tile.h>
+
+#include <span>
+#include <vector>
+
+namespace clearroute {
+
+/// Where we add to the paper: a floor under the flattening from the route's own sight lines.
+/// The paper's landmarks keep ridges off the route, but on real DEMs most of the route that
+/// perspective hides is hidden by the slope right beside it (a road cut into a hillside, seen
+/// from behind and above) where no landmark lies. For each route sample ahead we walk the terrain
+/// in the vertical plane through the eye and the sample; in that plane every point's p and q lie
+/// on one screen line, so the flattening phi at which each terrain point in front drops below the
+/// sample solves a linear equation. The largest is the sample's floor, given to the sample and to
+/// its occluders as further constraints of the phi fit (and as a lower bound to the landmarks in
+/// the same cell). Only terrain that hides the route is flattened, and only as far as needed.
+struct VisibilityFloorOptions {
+  bool enabled = true;
+  double sampleSpacingM = 20;   ///< route samples, metres along the route (the metric uses 10)
+  double lookAheadM = 3000;     ///< as far as the metric looks (visibility.h)
+  double marchStepM = 25;       ///< terrain samples along each sight line, metres (half a DEM cell)
+  double fineRunM = 100;        ///< ... and over the last fineRunM before the sample, every fineStepM
+  double fineStepM = 4;
+  /// Terrain less than this much nearer the eye than the sample does not count as hiding it: the
+  /// route-visibility metric's own tolerance (VisibilityOptions::depthBiasM) plus a metre.
+  double depthToleranceM = 3;
+  double marginPx = 3;          ///< the occluder must end this far below the sample on screen
+  /// phi found for one frame is scaled by this: the temporal blend averages the floors of 2M + 1
+  /// frames, so each frame's floor needs headroom.
+  double headroom = 2;
+  double cellM = 40;            ///< floor constraints are merged per cell of this size, metres
+  /// The floor's field has knots this many of the main lattice's apart (4: ~320 m), and this many
+  /// levels: smooth at the scale of a sight line's last few hundred metres, so a route sample and
+  /// the terrain in front of it get nearly the same phi, as the walk assumes. (Measured on
+  /// Andorra route 1, 2.0 to 2.6 km: knots 160, 320 and 650 m gave 97.3, 97.7 and 97.4 % with
+  /// headroom 2; without the floor 97.2 %.)
+  int coarsening = 4;
+  int levels = 4;
+};
+
+/// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
+/// no triangle.
+struct HeightRaster {
+  double x0 = 0, y0 = 0, step = 1;  ///< first sample and spacing, ENU metres
+  int nx = 0, ny = 0;
+  std::vector<float> h;
+};
+
+/// Samples a tile's terrain mesh at the nodes of a regular ENU grid stepM apart (linear on its
+/// triangles). Pure; a few milliseconds per tile, so callers keep it while the tile is in use.
+HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
+
+/// The height at (e, n) from the first raster that covers it, bilinear; NaN where none does.
+double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
+
+/// The paper's temporal half-width (Sec. 7.2): 2M + 1 frames are blended.
+inline constexpr int kDefaultTemporalM = 4;
+
+struct DeformOptions {
+  SelectionOptions selection;  ///< Sec. 4.4: area, landmarks
+  ArrangeOptions arrange;      ///< Sec. 5: ka, kb, kc, delta and the relaxation
+  /// Sec. 6.1: the B-spline hierarchy. The finest lattice has latticeCells cells across the
+  /// area's bounding square (2 * radius plus two cells of margin): 128 cells over ~10 km gives
+  /// knots ~80 m apart, a little over the DEM's 50 m, so the field is smooth at the scale of a
+  /// hairpin and cannot wrinkle single grid cells; 6 levels start from 4 x 4 cells over the area,
+  /// the global shape. The paper selects "the appropriate maximum level ... to guarantee global
+  /// smoothness" without numbers; these are ours.
+  MbaOptions mba{6, false};
+  int latticeCells = 128;
+  /// Zero constraints (phi = 0) outside the deformation area (Sec. 6.2), on a grid of this many
+  /// finest cells, and along its boundary. Why a grid and not only the boundary: MBA spreads a
+  /// constraint about two coarsest knots, so without them the field would leak out of the area.
+  int exteriorEveryCells = 2;
+  /// Gaussian sigma of the temporal weights, frames (Sec. 7.2 says "Gaussian-like"). M / 2 puts
+  /// the outermost frames at 2 sigma (weight 0.14 of the centre's).
+  int temporalM = kDefaultTemporalM;
+  double temporalSigmaFrames = 2;
+  /// Spacing of the sampled field (SampledField) in knots of the finest lattice.
+  double sampleStepKnots = 1.0 / 3;
+  VisibilityFloorOptions floor;
+};
+
+/// Checks the options; the errors name the wrong field.
+ErrorList validate(const DeformOptions& options);
+
+/// The eye depth of a world point: its distance in front of the camera along the view axis
+/// (metres, = -z in eye space). Negative behind the eye.
+double eyeDepthM(const CameraView& camera, const Enu& world);
+
+/// The world point (ENU metres) that projects to screen point (x, y) (pixels, y down) at eye
+/// depth depthM (metres, > 0): the Fig. 9 unprojection that keeps a landmark's distance from
+/// the screen. Exact inverse of projectToScreen for points at that depth. NaN for depth <= 0 or a
+/// singular camera.
+Enu unprojectAtEyeDepth(const CameraView& camera, double x, double y, double depthM);
+
+/// One frame's deformation and what it measured.
+struct FrameDeformation {
+  /// The flattening phi = 1 - t over original horizontal ENU positions (metres); 1 channel.
+  /// 0: the perspective position, 1: the position on the car's horizontal plane.
+  MbaLattice field;
+  /// The visibility floor of phi (VisibilityFloorOptions), on a coarser lattice over the same
+  /// domain; empty (no control points) when no route sample needed one. The frame's flattening is
+  /// max(field, floorField).
+  MbaLattice floorField;
+  int terrainLandmarks = 0, roadLandmarks = 0, edges = 0;
+  double displacementPxMedian = 0, displacementPxMax = 0;  ///< |r_i - p_i|, pixels, over landmarks
+  int sideViolations = 0, foldOvers = 0, fallbacks = 0;    ///< arrange.h's definitions
+  double fitMaxResidual = 0;   ///< MBA residual of phi at the constraints
+  int floorSamples = 0;        ///< route samples that needed a flattening floor
+  double floorMax = 0;         ///< the largest floor
+  double floorMs = 0;          ///< wall ms of the sight-line walk
+  double selectMs = 0, cdtMs = 0, springsMs = 0, mbaFitMs = 0;  ///< stage timings, wall ms
+};
+
+/// Steps 1 to 3 for one frame: the camera, the car (ENU metres, at carDistanceM along the route)
+/// and the tiles around it. With no landmarks the field is zero. Errors: invalid options, a
+/// non-finite car.
+/// `heights`: rasters of the tiles around (rasterizeHeights) for the visibility floor; empty: no floor.
+Result<FrameDeformation> deformFrame(const DeformOptions& options, const CameraView& camera, const Enu& car,
+                                     std::span<const TileMesh* const> tiles,
+                                     std::span<const std::array<double, 3>> viewDirections, const Route& route,
+                                     double carDistanceM, std::span<const HeightRaster* const> heights = {});
+
+/// The temporal weights w_{-M} .. w_M (size 2M + 1), Gaussian in the frame offset with sigma
+/// frames, summing to one (Sec. 7.2). M >= 0, sigma > 0; otherwise {1}.
+std::vector<double> gaussianWeights(int m, double sigmaFrames);
+
+/// The blended field: sum of weights[k] * fields[k], on the lattice of `base` (the current
+/// frame's, whose domain covers its deformation area). Fields that are null are skipped (frames
+/// before the start or after the end of the drive), and the remaining weights renormalised so
+/// they still sum to one. Errors: sizes differ, or lattices not on one knot grid.
+Result<MbaLattice> blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields,
+                               std::span<const double> weights);
+
+/// The eye depth (metres in front of the camera) of a depth-buffer value ([0, 1], render.h) for
+/// the camera's projection (perspective or orthographic). NaN for a singular projection.
+double eyeDepthFromDepth01(const CameraView& camera, double depth01);
+
+/// A 1-channel field sampled on a regular ENU grid, for applying it to hundreds of thousands of
+/// vertices per frame: bilinear between samples costs a few nanoseconds a vertex, against the
+/// basis and 16 multiply-adds of the exact B-spline (mba.h evaluateMba). With samples a third of
+/// a knot apart the bilinear error is a small fraction of the field's change over a knot.
+/// Everything drawn in a deformed frame (terrain, route, roads, car) goes through the same sampled
+/// field, so they stay consistent with each other.
+struct SampledField {
+  double x0 = 0, y0 = 0;  ///< first sample, ENU metres
+  double step = 1;        ///< sample spacing, metres
+  int nx = 0, ny = 0;     ///< samples along east and north
+  std::vector<float> v;   ///< one value per sample, row-major from (x0, y0)
+};
+
+/// Samples a 1-channel field over its whole domain, stepM apart (> 0). Empty for a malformed lattice.
+SampledField sampleField(const MbaLattice& field, double stepM);
+
+/// The field at (e, n) (ENU metres), bilinear; 0 outside the samples.
+double sampleAt(const SampledField& field, double e, double n);
+
+/// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
+struct ViewDeformation {
+  CameraView camera;        ///< the frame's camera
+  double planeHeightM = 0;  ///< the car's height (ENU metres): the horizontal plane of q (Sec. 5.1)
+  SampledField flattening;  ///< phi over original horizontal positions
+};
+
+/// The deformed position of the original terrain point s (ENU metres): its screen point moved from
+/// p(s) towards q(s) by phi(s), unprojected at its eye depth. Points behind the eye or where phi
+/// is 0 are unchanged.
+Enu deformPoint(const ViewDeformation& d, const Enu& s);
+
+/// deformPoint for every vertex (xyz per vertex, ENU metres). out.size() must equal in.size();
+/// returns false (out untouched) otherwise.
+bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out);
+
+}  // namespace clearroute

@@ -1,0 +1,429 @@
+// The per-frame displacement surface: Takahashi et al. 2006, Sec. 6 (6.1 unprojection at equal
+// depth and the multilevel B-spline fit; 6.2 the restricted area), fed by Sec. 4.4 (selection)
+// and Sec. 5 (arrangement). Departures are in deform.h and landmark_selection.h.
+#include <clearroute/deform.h>
+#include <clearroute/drive.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <utility>
+#include <string>
+
+namespace clearroute {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+bool finite(const Enu& p) { return std::isfinite(p.e) && std::isfinite(p.n) && std::isfinite(p.u); }
+
+// The field's lattice for a frame: a square of latticeCells cells around the car covering the
+// area's radius with a cell of margin on each side, its origin snapped to the knot spacing so
+// every frame's lattice lies on one world-aligned knot grid (what blendFields needs).
+struct Domain {
+  double x0 = 0, y0 = 0, h = 1;
+  int cells = 0;
+};
+
+Domain domainFor(const DeformOptions& o, const Enu& car) {
+  Domain d;
+  d.cells = o.latticeCells;
+  // Two cells of slack: one for the snapping, one so the area's edge is not the lattice's edge.
+  d.h = 2 * o.selection.region.radiusM / (o.latticeCells - 4);
+  d.x0 = (std::floor((car.e - o.selection.region.radiusM) / d.h) - 1) * d.h;
+  d.y0 = (std::floor((car.n - o.selection.region.radiusM) / d.h) - 1) * d.h;
+  return d;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// The visibility floor (deform.h, VisibilityFloorOptions): for the route sample s, the flattening
+// phi at which every terrain point in front of it, in the vertical plane through the eye and s,
+// ends at least marginPx below s on the screen. In that plane p and q of every point lie on one
+// screen line, so each point gives a linear condition in phi. Returns 0 when nothing hides s.
+struct FloorHit {
+  double phi = 0;
+  std::vector<Enu> occluders;  // the terrain points that needed phi > 0
+};
+
+FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
+                  std::span<const HeightRaster* const> heights) {
+  FloorHit hit;
+  const double depthS = eyeDepthM(camera, s);
+  const ScreenPoint ps = projectToScreen(camera, s);
+  const ScreenPoint qs = projectToScreen(camera, Enu{s.e, s.n, planeU});
+  const ScreenPoint us = projectToScreen(camera, Enu{s.e, s.n, s.u + 10});
+  if (!(depthS > 0) || !ps.inFront || !qs.inFront || !us.inFront) return hit;
+  // Unit vector of the plane's screen line, pointing up the screen (towards the horizon).
+  double ex = us.x - ps.x, ey = us.y - ps.y;
+  const double len = std::hypot(ex, ey);
+  if (!(len > 0)) return hit;
+  ex /= len, ey /= len;
+  auto along = [&](const ScreenPoint& a) { return (a.x - ps.x) * ex + (a.y - ps.y) * ey; };
+  const double aS = 0, bS = along(qs);
+  const double de = s.e - camera.eye[0], dn = s.n - camera.eye[1];
+  const double run = std::hypot(de, dn);
+  // Coarse steps from the eye, fine ones over the last fineRunM before s: a road cut into a slope
+  // is hidden by the terrain a few metres uphill of it.
+  std::vector<double> at;
+  for (double x = o.marchStepM; x < run - o.fineRunM; x += o.marchStepM) at.push_back(x);
+  for (double x = std::max(o.marchStepM, run - o.fineRunM); x < run - 1; x += o.fineStepM) at.push_back(x);
+  for (const double along0 : at) {
+    const double f = along0 / run;
+    const double e = camera.eye[0] + f * de, n = camera.eye[1] + f * dn;
+    const double h = heightAt(heights, e, n);
+    if (!std::isfinite(h)) continue;
+    const Enu x{e, n, h};
+    // Terrain within the metric's depth tolerance of s does not hide it (visibility.h).
+    if (!(eyeDepthM(camera, x) < depthS - o.depthToleranceM)) continue;
+    const ScreenPoint px = projectToScreen(camera, x);
+    const ScreenPoint qx = projectToScreen(camera, Enu{e, n, planeU});
+    if (!px.inFront || !qx.inFront) continue;
+    // Condition: (aX - aS) + phi ((bX - aX) - (bS - aS)) <= -margin. On the horizontal plane
+    // (phi = 1) X lies below s (bX < bS); the margin never asks for more than half that gap.
+    const double gap = bS - along(qx);
+    if (!(gap > 0)) continue;
+    const double margin = std::min(o.marginPx, 0.5 * gap);
+    const double a = along(px) - aS + margin;
+    if (a <= 0) continue;
+    const double b = -gap + margin;
+    const double phi = a / (a - b);
+    hit.phi = std::max(hit.phi, phi);
+    hit.occluders.push_back(x);
+  }
+  return hit;
+}
+
+}  // namespace
+
+HeightRaster rasterizeHeights(const TileMesh& tile, double stepM) {
+  HeightRaster r;
+  if (!(stepM > 0) || tile.positions.size() < 9) return r;
+  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+  for (std::size_t v = 0; v + 2 < tile.positions.size(); v += 3)
+    for (int a = 0; a < 2; ++a) {
+      lo[a] = std::min(lo[a], static_cast<double>(tile.positions[v + a]));
+      hi[a] = std::max(hi[a], static_cast<double>(tile.positions[v + a]));
+    }
+  r.step = stepM;
+  r.x0 = std::floor(lo[0] / stepM) * stepM;
+  r.y0 = std::floor(lo[1] / stepM) * stepM;
+  r.nx = static_cast<int>(std::ceil((hi[0] - r.x0) / stepM)) + 1;
+  r.ny = static_cast<int>(std::ceil((hi[1] - r.y0) / stepM)) + 1;
+  if (static_cast<double>(r.nx) * r.ny > 1 << 24) return {};
+  r.h.assign(static_cast<std::size_t>(r.nx) * r.ny, std::numeric_limits<float>::quiet_NaN());
+  const auto& P = tile.positions;
+  const std::size_t nv = P.size() / 3;
+  for (std::size_t t = 0; t + 2 < tile.indices.size(); t += 3) {
+    const std::uint32_t i0 = tile.indices[t], i1 = tile.indices[t + 1], i2 = tile.indices[t + 2];
+    if (i0 >= nv || i1 >= nv || i2 >= nv) continue;
+    const double x0 = P[3 * i0], y0 = P[3 * i0 + 1], z0 = P[3 * i0 + 2];
+    const double x1 = P[3 * i1], y1 = P[3 * i1 + 1], z1 = P[3 * i1 + 2];
+    const double x2 = P[3 * i2], y2 = P[3 * i2 + 1], z2 = P[3 * i2 + 2];
+    const double det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+    if (!(std::abs(det) > 0)) continue;
+    const int ia = std::max(0, static_cast<int>(std::ceil((std::min({x0, x1, x2}) - r.x0) / stepM)));
+    const int ib = std::min(r.nx - 1, static_cast<int>(std::floor((std::max({x0, x1, x2}) - r.x0) / stepM)));
+    const int ja = std::max(0, static_cast<int>(std::ceil((std::min({y0, y1, y2}) - r.y0) / stepM)));
+    const int jb = std::min(r.ny - 1, static_cast<int>(std::floor((std::max({y0, y1, y2}) - r.y0) / stepM)));
+    for (int j = ja; j <= jb; ++j)
+      for (int i = ia; i <= ib; ++i) {
+        const double x = r.x0 + i * stepM, y = r.y0 + j * stepM;
+        const double l1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) / det;
+        const double l2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) / det;
+        if (l1 < -1e-9 || l2 < -1e-9 || l1 + l2 > 1 + 1e-9) continue;
+        r.h[static_cast<std::size_t>(j) * r.nx + i] = static_cast<float>(z0 + l1 * (z1 - z0) + l2 * (z2 - z0));
+      }
+  }
+  return r;
+}
+
+double heightAt(std::span<const HeightRaster* const> rasters, double e, double n) {
+  for (const HeightRaster* r : rasters) {
+    if (r == nullptr || r->nx < 2 || r->ny < 2) continue;
+    const double gx = (e - r->x0) / r->step, gy = (n - r->y0) / r->step;
+    if (!(gx >= 0 && gy >= 0 && gx <= r->nx - 1 && gy <= r->ny - 1)) continue;
+    const int i = std::min(static_cast<int>(gx), r->nx - 2), j = std::min(static_cast<int>(gy), r->ny - 2);
+    const double fx = gx - i, fy = gy - j;
+    const float* a = r->h.data() + static_cast<std::size_t>(j) * r->nx + i;
+    const float* b = a + r->nx;
+    const double h = (1 - fy) * ((1 - fx) * a[0] + fx * a[1]) + fy * ((1 - fx) * b[0] + fx * b[1]);
+    if (std::isfinite(h)) return h;
+  }
+  return kNaN;
+}
+
+ErrorList validate(const DeformOptions& o) {
+  ErrorList e;
+  const RegionOptions& r = o.selection.region;
+  if (!(r.radiusM > 0)) e.addError("deform: selection.region.radiusM must be > 0");
+  if (!(r.screenScale >= 1)) e.addError("deform: selection.region.screenScale must be >= 1");
+  if (!(r.radialFadeM > 0 && r.radialFadeM <= r.radiusM))
+    e.addError("deform: selection.region.radialFadeM must be in (0, radiusM]");
+  if (!(r.screenFadeNdc > 0)) e.addError("deform: selection.region.screenFadeNdc must be > 0");
+  if (!(o.selection.silhouetteAngleDeg > 0 && o.selection.silhouetteAngleDeg < 90))
+    e.addError("deform: selection.silhouetteAngleDeg must be in (0, 90)");
+  if (!(o.selection.junctionRadiusM >= 0)) e.addError("deform: selection.junctionRadiusM must be >= 0");
+  if (!(o.selection.routeSampleSpacingM >= 0)) e.addError("deform: selection.routeSampleSpacingM must be >= 0");
+  if (o.mba.levels < 1 || o.mba.levels > 10) e.addError("deform: mba.levels must be in 1 .. 10");
+  const int coarsest = 1 << std::clamp(o.mba.levels - 1, 0, 10);
+  if (o.latticeCells < 8 || o.latticeCells > 1024 || o.latticeCells % coarsest != 0)
+    e.addError("deform: latticeCells must be in 8 .. 1024 and divisible by 2^(mba.levels - 1)");
+  if (o.exteriorEveryCells < 1) e.addError("deform: exteriorEveryCells must be >= 1");
+  if (o.floor.coarsening < 1 || o.latticeCells % o.floor.coarsening != 0 ||
+      (o.latticeCells / o.floor.coarsening) % (1 << std::clamp(o.floor.levels - 1, 0, 10)) != 0)
+    e.addError("deform: floor.coarsening must divide latticeCells into cells divisible by 2^(floor.levels - 1)");
+  if (!(o.floor.sampleSpacingM > 0) || !(o.floor.marchStepM > 0) || !(o.floor.cellM > 0))
+    e.addError("deform: floor spacings must be > 0");
+  if (o.temporalM < 0 || o.temporalM > 32) e.addError("deform: temporalM must be in 0 .. 32");
+  if (!(o.temporalSigmaFrames > 0)) e.addError("deform: temporalSigmaFrames must be > 0");
+  return e;
+}
+
+double eyeDepthM(const CameraView& c, const Enu& p) {
+  const Mat4& v = c.view;
+  return -(v[2] * p.e + v[6] * p.n + v[10] * p.u + v[14]);
+}
+
+Enu unprojectAtEyeDepth(const CameraView& c, double x, double y, double depthM) {
+  if (!(depthM > 0) || c.width <= 0 || c.height <= 0) return {kNaN, kNaN, kNaN};
+  const Mat4& m = c.projection;
+  // Perspective and orthographic projections both have a last row (0, 0, m32, m33), so at a known
+  // eye z the clip w is known and x, y follow from a 2 x 2 system.
+  const double ze = -depthM;
+  const double w = m[11] * ze + m[15];
+  const double nx = 2 * x / c.width - 1, ny = 1 - 2 * y / c.height;
+  const double bx = nx * w - m[8] * ze - m[12], by = ny * w - m[9] * ze - m[13];
+  const double det = m[0] * m[5] - m[4] * m[1];
+  if (!(std::abs(det) > 0) || std::abs(m[3]) > 0 || std::abs(m[7]) > 0) return {kNaN, kNaN, kNaN};
+  const double xe = (bx * m[5] - m[4] * by) / det, ye = (m[0] * by - bx * m[1]) / det;
+  // eye = R world + t with R rigid, so world = R^T (eye - t).
+  const Mat4& v = c.view;
+  const double d[3] = {xe - v[12], ye - v[13], ze - v[14]};
+  Enu out;
+  out.e = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
+  out.n = v[4] * d[0] + v[5] * d[1] + v[6] * d[2];
+  out.u = v[8] * d[0] + v[9] * d[1] + v[10] * d[2];
+  return out;
+}
+
+Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& camera, const Enu& car,
+                                     std::span<const TileMesh* const> tiles,
+                                     std::span<const std::array<double, 3>> viewDirections, const Route& route,
+                                     double carDistanceM, std::span<const HeightRaster* const> heights) {
+  Result<FrameDeformation> result;
+  result.errors = validate(o);
+  if (result.errors.hasErrors()) return result;
+  if (!finite(car)) return Result<FrameDeformation>::failure("deform: the car position is not finite");
+  FrameDeformation f;
+
+  // 1. Selection (Sec. 4.4).
+  auto t = Clock::now();
+  const SelectedLandmarks sel = selectLandmarks(o.selection, camera, car, tiles, viewDirections, route, carDistanceM);
+  f.selectMs = msSince(t);
+
+  // p_i and q_i (Sec. 5.1). A landmark whose p or q is behind the eye cannot be arranged; it is
+  // dropped with its edges (the area's weight is already 0 for points behind the eye).
+  std::vector<ArrangeLandmark> input;
+  std::vector<std::uint32_t> used;  // input index -> selection index
+  std::vector<std::int64_t> inputOf(sel.landmarks.size(), -1);
+  for (std::size_t i = 0; i < sel.landmarks.size(); ++i) {
+    const SelectedLandmark& l = sel.landmarks[i];
+    const ScreenPoint p = projectToScreen(camera, l.position);
+    const ScreenPoint q = projectToScreen(camera, Enu{l.position.e, l.position.n, car.u});
+    if (!p.inFront || !q.inFront || !(eyeDepthM(camera, l.position) > 0)) continue;
+    inputOf[i] = static_cast<std::int64_t>(input.size());
+    input.push_back({{p.x, p.y}, {q.x, q.y}, l.road ? LandmarkKind::Road : LandmarkKind::Terrain});
+    used.push_back(static_cast<std::uint32_t>(i));
+  }
+  std::vector<RoadEdge> edges;
+  for (const auto& e : sel.edges)
+    if (inputOf[e[0]] >= 0 && inputOf[e[1]] >= 0)
+      edges.push_back({static_cast<std::uint32_t>(inputOf[e[0]]), static_cast<std::uint32_t>(inputOf[e[1]])});
+  for (const ArrangeLandmark& a : input) (a.kind == LandmarkKind::Road ? f.roadLandmarks : f.terrainLandmarks)++;
+  f.edges = static_cast<int>(edges.size());
+
+  // 2. Arrangement (Sec. 5).
+  std::vector<MbaPoint> points;
+  std::vector<double> values;
+  if (!input.empty()) {
+    auto arranged = arrangeLandmarks(input, edges, o.arrange);
+    if (!arranged.ok()) {
+      result.errors.addError("deform: arrangement failed: " + arranged.errors.joinedErrors());
+      return result;
+    }
+    const ArrangeResult& a = *arranged.value;
+    f.cdtMs = a.cdtMs;
+    f.springsMs = a.springsMs;
+    f.sideViolations = static_cast<int>(a.sideViolations);
+    f.foldOvers = static_cast<int>(a.foldOvers);
+    f.fallbacks = static_cast<int>(a.fallbacks);
+
+    // 3. The flattening of each landmark, phi_i = 1 - t_i, scaled by the area weight so
+    // landmarks fade in and out at the area's edge (Sec. 7.1).
+    std::vector<double> pixels;
+    pixels.reserve(input.size());
+    for (std::size_t k = 0; k < input.size(); ++k) {
+      const SelectedLandmark& l = sel.landmarks[used[k]];
+      pixels.push_back(std::hypot(a.r[k].x - input[k].p.x, a.r[k].y - input[k].p.y));
+      points.push_back({l.position.e, l.position.n});
+      values.push_back(l.weight * (1 - a.t[k]));
+    }
+    f.displacementPxMedian = median(pixels);
+    f.displacementPxMax = pixels.empty() ? 0 : *std::max_element(pixels.begin(), pixels.end());
+  }
+
+  // The visibility floor (deform.h): route samples, their occluders, and landmarks in their cells.
+  t = Clock::now();
+  const VisibilityFloorOptions& fo = o.floor;
+  if (fo.enabled && !heights.empty() && route.points.size() >= 2 && route.distanceM.size() == route.points.size()) {
+    std::map<std::pair<std::int64_t, std::int64_t>, std::pair<Enu, double>> cells;  // cell -> point, phi
+    auto cellOf = [&](const Enu& p) {
+      return std::pair{static_cast<std::int64_t>(std::floor(p.e / fo.cellM)),
+                       static_cast<std::int64_t>(std::floor(p.n / fo.cellM))};
+    };
+    auto raise = [&](const Enu& p, double phi) {
+      auto [it, fresh] = cells.try_emplace(cellOf(p), p, phi);
+      if (!fresh && phi > it->second.second) it->second = {p, phi};
+    };
+    for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + fo.lookAheadM);
+         dist += fo.sampleSpacingM) {
+      const auto it = std::upper_bound(route.distanceM.begin(), route.distanceM.end(), dist);
+      const std::size_t seg = std::min<std::size_t>(
+          static_cast<std::size_t>(std::max<std::ptrdiff_t>(it - route.distanceM.begin() - 1, 0)), route.points.size() - 2);
+      if (route.tunnel.size() == route.points.size() && route.tunnel[seg] != 0 && route.tunnel[seg + 1] != 0) continue;
+      const Enu s = pointAtDistance(route, dist);
+      const double w = regionWeight(o.selection.region, camera, car, s);
+      if (w <= 0) continue;
+      const FloorHit hit = floorFor(fo, camera, car.u, s, heights);
+      if (hit.phi <= 0) continue;
+      const double phi = std::min(1.0, hit.phi * fo.headroom) * w;
+      ++f.floorSamples;
+      f.floorMax = std::max(f.floorMax, phi);
+      raise(s, phi);
+      for (const Enu& x : hit.occluders) raise(x, phi);
+    }
+    // The floor's own smooth field: its knots floorCoarsening times the main lattice's apart, so
+    // a route sample and the terrain in front of it get nearly the same phi (the walk assumed so).
+    std::vector<MbaPoint> fp;
+    std::vector<double> fv;
+    for (const auto& [cell, pv] : cells) {
+      fp.push_back({pv.first.e, pv.first.n});
+      fv.push_back(pv.second);
+    }
+    const Domain fd = domainFor(o, car);
+    const int cells2 = fd.cells / fo.coarsening;
+    fp.push_back({car.e, car.n});
+    fv.push_back(0.0);
+    for (int j = 0; j <= fd.cells; j += o.exteriorEveryCells * 2)
+      for (int i = 0; i <= fd.cells; i += o.exteriorEveryCells * 2) {
+        const Enu g{fd.x0 + i * fd.h, fd.y0 + j * fd.h, car.u};
+        if (regionWeight(o.selection.region, camera, car, g) > 0) continue;
+        fp.push_back({g.e, g.n});
+        fv.push_back(0.0);
+      }
+    MbaOptions mo = o.mba;
+    mo.levels = std::min(o.mba.levels, fo.levels);
+    auto ff = fitMba(fp, fv, 1, fd.x0, fd.y0, fd.h * fo.coarsening, cells2, cells2, mo);
+    if (ff.ok()) f.floorField = std::move(ff.value->lattice);
+  }
+  if (f.floorField.control.empty()) {  // no floor: a zero field on the same coarse lattice
+    const Domain fd = domainFor(o, car);
+    const int cells2 = fd.cells / o.floor.coarsening;
+    f.floorField = {fd.x0, fd.y0, fd.h * o.floor.coarsening, cells2, cells2, 1,
+                    std::vector<double>(static_cast<std::size_t>(cells2 + 3) * (cells2 + 3), 0.0)};
+  }
+  f.floorMs = msSince(t);
+
+  // Zero displacement outside the area (Sec. 6.2), on a coarse grid at the car's height, and at
+  // the car itself: the car stays where the navigation camera put it.
+  t = Clock::now();
+  const Domain d = domainFor(o, car);
+  points.push_back({car.e, car.n});
+  values.push_back(0.0);
+  for (int j = 0; j <= d.cells; j += o.exteriorEveryCells)
+    for (int i = 0; i <= d.cells; i += o.exteriorEveryCells) {
+      const Enu g{d.x0 + i * d.h, d.y0 + j * d.h, car.u};
+      if (regionWeight(o.selection.region, camera, car, g) > 0) continue;
+      points.push_back({g.e, g.n});
+      values.push_back(0.0);
+    }
+  auto fit = fitMba(points, values, 1, d.x0, d.y0, d.h, d.cells, d.cells, o.mba);
+  if (!fit.ok()) {
+    result.errors.addError("deform: displacement fit failed: " + fit.errors.joinedErrors());
+    return result;
+  }
+  f.field = std::move(fit.value->lattice);
+  f.fitMaxResidual = fit.value->stats.maxResidual;
+  f.mbaFitMs = msSince(t);
+  result.value = std::move(f);
+  return result;
+}
+
+double eyeDepthFromDepth01(const CameraView& c, double depth01) {
+  const Mat4& m = c.projection;
+  // NDC z = (m10 ze + m14) / (m11 ze + m15), solved for the eye z.
+  const double ndc = 2 * depth01 - 1;
+  const double den = ndc * m[11] - m[10];
+  if (!(std::abs(den) > 0)) return kNaN;
+  return -(m[14] - ndc * m[15]) / den;
+}
+
+SampledField sampleField(const MbaLattice& field, double stepM) {
+  SampledField s;
+  if (!(stepM > 0) || field.channels != 1) return s;
+  s.x0 = field.x0;
+  s.y0 = field.y0;
+  s.step = stepM;
+  s.nx = static_cast<int>(std::floor(field.cellsX * field.spacing / stepM)) + 1;
+  s.ny = static_cast<int>(std::floor(field.cellsY * field.spacing / stepM)) + 1;
+  std::vector<double> values(static_cast<std::size_t>(s.nx) * static_cast<std::size_t>(s.ny));
+  if (evaluateMbaGrid(field, {s.x0, s.y0, stepM, stepM, s.nx, s.ny}, values).hasErrors()) return {};
+  s.v.assign(values.begin(), values.end());
+  return s;
+}
+
+double sampleAt(const SampledField& f, double e, double n) {
+  if (f.nx < 2 || f.ny < 2) return 0;
+  const double gx = (e - f.x0) / f.step, gy = (n - f.y0) / f.step;
+  if (!(gx >= 0 && gy >= 0 && gx <= f.nx - 1 && gy <= f.ny - 1)) return 0;
+  const int i = std::min(static_cast<int>(gx), f.nx - 2), j = std::min(static_cast<int>(gy), f.ny - 2);
+  const double fx = gx - i, fy = gy - j;
+  const float* a = f.v.data() + static_cast<std::size_t>(j) * f.nx + i;
+  const float* b = a + f.nx;
+  const double lo = a[0] + fx * (a[1] - a[0]), hi = b[0] + fx * (b[1] - b[0]);
+  return lo + fy * (hi - lo);
+}
+
+Enu deformPoint(const ViewDeformation& d, const Enu& s) {
+  const double phi = sampleAt(d.flattening, s.e, s.n);
+  if (phi == 0) return s;
+  const double depth = eyeDepthM(d.camera, s);
+  if (!(depth > 0)) return s;
+  const ScreenPoint p = projectToScreen(d.camera, s);
+  const ScreenPoint q = projectToScreen(d.camera, Enu{s.e, s.n, d.planeHeightM});
+  if (!p.inFront || !q.inFront) return s;
+  const Enu w = unprojectAtEyeDepth(d.camera, p.x + phi * (q.x - p.x), p.y + phi * (q.y - p.y), depth);
+  return finite(w) ? w : s;
+}
+
+bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out) {
+  if (in.size() != out.size() || in.size() % 3 != 0) return false;
+  for (std::size_t v = 0; v < in.size(); v += 3) {
+    const Enu w = deformPoint(d, Enu{in[v], in[v + 1], in[v + 2]});
+    out[v] = static_cast<float>(w.e), out[v + 1] = static_cast<float>(w.n), out[v + 2] = static_cast<float>(w.u);
+  }
+  return true;
+}
+
+}  // namespace clearroute

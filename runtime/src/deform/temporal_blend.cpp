@@ -1,0 +1,53 @@
+// Temporal coherence: Takahashi et al. 2006, Sec. 7.
+//
+// Sec. 7.1 (tracking): landmarks carry stable ids (tile.h; route samples are indexed by route
+// distance) and every landmark's constraint is scaled by the area weight (landmark_selection.h),
+// which is continuous in the camera, so a landmark entering or leaving the area fades in or out
+// instead of switching on. Sec. 7.2 (interpolating shapes): the current terrain is replaced by the
+// Gaussian-weighted sum of the shapes of 2M + 1 frames, future frames included (the route is
+// known). A shape is the original terrain plus a frame's displacement field, and the weights sum
+// to one, so the blended shape is the original plus the blended field; the fields are B-spline
+// lattices on one knot grid, so blending them is adding their control points (mba.h addScaled).
+#include <clearroute/deform.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace clearroute {
+
+std::vector<double> gaussianWeights(int m, double sigma) {
+  if (m < 0 || !(sigma > 0)) return {1.0};
+  std::vector<double> w;
+  double sum = 0;
+  for (int k = -m; k <= m; ++k) {
+    w.push_back(std::exp(-0.5 * k * k / (sigma * sigma)));
+    sum += w.back();
+  }
+  for (double& x : w) x /= sum;
+  return w;
+}
+
+Result<MbaLattice> blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields,
+                               std::span<const double> weights) {
+  if (fields.size() != weights.size())
+    return Result<MbaLattice>::failure("deform: blendFields needs one weight per field");
+  double sum = 0;
+  for (std::size_t k = 0; k < fields.size(); ++k)
+    if (fields[k] != nullptr) sum += weights[k];
+  Result<MbaLattice> result;
+  MbaLattice acc = base;
+  std::fill(acc.control.begin(), acc.control.end(), 0.0);
+  if (!(sum > 0)) return Result<MbaLattice>::failure("deform: blendFields has no field with weight");
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    if (fields[k] == nullptr) continue;
+    const ErrorList e = addScaled(acc, *fields[k], weights[k] / sum);
+    if (e.hasErrors()) {
+      result.errors.addError("deform: cannot blend frame fields: " + e.joinedErrors());
+      return result;
+    }
+  }
+  result.value = std::move(acc);
+  return result;
+}
+
+}  // namespace clearroute

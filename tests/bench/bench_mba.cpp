@@ -1,0 +1,144 @@
+// Multilevel B-spline displacement field (mba.h) at the size of one navigation frame, one core.
+//   Constraints: 2,000 points, 512 of them zeros on the domain boundary (Takahashi et al. 2006,
+//     Sec. 6.2) and 1,488 scattered inside with a smooth displacement of a few tens of metres.
+//   Lattice: 128 x 128 finest cells (129 x 129 knots, 131 x 131 control points) of 20 m, the
+//     default 6 levels (coarsest 4 x 4 cells), affine trend on.
+//   Grid: 257 x 257 samples at 10 m covering the domain (the terrain vertices of one tile).
+//   FitAndGrid/C: fitMba + evaluateMbaGrid with C channels (1; 3 = dx, dy, dz), the issue's
+//     target is <= 1.5 ms; Fit/C and Grid/C alone. Counter median_ms over the iterations.
+// Run: build/tests/bench_mba [--benchmark_min_time=2]
+#include <clearroute/mba.h>
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+using namespace clearroute;
+
+namespace {
+
+constexpr int kCells = 128;
+constexpr double kSpacing = 20;
+constexpr double kX0 = 12800, kY0 = -5120;  // multiples of the coarsest spacing (640 m)
+constexpr int kGrid = 257;
+constexpr int kPoints = 2000;
+
+struct Problem {
+  std::vector<MbaPoint> points;
+  std::vector<double> values;  // 3 channels; channel 0 alone for the 1-channel runs
+  std::vector<double> values1;
+  Problem() {
+    const double side = kCells * kSpacing;
+    for (int k = 0; k < 128; ++k) {
+      const double t = side * k / 128;
+      for (const MbaPoint& p : {MbaPoint{kX0 + t, kY0}, MbaPoint{kX0 + side - t, kY0 + side}, MbaPoint{kX0, kY0 + side - t},
+                                MbaPoint{kX0 + side, kY0 + t}}) {
+        points.push_back(p);
+        values.insert(values.end(), {0, 0, 0});
+      }
+    }
+    std::uint64_t state = 12345;
+    auto next = [&state] {  // a fixed LCG: the same points on every run
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      return static_cast<double>(state >> 11) * 0x1.0p-53;
+    };
+    while (static_cast<int>(points.size()) < kPoints) {
+      const double x = kX0 + side * (0.05 + 0.9 * next()), y = kY0 + side * (0.05 + 0.9 * next());
+      const double u = (x - kX0) / side, v = (y - kY0) / side;
+      const double bump = std::sin(3.14159 * u) * std::sin(3.14159 * v);
+      points.push_back({x, y});
+      values.insert(values.end(), {30 * bump * std::cos(5 * v), -20 * bump * std::sin(4 * u), 60 * bump * bump});
+    }
+    for (std::size_t p = 0; p < points.size(); ++p) values1.push_back(values[3 * p]);
+  }
+  std::span<const double> valuesFor(int channels) const {
+    return channels == 1 ? std::span<const double>(values1) : std::span<const double>(values);
+  }
+};
+
+const Problem& problem() {
+  static const Problem p;
+  return p;
+}
+
+const MbaGrid kGridSpec{kX0, kY0, kCells * kSpacing / (kGrid - 1), kCells * kSpacing / (kGrid - 1), kGrid, kGrid};
+
+double medianMs(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void FitAndGrid(benchmark::State& state) {
+  const int channels = static_cast<int>(state.range(0));
+  const Problem& pr = problem();
+  std::vector<double> out(static_cast<std::size_t>(kGrid) * kGrid * channels);
+  std::vector<double> ms;
+  double maxResidual = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto fit = fitMba(pr.points, pr.valuesFor(channels), channels, kX0, kY0, kSpacing, kCells, kCells);
+    if (!fit.ok()) {
+      state.SkipWithError(fit.errors.joinedErrors().c_str());
+      return;
+    }
+    const ErrorList e = evaluateMbaGrid(fit.value->lattice, kGridSpec, out);
+    benchmark::DoNotOptimize(out.data());
+    ms.push_back(msSince(t0));
+    if (e.hasErrors()) {
+      state.SkipWithError(e.joinedErrors().c_str());
+      return;
+    }
+    maxResidual = fit.value->stats.maxResidual;
+  }
+  state.counters["median_ms"] = medianMs(ms);
+  state.counters["max_residual_m"] = maxResidual;
+}
+BENCHMARK(FitAndGrid)->Arg(1)->Arg(3)->Unit(benchmark::kMicrosecond);
+
+void Fit(benchmark::State& state) {
+  const int channels = static_cast<int>(state.range(0));
+  const Problem& pr = problem();
+  std::vector<double> ms;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto fit = fitMba(pr.points, pr.valuesFor(channels), channels, kX0, kY0, kSpacing, kCells, kCells);
+    benchmark::DoNotOptimize(fit);
+    ms.push_back(msSince(t0));
+  }
+  state.counters["median_ms"] = medianMs(ms);
+}
+BENCHMARK(Fit)->Arg(1)->Arg(3)->Unit(benchmark::kMicrosecond);
+
+void Grid(benchmark::State& state) {
+  const int channels = static_cast<int>(state.range(0));
+  const Problem& pr = problem();
+  const auto fit = fitMba(pr.points, pr.valuesFor(channels), channels, kX0, kY0, kSpacing, kCells, kCells);
+  if (!fit.ok()) {
+    state.SkipWithError(fit.errors.joinedErrors().c_str());
+    return;
+  }
+  std::vector<double> out(static_cast<std::size_t>(kGrid) * kGrid * channels);
+  std::vector<double> ms;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const ErrorList e = evaluateMbaGrid(fit.value->lattice, kGridSpec, out);
+    benchmark::DoNotOptimize(out.data());
+    ms.push_back(msSince(t0));
+    benchmark::DoNotOptimize(e);
+  }
+  state.counters["median_ms"] = medianMs(ms);
+}
+BENCHMARK(Grid)->Arg(1)->Arg(3)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

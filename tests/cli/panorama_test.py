@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""clearroute-panorama on the Andorra data, and on bad input.
+
+usage: panorama_test.py PANORAMA_EXE TILESET_DIR OSM_PBF DEM NODE VALIDATE_GLTF_MJS SCRATCH
+
+Checks:
+  1. The Grandvalira viewpoint (eye over the Valira d'Orient south-west of the ski area, looking
+     north-east at Soldeu / El Tarter and Grau Roig / Pas de la Casa): the ordinary view hides at
+     least 20 % of the pistes and lifts, the panorama shows at least 95 % of them; before.png,
+     after.png, panorama.glb (0 errors in the Khronos validator) and metrics.json with every energy
+     term before and after, the iterations, the time and the visible fractions.
+  2. The same view from the DEM and the OSM file directly (the bake's stages): it runs and improves.
+  3. Bad input: a camera looking away from the region, an empty feature set, features outside the
+     DEM, a missing tileset and malformed arguments each fail with a non-zero exit, one line naming
+     the input, and nothing written.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+EYE, LOOK_AT = "42.49,1.63,4200", "42.55,1.70"
+TERMS = ("curvature", "tangential", "screen", "back_face", "occlusion", "total")
+
+
+def run(exe, *args):
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=900)
+
+
+def check_outputs(out, problems, label):
+    for name in ("before.png", "after.png", "panorama.glb", "metrics.json"):
+        if not os.path.isfile(os.path.join(out, name)):
+            problems.append(f"{label}: {name} missing")
+    if os.path.exists(out + ".partial"):
+        problems.append(f"{label}: the staging directory was left behind")
+
+
+def main() -> int:
+    exe, tiles, osm, dem, node, validator, scratch = sys.argv[1:8]
+    shutil.rmtree(scratch, ignore_errors=True)
+    os.makedirs(scratch)
+    problems = []
+
+    # 1. The acceptance viewpoint, from the baked tiles.
+    out = os.path.join(scratch, "grandvalira")
+    r = run(exe, "--tiles", tiles, "--osm", osm, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes,lifts",
+            "--out", out)
+    if r.returncode != 0:
+        print(f"FAIL: the Grandvalira panorama failed ({r.returncode}): {r.stderr.strip()}")
+        return 1
+    print(r.stdout.strip())
+    check_outputs(out, problems, "tiles")
+    m = json.load(open(os.path.join(out, "metrics.json")))
+    before = m["visible_fraction"]["before"]["fraction"]
+    after = m["visible_fraction"]["after"]["fraction"]
+    if before > 0.80:
+        problems.append(f"the ordinary view shows {before:.3f} of the pistes and lifts: it must hide at least 20 %")
+    if after < 0.95:
+        problems.append(f"the panorama shows only {after:.3f} of the pistes and lifts (needs >= 0.95)")
+    for kind in ("piste", "lift"):
+        if kind not in m["visible_fraction"]["after"]["by_kind"]:
+            problems.append(f"no {kind} samples counted")
+    for when in ("before", "after"):
+        for term in TERMS:
+            if term not in m["energies"][when]:
+                problems.append(f"energies.{when}.{term} missing")
+    if m["energies"]["before"]["tangential"] != 0 or m["energies"]["before"]["curvature"] != 0:
+        problems.append("the shape energies are not zero for the undeformed terrain")
+    if m["solver"]["iterations"] <= 0 or m["time_s"] <= 0:
+        problems.append("iterations or time not reported")
+    v = subprocess.run([node, validator, os.path.join(out, "panorama.glb")], capture_output=True, text=True)
+    if v.returncode != 0:
+        problems.append(f"Khronos validator: {v.stdout.strip()} {v.stderr.strip()}")
+    print(f"tiles: visible {before:.3f} -> {after:.3f}; E_curv {m['energies']['after']['curvature']:.4g}, "
+          f"E_tang {m['energies']['after']['tangential']:.4g}; solver {m['solver']['seconds']:.2f} s")
+
+    # 2. The same view straight from the DEM and the OSM file.
+    out_dem = os.path.join(scratch, "from_dem")
+    r = run(exe, "--dem", dem, "--roads", osm, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes,lifts",
+            "--out", out_dem)
+    if r.returncode != 0:
+        problems.append(f"--dem run failed ({r.returncode}): {r.stderr.strip()}")
+    else:
+        check_outputs(out_dem, problems, "dem")
+        md = json.load(open(os.path.join(out_dem, "metrics.json")))
+        b, a = md["visible_fraction"]["before"]["fraction"], md["visible_fraction"]["after"]["fraction"]
+        print(f"dem: visible {b:.3f} -> {a:.3f}")
+        if a <= b:
+            problems.append(f"--dem: the panorama did not improve visibility ({b:.3f} -> {a:.3f})")
+
+    # 3. Bad input.
+    far = os.path.join(scratch, "far.geojson")
+    with open(far, "w") as f:
+        json.dump({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {}, "geometry": {
+            "type": "LineString", "coordinates": [[5.0, 45.0], [5.1, 45.1]]}}]}, f)
+    base = ["--tiles", tiles, "--osm", osm]
+    cases = [
+        ("camera looking away", 1, "looks away",
+         base + ["--eye", EYE, "--look-at", LOOK_AT, "--region-centre", "42.45,1.45", "--region", "64",
+                 "--features", "pistes"]),
+        ("empty feature set", 1, "empty feature set",
+         base + ["--eye", "42.27,1.20,3000", "--look-at", "42.30,1.20", "--features", "pistes,lifts"]),
+        ("features outside the DEM", 1, far,
+         base + ["--eye", EYE, "--look-at", LOOK_AT, "--features", far]),
+        ("unknown feature kind", 1, "slopes",
+         base + ["--eye", EYE, "--look-at", LOOK_AT, "--features", "slopes"]),
+        ("missing tileset", 1, "no_such_tileset",
+         ["--tiles", os.path.join(scratch, "no_such_tileset"), "--eye", EYE, "--look-at", LOOK_AT,
+          "--features", "roads"]),
+        ("eye without a height", 2, "--eye", base + ["--eye", "42.49,1.63", "--look-at", LOOK_AT,
+                                                   "--features", "pistes"]),
+        ("both --tiles and --dem", 2, "--tiles or --dem",
+         base + ["--dem", dem, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes"]),
+    ]
+    for label, code, needle, args in cases:
+        bad_out = os.path.join(scratch, "bad_" + label.replace(" ", "_"))
+        r = run(exe, *args, "--out", bad_out)
+        first = r.stderr.strip().splitlines()[0] if r.stderr.strip() else ""
+        if r.returncode != code:
+            problems.append(f"{label}: exit {r.returncode}, expected {code} ({r.stderr.strip()})")
+        if needle not in first:
+            problems.append(f"{label}: the first error line does not name '{needle}': {first!r}")
+        if code == 1 and len(r.stderr.strip().splitlines()) != 1:
+            problems.append(f"{label}: expected one error line, got: {r.stderr.strip()!r}")
+        if os.path.exists(bad_out) or os.path.exists(bad_out + ".partial"):
+            problems.append(f"{label}: output was written")
+        print(f"{label}: exit {r.returncode}: {first}")
+
+    for p in problems:
+        print("FAIL:", p)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
