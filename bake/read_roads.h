@@ -56,7 +56,7 @@ struct RoadReadOptions {
   std::vector<std::string> highwayClasses = defaultCarHighwayClasses();  ///< highway=* values to keep
 };
 
-/// A road node: WGS84 degrees. id > 0: OSM node id; id < 0: synthetic (OGR input).
+/// A road node (and readOsmWays' node): WGS84 degrees. id > 0: OSM node id; id < 0: synthetic (OGR input).
 struct RoadNode {
   std::int64_t id = 0;
   double lonDeg = 0, latDeg = 0;

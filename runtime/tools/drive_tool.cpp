@@ -449,7 +449,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       if (blendedField) {
         SampledField phi = sampleField(*blendedField, blendedField->spacing * o.deform.sampleStepKnots);
         if (blendedFloor) {
-          const SampledField floor = sampleField(*blendedFloor, blendedField->spacing * o.deform.sampleStepKnots);
+          const SampledField floor = sampleFieldOn(*blendedFloor, phi);
           if (floor.nx == phi.nx && floor.ny == phi.ny)
             for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], floor.v[k]);
         }
@@ -476,8 +476,14 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       }
       deformedXyz = std::move(keepXyz);
       deformedRoute = route;
-      if (field)
-        for (Enu& p : deformedRoute.points) p = deformPoint(*field, p);
+      if (field) {
+        std::vector<LocatedTile> located;
+        for (const auto& tile : visible) {
+          const auto h = heights.find(tileName(tile->address));
+          if (h != heights.end()) located.push_back({tile.get(), &h->second});
+        }
+        for (Enu& p : deformedRoute.points) p = deformDraped(*field, located, p);
+      }
       scene.lines = viewLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, field ? &*field : nullptr);
       scene.car = field ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);

@@ -92,6 +92,7 @@ PanoramaOptions smallGridOptions() {
   o.occSigmaPx = 6;
   o.occDepthRampCells = 2.5;
   o.screenFullPixelsPerCell = 12;
+  o.screenMarginFraction = 0.3;  // a wide viewport window: many feature triangles on its slope
   o.alphaLength = 1.0;
   o.alphaArea = 0.5;
   o.alphaAngle = 0.7;
@@ -281,6 +282,9 @@ TEST_P(PanoramaGradient, MatchesCentralDifferencesPerspectiveAndOrthographic) {
   const std::vector<CameraView> cameras{
       perspectiveCamera({40, -120, 90}, {40, 45, 10}, 200, 150, 50, 1, 2000),
       orthoCamera({40, -300, 140}, {40, 45, 10}, {0, 0, 1}, 200, 150, 90),
+      // Looking past the region's east side: the features cross the viewport's left edge, so
+      // E_screen's viewport window is on its slope.
+      perspectiveCamera({95, -120, 90}, {95, 45, 10}, 200, 150, 50, 1, 2000),
   };
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     for (unsigned seed : {11u, 12u}) {

@@ -85,6 +85,7 @@ struct HeightRaster {
   double x0 = 0, y0 = 0, step = 1;  ///< first sample and spacing, ENU metres
   int nx = 0, ny = 0;
   std::vector<float> h;
+  std::vector<std::int32_t> triangle;  ///< per node: the tile triangle holding it (index / 3), -1 none
 };
 
 /// Samples a tile's terrain mesh at the nodes of a regular ENU grid stepM apart (linear on its
@@ -93,6 +94,12 @@ HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
 
 /// The height at (e, n) from the first raster that covers it, bilinear; NaN where none does.
 double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
+
+/// A tile and its raster (rasterizeHeights of that tile), for locating points on the mesh.
+struct LocatedTile {
+  const TileMesh* tile = nullptr;
+  const HeightRaster* raster = nullptr;
+};
 
 /// The paper's temporal half-width (Sec. 7.2): 2M + 1 frames are blended.
 inline constexpr int kDefaultTemporalM = 4;
@@ -193,6 +200,10 @@ struct SampledField {
 /// Samples a 1-channel field over its whole domain, stepM apart (> 0). Empty for a malformed lattice.
 SampledField sampleField(const MbaLattice& field, double stepM);
 
+/// Samples a 1-channel field at the nodes of `grid` (its values are ignored), so two fields can be
+/// combined sample by sample. Empty for a malformed lattice.
+SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid);
+
 /// The field at (e, n) (ENU metres), bilinear; 0 outside the samples.
 double sampleAt(const SampledField& field, double e, double n);
 
@@ -207,6 +218,14 @@ struct ViewDeformation {
 /// p(s) towards q(s) by phi(s), unprojected at its eye depth. Points behind the eye or where phi
 /// is 0 are unchanged.
 Enu deformPoint(const ViewDeformation& d, const Enu& s);
+
+/// A point draped on the terrain mesh (a route or road point), deformed as the mesh is drawn: the
+/// deformed vertices of the triangle under it, interpolated linearly, plus the point's own offset
+/// from that triangle (so tunnel points keep their depth below the surface). deformPoint of the
+/// point itself would differ from the drawn triangle by the deformation's curvature over the
+/// triangle, a metre or so, which at grazing angles puts a draped route metres under the surface
+/// along the line of sight. Points on no tile's mesh fall back to deformPoint.
+Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p);
 
 /// deformPoint for every vertex (xyz per vertex, ENU metres). out.size() must equal in.size();
 /// returns false (out untouched) otherwise.

@@ -46,8 +46,10 @@
 //               with s_full = (screenFullPixelsPerCell / spacing)^2: a feature cell covering
 //               screenFullPixelsPerCell^2 pixels is "fully visible". Its gradient vanishes
 //               exponentially for s < 0 (silhouettes are kept, as the paper wants).
-//               E_screen = sum_T f_T A_T h(dsigma'_T) / F with f_T the mean f of the triangle's
-//               vertices and F = sum_T f_T A_T (the feature area at rest). In [-1, 0].
+//               E_screen = sum_T f_T A_T h(dsigma'_T) v(c_T) / F with f_T the mean f of the
+//               triangle's vertices, F = sum_T f_T A_T (the feature area at rest) and v the
+//               viewport window (screenMarginFraction) at the triangle's projected centroid c_T,
+//               so only what stays on screen is rewarded. In [-1, 0].
 //   E_back      (ours; the paper defers back faces to its missing Sec. 5) because h has no
 //               gradient for back-facing features, a separate term pulls back-facing feature
 //               triangles round towards the eye: E_back = sum_T f_T A_T b(dsigma'_T / s_full) / F
@@ -158,6 +160,12 @@ struct PanoramaOptions {
   /// beta, the steepness of the tanh hull in units of s / s_full; 3 makes h(0) ~ -0.05 and
   /// h(s_full) ~ -0.95, so the gradient has died out well before s < 0 (silhouettes). > 0.
   double hullSteepness = 3.0;
+  /// E_screen rewards only what is on screen: each feature triangle's h is multiplied by a
+  /// viewport window at its projected centroid, 1 inside and falling smoothly (smoothstep) to 0
+  /// at the viewport's edges over this fraction of the viewport's smaller side. Without it the
+  /// solver enlarged features near a perspective camera by pulling them towards it, out of the
+  /// frame (clearroute-panorama on Andorra). 0.05; in [0, 0.5) (0: no window).
+  double screenMarginFraction = 0.05;
 
   // --- E_occ.
   /// Width of the Gaussian whose integral is h_occ, screen PIXELS (d_s is measured on screen

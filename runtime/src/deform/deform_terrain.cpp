@@ -40,6 +40,20 @@ Domain domainFor(const DeformOptions& o, const Enu& car) {
   return d;
 }
 
+// The floor's lattice: knots floor.coarsening times the main lattice's apart, its origin snapped
+// to its own knot spacing (so successive frames' floors share one knot grid too), and wide enough
+// to cover the main domain.
+Domain floorDomainFor(const DeformOptions& o, const Enu& car) {
+  const Domain main = domainFor(o, car);
+  Domain d;
+  d.h = main.h * o.floor.coarsening;
+  d.x0 = std::floor(main.x0 / d.h) * d.h;
+  d.y0 = std::floor(main.y0 / d.h) * d.h;
+  const int multiple = 1 << std::clamp(o.floor.levels - 1, 0, 10);
+  d.cells = (main.cells / o.floor.coarsening / multiple + 1) * multiple;
+  return d;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
@@ -53,7 +67,9 @@ double median(std::vector<double> v) {
 // screen line, so each point gives a linear condition in phi. Returns 0 when nothing hides s.
 struct FloorHit {
   double phi = 0;
-  std::vector<Enu> occluders;  // the terrain points that needed phi > 0
+  // The terrain along the sight line in front of s: all of it takes the floor, since the walk
+  // assumes one phi along the line (flattening only the occluders would sink s below the rest).
+  std::vector<Enu> sightLine;
 };
 
 FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
@@ -89,6 +105,7 @@ FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, dou
     const ScreenPoint px = projectToScreen(camera, x);
     const ScreenPoint qx = projectToScreen(camera, Enu{e, n, planeU});
     if (!px.inFront || !qx.inFront) continue;
+    hit.sightLine.push_back(x);
     // Condition: (aX - aS) + phi ((bX - aX) - (bS - aS)) <= -margin. On the horizontal plane
     // (phi = 1) X lies below s (bX < bS); the margin never asks for more than half that gap.
     const double gap = bS - along(qx);
@@ -99,7 +116,6 @@ FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, dou
     const double b = -gap + margin;
     const double phi = a / (a - b);
     hit.phi = std::max(hit.phi, phi);
-    hit.occluders.push_back(x);
   }
   return hit;
 }
@@ -122,6 +138,7 @@ HeightRaster rasterizeHeights(const TileMesh& tile, double stepM) {
   r.ny = static_cast<int>(std::ceil((hi[1] - r.y0) / stepM)) + 1;
   if (static_cast<double>(r.nx) * r.ny > 1 << 24) return {};
   r.h.assign(static_cast<std::size_t>(r.nx) * r.ny, std::numeric_limits<float>::quiet_NaN());
+  r.triangle.assign(r.h.size(), -1);
   const auto& P = tile.positions;
   const std::size_t nv = P.size() / 3;
   for (std::size_t t = 0; t + 2 < tile.indices.size(); t += 3) {
@@ -143,6 +160,7 @@ HeightRaster rasterizeHeights(const TileMesh& tile, double stepM) {
         const double l2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) / det;
         if (l1 < -1e-9 || l2 < -1e-9 || l1 + l2 > 1 + 1e-9) continue;
         r.h[static_cast<std::size_t>(j) * r.nx + i] = static_cast<float>(z0 + l1 * (z1 - z0) + l2 * (z2 - z0));
+        r.triangle[static_cast<std::size_t>(j) * r.nx + i] = static_cast<std::int32_t>(t / 3);
       }
   }
   return r;
@@ -311,7 +329,7 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
       ++f.floorSamples;
       f.floorMax = std::max(f.floorMax, phi);
       raise(s, phi);
-      for (const Enu& x : hit.occluders) raise(x, phi);
+      for (const Enu& x : hit.sightLine) raise(x, phi);
     }
     // The floor's own smooth field: its knots floorCoarsening times the main lattice's apart, so
     // a route sample and the terrain in front of it get nearly the same phi (the walk assumed so).
@@ -321,27 +339,26 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
       fp.push_back({pv.first.e, pv.first.n});
       fv.push_back(pv.second);
     }
-    const Domain fd = domainFor(o, car);
-    const int cells2 = fd.cells / fo.coarsening;
+    const Domain fd = floorDomainFor(o, car);
     fp.push_back({car.e, car.n});
     fv.push_back(0.0);
-    for (int j = 0; j <= fd.cells; j += o.exteriorEveryCells * 2)
-      for (int i = 0; i <= fd.cells; i += o.exteriorEveryCells * 2) {
-        const Enu g{fd.x0 + i * fd.h, fd.y0 + j * fd.h, car.u};
+    const Domain md = domainFor(o, car);
+    for (int j = 0; j <= md.cells; j += o.exteriorEveryCells * 2)
+      for (int i = 0; i <= md.cells; i += o.exteriorEveryCells * 2) {
+        const Enu g{md.x0 + i * md.h, md.y0 + j * md.h, car.u};
         if (regionWeight(o.selection.region, camera, car, g) > 0) continue;
         fp.push_back({g.e, g.n});
         fv.push_back(0.0);
       }
     MbaOptions mo = o.mba;
     mo.levels = std::min(o.mba.levels, fo.levels);
-    auto ff = fitMba(fp, fv, 1, fd.x0, fd.y0, fd.h * fo.coarsening, cells2, cells2, mo);
+    auto ff = fitMba(fp, fv, 1, fd.x0, fd.y0, fd.h, fd.cells, fd.cells, mo);
     if (ff.ok()) f.floorField = std::move(ff.value->lattice);
   }
-  if (f.floorField.control.empty()) {  // no floor: a zero field on the same coarse lattice
-    const Domain fd = domainFor(o, car);
-    const int cells2 = fd.cells / o.floor.coarsening;
-    f.floorField = {fd.x0, fd.y0, fd.h * o.floor.coarsening, cells2, cells2, 1,
-                    std::vector<double>(static_cast<std::size_t>(cells2 + 3) * (cells2 + 3), 0.0)};
+  if (f.floorField.control.empty()) {  // no floor: a zero field on the floor's lattice
+    const Domain fd = floorDomainFor(o, car);
+    f.floorField = {fd.x0, fd.y0, fd.h, fd.cells, fd.cells, 1,
+                    std::vector<double>(static_cast<std::size_t>(fd.cells + 3) * (fd.cells + 3), 0.0)};
   }
   f.floorMs = msSince(t);
 
@@ -380,15 +397,23 @@ double eyeDepthFromDepth01(const CameraView& c, double depth01) {
 }
 
 SampledField sampleField(const MbaLattice& field, double stepM) {
-  SampledField s;
-  if (!(stepM > 0) || field.channels != 1) return s;
-  s.x0 = field.x0;
-  s.y0 = field.y0;
-  s.step = stepM;
-  s.nx = static_cast<int>(std::floor(field.cellsX * field.spacing / stepM)) + 1;
-  s.ny = static_cast<int>(std::floor(field.cellsY * field.spacing / stepM)) + 1;
+  SampledField grid;
+  if (!(stepM > 0)) return grid;
+  grid.x0 = field.x0;
+  grid.y0 = field.y0;
+  grid.step = stepM;
+  // A hair of tolerance: the domain's extent is a whole number of steps up to rounding.
+  grid.nx = static_cast<int>(std::floor(field.cellsX * field.spacing / stepM + 1e-6)) + 1;
+  grid.ny = static_cast<int>(std::floor(field.cellsY * field.spacing / stepM + 1e-6)) + 1;
+  return sampleFieldOn(field, grid);
+}
+
+SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid) {
+  SampledField s = grid;
+  s.v.clear();
+  if (field.channels != 1 || s.nx < 0 || s.ny < 0) return {};
   std::vector<double> values(static_cast<std::size_t>(s.nx) * static_cast<std::size_t>(s.ny));
-  if (evaluateMbaGrid(field, {s.x0, s.y0, stepM, stepM, s.nx, s.ny}, values).hasErrors()) return {};
+  if (evaluateMbaGrid(field, {s.x0, s.y0, s.step, s.step, s.nx, s.ny}, values).hasErrors()) return {};
   s.v.assign(values.begin(), values.end());
   return s;
 }
@@ -415,6 +440,60 @@ Enu deformPoint(const ViewDeformation& d, const Enu& s) {
   if (!p.inFront || !q.inFront) return s;
   const Enu w = unprojectAtEyeDepth(d.camera, p.x + phi * (q.x - p.x), p.y + phi * (q.y - p.y), depth);
   return finite(w) ? w : s;
+}
+
+namespace {
+
+// Barycentric coordinates of (e, n) in tile triangle tri (plan); false when outside.
+bool barycentric(const TileMesh& m, std::int32_t tri, double e, double n, std::array<std::uint32_t, 3>& v,
+                 std::array<double, 3>& l) {
+  const std::size_t base = static_cast<std::size_t>(tri) * 3;
+  if (tri < 0 || base + 2 >= m.indices.size()) return false;
+  const std::size_t nv = m.positions.size() / 3;
+  for (int k = 0; k < 3; ++k) {
+    v[k] = m.indices[base + k];
+    if (v[k] >= nv) return false;
+  }
+  const auto x = [&](int k) { return static_cast<double>(m.positions[3 * v[k]]); };
+  const auto y = [&](int k) { return static_cast<double>(m.positions[3 * v[k] + 1]); };
+  const double det = (x(1) - x(0)) * (y(2) - y(0)) - (x(2) - x(0)) * (y(1) - y(0));
+  if (!(std::abs(det) > 0)) return false;
+  l[1] = ((e - x(0)) * (y(2) - y(0)) - (x(2) - x(0)) * (n - y(0))) / det;
+  l[2] = ((x(1) - x(0)) * (n - y(0)) - (e - x(0)) * (y(1) - y(0))) / det;
+  l[0] = 1 - l[1] - l[2];
+  constexpr double kEps = 1e-7;
+  return l[0] >= -kEps && l[1] >= -kEps && l[2] >= -kEps;
+}
+
+}  // namespace
+
+Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p) {
+  if (sampleAt(d.flattening, p.e, p.n) == 0) return p;
+  for (const LocatedTile& lt : tiles) {
+    if (lt.tile == nullptr || lt.raster == nullptr) continue;
+    const HeightRaster& r = *lt.raster;
+    if (r.nx < 2 || r.ny < 2 || r.triangle.size() != r.h.size()) continue;
+    const double gx = (p.e - r.x0) / r.step, gy = (p.n - r.y0) / r.step;
+    if (!(gx >= 0 && gy >= 0 && gx <= r.nx - 1 && gy <= r.ny - 1)) continue;
+    const int i0 = std::min(static_cast<int>(gx), r.nx - 2), j0 = std::min(static_cast<int>(gy), r.ny - 2);
+    // The triangle holding one of the four raster nodes around p usually holds p too.
+    for (int k = 0; k < 4; ++k) {
+      const std::size_t node = static_cast<std::size_t>(j0 + k / 2) * r.nx + i0 + k % 2;
+      std::array<std::uint32_t, 3> v{};
+      std::array<double, 3> l{};
+      if (!barycentric(*lt.tile, r.triangle[node], p.e, p.n, v, l)) continue;
+      Enu out = p;
+      for (int c = 0; c < 3; ++c) {
+        const Enu s{lt.tile->positions[3 * v[c]], lt.tile->positions[3 * v[c] + 1], lt.tile->positions[3 * v[c] + 2]};
+        const Enu w = deformPoint(d, s);
+        out.e += l[c] * (w.e - s.e);
+        out.n += l[c] * (w.n - s.n);
+        out.u += l[c] * (w.u - s.u);
+      }
+      return out;
+    }
+  }
+  return deformPoint(d, p);
 }
 
 bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out) {

@@ -21,6 +21,15 @@ namespace {
 
 using nlohmann::json;
 
+// glTF y-up (x, y, z) = (east, up, -north) back to ENU, in place.
+void yUpToEnu(std::vector<float>& xyz) {
+  for (std::size_t i = 0; i + 2 < xyz.size(); i += 3) {
+    const float up = xyz[i + 1];
+    xyz[i + 1] = -xyz[i + 2];
+    xyz[i + 2] = up;
+  }
+}
+
 // Copies one decoded Draco attribute into a flat float array with `dims` values per point.
 // The decoder runs with Draco's attribute transforms skipped (SetSkipAttributeTransform), so a
 // quantised attribute arrives as its portable integers and is dequantised here in one pass per
@@ -28,8 +37,9 @@ using nlohmann::json;
 // (q * (range / (2^bits - 1)) + min, via draco::Dequantizer) and AttributeOctahedronTransform
 // (OctahedronToolBox): bit-identical to Draco's own output, but without its per-value buffer
 // writes, which took a fifth of the decode time. Anything else (unquantised data) goes through
-// Draco's generic conversion.
-bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<float>& out,
+// Draco's generic conversion. toEnu: the values are glTF y-up vectors (POSITION, NORMAL), written
+// out as ENU (x, -z, y).
+bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, std::vector<float>& out,
                    ErrorList& errors, const char* name) {
   const draco::PointAttribute* attr = mesh.GetAttributeByUniqueId(static_cast<uint32_t>(uniqueId));
   if (attr == nullptr) {
@@ -59,6 +69,17 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
     const auto* q = reinterpret_cast<const std::int32_t*>(attr->GetAddress(draco::AttributeValueIndex(0)));
     float minValue[3] = {0, 0, 0};
     for (int c = 0; c < dims; ++c) minValue[c] = quantization.min_value(c);
+    if (dims == 3 && toEnu) {
+      for (std::size_t p = 0; p < n; ++p) {
+        const std::size_t v = valueIndex(p);
+        if (v >= attr->size()) return fail();
+        const std::int32_t* qv = q + v * 3;
+        out[p * 3] = dequantizer.DequantizeFloat(qv[0]) + minValue[0];
+        out[p * 3 + 1] = -(dequantizer.DequantizeFloat(qv[2]) + minValue[2]);
+        out[p * 3 + 2] = dequantizer.DequantizeFloat(qv[1]) + minValue[1];
+      }
+      return true;
+    }
     for (std::size_t p = 0; p < n; ++p) {
       const std::size_t v = valueIndex(p);
       if (v >= attr->size()) return fail();
@@ -66,6 +87,7 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
         out[p * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)] =
             dequantizer.DequantizeFloat(q[v * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)]) + minValue[c];
     }
+    if (toEnu) yUpToEnu(out);
     return true;
   }
   if (portable && transform->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM && components == 2 && dims == 3) {
@@ -79,7 +101,11 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
       if (v >= attr->size()) return fail();
       const std::int32_t s = q[v * 2], t = q[v * 2 + 1];
       if (s < 0 || t < 0 || s > maxValue || t > maxValue) return fail();  // outside the octahedron's square
-      toolBox.QuantizedOctahedralCoordsToUnitVector(s, t, out.data() + p * 3);
+      float xyz[3];
+      toolBox.QuantizedOctahedralCoordsToUnitVector(s, t, xyz);
+      out[p * 3] = xyz[0];
+      out[p * 3 + 1] = toEnu ? -xyz[2] : xyz[1];
+      out[p * 3 + 2] = toEnu ? xyz[1] : xyz[2];
     }
     return true;
   }
@@ -95,16 +121,8 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, std::vector<
     }
     if (!converted) return fail();
   }
+  if (toEnu) yUpToEnu(out);
   return true;
-}
-
-// glTF y-up (x, y, z) = (east, up, -north) back to ENU, in place.
-void yUpToEnu(std::vector<float>& xyz) {
-  for (std::size_t i = 0; i + 2 < xyz.size(); i += 3) {
-    const float up = xyz[i + 1];
-    xyz[i + 1] = -xyz[i + 2];
-    xyz[i + 2] = up;
-  }
 }
 
 std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
@@ -299,12 +317,12 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
   const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
   const auto& ids = draco.at("attributes");
-  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, tile.normals, result.errors, "NORMAL"))
+  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, true, tile.positions, result.errors, "POSITION") ||
+      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, true, tile.normals, result.errors, "NORMAL"))
     return;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, tile.texcoords, result.errors, "TEXCOORD_0")) return;
+    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
   } else {
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
@@ -319,16 +337,15 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
     tile.texcoords.resize(uv.size());
     for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
   }
-  yUpToEnu(tile.positions);
-  yUpToEnu(tile.normals);
 
   // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
   // vectorisable range check.
   static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
   const std::uint32_t points = mesh->num_points();
-  tile.indices.resize(static_cast<std::size_t>(mesh->num_faces()) * 3);
-  if (mesh->num_faces() > 0)
-    std::memcpy(tile.indices.data(), &mesh->face(draco::FaceIndex(0)), tile.indices.size() * sizeof(std::uint32_t));
+  if (mesh->num_faces() > 0) {
+    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
+    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
+  }
   std::uint32_t largest = 0;
   for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
   if (!tile.indices.empty() && largest >= points) {

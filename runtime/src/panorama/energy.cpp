@@ -116,11 +116,34 @@ struct ScreenValues {
   double screen = 0, back = 0;
 };
 
+/// The viewport window along one axis of length `length` pixels: 0 outside, rising smoothly
+/// (smoothstep, C1) to 1 `margin` pixels inside either edge. `d` receives its derivative.
+double window(double c, double length, double margin, double& d) {
+  auto ramp = [margin](double u, double& du) {
+    const double t = u / margin;
+    if (t <= 0) {
+      du = 0;
+      return 0.0;
+    }
+    if (t >= 1) {
+      du = 0;
+      return 1.0;
+    }
+    du = 6 * t * (1 - t) / margin;
+    return t * t * (3 - 2 * t);
+  };
+  double dl = 0, dr = 0;
+  const double l = ramp(c, dl), r = ramp(length - c, dr);
+  d = dl * r - l * dr;
+  return l * r;
+}
+
 ScreenValues screenTerms(const EnergyModel& m, std::span<const Projected> proj, bool wantScreen, bool wantBack,
                          double gwScreen, double gwBack, std::span<double> grad) {
   const PanoramaOptions& o = m.options;
   const double sFull = std::pow(o.screenFullPixelsPerCell / m.spacing, 2);
   const double beta = o.hullSteepness;
+  const double margin = o.screenMarginFraction * std::min(m.projector.width, m.projector.height);
   ScreenValues out;
   for (int t : m.featureTriangles) {
     const Triangle& tri = m.triangles[static_cast<std::size_t>(t)];
@@ -136,15 +159,25 @@ ScreenValues screenTerms(const EnergyModel& m, std::span<const Projected> proj, 
     const double weight = r.feature * r.area / m.featureArea;
     const double th = std::tanh(beta * (z - 0.5));
     double dEdz = 0;
+    // The screen reward counts only on screen: v is the viewport window at the centroid, so
+    // moving a feature out of the frame (e.g. by pulling it at the camera to enlarge it) costs.
+    double dEdcx = 0, dEdcy = 0;
     if (wantScreen) {
-      out.screen += weight * (-0.5 * (1 + th));
-      dEdz += gwScreen * weight * (-0.5 * beta * (1 - th * th));
+      const double cx = (q0.x + q1.x + q2.x) / 3, cy = (q0.y + q1.y + q2.y) / 3;
+      double dwx = 0, dwy = 0;
+      const double wx = margin > 0 ? window(cx, m.projector.width, margin, dwx) : 1.0;
+      const double wy = margin > 0 ? window(cy, m.projector.height, margin, dwy) : 1.0;
+      const double hull = -0.5 * (1 + th);
+      out.screen += weight * hull * wx * wy;
+      dEdz += gwScreen * weight * (-0.5 * beta * (1 - th * th)) * wx * wy;
+      dEdcx = gwScreen * weight * hull * dwx * wy;
+      dEdcy = gwScreen * weight * hull * wx * dwy;
     }
     if (wantBack && z < 0) {
       out.back += weight * z * z;
       dEdz += gwBack * weight * 2 * z;
     }
-    if (dEdz == 0 || grad.empty()) continue;
+    if ((dEdz == 0 && dEdcx == 0 && dEdcy == 0) || grad.empty()) continue;
     const double dEdS = dEdz / (r.area * sFull);
     // dS/dX_k and dS/dY_k; then dY/dp = -dy/dp.
     const std::array<double, 3> dX{0.5 * (Y1 - Y2), 0.5 * (Y2 - Y0), 0.5 * (Y0 - Y1)};
@@ -154,6 +187,8 @@ ScreenValues screenTerms(const EnergyModel& m, std::span<const Projected> proj, 
       double* g = &grad[3 * static_cast<std::size_t>(tri.v[static_cast<std::size_t>(k)])];
       addScaled(g, q[static_cast<std::size_t>(k)]->dx, dEdS * dX[static_cast<std::size_t>(k)]);
       addScaled(g, q[static_cast<std::size_t>(k)]->dy, -dEdS * dY[static_cast<std::size_t>(k)]);
+      addScaled(g, q[static_cast<std::size_t>(k)]->dx, dEdcx / 3);
+      addScaled(g, q[static_cast<std::size_t>(k)]->dy, dEdcy / 3);
     }
   }
   return out;

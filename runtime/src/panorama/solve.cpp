@@ -200,6 +200,8 @@ ErrorList validate(const PanoramaOptions& o) {
     if (!positiveFinite(value)) errs.addError(std::string("panorama options: ") + name + " " + num(value) + " must be finite and > 0");
   if (!(o.occColumnMinCells >= 0) || !std::isfinite(o.occColumnMinCells))
     errs.addError("panorama options: occColumnMinCells " + num(o.occColumnMinCells) + " must be finite and >= 0");
+  if (!(o.screenMarginFraction >= 0 && o.screenMarginFraction < 0.5))
+    errs.addError("panorama options: screenMarginFraction " + num(o.screenMarginFraction) + " must lie in [0, 0.5)");
   if (!std::isfinite(o.occOffsetSigmas)) errs.addError("panorama options: occOffsetSigmas must be finite");
   if (!(o.relativeDecreaseTolerance >= 0) || !std::isfinite(o.relativeDecreaseTolerance))
     errs.addError("panorama options: relativeDecreaseTolerance " + num(o.relativeDecreaseTolerance) +
