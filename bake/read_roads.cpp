@@ -34,12 +34,6 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-bool isOsmFile(const std::filesystem::path& path) {
-  const std::string name = lower(path.filename().string());
-  for (const char* suffix : {".osm", ".osm.pbf", ".pbf", ".osm.bz2", ".osm.gz", ".o5m"})
-    if (endsWith(name, suffix)) return true;
-  return false;
-}
 
 /// The way attributes both readers share.
 struct WayTags {
@@ -432,6 +426,13 @@ RoadSet readOgr(const std::filesystem::path& path, const std::unordered_set<std:
 }
 
 }  // namespace
+
+bool isOsmFile(const std::filesystem::path& path) {
+  const std::string name = lower(path.filename().string());
+  for (const char* suffix : {".osm", ".osm.pbf", ".pbf", ".osm.bz2", ".osm.gz", ".o5m"})
+    if (endsWith(name, suffix)) return true;
+  return false;
+}
 
 std::vector<std::string> defaultCarHighwayClasses() {
   return {"motorway",     "motorway_link", "trunk",        "trunk_link",   "primary",

@@ -95,6 +95,10 @@ struct OsmWaySet {
 /// RoadsUnreadable (a directory, or libosmium cannot parse it), Internal (out of memory).
 OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& query, const std::string& stage);
 
+/// Whether a file name is one libosmium reads (.osm, .osm.pbf, .pbf, .osm.bz2, .osm.gz, .o5m; any
+/// case); other road files go through OGR. Pure.
+bool isOsmFile(const std::filesystem::path& path);
+
 struct RoadWay {
   std::int64_t id = 0;                ///< OSM way id, or the OGR feature's osm_id/id/FID
   std::string highway;                ///< the highway=* value ("" when the layer has none)

@@ -60,6 +60,7 @@ add_library(clearroute_panorama STATIC
   src/panorama/control_grid.cpp
   src/panorama/energy.cpp
   src/panorama/solve.cpp
+  src/panorama/terrain_grid.cpp
 )
 target_include_directories(clearroute_panorama PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                                PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -172,3 +172,17 @@ set_tests_properties(andorra_panorama PROPERTIES FIXTURES_REQUIRED andorra LABEL
 
 # --- the shared libosmium way reader (read_roads.h: readOsmWays, used by roads and the panorama) ---
 clearroute_add_gtest(test_read_osm_ways bake/test_read_osm_ways.cpp LIBS clearroute_bake_core)
+
+# --- the occlusion-free deformation (deform.h, landmark_selection.h) ---
+clearroute_add_gtest(test_deform runtime/test_deform.cpp LIBS clearroute_deform clearroute_render)
+
+# --- clearroute-drive's variational frames (issue 6: drive_variational.h) and the tile stitching (terrain_grid.h) ---
+clearroute_add_gtest(test_drive_variational runtime/test_drive_variational.cpp LIBS clearroute_drive_core)
+# clearroute-drive --mode both on Andorra: per-view metrics, GLB snapshots, and the acceptance of the
+# occlusion-free view on routes 1, 3 and 4 (tests/cli/deform_test.py).
+add_test(NAME andorra_nonperspective
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/deform_test.py $<TARGET_FILE:clearroute-drive>
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/nonperspective ${NODE_EXECUTABLE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs)
+set_tests_properties(andorra_nonperspective PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 3000)

@@ -21,24 +21,6 @@
 namespace clearroute::panorama {
 namespace {
 
-// The region's own uv: texel centres of an nx x ny image, row 0 north (v down), like the tiles.
-std::vector<float> gridTexcoords(int nx, int ny) {
-  std::vector<float> uv(2 * static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      const std::size_t v = static_cast<std::size_t>(j) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(i);
-      uv[2 * v] = static_cast<float>((i + 0.5) / nx);
-      uv[2 * v + 1] = static_cast<float>((ny - 1 - j + 0.5) / ny);
-    }
-  return uv;
-}
-
-// First region vertex of a span of `n` vertices centred on grid coordinate `centre`, kept
-// inside a grid of `total` vertices.
-int placeRange(double centre, int n, int total) {
-  return std::clamp(static_cast<int>(std::lround(centre)) - n / 2, 0, total - n);
-}
-
 std::string latLonText(double lat, double lon) {
   char text[64];
   std::snprintf(text, sizeof text, "%.6f,%.6f", lat, lon);
@@ -77,47 +59,6 @@ std::array<double, 2> GridGeoref::geodeticToGrid(double latDeg, double lonDeg) c
 std::array<double, 2> GridGeoref::enuToGrid(const Enu& p) const {
   const Geodetic g = frame_.toGeodetic(p);
   return geodeticToGrid(g.latDeg, g.lonDeg);
-}
-
-std::vector<std::uint32_t> gridIndices(int nx, int ny) {
-  std::vector<std::uint32_t> idx;
-  idx.reserve(6 * static_cast<std::size_t>(std::max(nx - 1, 0)) * static_cast<std::size_t>(std::max(ny - 1, 0)));
-  const auto w = static_cast<std::uint32_t>(nx);
-  for (std::uint32_t j = 0; j + 1 < static_cast<std::uint32_t>(ny); ++j)
-    for (std::uint32_t i = 0; i + 1 < w; ++i) {
-      const std::uint32_t a = j * w + i, b = a + 1, c = a + w + 1, d = a + w;
-      idx.insert(idx.end(), {a, b, c, a, c, d});
-    }
-  return idx;
-}
-
-SurfacePoint surfacePoint(std::span<const float> positions, int nx, int ny, double fi, double fj) {
-  fi = std::clamp(fi, 0.0, double(nx - 1));
-  fj = std::clamp(fj, 0.0, double(ny - 1));
-  const int ci = std::min(static_cast<int>(fi), nx - 2), cj = std::min(static_cast<int>(fj), ny - 2);
-  const double s = fi - ci, t = fj - cj;
-  auto at = [&](int i, int j) {
-    const std::size_t v = 3 * (static_cast<std::size_t>(j) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(i));
-    return std::array<double, 3>{positions[v], positions[v + 1], positions[v + 2]};
-  };
-  const auto a = at(ci, cj), b = at(ci + 1, cj), c = at(ci + 1, cj + 1), d = at(ci, cj + 1);
-  std::array<double, 3> p{}, e1{}, e2{};
-  for (int k = 0; k < 3; ++k) {
-    if (s >= t) {  // triangle (a, b, c)
-      p[k] = (1 - s) * a[k] + (s - t) * b[k] + t * c[k];
-      e1[k] = b[k] - a[k];
-      e2[k] = c[k] - a[k];
-    } else {  // triangle (a, c, d)
-      p[k] = (1 - t) * a[k] + s * c[k] + (t - s) * d[k];
-      e1[k] = c[k] - a[k];
-      e2[k] = d[k] - a[k];
-    }
-  }
-  std::array<double, 3> n{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-  const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-  if (len > 0)
-    for (double& x : n) x /= len;
-  return {{p[0], p[1], p[2]}, n};
 }
 
 std::vector<GridFeature> toRegionGrid(std::span<const GeoFeature> features, const GridGeoref& georef,
@@ -159,8 +100,9 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
     out.warnings.push_back("the tileset is smaller than the requested region: using " + std::to_string(region.nx) +
                            " x " + std::to_string(region.ny) + " vertices");
   region.spacingM = ts.gridSpacingM;
-  region.i0 = placeRange(centre[0], region.nx, gx);
-  region.j0 = placeRange(centre[1], region.ny, gy);
+  const GridWindow window = centredWindow(centre[0], centre[1], region.nx, region.ny, {gx, gy});
+  region.i0 = window.i0;
+  region.j0 = window.j0;
 
   std::vector<TileAddress> wanted;
   const int cells = ts.tileCells;
@@ -171,40 +113,21 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   if (!got.missing.empty() || got.errors.hasErrors())
     return R::failure(dir.string() + ": tiles of the region cannot be read: " + got.errors.joinedErrors());
 
-  const std::size_t n = static_cast<std::size_t>(region.nx) * static_cast<std::size_t>(region.ny);
-  region.positions.assign(3 * n, 0.0f);
-  region.normals.assign(3 * n, 0.0f);
-  region.texture = {region.nx, region.ny, std::vector<std::uint8_t>(3 * n, 0)};
-  std::vector<std::uint8_t> filled(n, 0);
+  // Draco reorders vertices: stitchTerrainGrid finds each one's grid index from its texcoord.
+  auto grid = stitchTerrainGrid(got.tiles, ts, window);
+  if (!grid.ok()) return R::failure(dir.string() + ": " + grid.errors.joinedErrors());
+  std::vector<Image> textures;
+  textures.reserve(got.tiles.size());
   for (const auto& tile : got.tiles) {
     auto png = decodePng(tile->texturePng);
     if (!png.ok()) return R::failure(dir.string() + "/" + tileName(tile->address) + ": texture: " + png.errors.joinedErrors());
-    const Image& tex = *png.value;
-    for (std::size_t v = 0; v < tile->vertexCount(); ++v) {
-      const Enu p{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]};
-      // Draco reorders vertices, so each one finds its grid index from its position.
-      const auto ij = georef.value->enuToGrid(p);
-      const long gi = std::lround(ij[0]), gj = std::lround(ij[1]);
-      if (std::abs(ij[0] - double(gi)) > 0.05 || std::abs(ij[1] - double(gj)) > 0.05) continue;  // not a grid vertex
-      const long ri = gi - region.i0, rj = gj - region.j0;
-      if (ri < 0 || rj < 0 || ri >= region.nx || rj >= region.ny) continue;
-      const std::size_t r = static_cast<std::size_t>(rj) * static_cast<std::size_t>(region.nx) + static_cast<std::size_t>(ri);
-      for (int k = 0; k < 3; ++k) {
-        region.positions[3 * r + k] = tile->positions[3 * v + k];
-        region.normals[3 * r + k] = tile->normals[3 * v + k];
-      }
-      const int tx = std::clamp(static_cast<int>(tile->texcoords[2 * v] * float(tex.width)), 0, tex.width - 1);
-      const int ty = std::clamp(static_cast<int>(tile->texcoords[2 * v + 1] * float(tex.height)), 0, tex.height - 1);
-      const std::size_t src = 3 * (static_cast<std::size_t>(ty) * static_cast<std::size_t>(tex.width) + static_cast<std::size_t>(tx));
-      const std::size_t dst = 3 * (static_cast<std::size_t>(region.ny - 1 - rj) * static_cast<std::size_t>(region.nx) +
-                                   static_cast<std::size_t>(ri));
-      std::copy_n(tex.rgb.begin() + static_cast<std::ptrdiff_t>(src), 3, region.texture.rgb.begin() + static_cast<std::ptrdiff_t>(dst));
-      filled[r] = 1;
-    }
+    textures.push_back(std::move(*png.value));
   }
-  const auto missing = std::count(filled.begin(), filled.end(), std::uint8_t{0});
-  if (missing > 0)
-    return R::failure(dir.string() + ": " + std::to_string(missing) + " vertices of the region are in no tile");
+  std::vector<const Image*> texturePointers;
+  for (const Image& t : textures) texturePointers.push_back(&t);
+  region.positions = std::move(grid.value->positions);
+  region.normals = std::move(grid.value->normals);
+  region.texture = stitchTexture(*grid.value, texturePointers);
   region.texcoords = gridTexcoords(region.nx, region.ny);
   region.indices = gridIndices(region.nx, region.ny);
   for (const auto& tile : got.tiles) out.tileRoads.insert(out.tileRoads.end(), tile->roads.begin(), tile->roads.end());
@@ -240,8 +163,9 @@ Result<ExtractedRegion> extractRegionFromDem(const std::filesystem::path& demPat
     region.nx = std::min(request.nx, plan.verticesX);
     region.ny = std::min(request.ny, plan.verticesY);
     region.spacingM = plan.spacingM;
-    region.i0 = placeRange(centre[0], region.nx, plan.verticesX);
-    region.j0 = placeRange(centre[1], region.ny, plan.verticesY);
+    const GridWindow placed = centredWindow(centre[0], centre[1], region.nx, region.ny, {plan.verticesX, plan.verticesY});
+    region.i0 = placed.i0;
+    region.j0 = placed.j0;
     const bake::VertexRange range{region.i0, region.j0, region.i0 + region.nx - 1, region.j0 + region.ny - 1};
 
     // As the bake does per tile: a window with the void-search margin, filled, then the mesh

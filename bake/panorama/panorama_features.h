@@ -10,6 +10,8 @@
 // Thread-safety: every function is reentrant (readers open their own file and GDAL dataset).
 #pragma once
 
+#include <clearroute/terrain_grid.h>
+
 #include <array>
 #include <filesystem>
 #include <span>
@@ -64,14 +66,13 @@ std::vector<GeoFeature> readOsmFeatures(const std::filesystem::path& path, bool 
 /// (0, 1] sets the weight; otherwise weights.file. Throws std::runtime_error naming the file.
 std::vector<GeoFeature> readVectorFeatures(const std::filesystem::path& path, const FeatureWeights& weights);
 
-/// Falloff of the feature map around a line, grid cells: f = weight * (1 - d / falloff) within
-/// `falloff` cells of the line (1 on it, 0 at two cells), max-combined over features. Two cells:
-/// the screen-size term then sees the feature's cells and their neighbours, so a 1-cell-wide
-/// road or piste cannot hide between two triangles, yet f stays local.
-inline constexpr double kDefaultFalloffCells = 2.0;
+/// Falloff of the feature map around a line, grid cells: clearroute::kDefaultFalloffCells
+/// (terrain_grid.h), shared with the runtime's route feature map.
+using clearroute::kDefaultFalloffCells;
 
 /// The feature map on an nx x ny grid (row-major, index j * nx + i), in [0, 1]. Features outside
-/// the grid contribute only where they come within `falloffCells` of a vertex. Pure.
+/// the grid contribute only where they come within `falloffCells` of a vertex (the runtime's
+/// rasterizePolylines, terrain_grid.h, with each feature's weight). Pure.
 std::vector<float> rasterizeFeatures(int nx, int ny, std::span<const GridFeature> features,
                                      double falloffCells = kDefaultFalloffCells);
 

@@ -14,6 +14,7 @@
 #include <clearroute/geodesy.h>
 #include <clearroute/render.h>
 #include <clearroute/result.h>
+#include <clearroute/terrain_grid.h>
 #include <clearroute/tile.h>
 
 #include <array>
@@ -83,19 +84,11 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& tile
 Result<ExtractedRegion> extractRegionFromDem(const std::filesystem::path& dem, double gridSpacingM,
                                              const RegionRequest& request);
 
-/// The region's triangles: two per cell split along (i, j)-(i+1, j+1), CCW seen from above, as
-/// panorama.h discretises them. Pure.
-std::vector<std::uint32_t> gridIndices(int nx, int ny);
-
-/// The point of the triangulated surface `positions` (xyz per vertex of an nx x ny grid) at
-/// fractional region coordinates (fi, fj), clamped to the grid: linear on the triangle of
-/// gridIndices containing it. Also returns that triangle's unit normal (ENU, up-facing when the
-/// triangle is not folded over). Pure.
-struct SurfacePoint {
-  Enu position;
-  std::array<double, 3> normal{};
-};
-SurfacePoint surfacePoint(std::span<const float> positions, int nx, int ny, double fi, double fj);
+// The grid helpers live in the runtime (terrain_grid.h), shared with clearroute-drive's
+// variational frames.
+using clearroute::gridIndices;
+using clearroute::SurfacePoint;
+using clearroute::surfacePoint;
 
 /// Projects WGS84 features into region grid coordinates and clips them to the region. Pure
 /// apart from the georef's transformation.

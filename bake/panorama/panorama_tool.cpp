@@ -16,7 +16,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <map>
 #include <numbers>
@@ -44,13 +43,6 @@ double roadWeight(RoadClass c, const FeatureWeights& w) {
       return w.majorRoad;
     default: return w.minorRoad;
   }
-}
-
-bool isOsmPath(const std::filesystem::path& p) {
-  const std::string s = p.string();
-  for (const char* ext : {".osm", ".pbf", ".osm.bz2", ".osm.gz", ".o5m"})
-    if (s.size() >= std::strlen(ext) && s.compare(s.size() - std::strlen(ext), std::string::npos, ext) == 0) return true;
-  return false;
 }
 
 // ENU polylines -> region grid features (clipped to the region).
@@ -346,7 +338,7 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
         got = toRegionGrid(geo, georef, region);
       }
     } else if (kind == "pistes" || kind == "lifts") {
-      const std::filesystem::path osm = !o.osm.empty() ? o.osm : (!fromTiles && isOsmPath(o.roads) ? o.roads : std::filesystem::path{});
+      const std::filesystem::path osm = !o.osm.empty() ? o.osm : (!fromTiles && bake::isOsmFile(o.roads) ? o.roads : std::filesystem::path{});
       if (osm.empty()) return fail("--features " + kind + ": needs OSM data: give --osm FILE" + (fromTiles ? "" : " or an OSM --roads file"));
       // Both kinds come from one read of the file, so only the first of them reads it.
       if (kind == "lifts" && wantPistes) continue;

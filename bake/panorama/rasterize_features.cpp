@@ -1,5 +1,5 @@
-// The feature map f of Degener & Klein 2009 (Sec. 3) from feature polylines: distance to the
-// nearest segment, a linear falloff, max-combined.
+// The feature map f of Degener & Klein 2009 (Sec. 3) from feature polylines (the runtime's
+// rasterizePolylines, terrain_grid.h), and clipping features to the region.
 #include "panorama_features.h"
 
 #include <algorithm>
@@ -9,14 +9,6 @@ namespace clearroute::panorama {
 namespace {
 
 using P = std::array<double, 2>;
-
-double segmentDistance(const P& p, const P& a, const P& b) {
-  const double dx = b[0] - a[0], dy = b[1] - a[1];
-  const double len2 = dx * dx + dy * dy;
-  double t = len2 > 0 ? ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2 : 0;
-  t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(p[0] - (a[0] + t * dx), p[1] - (a[1] + t * dy));
-}
 
 // Liang-Barsky: the parameter interval of a + t (b - a), t in [0, 1], inside the box.
 bool clipSegment(const P& a, const P& b, double xmax, double ymax, double& t0, double& t1) {
@@ -51,29 +43,10 @@ const char* featureKindName(FeatureKind kind) {
 }
 
 std::vector<float> rasterizeFeatures(int nx, int ny, std::span<const GridFeature> features, double falloffCells) {
-  std::vector<float> f(static_cast<std::size_t>(std::max(nx, 0)) * static_cast<std::size_t>(std::max(ny, 0)), 0.0f);
-  if (nx <= 0 || ny <= 0 || !(falloffCells > 0)) return f;
-  for (const GridFeature& feature : features) {
-    const double w = std::clamp(feature.weight, 0.0, 1.0);
-    for (std::size_t k = 0; k + 1 < feature.ij.size(); ++k) {
-      const P& a = feature.ij[k];
-      const P& b = feature.ij[k + 1];
-      // Only the vertices within the falloff of the segment's bounding box can change.
-      const int i0 = std::max(0, static_cast<int>(std::floor(std::min(a[0], b[0]) - falloffCells)));
-      const int i1 = std::min(nx - 1, static_cast<int>(std::ceil(std::max(a[0], b[0]) + falloffCells)));
-      const int j0 = std::max(0, static_cast<int>(std::floor(std::min(a[1], b[1]) - falloffCells)));
-      const int j1 = std::min(ny - 1, static_cast<int>(std::ceil(std::max(a[1], b[1]) + falloffCells)));
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          const double d = segmentDistance({double(i), double(j)}, a, b);
-          if (d >= falloffCells) continue;
-          const auto value = static_cast<float>(w * (1 - d / falloffCells));
-          float& cell = f[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(i)];
-          cell = std::max(cell, value);
-        }
-    }
-  }
-  return f;
+  std::vector<WeightedPolyline> lines;
+  lines.reserve(features.size());
+  for (const GridFeature& feature : features) lines.push_back({feature.weight, feature.ij});
+  return rasterizePolylines(nx, ny, lines, falloffCells);
 }
 
 std::vector<GridFeature> clipToGrid(std::span<const GridFeature> features, int nx, int ny) {

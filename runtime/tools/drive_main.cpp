@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   std::string from, to, out;
   double cacheMb = static_cast<double>(o.cache.budgetBytes) / (1 << 20);
   bool noFrames = false, noVideo = false;
-  std::string mode = "perspective";
+  std::string mode = "perspective", solver = "landmark";
   CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility"};
   app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL")->required();
   app.add_option("--from", from, "start LAT,LON (WGS84 degrees), snapped to the nearest road node");
@@ -50,6 +50,14 @@ int main(int argc, char** argv) {
                  "(side by side)")
       ->check(CLI::IsMember({"perspective", "nonperspective", "both"}))
       ->capture_default_str();
+  app.add_option("--solver", solver,
+                 "landmark (Takahashi et al. 2006, the --mode views) or variational (also every "
+                 "--variational-every frames solved with Degener & Klein 2009, to compare)")
+      ->check(CLI::IsMember({"landmark", "variational"}))
+      ->capture_default_str();
+  app.add_option("--variational-every", o.variationalEvery, "with --solver variational: every K-th frame")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--export-glb-every", o.exportGlbEvery,
                  "write every K-th frame's terrain, route and camera as glb/NNNNN.glb (0: never)")
       ->check(CLI::NonNegativeNumber)
@@ -59,12 +67,24 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--temporal-m", o.deform.temporalM, "frames blended on each side (Sec. 7.2: 2M + 1 frames)")
       ->capture_default_str();
+  app.add_option("--keyframe-hz", o.deform.keyframeRateHz, "deformation keyframes per second")->capture_default_str();
+  app.add_option("--temporal-sigma", o.deform.temporalSigmaFrames, "Gaussian sigma of the blend, keyframes")
+      ->capture_default_str();
   app.add_option("--route-sample-spacing", o.deform.selection.routeSampleSpacingM,
                  "route points every this many metres become road landmarks (0: the paper's landmarks only)")
       ->capture_default_str();
   app.add_option("--lattice-cells", o.deform.latticeCells, "finest B-spline cells across the deformation area")
       ->capture_default_str();
   app.add_option("--mba-levels", o.deform.mba.levels, "levels of the B-spline hierarchy")->capture_default_str();
+  app.add_option("--floor-headroom", o.deform.floor.headroom,
+                 "visibility floor: factor on each frame's needed flattening")
+      ->capture_default_str();
+  app.add_option("--floor-margin", o.deform.floor.marginPx,
+                 "visibility floor: pixels the terrain must end below the route")
+      ->capture_default_str();
+  app.add_option("--floor-coarsening", o.deform.floor.coarsening,
+                 "visibility floor: its knots are this many of the main lattice's apart")
+      ->capture_default_str();
   bool noFloor = false;
   app.add_flag("--no-floor", noFloor, "no visibility floor (the paper's landmarks only)");
   bool allTerrainLandmarks = false;
@@ -90,6 +110,7 @@ int main(int argc, char** argv) {
   }
   o.outDir = out;
   o.deform.selection.silhouettesForView = !allTerrainLandmarks;
+  o.solver = solver == "variational" ? DriveSolver::Variational : DriveSolver::Landmarks;
   o.deform.floor.enabled = !noFloor;
   o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
@@ -115,6 +136,12 @@ int main(int argc, char** argv) {
                 100 * s.nonperspective.visibleMean, 100 * s.nonperspective.visibleMin,
                 s.nonperspective.sideViolationsMax, s.nonperspective.foldOversMax, s.nonperspective.jitterMedianPx,
                 s.perspective.jitterMedianPx, s.nonperspective.deformMsMedian);
+  if (o.solver == DriveSolver::Variational)
+    std::printf(" The variational solver (every %d frames, %d frames) showed %.1f %% on average, %.1f %% at worst, in "
+                "a median %.0f ms per frame%s.",
+                o.variationalEvery, s.variational.frames, 100 * s.variational.visibleMean,
+                100 * s.variational.visibleMin, s.variational.solveMsMedian,
+                s.variational.failed > 0 ? " (some frames failed: see metrics.json)" : "");
   std::printf(" %d frames had tiles missing and %d tile errors were reported. Metrics: %s; report: %s%s%s.\n",
               s.framesWithMissingTiles, s.errors, s.metrics.c_str(), s.report.c_str(),
               s.video.empty() ? "" : "; video: ", s.video.c_str());

@@ -1,6 +1,8 @@
 #include "drive_tool.h"
 
 #include "drive_report.h"
+#include "drive_scene.h"
+#include "drive_variational.h"
 
 #include <clearroute/fetch.h>
 #include <clearroute/glb_write.h>
@@ -32,17 +34,6 @@ using Clock = std::chrono::steady_clock;
 constexpr double kHeightRasterStepM = 25;
 
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-// Route points from `from` to `to` metres along the route, for drawing.
-std::vector<Enu> routeSlice(const Route& route, double from, double to) {
-  std::vector<Enu> out;
-  for (std::size_t k = 0; k < route.points.size(); ++k) {
-    const double d = route.distanceM[k];
-    if (d >= from && d <= to) out.push_back(route.points[k]);
-  }
-  if (out.size() < 2) out.clear();
-  return out;
-}
 
 // Whether a tile's box (ENU) overlaps a field's domain in plan.
 bool boxTouchesField(const std::array<double, 12>& box, const SampledField& field) {
@@ -105,25 +96,6 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
   return out;
 }
 
-// The lines of a view: other roads grey, past positions light blue, the route ahead red.
-std::vector<RenderLine> viewLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
-                                  double carDistanceM, double depthBiasM, const ViewDeformation* field) {
-  std::vector<RenderLine> lines;
-  for (const auto& tile : tiles)
-    for (const auto& road : tile->roads) {
-      std::vector<Enu> pts;
-      pts.reserve(road.points.size());
-      for (const auto& p : road.points) {
-        const Enu e{p[0], p[1], p[2]};
-        pts.push_back(field != nullptr ? deformPoint(*field, e) : e);
-      }
-      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM});
-    }
-  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM});
-  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM});
-  return lines;
-}
-
 // Two images side by side (same height), left then right.
 Image sideBySide(const Image& left, const Image& right) {
   Image out;
@@ -167,7 +139,7 @@ double jitterPx(std::span<const Enu> tracked, const PastView& a, const PastView&
 // Per-view totals over the drive.
 struct ViewTotals {
   double visibleSum = 0, visibleMin = 1;
-  std::vector<double> jitter, deformMs;
+  std::vector<double> jitter, deformMs, keyframeMs;
   int sideViolationsMax = 0, foldOversMax = 0, sideViolationsTotal = 0, foldOversTotal = 0;
   std::vector<double> displacementMedian;
   double displacementMax = 0;
@@ -204,6 +176,8 @@ json summaryJson(const ModeSummary& s, const ViewTotals& t, bool deformed) {
     j["landmark_displacement_px_median"] = median(t.displacementMedian);
     j["landmark_displacement_px_max"] = t.displacementMax;
     j["deform_ms_median"] = s.deformMsMedian;
+    j["keyframe_ms_median"] = median(t.keyframeMs);
+    j["keyframes"] = t.keyframeMs.size();
     json stages = json::object();
     for (const auto& [name, v] : t.stageMs) stages[name] = median(v);
     j["timings_ms_median"] = stages;
@@ -286,16 +260,20 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   std::ofstream framesOut(framesPath);
   std::vector<FrameBrief> briefs;
   std::map<std::string, Image> textures;                 // decoded once per tile while it stays in view
+  std::map<std::string, MeshClusters> clusters;          // likewise
   std::map<std::string, std::vector<float>> deformedXyz;  // per tile, reused from frame to frame
   FrameBuffers perspectiveBuffers, deformedBuffers;
   ViewTotals perspectiveTotals, deformedTotals;
   int framesWithMissing = 0, errorCount = 0, deformErrors = 0, glbWritten = 0;
-  const std::vector<double> temporalWeights = gaussianWeights(o.deform.temporalM, o.deform.temporalSigmaFrames);
   const int m = o.deform.temporalM;
-  std::map<int, std::optional<MbaLattice>> rawFields, rawFloors;  // frame -> its own field and floor
-  int nextRaw = 0;
+  // Keyframes (DeformOptions::keyframeRateHz): every `every`-th frame is deformed.
+  const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
+  std::map<int, std::optional<MbaLattice>> rawFields, rawFloors;  // keyframe -> its own field and floor
+  int nextRaw = 0;  // the next keyframe to deform
   std::deque<PastView> pastPerspective, pastDeformed;  // the two frames before the current one
   std::map<std::string, HeightRaster> heights;          // per tile, for the visibility floor
+  std::vector<double> variationalVisible, variationalSolveMs;
+  int variationalFailed = 0;
 
   for (int fi = 0; fi < frameCount; ++fi) {
     const DriveFrame& frame = frames[static_cast<std::size_t>(fi)];
@@ -332,8 +310,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
     }
 
-    // Textures of the drawn tiles, decoded once while they stay in view.
+    // Textures and triangle clusters (render.h) of the drawn tiles, made once while they stay in
+    // view. Clusters depend on the indices only, so they serve the deformed positions too.
     std::map<std::string, Image> keep;
+    std::map<std::string, MeshClusters> keepClusters;
     for (const auto& tile : visible) {
       const std::string key = tileName(tile->address);
       auto it = textures.find(key);
@@ -342,12 +322,64 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         it = textures.emplace(key, image.ok() ? std::move(*image.value) : Image{}).first;
       }
       keep.emplace(key, std::move(it->second));
+      auto c = clusters.find(key);
+      if (c == clusters.end()) c = clusters.emplace(key, buildMeshClusters(tile->indices)).first;
+      keepClusters.emplace(key, std::move(c->second));
     }
     textures = std::move(keep);
+    clusters = std::move(keepClusters);
     auto meshOf = [&](const TileMesh& tile, std::span<const float> positions) {
-      const Image& texture = textures.at(tileName(tile.address));
-      return RenderMesh{positions, tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr};
+      const std::string key = tileName(tile.address);
+      const Image& texture = textures.at(key);
+      return RenderMesh{positions,    tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
+                        &clusters.at(key)};
     };
+
+    // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
+    json variationalJson;
+    if (o.solver == DriveSolver::Variational && o.variationalEvery > 0 && fi % o.variationalEvery == 0) {
+      VariationalFrameInput vin;
+      vin.view = view;
+      vin.car = frame.car;
+      vin.headingRad = frame.headingRad;
+      vin.route = &route;
+      vin.carDistanceM = frame.distanceM;
+      vin.tiles = visible;
+      vin.textures = &textures;
+      vin.tileset = &tileset;
+      vin.visibility = o.visibility;
+      vin.shading = shading;
+      const auto vf = solveVariationalFrame(vin);
+      if (vf.ok()) {
+        const VariationalFrame& v = *vf.value;
+        const double fraction = v.visibility.samples > 0 ? v.visibility.visibleFraction : 1.0;
+        auto fractionOf = [](const VisibilityResult& r) { return r.samples > 0 ? r.visibleFraction : 1.0; };
+        auto energies = [](const PanoramaEnergies& e) {
+          return json{{"curvature", e.curvature}, {"tangential", e.tangential}, {"screen", e.screen},
+                      {"back_face", e.backFace},  {"occlusion", e.occlusion},   {"total", e.total}};
+        };
+        variationalJson = {{"route_visible_fraction", fraction},
+                           {"route_visible_fraction_before", fractionOf(v.visibilityBefore)},
+                           {"route_visible_fraction_ordinary", fractionOf(v.visibilityOrdinary)},
+                           {"route_samples", v.visibility.samples},
+                           {"hidden_stretches", v.visibility.hiddenStretches},
+                           {"solve_ms", v.solveMs},
+                           {"total_ms", v.totalMs},
+                           {"iterations", v.iterations},
+                           {"iterations_per_level", v.iterationsPerLevel},
+                           {"energies_before", energies(v.energiesBefore)},
+                           {"energies_after", energies(v.energiesAfter)},
+                           {"region", {{"i0", v.window.i0}, {"j0", v.window.j0}, {"nx", v.window.nx}, {"ny", v.window.ny}}},
+                           {"warnings", v.warnings}};
+        variationalVisible.push_back(fraction);
+        variationalSolveMs.push_back(v.solveMs);
+        if (o.writeFrames)
+          writePng((o.outDir / "frames" / ("variational_" + frameName(fi))).string(), v.image);
+      } else {
+        ++variationalFailed;
+        variationalJson = {{"error", vf.errors.joinedErrors()}};
+      }
+    }
 
     // Terrain vertices tracked for the jitter metric: on screen, within the deformation radius.
     std::vector<Enu> tracked;
@@ -364,7 +396,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     if (wantPerspective) {
       ViewScene scene;
       for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-      scene.lines = viewLines(visible, route, frame.distanceM, o.visibility.depthBiasM, nullptr);
+      scene.lines = driveLines(visible, route, frame.distanceM, o.visibility.depthBiasM);
       scene.car = frame.car;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
                                perspectiveBuffers);
@@ -387,6 +419,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                                              {"floor", 0}};
       FrameDeformation latest;
       bool haveLatest = false;
+      int latestKey = 0;
       // Height rasters of the tiles around, for the visibility floor; built once per tile.
       t = Clock::now();
       std::map<std::string, HeightRaster> keepHeights;
@@ -401,9 +434,13 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       heights = std::move(keepHeights);
       for (const auto& [key, r] : heights) rasters.push_back(&r);
       stage["select"] += msSince(t);
-      for (; nextRaw <= std::min(fi + m, frameCount - 1); ++nextRaw) {
-        const DriveFrame& later = frames[static_cast<std::size_t>(nextRaw)];
-        auto d = deformFrame(o.deform, cameras[static_cast<std::size_t>(nextRaw)], later.car, all,
+      // The keyframes this frame blends: base - M .. base + M + 1, deformed ahead as needed.
+      const int base = fi / every;
+      const double phase = static_cast<double>(fi - base * every) / every;
+      for (; nextRaw <= base + m + 1 && nextRaw * every < frameCount; ++nextRaw) {
+        const int key = nextRaw * every;
+        const DriveFrame& later = frames[static_cast<std::size_t>(key)];
+        auto d = deformFrame(o.deform, cameras[static_cast<std::size_t>(key)], later.car, all,
                              tileset.viewDirections, route, later.distanceM, rasters);
         if (!d.ok()) {
           ++deformErrors;
@@ -417,27 +454,28 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         stage["mba_fit"] += d.value->mbaFitMs;
         stage["floor"] += d.value->floorMs;
         latest = std::move(*d.value);
+        latestKey = key;
         rawFields[nextRaw] = std::move(latest.field);
         rawFloors[nextRaw] = std::move(latest.floorField);
         haveLatest = true;
       }
-      while (!rawFields.empty() && rawFields.begin()->first < fi - m) rawFields.erase(rawFields.begin());
-      while (!rawFloors.empty() && rawFloors.begin()->first < fi - m) rawFloors.erase(rawFloors.begin());
+      while (!rawFields.empty() && rawFields.begin()->first < base - m) rawFields.erase(rawFields.begin());
+      while (!rawFloors.empty() && rawFloors.begin()->first < base - m) rawFloors.erase(rawFloors.begin());
+      const std::vector<double> temporalWeights = gaussianWeights(m, o.deform.temporalSigmaFrames, phase);
 
       t = Clock::now();
-      // Each frame's field and floor, blended over the 2M + 1 frames around this one; the frame's
-      // flattening is the larger of the two.
+      // The keyframes' fields and floors, blended around this frame; its flattening is the larger.
       auto blendWindow = [&](const std::map<int, std::optional<MbaLattice>>& raw) -> std::optional<MbaLattice> {
         std::vector<const MbaLattice*> window;
-        for (int k = -m; k <= m; ++k) {
-          const auto it = raw.find(fi + k);
+        for (int k = -m; k <= m + 1; ++k) {
+          const auto it = raw.find(base + k);
           window.push_back(it != raw.end() && it->second ? &*it->second : nullptr);
         }
-        const MbaLattice* base = window[static_cast<std::size_t>(m)];
+        const MbaLattice* lattice = window[static_cast<std::size_t>(m)];
         for (const MbaLattice* w : window)
-          if (base == nullptr && w != nullptr) base = w;
-        if (base == nullptr) return std::nullopt;
-        auto blended = blendFields(*base, window, temporalWeights);
+          if (lattice == nullptr && w != nullptr) lattice = w;
+        if (lattice == nullptr) return std::nullopt;
+        auto blended = blendFields(*lattice, window, temporalWeights);
         if (!blended.ok()) {
           ++deformErrors;
           return std::nullopt;
@@ -484,7 +522,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         }
         for (Enu& p : deformedRoute.points) p = deformDraped(*field, located, p);
       }
-      scene.lines = viewLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, field ? &*field : nullptr);
+      PointMap map;
+      if (field) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
+      scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, map);
       scene.car = field ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);
 
@@ -503,6 +543,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       deformedTotals.deformMs.push_back(total);
       deformJson = {{"timings_ms", stage}, {"deform_ms", total}};
       if (haveLatest) {
+        deformedTotals.keyframeMs.push_back(stage["select"] + stage["cdt"] + stage["springs"] + stage["mba_fit"] +
+                                            stage["floor"]);
         // The arrangement measured for the newest deformed frame (fi + M, whose field this frame
         // computed): landmarks, their displacement on screen, and the two guarantees.
         deformedTotals.sideViolationsMax = std::max(deformedTotals.sideViolationsMax, latest.sideViolations);
@@ -511,7 +553,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         deformedTotals.foldOversTotal += latest.foldOvers;
         deformedTotals.displacementMedian.push_back(latest.displacementPxMedian);
         deformedTotals.displacementMax = std::max(deformedTotals.displacementMax, latest.displacementPxMax);
-        deformJson["arranged_frame"] = std::min(fi + m, frameCount - 1);
+        deformJson["arranged_frame"] = latestKey;
         deformJson["landmarks"] = {{"terrain", latest.terrainLandmarks}, {"road", latest.roadLandmarks},
                                    {"edges", latest.edges}};
         deformJson["landmark_displacement_px"] = {{"median", latest.displacementPxMedian},
@@ -600,6 +642,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       d["timings_ms"]["metrics"] = deformed.metricsMs;
       frameJson["nonperspective"] = d;
     }
+    if (!variationalJson.is_null()) frameJson["variational"] = variationalJson;
     framesOut << frameJson.dump() << "\n";
   }
   framesOut.close();
@@ -628,6 +671,22 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                   {"glb_written", glbWritten}};
   if (wantPerspective) summary["perspective"] = summaryJson(s.perspective, perspectiveTotals, false);
   if (wantDeformed) summary["nonperspective"] = summaryJson(s.nonperspective, deformedTotals, true);
+  if (o.solver == DriveSolver::Variational) {
+    VariationalSummary& v = s.variational;
+    v.frames = static_cast<int>(variationalVisible.size());
+    v.failed = variationalFailed;
+    for (double f : variationalVisible) {
+      v.visibleMean += f / std::max(1, v.frames);
+      v.visibleMin = std::min(v.visibleMin, f);
+    }
+    v.solveMsMedian = median(variationalSolveMs);
+    summary["variational"] = {{"frames", v.frames},
+                              {"failed", v.failed},
+                              {"every", o.variationalEvery},
+                              {"route_visible_fraction_mean", v.visibleMean},
+                              {"route_visible_fraction_min", v.visibleMin},
+                              {"solve_ms_median", v.solveMsMedian}};
+  }
   json metrics = {{"summary", summary},
                   {"cache",
                    {{"hits", cache.hits},

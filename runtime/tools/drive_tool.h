@@ -29,6 +29,12 @@ struct RouteEnds {
 /// and the non-perspective one on the right.
 enum class DriveMode { Perspective, NonPerspective, Both };
 
+/// Which deformation solvers run. Landmarks: Takahashi et al. 2006 (deform.h), the views of
+/// DriveMode. Variational: also every variationalEvery-th frame solved with Degener & Klein 2009
+/// (panorama.h, drive_variational.h), to compare the two on the same drive: seconds per frame,
+/// so only a few frames.
+enum class DriveSolver { Landmarks, Variational };
+
 struct DriveToolOptions {
   std::string tiles;                 ///< a tileset directory, or an http(s) URL of one
   RouteEnds ends;
@@ -49,6 +55,8 @@ struct DriveToolOptions {
   /// Every K-th frame (K > 0) the drawn terrain (deformed in the non-perspective modes), the route
   /// ahead as a LINES primitive and the frame's camera go to glb/NNNNN.glb. 0: never.
   int exportGlbEvery = 0;
+  DriveSolver solver = DriveSolver::Landmarks;
+  int variationalEvery = 100;        ///< with DriveSolver::Variational: every K-th frame (K > 0)
   /// Terrain vertices tracked for the temporal jitter metric: every jitterStride-th vertex of each
   /// drawn tile within the deformation radius and on screen (a prime, so it does not alias the grid).
   int jitterStride = 61;
@@ -63,12 +71,20 @@ struct ModeSummary {
   double deformMsMedian = 0;   ///< non-perspective only: all four steps per frame, ms
 };
 
+/// The variational frames of a drive (DriveSolver::Variational).
+struct VariationalSummary {
+  int frames = 0, failed = 0;
+  double visibleMean = 0, visibleMin = 1;  ///< route visible fraction over the variational frames
+  double solveMsMedian = 0;
+};
+
 struct DriveSummary {
   int frames = 0;
   double routeLengthM = 0;
   /// The main view's (non-perspective when it was rendered, else perspective) route visibility.
   double visibleMean = 0, visibleMin = 0;
   ModeSummary perspective, nonperspective;
+  VariationalSummary variational;
   int framesWithMissingTiles = 0;
   int errors = 0;
   std::filesystem::path metrics, report, video;

@@ -68,7 +68,7 @@ struct VisibilityFloorOptions {
   double marginPx = 3;          ///< the occluder must end this far below the sample on screen
   /// phi found for one frame is scaled by this: the temporal blend averages the floors of 2M + 1
   /// frames, so each frame's floor needs headroom.
-  double headroom = 2;
+  double headroom = 4;
   double cellM = 40;            ///< floor constraints are merged per cell of this size, metres
   /// The floor's field has knots this many of the main lattice's apart (4: ~320 m), and this many
   /// levels: smooth at the scale of a sight line's last few hundred metres, so a route sample and
@@ -119,10 +119,22 @@ struct DeformOptions {
   /// finest cells, and along its boundary. Why a grid and not only the boundary: MBA spreads a
   /// constraint about two coarsest knots, so without them the field would leak out of the area.
   int exteriorEveryCells = 2;
-  /// Gaussian sigma of the temporal weights, frames (Sec. 7.2 says "Gaussian-like"). M / 2 puts
-  /// the outermost frames at 2 sigma (weight 0.14 of the centre's).
+  /// Gaussian sigma of the temporal weights, in keyframes (Sec. 7.2 says "Gaussian-like"). 3: with
+  /// M = 4 the weights fall to a third at the window's edge and then taper to zero (measured on
+  /// Andorra route 1, 2.0 to 2.6 km at 10 fps and 1 Hz keyframes: sigma 2 gave a jitter 1.45 times
+  /// the perspective animation's, sigma 3 1.16 times, both at 99.5 % route visibility).
   int temporalM = kDefaultTemporalM;
-  double temporalSigmaFrames = 2;
+  double temporalSigmaFrames = 3;
+  /// Where we depart from the paper: the deformation runs on keyframes at this rate (Hz), and the
+  /// 2M + 1 frames of Sec. 7.2 are keyframes; every displayed frame blends the keyframes around
+  /// it with weights continuous in its time (gaussianWeights' phase). The paper computed 4-5
+  /// frames a second and blended those; a head unit shows 10 or more, and deforming every one of
+  /// them makes the landmarks' small frame-to-frame changes a visible shimmer (measured: a jitter
+  /// 21 times the perspective animation's at 10 fps with M = 4 frames; 2.2 times with 2 Hz
+  /// keyframes, 1.45 times with 1 Hz). 1 Hz: at 50 km/h a keyframe every 14 m, and M = 4 keyframes
+  /// blend +-4 s of driving; it also divides the per-frame cost of steps 1 to 3 by the frame rate.
+  /// Drives at or below this rate deform every frame.
+  double keyframeRateHz = 1;
   /// Spacing of the sampled field (SampledField) in knots of the finest lattice.
   double sampleStepKnots = 1.0 / 3;
   VisibilityFloorOptions floor;
@@ -169,9 +181,13 @@ Result<FrameDeformation> deformFrame(const DeformOptions& options, const CameraV
                                      std::span<const std::array<double, 3>> viewDirections, const Route& route,
                                      double carDistanceM, std::span<const HeightRaster* const> heights = {});
 
-/// The temporal weights w_{-M} .. w_M (size 2M + 1), Gaussian in the frame offset with sigma
-/// frames, summing to one (Sec. 7.2). M >= 0, sigma > 0; otherwise {1}.
-std::vector<double> gaussianWeights(int m, double sigmaFrames);
+/// The temporal weights of Sec. 7.2 for a frame `phase` (in [0, 1)) of the way from one keyframe
+/// to the next: weights for the keyframes at offsets k = -M .. M + 1 (size 2M + 2), Gaussian in
+/// x = k - phase with sigma keyframes, minus the Gaussian's value at M + 1 so they fall to zero at
+/// the window's edges, normalised to sum to one. At phase 0 the last weight is 0: exactly the
+/// paper's 2M + 1 frames. The taper makes the blended shape continuous as frames move between
+/// keyframes. M >= 0, sigma > 0; otherwise {1, 0}.
+std::vector<double> gaussianWeights(int m, double sigmaFrames, double phase = 0);
 
 /// The blended field: sum of weights[k] * fields[k], on the lattice of `base` (the current
 /// frame's, whose domain covers its deformation area). Fields that are null are skipped (frames

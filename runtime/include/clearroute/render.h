@@ -86,8 +86,9 @@ struct MeshClusters {
 };
 
 /// Triangles per run of buildMeshClusters. A tile's triangles come in Draco's edgebreaker order,
-/// which walks the surface, so a run of 64 is a compact patch of a few cells (measured on Andorra:
-/// the drive's frames skip over 95 % of the triangles at the run level).
+/// which walks the surface, so a run of 64 is a compact patch of a few cells. On the Andorra drive
+/// about 6,000 of a frame's 370,000 triangles survive frustum rejection; with clusters a frame
+/// renders in about 0.77x the time (tests/bench/bench_drive_render.cpp).
 inline constexpr std::size_t kClusterTriangles = 64;
 
 /// Splits the triangles (index triples) into runs of kClusterTriangles. Pure; O(indices).

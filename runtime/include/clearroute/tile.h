@@ -23,7 +23,7 @@ namespace clearroute {
 
 /// Version of the tile format this code writes. Readers accept every version up to this one.
 /// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
-/// beside it (Draco's texture-coordinate decoder took a fifth of the decode time).
+/// beside it (Draco's texture-coordinate decoding was a sixth of the decode time).
 inline constexpr int kTileFormatVersion = 2;
 
 /// A tile's place in the tileset's tile grid: x counts eastwards, y northwards, from 0.

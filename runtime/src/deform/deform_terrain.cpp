@@ -205,6 +205,7 @@ ErrorList validate(const DeformOptions& o) {
     e.addError("deform: floor spacings must be > 0");
   if (o.temporalM < 0 || o.temporalM > 32) e.addError("deform: temporalM must be in 0 .. 32");
   if (!(o.temporalSigmaFrames > 0)) e.addError("deform: temporalSigmaFrames must be > 0");
+  if (!(o.keyframeRateHz > 0)) e.addError("deform: keyframeRateHz must be > 0");
   return e;
 }
 
@@ -432,7 +433,10 @@ double sampleAt(const SampledField& f, double e, double n) {
 
 Enu deformPoint(const ViewDeformation& d, const Enu& s) {
   const double phi = sampleAt(d.flattening, s.e, s.n);
-  if (phi == 0) return s;
+  // Below this the move is a few thousandths of a pixel; most of a tile lies where the field has
+  // decayed to that, and skipping it halves the cost of applying the field.
+  constexpr double kNegligiblePhi = 1e-4;
+  if (std::abs(phi) < kNegligiblePhi) return s;
   const double depth = eyeDepthM(d.camera, s);
   if (!(depth > 0)) return s;
   const ScreenPoint p = projectToScreen(d.camera, s);
@@ -468,7 +472,7 @@ bool barycentric(const TileMesh& m, std::int32_t tri, double e, double n, std::a
 }  // namespace
 
 Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p) {
-  if (sampleAt(d.flattening, p.e, p.n) == 0) return p;
+  if (std::abs(sampleAt(d.flattening, p.e, p.n)) < 1e-4) return p;
   for (const LocatedTile& lt : tiles) {
     if (lt.tile == nullptr || lt.raster == nullptr) continue;
     const HeightRaster& r = *lt.raster;

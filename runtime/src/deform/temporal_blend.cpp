@@ -15,12 +15,14 @@
 
 namespace clearroute {
 
-std::vector<double> gaussianWeights(int m, double sigma) {
-  if (m < 0 || !(sigma > 0)) return {1.0};
+std::vector<double> gaussianWeights(int m, double sigma, double phase) {
+  if (m < 0 || !(sigma > 0) || !(phase >= 0 && phase < 1)) return {1.0, 0.0};
+  auto g = [&](double x) { return std::exp(-0.5 * x * x / (sigma * sigma)); };
+  const double edge = g(m + 1);
   std::vector<double> w;
   double sum = 0;
-  for (int k = -m; k <= m; ++k) {
-    w.push_back(std::exp(-0.5 * k * k / (sigma * sigma)));
+  for (int k = -m; k <= m + 1; ++k) {
+    w.push_back(std::max(0.0, g(k - phase) - edge));
     sum += w.back();
   }
   for (double& x : w) x /= sum;

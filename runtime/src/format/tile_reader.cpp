@@ -35,8 +35,9 @@ void yUpToEnu(std::vector<float>& xyz) {
 // quantised attribute arrives as its portable integers and is dequantised here in one pass per
 // point, with the very float expressions of Draco's AttributeQuantizationTransform
 // (q * (range / (2^bits - 1)) + min, via draco::Dequantizer) and AttributeOctahedronTransform
-// (OctahedronToolBox): bit-identical to Draco's own output, but without its per-value buffer
-// writes, which took a fifth of the decode time. Anything else (unquantised data) goes through
+// (OctahedronToolBox): bit-identical to Draco's own output. Together with the axis swap done in
+// the same pass, this replaced Draco's per-value buffer writes and a per-point ConvertValue copy:
+// 300 -> 250 ns per vertex on format 1 tiles. Anything else (unquantised data) goes through
 // Draco's generic conversion. toEnu: the values are glTF y-up vectors (POSITION, NORMAL), written
 // out as ENU (x, -z, y).
 bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, std::vector<float>& out,

@@ -1,13 +1,17 @@
 // Triangle rasterisation for the reference renderer (render.h): camera helpers, terrain, car.
 //
-// Pipeline per mesh: every vertex gets a clip-space outcode; triangles entirely outside one
-// frustum plane are rejected by them. The vertices of the others are projected (once, lazily)
+// Pipeline per mesh: with MeshClusters, a run of triangles whose vertices' box lies outside one
+// frustum plane is skipped whole (it holds only triangles the outcodes would reject). Every
+// vertex still in play gets a clip-space outcode; triangles entirely outside one frustum plane
+// are rejected by them. The vertices of the others are projected (once, lazily)
 // and snapped to a 1/256-pixel fixed-point grid; triangles wholly in front of the near plane and
 // inside a guard band go straight to the edge-function rasteriser, the rare rest (crossing the
 // near plane or far off screen) are clipped in homogeneous space first. Integer edge functions on
 // the snapped grid make the top-left rule exact, hence watertight meshes; depth and attributes
 // are interpolated on the unsnapped triangle, so depth matches a ray cast through the pixel
-// centre. Depth is tested before anything else is interpolated.
+// centre. Each row's covered pixels are solved from the integer edge functions (no per-pixel
+// edge test), and depth is tested before anything else is interpolated. Every speed-up here keeps
+// the output bit-identical (checked on all 766 sampled frames of the Andorra drive).
 #include "render_internal.h"
 
 #include <algorithm>

@@ -1,0 +1,35 @@
+#include "drive_scene.h"
+
+#include <clearroute/routing_graph.h>
+
+namespace clearroute::tools {
+
+std::vector<Enu> routeSlice(const Route& route, double from, double to) {
+  std::vector<Enu> out;
+  for (std::size_t k = 0; k < route.points.size() && k < route.distanceM.size(); ++k) {
+    const double d = route.distanceM[k];
+    if (d >= from && d <= to) out.push_back(route.points[k]);
+  }
+  if (out.size() < 2) out.clear();
+  return out;
+}
+
+std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
+                                   double carDistanceM, double depthBiasM, const PointMap& map) {
+  std::vector<RenderLine> lines;
+  for (const auto& tile : tiles)
+    for (const auto& road : tile->roads) {
+      std::vector<Enu> pts;
+      pts.reserve(road.points.size());
+      for (const auto& p : road.points) {
+        const Enu e{p[0], p[1], p[2]};
+        pts.push_back(map ? map(e, (road.flags & kEdgeTunnel) != 0) : e);
+      }
+      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM});
+    }
+  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM});
+  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM});
+  return lines;
+}
+
+}  // namespace clearroute::tools

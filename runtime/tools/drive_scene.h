@@ -1,0 +1,30 @@
+// What clearroute-drive draws over the terrain, shared by its views (perspective, landmark
+// deformation, variational): the route and roads as lines, in the paper's colours (Takahashi et
+// al. 2006, Sec. 3.1: the route thick red, other roads grey, past positions light blue).
+#pragma once
+
+#include <clearroute/render.h>
+#include <clearroute/route.h>
+#include <clearroute/tile.h>
+
+#include <functional>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace clearroute::tools {
+
+/// Route points from `from` to `to` metres along the route (ENU metres); empty when fewer than 2.
+std::vector<Enu> routeSlice(const Route& route, double from, double to);
+
+/// Maps a point drawn on the terrain to where the view shows it (a deformation); `tunnel` is true
+/// for road points in tunnels. Empty: the identity.
+using PointMap = std::function<Enu(const Enu& point, bool tunnel)>;
+
+/// The lines of a view: the tiles' roads grey (1.5 px), the route behind the car light blue
+/// (4 px), the route ahead red (6 px), all depth-tested with depthBiasM. The route is drawn as
+/// given (map it before); the roads' points go through `map`.
+std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
+                                   double carDistanceM, double depthBiasM, const PointMap& map = {});
+
+}  // namespace clearroute::tools
