@@ -22,6 +22,8 @@ import struct
 import subprocess
 import sys
 
+from checks import report
+
 
 def drive(exe, tiles, out, route, *extra):
     args = [exe, "--tiles", tiles, "--from-node", str(route["start"]["node"]), "--to-node", str(route["end"]["node"]),
@@ -147,14 +149,7 @@ def main() -> int:
             problems.append(f"route {index + 1}: jitter {n['jitter_px_median']:.3f} > 1.5 x {p['jitter_px_median']:.3f}")
     checks["acceptance on routes 1, 3, 4"] = problems
 
-    failed = 0
-    for name, problems in checks.items():
-        print(("ok   " if not problems else "FAIL ") + name)
-        for problem in problems:
-            print("     ", problem)
-        failed += bool(problems)
-    print(f"{len(checks) - failed} passed, {failed} failed")
-    return 1 if failed else 0
+    return report(checks)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ import sys
 import time
 import urllib.request
 
+from checks import report
+
 
 def strip_timings(metrics: dict) -> dict:
     for f in metrics["frames"]:
@@ -123,14 +125,7 @@ def main() -> int:
         problems.append("the damaged drive did not complete")
     checks["damaged tiles reported"] = problems
 
-    failed = 0
-    for name, problems in checks.items():
-        print(("ok   " if not problems else "FAIL ") + name)
-        for p in problems:
-            print("     ", p)
-        failed += bool(problems)
-    print(f"{len(checks) - failed} passed, {failed} failed")
-    return 1 if failed else 0
+    return report(checks)
 
 
 if __name__ == "__main__":

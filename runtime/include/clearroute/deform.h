@@ -52,9 +52,13 @@ namespace clearroute {
 /// from behind and above) where no landmark lies. For each route sample ahead we walk the terrain
 /// in the vertical plane through the eye and the sample; in that plane every point's p and q lie
 /// on one screen line, so the flattening phi at which each terrain point in front drops below the
-/// sample solves a linear equation. The largest is the sample's floor, given to the sample and to
-/// its occluders as further constraints of the phi fit (and as a lower bound to the landmarks in
-/// the same cell). Only terrain that hides the route is flattened, and only as far as needed.
+/// sample solves a linear equation. The largest is the sample's floor. It goes to the sample and
+/// to the whole sight line in front of it (the walk assumes one phi along the line: flattening
+/// only the occluders would sink the sample below the rest) as constraints of a second, smoother
+/// field on its own lattice (FrameDeformation::floorField); a frame's flattening is the larger of
+/// the two fields. Only terrain in front of hidden route is flattened, and about as far as needed.
+/// Measured on Andorra route 1, first 6 km at 2 fps: 88.9 % of the route visible in perspective,
+/// 89.3 % with the landmarks alone, 98.4 % with the floor at headroom 2, 99.4 % at headroom 4.
 struct VisibilityFloorOptions {
   bool enabled = true;
   double sampleSpacingM = 20;   ///< route samples, metres along the route (the metric uses 10)
@@ -66,8 +70,9 @@ struct VisibilityFloorOptions {
   /// route-visibility metric's own tolerance (VisibilityOptions::depthBiasM) plus a metre.
   double depthToleranceM = 3;
   double marginPx = 3;          ///< the occluder must end this far below the sample on screen
-  /// phi found for one frame is scaled by this: the temporal blend averages the floors of 2M + 1
-  /// frames, so each frame's floor needs headroom.
+  /// phi found for one frame is scaled by this (and capped at 1): the smooth fit undershoots an
+  /// isolated peak and the temporal blend averages the floors of 2M + 1 keyframes, so each
+  /// keyframe's floor needs headroom (see the measurements above).
   double headroom = 4;
   double cellM = 40;            ///< floor constraints are merged per cell of this size, metres
   /// The floor's field has knots this many of the main lattice's apart (4: ~320 m), and this many
