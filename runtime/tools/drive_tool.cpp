@@ -491,6 +491,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
           if (floor.nx == phi.nx && floor.ny == phi.ny)
             for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], floor.v[k]);
         }
+        clampFlattening(phi);
         field = ViewDeformation{view, frame.car.u, std::move(phi)};
       }
       stage["blend"] = msSince(t);

@@ -22,9 +22,13 @@ import urllib.request
 from checks import report
 
 
-def strip_timings(metrics: dict) -> dict:
-    for f in metrics["frames"]:
-        f.pop("timings_ms", None)
+def strip_timings(metrics):
+    """The metrics without wall-clock times (keys timings_ms, *_ms, *_ms_median), at any depth."""
+    if isinstance(metrics, dict):
+        return {k: strip_timings(v) for k, v in metrics.items()
+                if not (k.startswith("timings_ms") or k.endswith("_ms") or k.endswith("_ms_median"))}
+    if isinstance(metrics, list):
+        return [strip_timings(v) for v in metrics]
     return metrics
 
 
@@ -81,7 +85,8 @@ def main() -> int:
     part = ("--end-m", "2000", "--fps", "2")
     a, _ = drive(exe, tiles, os.path.join(scratch, "a"), route, *part)
     b, _ = drive(exe, tiles, os.path.join(scratch, "b"), route, *part)
-    checks["deterministic"] = [] if strip_timings(a) == strip_timings(b) else ["two runs gave different metrics"]
+    a, b = strip_timings(a), strip_timings(b)
+    checks["deterministic"] = [] if a == b else ["two runs gave different metrics"]
     for name in ("report.html", "frames/00000.png"):
         if not os.path.exists(os.path.join(scratch, "a", name)):
             checks["deterministic"].append(f"{name} not written")

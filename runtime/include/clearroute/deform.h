@@ -58,7 +58,8 @@ namespace clearroute {
 /// field on its own lattice (FrameDeformation::floorField); a frame's flattening is the larger of
 /// the two fields. Only terrain in front of hidden route is flattened, and about as far as needed.
 /// Measured on Andorra route 1, first 6 km at 2 fps: 88.9 % of the route visible in perspective,
-/// 89.3 % with the landmarks alone, 98.4 % with the floor at headroom 2, 99.4 % at headroom 4.
+/// 89.3 % with the landmarks alone, 98.4 % with the floor at headroom 2, 99.4 % at headroom 4;
+/// route 1 at 11.3 to 12.3 km at 10 fps: worst frame 95.7 % at headroom 4, 97.7 % at 6.
 struct VisibilityFloorOptions {
   bool enabled = true;
   double sampleSpacingM = 20;   ///< route samples, metres along the route (the metric uses 10)
@@ -73,7 +74,7 @@ struct VisibilityFloorOptions {
   /// phi found for one frame is scaled by this (and capped at 1): the smooth fit undershoots an
   /// isolated peak and the temporal blend averages the floors of 2M + 1 keyframes, so each
   /// keyframe's floor needs headroom (see the measurements above).
-  double headroom = 4;
+  double headroom = 6;
   double cellM = 40;            ///< floor constraints are merged per cell of this size, metres
   /// The floor's field has knots this many of the main lattice's apart (4: ~320 m), and this many
   /// levels: smooth at the scale of a sight line's last few hundred metres, so a route sample and
@@ -224,6 +225,13 @@ SampledField sampleField(const MbaLattice& field, double stepM);
 /// Samples a 1-channel field at the nodes of `grid` (its values are ignored), so two fields can be
 /// combined sample by sample. Empty for a malformed lattice.
 SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid);
+
+/// Clamps a flattening to [0, 1] before it is applied. Where we depart from the paper: its t may
+/// reach 1 + delta (phi = -delta), which exaggerates the relief beyond the perspective view and
+/// can only add occlusion (on Andorra route 4 it hid a stretch the perspective view showed), and
+/// phi > 1 would push terrain below the car's plane. The arrangement and its metrics keep the
+/// paper's range; only the drawn terrain is clamped.
+void clampFlattening(SampledField& field);
 
 /// The field at (e, n) (ENU metres), bilinear; 0 outside the samples.
 double sampleAt(const SampledField& field, double e, double n);

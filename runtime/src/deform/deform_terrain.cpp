@@ -73,7 +73,11 @@ struct FloorHit {
 };
 
 FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
-                  std::span<const HeightRaster* const> heights) {
+                  std::span<const HeightRaster* const> heights, const MbaLattice& landmarkField) {
+  // The landmark field's own flattening (clamped as drawn); the floor only ever raises it, so the
+  // walk asks for the floor phiF with which max(landmark phi, phiF) shows s.
+  auto own = [&](double e, double n) { return std::clamp(evaluateMba(landmarkField, e, n)[0], 0.0, 1.0); };
+  const double phiS = own(s.e, s.n);
   FloorHit hit;
   const double depthS = eyeDepthM(camera, s);
   const ScreenPoint ps = projectToScreen(camera, s);
@@ -111,11 +115,20 @@ FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, dou
     const double gap = bS - along(qx);
     if (!(gap > 0)) continue;
     const double margin = std::min(o.marginPx, 0.5 * gap);
-    const double a = along(px) - aS + margin;
-    if (a <= 0) continue;
-    const double b = -gap + margin;
-    const double phi = a / (a - b);
-    hit.phi = std::max(hit.phi, phi);
+    const double aX = along(px), bX = along(qx), phiX = own(e, n);
+    // Screen height of X above s (plus the margin) when the floor is phiF: <= 0 shows s. At
+    // phiF = 1 both lie on the car's plane, where X is below s by the gap.
+    auto above = [&](double phiF) {
+      const double fx = std::max(phiX, phiF), fs = std::max(phiS, phiF);
+      return (aX + fx * (bX - aX)) - (aS + fs * (bS - aS)) + margin;
+    };
+    if (above(0) <= 0) continue;
+    double lo = 0, hi = 1;  // above(lo) > 0 >= above(hi)
+    for (int it = 0; it < 20; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (above(mid) > 0 ? lo : hi) = mid;
+    }
+    hit.phi = std::max(hit.phi, hi);
   }
   return hit;
 }
@@ -302,6 +315,28 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
     f.displacementPxMax = pixels.empty() ? 0 : *std::max_element(pixels.begin(), pixels.end());
   }
 
+  // Zero displacement outside the area (Sec. 6.2), on a coarse grid at the car's height, and at
+  // the car itself: the car stays where the navigation camera put it.
+  t = Clock::now();
+  const Domain d = domainFor(o, car);
+  points.push_back({car.e, car.n});
+  values.push_back(0.0);
+  for (int j = 0; j <= d.cells; j += o.exteriorEveryCells)
+    for (int i = 0; i <= d.cells; i += o.exteriorEveryCells) {
+      const Enu g{d.x0 + i * d.h, d.y0 + j * d.h, car.u};
+      if (regionWeight(o.selection.region, camera, car, g) > 0) continue;
+      points.push_back({g.e, g.n});
+      values.push_back(0.0);
+    }
+  auto fit = fitMba(points, values, 1, d.x0, d.y0, d.h, d.cells, d.cells, o.mba);
+  if (!fit.ok()) {
+    result.errors.addError("deform: displacement fit failed: " + fit.errors.joinedErrors());
+    return result;
+  }
+  f.field = std::move(fit.value->lattice);
+  f.fitMaxResidual = fit.value->stats.maxResidual;
+  f.mbaFitMs = msSince(t);
+
   // The visibility floor (deform.h): route samples, their occluders, and landmarks in their cells.
   t = Clock::now();
   const VisibilityFloorOptions& fo = o.floor;
@@ -324,7 +359,7 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
       const Enu s = pointAtDistance(route, dist);
       const double w = regionWeight(o.selection.region, camera, car, s);
       if (w <= 0) continue;
-      const FloorHit hit = floorFor(fo, camera, car.u, s, heights);
+      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, f.field);
       if (hit.phi <= 0) continue;
       const double phi = std::min(1.0, hit.phi * fo.headroom) * w;
       ++f.floorSamples;
@@ -363,27 +398,6 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   }
   f.floorMs = msSince(t);
 
-  // Zero displacement outside the area (Sec. 6.2), on a coarse grid at the car's height, and at
-  // the car itself: the car stays where the navigation camera put it.
-  t = Clock::now();
-  const Domain d = domainFor(o, car);
-  points.push_back({car.e, car.n});
-  values.push_back(0.0);
-  for (int j = 0; j <= d.cells; j += o.exteriorEveryCells)
-    for (int i = 0; i <= d.cells; i += o.exteriorEveryCells) {
-      const Enu g{d.x0 + i * d.h, d.y0 + j * d.h, car.u};
-      if (regionWeight(o.selection.region, camera, car, g) > 0) continue;
-      points.push_back({g.e, g.n});
-      values.push_back(0.0);
-    }
-  auto fit = fitMba(points, values, 1, d.x0, d.y0, d.h, d.cells, d.cells, o.mba);
-  if (!fit.ok()) {
-    result.errors.addError("deform: displacement fit failed: " + fit.errors.joinedErrors());
-    return result;
-  }
-  f.field = std::move(fit.value->lattice);
-  f.fitMaxResidual = fit.value->stats.maxResidual;
-  f.mbaFitMs = msSince(t);
   result.value = std::move(f);
   return result;
 }
@@ -417,6 +431,10 @@ SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid) {
   if (evaluateMbaGrid(field, {s.x0, s.y0, s.step, s.step, s.nx, s.ny}, values).hasErrors()) return {};
   s.v.assign(values.begin(), values.end());
   return s;
+}
+
+void clampFlattening(SampledField& field) {
+  for (float& v : field.v) v = std::clamp(v, 0.0f, 1.0f);
 }
 
 double sampleAt(const SampledField& f, double e, double n) {
