@@ -440,8 +440,14 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       for (; nextRaw <= base + m + 1 && nextRaw * every < frameCount; ++nextRaw) {
         const int key = nextRaw * every;
         const DriveFrame& later = frames[static_cast<std::size_t>(key)];
+        // The keyframes already made that this one will be blended with.
+        std::vector<const MbaLattice*> neighbours;
+        for (int j = nextRaw - 2 * m - 1; j < nextRaw; ++j) {
+          const auto it = rawFields.find(j);
+          if (it != rawFields.end() && it->second) neighbours.push_back(&*it->second);
+        }
         auto d = deformFrame(o.deform, cameras[static_cast<std::size_t>(key)], later.car, all,
-                             tileset.viewDirections, route, later.distanceM, rasters);
+                             tileset.viewDirections, route, later.distanceM, rasters, neighbours);
         if (!d.ok()) {
           ++deformErrors;
           rawFields[nextRaw] = std::nullopt;

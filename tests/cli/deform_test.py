@@ -13,7 +13,7 @@ Checks:
   3. acceptance on routes 1, 3 and 4 at one frame per second (the full 10 fps drives are in the
      README): non-perspective visibility >= 99 % on average, no side violations or fold-overs,
      jitter at most 1.5 times the perspective animation's; the worst frame must stay above
-     WORST_FRAME_FLOOR (the issue's 95 % per frame is met on route 3, not yet on routes 1 and 4).
+     WORST_FRAME_FLOOR (the issue's 95 % per frame is met on routes 3 and 4, not yet on route 1).
 """
 import json
 import math
@@ -145,8 +145,8 @@ def main() -> int:
               f"{n['jitter_px_median']:.3f} px vs {p['jitter_px_median']:.3f} px; deformation {n['deform_ms_median']:.2f} ms")
         if n["route_visible_fraction_mean"] < 0.99:
             problems.append(f"route {index + 1}: mean visibility {n['route_visible_fraction_mean']:.4f} < 0.99")
-        # The issue asks for >= 95 % in every frame; we reach it on route 3 but not yet on routes 1
-        # and 4 (a few seconds of each drive, see the README), so this guards the present state.
+        # The issue asks for >= 95 % in every frame; at 10 fps routes 3 and 4 reach it, route 1 not
+        # yet (4 s of the drive, see the README), so this guards the present state.
         if n["route_visible_fraction_min"] < WORST_FRAME_FLOOR:
             problems.append(f"route {index + 1}: worst frame {n['route_visible_fraction_min']:.4f} < {WORST_FRAME_FLOOR}")
         if n["route_visible_fraction_min"] < 0.95:

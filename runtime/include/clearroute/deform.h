@@ -57,6 +57,11 @@ namespace clearroute {
 /// only the occluders would sink the sample below the rest) as constraints of a second, smoother
 /// field on its own lattice (FrameDeformation::floorField); a frame's flattening is the larger of
 /// the two fields. Only terrain in front of hidden route is flattened, and about as far as needed.
+/// The walk takes the landmark flattening into account as it will be drawn: a blend of this
+/// keyframe's field and its neighbours', which lies between their least and greatest value, so the
+/// walk asks for the floor that shows the sample in the worst case (the sample sunk by the most,
+/// the terrain in front by the least). With this keyframe's own field only, route 4's worst frame
+/// was 90.1 % (the blend sank a stretch the perspective view showed); with the range, 98.7 %.
 /// Measured on Andorra route 1, first 6 km at 2 fps: 88.9 % of the route visible in perspective,
 /// 89.3 % with the landmarks alone, 98.4 % with the floor at headroom 2, 99.4 % at headroom 4;
 /// route 1 at 11.3 to 12.3 km at 10 fps: worst frame 95.7 % at headroom 4, 97.7 % at 6.
@@ -182,10 +187,13 @@ struct FrameDeformation {
 /// and the tiles around it. With no landmarks the field is zero. Errors: invalid options, a
 /// non-finite car.
 /// `heights`: rasters of the tiles around (rasterizeHeights) for the visibility floor; empty: no floor.
+/// `neighbourFields`: the landmark fields (FrameDeformation::field) of the keyframes already made
+/// that this one will be blended with; the floor then holds for any blend of them (see floorFor).
 Result<FrameDeformation> deformFrame(const DeformOptions& options, const CameraView& camera, const Enu& car,
                                      std::span<const TileMesh* const> tiles,
                                      std::span<const std::array<double, 3>> viewDirections, const Route& route,
-                                     double carDistanceM, std::span<const HeightRaster* const> heights = {});
+                                     double carDistanceM, std::span<const HeightRaster* const> heights = {},
+                                     std::span<const MbaLattice* const> neighbourFields = {});
 
 /// The temporal weights of Sec. 7.2 for a frame `phase` (in [0, 1)) of the way from one keyframe
 /// to the next: weights for the keyframes at offsets k = -M .. M + 1 (size 2M + 2), Gaussian in

@@ -73,11 +73,22 @@ struct FloorHit {
 };
 
 FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
-                  std::span<const HeightRaster* const> heights, const MbaLattice& landmarkField) {
-  // The landmark field's own flattening (clamped as drawn); the floor only ever raises it, so the
-  // walk asks for the floor phiF with which max(landmark phi, phiF) shows s.
-  auto own = [&](double e, double n) { return std::clamp(evaluateMba(landmarkField, e, n)[0], 0.0, 1.0); };
-  const double phiS = own(s.e, s.n);
+                  std::span<const HeightRaster* const> heights, std::span<const MbaLattice* const> landmarkFields) {
+  // The landmark flattening as drawn is a blend of the keyframes' fields (clamped to [0, 1]), so it
+  // lies between their smallest and largest value; the floor only ever raises it. The walk asks
+  // for the floor phiF that shows s in the worst case: s flattened (sunk) the most, the terrain in
+  // front of it the least.
+  auto range = [&](double e, double n) {
+    double lo = 1, hi = 0;
+    for (const MbaLattice* f : landmarkFields) {
+      if (f == nullptr) continue;
+      const double v = std::clamp(evaluateMba(*f, e, n)[0], 0.0, 1.0);
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    return std::pair{std::min(lo, hi), hi};
+  };
+  const double phiS = range(s.e, s.n).second;
   FloorHit hit;
   const double depthS = eyeDepthM(camera, s);
   const ScreenPoint ps = projectToScreen(camera, s);
@@ -115,7 +126,7 @@ FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, dou
     const double gap = bS - along(qx);
     if (!(gap > 0)) continue;
     const double margin = std::min(o.marginPx, 0.5 * gap);
-    const double aX = along(px), bX = along(qx), phiX = own(e, n);
+    const double aX = along(px), bX = along(qx), phiX = range(e, n).first;
     // Screen height of X above s (plus the margin) when the floor is phiF: <= 0 shows s. At
     // phiF = 1 both lie on the car's plane, where X is below s by the gap.
     auto above = [&](double phiF) {
@@ -252,7 +263,8 @@ Enu unprojectAtEyeDepth(const CameraView& c, double x, double y, double depthM) 
 Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& camera, const Enu& car,
                                      std::span<const TileMesh* const> tiles,
                                      std::span<const std::array<double, 3>> viewDirections, const Route& route,
-                                     double carDistanceM, std::span<const HeightRaster* const> heights) {
+                                     double carDistanceM, std::span<const HeightRaster* const> heights,
+                                     std::span<const MbaLattice* const> neighbourFields) {
   Result<FrameDeformation> result;
   result.errors = validate(o);
   if (result.errors.hasErrors()) return result;
@@ -359,7 +371,9 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
       const Enu s = pointAtDistance(route, dist);
       const double w = regionWeight(o.selection.region, camera, car, s);
       if (w <= 0) continue;
-      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, f.field);
+      std::vector<const MbaLattice*> fields(neighbourFields.begin(), neighbourFields.end());
+      fields.push_back(&f.field);
+      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, fields);
       if (hit.phi <= 0) continue;
       const double phi = std::min(1.0, hit.phi * fo.headroom) * w;
       ++f.floorSamples;
