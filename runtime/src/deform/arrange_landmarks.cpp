@@ -142,10 +142,8 @@ bool sideHolds(const Problem& pb, const State& s, std::uint32_t check, ScreenXY 
   return orient(landmarkR(pb, s, e[0]), landmarkR(pb, s, e[1]), ri) == pb.checkSign[check];
 }
 
-/// Would vertex v (a terrain vertex) at parameter tv keep its incident triangles unfolded and its
-/// terrain landmarks on their sides? The rest of the state is as is.
-bool moveIsValid(const Problem& pb, const State& s, std::uint32_t v, double tv) {
-  const ScreenXY rv = along(pb.q[v], pb.d[v], tv);
+/// Whether vertex v placed at rv keeps every triangle incident to it oriented as in q.
+bool trianglesHold(const Problem& pb, const State& s, std::uint32_t v, ScreenXY rv) {
   for (const std::uint32_t k : pb.incidentTriangles.row(v)) {
     const auto& tri = pb.triangles[k];
     const ScreenXY a = tri[0] == v ? rv : s.r[tri[0]];
@@ -153,6 +151,14 @@ bool moveIsValid(const Problem& pb, const State& s, std::uint32_t v, double tv) 
     const ScreenXY c = tri[2] == v ? rv : s.r[tri[2]];
     if (orient(a, b, c) != pb.triangleSign[k]) return false;
   }
+  return true;
+}
+
+/// Would vertex v (a terrain vertex) at parameter tv keep its incident triangles unfolded and its
+/// terrain landmarks on their sides? The rest of the state is as is.
+bool moveIsValid(const Problem& pb, const State& s, std::uint32_t v, double tv) {
+  const ScreenXY rv = along(pb.q[v], pb.d[v], tv);
+  if (!trianglesHold(pb, s, v, rv)) return false;
   for (const std::uint32_t c : pb.checksOfVertex.row(v)) {
     const std::uint32_t i = pb.checks[c].landmark;
     if (!sideHolds(pb, s, c, along(pb.lq[i], pb.ld[i], tv))) return false;
@@ -269,13 +275,7 @@ bool sampleNearest(const Problem& pb, const State& s, std::uint32_t v, double ta
 bool vertexMoveIsValid(const Problem& pb, const State& s, std::uint32_t v, double tv) {
   if (!pb.isRoad[v]) return moveIsValid(pb, s, v, tv);
   const ScreenXY rv = along(pb.q[v], pb.d[v], tv);
-  for (const std::uint32_t k : pb.incidentTriangles.row(v)) {
-    const auto& tri = pb.triangles[k];
-    const ScreenXY a = tri[0] == v ? rv : s.r[tri[0]];
-    const ScreenXY b = tri[1] == v ? rv : s.r[tri[1]];
-    const ScreenXY c = tri[2] == v ? rv : s.r[tri[2]];
-    if (orient(a, b, c) != pb.triangleSign[k]) return false;
-  }
+  if (!trianglesHold(pb, s, v, rv)) return false;
   auto rWith = [&](std::uint32_t i) {
     return along(pb.lq[i], pb.ld[i], pb.vertexOf[i] == v ? tv : s.t[pb.vertexOf[i]]);
   };
