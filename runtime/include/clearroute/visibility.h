@@ -24,13 +24,6 @@ struct VisibilityOptions {
   double depthBiasM = 2.0;
 };
 
-/// A counted route sample the terrain hides: where it is, and the terrain depth in front of it.
-struct HiddenSample {
-  double distanceM = 0;      ///< along-route metres from the route start
-  double x = 0, y = 0;       ///< screen pixels (x right, y down)
-  double terrainDepth01 = 1; ///< terrainDepthAt(x, y): the occluding surface's depth-buffer value
-};
-
 struct VisibilityResult {
   int samples = 0;  ///< samples counted: inside the viewport, in front, not in tunnels
   int visible = 0;  ///< of those, not hidden by the terrain
@@ -39,7 +32,6 @@ struct VisibilityResult {
   /// hidden one (a visible sample, or one skipped as off-screen or in a tunnel).
   int hiddenStretches = 0;
   double firstHiddenDistanceM = -1;  ///< along-route metres from the car to the first hidden sample; -1: none
-  std::vector<HiddenSample> hidden;  ///< every hidden sample, in route order
 };
 
 /// Samples the route at carDistanceM + k * sampleSpacingM (k = 0, 1, ...; route distance in

@@ -20,6 +20,10 @@ double msSince(Clock::time_point t) { return std::chrono::duration<double, std::
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// A flattening below this moves a point a few thousandths of a pixel; most of a tile lies where
+// the field has decayed to that, and skipping it halves the cost of applying the field.
+constexpr double kNegligiblePhi = 1e-4;
+
 bool finite(const Enu& p) { return std::isfinite(p.e) && std::isfinite(p.n) && std::isfinite(p.u); }
 
 // The field's lattice for a frame: a square of latticeCells cells around the car covering the
@@ -465,9 +469,6 @@ double sampleAt(const SampledField& f, double e, double n) {
 
 Enu deformPoint(const ViewDeformation& d, const Enu& s) {
   const double phi = sampleAt(d.flattening, s.e, s.n);
-  // Below this the move is a few thousandths of a pixel; most of a tile lies where the field has
-  // decayed to that, and skipping it halves the cost of applying the field.
-  constexpr double kNegligiblePhi = 1e-4;
   if (std::abs(phi) < kNegligiblePhi) return s;
   const double depth = eyeDepthM(d.camera, s);
   if (!(depth > 0)) return s;
@@ -504,7 +505,7 @@ bool barycentric(const TileMesh& m, std::int32_t tri, double e, double n, std::a
 }  // namespace
 
 Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p) {
-  if (std::abs(sampleAt(d.flattening, p.e, p.n)) < 1e-4) return p;
+  if (std::abs(sampleAt(d.flattening, p.e, p.n)) < kNegligiblePhi) return p;
   for (const LocatedTile& lt : tiles) {
     if (lt.tile == nullptr || lt.raster == nullptr) continue;
     const HeightRaster& r = *lt.raster;

@@ -56,9 +56,7 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
         const double y = (1 - c.y / c.w) * 0.5 * camera.height;
         if (x >= 0 && y >= 0 && x < camera.width && y < camera.height) {
           counted = true;
-          const float terrain = terrainDepthAt(terrainOnly, x, y);
-          hidden = !(biasedDepth01(camera, p, bias) <= terrain);
-          if (hidden) result.hidden.push_back({d, x, y, terrain});
+          hidden = !(biasedDepth01(camera, p, bias) <= terrainDepthAt(terrainOnly, x, y));
         }
       }
     }
