@@ -407,8 +407,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       perspectiveTotals.add(perspective);
     }
 
-    // The non-perspective view (Takahashi et al. 2006): deform the frames up to M ahead, blend
-    // the 2M + 1 fields around this one, displace the terrain and everything drawn on it.
+    // The non-perspective view (Takahashi et al. 2006): deform the keyframes up to M + 1 ahead,
+    // blend the fields around this frame, and move the terrain and everything drawn on it.
     ViewFrame deformed;
     json deformJson;
     std::optional<ViewDeformation> field;
@@ -427,9 +427,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       for (const TileMesh* tile : all) {
         const std::string key = tileName(tile->address);
         auto it = heights.find(key);
-        auto& r = keepHeights[key] =
-            it != heights.end() ? std::move(it->second) : rasterizeHeights(*tile, kHeightRasterStepM);
-        (void)r;
+        keepHeights[key] = it != heights.end() ? std::move(it->second) : rasterizeHeights(*tile, kHeightRasterStepM);
       }
       heights = std::move(keepHeights);
       for (const auto& [key, r] : heights) rasters.push_back(&r);
