@@ -197,6 +197,14 @@ double threadCpuMs() {
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
+// Every frame's terrain alone (what the lines are drawn over and the route is measured against).
+std::vector<FrameBuffers> terrainOnlyFrames(const Drive& d) {
+  std::vector<FrameBuffers> terrain(d.frames.size());
+  for (std::size_t k = 0; k < d.frames.size(); ++k)
+    renderTerrain(d.frames[k].camera, meshesOf(d.frames[k]), terrain[k], d.shading);
+  return terrain;
+}
+
 // state.range(0): 1 with MeshClusters (as a drive should pass them), 0 without.
 void RenderTerrainDrive(benchmark::State& state) {
   Drive& d = drive();
@@ -230,8 +238,7 @@ void DrawLinesDrive(benchmark::State& state) {
     state.SkipWithError(d.error.c_str());
     return;
   }
-  std::vector<FrameBuffers> terrain(d.frames.size());
-  for (std::size_t k = 0; k < d.frames.size(); ++k) renderTerrain(d.frames[k].camera, meshesOf(d.frames[k]), terrain[k], d.shading);
+  const std::vector<FrameBuffers> terrain = terrainOnlyFrames(d);
   FrameBuffers frame;
   std::vector<double> ms;
   std::size_t next = 0;
@@ -255,8 +262,7 @@ void VisibilityDrive(benchmark::State& state) {
     state.SkipWithError(d.error.c_str());
     return;
   }
-  std::vector<FrameBuffers> terrain(d.frames.size());
-  for (std::size_t k = 0; k < d.frames.size(); ++k) renderTerrain(d.frames[k].camera, meshesOf(d.frames[k]), terrain[k], d.shading);
+  const std::vector<FrameBuffers> terrain = terrainOnlyFrames(d);
   std::vector<double> ms;
   std::size_t next = 0;
   for (auto _ : state) {
