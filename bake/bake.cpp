@@ -135,6 +135,8 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
   TileEncoding encoding;
   encoding.normalBits = settings.normalBits;
   encoding.texcoordBits = settings.texcoordBits;
+  encoding.connectivity = settings.dracoConnectivity;
+  encoding.normalPrediction = settings.dracoNormalPrediction;
   const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
                                          TileMetadata{address, bakeId, record.filledVertices}, overlay);
   writeFileAtomically(path, encoded.glb);

@@ -14,6 +14,13 @@
 
 namespace clearroute::bake {
 
+/// How Draco codes a tile's triangles (both are standard KHR_draco_mesh_compression bitstreams).
+/// TileEncoding (encode_tile.h) records the measurements behind the default.
+enum class DracoConnectivity {
+  Sequential,   ///< faces as delta- and entropy-coded point indices, point order kept (default)
+  Edgebreaker,  ///< Draco's edgebreaker: smallest tiles, slowest to decode
+};
+
 /// Everything that controls a bake. Defaults are the documented product defaults.
 struct BakeSettings {
   std::vector<std::filesystem::path> demPaths;  ///< one or more rasters; several form a mosaic
@@ -25,6 +32,8 @@ struct BakeSettings {
   double positionStepM = 0.25;    ///< Draco position quantisation step, metres (must be <= 0.5)
   int normalBits = 12;            ///< Draco octahedral normal quantisation bits
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
+  DracoConnectivity dracoConnectivity = DracoConnectivity::Sequential;  ///< see TileEncoding
+  bool dracoNormalPrediction = false;  ///< Draco delta prediction of normals; see TileEncoding
   /// Voids are filled from valid cells found along 8 rays of at most this many cells. It also
   /// sets each tile's read margin, so that a filled height never depends on which tile asked.
   /// 32 cells (1.6 km at 50 m) is twice what the SRTM voids of Andorra need.

@@ -53,7 +53,10 @@ struct NetworkNode {
 struct NetworkPoint {
   double easting = 0, northing = 0;  ///< bake-CRS metres
   double heightM = kNoHeight;        ///< NaN until draped
-  std::int64_t nodeId = 0;           ///< the source vertex (OSM node id, or synthetic)
+  std::int64_t nodeId = 0;           ///< the source vertex (OSM node id, or synthetic); 0 for a mesh crossing
+  /// Inserted by drape_roads where the road crosses an edge of the terrain mesh, so the polyline
+  /// lies on the mesh between source vertices too (place_roads.h). Not a source vertex.
+  bool meshCrossing = false;
 };
 
 struct NetworkEdge {

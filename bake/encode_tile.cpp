@@ -190,23 +190,28 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
 }
 
 // The tile's texture coordinates as a plain glTF accessor must follow Draco's decoded point order,
-// which Draco chooses (edgebreaker reorders vertices). Each decoded point is matched to its source
-// grid vertex by position: quantisation moves a vertex by at most half a step (<= 0.25 m), the grid
-// spacing is tens of metres, so the nearest source vertex in plan is unambiguous. Values are
-// UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
+// which Draco chooses (edgebreaker reorders vertices; sequential coding keeps them). Each decoded
+// point is matched to its source grid vertex by position: quantisation moves a vertex by at most
+// half a step (<= 0.25 m), the grid spacing is tens of metres, so the nearest source vertex in plan
+// is unambiguous, and a source vertex within 1 m is that match. Values are UNSIGNED_SHORT
+// normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
 std::vector<std::uint16_t> texcoordsInDecodedOrder(const draco::Mesh& decoded, const draco::PointAttribute& pos,
                                                    const TileGeometry& geometry, const std::string& tile) {
   const std::size_t sources = geometry.positionsGltf.size() / 3;
   // Buckets of kCellM x kCellM in plan (glTF x, z); a point's match lies in its bucket or a neighbour.
+  // Built on first need only: with sequential coding every point is its own source vertex (the
+  // bucket search took 30 % of the bake's CPU time).
   constexpr double kCellM = 4;
+  constexpr double kMatchM2 = 1.0;  // metres squared: far more than any quantisation error
   auto cellOf = [](double x, double z) {
     return std::pair<std::int64_t, std::int64_t>{static_cast<std::int64_t>(std::floor(x / kCellM)),
                                                  static_cast<std::int64_t>(std::floor(z / kCellM))};
   };
   std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint32_t>> buckets;
-  for (std::size_t v = 0; v < sources; ++v)
-    buckets[cellOf(geometry.positionsGltf[v * 3], geometry.positionsGltf[v * 3 + 2])].push_back(
-        static_cast<std::uint32_t>(v));
+  auto planDistance2 = [&](std::size_t s, const float* v) {
+    const double ex = geometry.positionsGltf[s * 3] - v[0], ez = geometry.positionsGltf[s * 3 + 2] - v[2];
+    return ex * ex + ez * ez;
+  };
   auto toU16 = [](float t) {
     const double q = std::round(static_cast<double>(t) * 65535.0);
     return static_cast<std::uint16_t>(std::clamp(q, 0.0, 65535.0));
@@ -215,18 +220,26 @@ std::vector<std::uint16_t> texcoordsInDecodedOrder(const draco::Mesh& decoded, c
   for (draco::PointIndex p(0); p < decoded.num_points(); ++p) {
     float v[3];
     pos.ConvertValue<float, 3>(pos.mapped_index(p), v);
-    const auto [cx, cz] = cellOf(v[0], v[2]);
-    double best = 1.0;  // metres squared: far more than any quantisation error
     std::int64_t match = -1;
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dz = -1; dz <= 1; ++dz) {
-        const auto it = buckets.find({cx + dx, cz + dz});
-        if (it == buckets.end()) continue;
-        for (std::uint32_t s : it->second) {
-          const double ex = geometry.positionsGltf[s * 3] - v[0], ez = geometry.positionsGltf[s * 3 + 2] - v[2];
-          if (ex * ex + ez * ez < best) best = ex * ex + ez * ez, match = s;
+    if (p.value() < sources && planDistance2(p.value(), v) < kMatchM2) {
+      match = p.value();
+    } else {
+      if (buckets.empty())
+        for (std::size_t s = 0; s < sources; ++s)
+          buckets[cellOf(geometry.positionsGltf[s * 3], geometry.positionsGltf[s * 3 + 2])].push_back(
+              static_cast<std::uint32_t>(s));
+      const auto [cx, cz] = cellOf(v[0], v[2]);
+      double best = kMatchM2;
+      for (std::int64_t dx = -1; dx <= 1; ++dx)
+        for (std::int64_t dz = -1; dz <= 1; ++dz) {
+          const auto it = buckets.find({cx + dx, cz + dz});
+          if (it == buckets.end()) continue;
+          for (std::uint32_t s : it->second) {
+            const double d2 = planDistance2(s, v);
+            if (d2 < best) best = d2, match = s;
+          }
         }
-      }
+    }
     if (match < 0) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
     const auto m = static_cast<std::size_t>(match);
     out[p.value() * 2] = toU16(geometry.texcoords[m * 2]);
@@ -260,10 +273,41 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                                            static_cast<float>(q.rangeM));
   encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normalBits);
   encoder.SetSpeedOptions(encoding.dracoEncodingSpeed, encoding.dracoEncodingSpeed);
-  encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  const bool sequential = encoding.connectivity == DracoConnectivity::Sequential;
+  if (sequential) {
+    encoder.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);
+    // Without it the indices are stored as 3-byte varints: 3.3 times the Draco bytes.
+    encoder.options().SetGlobalBool("compress_connectivity", true);
+  } else {
+    encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  }
+  if (!encoding.normalPrediction) {
+    // Encoder::SetAttributePredictionScheme only offers difference or geometric prediction for
+    // normals, so the option is set directly: Draco's normal encoder then creates no prediction
+    // scheme and writes PREDICTION_NONE, which the decoders read like any unpredicted attribute
+    // (checked: libdraco and three.js's DRACOLoader decoders give identical floats). A Draco
+    // built with DRACO_DEBUG would assert here ("should never be reached"); release builds
+    // return no scheme.
+    encoder.options().SetAttributeInt(draco::GeometryAttribute::NORMAL, "prediction_scheme", draco::PREDICTION_NONE);
+  }
   draco::EncoderBuffer buffer;
   const draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
   if (!status.ok()) throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco: ") + status.error_msg(), tile);
+  if (sequential) {
+    // Draco's decoder rejects a sequential mesh whose data after the face count is shorter than
+    // 3 bytes per face ("Failed to decode geometry data."; MeshSequentialDecoder::
+    // DecodeConnectivity, still so upstream): a plausibility check meant for uncompressed
+    // indices, which compressed ones undercut on a regular grid. Checked with libdraco 1.5.5 and
+    // the decoders three.js 0.187 bundles. Zero bytes after the bitstream satisfy it and are
+    // never read. Andorra's tiles need none with unpredicted normals (up to 12 KB a tile with
+    // delta-coded ones); flat terrain compresses further and gets some.
+    constexpr std::size_t kHeaderBytes = 32;  // Draco header and the two varint counts, rounded up
+    const std::size_t needed = faces * 3 + kHeaderBytes;
+    if (buffer.size() < needed) {
+      const std::vector<char> zeros(needed - buffer.size(), 0);
+      buffer.Encode(zeros.data(), zeros.size());
+    }
+  }
 
   // Decode once: the accessors must state the decoded counts and bounds, and this proves the
   // bitstream round-trips before it is written.

@@ -3,6 +3,7 @@
 // border vertex decodes to the same floats in both of its tiles.
 #pragma once
 
+#include "bake.h"
 #include "build_mesh.h"
 #include "plan_grid.h"
 
@@ -16,13 +17,39 @@
 
 namespace clearroute::bake {
 
+// Draco settings, measured on the Andorra bake (63 tiles, 3.54 M vertices) with
+// tests/bench/bench_decode on a shared 2-core machine, the same session for all rows (minimum and
+// median of 24 runs). MB: the Draco data of all tiles together (the tiles hold ~30 MB besides).
+//                                                                 MB    ns/vertex min / median
+//   edgebreaker, speed 7 (parallelogram positions, delta normals)  15.2   172 / 191  (old)
+//     decoding speed 10 (= difference-coded positions)            18.8   165 / 183
+//     constrained multi-parallelogram positions                   14.9   230 / 248
+//     normals without prediction                                  17.8   168 / 180
+//     difference positions, normals without prediction            21.4   166 / 185
+//     10-bit normals                                              13.3   179 / 192
+//     no entropy coding (use_built_in_attribute_compression off)  46.1   140 / 150
+//   sequential, uncompressed indices (3-byte varints)             71.4   119 / 127
+//   sequential, compressed indices (+ padding, encode_tile.cpp)   21.6   146 / 151
+//     normals without prediction (the default)                    23.8   135 / 140
+//     same with 11-bit normals                                    22.8   113 / 116
+// Edgebreaker decoding pays for its corner table and a point-to-value permutation; delta-coded
+// normals pay for the octahedral canonicalisation of every residual (~10 % of decoding).
 struct TileEncoding {
   int normalBits = 12;
   /// Only format 1 tiles quantised TEXCOORD_0 in Draco; format 2 writes it as a 16-bit plain
   /// accessor and ignores this (the tileset still records the setting).
   int texcoordBits = 12;
+  /// Sequential: order-preserving, delta + entropy coded indices ("compress_connectivity");
+  /// positions are then difference-coded along the grid rows. With normalPrediction off: 27 %
+  /// less decoding time than edgebreaker (medians above) for +8.6 MB (+57 % Draco bytes, +19 %
+  /// tile bytes); Draco encodes ~45 % faster.
+  DracoConnectivity connectivity = DracoConnectivity::Sequential;
+  /// Draco's delta prediction of octahedral normals. Off (PREDICTION_NONE, a standard bitstream
+  /// option that every decoder reads) saves 8 % of decoding for +10 % Draco bytes.
+  bool normalPrediction = false;
   /// 0 (smallest) .. 10 (fastest). Measured on Andorra: 7 is 25 % faster than 5 at the same size;
-  /// 9 and 10 switch off prediction schemes and grow tiles by 25 %.
+  /// 9 and 10 switch off prediction schemes and grow tiles by 25 %. With sequential connectivity
+  /// 7 and 10 give identical bytes.
   int dracoEncodingSpeed = 7;
 };
 

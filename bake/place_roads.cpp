@@ -76,7 +76,50 @@ std::size_t tileIndex(const GridPlan& plan, TileAddress a) {
 
 }  // namespace
 
+void insertMeshCrossings(NetworkEdge& edge, const GridPlan& plan) {
+  if (edge.tunnel || edge.bridge || edge.points.size() < 2 || !(plan.spacingM > 0)) return;
+  constexpr double kEndTolerance = 1e-9;
+  std::vector<NetworkPoint> out;
+  out.reserve(edge.points.size() * 2);
+  std::vector<double> at;  // segment parameters of the crossings, in (0, 1)
+  for (std::size_t k = 0; k + 1 < edge.points.size(); ++k) {
+    const NetworkPoint& a = edge.points[k];
+    const NetworkPoint& b = edge.points[k + 1];
+    out.push_back(a);
+    const auto ga = gridCoordinates(plan, a.easting, a.northing);
+    const auto gb = gridCoordinates(plan, b.easting, b.northing);
+    // The mesh's edges in grid coordinates (i, j): i = const, j = const and i + j = const, all
+    // at whole numbers. Each coordinate is linear along the segment, so its crossings are too.
+    at.clear();
+    auto crossings = [&](double x0, double x1) {
+      if (!(std::abs(x1 - x0) > 0) || !std::isfinite(x0) || !std::isfinite(x1)) return;
+      const double lo = std::min(x0, x1), hi = std::max(x0, x1);
+      for (double c = std::ceil(lo); c <= hi; c += 1) {
+        const double t = (c - x0) / (x1 - x0);
+        if (t > kEndTolerance && t < 1 - kEndTolerance) at.push_back(t);
+      }
+    };
+    crossings(ga[0], gb[0]);
+    crossings(ga[1], gb[1]);
+    crossings(ga[0] + ga[1], gb[0] + gb[1]);
+    std::sort(at.begin(), at.end());
+    double last = 0;
+    for (const double t : at) {
+      if (t - last <= kEndTolerance) continue;  // through a grid vertex: three lines at once
+      last = t;
+      NetworkPoint p;
+      p.easting = a.easting + t * (b.easting - a.easting);
+      p.northing = a.northing + t * (b.northing - a.northing);
+      p.meshCrossing = true;
+      out.push_back(p);
+    }
+  }
+  out.push_back(edge.points.back());
+  edge.points = std::move(out);
+}
+
 void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings) {
+  for (auto& edge : network.edges) insertMeshCrossings(edge, plan);
   // Every height to fill, grouped by the tile that owns it: one window read per tile.
   std::map<std::size_t, std::vector<double*>> heights;
   std::map<std::size_t, std::vector<std::array<double, 2>>> where;
@@ -161,7 +204,10 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
       const std::size_t n = e.points.size();
       for (std::size_t k = 0; k < n; ++k) {
         if (k == 0 && !chain.empty()) continue;  // the shared node is already the chain's last point
-        chain.push_back(e.points[forward ? k : n - 1 - k]);
+        // The road's shape is its source vertices; mesh crossings add none, and leaving them
+        // out keeps landmark ids and positions independent of the terrain grid.
+        const NetworkPoint& p = e.points[forward ? k : n - 1 - k];
+        if (!p.meshCrossing) chain.push_back(p);
       }
       node = forward ? e.to : e.from;
       if (node == startNode) break;  // a loop

@@ -37,8 +37,20 @@ class GridToEnu {
   const GridPlan& plan_;
 };
 
-/// Fills every node and point height of `network` from the filled DEM (in parallel over tiles),
-/// then interpolates tunnel heights. Throws BakeError like the terrain stages.
+/// Inserts a point (NetworkPoint::meshCrossing) wherever a segment of `edge` crosses an edge of
+/// the terrain mesh: a grid line of either axis or a cell's diagonal (build_mesh splits cell
+/// (c, r) along the line from vertex (c + 1, r) to (c, r + 1)). Draped, such a polyline lies on the
+/// mesh's triangles all along, where the source vertices alone give chords that cut under ridges
+/// and float over hollows by metres: at the grazing angles of a flattened view (Takahashi et al.
+/// 2006, Sec. 6) a chord a few decimetres under the surface is metres behind it along the line of
+/// sight, and the route reads as hidden. Tunnels and bridges keep their source vertices only:
+/// they do not follow the surface. Heights of the new points are left NaN for drapeRoads.
+/// Pure; a point within 1e-9 of a segment end is not inserted.
+void insertMeshCrossings(NetworkEdge& edge, const GridPlan& plan);
+
+/// Inserts the mesh crossings of every edge (insertMeshCrossings), then fills every node and
+/// point height of `network` from the filled DEM (in parallel over tiles) and interpolates tunnel
+/// heights. Throws BakeError like the terrain stages.
 void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan, const BakeSettings& settings);
 
 /// A road landmark of the whole network, with the tile that owns it.

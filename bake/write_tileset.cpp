@@ -27,6 +27,9 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
       {"position_step_m", settings.positionStepM},
       {"normal_bits", settings.normalBits},
       {"texcoord_bits", settings.texcoordBits},
+      {"draco",
+       {{"connectivity", settings.dracoConnectivity == DracoConnectivity::Sequential ? "sequential" : "edgebreaker"},
+        {"normal_prediction", settings.dracoNormalPrediction ? "difference" : "none"}}},
       {"void_search_cells", settings.voidSearchCells},
       {"texture",
        {{"kind", "hypsometric-tint+hillshade"},
@@ -37,7 +40,10 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
   bake["bbox_deg"] = settings.bboxDeg ? json(*settings.bboxDeg) : json(nullptr);
   if (!settings.roadsPath.empty()) {
     const RoadLandmarkOptions& ro = settings.roadLandmarks;
+    // "drape" names the rule that puts road polylines on the mesh (place_roads.h); it is part of
+    // the bake's identity, so --resume does not keep tiles whose roads were draped otherwise.
     bake["roads"] = {{"highway_classes", settings.roadOptions.highwayClasses},
+                     {"drape", "mesh-triangle-crossings"},
                      {"resample_step_m", ro.resampleStepM},
                      {"smoothing_sigma_m", ro.smoothingSigmaM},
                      {"min_curvature_per_m", ro.minCurvature},

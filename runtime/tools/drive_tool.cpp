@@ -9,6 +9,7 @@
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 #include <clearroute/routing_graph.h>
+#include <clearroute/statistics.h>
 
 #include <nlohmann/json.hpp>
 
@@ -46,13 +47,6 @@ bool boxTouchesField(const std::array<double, 12>& box, const SampledField& fiel
 json matrixJson(const std::array<double, 16>& m) { return json(std::vector<double>(m.begin(), m.end())); }
 
 json nullable(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 // What one view of one frame measured.
 struct ViewFrame {

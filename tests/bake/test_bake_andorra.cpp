@@ -287,3 +287,75 @@ TEST(BakeAndorra, EnvaliraHairpinsCarryCurvatureExtrema) {
               byJunctionTurn);
   EXPECT_GE(byExtremum, 12);
 }
+
+namespace {
+
+// Height of the tile meshes at (e, n), linear on the triangle holding it; NaN where none does.
+// Triangles are bucketed by bounding box on a 50 m grid, once.
+class MeshHeights {
+ public:
+  explicit MeshHeights(const std::map<std::pair<int, int>, TileMesh>& tiles) {
+    for (const auto& [key, tile] : tiles)
+      for (std::size_t t = 0; t + 2 < tile.indices.size(); t += 3) {
+        double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+        for (int k = 0; k < 3; ++k)
+          for (int a = 0; a < 2; ++a) {
+            const double v = tile.positions[3 * tile.indices[t + k] + a];
+            lo[a] = std::min(lo[a], v);
+            hi[a] = std::max(hi[a], v);
+          }
+        for (auto i = cell(lo[0]); i <= cell(hi[0]); ++i)
+          for (auto j = cell(lo[1]); j <= cell(hi[1]); ++j) buckets_[{i, j}].push_back({&tile, t});
+      }
+  }
+  [[nodiscard]] double at(double e, double n) const {
+    const auto it = buckets_.find({cell(e), cell(n)});
+    if (it == buckets_.end()) return std::nan("");
+    for (const auto& [tile, t] : it->second) {
+      const float* p[3];
+      for (int k = 0; k < 3; ++k) p[k] = &tile->positions[3 * tile->indices[t + k]];
+      const double det = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+      const double l1 = ((e - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (n - p[0][1])) / det;
+      const double l2 = ((p[1][0] - p[0][0]) * (n - p[0][1]) - (e - p[0][0]) * (p[1][1] - p[0][1])) / det;
+      if (l1 >= -1e-7 && l2 >= -1e-7 && l1 + l2 <= 1 + 1e-7)
+        return p[0][2] + l1 * (p[1][2] - p[0][2]) + l2 * (p[2][2] - p[0][2]);
+    }
+    return std::nan("");
+  }
+
+ private:
+  static std::int64_t cell(double x) { return static_cast<std::int64_t>(std::floor(x / 50)); }
+  std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::pair<const TileMesh*, std::size_t>>> buckets_;
+};
+
+}  // namespace
+
+TEST(BakeAndorra, RoadPolylinesLieOnTheMeshBetweenTheirPoints) {
+  // Draping inserts a point wherever a road crosses a triangle edge (place_roads.h), so the
+  // midpoint of every segment is on the mesh too; with source vertices alone, chords cut up to
+  // 8 m under ridges. Tunnels and bridges do not follow the surface.
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const MeshHeights mesh(fixture().tiles);
+  const RoutingGraph& g = graph();
+  int checked = 0;
+  double worst = 0;
+  for (const GraphEdge& e : g.edges) {
+    if (e.tunnel() || e.bridge() || e.reversed()) continue;
+    for (std::uint32_t k = e.pointOffset; k + 1 < e.pointOffset + e.pointCount; ++k) {
+      const Enu& a = g.points[k];
+      const Enu& b = g.points[k + 1];
+      const double h = mesh.at((a.e + b.e) / 2, (a.n + b.n) / 2);
+      if (std::isnan(h)) continue;
+      ++checked;
+      worst = std::max(worst, std::abs((a.u + b.u) / 2 - h));
+    }
+  }
+  // Roads are draped on the exact mesh; the tiles store it on the tileset's quantisation grid.
+  const double step = fixture().extras["quantization"]["position_step_m"].get<double>();
+  std::printf(
+      "[andorra] road segment midpoints checked: %d, worst height off the decoded mesh %.3f m "
+      "(quantisation step %.2f m; 8.0 m with source vertices only)\n",
+      checked, worst, step);
+  EXPECT_GT(checked, 30000);
+  EXPECT_LT(worst, step);
+}

@@ -3,6 +3,7 @@
 // graph writer and reader), OSM XML and GeoJSON input, input errors, and exact tunnel heights.
 #include "bake_error.h"
 #include "build_road_network.h"
+#include "place_roads.h"
 #include "read_roads.h"
 #include "test_support.h"
 #include "write_routing_graph.h"
@@ -417,4 +418,90 @@ TEST(RoadNetwork, TunnelHeightsInterpolateExactlyOnAStraightTunnel) {
     if (e.wayId == 12) {
       EXPECT_NEAR(length3d(e), std::hypot(600.0, 60.0), 1e-9);
     }
+}
+
+namespace {
+
+GridPlan unitGrid() {
+  GridPlan plan;
+  plan.spacingM = 50;
+  plan.originE = 1000;
+  plan.originN = 2000;
+  return plan;
+}
+
+// A straight two-point edge between grid coordinates (i, j) of unitGrid().
+NetworkEdge edgeBetween(std::array<double, 2> a, std::array<double, 2> b) {
+  NetworkEdge e;
+  e.points.push_back({1000 + 50 * a[0], 2000 + 50 * a[1], kNoHeight, 7});
+  e.points.push_back({1000 + 50 * b[0], 2000 + 50 * b[1], kNoHeight, 8});
+  return e;
+}
+
+// The mesh triangle holding grid coordinates (i, j): cell (c, r), lower (0) or upper (1) half.
+std::array<long, 3> triangleAt(double i, double j) {
+  const double c = std::floor(i), r = std::floor(j);
+  return {static_cast<long>(c), static_cast<long>(r), (i - c) + (j - r) > 1 ? 1L : 0L};
+}
+
+}  // namespace
+
+TEST(DrapeRoads, MeshCrossingsOfASegmentAreItsGridLineAndDiagonalCrossings) {
+  // i runs 0.5 .. 2.5 (crosses 1 and 2), j 0.25 .. 0.75 (none), i + j 0.75 .. 3.25 (1, 2 and 3).
+  NetworkEdge e = edgeBetween({0.5, 0.25}, {2.5, 0.75});
+  insertMeshCrossings(e, unitGrid());
+  const std::vector<double> expected{0.1, 0.25, 0.5, 0.75, 0.9};
+  ASSERT_EQ(e.points.size(), expected.size() + 2);
+  EXPECT_EQ(e.points.front().nodeId, 7);
+  EXPECT_EQ(e.points.back().nodeId, 8);
+  EXPECT_FALSE(e.points.front().meshCrossing);
+  EXPECT_FALSE(e.points.back().meshCrossing);
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    const NetworkPoint& p = e.points[k + 1];
+    EXPECT_TRUE(p.meshCrossing);
+    EXPECT_EQ(p.nodeId, 0);
+    EXPECT_TRUE(std::isnan(p.heightM));
+    EXPECT_NEAR(p.easting, 1000 + 50 * (0.5 + 2.0 * expected[k]), 1e-9);
+    EXPECT_NEAR(p.northing, 2000 + 50 * (0.25 + 0.5 * expected[k]), 1e-9);
+  }
+}
+
+TEST(DrapeRoads, ACrossingThroughAGridVertexIsInsertedOnce) {
+  NetworkEdge e = edgeBetween({0.5, 0.5}, {1.5, 1.5});  // through vertex (1, 1): three lines at once
+  insertMeshCrossings(e, unitGrid());
+  ASSERT_EQ(e.points.size(), 3u);
+  EXPECT_NEAR(e.points[1].easting, 1050, 1e-9);
+  EXPECT_NEAR(e.points[1].northing, 2050, 1e-9);
+}
+
+TEST(DrapeRoads, TunnelsAndBridgesKeepTheirSourceVertices) {
+  for (const bool tunnel : {true, false}) {
+    NetworkEdge e = edgeBetween({0.5, 0.5}, {9.5, 3.5});
+    e.tunnel = tunnel;
+    e.bridge = !tunnel;
+    insertMeshCrossings(e, unitGrid());
+    EXPECT_EQ(e.points.size(), 2u);
+  }
+}
+
+TEST(DrapeRoads, EverySegmentAfterInsertionLiesInOneMeshTriangle) {
+  // Deterministic pseudo-random polylines; between consecutive points the road must not leave a
+  // triangle, so linear interpolation of the draped ends is the mesh height all along.
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / static_cast<double>(1ULL << 53);
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    NetworkEdge e = edgeBetween({20 * next(), 20 * next()}, {20 * next(), 20 * next()});
+    e.points.insert(e.points.begin() + 1, NetworkPoint{1000 + 50 * 20 * next(), 2000 + 50 * 20 * next(), kNoHeight, 9});
+    insertMeshCrossings(e, unitGrid());
+    for (std::size_t k = 1; k < e.points.size(); ++k) {
+      const double i0 = (e.points[k - 1].easting - 1000) / 50, j0 = (e.points[k - 1].northing - 2000) / 50;
+      const double i1 = (e.points[k].easting - 1000) / 50, j1 = (e.points[k].northing - 2000) / 50;
+      const auto at = [&](double t) { return triangleAt(i0 + t * (i1 - i0), j0 + t * (j1 - j0)); };
+      EXPECT_EQ(at(1e-6), at(0.5));
+      EXPECT_EQ(at(1 - 1e-6), at(0.5));
+    }
+  }
 }

@@ -12,8 +12,7 @@ Checks:
      route as a LINES primitive and a camera node equal to the frame's camera;
   3. acceptance on routes 1, 3 and 4 at one frame per second (the full 10 fps drives are in the
      README): non-perspective visibility >= 99 % on average, no side violations or fold-overs,
-     jitter at most 1.5 times the perspective animation's; the worst frame must stay above
-     WORST_FRAME_FLOOR (the issue's 95 % per frame is met on routes 3 and 4, not yet on route 1).
+     jitter at most 1.5 times the perspective animation's, and at least 95 % in every frame.
 """
 import json
 import math
@@ -25,8 +24,8 @@ import sys
 
 from checks import report
 
-# Regression guard on the worst frame (the issue's target is 0.95; see the acceptance below).
-WORST_FRAME_FLOOR = 0.88
+# The issue's per-frame target: at least 95 % of the route ahead visible in every frame.
+WORST_FRAME_FLOOR = 0.95
 
 
 def drive(exe, tiles, out, route, *extra):
@@ -145,12 +144,8 @@ def main() -> int:
               f"{n['jitter_px_median']:.3f} px vs {p['jitter_px_median']:.3f} px; deformation {n['deform_ms_median']:.2f} ms")
         if n["route_visible_fraction_mean"] < 0.99:
             problems.append(f"route {index + 1}: mean visibility {n['route_visible_fraction_mean']:.4f} < 0.99")
-        # The issue asks for >= 95 % in every frame; at 10 fps routes 3 and 4 reach it, route 1 not
-        # yet (4 s of the drive, see the README), so this guards the present state.
         if n["route_visible_fraction_min"] < WORST_FRAME_FLOOR:
             problems.append(f"route {index + 1}: worst frame {n['route_visible_fraction_min']:.4f} < {WORST_FRAME_FLOOR}")
-        if n["route_visible_fraction_min"] < 0.95:
-            print(f"     note: route {index + 1}'s worst frame is below the issue's 95 % target")
         if n["side_violations_max"] != 0 or n["fold_overs_max"] != 0:
             problems.append(f"route {index + 1}: side violations {n['side_violations_max']}, fold-overs {n['fold_overs_max']}")
         if n["jitter_px_median"] > 1.5 * p["jitter_px_median"]:

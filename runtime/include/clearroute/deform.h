@@ -62,9 +62,14 @@ namespace clearroute {
 /// walk asks for the floor that shows the sample in the worst case (the sample sunk by the most,
 /// the terrain in front by the least). With this keyframe's own field only, route 4's worst frame
 /// was 90.1 % (the blend sank a stretch the perspective view showed); with the range, 98.7 %.
-/// Measured on Andorra route 1, first 6 km at 2 fps: 88.9 % of the route visible in perspective,
-/// 89.3 % with the landmarks alone, 98.4 % with the floor at headroom 2, 99.4 % at headroom 4;
-/// route 1 at 11.3 to 12.3 km at 10 fps: worst frame 95.7 % at headroom 4, 97.7 % at 6.
+/// Measured on Andorra routes 1, 3 and 4 at 1 fps, roads draped at every mesh-triangle crossing
+/// (bake/place_roads.h): the landmarks alone show 95.3, 96.9 and 97.8 % on average (perspective
+/// 96.2, 93.0 and 97.0 %), worst frames 73.8, 78.1 and 82.7 %; with the floor 99.9-100 % on
+/// average, worst frames 97.7-98.3 % at headroom 2 and 98.7-99.3 % at 4, as at the default 6. At
+/// 10 fps the default's worst frames are 98.7, 99.3 and 98.7 %. (Before roads were draped at the
+/// crossings, chords under the surface read as hidden, and the measurements that chose the
+/// headroom were route 1, first 6 km at 2 fps: 89.3 % with the landmarks alone, 98.4 % at
+/// headroom 2, 99.4 % at 4.)
 struct VisibilityFloorOptions {
   bool enabled = true;
   double sampleSpacingM = 20;   ///< route samples, metres along the route (the metric uses 10)

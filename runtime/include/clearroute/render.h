@@ -85,8 +85,10 @@ struct MeshClusters {
   std::vector<std::uint32_t> vertices;       ///< distinct vertex indices of each run, ascending
 };
 
-/// Triangles per run of buildMeshClusters. A tile's triangles come in Draco's edgebreaker order,
-/// which walks the surface, so a run of 64 is a compact patch of a few cells. On the Andorra drive
+/// Triangles per run of buildMeshClusters. Tiles coded with Draco's sequential connectivity (the
+/// bake's default) keep the bake's row order, so a run of 64 is a strip of 32 cells of one row;
+/// edgebreaker tiles walk the surface, so a run is a compact patch. Both render in the same time
+/// (bench_drive_render: 6.7-6.85 ms a frame on either bake). On the Andorra drive
 /// about 6,000 of a frame's 370,000 triangles survive frustum rejection; with clusters a frame
 /// renders in about 0.77x the time (tests/bench/bench_drive_render.cpp).
 inline constexpr std::size_t kClusterTriangles = 64;

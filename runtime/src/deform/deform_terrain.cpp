@@ -3,6 +3,7 @@
 // and Sec. 5 (arrangement). Departures are in deform.h and landmark_selection.h.
 #include <clearroute/deform.h>
 #include <clearroute/drive.h>
+#include <clearroute/statistics.h>
 
 #include <algorithm>
 #include <chrono>
@@ -56,13 +57,6 @@ Domain floorDomainFor(const DeformOptions& o, const Enu& car) {
   const int multiple = 1 << std::clamp(o.floor.levels - 1, 0, 10);
   d.cells = (main.cells / o.floor.coarsening / multiple + 1) * multiple;
   return d;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 // The visibility floor (deform.h, VisibilityFloorOptions): for the route sample s, the flattening

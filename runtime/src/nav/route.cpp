@@ -40,6 +40,8 @@ std::optional<Place> locate(const RoutingGraph& g, std::int64_t id) {
     return place;
   }
   // An interior point (a degree-2 source node): a linear scan of the points, then of the edges.
+  // Id 0 marks the points the bake inserted where a road crosses the terrain mesh: no node.
+  if (id == 0) return std::nullopt;
   std::size_t at = g.pointIds.size();
   for (std::size_t k = 0; k < g.pointIds.size(); ++k)
     if (g.pointIds[k] == id) {
