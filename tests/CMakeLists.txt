@@ -186,3 +186,8 @@ add_test(NAME andorra_nonperspective
                  ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs)
 set_tests_properties(andorra_nonperspective PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
                      TIMEOUT 3000)
+# The same acceptance on the synthetic demo region's pass road, as scripts/demo drives it.
+add_test(NAME synthetic_nonperspective
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/synthetic_test.py $<TARGET_FILE:clearroute-synth>
+                 $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-drive> ${CLEARROUTE_TEST_SCRATCH}/synthetic)
+set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)

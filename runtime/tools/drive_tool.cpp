@@ -264,6 +264,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
   std::map<int, std::optional<MbaLattice>> rawFields, rawFloors;  // keyframe -> its own field and floor
   int nextRaw = 0;  // the next keyframe to deform
+  std::set<int> provisional;  // keyframes deformed while tiles were missing
   std::deque<PastView> pastPerspective, pastDeformed;  // the two frames before the current one
   std::map<std::string, HeightRaster> heights;          // per tile, for the visibility floor
   std::vector<double> variationalVisible, variationalSolveMs;
@@ -429,12 +430,12 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       // The keyframes this frame blends: base - M .. base + M + 1, deformed ahead as needed.
       const int base = fi / every;
       const double phase = static_cast<double>(fi - base * every) / every;
-      for (; nextRaw <= base + m + 1 && nextRaw * every < frameCount; ++nextRaw) {
-        const int key = nextRaw * every;
+      auto deformKeyframe = [&](int k) {
+        const int key = k * every;
         const DriveFrame& later = frames[static_cast<std::size_t>(key)];
         // The keyframes already made that this one will be blended with.
         std::vector<const MbaLattice*> neighbours;
-        for (int j = nextRaw - 2 * m - 1; j < nextRaw; ++j) {
+        for (int j = k - 2 * m - 1; j < k; ++j) {
           const auto it = rawFields.find(j);
           if (it != rawFields.end() && it->second) neighbours.push_back(&*it->second);
         }
@@ -442,9 +443,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                              tileset.viewDirections, route, later.distanceM, rasters, neighbours);
         if (!d.ok()) {
           ++deformErrors;
-          rawFields[nextRaw] = std::nullopt;
-          rawFloors[nextRaw] = std::nullopt;
-          continue;
+          rawFields[k] = std::nullopt;
+          rawFloors[k] = std::nullopt;
+          return;
         }
         stage["select"] += d.value->selectMs;
         stage["cdt"] += d.value->cdtMs;
@@ -453,9 +454,21 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         stage["floor"] += d.value->floorMs;
         latest = std::move(*d.value);
         latestKey = key;
-        rawFields[nextRaw] = std::move(latest.field);
-        rawFloors[nextRaw] = std::move(latest.floorField);
+        rawFields[k] = std::move(latest.field);
+        rawFloors[k] = std::move(latest.floorField);
         haveLatest = true;
+      };
+      // A keyframe made while tiles were missing saw only part of the terrain (its floor misses
+      // the occluders there): it is made again once every wanted tile has arrived, while it is
+      // still in the window. Only asynchronous loading (a head unit's start-up) leaves any.
+      if (got.missing.empty()) {
+        for (const int k : provisional)
+          if (k >= base - m) deformKeyframe(k);
+        provisional.clear();
+      }
+      for (; nextRaw <= base + m + 1 && nextRaw * every < frameCount; ++nextRaw) {
+        deformKeyframe(nextRaw);
+        if (!got.missing.empty()) provisional.insert(nextRaw);
       }
       while (!rawFields.empty() && rawFields.begin()->first < base - m) rawFields.erase(rawFields.begin());
       while (!rawFloors.empty() && rawFloors.begin()->first < base - m) rawFloors.erase(rawFloors.begin());
