@@ -11,3 +11,26 @@ def report(checks: dict) -> int:
         failed += bool(problems)
     print(f"{len(checks) - failed} passed, {failed} failed")
     return 1 if failed else 0
+
+
+# Issue 5's acceptance of the occlusion-free view, per drive (metrics.json "summary"): the route
+# ahead visible >= 99 % on average and >= 95 % in every frame, no side violations or fold-overs,
+# temporal jitter at most 1.5 times the perspective animation's.
+MEAN_VISIBLE_MIN = 0.99
+FRAME_VISIBLE_MIN = 0.95
+JITTER_RATIO_MAX = 1.5
+
+
+def occlusion_free_problems(summary: dict, label: str) -> list:
+    """The acceptance's failures for one `--mode both` drive, each prefixed with `label`."""
+    p, n = summary["perspective"], summary["nonperspective"]
+    problems = []
+    if n["route_visible_fraction_mean"] < MEAN_VISIBLE_MIN:
+        problems.append(f"{label}: mean visibility {n['route_visible_fraction_mean']:.4f} < {MEAN_VISIBLE_MIN}")
+    if n["route_visible_fraction_min"] < FRAME_VISIBLE_MIN:
+        problems.append(f"{label}: worst frame {n['route_visible_fraction_min']:.4f} < {FRAME_VISIBLE_MIN}")
+    if n["side_violations_max"] != 0 or n["fold_overs_max"] != 0:
+        problems.append(f"{label}: side violations {n['side_violations_max']}, fold-overs {n['fold_overs_max']}")
+    if n["jitter_px_median"] > JITTER_RATIO_MAX * p["jitter_px_median"]:
+        problems.append(f"{label}: jitter {n['jitter_px_median']:.3f} > {JITTER_RATIO_MAX} x {p['jitter_px_median']:.3f}")
+    return problems

@@ -22,10 +22,7 @@ import struct
 import subprocess
 import sys
 
-from checks import report
-
-# The per-frame target: at least 95 % of the route ahead visible in every frame.
-WORST_FRAME_FLOOR = 0.95
+from checks import occlusion_free_problems, report
 
 
 def drive(exe, tiles, out, route, *extra):
@@ -142,14 +139,7 @@ def main() -> int:
               f"{p['route_visible_fraction_mean']:.4f} min {p['route_visible_fraction_min']:.4f}; non-perspective "
               f"mean {n['route_visible_fraction_mean']:.4f} min {n['route_visible_fraction_min']:.4f}; jitter "
               f"{n['jitter_px_median']:.3f} px vs {p['jitter_px_median']:.3f} px; deformation {n['deform_ms_median']:.2f} ms")
-        if n["route_visible_fraction_mean"] < 0.99:
-            problems.append(f"route {index + 1}: mean visibility {n['route_visible_fraction_mean']:.4f} < 0.99")
-        if n["route_visible_fraction_min"] < WORST_FRAME_FLOOR:
-            problems.append(f"route {index + 1}: worst frame {n['route_visible_fraction_min']:.4f} < {WORST_FRAME_FLOOR}")
-        if n["side_violations_max"] != 0 or n["fold_overs_max"] != 0:
-            problems.append(f"route {index + 1}: side violations {n['side_violations_max']}, fold-overs {n['fold_overs_max']}")
-        if n["jitter_px_median"] > 1.5 * p["jitter_px_median"]:
-            problems.append(f"route {index + 1}: jitter {n['jitter_px_median']:.3f} > 1.5 x {p['jitter_px_median']:.3f}")
+        problems += occlusion_free_problems(a["summary"], f"route {index + 1}")
     checks["acceptance on routes 1, 3, 4"] = problems
 
     return report(checks)

@@ -12,7 +12,7 @@ import shutil
 import subprocess
 import sys
 
-from checks import report
+from checks import occlusion_free_problems, report
 
 
 def run(args):
@@ -35,21 +35,12 @@ def main():
                 "--out", out])
     print(line.strip())
     summary = json.load(open(os.path.join(out, "metrics.json")))["summary"]
-    p, n = summary["perspective"], summary["nonperspective"]
+    p = summary["perspective"]
 
     checks = {}
     checks["the perspective view hides part of the pass road"] = (
         [] if p["route_visible_fraction_min"] < 0.9 else [f"worst perspective frame {p['route_visible_fraction_min']:.4f}"])
-    problems = []
-    if n["route_visible_fraction_mean"] < 0.99:
-        problems.append(f"mean visibility {n['route_visible_fraction_mean']:.4f} < 0.99")
-    if n["route_visible_fraction_min"] < 0.95:
-        problems.append(f"worst frame {n['route_visible_fraction_min']:.4f} < 0.95")
-    if n["side_violations_max"] != 0 or n["fold_overs_max"] != 0:
-        problems.append(f"side violations {n['side_violations_max']}, fold-overs {n['fold_overs_max']}")
-    if n["jitter_px_median"] > 1.5 * p["jitter_px_median"]:
-        problems.append(f"jitter {n['jitter_px_median']:.3f} > 1.5 x {p['jitter_px_median']:.3f}")
-    checks["occlusion-free acceptance on the synthetic pass road"] = problems
+    checks["occlusion-free acceptance on the synthetic pass road"] = occlusion_free_problems(summary, "pass road")
     return report(checks)
 
 
