@@ -20,7 +20,9 @@ struct Route {
   std::vector<std::int64_t> nodeIds;    ///< graph nodes passed; the start and end ids are first and last
   std::vector<std::uint32_t> edges;     ///< directed edge indices, in travel order
   std::vector<Enu> points;              ///< the polyline in ENU metres (shared edge ends once)
-  std::vector<std::int64_t> pointIds;   ///< per point: its source node id (OSM id, or synthetic)
+  /// Per point: its source node id (OSM id, or synthetic < 0); 0 for a point the bake added where
+  /// the road crosses a mesh triangle edge (schemas/routing-graph.md).
+  std::vector<std::int64_t> pointIds;
   std::vector<double> distanceM;        ///< per point: 3D distance from the start along the polyline, metres
   std::vector<std::uint8_t> tunnel;     ///< per point: 1 when the point lies on a tunnel edge (portals included)
   /// per edge: index into `points` of its first point (its last is edgeFirstPoint[k + 1], or the

@@ -103,7 +103,7 @@ struct RoutingGraph {
   std::vector<GraphNode> nodes;
   std::vector<GraphEdge> edges;
   std::vector<Enu> points;
-  std::vector<std::int64_t> pointIds;  ///< per point: its source node id (OSM, or synthetic < 0)
+  std::vector<std::int64_t> pointIds;  ///< per point: its source node id (OSM, or synthetic < 0); 0: a mesh crossing
   std::string strings;   ///< UTF-8 names and refs, concatenated
   /// Out-edges of node i: outEdges[outOffsets[i] .. outOffsets[i + 1]) (edge indices). Built by the reader.
   std::vector<std::uint32_t> outOffsets;

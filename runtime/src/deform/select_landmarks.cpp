@@ -105,6 +105,7 @@ SelectedLandmarks selectLandmarks(const SelectionOptions& o, const CameraView& c
     const auto [first, last] =
         routeWindow(route, carDistanceM - o.region.radiusM * 2, carDistanceM + o.region.radiusM * 2);
     for (std::size_t k = first; k < last; ++k) {
+      if (route.pointIds[k] == 0) continue;  // a point the bake added at a mesh crossing: no node
       // Nearest the car wins when the route passes a node twice.
       const auto it = routeNodeAt.find(route.pointIds[k]);
       if (it == routeNodeAt.end() ||
