@@ -20,7 +20,7 @@ constexpr double kRidgeLat = 42.44, kLineLat = 42.452;
 struct Fixture {
   std::filesystem::path dir, dem, line;
   Fixture() {
-    dir = test::scratchDir("panorama_tool");
+    dir = test::scratchDirForThisTest("panorama_tool");
     dem = dir / "ridge.tif";
     test::writeRaster(dem, kPixels, kPixels, {kWest, kPixelDeg, 0, kNorth, 0, -kPixelDeg}, 4326, [](int, int row) {
       const double lat = kNorth - (row + 0.5) * kPixelDeg;

@@ -17,7 +17,7 @@ namespace {
 
 // 100 x 80 pixels of 30 m in UTM 31N; post centres span E 380015..382985, N 4707615..4709985.
 std::filesystem::path makeRaster() {
-  const auto dir = test::scratchDir("plan_grid");
+  const auto dir = test::scratchDirForThisTest("plan_grid");
   const auto path = dir / "dem.tif";
   test::writeRaster(path, 100, 80, {380000, 30, 0, 4710000, 0, -30}, 32631, [](int c, int r) { return 1000.0 + c + r; });
   return path;

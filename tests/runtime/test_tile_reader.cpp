@@ -20,7 +20,7 @@ namespace {
 std::vector<std::uint8_t> bakeOneTile() {
   static std::vector<std::uint8_t> bytes;
   if (!bytes.empty()) return bytes;
-  const auto dir = test::scratchDir("tile_reader");
+  const auto dir = test::scratchDirForThisTest("tile_reader");
   test::writeRaster(dir / "dem.tif", 40, 40, {380000, 30, 0, 4701200, 0, -30}, 32631,
                     [](int c, int r) { return 1200.0 + 3.0 * c - 2.0 * r; });
   bake::BakeSettings s;

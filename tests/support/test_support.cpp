@@ -23,6 +23,11 @@ std::filesystem::path scratchDir(const std::string& name) {
   return dir;
 }
 
+std::filesystem::path scratchDirForThisTest(const std::string& name) {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return scratchDir(info != nullptr ? name + "_" + info->name() : name);
+}
+
 std::vector<std::uint8_t> readBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

@@ -24,6 +24,10 @@ bool inCi();
 /// A fresh empty directory under the build tree's test scratch space, removed and recreated.
 std::filesystem::path scratchDir(const std::string& name);
 
+/// scratchDir(name + "_" + the running gtest's name): for fixtures that several tests of one
+/// binary set up, since ctest runs those tests as parallel processes.
+std::filesystem::path scratchDirForThisTest(const std::string& name);
+
 std::vector<std::uint8_t> readBytes(const std::filesystem::path& path);
 std::string readText(const std::filesystem::path& path);
 
