@@ -6,6 +6,7 @@
 
 #include <clearroute/fetch.h>
 #include <clearroute/glb_write.h>
+#include <clearroute/occlusion_free_view.h>
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 #include <clearroute/routing_graph.h>
@@ -30,19 +31,7 @@ namespace {
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-// Height rasters for the visibility floor: half a DEM cell, so the sight-line walk sees every
-// grid post's relief.
-constexpr double kHeightRasterStepM = 25;
-
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-// Whether a tile's box (ENU) overlaps a field's domain in plan.
-bool boxTouchesField(const std::array<double, 12>& box, const SampledField& field) {
-  const double halfE = std::abs(box[3]) + std::abs(box[6]) + std::abs(box[9]);
-  const double halfN = std::abs(box[4]) + std::abs(box[7]) + std::abs(box[10]);
-  return box[0] + halfE >= field.x0 && box[0] - halfE <= field.x0 + (field.nx - 1) * field.step &&
-         box[1] + halfN >= field.y0 && box[1] - halfN <= field.y0 + (field.ny - 1) * field.step;
-}
 
 json matrixJson(const std::array<double, 16>& m) { return json(std::vector<double>(m.begin(), m.end())); }
 
@@ -224,15 +213,18 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const int frameCount = o.maxFrames >= 0 ? std::min<int>(o.maxFrames, static_cast<int>(frames.size()))
                                           : static_cast<int>(frames.size());
 
-  // Every frame's camera up front: the temporal blend (Sec. 7.2) deforms frames ahead of the
-  // current one, which the known route allows.
-  std::vector<CameraView> cameras;
-  cameras.reserve(static_cast<std::size_t>(frameCount));
-  for (int fi = 0; fi < frameCount; ++fi) {
-    const DriveFrame& f = frames[static_cast<std::size_t>(fi)];
-    auto camera = navigationCamera(o.camera, f.car, f.headingRad);
-    if (!camera.ok()) return fail(camera.errors.joinedErrors());
-    cameras.push_back(*camera.value);
+  // The occlusion-free view (Takahashi et al. 2006): one object owns the keyframes, the blend and
+  // the height rasters; this loop hands it each frame's camera, car and tiles.
+  std::unique_ptr<OcclusionFreeView> occlusionFree;
+  if (wantDeformed) {
+    OcclusionFreeViewOptions vo;
+    vo.deform = o.deform;
+    vo.camera = o.camera;
+    vo.camera.headingSmoothingM = o.drive.headingSmoothingM;
+    vo.framesPerSecond = o.drive.framesPerSecond;
+    auto created = OcclusionFreeView::create(vo, route, tileset.viewDirections);
+    if (!created.ok()) return fail(created.errors.joinedErrors());
+    occlusionFree = std::move(*created.value);
   }
 
   std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;  // tile address -> bounding box, ENU
@@ -259,20 +251,15 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   FrameBuffers perspectiveBuffers, deformedBuffers;
   ViewTotals perspectiveTotals, deformedTotals;
   int framesWithMissing = 0, errorCount = 0, deformErrors = 0, glbWritten = 0;
-  const int m = o.deform.temporalM;
-  // Keyframes (DeformOptions::keyframeRateHz): every `every`-th frame is deformed.
-  const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
-  std::map<int, std::optional<MbaLattice>> rawFields, rawFloors;  // keyframe -> its own field and floor
-  int nextRaw = 0;  // the next keyframe to deform
-  std::set<int> provisional;  // keyframes deformed while tiles were missing
   std::deque<PastView> pastPerspective, pastDeformed;  // the two frames before the current one
-  std::map<std::string, HeightRaster> heights;          // per tile, for the visibility floor
   std::vector<double> variationalVisible, variationalSolveMs;
   int variationalFailed = 0;
 
   for (int fi = 0; fi < frameCount; ++fi) {
     const DriveFrame& frame = frames[static_cast<std::size_t>(fi)];
-    const CameraView& view = cameras[static_cast<std::size_t>(fi)];
+    const auto camera = navigationCamera(o.camera, frame.car, frame.headingRad);
+    if (!camera.ok()) return fail(camera.errors.joinedErrors());
+    const CameraView& view = *camera.value;
 
     // cull: the tiles near the car in view, and for the deformation those within its radius;
     // prefetch those along the next stretch of the route.
@@ -287,7 +274,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       }
     }
     if (wantDeformed)
-      for (const TileAddress& a : tilesAround(tileset, frame.car, o.deform.selection.region.radiusM))
+      for (const TileAddress& a : tilesAround(tileset, frame.car, occlusionFree->wantedRadiusM()))
         if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
@@ -299,9 +286,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     errorCount += static_cast<int>(got.errors.errors.size());
     framesWithMissing += got.missing.empty() ? 0 : 1;
     std::vector<std::shared_ptr<const TileMesh>> visible;
-    std::vector<const TileMesh*> all;
     for (const auto& tile : got.tiles) {
-      all.push_back(tile.get());
       if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
     }
 
@@ -409,103 +394,24 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     std::optional<ViewDeformation> field;
     Route deformedRoute;
     if (wantDeformed) {
-      std::map<std::string, double> stage = {{"select", 0}, {"cdt", 0},      {"springs", 0},
-                                             {"mba_fit", 0}, {"mba_eval", 0}, {"blend", 0},
-                                             {"floor", 0}};
-      FrameDeformation latest;
-      bool haveLatest = false;
-      int latestKey = 0;
-      // Height rasters of the tiles around, for the visibility floor; built once per tile.
-      t = Clock::now();
-      std::map<std::string, HeightRaster> keepHeights;
-      std::vector<const HeightRaster*> rasters;
-      for (const TileMesh* tile : all) {
-        const std::string key = tileName(tile->address);
-        auto it = heights.find(key);
-        keepHeights[key] = it != heights.end() ? std::move(it->second) : rasterizeHeights(*tile, kHeightRasterStepM);
-      }
-      heights = std::move(keepHeights);
-      for (const auto& [key, r] : heights) rasters.push_back(&r);
-      stage["select"] += msSince(t);
-      // The keyframes this frame blends: base - M .. base + M + 1, deformed ahead as needed.
-      const int base = fi / every;
-      const double phase = static_cast<double>(fi - base * every) / every;
-      auto deformKeyframe = [&](int k) {
-        const int key = k * every;
-        const DriveFrame& later = frames[static_cast<std::size_t>(key)];
-        // The keyframes already made that this one will be blended with.
-        std::vector<const MbaLattice*> neighbours;
-        for (int j = k - 2 * m - 1; j < k; ++j) {
-          const auto it = rawFields.find(j);
-          if (it != rawFields.end() && it->second) neighbours.push_back(&*it->second);
-        }
-        auto d = deformFrame(o.deform, cameras[static_cast<std::size_t>(key)], later.car, all,
-                             tileset.viewDirections, route, later.distanceM, rasters, neighbours);
-        if (!d.ok()) {
-          ++deformErrors;
-          rawFields[k] = std::nullopt;
-          rawFloors[k] = std::nullopt;
-          return;
-        }
-        stage["select"] += d.value->selectMs;
-        stage["cdt"] += d.value->cdtMs;
-        stage["springs"] += d.value->springsMs;
-        stage["mba_fit"] += d.value->mbaFitMs;
-        stage["floor"] += d.value->floorMs;
-        latest = std::move(*d.value);
-        latestKey = key;
-        rawFields[k] = std::move(latest.field);
-        rawFloors[k] = std::move(latest.floorField);
-        haveLatest = true;
-      };
-      // A keyframe made while tiles were missing saw only part of the terrain (its floor misses
-      // the occluders there): it is made again once every wanted tile has arrived, while it is
-      // still in the window. Only asynchronous loading (a head unit's start-up) leaves any.
-      if (got.missing.empty()) {
-        for (const int k : provisional)
-          if (k >= base - m) deformKeyframe(k);
-        provisional.clear();
-      }
-      for (; nextRaw <= base + m + 1 && nextRaw * every < frameCount; ++nextRaw) {
-        deformKeyframe(nextRaw);
-        if (!got.missing.empty()) provisional.insert(nextRaw);
-      }
-      while (!rawFields.empty() && rawFields.begin()->first < base - m) rawFields.erase(rawFields.begin());
-      while (!rawFloors.empty() && rawFloors.begin()->first < base - m) rawFloors.erase(rawFloors.begin());
-      const std::vector<double> temporalWeights = gaussianWeights(m, o.deform.temporalSigmaFrames, phase);
-
-      t = Clock::now();
-      // The keyframes' fields and floors, blended around this frame; its flattening is the larger.
-      auto blendWindow = [&](const std::map<int, std::optional<MbaLattice>>& raw) -> std::optional<MbaLattice> {
-        std::vector<const MbaLattice*> window;
-        for (int k = -m; k <= m + 1; ++k) {
-          const auto it = raw.find(base + k);
-          window.push_back(it != raw.end() && it->second ? &*it->second : nullptr);
-        }
-        const MbaLattice* lattice = window[static_cast<std::size_t>(m)];
-        for (const MbaLattice* w : window)
-          if (lattice == nullptr && w != nullptr) lattice = w;
-        if (lattice == nullptr) return std::nullopt;
-        auto blended = blendFields(*lattice, window, temporalWeights);
-        if (!blended.ok()) {
-          ++deformErrors;
-          return std::nullopt;
-        }
-        return std::move(*blended.value);
-      };
-      const auto blendedField = blendWindow(rawFields);
-      const auto blendedFloor = blendWindow(rawFloors);
-      if (blendedField) {
-        SampledField phi = sampleField(*blendedField, blendedField->spacing * o.deform.sampleStepKnots);
-        if (blendedFloor) {
-          const SampledField floor = sampleFieldOn(*blendedFloor, phi);
-          if (floor.nx == phi.nx && floor.ny == phi.ny)
-            for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], floor.v[k]);
-        }
-        clampFlattening(phi);
-        field = ViewDeformation{view, frame.car.u, std::move(phi)};
-      }
-      stage["blend"] = msSince(t);
+      ViewFrameInput input;
+      input.timeS = frame.timeS;
+      input.carDistanceM = frame.distanceM;
+      input.speedMps = o.drive.speedKmh / 3.6;
+      input.camera = view;
+      input.car = frame.car;
+      input.tiles = got.tiles;
+      input.tilesComplete = got.missing.empty();
+      const ViewUpdate update = occlusionFree->update(input);
+      deformErrors += static_cast<int>(update.errors.errors.size());
+      if (update.deformation != nullptr) field = *update.deformation;
+      const ViewTimings& vt = update.timings;
+      std::map<std::string, double> stage = {{"select", vt.select}, {"cdt", vt.cdt},     {"springs", vt.springs},
+                                             {"mba_fit", vt.mbaFit}, {"floor", vt.floor}, {"blend", vt.blend}};
+      const bool haveLatest = update.keyframesMade > 0;
+      const FrameDeformation& latest = update.newest;
+      const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
+      const int latestKey = update.newestKeyframe * every;
 
       // Apply: the drawn tiles' vertices, the route, the roads and the car.
       t = Clock::now();
@@ -526,14 +432,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       }
       deformedXyz = std::move(keepXyz);
       deformedRoute = route;
-      if (field) {
-        std::vector<LocatedTile> located;
-        for (const auto& tile : visible) {
-          const auto h = heights.find(tileName(tile->address));
-          if (h != heights.end()) located.push_back({tile.get(), &h->second});
-        }
-        for (Enu& p : deformedRoute.points) p = deformDraped(*field, located, p);
-      }
+      if (field)
+        for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
       PointMap map;
       if (field) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
       scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, map);
