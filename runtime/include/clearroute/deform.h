@@ -249,6 +249,41 @@ void clampFlattening(SampledField& field);
 /// The field at (e, n) (ENU metres), bilinear; 0 outside the samples.
 double sampleAt(const SampledField& field, double e, double n);
 
+/// Steps 1 to 3 without the visibility floor: the keyframe's landmark field (FrameDeformation::field
+/// and its measures; floorField stays empty). Errors as deformFrame.
+Result<FrameDeformation> deformKeyframeField(const DeformOptions& options, const CameraView& camera, const Enu& car,
+                                             std::span<const TileMesh* const> tiles,
+                                             std::span<const std::array<double, 3>> viewDirections,
+                                             const Route& route, double carDistanceM);
+
+/// The least and the greatest flattening any frame may draw at each point, for the floor's
+/// worst case: the frames a keyframe's floor is blended into draw max(blend of landmark fields,
+/// blend of floors), clamped, and every blend with non-negative weights lies between the
+/// control-point-wise bounds of the lattices blended (mba.h boundLattices). Sampled on the grid
+/// the drawn field is sampled on (DeformOptions::sampleStepKnots), so the bounds hold at every
+/// point between samples too. Empty outside the bounds it was made for.
+struct FlatteningRange {
+  SampledField lo, hi;
+};
+
+/// The plan box (ENU metres: west, south, east, north) of the eye and the route from the car to
+/// the floor's look-ahead: where the floor's sight lines run.
+std::array<double, 4> floorWalkBounds(const DeformOptions& options, const CameraView& camera, const Route& route,
+                                      double carDistanceM);
+
+/// The range over the landmark fields and floors (null entries skipped) of the keyframes whose
+/// blends a keyframe for the car at `car` takes part in, sampled over `bounds` (floorWalkBounds).
+FlatteningRange flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
+                                std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds);
+
+/// The visibility floor of a keyframe (VisibilityFloorOptions): fills f.floorField, floorSamples,
+/// floorMax and floorMs. `range` bounds the flattening the floor's frames draw (it must include the
+/// keyframe's own field); `heights` are the rasters of the tiles around (empty: no floor, a zero
+/// field on the floor's lattice).
+void addVisibilityFloor(const DeformOptions& options, const CameraView& camera, const Enu& car, const Route& route,
+                        double carDistanceM, std::span<const HeightRaster* const> heights,
+                        const FlatteningRange& range, FrameDeformation& f);
+
 /// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
 struct ViewDeformation {
   CameraView camera;        ///< the frame's camera

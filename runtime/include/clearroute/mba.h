@@ -140,4 +140,14 @@ ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::s
 /// malformed lattice. No overlap is not an error (nothing changes).
 ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
 
+/// The control-point-wise least and greatest of several 1-channel lattices on one knot grid
+/// (addScaled's condition), on the geometry of `lo` and `hi` (set by the caller, same geometry;
+/// their values are overwritten). Where a lattice does not cover a control point it counts as 0,
+/// the value a field takes outside its domain. Cubic B-spline basis functions are non-negative
+/// and sum to one, so evaluating `lo` (or `hi`) gives at most the least (at least the greatest)
+/// of the lattices' values at every point, and the same holds for any blend of them with
+/// non-negative weights summing to one. Null entries are skipped; with none, lo = hi = 0.
+/// Errors: malformed lattices, more than one channel, other spacings or knot grids.
+ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice& lo, MbaLattice& hi);
+
 }  // namespace clearroute

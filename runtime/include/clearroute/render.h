@@ -138,19 +138,31 @@ void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOpti
 void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
                    const ShadingOptions& shading);
 
+/// A point drawn on the terrain (a draped route or road) is tested against the depth buffer with
+/// a bias of depthBiasM metres plus this many pixels' worth of the terrain's eye-depth change per
+/// pixel at its pixel (terrainDepthSlopeM): the slope-scaled offset GPUs apply to decals. Why: the
+/// depth buffer holds the surface at pixel centres only, and at grazing angles (a flattened slope
+/// kilometres away) one pixel spans 40 m of depth, so between pixel centres a kinked surface is
+/// off its bilinear interpolation by metres and a route lying on it reads as hidden with a fixed
+/// 2 m bias. A quarter pixel: a route less than a quarter pixel behind a silhouette is not seen
+/// as hidden either. The measurements: docs/design/occlusion-free.md.
+inline constexpr double kDefaultDepthSlopeBiasPx = 0.25;
+
 /// A polyline drawn as a thick line: every pixel whose centre is within widthPx / 2 of the
 /// projected polyline is painted (so joins and ends are round). depthTested: a pixel is painted
 /// only where the line, moved depthBiasM metres towards the eye, is not behind the depth buffer
 /// (so a route behind a ridge is hidden, while a route draped on the terrain, which the mesh's
 /// triangles may cover by a metre or two, is not). The test is made at the nearest point of the
 /// centre line with terrainDepthAt, so the whole width of the line shows or hides together, just
-/// as the visibility metric (visibility.h) decides. Lines do not write depth.
+/// as the visibility metric (visibility.h) decides. The bias grows with the terrain's depth change
+/// per pixel there (depthSlopeBiasPx, kDefaultDepthSlopeBiasPx says why). Lines do not write depth.
 struct RenderLine {
   std::vector<Enu> points;  ///< ENU metres
   Rgb8 rgb{220, 20, 20};
   double widthPx = 6;
   bool depthTested = true;
   double depthBiasM = 2.0;  ///< metres along the line of sight
+  double depthSlopeBiasPx = kDefaultDepthSlopeBiasPx;  ///< plus this many pixels of terrainDepthSlopeM
 };
 
 /// Draws the lines in order over the frame (which renderTerrain filled). Segments are clipped
@@ -172,6 +184,18 @@ void drawCar(const CameraView& camera, const Enu& position, double headingRad, F
 /// of metres at grazing angles kilometres away). Across a silhouette it blends the two depths.
 /// 1 (far / empty) outside the viewport or for buffers of the wrong size.
 float terrainDepthAt(const FrameBuffers& frame, double x, double y);
+
+/// The terrain's eye-depth change per pixel at screen point (x, y) (metres per pixel): at the pixel
+/// holding (x, y), per screen axis the smaller of the two one-sided differences to the
+/// neighbouring pixels (so a silhouette beside the pixel does not count), the larger of the two
+/// axes. Empty pixels (depth 1) are skipped; 0 where no neighbour has terrain, outside the
+/// viewport or for buffers of the wrong size.
+double terrainDepthSlopeM(const CameraView& camera, const FrameBuffers& frame, double x, double y);
+
+/// The bias (metres along the line of sight) a point drawn on the terrain at screen point (x, y)
+/// is tested with: biasM + slopeBiasPx * terrainDepthSlopeM (see kDefaultDepthSlopeBiasPx).
+double drapedDepthBiasM(const CameraView& camera, const FrameBuffers& frame, double x, double y, double biasM,
+                        double slopeBiasPx);
 
 /// Decodes PNG bytes (any bit depth / channel count OpenImageIO reads) to RGB8. Never throws.
 Result<Image> decodePng(std::span<const std::uint8_t> png);

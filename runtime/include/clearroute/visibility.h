@@ -5,7 +5,7 @@
 // counts when it projects inside the viewport, in front of the camera and before the far plane,
 // and is not in a tunnel (tunnels are meant to be hidden). It is visible when its depth, moved
 // depthBiasM metres towards the eye along its line of sight, is not behind the terrain depth at
-// its pixel. The depth buffer must hold the terrain only (renderTerrain, before drawLines and
+// its pixel (plus depthSlopeBiasPx pixels of the terrain's depth change there). The depth buffer must hold the terrain only (renderTerrain, before drawLines and
 // drawCar, which do not write depth anyway): the metric asks whether terrain hides the route.
 //
 // Thread-safety: pure function of its arguments; safe to call concurrently.
@@ -22,6 +22,9 @@ struct VisibilityOptions {
   /// Tolerance along the line of sight, metres: a draped route lies up to a metre or two under
   /// the mesh's flat triangles between grid posts and must not count as hidden for it.
   double depthBiasM = 2.0;
+  /// Plus this many pixels' worth of the terrain's depth change at the sample's pixel, as lines are
+  /// drawn (render.h kDefaultDepthSlopeBiasPx: at grazing angles a fixed bias is a twentieth of a pixel).
+  double depthSlopeBiasPx = kDefaultDepthSlopeBiasPx;
 };
 
 struct VisibilityResult {

@@ -71,22 +71,12 @@ struct FloorHit {
 };
 
 FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
-                  std::span<const HeightRaster* const> heights, std::span<const MbaLattice* const> landmarkFields) {
-  // The landmark flattening as drawn is a blend of the keyframes' fields (clamped to [0, 1]), so it
-  // lies between their smallest and largest value; the floor only ever raises it. The walk asks
-  // for the floor phiF that shows s in the worst case: s flattened (sunk) the most, the terrain in
-  // front of it the least.
-  auto range = [&](double e, double n) {
-    double lo = 1, hi = 0;
-    for (const MbaLattice* f : landmarkFields) {
-      if (f == nullptr) continue;
-      const double v = std::clamp(evaluateMba(*f, e, n)[0], 0.0, 1.0);
-      lo = std::min(lo, v);
-      hi = std::max(hi, v);
-    }
-    return std::pair{std::min(lo, hi), hi};
-  };
-  const double phiS = range(s.e, s.n).second;
+                  std::span<const HeightRaster* const> heights, const FlatteningRange& range) {
+  // The flattening as drawn is a blend of keyframes' landmark fields and floors, clamped to [0, 1],
+  // so it lies between range.lo and range.hi at every point; the floor only ever raises it. The
+  // walk asks for the floor phiF that shows s in the worst case: s flattened (sunk) the most, the
+  // terrain in front of it the least.
+  const double phiS = std::clamp(sampleAt(range.hi, s.e, s.n), 0.0, 1.0);
   FloorHit hit;
   const double depthS = eyeDepthM(camera, s);
   const ScreenPoint ps = projectToScreen(camera, s);
@@ -124,7 +114,7 @@ FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, dou
     const double gap = bS - along(qx);
     if (!(gap > 0)) continue;
     const double margin = std::min(o.marginPx, 0.5 * gap);
-    const double aX = along(px), bX = along(qx), phiX = range(e, n).first;
+    const double aX = along(px), bX = along(qx), phiX = std::clamp(sampleAt(range.lo, e, n), 0.0, 1.0);
     // Screen height of X above s (plus the margin) when the floor is phiF: <= 0 shows s. At
     // phiF = 1 both lie on the car's plane, where X is below s by the gap.
     auto above = [&](double phiF) {
@@ -258,11 +248,10 @@ Enu unprojectAtEyeDepth(const CameraView& c, double x, double y, double depthM) 
   return out;
 }
 
-Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& camera, const Enu& car,
-                                     std::span<const TileMesh* const> tiles,
-                                     std::span<const std::array<double, 3>> viewDirections, const Route& route,
-                                     double carDistanceM, std::span<const HeightRaster* const> heights,
-                                     std::span<const MbaLattice* const> neighbourFields) {
+Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const CameraView& camera, const Enu& car,
+                                             std::span<const TileMesh* const> tiles,
+                                             std::span<const std::array<double, 3>> viewDirections,
+                                             const Route& route, double carDistanceM) {
   Result<FrameDeformation> result;
   result.errors = validate(o);
   if (result.errors.hasErrors()) return result;
@@ -347,8 +336,18 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   f.fitMaxResidual = fit.value->stats.maxResidual;
   f.mbaFitMs = msSince(t);
 
-  // The visibility floor (deform.h): route samples, their occluders, and landmarks in their cells.
-  t = Clock::now();
+  result.value = std::move(f);
+  return result;
+}
+
+void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const Enu& car, const Route& route,
+                        double carDistanceM, std::span<const HeightRaster* const> heights,
+                        const FlatteningRange& range, FrameDeformation& f) {
+  // Route samples, their occluders, and landmarks in their cells (deform.h, VisibilityFloorOptions).
+  const auto t = Clock::now();
+  f.floorField = {};
+  f.floorSamples = 0;
+  f.floorMax = 0;
   const VisibilityFloorOptions& fo = o.floor;
   if (fo.enabled && !heights.empty() && route.points.size() >= 2 && route.distanceM.size() == route.points.size()) {
     std::map<std::pair<std::int64_t, std::int64_t>, std::pair<Enu, double>> cells;  // cell -> point, phi
@@ -369,9 +368,7 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
       const Enu s = pointAtDistance(route, dist);
       const double w = regionWeight(o.selection.region, camera, car, s);
       if (w <= 0) continue;
-      std::vector<const MbaLattice*> fields(neighbourFields.begin(), neighbourFields.end());
-      fields.push_back(&f.field);
-      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, fields);
+      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, range);
       if (hit.phi <= 0) continue;
       const double phi = std::min(1.0, hit.phi * fo.headroom) * w;
       ++f.floorSamples;
@@ -410,7 +407,71 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   }
   f.floorMs = msSince(t);
 
-  result.value = std::move(f);
+}
+
+std::array<double, 4> floorWalkBounds(const DeformOptions& o, const CameraView& camera, const Route& route,
+                                      double carDistanceM) {
+  std::array<double, 4> b{camera.eye[0], camera.eye[1], camera.eye[0], camera.eye[1]};
+  for (std::size_t k = 0; k < route.points.size() && k < route.distanceM.size(); ++k) {
+    if (route.distanceM[k] < carDistanceM - o.floor.sampleSpacingM ||
+        route.distanceM[k] > carDistanceM + o.floor.lookAheadM + o.floor.sampleSpacingM)
+      continue;
+    b = {std::min(b[0], route.points[k].e), std::min(b[1], route.points[k].n), std::max(b[2], route.points[k].e),
+         std::max(b[3], route.points[k].n)};
+  }
+  return b;
+}
+
+FlatteningRange flatteningRange(const DeformOptions& o, const Enu& car, std::span<const MbaLattice* const> fields,
+                                std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds) {
+  FlatteningRange range;
+  const Domain d = domainFor(o, car), fd = floorDomainFor(o, car);
+  // The samples: on the grid the drawn field is sampled on (a third of a knot, from a knot), over
+  // the bounds, so the range holds sample by sample and hence bilinearly between samples.
+  SampledField grid;
+  grid.step = d.h * o.sampleStepKnots;
+  const double x1 = std::min(bounds[2], d.x0 + d.cells * d.h), y1 = std::min(bounds[3], d.y0 + d.cells * d.h);
+  grid.x0 = d.x0 + std::floor(std::max(0.0, bounds[0] - d.x0) / grid.step) * grid.step;
+  grid.y0 = d.y0 + std::floor(std::max(0.0, bounds[1] - d.y0) / grid.step) * grid.step;
+  if (!(x1 > grid.x0) || !(y1 > grid.y0)) return range;
+  grid.nx = static_cast<int>(std::ceil((x1 - grid.x0) / grid.step)) + 1;
+  grid.ny = static_cast<int>(std::ceil((y1 - grid.y0) / grid.step)) + 1;
+  auto bound = [&](const Domain& dom, std::span<const MbaLattice* const> lattices, SampledField& lo, SampledField& hi) {
+    const std::vector<double> zeros(static_cast<std::size_t>(dom.cells + 3) * (dom.cells + 3), 0.0);
+    MbaLattice l{dom.x0, dom.y0, dom.h, dom.cells, dom.cells, 1, zeros}, h = l;
+    if (boundLattices(lattices, l, h).hasErrors()) return false;
+    lo = sampleFieldOn(l, grid);
+    hi = sampleFieldOn(h, grid);
+    return lo.v.size() == hi.v.size() && !lo.v.empty();
+  };
+  SampledField floorLo, floorHi;
+  if (!bound(d, fields, range.lo, range.hi)) return {};
+  // The drawn flattening is max(blended field, blended floor), clamped.
+  if (!floors.empty() && bound(fd, floors, floorLo, floorHi))
+    for (std::size_t k = 0; k < range.lo.v.size(); ++k) {
+      range.lo.v[k] = std::max(range.lo.v[k], floorLo.v[k]);
+      range.hi.v[k] = std::max(range.hi.v[k], floorHi.v[k]);
+    }
+  clampFlattening(range.lo);
+  clampFlattening(range.hi);
+  return range;
+}
+
+Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& camera, const Enu& car,
+                                     std::span<const TileMesh* const> tiles,
+                                     std::span<const std::array<double, 3>> viewDirections, const Route& route,
+                                     double carDistanceM, std::span<const HeightRaster* const> heights,
+                                     std::span<const MbaLattice* const> neighbourFields) {
+  auto result = deformKeyframeField(o, camera, car, tiles, viewDirections, route, carDistanceM);
+  if (!result.ok()) return result;
+  FrameDeformation& f = *result.value;
+  std::vector<const MbaLattice*> fields(neighbourFields.begin(), neighbourFields.end());
+  fields.push_back(&f.field);
+  const auto t = Clock::now();
+  const FlatteningRange range = flatteningRange(o, car, fields, {}, floorWalkBounds(o, camera, route, carDistanceM));
+  const double rangeMs = msSince(t);
+  addVisibilityFloor(o, camera, car, route, carDistanceM, heights, range, f);
+  f.floorMs += rangeMs;
   return result;
 }
 

@@ -558,4 +558,52 @@ ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight) {
   return errors;
 }
 
+ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice& lo, MbaLattice& hi) {
+  ErrorList errors;
+  if (!latticeValid(lo) || !latticeValid(hi) || lo.channels != 1 || hi.channels != 1 || lo.cellsX != hi.cellsX ||
+      lo.cellsY != hi.cellsY || lo.x0 != hi.x0 || lo.y0 != hi.y0 || lo.spacing != hi.spacing) {
+    errors.addError("mba: boundLattices needs two 1-channel lattices of the same geometry");
+    return errors;
+  }
+  const int w = lo.cellsX + 3, h = lo.cellsY + 3;
+  bool first = true;
+  std::fill(lo.control.begin(), lo.control.end(), 0.0);
+  std::fill(hi.control.begin(), hi.control.end(), 0.0);
+  for (const MbaLattice* other : lattices) {
+    if (other == nullptr) continue;
+    if (!latticeValid(*other) || other->channels != 1) {
+      errors.addError("mba: malformed lattice");
+      return errors;
+    }
+    if (std::abs(lo.spacing - other->spacing) > kSpacingTolerance * std::max(lo.spacing, other->spacing)) {
+      errors.addError("mba: knot spacings differ (" + str(lo.spacing) + " and " + str(other->spacing) + " m)");
+      return errors;
+    }
+    const double ox = (other->x0 - lo.x0) / lo.spacing, oy = (other->y0 - lo.y0) / lo.spacing;
+    const double rx = std::round(ox), ry = std::round(oy);
+    if (std::abs(ox - rx) > kOffsetToleranceKnots || std::abs(oy - ry) > kOffsetToleranceKnots) {
+      errors.addError("mba: origins are not an integer number of knots apart (" + str(ox) + ", " + str(oy) + " knots)");
+      return errors;
+    }
+    // Control point (i, j) of lo is control point (i - rx, j - ry) of other; outside it counts as 0.
+    const int ow = other->cellsX + 3, oh = other->cellsY + 3;
+    const double shiftX = std::clamp(rx, -1e9, 1e9), shiftY = std::clamp(ry, -1e9, 1e9);
+    for (int j = 0; j < h; ++j) {
+      const double oj = j - shiftY;
+      const bool rowIn = oj >= 0 && oj < oh;
+      for (int i = 0; i < w; ++i) {
+        const double oi = i - shiftX;
+        const double v = rowIn && oi >= 0 && oi < ow
+                             ? other->control[static_cast<std::size_t>(oj) * ow + static_cast<std::size_t>(oi)]
+                             : 0.0;
+        const std::size_t k = static_cast<std::size_t>(j) * w + i;
+        lo.control[k] = first ? v : std::min(lo.control[k], v);
+        hi.control[k] = first ? v : std::max(hi.control[k], v);
+      }
+    }
+    first = false;
+  }
+  return errors;
+}
+
 }  // namespace clearroute

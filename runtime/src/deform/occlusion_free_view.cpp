@@ -27,9 +27,14 @@ std::uint64_t addressKey(TileAddress a) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 32) | static_cast<std::uint32_t>(a.y);
 }
 
-// One keyframe's own fields (deform.h FrameDeformation::field and floorField); empty when it failed.
+// One keyframe: its pose, its landmark field (steps 1 to 3) and, once made, its visibility floor;
+// what it measured. A failed step leaves the lattice empty.
 struct Keyframe {
+  CameraView camera;
+  Enu car;
+  double distanceM = 0;
   std::optional<MbaLattice> field, floor;
+  FrameDeformation stats;  // the measures (its lattices moved out to field and floor)
 };
 
 }  // namespace
@@ -43,9 +48,10 @@ struct OcclusionFreeView::State {
   // The schedule: keyframe k is at time t0 + k * intervalS; set by the first update.
   bool started = false;
   double t0 = 0;
-  int nextKeyframe = 0;            // the next keyframe to make
-  std::map<int, Keyframe> keyframes;  // the window's keyframes, by index
-  std::set<int> provisional;       // keyframes made while tiles were missing
+  int nextField = 0;               // the next keyframe whose landmark field is to be made
+  int nextFloor = 0;               // the next keyframe whose floor is to be made
+  std::map<int, Keyframe> keyframes;  // by index, from the oldest in a window to the newest field
+  std::set<int> provisional;       // keyframes whose field was made while tiles were missing
 
   // Height rasters of the tiles of the last update, by tile address; with the tile they came from.
   struct Raster {
@@ -94,7 +100,8 @@ ErrorList OcclusionFreeView::setRoute(Route route) {
   State& s = *state_;
   s.route = std::move(route);
   s.started = false;
-  s.nextKeyframe = 0;
+  s.nextField = 0;
+  s.nextFloor = 0;
   s.keyframes.clear();
   s.provisional.clear();
   s.deformation.reset();
@@ -142,26 +149,21 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     for (const auto& [key, r] : s.rasters) rasters.push_back(&r.raster);
     out.timings.select += msSince(t);
 
-    // A keyframe: the car predicted along the route at the frame's speed.
-    auto makeKeyframe = [&](int k) {
-      const double when = s.t0 + k * s.intervalS;
-      const double distance = std::clamp(in.carDistanceM + in.speedMps * (when - in.timeS), 0.0, s.route.lengthM);
-      const Enu car = pointAtDistance(s.route, distance);
-      const auto camera = navigationCamera(s.options.camera, car,
-                                           smoothedHeading(s.route, distance, s.options.camera.headingSmoothingM));
+    // Keyframe k's landmark field, for the car predicted along the route at the frame's speed.
+    auto makeField = [&](int k) {
       Keyframe& kf = s.keyframes[k];
       kf = {};
+      const double when = s.t0 + k * s.intervalS;
+      kf.distanceM = std::clamp(in.carDistanceM + in.speedMps * (when - in.timeS), 0.0, s.route.lengthM);
+      kf.car = pointAtDistance(s.route, kf.distanceM);
+      const auto camera = navigationCamera(s.options.camera, kf.car,
+                                           smoothedHeading(s.route, kf.distanceM, s.options.camera.headingSmoothingM));
       if (!camera.ok()) {
         out.errors.addError("view: keyframe " + std::to_string(k) + ": " + camera.errors.joinedErrors());
         return;
       }
-      // The keyframes already made that this one will be blended with.
-      std::vector<const MbaLattice*> neighbours;
-      for (int j = k - 2 * m - 1; j < k; ++j) {
-        const auto it = s.keyframes.find(j);
-        if (it != s.keyframes.end() && it->second.field) neighbours.push_back(&*it->second.field);
-      }
-      auto d = deformFrame(o, *camera.value, car, tiles, s.viewDirections, s.route, distance, rasters, neighbours);
+      kf.camera = *camera.value;
+      auto d = deformKeyframeField(o, kf.camera, kf.car, tiles, s.viewDirections, s.route, kf.distanceM);
       if (!d.ok()) {
         out.errors.addError("view: keyframe " + std::to_string(k) + ": " + d.errors.joinedErrors());
         return;
@@ -170,27 +172,56 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       out.timings.cdt += d.value->cdtMs;
       out.timings.springs += d.value->springsMs;
       out.timings.mbaFit += d.value->mbaFitMs;
-      out.timings.floor += d.value->floorMs;
       kf.field = std::move(d.value->field);
-      kf.floor = std::move(d.value->floorField);
-      out.newest = std::move(*d.value);
+      kf.stats = std::move(*d.value);
+    };
+    // Keyframe k's visibility floor, in the worst case over every field and floor it may be blended
+    // with: the frames that blend k's floor (bases k - M - 1 .. k + M) blend keyframes k - 2M - 1 ..
+    // k + 2M + 1, so the fields are made that far ahead (kFieldLead) and the floors of the earlier
+    // keyframes are in the range too.
+    auto makeFloor = [&](int k) {
+      const auto it = s.keyframes.find(k);
+      if (it == s.keyframes.end() || !it->second.field) return;
+      Keyframe& kf = it->second;
+      const auto t1 = Clock::now();
+      std::vector<const MbaLattice*> fields, floors;
+      for (int j = k - 2 * m - 1; j <= k + 2 * m + 1; ++j) {
+        const auto f = s.keyframes.find(j);
+        if (f == s.keyframes.end()) continue;
+        if (f->second.field) fields.push_back(&*f->second.field);
+        if (j < k && f->second.floor) floors.push_back(&*f->second.floor);
+      }
+      const FlatteningRange range = flatteningRange(o, kf.car, fields, floors,
+                                                    floorWalkBounds(o, kf.camera, s.route, kf.distanceM));
+      const double rangeMs = msSince(t1);
+      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, rasters, range, kf.stats);
+      kf.stats.floorMs += rangeMs;
+      out.timings.floor += kf.stats.floorMs;
+      kf.floor = std::move(kf.stats.floorField);
+      kf.stats.floorField = {};
+      out.newest = kf.stats;
       out.newestKeyframe = k;
       ++out.keyframesMade;
     };
+    const int fieldLead = 3 * m + 2, floorLead = m + 1;
+    auto pastEnd = [&](int k) { return in.carDistanceM + in.speedMps * (s.t0 + k * s.intervalS - in.timeS) > s.route.lengthM; };
     // Keyframes made while tiles were missing saw only part of the terrain (their floor misses the
-    // occluders there): they are made again once every wanted tile has arrived, while still in the
-    // window.
-    if (in.tilesComplete) {
+    // occluders there): they are made again once every wanted tile has arrived, while still in use.
+    if (in.tilesComplete && !s.provisional.empty()) {
+      int firstFloor = s.nextFloor;
       for (const int k : s.provisional)
-        if (k >= base - m) makeKeyframe(k);
+        if (k >= base - m) {
+          makeField(k);
+          if (k < s.nextFloor) firstFloor = std::min(firstFloor, k);
+        }
       s.provisional.clear();
+      for (int k = std::max(firstFloor, base - m); k < s.nextFloor; ++k) makeFloor(k);
     }
-    for (; s.nextKeyframe <= base + m + 1; ++s.nextKeyframe) {
-      const double when = s.t0 + s.nextKeyframe * s.intervalS;
-      if (in.carDistanceM + in.speedMps * (when - in.timeS) > s.route.lengthM) break;  // past the route's end
-      makeKeyframe(s.nextKeyframe);
-      if (!in.tilesComplete) s.provisional.insert(s.nextKeyframe);
+    for (; s.nextField <= base + fieldLead && !pastEnd(s.nextField); ++s.nextField) {
+      makeField(s.nextField);
+      if (!in.tilesComplete) s.provisional.insert(s.nextField);
     }
+    for (; s.nextFloor <= base + floorLead && s.nextFloor < s.nextField; ++s.nextFloor) makeFloor(s.nextFloor);
     while (!s.keyframes.empty() && s.keyframes.begin()->first < base - m) s.keyframes.erase(s.keyframes.begin());
 
     // The keyframes' fields and floors, blended around this frame; its flattening is the larger.

@@ -57,8 +57,10 @@ void paintSegment(const CameraView& camera, const LineEnd& p, const LineEnd& q, 
         const double iw = p.invW + t * (q.invW - p.invW);
         const double s = iw > 0 ? t * q.invW / iw : t;
         const Vec4 eye = render_detail::lerp(p.eye, q.eye, s);
-        const double d = render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, biasM));
-        if (!(d <= terrainDepthAt(frame, p.x + t * dx, p.y + t * dy))) continue;
+        const double x = p.x + t * dx, y = p.y + t * dy;
+        const double bias = drapedDepthBiasM(camera, frame, x, y, biasM, line.depthSlopeBiasPx);
+        const double d = render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, bias));
+        if (!(d <= terrainDepthAt(frame, x, y))) continue;
       }
       frame.color.rgb[idx * 3] = line.rgb[0];
       frame.color.rgb[idx * 3 + 1] = line.rgb[1];

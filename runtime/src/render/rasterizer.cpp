@@ -651,4 +651,39 @@ float terrainDepthAt(const FrameBuffers& frame, double x, double y) {
   return static_cast<float>(top + ay * (bottom - top));
 }
 
+double terrainDepthSlopeM(const CameraView& camera, const FrameBuffers& frame, double x, double y) {
+  const int w = frame.color.width, h = frame.color.height;
+  if (!(x >= 0 && y >= 0 && x < w && y < h) ||
+      frame.depth.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
+    return 0;
+  const int px = static_cast<int>(x), py = static_cast<int>(y);
+  // Eye depth (metres) of a pixel's depth value; NaN for an empty pixel.
+  const Mat4& m = camera.projection;
+  auto eyeDepth = [&](int i, int j) {
+    const double d01 = frame.depth[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + static_cast<std::size_t>(i)];
+    if (!(d01 < 1)) return std::numeric_limits<double>::quiet_NaN();
+    const double ndc = 2 * d01 - 1, den = ndc * m[11] - m[10];
+    return std::abs(den) > 0 ? -(m[14] - ndc * m[15]) / den : std::numeric_limits<double>::quiet_NaN();
+  };
+  const double centre = eyeDepth(px, py);
+  if (!std::isfinite(centre)) return 0;
+  auto axis = [&](int dx, int dy) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const int sign : {-1, 1}) {
+      const int i = px + sign * dx, j = py + sign * dy;
+      if (i < 0 || j < 0 || i >= w || j >= h) continue;
+      const double z = eyeDepth(i, j);
+      if (std::isfinite(z)) best = std::min(best, std::abs(z - centre));
+    }
+    return std::isfinite(best) ? best : 0.0;
+  };
+  return std::max(axis(1, 0), axis(0, 1));
+}
+
+double drapedDepthBiasM(const CameraView& camera, const FrameBuffers& frame, double x, double y, double biasM,
+                        double slopeBiasPx) {
+  const double slope = slopeBiasPx > 0 ? slopeBiasPx * terrainDepthSlopeM(camera, frame, x, y) : 0;
+  return (std::isfinite(biasM) ? biasM : 0) + (std::isfinite(slope) ? slope : 0);
+}
+
 }  // namespace clearroute

@@ -56,7 +56,8 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
         const double y = (1 - c.y / c.w) * 0.5 * camera.height;
         if (x >= 0 && y >= 0 && x < camera.width && y < camera.height) {
           counted = true;
-          hidden = !(biasedDepth01(camera, p, bias) <= terrainDepthAt(terrainOnly, x, y));
+          hidden = !(biasedDepth01(camera, p, drapedDepthBiasM(camera, terrainOnly, x, y, bias, options.depthSlopeBiasPx)) <=
+                     terrainDepthAt(terrainOnly, x, y));
         }
       }
     }
