@@ -46,6 +46,7 @@ add_library(clearroute_deform STATIC
   src/deform/deform_terrain.cpp
   src/deform/temporal_blend.cpp
   src/deform/occlusion_free_view.cpp
+  src/deform/sight_lines.cpp
 )
 target_include_directories(clearroute_deform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

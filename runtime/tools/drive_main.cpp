@@ -85,6 +85,11 @@ int main(int argc, char** argv) {
   app.add_option("--floor-coarsening", o.deform.floor.coarsening,
                  "visibility floor: its knots are this many of the main lattice's apart")
       ->capture_default_str();
+  app.add_option("--repair-margin", o.deform.repair.marginPx,
+                 "visibility repair: pixels the terrain must end below the route in each frame")
+      ->capture_default_str();
+  bool noRepair = false;
+  app.add_flag("--no-repair", noRepair, "no per-frame visibility repair");
   bool noFloor = false;
   app.add_flag("--no-floor", noFloor, "no visibility floor (the paper's landmarks only)");
   bool allTerrainLandmarks = false;
@@ -112,6 +117,7 @@ int main(int argc, char** argv) {
   o.deform.selection.silhouettesForView = !allTerrainLandmarks;
   o.solver = solver == "variational" ? DriveSolver::Variational : DriveSolver::Landmarks;
   o.deform.floor.enabled = !noFloor;
+  o.deform.repair.enabled = !noRepair;
   o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));

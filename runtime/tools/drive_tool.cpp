@@ -407,7 +407,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       if (update.deformation != nullptr) field = *update.deformation;
       const ViewTimings& vt = update.timings;
       std::map<std::string, double> stage = {{"select", vt.select}, {"cdt", vt.cdt},     {"springs", vt.springs},
-                                             {"mba_fit", vt.mbaFit}, {"floor", vt.floor}, {"blend", vt.blend}};
+                                             {"mba_fit", vt.mbaFit}, {"floor", vt.floor}, {"blend", vt.blend},
+                                             {"repair", vt.repair}};
       const bool haveLatest = update.keyframesMade > 0;
       const FrameDeformation& latest = update.newest;
       const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
@@ -453,7 +454,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         deformedTotals.stageMs[name].push_back(ms);
       }
       deformedTotals.deformMs.push_back(total);
-      deformJson = {{"timings_ms", stage}, {"deform_ms", total}};
+      deformJson = {{"timings_ms", stage}, {"deform_ms", total}, {"repaired_samples", update.repairedSamples},
+                    {"repair_max", update.repairMax}};
       if (haveLatest) {
         deformedTotals.keyframeMs.push_back(stage["select"] + stage["cdt"] + stage["springs"] + stage["mba_fit"] +
                                             stage["floor"]);

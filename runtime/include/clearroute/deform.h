@@ -95,6 +95,25 @@ struct VisibilityFloorOptions {
   int levels = 4;
 };
 
+/// Where we add to the paper (2): each displayed frame's own check. The keyframe floors hold in
+/// their keyframes' cameras and in the worst case over the blend's range, but a frame is drawn in
+/// its own camera, between keyframes, and a route that runs along a ridge line within a pixel of
+/// its silhouette can slip behind it by a fraction of a pixel. For each route sample ahead the
+/// frame walks the sight line with the flattening exactly as it will be drawn; where the terrain in
+/// front would end less than marginPx below the sample, the least uniform flattening that shows it
+/// is found (as for the floor), and the terrain points that still hide it (and the sample, if it is
+/// flattened less) are raised to it through a flat-topped smooth kernel. Nothing else changes, and
+/// a raise starts from nothing as a sample reaches the margin, so it comes in smoothly as the view
+/// moves. On the synthetic demo drive it is what keeps every frame at or above the perspective
+/// view's visibility (docs/design/occlusion-free.md).
+struct VisibilityRepairOptions {
+  bool enabled = true;
+  double sampleSpacingM = 20;  ///< route samples checked, metres along the route (up to the floor's look-ahead)
+  double marginPx = 1;         ///< the terrain in front must end this far below the sample on screen
+  double innerRadiusM = 60;    ///< full raise within this distance of a raised point (> the field's sample diagonal)
+  double outerRadiusM = 180;   ///< ... fading to nothing here
+};
+
 /// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
 /// no triangle.
 struct HeightRaster {
@@ -154,6 +173,7 @@ struct DeformOptions {
   /// Spacing of the sampled field (SampledField) in knots of the finest lattice.
   double sampleStepKnots = 1.0 / 3;
   VisibilityFloorOptions floor;
+  VisibilityRepairOptions repair;
 };
 
 /// Checks the options; the errors name the wrong field.
@@ -278,11 +298,11 @@ FlatteningRange flatteningRange(const DeformOptions& options, const Enu& car, st
 
 /// The visibility floor of a keyframe (VisibilityFloorOptions): fills f.floorField, floorSamples,
 /// floorMax and floorMs. `range` bounds the flattening the floor's frames draw (it must include the
-/// keyframe's own field); `heights` are the rasters of the tiles around (empty: no floor, a zero
-/// field on the floor's lattice).
+/// keyframe's own field); `heights` is the terrain around, the tiles' rasters merged into one grid
+/// (empty: no floor, a zero field on the floor's lattice).
 void addVisibilityFloor(const DeformOptions& options, const CameraView& camera, const Enu& car, const Route& route,
-                        double carDistanceM, std::span<const HeightRaster* const> heights,
-                        const FlatteningRange& range, FrameDeformation& f);
+                        double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
+                        FrameDeformation& f);
 
 /// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
 struct ViewDeformation {

@@ -12,7 +12,8 @@
 //   - provisional keyframes: one made while tiles were missing is made again once they are all
 //     there, while it is still in the window;
 //   - the height rasters of the tiles in use (for the floor and for draping the route);
-//   - the blend (gaussianWeights), the floor maximum and the clamp to [0, 1].
+//   - the blend (gaussianWeights), the floor maximum and the clamp to [0, 1];
+//   - the frame's visibility repair in its own camera (deform.h VisibilityRepairOptions).
 // The design and its measurements: docs/design/occlusion-free.md.
 //
 // Frames and units: world = the tileset ENU frame (geodesy.h), metres, z up; distances along the
@@ -74,8 +75,9 @@ struct ViewTimings {
   double select = 0;  ///< landmark selection of the keyframes made (and the height rasters)
   double cdt = 0, springs = 0, mbaFit = 0, floor = 0;  ///< the keyframes' steps 2 and 3
   double blend = 0;   ///< the temporal blend, the floor maximum and the clamp
+  double repair = 0;  ///< the frame's visibility repair (deform.h VisibilityRepairOptions)
   [[nodiscard]] double keyframes() const { return select + cdt + springs + mbaFit + floor; }
-  [[nodiscard]] double total() const { return keyframes() + blend; }
+  [[nodiscard]] double total() const { return keyframes() + blend + repair; }
 };
 
 /// What one update made.
@@ -89,6 +91,8 @@ struct ViewUpdate {
   /// fold-overs, fallbacks, the fit's residual and the floor).
   int newestKeyframe = -1;
   FrameDeformation newest;
+  int repairedSamples = 0;   ///< route samples whose terrain in front the frame's repair raised
+  double repairMax = 0;      ///< the largest raise of the flattening by the repair
   ViewTimings timings;
   ErrorList errors;          ///< what went wrong this frame; the view carries on
 };

@@ -2,6 +2,8 @@
 // depth and the multilevel B-spline fit; 6.2 the restricted area), fed by Sec. 4.4 (selection)
 // and Sec. 5 (arrangement). Departures are in deform.h and landmark_selection.h.
 #include <clearroute/deform.h>
+
+#include "sight_lines.h"
 #include <clearroute/drive.h>
 #include <clearroute/statistics.h>
 
@@ -57,79 +59,6 @@ Domain floorDomainFor(const DeformOptions& o, const Enu& car) {
   const int multiple = 1 << std::clamp(o.floor.levels - 1, 0, 10);
   d.cells = (main.cells / o.floor.coarsening / multiple + 1) * multiple;
   return d;
-}
-
-// The visibility floor (deform.h, VisibilityFloorOptions): for the route sample s, the flattening
-// phi at which every terrain point in front of it, in the vertical plane through the eye and s,
-// ends at least marginPx below s on the screen. In that plane p and q of every point lie on one
-// screen line, so each point gives a linear condition in phi. Returns 0 when nothing hides s.
-struct FloorHit {
-  double phi = 0;
-  // The terrain along the sight line in front of s: all of it takes the floor, since the walk
-  // assumes one phi along the line (flattening only the occluders would sink s below the rest).
-  std::vector<Enu> sightLine;
-};
-
-FloorHit floorFor(const VisibilityFloorOptions& o, const CameraView& camera, double planeU, const Enu& s,
-                  std::span<const HeightRaster* const> heights, const FlatteningRange& range) {
-  // The flattening as drawn is a blend of keyframes' landmark fields and floors, clamped to [0, 1],
-  // so it lies between range.lo and range.hi at every point; the floor only ever raises it. The
-  // walk asks for the floor phiF that shows s in the worst case: s flattened (sunk) the most, the
-  // terrain in front of it the least.
-  const double phiS = std::clamp(sampleAt(range.hi, s.e, s.n), 0.0, 1.0);
-  FloorHit hit;
-  const double depthS = eyeDepthM(camera, s);
-  const ScreenPoint ps = projectToScreen(camera, s);
-  const ScreenPoint qs = projectToScreen(camera, Enu{s.e, s.n, planeU});
-  const ScreenPoint us = projectToScreen(camera, Enu{s.e, s.n, s.u + 10});
-  if (!(depthS > 0) || !ps.inFront || !qs.inFront || !us.inFront) return hit;
-  // Unit vector of the plane's screen line, pointing up the screen (towards the horizon).
-  double ex = us.x - ps.x, ey = us.y - ps.y;
-  const double len = std::hypot(ex, ey);
-  if (!(len > 0)) return hit;
-  ex /= len, ey /= len;
-  auto along = [&](const ScreenPoint& a) { return (a.x - ps.x) * ex + (a.y - ps.y) * ey; };
-  const double aS = 0, bS = along(qs);
-  const double de = s.e - camera.eye[0], dn = s.n - camera.eye[1];
-  const double run = std::hypot(de, dn);
-  // Coarse steps from the eye, fine ones over the last fineRunM before s: a road cut into a slope
-  // is hidden by the terrain a few metres uphill of it.
-  std::vector<double> at;
-  for (double x = o.marchStepM; x < run - o.fineRunM; x += o.marchStepM) at.push_back(x);
-  for (double x = std::max(o.marchStepM, run - o.fineRunM); x < run - 1; x += o.fineStepM) at.push_back(x);
-  for (const double along0 : at) {
-    const double f = along0 / run;
-    const double e = camera.eye[0] + f * de, n = camera.eye[1] + f * dn;
-    const double h = heightAt(heights, e, n);
-    if (!std::isfinite(h)) continue;
-    const Enu x{e, n, h};
-    // Terrain within the metric's depth tolerance of s does not hide it (visibility.h).
-    if (!(eyeDepthM(camera, x) < depthS - o.depthToleranceM)) continue;
-    const ScreenPoint px = projectToScreen(camera, x);
-    const ScreenPoint qx = projectToScreen(camera, Enu{e, n, planeU});
-    if (!px.inFront || !qx.inFront) continue;
-    hit.sightLine.push_back(x);
-    // Condition: (aX - aS) + phi ((bX - aX) - (bS - aS)) <= -margin. On the horizontal plane
-    // (phi = 1) X lies below s (bX < bS); the margin never asks for more than half that gap.
-    const double gap = bS - along(qx);
-    if (!(gap > 0)) continue;
-    const double margin = std::min(o.marginPx, 0.5 * gap);
-    const double aX = along(px), bX = along(qx), phiX = std::clamp(sampleAt(range.lo, e, n), 0.0, 1.0);
-    // Screen height of X above s (plus the margin) when the floor is phiF: <= 0 shows s. At
-    // phiF = 1 both lie on the car's plane, where X is below s by the gap.
-    auto above = [&](double phiF) {
-      const double fx = std::max(phiX, phiF), fs = std::max(phiS, phiF);
-      return (aX + fx * (bX - aX)) - (aS + fs * (bS - aS)) + margin;
-    };
-    if (above(0) <= 0) continue;
-    double lo = 0, hi = 1;  // above(lo) > 0 >= above(hi)
-    for (int it = 0; it < 20; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      (above(mid) > 0 ? lo : hi) = mid;
-    }
-    hit.phi = std::max(hit.phi, hi);
-  }
-  return hit;
 }
 
 }  // namespace
@@ -215,6 +144,9 @@ ErrorList validate(const DeformOptions& o) {
     e.addError("deform: floor.coarsening must divide latticeCells into cells divisible by 2^(floor.levels - 1)");
   if (!(o.floor.sampleSpacingM > 0) || !(o.floor.marchStepM > 0) || !(o.floor.cellM > 0))
     e.addError("deform: floor spacings must be > 0");
+  if (!(o.repair.sampleSpacingM > 0) || !(o.repair.marginPx >= 0) || !(o.repair.innerRadiusM > 0) ||
+      !(o.repair.outerRadiusM > o.repair.innerRadiusM))
+    e.addError("deform: repair spacing must be > 0, margin >= 0 and 0 < innerRadiusM < outerRadiusM");
   if (o.temporalM < 0 || o.temporalM > 32) e.addError("deform: temporalM must be in 0 .. 32");
   if (!(o.temporalSigmaFrames > 0)) e.addError("deform: temporalSigmaFrames must be > 0");
   if (!(o.keyframeRateHz > 0)) e.addError("deform: keyframeRateHz must be > 0");
@@ -341,15 +273,17 @@ Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const Camer
 }
 
 void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const Enu& car, const Route& route,
-                        double carDistanceM, std::span<const HeightRaster* const> heights,
-                        const FlatteningRange& range, FrameDeformation& f) {
+                        double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
+                        FrameDeformation& f) {
   // Route samples, their occluders, and landmarks in their cells (deform.h, VisibilityFloorOptions).
   const auto t = Clock::now();
   f.floorField = {};
   f.floorSamples = 0;
   f.floorMax = 0;
   const VisibilityFloorOptions& fo = o.floor;
-  if (fo.enabled && !heights.empty() && route.points.size() >= 2 && route.distanceM.size() == route.points.size()) {
+  if (fo.enabled && heights.nx >= 2 && heights.ny >= 2 && route.points.size() >= 2 &&
+      route.distanceM.size() == route.points.size()) {
+    deform::SightLine line;
     std::map<std::pair<std::int64_t, std::int64_t>, std::pair<Enu, double>> cells;  // cell -> point, phi
     auto cellOf = [&](const Enu& p) {
       return std::pair{static_cast<std::int64_t>(std::floor(p.e / fo.cellM)),
@@ -368,13 +302,16 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
       const Enu s = pointAtDistance(route, dist);
       const double w = regionWeight(o.selection.region, camera, car, s);
       if (w <= 0) continue;
-      const FloorHit hit = floorFor(fo, camera, car.u, s, heights, range);
-      if (hit.phi <= 0) continue;
-      const double phi = std::min(1.0, hit.phi * fo.headroom) * w;
+      if (!deform::walkSightLine(fo, fo.marginPx, camera, car.u, s, heights, line)) continue;
+      const double needed = deform::uniformFloor(line, range.lo, range.hi);
+      if (needed <= 0) continue;
+      // The whole sight line in front of s takes the floor: the walk assumed one phi along it
+      // (flattening only the occluders would sink s below the rest).
+      const double phi = std::min(1.0, needed * fo.headroom) * w;
       ++f.floorSamples;
       f.floorMax = std::max(f.floorMax, phi);
       raise(s, phi);
-      for (const Enu& x : hit.sightLine) raise(x, phi);
+      for (const deform::SightPoint& x : line.points) raise(x.x, phi);
     }
     // The floor's own smooth field: its knots floorCoarsening times the main lattice's apart, so
     // a route sample and the terrain in front of it get nearly the same phi (the walk assumed so).
@@ -470,7 +407,7 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   const auto t = Clock::now();
   const FlatteningRange range = flatteningRange(o, car, fields, {}, floorWalkBounds(o, camera, route, carDistanceM));
   const double rangeMs = msSince(t);
-  addVisibilityFloor(o, camera, car, route, carDistanceM, heights, range, f);
+  addVisibilityFloor(o, camera, car, route, carDistanceM, deform::mergeHeightRasters(heights), range, f);
   f.floorMs += rangeMs;
   return result;
 }

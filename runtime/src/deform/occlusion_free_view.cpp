@@ -4,6 +4,8 @@
 #include <clearroute/drive.h>
 #include <clearroute/occlusion_free_view.h>
 
+#include "sight_lines.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -59,8 +61,11 @@ struct OcclusionFreeView::State {
     HeightRaster raster;
   };
   std::map<std::uint64_t, Raster> rasters;
+  HeightRaster heights;  // the rasters merged, for the sight lines; remade when the tiles change
 
   std::optional<ViewDeformation> deformation;  // the last update's
+  deform::RepairWorkspace repair;
+  std::vector<LocatedTile> located;  // the rasters' tiles, for draping the route
 };
 
 OcclusionFreeView::OcclusionFreeView(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -136,17 +141,26 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     auto t = Clock::now();
     std::map<std::uint64_t, State::Raster> keep;
     std::vector<const TileMesh*> tiles;
+    bool changed = false;
     for (const auto& tile : in.tiles) {
       if (!tile) continue;
       tiles.push_back(tile.get());
       const std::uint64_t key = addressKey(tile->address);
       auto it = s.rasters.find(key);
-      if (it != s.rasters.end() && it->second.tile == tile) keep.emplace(key, std::move(it->second));
-      else keep.emplace(key, State::Raster{tile, rasterizeHeights(*tile, kHeightRasterStepM)});
+      if (it != s.rasters.end() && it->second.tile == tile) {
+        keep.emplace(key, std::move(it->second));
+      } else {
+        keep.emplace(key, State::Raster{tile, rasterizeHeights(*tile, kHeightRasterStepM)});
+        changed = true;
+      }
     }
+    changed = changed || keep.size() != s.rasters.size();
     s.rasters = std::move(keep);
-    std::vector<const HeightRaster*> rasters;
-    for (const auto& [key, r] : s.rasters) rasters.push_back(&r.raster);
+    if (changed) {
+      std::vector<const HeightRaster*> rasters;
+      for (const auto& [key, r] : s.rasters) rasters.push_back(&r.raster);
+      s.heights = deform::mergeHeightRasters(rasters);
+    }
     out.timings.select += msSince(t);
 
     // Keyframe k's landmark field, for the car predicted along the route at the frame's speed.
@@ -194,7 +208,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       const FlatteningRange range = flatteningRange(o, kf.car, fields, floors,
                                                     floorWalkBounds(o, kf.camera, s.route, kf.distanceM));
       const double rangeMs = msSince(t1);
-      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, rasters, range, kf.stats);
+      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, s.heights, range, kf.stats);
       kf.stats.floorMs += rangeMs;
       out.timings.floor += kf.stats.floorMs;
       kf.floor = std::move(kf.stats.floorField);
@@ -257,9 +271,20 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
           for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], f.v[k]);
       }
       clampFlattening(phi);
+      out.timings.blend = msSince(t);
       s.deformation = ViewDeformation{in.camera, in.car.u, std::move(phi)};
+      // The frame's own check, in its own camera (deform.h VisibilityRepairOptions).
+      t = Clock::now();
+      s.located.clear();
+      for (const auto& [key, r] : s.rasters) s.located.push_back({r.tile.get(), &r.raster});
+      const deform::RepairResult repaired = deform::repairVisibility(o, *s.deformation, s.route, in.carDistanceM,
+                                                                     s.heights, s.located, s.repair);
+      out.repairedSamples = repaired.samplesRepaired;
+      out.repairMax = repaired.raiseMax;
+      out.timings.repair = msSince(t);
+    } else {
+      out.timings.blend = msSince(t);
     }
-    out.timings.blend = msSince(t);
     out.deformation = s.deformation ? &*s.deformation : nullptr;
   } catch (const std::exception& e) {
     out.errors.addError(std::string("view: internal error: ") + e.what());
@@ -276,10 +301,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
 Enu OcclusionFreeView::deformDraped(const Enu& p) const {
   const State& s = *state_;
   if (!s.deformation) return p;
-  std::vector<LocatedTile> located;
-  located.reserve(s.rasters.size());
-  for (const auto& [key, r] : s.rasters) located.push_back({r.tile.get(), &r.raster});
-  return clearroute::deformDraped(*s.deformation, located, p);
+  return clearroute::deformDraped(*s.deformation, s.located, p);
 }
 
 std::size_t OcclusionFreeView::memoryBytes() const {
@@ -289,7 +311,9 @@ std::size_t OcclusionFreeView::memoryBytes() const {
   for (const auto& [k, kf] : s.keyframes) bytes += lattice(kf.field) + lattice(kf.floor) + sizeof(Keyframe);
   for (const auto& [key, r] : s.rasters)
     bytes += r.raster.h.capacity() * sizeof(float) + r.raster.triangle.capacity() * sizeof(std::int32_t);
+  bytes += s.heights.h.capacity() * sizeof(float);
   if (s.deformation) bytes += s.deformation->flattening.v.capacity() * sizeof(float);
+  bytes += s.repair.raise.capacity() * sizeof(float) + s.repair.line.points.capacity() * sizeof(deform::SightPoint);
   bytes += s.route.points.capacity() * sizeof(Enu) + s.route.distanceM.capacity() * sizeof(double) +
            s.route.pointIds.capacity() * sizeof(std::int64_t);
   return bytes;
