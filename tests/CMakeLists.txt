@@ -191,3 +191,9 @@ add_test(NAME synthetic_nonperspective
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/synthetic_test.py $<TARGET_FILE:clearroute-synth>
                  $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-drive> ${CLEARROUTE_TEST_SCRATCH}/synthetic)
 set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)
+
+# --- OcclusionFreeView::update on the Andorra drive: per-frame CPU, keyframes, heap churn (prints numbers) ---
+add_executable(bench_view bench/bench_view.cpp)
+target_link_libraries(bench_view PRIVATE clearroute_deform clearroute_render)
+target_compile_definitions(bench_view PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_view)

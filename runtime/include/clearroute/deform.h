@@ -42,6 +42,7 @@
 #include <clearroute/tile.h>
 
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace clearroute {
@@ -227,6 +228,8 @@ Result<FrameDeformation> deformFrame(const DeformOptions& options, const CameraV
 /// paper's 2M + 1 frames. The taper makes the blended shape continuous as frames move between
 /// keyframes. M >= 0, sigma > 0; otherwise {1, 0}.
 std::vector<double> gaussianWeights(int m, double sigmaFrames, double phase = 0);
+/// The same weights into `out` (its memory reused).
+void gaussianWeights(int m, double sigmaFrames, double phase, std::vector<double>& out);
 
 /// The blended field: sum of weights[k] * fields[k], on the lattice of `base` (the current
 /// frame's, whose domain covers its deformation area). Fields that are null are skipped (frames
@@ -234,6 +237,9 @@ std::vector<double> gaussianWeights(int m, double sigmaFrames, double phase = 0)
 /// they still sum to one. Errors: sizes differ, or lattices not on one knot grid.
 Result<MbaLattice> blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields,
                                std::span<const double> weights);
+/// The same blend into `out` (its memory reused, so a steady caller allocates nothing).
+ErrorList blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields, std::span<const double> weights,
+                      MbaLattice& out);
 
 /// The eye depth (metres in front of the camera) of a depth-buffer value ([0, 1], render.h) for
 /// the camera's projection (perspective or orthographic). NaN for a singular projection.
@@ -254,10 +260,16 @@ struct SampledField {
 
 /// Samples a 1-channel field over its whole domain, stepM apart (> 0). Empty for a malformed lattice.
 SampledField sampleField(const MbaLattice& field, double stepM);
+/// The nodes sampleField samples on (x0, y0, step, nx, ny of `grid`; its values untouched).
+/// False for stepM <= 0.
+bool sampleGridOf(const MbaLattice& field, double stepM, SampledField& grid);
 
 /// Samples a 1-channel field at the nodes of `grid` (its values are ignored), so two fields can be
 /// combined sample by sample. Empty for a malformed lattice.
 SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid);
+/// sampleFieldOn in place: `grid` gives the nodes (x0, y0, step, nx, ny) and receives the values
+/// (its memory reused). False for a malformed lattice.
+bool sampleFieldInto(const MbaLattice& field, SampledField& grid, MbaGridScratch& scratch);
 
 /// Clamps a flattening to [0, 1] before it is applied. Where we depart from the paper: its t may
 /// reach 1 + delta (phi = -delta), which exaggerates the relief beyond the perspective view and
@@ -266,8 +278,19 @@ SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid);
 /// paper's range; only the drawn terrain is clamped.
 void clampFlattening(SampledField& field);
 
-/// The field at (e, n) (ENU metres), bilinear; 0 outside the samples.
-double sampleAt(const SampledField& field, double e, double n);
+/// The field at (e, n) (ENU metres), bilinear; 0 outside the samples (and for a malformed field).
+/// Inline: it runs for every vertex of every drawn tile.
+inline double sampleAt(const SampledField& f, double e, double n) {
+  if (f.nx < 2 || f.ny < 2 || f.v.size() != static_cast<std::size_t>(f.nx) * static_cast<std::size_t>(f.ny)) return 0;
+  const double gx = (e - f.x0) / f.step, gy = (n - f.y0) / f.step;
+  if (!(gx >= 0 && gy >= 0 && gx <= f.nx - 1 && gy <= f.ny - 1)) return 0;
+  const int i = gx < f.nx - 1 ? static_cast<int>(gx) : f.nx - 2, j = gy < f.ny - 1 ? static_cast<int>(gy) : f.ny - 2;
+  const double fx = gx - i, fy = gy - j;
+  const float* a = f.v.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(f.nx) + static_cast<std::size_t>(i);
+  const float* b = a + f.nx;
+  const double lo = a[0] + fx * (a[1] - a[0]), hi = b[0] + fx * (b[1] - b[0]);
+  return lo + fy * (hi - lo);
+}
 
 /// Steps 1 to 3 without the visibility floor: the keyframe's landmark field (FrameDeformation::field
 /// and its measures; floorField stays empty). Errors as deformFrame.
@@ -296,13 +319,20 @@ std::array<double, 4> floorWalkBounds(const DeformOptions& options, const Camera
 FlatteningRange flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
                                 std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds);
 
+/// Scratch memory of addVisibilityFloor, kept by a caller that makes keyframes continually.
+struct FloorScratch {
+  std::vector<std::pair<Enu, double>> cells;
+  std::vector<MbaPoint> points;
+  std::vector<double> values;
+};
+
 /// The visibility floor of a keyframe (VisibilityFloorOptions): fills f.floorField, floorSamples,
 /// floorMax and floorMs. `range` bounds the flattening the floor's frames draw (it must include the
 /// keyframe's own field); `heights` is the terrain around, the tiles' rasters merged into one grid
 /// (empty: no floor, a zero field on the floor's lattice).
 void addVisibilityFloor(const DeformOptions& options, const CameraView& camera, const Enu& car, const Route& route,
                         double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
-                        FrameDeformation& f);
+                        FrameDeformation& f, FloorScratch& scratch);
 
 /// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
 struct ViewDeformation {

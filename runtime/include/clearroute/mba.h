@@ -138,6 +138,16 @@ ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::s
 /// Errors (acc untouched): different channels; spacings differing by more than 1e-9 relative;
 /// origins not an integer number of knots apart (within 1e-6 knots); non-finite weight; a
 /// malformed lattice. No overlap is not an error (nothing changes).
+/// Scratch memory of evaluateMbaGrid (the grid columns' basis and one collapsed row), kept by a
+/// caller that evaluates every frame so a steady frame allocates nothing.
+struct MbaGridScratch {
+  std::vector<int> colCell;
+  std::vector<double> colW, rowBuf;
+};
+
+/// evaluateMbaGrid into floats, with the caller's scratch.
+ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<float> out, MbaGridScratch& scratch);
+
 ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
 
 /// The control-point-wise least and greatest of several 1-channel lattices on one knot grid

@@ -274,7 +274,7 @@ Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const Camer
 
 void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const Enu& car, const Route& route,
                         double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
-                        FrameDeformation& f) {
+                        FrameDeformation& f, FloorScratch& scratch) {
   // Route samples, their occluders, and landmarks in their cells (deform.h, VisibilityFloorOptions).
   const auto t = Clock::now();
   f.floorField = {};
@@ -284,14 +284,19 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
   if (fo.enabled && heights.nx >= 2 && heights.ny >= 2 && route.points.size() >= 2 &&
       route.distanceM.size() == route.points.size()) {
     deform::SightLine line;
-    std::map<std::pair<std::int64_t, std::int64_t>, std::pair<Enu, double>> cells;  // cell -> point, phi
-    auto cellOf = [&](const Enu& p) {
-      return std::pair{static_cast<std::int64_t>(std::floor(p.e / fo.cellM)),
-                       static_cast<std::int64_t>(std::floor(p.n / fo.cellM))};
-    };
+    // Constraints merged per cellM cell: the largest phi asked in a cell, at the point that asked
+    // it. A dense grid over the sight lines' box (every point raised lies in it), columns east.
+    const std::array<double, 4> box = floorWalkBounds(o, camera, route, carDistanceM);
+    const double c0 = std::floor(box[0] / fo.cellM), r0 = std::floor(box[1] / fo.cellM);
+    const int cols = static_cast<int>(std::floor(box[2] / fo.cellM) - c0) + 1;
+    const int rows = static_cast<int>(std::floor(box[3] / fo.cellM) - r0) + 1;
+    std::vector<std::pair<Enu, double>>& cells = scratch.cells;
+    cells.assign(static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows), {Enu{}, -1.0});
     auto raise = [&](const Enu& p, double phi) {
-      auto [it, fresh] = cells.try_emplace(cellOf(p), p, phi);
-      if (!fresh && phi > it->second.second) it->second = {p, phi};
+      const int i = static_cast<int>(std::floor(p.e / fo.cellM) - c0), j = static_cast<int>(std::floor(p.n / fo.cellM) - r0);
+      if (i < 0 || j < 0 || i >= cols || j >= rows) return;
+      auto& cell = cells[static_cast<std::size_t>(i) * rows + j];  // column-major: ordered by (east, north)
+      if (phi > cell.second) cell = {p, phi};
     };
     for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + fo.lookAheadM);
          dist += fo.sampleSpacingM) {
@@ -315,12 +320,15 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
     }
     // The floor's own smooth field: its knots floorCoarsening times the main lattice's apart, so
     // a route sample and the terrain in front of it get nearly the same phi (the walk assumed so).
-    std::vector<MbaPoint> fp;
-    std::vector<double> fv;
-    for (const auto& [cell, pv] : cells) {
-      fp.push_back({pv.first.e, pv.first.n});
-      fv.push_back(pv.second);
-    }
+    std::vector<MbaPoint>& fp = scratch.points;
+    std::vector<double>& fv = scratch.values;
+    fp.clear();
+    fv.clear();
+    for (const auto& [p, phi] : cells)
+      if (phi >= 0) {
+        fp.push_back({p.e, p.n});
+        fv.push_back(phi);
+      }
     const Domain fd = floorDomainFor(o, car);
     fp.push_back({car.e, car.n});
     fv.push_back(0.0);
@@ -407,7 +415,8 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   const auto t = Clock::now();
   const FlatteningRange range = flatteningRange(o, car, fields, {}, floorWalkBounds(o, camera, route, carDistanceM));
   const double rangeMs = msSince(t);
-  addVisibilityFloor(o, camera, car, route, carDistanceM, deform::mergeHeightRasters(heights), range, f);
+  FloorScratch scratch;
+  addVisibilityFloor(o, camera, car, route, carDistanceM, deform::mergeHeightRasters(heights), range, f, scratch);
   f.floorMs += rangeMs;
   return result;
 }
@@ -421,54 +430,98 @@ double eyeDepthFromDepth01(const CameraView& c, double depth01) {
   return -(m[14] - ndc * m[15]) / den;
 }
 
-SampledField sampleField(const MbaLattice& field, double stepM) {
-  SampledField grid;
-  if (!(stepM > 0)) return grid;
+bool sampleGridOf(const MbaLattice& field, double stepM, SampledField& grid) {
+  if (!(stepM > 0)) return false;
   grid.x0 = field.x0;
   grid.y0 = field.y0;
   grid.step = stepM;
   // A hair of tolerance: the domain's extent is a whole number of steps up to rounding.
   grid.nx = static_cast<int>(std::floor(field.cellsX * field.spacing / stepM + 1e-6)) + 1;
   grid.ny = static_cast<int>(std::floor(field.cellsY * field.spacing / stepM + 1e-6)) + 1;
+  return true;
+}
+
+SampledField sampleField(const MbaLattice& field, double stepM) {
+  SampledField grid;
+  if (!sampleGridOf(field, stepM, grid)) return grid;
   return sampleFieldOn(field, grid);
 }
 
 SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid) {
   SampledField s = grid;
-  s.v.clear();
-  if (field.channels != 1 || s.nx < 0 || s.ny < 0) return {};
-  std::vector<double> values(static_cast<std::size_t>(s.nx) * static_cast<std::size_t>(s.ny));
-  if (evaluateMbaGrid(field, {s.x0, s.y0, s.step, s.step, s.nx, s.ny}, values).hasErrors()) return {};
-  s.v.assign(values.begin(), values.end());
+  MbaGridScratch scratch;
+  if (!sampleFieldInto(field, s, scratch)) return {};
   return s;
+}
+
+bool sampleFieldInto(const MbaLattice& field, SampledField& grid, MbaGridScratch& scratch) {
+  if (field.channels != 1 || grid.nx < 0 || grid.ny < 0) return false;
+  grid.v.resize(static_cast<std::size_t>(grid.nx) * static_cast<std::size_t>(grid.ny));
+  return !evaluateMbaGrid(field, {grid.x0, grid.y0, grid.step, grid.step, grid.nx, grid.ny}, grid.v, scratch).hasErrors();
 }
 
 void clampFlattening(SampledField& field) {
   for (float& v : field.v) v = std::clamp(v, 0.0f, 1.0f);
 }
 
-double sampleAt(const SampledField& f, double e, double n) {
-  if (f.nx < 2 || f.ny < 2) return 0;
-  const double gx = (e - f.x0) / f.step, gy = (n - f.y0) / f.step;
-  if (!(gx >= 0 && gy >= 0 && gx <= f.nx - 1 && gy <= f.ny - 1)) return 0;
-  const int i = std::min(static_cast<int>(gx), f.nx - 2), j = std::min(static_cast<int>(gy), f.ny - 2);
-  const double fx = gx - i, fy = gy - j;
-  const float* a = f.v.data() + static_cast<std::size_t>(j) * f.nx + i;
-  const float* b = a + f.nx;
-  const double lo = a[0] + fx * (a[1] - a[0]), hi = b[0] + fx * (b[1] - b[0]);
-  return lo + fy * (hi - lo);
-}
+
+namespace {
+
+// deformPoint's arithmetic with what depends only on the frame worked out once (deformPositions
+// applies it to hundreds of thousands of vertices a frame): clip = VP s, and the point on the car's
+// plane is clip + (plane - s.u) * VP's third column. Screen positions are interpolated in NDC,
+// which is the same as in pixels (the viewport map is affine). Unprojection at the point's eye
+// depth as unprojectAtEyeDepth: the eye z is known, so x and y follow from a 2 x 2 system.
+struct DeformKernel {
+  Mat4 vp{};           // projection * view
+  double det = 0;      // of the projection's upper-left 2 x 2
+  bool ok = false;
+
+  explicit DeformKernel(const CameraView& c) {
+    const Mat4& p = c.projection;
+    const Mat4& v = c.view;
+    for (int col = 0; col < 4; ++col)
+      for (int row = 0; row < 4; ++row) {
+        double sum = 0;
+        for (int k = 0; k < 4; ++k) sum += p[k * 4 + row] * v[col * 4 + k];
+        vp[col * 4 + row] = sum;
+      }
+    det = p[0] * p[5] - p[4] * p[1];
+    ok = std::abs(det) > 0 && p[3] == 0 && p[7] == 0 && c.width > 0 && c.height > 0;
+  }
+
+  // The deformed position of s with flattening phi (not negligible); s itself when it cannot be
+  // moved (behind the eye, degenerate camera).
+  Enu apply(const CameraView& c, double planeU, const Enu& s, double phi) const {
+    if (!ok) return s;
+    const Mat4& m = vp;
+    const double cx = m[0] * s.e + m[4] * s.n + m[8] * s.u + m[12], cy = m[1] * s.e + m[5] * s.n + m[9] * s.u + m[13];
+    const double cw = m[3] * s.e + m[7] * s.n + m[11] * s.u + m[15];
+    const double dz = planeU - s.u;
+    const double qx = cx + dz * m[8], qy = cy + dz * m[9], qw = cw + dz * m[11];
+    const Mat4& v = c.view;
+    const double ze = v[2] * s.e + v[6] * s.n + v[10] * s.u + v[14];  // eye z (-depth)
+    if (!(cw > 0) || !(qw > 0) || !(ze < 0)) return s;
+    const double px = cx / cw, py = cy / cw;
+    const double nx = px + phi * (qx / qw - px), ny = py + phi * (qy / qw - py);
+    const Mat4& pr = c.projection;
+    const double w = pr[11] * ze + pr[15];
+    const double bx = nx * w - pr[8] * ze - pr[12], by = ny * w - pr[9] * ze - pr[13];
+    const double xe = (bx * pr[5] - pr[4] * by) / det, ye = (pr[0] * by - bx * pr[1]) / det;
+    // eye = R world + t with R rigid, so world = R^T (eye - t).
+    const double d0 = xe - v[12], d1 = ye - v[13], d2 = ze - v[14];
+    const Enu out{v[0] * d0 + v[1] * d1 + v[2] * d2, v[4] * d0 + v[5] * d1 + v[6] * d2,
+                  v[8] * d0 + v[9] * d1 + v[10] * d2};
+    return finite(out) ? out : s;
+  }
+};
+
+}  // namespace
 
 Enu deformPoint(const ViewDeformation& d, const Enu& s) {
   const double phi = sampleAt(d.flattening, s.e, s.n);
   if (std::abs(phi) < kNegligiblePhi) return s;
-  const double depth = eyeDepthM(d.camera, s);
-  if (!(depth > 0)) return s;
-  const ScreenPoint p = projectToScreen(d.camera, s);
-  const ScreenPoint q = projectToScreen(d.camera, Enu{s.e, s.n, d.planeHeightM});
-  if (!p.inFront || !q.inFront) return s;
-  const Enu w = unprojectAtEyeDepth(d.camera, p.x + phi * (q.x - p.x), p.y + phi * (q.y - p.y), depth);
-  return finite(w) ? w : s;
+  return DeformKernel(d.camera).apply(d.camera, d.planeHeightM, s, phi);
 }
 
 namespace {
@@ -527,8 +580,13 @@ Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, c
 
 bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out) {
   if (in.size() != out.size() || in.size() % 3 != 0) return false;
+  const DeformKernel kernel(d.camera);
+  const SampledField& f = d.flattening;
+  const bool field = f.nx >= 2 && f.ny >= 2 && f.v.size() == static_cast<std::size_t>(f.nx) * f.ny;
   for (std::size_t v = 0; v < in.size(); v += 3) {
-    const Enu w = deformPoint(d, Enu{in[v], in[v + 1], in[v + 2]});
+    const Enu s{in[v], in[v + 1], in[v + 2]};
+    const double phi = field ? sampleAt(f, s.e, s.n) : 0;
+    const Enu w = std::abs(phi) < kNegligiblePhi ? s : kernel.apply(d.camera, d.planeHeightM, s, phi);
     out[v] = static_cast<float>(w.e), out[v + 1] = static_cast<float>(w.n), out[v + 2] = static_cast<float>(w.u);
   }
   return true;

@@ -16,6 +16,7 @@
 #include <clearroute/mba.h>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -343,14 +344,16 @@ void evaluatePoints(const MbaLattice& lat, std::span<const MbaPoint> points, std
   }
 }
 
-template <int C>
-void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<double> out) {
+template <int C, typename T>
+void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<T> out, MbaGridScratch& scratch) {
   const double invH = 1.0 / lat.spacing;
   const std::size_t nx = static_cast<std::size_t>(grid.nx);
   const std::size_t stride = static_cast<std::size_t>(lat.cellsX) + 3;
   // Column basis once; cell -1 marks a column outside the domain.
-  std::vector<int> colCell(nx);
-  std::vector<double> colW(4 * nx);
+  std::vector<int>& colCell = scratch.colCell;
+  std::vector<double>& colW = scratch.colW;
+  colCell.resize(nx);
+  colW.resize(4 * nx);
   int lo = lat.cellsX, hi = -1;
   for (std::size_t i = 0; i < nx; ++i) {
     const double u = (grid.x0 + static_cast<double>(i) * grid.dx - lat.x0) * invH;
@@ -365,14 +368,15 @@ void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<double> 
     hi = std::max(hi, colCell[i]);
   }
   // One row of the lattice collapsed along y, only over the control columns the grid reaches.
-  std::vector<double> rowBuf(stride * C);
+  std::vector<double>& rowBuf = scratch.rowBuf;
+  rowBuf.resize(stride * C);
   const std::size_t aLo = hi >= 0 ? static_cast<std::size_t>(lo) * C : 0;
   const std::size_t aHi = hi >= 0 ? (static_cast<std::size_t>(hi) + 4) * C : 0;
   for (int j = 0; j < grid.ny; ++j) {
-    double* o = &out[static_cast<std::size_t>(j) * nx * C];
+    T* o = &out[static_cast<std::size_t>(j) * nx * C];
     const double v = (grid.y0 + j * grid.dy - lat.y0) * invH;
     if (!insideAxis(v, lat.cellsY) || hi < 0) {
-      std::fill_n(o, nx * C, 0.0);
+      std::fill_n(o, nx * C, T{0});
       continue;
     }
     double s, wy[4];
@@ -391,7 +395,8 @@ void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<double> 
       }
       const double* w = &colW[4 * i];
       const double* q = &rowBuf[static_cast<std::size_t>(ix) * C];
-      for (int c = 0; c < C; ++c) o[i * C + c] = w[0] * q[c] + w[1] * q[C + c] + w[2] * q[2 * C + c] + w[3] * q[3 * C + c];
+      for (int c = 0; c < C; ++c)
+        o[i * C + c] = static_cast<T>(w[0] * q[c] + w[1] * q[C + c] + w[2] * q[2 * C + c] + w[3] * q[3 * C + c]);
     }
   }
 }
@@ -501,7 +506,10 @@ ErrorList evaluateMba(const MbaLattice& lattice, std::span<const MbaPoint> point
   return errors;
 }
 
-ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<double> out) {
+namespace {
+
+template <typename T>
+ErrorList evaluateGridChecked(const MbaLattice& lattice, const MbaGrid& grid, std::span<T> out, MbaGridScratch& scratch) {
   ErrorList errors;
   if (!latticeValid(lattice)) errors.addError("mba: malformed lattice");
   if (grid.nx < 0 || grid.ny < 0) errors.addError("mba: negative grid size");
@@ -515,12 +523,24 @@ ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::s
     return errors;
   }
   switch (lattice.channels) {
-    case 1: evaluateGrid<1>(lattice, grid, out); break;
-    case 2: evaluateGrid<2>(lattice, grid, out); break;
-    case 3: evaluateGrid<3>(lattice, grid, out); break;
-    default: evaluateGrid<4>(lattice, grid, out); break;
+    case 1: evaluateGrid<1>(lattice, grid, out, scratch); break;
+    case 2: evaluateGrid<2>(lattice, grid, out, scratch); break;
+    case 3: evaluateGrid<3>(lattice, grid, out, scratch); break;
+    default: evaluateGrid<4>(lattice, grid, out, scratch); break;
   }
   return errors;
+}
+
+}  // namespace
+
+ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<double> out) {
+  MbaGridScratch scratch;
+  return evaluateGridChecked(lattice, grid, out, scratch);
+}
+
+ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<float> out,
+                          MbaGridScratch& scratch) {
+  return evaluateGridChecked(lattice, grid, out, scratch);
 }
 
 ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight) {
@@ -566,9 +586,20 @@ ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice&
     return errors;
   }
   const int w = lo.cellsX + 3, h = lo.cellsY + 3;
-  bool first = true;
-  std::fill(lo.control.begin(), lo.control.end(), 0.0);
-  std::fill(hi.control.begin(), hi.control.end(), 0.0);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::fill(lo.control.begin(), lo.control.end(), kInf);
+  std::fill(hi.control.begin(), hi.control.end(), -kInf);
+  // lo = min(lo, v) and hi = max(hi, v) over [k0, k1) of a row, v from src (or 0 when null).
+  auto bound = [&](std::size_t k0, std::size_t k1, const double* src) {
+    double* l = lo.control.data();
+    double* g = hi.control.data();
+    for (std::size_t k = k0; k < k1; ++k) {
+      const double v = src != nullptr ? src[k - k0] : 0.0;
+      l[k] = std::min(l[k], v);
+      g[k] = std::max(g[k], v);
+    }
+  };
+  bool any = false;
   for (const MbaLattice* other : lattices) {
     if (other == nullptr) continue;
     if (!latticeValid(*other) || other->channels != 1) {
@@ -585,23 +616,27 @@ ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice&
       errors.addError("mba: origins are not an integer number of knots apart (" + str(ox) + ", " + str(oy) + " knots)");
       return errors;
     }
+    any = true;
     // Control point (i, j) of lo is control point (i - rx, j - ry) of other; outside it counts as 0.
     const int ow = other->cellsX + 3, oh = other->cellsY + 3;
-    const double shiftX = std::clamp(rx, -1e9, 1e9), shiftY = std::clamp(ry, -1e9, 1e9);
+    const double iLo = std::clamp(rx, 0.0, static_cast<double>(w)), iHi = std::clamp(rx + ow, 0.0, static_cast<double>(w));
+    const int i0 = static_cast<int>(iLo), i1 = static_cast<int>(iHi);
     for (int j = 0; j < h; ++j) {
-      const double oj = j - shiftY;
-      const bool rowIn = oj >= 0 && oj < oh;
-      for (int i = 0; i < w; ++i) {
-        const double oi = i - shiftX;
-        const double v = rowIn && oi >= 0 && oi < ow
-                             ? other->control[static_cast<std::size_t>(oj) * ow + static_cast<std::size_t>(oi)]
-                             : 0.0;
-        const std::size_t k = static_cast<std::size_t>(j) * w + i;
-        lo.control[k] = first ? v : std::min(lo.control[k], v);
-        hi.control[k] = first ? v : std::max(hi.control[k], v);
+      const std::size_t row = static_cast<std::size_t>(j) * w;
+      const double oj = j - ry;
+      if (!(oj >= 0 && oj < oh) || i0 >= i1) {
+        bound(row, row + w, nullptr);
+        continue;
       }
+      bound(row, row + i0, nullptr);
+      bound(row + i0, row + i1,
+            &other->control[static_cast<std::size_t>(oj) * ow + static_cast<std::size_t>(i0 - static_cast<int>(rx))]);
+      bound(row + i1, row + w, nullptr);
     }
-    first = false;
+  }
+  if (!any) {
+    std::fill(lo.control.begin(), lo.control.end(), 0.0);
+    std::fill(hi.control.begin(), hi.control.end(), 0.0);
   }
   return errors;
 }

@@ -39,6 +39,37 @@ struct Keyframe {
   FrameDeformation stats;  // the measures (its lattices moved out to field and floor)
 };
 
+// phi = max(phi, floor) sample by sample, the floor sampled only over the samples its non-zero
+// control points reach (a cubic B-spline is exactly 0 where its 16 controls are): the floor is
+// zero over most of the area in most frames, and phi is clamped to [0, 1] afterwards, so the max
+// with 0 elsewhere changes nothing.
+void raiseToFloor(const MbaLattice& floor, SampledField& phi, SampledField& part, MbaGridScratch& scratch) {
+  const int w = floor.cellsX + 3, h = floor.cellsY + 3;
+  int i0 = w, i1 = -1, j0 = h, j1 = -1;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i)
+      if (floor.control[static_cast<std::size_t>(j) * w + i] != 0) {
+        i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
+      }
+  if (i1 < 0) return;
+  // Control i (at u = i - 1 cells from the origin) reaches u in (i - 3, i + 1).
+  const double ex0 = floor.x0 + (i0 - 3) * floor.spacing, ex1 = floor.x0 + (i1 + 1) * floor.spacing;
+  const double ey0 = floor.y0 + (j0 - 3) * floor.spacing, ey1 = floor.y0 + (j1 + 1) * floor.spacing;
+  const int a0 = std::max(0, static_cast<int>(std::floor((ex0 - phi.x0) / phi.step)));
+  const int a1 = std::min(phi.nx - 1, static_cast<int>(std::ceil((ex1 - phi.x0) / phi.step)));
+  const int b0 = std::max(0, static_cast<int>(std::floor((ey0 - phi.y0) / phi.step)));
+  const int b1 = std::min(phi.ny - 1, static_cast<int>(std::ceil((ey1 - phi.y0) / phi.step)));
+  if (a0 > a1 || b0 > b1) return;
+  part.x0 = phi.x0 + a0 * phi.step, part.y0 = phi.y0 + b0 * phi.step, part.step = phi.step;
+  part.nx = a1 - a0 + 1, part.ny = b1 - b0 + 1;
+  if (!sampleFieldInto(floor, part, scratch)) return;
+  for (int j = 0; j < part.ny; ++j) {
+    float* row = phi.v.data() + static_cast<std::size_t>(j + b0) * phi.nx + a0;
+    const float* f = part.v.data() + static_cast<std::size_t>(j) * part.nx;
+    for (int i = 0; i < part.nx; ++i) row[i] = std::max(row[i], f[i]);
+  }
+}
+
 }  // namespace
 
 struct OcclusionFreeView::State {
@@ -63,8 +94,18 @@ struct OcclusionFreeView::State {
   std::map<std::uint64_t, Raster> rasters;
   HeightRaster heights;  // the rasters merged, for the sight lines; remade when the tiles change
 
-  std::optional<ViewDeformation> deformation;  // the last update's
+  // The last update's deformation (valid when haveDeformation), and the buffers it is made in,
+  // kept from frame to frame so a steady frame allocates nothing.
+  ViewDeformation deformation;
+  bool haveDeformation = false;
+  std::vector<double> weights;
+  std::vector<const MbaLattice*> window;
+  MbaLattice blendedField, blendedFloor;
+  SampledField floorSampled;
+  MbaGridScratch gridScratch;
   deform::RepairWorkspace repair;
+  FloorScratch floorScratch;
+  std::vector<const TileMesh*> tiles;  // the last update's, borrowed for the call
   std::vector<LocatedTile> located;  // the rasters' tiles, for draping the route
 };
 
@@ -109,7 +150,7 @@ ErrorList OcclusionFreeView::setRoute(Route route) {
   s.nextFloor = 0;
   s.keyframes.clear();
   s.provisional.clear();
-  s.deformation.reset();
+  s.haveDeformation = false;
   return e;
 }
 
@@ -125,7 +166,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     if (!std::isfinite(in.timeS) || !std::isfinite(in.carDistanceM) || !std::isfinite(in.speedMps) ||
         !std::isfinite(in.car.e) || !std::isfinite(in.car.n) || !std::isfinite(in.car.u)) {
       out.errors.addError("view: the frame's time, car or speed is not finite");
-      s.deformation.reset();
+      s.haveDeformation = false;
       return out;
     }
     if (!s.started) {
@@ -137,30 +178,34 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     const int base = static_cast<int>(std::floor(position + 1e-9));
     const double phase = std::clamp(position - base, 0.0, std::nextafter(1.0, 0.0));
 
-    // Height rasters of the tiles at hand, built once per tile while it stays in use.
+    // Height rasters of the tiles at hand, built once per tile while it stays in use; the merged
+    // grid is made again only when the tiles change.
     auto t = Clock::now();
-    std::map<std::uint64_t, State::Raster> keep;
-    std::vector<const TileMesh*> tiles;
-    bool changed = false;
+    s.tiles.clear();
+    bool same = true;
+    std::size_t present = 0;
     for (const auto& tile : in.tiles) {
       if (!tile) continue;
-      tiles.push_back(tile.get());
-      const std::uint64_t key = addressKey(tile->address);
-      auto it = s.rasters.find(key);
-      if (it != s.rasters.end() && it->second.tile == tile) {
-        keep.emplace(key, std::move(it->second));
-      } else {
-        keep.emplace(key, State::Raster{tile, rasterizeHeights(*tile, kHeightRasterStepM)});
-        changed = true;
-      }
+      s.tiles.push_back(tile.get());
+      ++present;
+      const auto it = s.rasters.find(addressKey(tile->address));
+      same = same && it != s.rasters.end() && it->second.tile == tile;
     }
-    changed = changed || keep.size() != s.rasters.size();
-    s.rasters = std::move(keep);
-    if (changed) {
+    if (!same || present != s.rasters.size()) {
+      std::map<std::uint64_t, State::Raster> keep;
+      for (const auto& tile : in.tiles) {
+        if (!tile) continue;
+        const std::uint64_t key = addressKey(tile->address);
+        auto it = s.rasters.find(key);
+        if (it != s.rasters.end() && it->second.tile == tile) keep.emplace(key, std::move(it->second));
+        else keep.emplace(key, State::Raster{tile, rasterizeHeights(*tile, kHeightRasterStepM)});
+      }
+      s.rasters = std::move(keep);
       std::vector<const HeightRaster*> rasters;
       for (const auto& [key, r] : s.rasters) rasters.push_back(&r.raster);
       s.heights = deform::mergeHeightRasters(rasters);
     }
+    const std::span<const TileMesh* const> tiles = s.tiles;
     out.timings.select += msSince(t);
 
     // Keyframe k's landmark field, for the car predicted along the route at the frame's speed.
@@ -208,7 +253,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       const FlatteningRange range = flatteningRange(o, kf.car, fields, floors,
                                                     floorWalkBounds(o, kf.camera, s.route, kf.distanceM));
       const double rangeMs = msSince(t1);
-      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, s.heights, range, kf.stats);
+      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, s.heights, range, kf.stats, s.floorScratch);
       kf.stats.floorMs += rangeMs;
       out.timings.floor += kf.stats.floorMs;
       kf.floor = std::move(kf.stats.floorField);
@@ -240,59 +285,55 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
 
     // The keyframes' fields and floors, blended around this frame; its flattening is the larger.
     t = Clock::now();
-    const std::vector<double> weights = gaussianWeights(m, o.temporalSigmaFrames, phase);
-    auto blendWindow = [&](bool floor) -> std::optional<MbaLattice> {
-      std::vector<const MbaLattice*> window;
+    gaussianWeights(m, o.temporalSigmaFrames, phase, s.weights);
+    auto blendWindow = [&](bool floor, MbaLattice& into) {
+      s.window.clear();
       for (int k = -m; k <= m + 1; ++k) {
         const auto it = s.keyframes.find(base + k);
         const std::optional<MbaLattice>* f =
             it == s.keyframes.end() ? nullptr : floor ? &it->second.floor : &it->second.field;
-        window.push_back(f != nullptr && *f ? &**f : nullptr);
+        s.window.push_back(f != nullptr && *f ? &**f : nullptr);
       }
-      const MbaLattice* lattice = window[static_cast<std::size_t>(m)];
-      for (const MbaLattice* w : window)
+      const MbaLattice* lattice = s.window[static_cast<std::size_t>(m)];
+      for (const MbaLattice* w : s.window)
         if (lattice == nullptr && w != nullptr) lattice = w;
-      if (lattice == nullptr) return std::nullopt;
-      auto blended = blendFields(*lattice, window, weights);
-      if (!blended.ok()) {
-        out.errors.merge(blended.errors);
-        return std::nullopt;
-      }
-      return std::move(*blended.value);
+      if (lattice == nullptr) return false;
+      const ErrorList e = blendFields(*lattice, s.window, s.weights, into);
+      out.errors.merge(e);
+      return !e.hasErrors();
     };
-    const auto field = blendWindow(false);
-    const auto floor = blendWindow(true);
-    s.deformation.reset();
-    if (field) {
-      SampledField phi = sampleField(*field, field->spacing * o.sampleStepKnots);
-      if (floor) {
-        const SampledField f = sampleFieldOn(*floor, phi);
-        if (f.nx == phi.nx && f.ny == phi.ny)
-          for (std::size_t k = 0; k < phi.v.size(); ++k) phi.v[k] = std::max(phi.v[k], f.v[k]);
-      }
+    const bool haveField = blendWindow(false, s.blendedField);
+    const bool haveFloor = blendWindow(true, s.blendedFloor);
+    s.haveDeformation = false;
+    if (haveField && sampleGridOf(s.blendedField, s.blendedField.spacing * o.sampleStepKnots, s.deformation.flattening) &&
+        sampleFieldInto(s.blendedField, s.deformation.flattening, s.gridScratch)) {
+      SampledField& phi = s.deformation.flattening;
+      if (haveFloor) raiseToFloor(s.blendedFloor, phi, s.floorSampled, s.gridScratch);
       clampFlattening(phi);
+      s.deformation.camera = in.camera;
+      s.deformation.planeHeightM = in.car.u;
+      s.haveDeformation = true;
       out.timings.blend = msSince(t);
-      s.deformation = ViewDeformation{in.camera, in.car.u, std::move(phi)};
       // The frame's own check, in its own camera (deform.h VisibilityRepairOptions).
       t = Clock::now();
       s.located.clear();
       for (const auto& [key, r] : s.rasters) s.located.push_back({r.tile.get(), &r.raster});
-      const deform::RepairResult repaired = deform::repairVisibility(o, *s.deformation, s.route, in.carDistanceM,
-                                                                     s.heights, s.located, s.repair);
+      const deform::RepairResult repaired =
+          deform::repairVisibility(o, s.deformation, s.route, in.carDistanceM, s.heights, s.located, s.repair);
       out.repairedSamples = repaired.samplesRepaired;
       out.repairMax = repaired.raiseMax;
       out.timings.repair = msSince(t);
     } else {
       out.timings.blend = msSince(t);
     }
-    out.deformation = s.deformation ? &*s.deformation : nullptr;
+    out.deformation = s.haveDeformation ? &s.deformation : nullptr;
   } catch (const std::exception& e) {
     out.errors.addError(std::string("view: internal error: ") + e.what());
-    s.deformation.reset();
+    s.haveDeformation = false;
     out.deformation = nullptr;
   } catch (...) {
     out.errors.addError("view: internal error");
-    s.deformation.reset();
+    s.haveDeformation = false;
     out.deformation = nullptr;
   }
   return out;
@@ -300,8 +341,8 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
 
 Enu OcclusionFreeView::deformDraped(const Enu& p) const {
   const State& s = *state_;
-  if (!s.deformation) return p;
-  return clearroute::deformDraped(*s.deformation, s.located, p);
+  if (!s.haveDeformation) return p;
+  return clearroute::deformDraped(s.deformation, s.located, p);
 }
 
 std::size_t OcclusionFreeView::memoryBytes() const {
@@ -312,7 +353,8 @@ std::size_t OcclusionFreeView::memoryBytes() const {
   for (const auto& [key, r] : s.rasters)
     bytes += r.raster.h.capacity() * sizeof(float) + r.raster.triangle.capacity() * sizeof(std::int32_t);
   bytes += s.heights.h.capacity() * sizeof(float);
-  if (s.deformation) bytes += s.deformation->flattening.v.capacity() * sizeof(float);
+  bytes += s.deformation.flattening.v.capacity() * sizeof(float) + s.floorSampled.v.capacity() * sizeof(float) +
+           (s.blendedField.control.capacity() + s.blendedFloor.control.capacity()) * sizeof(double);
   bytes += s.repair.raise.capacity() * sizeof(float) + s.repair.line.points.capacity() * sizeof(deform::SightPoint);
   bytes += s.route.points.capacity() * sizeof(Enu) + s.route.distanceM.capacity() * sizeof(double) +
            s.route.pointIds.capacity() * sizeof(std::int64_t);

@@ -16,40 +16,62 @@
 namespace clearroute {
 
 std::vector<double> gaussianWeights(int m, double sigma, double phase) {
-  if (m < 0 || !(sigma > 0) || !(phase >= 0 && phase < 1)) return {1.0, 0.0};
+  std::vector<double> w;
+  gaussianWeights(m, sigma, phase, w);
+  return w;
+}
+
+void gaussianWeights(int m, double sigma, double phase, std::vector<double>& w) {
+  w.clear();
+  if (m < 0 || !(sigma > 0) || !(phase >= 0 && phase < 1)) {
+    w.assign({1.0, 0.0});
+    return;
+  }
   auto g = [&](double x) { return std::exp(-0.5 * x * x / (sigma * sigma)); };
   const double edge = g(m + 1);
-  std::vector<double> w;
   double sum = 0;
   for (int k = -m; k <= m + 1; ++k) {
     w.push_back(std::max(0.0, g(k - phase) - edge));
     sum += w.back();
   }
   for (double& x : w) x /= sum;
-  return w;
 }
 
 Result<MbaLattice> blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields,
                                std::span<const double> weights) {
-  if (fields.size() != weights.size())
-    return Result<MbaLattice>::failure("deform: blendFields needs one weight per field");
+  Result<MbaLattice> result;
+  MbaLattice acc;
+  result.errors = blendFields(base, fields, weights, acc);
+  if (!result.errors.hasErrors()) result.value = std::move(acc);
+  return result;
+}
+
+ErrorList blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields, std::span<const double> weights,
+                      MbaLattice& acc) {
+  ErrorList errors;
+  if (fields.size() != weights.size()) {
+    errors.addError("deform: blendFields needs one weight per field");
+    return errors;
+  }
   double sum = 0;
   for (std::size_t k = 0; k < fields.size(); ++k)
     if (fields[k] != nullptr) sum += weights[k];
-  Result<MbaLattice> result;
-  MbaLattice acc = base;
-  std::fill(acc.control.begin(), acc.control.end(), 0.0);
-  if (!(sum > 0)) return Result<MbaLattice>::failure("deform: blendFields has no field with weight");
+  if (!(sum > 0)) {
+    errors.addError("deform: blendFields has no field with weight");
+    return errors;
+  }
+  acc.x0 = base.x0, acc.y0 = base.y0, acc.spacing = base.spacing;
+  acc.cellsX = base.cellsX, acc.cellsY = base.cellsY, acc.channels = base.channels;
+  acc.control.assign(base.control.size(), 0.0);
   for (std::size_t k = 0; k < fields.size(); ++k) {
     if (fields[k] == nullptr) continue;
     const ErrorList e = addScaled(acc, *fields[k], weights[k] / sum);
     if (e.hasErrors()) {
-      result.errors.addError("deform: cannot blend frame fields: " + e.joinedErrors());
-      return result;
+      errors.addError("deform: cannot blend frame fields: " + e.joinedErrors());
+      return errors;
     }
   }
-  result.value = std::move(acc);
-  return result;
+  return errors;
 }
 
 }  // namespace clearroute
