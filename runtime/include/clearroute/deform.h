@@ -292,12 +292,31 @@ inline double sampleAt(const SampledField& f, double e, double n) {
   return lo + fy * (hi - lo);
 }
 
+/// Scratch memory of a keyframe's steps (deformKeyframeField, addVisibilityFloor), kept by a caller
+/// that makes keyframes continually so a steady one allocates no large buffers (glibc returns
+/// freed memory above its trim threshold to the system, and the next keyframe page-faults it in).
+struct DeformScratch {
+  MbaWorkspace mba;
+  MbaFit fit;
+  std::vector<MbaPoint> points;
+  std::vector<double> values;
+  std::vector<std::pair<Enu, double>> floorCells;
+  MbaLattice rangeLo, rangeHi, floorLo, floorHi;
+  SampledField floorLoSamples, floorHiSamples;
+  MbaGridScratch grid;
+};
+
 /// Steps 1 to 3 without the visibility floor: the keyframe's landmark field (FrameDeformation::field
 /// and its measures; floorField stays empty). Errors as deformFrame.
 Result<FrameDeformation> deformKeyframeField(const DeformOptions& options, const CameraView& camera, const Enu& car,
                                              std::span<const TileMesh* const> tiles,
                                              std::span<const std::array<double, 3>> viewDirections,
                                              const Route& route, double carDistanceM);
+/// The same into `f` (f.field's memory reused; the rest of f is overwritten), with the caller's scratch.
+ErrorList deformKeyframeField(const DeformOptions& options, const CameraView& camera, const Enu& car,
+                              std::span<const TileMesh* const> tiles,
+                              std::span<const std::array<double, 3>> viewDirections, const Route& route,
+                              double carDistanceM, FrameDeformation& f, DeformScratch& scratch);
 
 /// The least and the greatest flattening any frame may draw at each point, for the floor's
 /// worst case: the frames a keyframe's floor is blended into draw max(blend of landmark fields,
@@ -318,13 +337,11 @@ std::array<double, 4> floorWalkBounds(const DeformOptions& options, const Camera
 /// blends a keyframe for the car at `car` takes part in, sampled over `bounds` (floorWalkBounds).
 FlatteningRange flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
                                 std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds);
+/// The same into `range` (its memory reused), with the caller's scratch.
+void flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
+                     std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds,
+                     FlatteningRange& range, DeformScratch& scratch);
 
-/// Scratch memory of addVisibilityFloor, kept by a caller that makes keyframes continually.
-struct FloorScratch {
-  std::vector<std::pair<Enu, double>> cells;
-  std::vector<MbaPoint> points;
-  std::vector<double> values;
-};
 
 /// The visibility floor of a keyframe (VisibilityFloorOptions): fills f.floorField, floorSamples,
 /// floorMax and floorMs. `range` bounds the flattening the floor's frames draw (it must include the
@@ -332,7 +349,7 @@ struct FloorScratch {
 /// (empty: no floor, a zero field on the floor's lattice).
 void addVisibilityFloor(const DeformOptions& options, const CameraView& camera, const Enu& car, const Route& route,
                         double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
-                        FrameDeformation& f, FloorScratch& scratch);
+                        FrameDeformation& f, DeformScratch& scratch);
 
 /// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
 struct ViewDeformation {

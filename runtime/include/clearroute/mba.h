@@ -107,6 +107,24 @@ struct MbaFit {
 Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0,
                       double y0, double h, int cellsX, int cellsY, const MbaOptions& options = {});
 
+/// Scratch memory of fitMba (the points in cell units, their residuals and basis, the level
+/// lattice), kept by a caller that fits continually, so a steady caller neither allocates nor
+/// makes the heap shrink and grow again (glibc returns freed memory above its trim threshold to
+/// the system, and the next fit page-faults it back in).
+struct MbaWorkspace {
+  std::vector<double> u, v, r;
+  struct Basis {
+    std::vector<int> cellX, cellY;
+    std::vector<double> wx, wy;  // 4 per point
+  } basis;
+  std::vector<double> work;
+};
+
+/// fitMba into `fit` (its lattice's memory reused), with the caller's scratch. Errors as fitMba;
+/// `fit` is valid when there are none (warnings: no constraint inside, a zero field).
+ErrorList fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0, double y0,
+                 double h, int cellsX, int cellsY, const MbaOptions& options, MbaWorkspace& workspace, MbaFit& fit);
+
 /// The field at (x, y), ENU metres: entries 0 .. channels - 1 hold the channels, the rest are 0.
 /// All 0 outside the domain, and for a malformed lattice (control of the wrong size).
 std::array<double, 4> evaluateMba(const MbaLattice& lattice, double x, double y);

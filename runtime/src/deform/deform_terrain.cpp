@@ -185,10 +185,28 @@ Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const Camer
                                              std::span<const std::array<double, 3>> viewDirections,
                                              const Route& route, double carDistanceM) {
   Result<FrameDeformation> result;
-  result.errors = validate(o);
-  if (result.errors.hasErrors()) return result;
-  if (!finite(car)) return Result<FrameDeformation>::failure("deform: the car position is not finite");
+  DeformScratch scratch;
   FrameDeformation f;
+  result.errors = deformKeyframeField(o, camera, car, tiles, viewDirections, route, carDistanceM, f, scratch);
+  if (!result.errors.hasErrors()) result.value = std::move(f);
+  return result;
+}
+
+ErrorList deformKeyframeField(const DeformOptions& o, const CameraView& camera, const Enu& car,
+                              std::span<const TileMesh* const> tiles,
+                              std::span<const std::array<double, 3>> viewDirections, const Route& route,
+                              double carDistanceM, FrameDeformation& f, DeformScratch& scratch) {
+  struct {
+    ErrorList errors;
+  } result;
+  result.errors = validate(o);
+  if (result.errors.hasErrors()) return result.errors;
+  if (!finite(car)) {
+    result.errors.addError("deform: the car position is not finite");
+    return result.errors;
+  }
+  MbaLattice field = std::move(f.field);  // its memory is reused for this keyframe's field
+  f = {};
 
   // 1. Selection (Sec. 4.4).
   auto t = Clock::now();
@@ -217,13 +235,15 @@ Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const Camer
   f.edges = static_cast<int>(edges.size());
 
   // 2. Arrangement (Sec. 5).
-  std::vector<MbaPoint> points;
-  std::vector<double> values;
+  std::vector<MbaPoint>& points = scratch.points;
+  std::vector<double>& values = scratch.values;
+  points.clear();
+  values.clear();
   if (!input.empty()) {
     auto arranged = arrangeLandmarks(input, edges, o.arrange);
     if (!arranged.ok()) {
       result.errors.addError("deform: arrangement failed: " + arranged.errors.joinedErrors());
-      return result;
+      return result.errors;
     }
     const ArrangeResult& a = *arranged.value;
     f.cdtMs = a.cdtMs;
@@ -259,24 +279,25 @@ Result<FrameDeformation> deformKeyframeField(const DeformOptions& o, const Camer
       points.push_back({g.e, g.n});
       values.push_back(0.0);
     }
-  auto fit = fitMba(points, values, 1, d.x0, d.y0, d.h, d.cells, d.cells, o.mba);
-  if (!fit.ok()) {
-    result.errors.addError("deform: displacement fit failed: " + fit.errors.joinedErrors());
-    return result;
+  MbaFit& fit = scratch.fit;
+  fit.lattice = std::move(field);
+  const ErrorList fitted = fitMba(points, values, 1, d.x0, d.y0, d.h, d.cells, d.cells, o.mba, scratch.mba, fit);
+  if (fitted.hasErrors()) {
+    result.errors.addError("deform: displacement fit failed: " + fitted.joinedErrors());
+    return result.errors;
   }
-  f.field = std::move(fit.value->lattice);
-  f.fitMaxResidual = fit.value->stats.maxResidual;
+  f.field = std::move(fit.lattice);
+  f.fitMaxResidual = fit.stats.maxResidual;
   f.mbaFitMs = msSince(t);
-
-  result.value = std::move(f);
-  return result;
+  return result.errors;
 }
 
 void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const Enu& car, const Route& route,
                         double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
-                        FrameDeformation& f, FloorScratch& scratch) {
+                        FrameDeformation& f, DeformScratch& scratch) {
   // Route samples, their occluders, and landmarks in their cells (deform.h, VisibilityFloorOptions).
   const auto t = Clock::now();
+  MbaLattice floorLattice = std::move(f.floorField);  // its memory is reused
   f.floorField = {};
   f.floorSamples = 0;
   f.floorMax = 0;
@@ -290,7 +311,7 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
     const double c0 = std::floor(box[0] / fo.cellM), r0 = std::floor(box[1] / fo.cellM);
     const int cols = static_cast<int>(std::floor(box[2] / fo.cellM) - c0) + 1;
     const int rows = static_cast<int>(std::floor(box[3] / fo.cellM) - r0) + 1;
-    std::vector<std::pair<Enu, double>>& cells = scratch.cells;
+    std::vector<std::pair<Enu, double>>& cells = scratch.floorCells;
     cells.assign(static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows), {Enu{}, -1.0});
     auto raise = [&](const Enu& p, double phi) {
       const int i = static_cast<int>(std::floor(p.e / fo.cellM) - c0), j = static_cast<int>(std::floor(p.n / fo.cellM) - r0);
@@ -342,13 +363,18 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
       }
     MbaOptions mo = o.mba;
     mo.levels = std::min(o.mba.levels, fo.levels);
-    auto ff = fitMba(fp, fv, 1, fd.x0, fd.y0, fd.h, fd.cells, fd.cells, mo);
-    if (ff.ok()) f.floorField = std::move(ff.value->lattice);
+    scratch.fit.lattice = std::move(floorLattice);
+    if (!fitMba(fp, fv, 1, fd.x0, fd.y0, fd.h, fd.cells, fd.cells, mo, scratch.mba, scratch.fit).hasErrors())
+      f.floorField = std::move(scratch.fit.lattice);
+    else
+      floorLattice = std::move(scratch.fit.lattice);
   }
   if (f.floorField.control.empty()) {  // no floor: a zero field on the floor's lattice
     const Domain fd = floorDomainFor(o, car);
-    f.floorField = {fd.x0, fd.y0, fd.h, fd.cells, fd.cells, 1,
-                    std::vector<double>(static_cast<std::size_t>(fd.cells + 3) * (fd.cells + 3), 0.0)};
+    f.floorField = std::move(floorLattice);
+    f.floorField.x0 = fd.x0, f.floorField.y0 = fd.y0, f.floorField.spacing = fd.h;
+    f.floorField.cellsX = fd.cells, f.floorField.cellsY = fd.cells, f.floorField.channels = 1;
+    f.floorField.control.assign(static_cast<std::size_t>(fd.cells + 3) * (fd.cells + 3), 0.0);
   }
   f.floorMs = msSince(t);
 
@@ -370,36 +396,53 @@ std::array<double, 4> floorWalkBounds(const DeformOptions& o, const CameraView& 
 FlatteningRange flatteningRange(const DeformOptions& o, const Enu& car, std::span<const MbaLattice* const> fields,
                                 std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds) {
   FlatteningRange range;
+  DeformScratch scratch;
+  flatteningRange(o, car, fields, floors, bounds, range, scratch);
+  return range;
+}
+
+void flatteningRange(const DeformOptions& o, const Enu& car, std::span<const MbaLattice* const> fields,
+                     std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds,
+                     FlatteningRange& range, DeformScratch& scratch) {
   const Domain d = domainFor(o, car), fd = floorDomainFor(o, car);
   // The samples: on the grid the drawn field is sampled on (a third of a knot, from a knot), over
   // the bounds, so the range holds sample by sample and hence bilinearly between samples.
-  SampledField grid;
-  grid.step = d.h * o.sampleStepKnots;
+  SampledField& lo = range.lo;
+  SampledField& hi = range.hi;
+  lo.nx = lo.ny = hi.nx = hi.ny = 0;
+  lo.v.clear();
+  hi.v.clear();
+  lo.step = d.h * o.sampleStepKnots;
   const double x1 = std::min(bounds[2], d.x0 + d.cells * d.h), y1 = std::min(bounds[3], d.y0 + d.cells * d.h);
-  grid.x0 = d.x0 + std::floor(std::max(0.0, bounds[0] - d.x0) / grid.step) * grid.step;
-  grid.y0 = d.y0 + std::floor(std::max(0.0, bounds[1] - d.y0) / grid.step) * grid.step;
-  if (!(x1 > grid.x0) || !(y1 > grid.y0)) return range;
-  grid.nx = static_cast<int>(std::ceil((x1 - grid.x0) / grid.step)) + 1;
-  grid.ny = static_cast<int>(std::ceil((y1 - grid.y0) / grid.step)) + 1;
-  auto bound = [&](const Domain& dom, std::span<const MbaLattice* const> lattices, SampledField& lo, SampledField& hi) {
-    const std::vector<double> zeros(static_cast<std::size_t>(dom.cells + 3) * (dom.cells + 3), 0.0);
-    MbaLattice l{dom.x0, dom.y0, dom.h, dom.cells, dom.cells, 1, zeros}, h = l;
-    if (boundLattices(lattices, l, h).hasErrors()) return false;
-    lo = sampleFieldOn(l, grid);
-    hi = sampleFieldOn(h, grid);
-    return lo.v.size() == hi.v.size() && !lo.v.empty();
-  };
-  SampledField floorLo, floorHi;
-  if (!bound(d, fields, range.lo, range.hi)) return {};
-  // The drawn flattening is max(blended field, blended floor), clamped.
-  if (!floors.empty() && bound(fd, floors, floorLo, floorHi))
-    for (std::size_t k = 0; k < range.lo.v.size(); ++k) {
-      range.lo.v[k] = std::max(range.lo.v[k], floorLo.v[k]);
-      range.hi.v[k] = std::max(range.hi.v[k], floorHi.v[k]);
+  lo.x0 = d.x0 + std::floor(std::max(0.0, bounds[0] - d.x0) / lo.step) * lo.step;
+  lo.y0 = d.y0 + std::floor(std::max(0.0, bounds[1] - d.y0) / lo.step) * lo.step;
+  if (!(x1 > lo.x0) || !(y1 > lo.y0)) return;
+  lo.nx = static_cast<int>(std::ceil((x1 - lo.x0) / lo.step)) + 1;
+  lo.ny = static_cast<int>(std::ceil((y1 - lo.y0) / lo.step)) + 1;
+  hi.x0 = lo.x0, hi.y0 = lo.y0, hi.step = lo.step, hi.nx = lo.nx, hi.ny = lo.ny;
+  // The control-point bounds of a set of lattices on a domain, sampled on the range's grid.
+  auto bound = [&](const Domain& dom, std::span<const MbaLattice* const> lattices, MbaLattice& l, MbaLattice& h,
+                   SampledField& sl, SampledField& sh) {
+    for (MbaLattice* x : {&l, &h}) {
+      x->x0 = dom.x0, x->y0 = dom.y0, x->spacing = dom.h, x->cellsX = x->cellsY = dom.cells, x->channels = 1;
+      x->control.resize(static_cast<std::size_t>(dom.cells + 3) * (dom.cells + 3));
     }
-  clampFlattening(range.lo);
-  clampFlattening(range.hi);
-  return range;
+    if (boundLattices(lattices, l, h).hasErrors()) return false;
+    for (SampledField* x : {&sl, &sh}) x->x0 = lo.x0, x->y0 = lo.y0, x->step = lo.step, x->nx = lo.nx, x->ny = lo.ny;
+    return sampleFieldInto(l, sl, scratch.grid) && sampleFieldInto(h, sh, scratch.grid);
+  };
+  if (!bound(d, fields, scratch.rangeLo, scratch.rangeHi, lo, hi)) {
+    lo.nx = lo.ny = hi.nx = hi.ny = 0;
+    return;
+  }
+  // The drawn flattening is max(blended field, blended floor), clamped.
+  if (!floors.empty() && bound(fd, floors, scratch.floorLo, scratch.floorHi, scratch.floorLoSamples, scratch.floorHiSamples))
+    for (std::size_t k = 0; k < lo.v.size(); ++k) {
+      lo.v[k] = std::max(lo.v[k], scratch.floorLoSamples.v[k]);
+      hi.v[k] = std::max(hi.v[k], scratch.floorHiSamples.v[k]);
+    }
+  clampFlattening(lo);
+  clampFlattening(hi);
 }
 
 Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& camera, const Enu& car,
@@ -415,7 +458,7 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   const auto t = Clock::now();
   const FlatteningRange range = flatteningRange(o, car, fields, {}, floorWalkBounds(o, camera, route, carDistanceM));
   const double rangeMs = msSince(t);
-  FloorScratch scratch;
+  DeformScratch scratch;
   addVisibilityFloor(o, camera, car, route, carDistanceM, deform::mergeHeightRasters(heights), range, f, scratch);
   f.floorMs += rangeMs;
   return result;

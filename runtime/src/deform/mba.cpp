@@ -73,11 +73,7 @@ bool latticeValid(const MbaLattice& l) {
          l.control.size() == controlCount(l.cellsX, l.cellsY, l.channels);
 }
 
-/// Per-point basis of one level, reused by the BA pass and the residual pass.
-struct PointBasis {
-  std::vector<int> cellX, cellY;
-  std::vector<double> wx, wy;  // 4 per point
-};
+using PointBasis = MbaWorkspace::Basis;
 
 /// One BA level (Lee et al. Sec. 3, Eq. 3 to 5) of the residuals r on a lattice of cx x cy cells
 /// with `factor` finest cells per cell. work holds C + 1 doubles per node, interleaved so a
@@ -242,11 +238,11 @@ AffineTrend fitTrend(std::span<const double> u, std::span<const double> v, std::
 }
 
 template <int C>
-Result<MbaFit> fitChannels(std::span<const double> u, std::span<const double> v, std::vector<double> r,
-                           int pointsIgnored, double x0, double y0, double h, int cellsX, int cellsY,
-                           const MbaOptions& options) {
+void fitChannels(std::span<const double> u, std::span<const double> v, std::vector<double>& r, int pointsIgnored,
+                 double x0, double y0, double h, int cellsX, int cellsY, const MbaOptions& options, MbaWorkspace& ws,
+                 MbaFit& fit) {
   const std::size_t n = u.size();
-  MbaFit fit;
+  fit.stats = {};
   fit.stats.pointsUsed = static_cast<int>(n);
   fit.stats.pointsIgnored = pointsIgnored;
   MbaLattice& lat = fit.lattice;
@@ -269,13 +265,16 @@ Result<MbaFit> fitChannels(std::span<const double> u, std::span<const double> v,
   // Scratch, sized for the finest level once: no allocation inside the level loop. acc is the
   // accumulated lattice, refined in place; refine's x pass borrows work, which the level's BA
   // only fills afterwards.
-  PointBasis basis;
+  PointBasis& basis = ws.basis;
   basis.cellX.resize(n);
   basis.cellY.resize(n);
   basis.wx.resize(4 * n);
   basis.wy.resize(4 * n);
   const std::size_t nodes = size / C;
-  std::vector<double> work(nodes * (C + 1)), acc(size);
+  std::vector<double>& work = ws.work;
+  work.resize(nodes * (C + 1));
+  std::vector<double>& acc = lat.control;
+  acc.resize(size);
 
   const int levels = options.levels;
   fit.stats.maxResidualPerLevel.reserve(static_cast<std::size_t>(levels));
@@ -294,8 +293,6 @@ Result<MbaFit> fitChannels(std::span<const double> u, std::span<const double> v,
         for (int c = 0; c < C; ++c) acc[i * C + c] += work[i * (C + 1) + 1 + c];
     }
   }
-  lat.control = std::move(acc);
-
   if (options.fitAffineTrend) {
     // A uniform cubic B-spline whose control values are a linear function at the knots is that
     // linear function, so the plane enters the lattice exactly. Control i sits at u = i - 1.
@@ -312,9 +309,6 @@ Result<MbaFit> fitChannels(std::span<const double> u, std::span<const double> v,
   for (const double e : r) sumSq += e * e;
   fit.stats.maxResidual = fit.stats.maxResidualPerLevel.back();
   fit.stats.rmsResidual = std::sqrt(sumSq / static_cast<double>(r.size()));
-  Result<MbaFit> result;
-  result.value = std::move(fit);
-  return result;
 }
 
 template <int C>
@@ -407,6 +401,16 @@ std::string str(double v) { return std::to_string(v); }
 
 Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0,
                       double y0, double h, int cellsX, int cellsY, const MbaOptions& options) {
+  MbaWorkspace ws;
+  Result<MbaFit> result;
+  MbaFit fit;
+  result.errors = fitMba(points, values, channels, x0, y0, h, cellsX, cellsY, options, ws, fit);
+  if (!result.errors.hasErrors()) result.value = std::move(fit);
+  return result;
+}
+
+ErrorList fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0, double y0,
+                 double h, int cellsX, int cellsY, const MbaOptions& options, MbaWorkspace& ws, MbaFit& fit) {
   ErrorList errors;
   if (channels < 1 || channels > kMaxChannels) errors.addError("mba: channels must be 1 to 4, got " + std::to_string(channels));
   if (!std::isfinite(x0) || !std::isfinite(y0)) errors.addError("mba: non-finite lattice origin");
@@ -423,11 +427,11 @@ Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> 
       errors.addError("mba: cells " + std::to_string(cellsX) + " x " + std::to_string(cellsY) +
                       " are not divisible by 2^(levels - 1) = " + std::to_string(factor));
   }
-  if (errors.hasErrors()) return {std::nullopt, errors};
+  if (errors.hasErrors()) return errors;
   if (values.size() != points.size() * static_cast<std::size_t>(channels)) {
-    return Result<MbaFit>::failure("mba: " + std::to_string(values.size()) + " values for " +
-                                   std::to_string(points.size()) + " points of " + std::to_string(channels) +
-                                   " channels");
+    errors.addError("mba: " + std::to_string(values.size()) + " values for " + std::to_string(points.size()) +
+                    " points of " + std::to_string(channels) + " channels");
+    return errors;
   }
   std::size_t badPoints = 0, firstBad = 0;
   for (std::size_t p = 0; p < points.size(); ++p) {
@@ -436,17 +440,19 @@ Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> 
     if (!ok && badPoints++ == 0) firstBad = p;
   }
   if (badPoints > 0) {
-    return Result<MbaFit>::failure("mba: " + std::to_string(badPoints) +
-                                   " constraints with a non-finite position or value (first: index " +
-                                   std::to_string(firstBad) + ")");
+    errors.addError("mba: " + std::to_string(badPoints) + " constraints with a non-finite position or value (first: index " +
+                    std::to_string(firstBad) + ")");
+    return errors;
   }
 
   // The points inside the domain, in finest-cell coordinates, and their values.
   const double invH = 1.0 / h;
-  std::vector<double> u, v, r;
-  u.reserve(points.size());
-  v.reserve(points.size());
-  r.reserve(values.size());
+  std::vector<double>& u = ws.u;
+  std::vector<double>& v = ws.v;
+  std::vector<double>& r = ws.r;
+  u.clear();
+  v.clear();
+  r.clear();
   int ignored = 0;
   for (std::size_t p = 0; p < points.size(); ++p) {
     const double pu = (points[p].x - x0) * invH, pv = (points[p].y - y0) * invH;
@@ -460,22 +466,22 @@ Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> 
   }
 
   if (u.empty()) {
-    Result<MbaFit> result;
-    MbaFit fit;
-    fit.lattice = {x0, y0, h, cellsX, cellsY, channels, std::vector<double>(controlCount(cellsX, cellsY, channels), 0.0)};
+    fit.lattice.x0 = x0, fit.lattice.y0 = y0, fit.lattice.spacing = h;
+    fit.lattice.cellsX = cellsX, fit.lattice.cellsY = cellsY, fit.lattice.channels = channels;
+    fit.lattice.control.assign(controlCount(cellsX, cellsY, channels), 0.0);
+    fit.stats = {};
     fit.stats.pointsIgnored = ignored;
     fit.stats.maxResidualPerLevel.assign(static_cast<std::size_t>(options.levels), 0.0);
-    result.value = std::move(fit);
-    result.errors.addWarning("mba: no constraint inside the domain (" + std::to_string(ignored) +
-                             " outside); the field is zero");
-    return result;
+    errors.addWarning("mba: no constraint inside the domain (" + std::to_string(ignored) + " outside); the field is zero");
+    return errors;
   }
   switch (channels) {
-    case 1: return fitChannels<1>(u, v, std::move(r), ignored, x0, y0, h, cellsX, cellsY, options);
-    case 2: return fitChannels<2>(u, v, std::move(r), ignored, x0, y0, h, cellsX, cellsY, options);
-    case 3: return fitChannels<3>(u, v, std::move(r), ignored, x0, y0, h, cellsX, cellsY, options);
-    default: return fitChannels<4>(u, v, std::move(r), ignored, x0, y0, h, cellsX, cellsY, options);
+    case 1: fitChannels<1>(u, v, r, ignored, x0, y0, h, cellsX, cellsY, options, ws, fit); break;
+    case 2: fitChannels<2>(u, v, r, ignored, x0, y0, h, cellsX, cellsY, options, ws, fit); break;
+    case 3: fitChannels<3>(u, v, r, ignored, x0, y0, h, cellsX, cellsY, options, ws, fit); break;
+    default: fitChannels<4>(u, v, r, ignored, x0, y0, h, cellsX, cellsY, options, ws, fit); break;
   }
+  return errors;
 }
 
 std::array<double, 4> evaluateMba(const MbaLattice& lattice, double x, double y) {

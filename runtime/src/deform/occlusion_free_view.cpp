@@ -35,8 +35,9 @@ struct Keyframe {
   CameraView camera;
   Enu car;
   double distanceM = 0;
-  std::optional<MbaLattice> field, floor;
-  FrameDeformation stats;  // the measures (its lattices moved out to field and floor)
+  bool hasField = false, hasFloor = false;
+  MbaLattice field, floor;  // valid when hasField / hasFloor
+  FrameDeformation stats;   // the measures (its lattices are moved out to field and floor)
 };
 
 // phi = max(phi, floor) sample by sample, the floor sampled only over the samples its non-zero
@@ -84,6 +85,7 @@ struct OcclusionFreeView::State {
   int nextField = 0;               // the next keyframe whose landmark field is to be made
   int nextFloor = 0;               // the next keyframe whose floor is to be made
   std::map<int, Keyframe> keyframes;  // by index, from the oldest in a window to the newest field
+  std::vector<Keyframe> spare;        // keyframes out of the window, their lattices' memory reused
   std::set<int> provisional;       // keyframes whose field was made while tiles were missing
 
   // Height rasters of the tiles of the last update, by tile address; with the tile they came from.
@@ -104,7 +106,9 @@ struct OcclusionFreeView::State {
   SampledField floorSampled;
   MbaGridScratch gridScratch;
   deform::RepairWorkspace repair;
-  FloorScratch floorScratch;
+  DeformScratch scratch;
+  FlatteningRange range;
+  std::vector<const MbaLattice*> rangeFields, rangeFloors;
   std::vector<const TileMesh*> tiles;  // the last update's, borrowed for the call
   std::vector<LocatedTile> located;  // the rasters' tiles, for draping the route
 };
@@ -210,8 +214,13 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
 
     // Keyframe k's landmark field, for the car predicted along the route at the frame's speed.
     auto makeField = [&](int k) {
-      Keyframe& kf = s.keyframes[k];
-      kf = {};
+      auto [slot, fresh] = s.keyframes.try_emplace(k);
+      Keyframe& kf = slot->second;
+      if (fresh && !s.spare.empty()) {
+        kf = std::move(s.spare.back());
+        s.spare.pop_back();
+      }
+      kf.hasField = kf.hasFloor = false;
       const double when = s.t0 + k * s.intervalS;
       kf.distanceM = std::clamp(in.carDistanceM + in.speedMps * (when - in.timeS), 0.0, s.route.lengthM);
       kf.car = pointAtDistance(s.route, kf.distanceM);
@@ -222,17 +231,21 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
         return;
       }
       kf.camera = *camera.value;
-      auto d = deformKeyframeField(o, kf.camera, kf.car, tiles, s.viewDirections, s.route, kf.distanceM);
-      if (!d.ok()) {
-        out.errors.addError("view: keyframe " + std::to_string(k) + ": " + d.errors.joinedErrors());
+      kf.stats.field = std::move(kf.field);
+      kf.stats.floorField = std::move(kf.floor);
+      const ErrorList e =
+          deformKeyframeField(o, kf.camera, kf.car, tiles, s.viewDirections, s.route, kf.distanceM, kf.stats, s.scratch);
+      kf.field = std::move(kf.stats.field);
+      kf.floor = std::move(kf.stats.floorField);
+      if (e.hasErrors()) {
+        out.errors.addError("view: keyframe " + std::to_string(k) + ": " + e.joinedErrors());
         return;
       }
-      out.timings.select += d.value->selectMs;
-      out.timings.cdt += d.value->cdtMs;
-      out.timings.springs += d.value->springsMs;
-      out.timings.mbaFit += d.value->mbaFitMs;
-      kf.field = std::move(d.value->field);
-      kf.stats = std::move(*d.value);
+      out.timings.select += kf.stats.selectMs;
+      out.timings.cdt += kf.stats.cdtMs;
+      out.timings.springs += kf.stats.springsMs;
+      out.timings.mbaFit += kf.stats.mbaFitMs;
+      kf.hasField = true;
     };
     // Keyframe k's visibility floor, in the worst case over every field and floor it may be blended
     // with: the frames that blend k's floor (bases k - M - 1 .. k + M) blend keyframes k - 2M - 1 ..
@@ -240,25 +253,35 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     // keyframes are in the range too.
     auto makeFloor = [&](int k) {
       const auto it = s.keyframes.find(k);
-      if (it == s.keyframes.end() || !it->second.field) return;
+      if (it == s.keyframes.end() || !it->second.hasField) return;
       Keyframe& kf = it->second;
       const auto t1 = Clock::now();
-      std::vector<const MbaLattice*> fields, floors;
+      s.rangeFields.clear();
+      s.rangeFloors.clear();
       for (int j = k - 2 * m - 1; j <= k + 2 * m + 1; ++j) {
         const auto f = s.keyframes.find(j);
         if (f == s.keyframes.end()) continue;
-        if (f->second.field) fields.push_back(&*f->second.field);
-        if (j < k && f->second.floor) floors.push_back(&*f->second.floor);
+        if (f->second.hasField) s.rangeFields.push_back(&f->second.field);
+        if (j < k && f->second.hasFloor) s.rangeFloors.push_back(&f->second.floor);
       }
-      const FlatteningRange range = flatteningRange(o, kf.car, fields, floors,
-                                                    floorWalkBounds(o, kf.camera, s.route, kf.distanceM));
+      flatteningRange(o, kf.car, s.rangeFields, s.rangeFloors, floorWalkBounds(o, kf.camera, s.route, kf.distanceM),
+                      s.range, s.scratch);
       const double rangeMs = msSince(t1);
-      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, s.heights, range, kf.stats, s.floorScratch);
+      kf.stats.floorField = std::move(kf.floor);
+      addVisibilityFloor(o, kf.camera, kf.car, s.route, kf.distanceM, s.heights, s.range, kf.stats, s.scratch);
       kf.stats.floorMs += rangeMs;
       out.timings.floor += kf.stats.floorMs;
       kf.floor = std::move(kf.stats.floorField);
-      kf.stats.floorField = {};
-      out.newest = kf.stats;
+      kf.hasFloor = true;
+      out.newest.terrainLandmarks = kf.stats.terrainLandmarks, out.newest.roadLandmarks = kf.stats.roadLandmarks;
+      out.newest.edges = kf.stats.edges;
+      out.newest.displacementPxMedian = kf.stats.displacementPxMedian;
+      out.newest.displacementPxMax = kf.stats.displacementPxMax;
+      out.newest.sideViolations = kf.stats.sideViolations, out.newest.foldOvers = kf.stats.foldOvers;
+      out.newest.fallbacks = kf.stats.fallbacks, out.newest.fitMaxResidual = kf.stats.fitMaxResidual;
+      out.newest.floorSamples = kf.stats.floorSamples, out.newest.floorMax = kf.stats.floorMax;
+      out.newest.floorMs = kf.stats.floorMs, out.newest.selectMs = kf.stats.selectMs, out.newest.cdtMs = kf.stats.cdtMs;
+      out.newest.springsMs = kf.stats.springsMs, out.newest.mbaFitMs = kf.stats.mbaFitMs;
       out.newestKeyframe = k;
       ++out.keyframesMade;
     };
@@ -281,7 +304,10 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       if (!in.tilesComplete) s.provisional.insert(s.nextField);
     }
     for (; s.nextFloor <= base + floorLead && s.nextFloor < s.nextField; ++s.nextFloor) makeFloor(s.nextFloor);
-    while (!s.keyframes.empty() && s.keyframes.begin()->first < base - m) s.keyframes.erase(s.keyframes.begin());
+    while (!s.keyframes.empty() && s.keyframes.begin()->first < base - m) {
+      if (s.spare.size() < 4) s.spare.push_back(std::move(s.keyframes.begin()->second));
+      s.keyframes.erase(s.keyframes.begin());
+    }
 
     // The keyframes' fields and floors, blended around this frame; its flattening is the larger.
     t = Clock::now();
@@ -290,9 +316,10 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       s.window.clear();
       for (int k = -m; k <= m + 1; ++k) {
         const auto it = s.keyframes.find(base + k);
-        const std::optional<MbaLattice>* f =
-            it == s.keyframes.end() ? nullptr : floor ? &it->second.floor : &it->second.field;
-        s.window.push_back(f != nullptr && *f ? &**f : nullptr);
+        const MbaLattice* f = nullptr;
+        if (it != s.keyframes.end() && (floor ? it->second.hasFloor : it->second.hasField))
+          f = floor ? &it->second.floor : &it->second.field;
+        s.window.push_back(f);
       }
       const MbaLattice* lattice = s.window[static_cast<std::size_t>(m)];
       for (const MbaLattice* w : s.window)
@@ -348,8 +375,13 @@ Enu OcclusionFreeView::deformDraped(const Enu& p) const {
 std::size_t OcclusionFreeView::memoryBytes() const {
   const State& s = *state_;
   std::size_t bytes = sizeof(State);
-  auto lattice = [](const std::optional<MbaLattice>& l) { return l ? l->control.capacity() * sizeof(double) : 0; };
+  auto lattice = [](const MbaLattice& l) { return l.control.capacity() * sizeof(double); };
   for (const auto& [k, kf] : s.keyframes) bytes += lattice(kf.field) + lattice(kf.floor) + sizeof(Keyframe);
+  for (const Keyframe& kf : s.spare) bytes += lattice(kf.field) + lattice(kf.floor) + sizeof(Keyframe);
+  bytes += s.scratch.mba.work.capacity() * sizeof(double) + s.scratch.fit.lattice.control.capacity() * sizeof(double) +
+           (s.scratch.rangeLo.control.capacity() + s.scratch.rangeHi.control.capacity()) * 2 * sizeof(double) +
+           s.scratch.floorCells.capacity() * sizeof(std::pair<Enu, double>) +
+           (s.range.lo.v.capacity() + s.range.hi.v.capacity()) * sizeof(float);
   for (const auto& [key, r] : s.rasters)
     bytes += r.raster.h.capacity() * sizeof(float) + r.raster.triangle.capacity() * sizeof(std::int32_t);
   bytes += s.heights.h.capacity() * sizeof(float);
