@@ -24,9 +24,6 @@ set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRE
 
 find_package(CLI11 CONFIG REQUIRED)  # the tools' command lines
 
-# CGAL (header-only; exact predicates for the landmark triangulation, whose road constraints can
-# cross). Its headers are slow to parse: only runtime/src/deform/cdt.cpp includes them.
-find_package(CGAL CONFIG REQUIRED)
 
 # LBFGS++ (header-only, no CMake config in Debian) for the variational panorama solver.
 find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
@@ -38,4 +35,7 @@ endif()
 if(CLEARROUTE_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   find_package(benchmark CONFIG REQUIRED)
+  # CGAL (GPL-3, header-only) only as the tests' oracle for our triangulation and predicates
+  # (tests/support/cdt_cgal.cpp, the one file that includes it); nothing the runtime links uses it.
+  find_package(CGAL CONFIG REQUIRED)
 endif()

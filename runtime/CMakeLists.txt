@@ -37,10 +37,13 @@ set_target_properties(clearroute_render PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_render)
 
 # The occlusion-free deformation (Takahashi et al. 2006, Sec. 4.4 to 7): landmark selection,
-# 2D arrangement (CGAL only in cdt.cpp), multilevel B-spline displacement, temporal blending.
+# 2D arrangement over our own constrained Delaunay triangulation (cdt.cpp, exact predicates in
+# predicates.cpp; no CGAL), multilevel B-spline displacement, temporal blending.
 add_library(clearroute_deform STATIC
   src/deform/mba.cpp
+  src/deform/predicates.cpp
   src/deform/cdt.cpp
+  src/deform/arrangement_input.cpp
   src/deform/arrange_landmarks.cpp
   src/deform/select_landmarks.cpp
   src/deform/deform_terrain.cpp
@@ -48,7 +51,11 @@ add_library(clearroute_deform STATIC
 )
 target_include_directories(clearroute_deform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(clearroute_deform PUBLIC clearroute_runtime PRIVATE CGAL::CGAL)
+target_link_libraries(clearroute_deform PUBLIC clearroute_runtime)
+# The exact predicates' error terms need every product rounded on its own (no fused multiply-add).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/deform/predicates.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+endif()
 set_target_properties(clearroute_deform PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_deform)
 

@@ -153,10 +153,34 @@ add_executable(bench_panorama bench/bench_panorama.cpp)
 target_link_libraries(bench_panorama PRIVATE clearroute_panorama benchmark::benchmark)
 clearroute_set_warnings(bench_panorama)
 
+# --- our constrained Delaunay triangulation and exact predicates (runtime/src/deform/cdt.h,
+# predicates.h), with CGAL (GPL-3, tests only: support/cdt_cgal.cpp) as the oracle ---
+add_library(clearroute_cdt_cgal STATIC support/cdt_cgal.cpp)
+target_include_directories(clearroute_cdt_cgal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${PROJECT_SOURCE_DIR}/runtime/src)
+target_link_libraries(clearroute_cdt_cgal PUBLIC clearroute_deform PRIVATE CGAL::CGAL)
+clearroute_set_warnings(clearroute_cdt_cgal)
+# The arrangement inputs of a real drive's keyframes (route_keyframes.h), for test_cdt and bench_arrange.
+add_library(clearroute_route_keyframes STATIC support/route_keyframes.cpp)
+target_include_directories(clearroute_route_keyframes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${PROJECT_SOURCE_DIR}/runtime/src)
+target_compile_definitions(clearroute_route_keyframes PUBLIC CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+target_link_libraries(clearroute_route_keyframes PUBLIC clearroute_drive_core PRIVATE nlohmann_json::nlohmann_json)
+clearroute_set_warnings(clearroute_route_keyframes)
+clearroute_add_gtest(test_predicates runtime/test_predicates.cpp LIBS clearroute_cdt_cgal)
+# test_cdt: the unit tests are discovered; its Andorra test (every keyframe of route 1 against CGAL)
+# runs as one ctest test on the bake fixture.
+add_executable(test_cdt runtime/test_cdt.cpp)
+target_link_libraries(test_cdt PRIVATE clearroute_test_support GTest::gtest_main clearroute_cdt_cgal
+                                       clearroute_route_keyframes)
+clearroute_set_warnings(test_cdt)
+gtest_discover_tests(test_cdt DISCOVERY_TIMEOUT 60 TEST_FILTER "-CdtAndorra.*")
+add_test(NAME andorra_cdt_keyframes COMMAND ${_needs_andorra} $<TARGET_FILE:test_cdt> --gtest_filter=CdtAndorra.*)
+set_tests_properties(andorra_cdt_keyframes PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
+                     LABELS realdata SKIP_RETURN_CODE 77)
+
 # --- 2D landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) ---
 clearroute_add_gtest(test_arrange runtime/test_arrange.cpp LIBS clearroute_deform)
 add_executable(bench_arrange bench/bench_arrange.cpp)
-target_link_libraries(bench_arrange PRIVATE clearroute_deform benchmark::benchmark)
+target_link_libraries(bench_arrange PRIVATE clearroute_cdt_cgal clearroute_route_keyframes benchmark::benchmark)
 clearroute_set_warnings(bench_arrange)
 
 # --- clearroute-panorama (issue 6, bake/panorama): feature map, region, the tool end to end ---

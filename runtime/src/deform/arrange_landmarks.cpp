@@ -1,7 +1,7 @@
 // clearroute deform: the 2D landmark arrangement of Takahashi et al. 2006, Sec. 5 (arrange.h).
 //
 // Outline (top to bottom in arrangeLandmarks):
-//   1. validate; triangulate the q_i with the road edges as constraints (cdt.cpp, CGAL);
+//   1. validate; triangulate the q_i with the road edges as constraints (cdt.h);
 //   2. flat lists over the CDT vertices: members, neighbours with rest lengths, incident
 //      triangles, side checks (who is "nearby": arrange.h, SideCheck);
 //   3. step one (Sec. 5.2): relax the road landmarks, the terrain landmarks at their initial t;
@@ -45,7 +45,7 @@
 //   side checks it tested, so the result is valid by construction; the counters verify it.
 // - Initial t: 0 for every landmark (the paper starts from the CDT of q), or the caller's warm
 //   start.
-// - Duplicate q (equal pixels): CGAL makes one vertex of them. The landmarks on one vertex move
+// - Duplicate q (equal pixels): the CDT makes one vertex of them. The landmarks on one vertex move
 //   together with one t (each along its own q-p line, so with equal p they stay equal). The
 //   vertex is a road vertex if any member is a road landmark, and its forces use the p of its
 //   representative (the first road member, else the first member).
@@ -55,6 +55,7 @@
 //   split sub-edges' ends stay connected. They do count for "nearby" (arrange.h, SideCheck).
 #include <clearroute/arrange.h>
 
+#include "deform/arrangement_input.h"
 #include "deform/cdt.h"
 
 #include <algorithm>
@@ -522,8 +523,7 @@ ErrorList validate(std::span<const ArrangeLandmark> landmarks, std::span<const R
 Result<Problem> buildProblem(std::span<const ArrangeLandmark> landmarks, std::span<const RoadEdge> roadEdges,
                              const ArrangeOptions& o, ArrangeResult& out, ErrorList& warnings) {
   const auto n = static_cast<std::uint32_t>(landmarks.size());
-  std::vector<CdtPoint> points(n);
-  for (std::uint32_t i = 0; i < n; ++i) points[i] = {landmarks[i].q.x, landmarks[i].q.y};
+  const std::vector<CdtPoint> points = deform::arrangementCdtPoints(landmarks);
   Result<deform::CdtMesh> built = deform::buildConstrainedDelaunay(points, roadEdges);
   if (!built.ok()) {
     Result<Problem> failed;

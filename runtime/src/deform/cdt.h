@@ -1,33 +1,40 @@
 // clearroute deform (private): the constrained Delaunay triangulation behind the landmark
-// arrangement (Takahashi et al. 2006, Sec. 5.2), behind a CGAL-free interface so that only
-// cdt.cpp pays for the CGAL headers (about 9 s per translation unit).
+// arrangement (Takahashi et al. 2006, Sec. 5.2): our own, incremental, with exact adaptive
+// predicates (predicates.h), so that what a head unit links holds no GPL code. Algorithm, choices
+// and speed against CGAL (the tests' oracle): docs/design/cdt.md.
 //
 // Frame: whatever 2D frame the caller's points are in (the arrangement uses screen pixels, x right,
 // y DOWN). "Orientation" below is the sign of the 2D cross product in those raw coordinates, so on a
 // y-down screen +1 is clockwise as seen by a viewer; only sign comparisons are ever made.
 //
+// Robustness: every decision (point location, the Delaunay flips, which side of a constraint a
+// vertex lies on, whether a vertex lies exactly on a constraint) is an exact predicate, so the
+// result is a valid constrained Delaunay triangulation of the input as given, degenerate or not
+// (cocircular, collinear and repeated points, overlapping and crossing constraints). The one
+// rounded construction is the Steiner vertex where two constraints cross (see
+// buildConstrainedDelaunay).
+//
 // Thread-safety: pure functions; any number of threads may call them.
 #pragma once
+
+#include "deform/predicates.h"
 
 #include <clearroute/result.h>
 
 #include <array>
-#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
 
 namespace clearroute::deform {
 
-struct CdtPoint {
-  double x = 0;
-  double y = 0;
-};
+using CdtPoint = Point2;
 
 /// A constrained Delaunay triangulation with the vertices numbered densely:
 /// ids [0, pointVertexCount) are vertices holding at least one input point (input points at the
-/// same position share one vertex), ids [pointVertexCount, vertexCount()) are Steiner vertices CGAL
-/// inserted where two constraints cross (they hold no input point).
+/// same position share one vertex), numbered in insertion order (along a Hilbert curve), ids
+/// [pointVertexCount, vertexCount()) are Steiner vertices inserted where two constraints cross
+/// (they hold no input point).
 struct CdtMesh {
   std::vector<CdtPoint> vertices;                      ///< position of each vertex id
   std::uint32_t pointVertexCount = 0;                  ///< vertices holding input points come first
@@ -42,31 +49,26 @@ struct CdtMesh {
   [[nodiscard]] std::uint32_t vertexCount() const { return static_cast<std::uint32_t>(vertices.size()); }
 };
 
-/// Triangulates `points` (finite coordinates) with the segments `constraints` (index pairs into
-/// `points`, each < points.size()) as constrained edges: CGAL Epick with exact predicates,
-/// Constrained_triangulation_plus_2 with Exact_predicates_tag, so crossing constraints get a
-/// Steiner vertex at the crossing instead of throwing. Fewer than three non-collinear points give
-/// no faces but still edges. Never throws: a CGAL failure comes back as an error.
+/// Triangulates `points` with the segments `constraints` (index pairs into `points`) as
+/// constrained edges. Points are inserted along a Hilbert curve with Lawson flips (a walk locates
+/// each); each constraint is then recovered by removing the triangles it crosses and
+/// re-triangulating the two pseudo-polygons on either side (Anglada 1997). A point lying exactly
+/// on a constraint splits it. Where two constraints cross, a Steiner vertex is inserted at their
+/// intersection, rounded to doubles (when the rounded point would not lie inside the two triangles
+/// beside the crossed edge, the nearer end of that edge is used instead and the new constraint
+/// passes through it). Fewer than three non-collinear points give no faces but still edges (the
+/// collinear points in order).
+/// Errors (no value): a non-finite coordinate or one beyond 2^200 in magnitude (predicates.h), a
+/// constraint index out of range, more than 2^31 points, an internal inconsistency (a walk that
+/// does not end; never seen), allocation failure. Never throws; no recursion.
 Result<CdtMesh> buildConstrainedDelaunay(std::span<const CdtPoint> points,
                                          std::span<const std::array<std::uint32_t, 2>> constraints);
 
-/// The exact sign of cross(b - a, c - a): +1, -1 or 0 (collinear). CGAL's exact predicate.
-int orientationExact(CdtPoint a, CdtPoint b, CdtPoint c);
+/// The exact sign of cross(b - a, c - a): +1, -1 or 0 (collinear). predicates.h's orient2d.
+inline int orientationExact(CdtPoint a, CdtPoint b, CdtPoint c) { return orient2d(a, b, c); }
 
-/// The same exact sign, fast: a floating-point evaluation with a forward error bound decides the
-/// sign whenever it is unambiguous (almost always) and only near-collinear triples go to
-/// orientationExact. The bound is the classic one for a 2x2 determinant of differences
-/// (Shewchuk 1997, "ccwerrboundA" = (3 + 16 eps) eps with eps = 2^-53).
-inline int orientationSign(CdtPoint a, CdtPoint b, CdtPoint c) {
-  const double left = (b.x - a.x) * (c.y - a.y);
-  const double right = (b.y - a.y) * (c.x - a.x);
-  const double det = left - right;
-  constexpr double kEps = 1.1102230246251565e-16;  // 2^-53
-  constexpr double kBound = (3.0 + 16.0 * kEps) * kEps;
-  const double bound = kBound * (std::fabs(left) + std::fabs(right));
-  if (det > bound) return 1;
-  if (-det > bound) return -1;
-  return orientationExact(a, b, c);
-}
+/// The same exact sign (kept for the arrangement's callers): orient2d's inline floating-point
+/// filter decides almost every call, near-collinear triples go to the exact stages.
+inline int orientationSign(CdtPoint a, CdtPoint b, CdtPoint c) { return orient2d(a, b, c); }
 
 }  // namespace clearroute::deform

@@ -5,6 +5,8 @@
 #include <clearroute/drive.h>
 #include <clearroute/statistics.h>
 
+#include "deform/arrangement_input.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -274,24 +276,12 @@ Result<FrameDeformation> deformFrame(const DeformOptions& o, const CameraView& c
   const SelectedLandmarks sel = selectLandmarks(o.selection, camera, car, tiles, viewDirections, route, carDistanceM);
   f.selectMs = msSince(t);
 
-  // p_i and q_i (Sec. 5.1). A landmark whose p or q is behind the eye cannot be arranged; it is
-  // dropped with its edges (the area's weight is already 0 for points behind the eye).
-  std::vector<ArrangeLandmark> input;
-  std::vector<std::uint32_t> used;  // input index -> selection index
-  std::vector<std::int64_t> inputOf(sel.landmarks.size(), -1);
-  for (std::size_t i = 0; i < sel.landmarks.size(); ++i) {
-    const SelectedLandmark& l = sel.landmarks[i];
-    const ScreenPoint p = projectToScreen(camera, l.position);
-    const ScreenPoint q = projectToScreen(camera, Enu{l.position.e, l.position.n, car.u});
-    if (!p.inFront || !q.inFront || !(eyeDepthM(camera, l.position) > 0)) continue;
-    inputOf[i] = static_cast<std::int64_t>(input.size());
-    input.push_back({{p.x, p.y}, {q.x, q.y}, l.road ? LandmarkKind::Road : LandmarkKind::Terrain});
-    used.push_back(static_cast<std::uint32_t>(i));
-  }
-  std::vector<RoadEdge> edges;
-  for (const auto& e : sel.edges)
-    if (inputOf[e[0]] >= 0 && inputOf[e[1]] >= 0)
-      edges.push_back({static_cast<std::uint32_t>(inputOf[e[0]]), static_cast<std::uint32_t>(inputOf[e[1]])});
+  // p_i and q_i (Sec. 5.1), and the road edges between the landmarks kept (arrangement_input.h;
+  // the area's weight is already 0 for points behind the eye).
+  const deform::ArrangementInput arrangement = deform::arrangementInput(camera, car, sel);
+  const std::vector<ArrangeLandmark>& input = arrangement.landmarks;
+  const std::vector<std::uint32_t>& used = arrangement.selected;  // input index -> selection index
+  const std::vector<RoadEdge>& edges = arrangement.edges;
   for (const ArrangeLandmark& a : input) (a.kind == LandmarkKind::Road ? f.roadLandmarks : f.terrainLandmarks)++;
   f.edges = static_cast<int>(edges.size());
 

@@ -1,0 +1,39 @@
+// clearroute deform (private): what a frame hands the landmark arrangement (Takahashi et al. 2006,
+// Sec. 5.1) and what the arrangement triangulates (Sec. 5.2), in one place, so that deformFrame,
+// arrangeLandmarks and the tests that compare triangulations on real keyframes use the same
+// conversion.
+//
+// Frames: landmarks in the tileset ENU frame (metres, z up) in; screen pixels (x right, y down)
+// out, through the frame's camera.
+// Thread-safety: pure functions; any number of threads may call them.
+#pragma once
+
+#include "deform/cdt.h"
+
+#include <clearroute/arrange.h>
+#include <clearroute/camera.h>
+#include <clearroute/landmark_selection.h>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace clearroute::deform {
+
+/// The arrangement's input for one frame.
+struct ArrangementInput {
+  std::vector<ArrangeLandmark> landmarks;  ///< p and q in screen pixels, the kind
+  std::vector<std::uint32_t> selected;     ///< per landmark, its index in SelectedLandmarks::landmarks
+  std::vector<RoadEdge> edges;             ///< the selection's edges between kept landmarks, as landmark indices
+};
+
+/// p_i (the perspective projection of the landmark) and q_i (the projection of the landmark
+/// dropped onto the horizontal plane at the car's height, car.u), Sec. 5.1. A landmark whose p
+/// or q is behind the eye cannot be arranged; it is dropped with its edges.
+ArrangementInput arrangementInput(const CameraView& camera, const Enu& car, const SelectedLandmarks& selection);
+
+/// The points arrangeLandmarks triangulates: each landmark's q (its constraints are the road edges
+/// as given).
+std::vector<CdtPoint> arrangementCdtPoints(std::span<const ArrangeLandmark> landmarks);
+
+}  // namespace clearroute::deform
