@@ -180,7 +180,8 @@ set_tests_properties(andorra_cdt_keyframes PROPERTIES FIXTURES_REQUIRED andorra 
 # --- 2D landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) ---
 clearroute_add_gtest(test_arrange runtime/test_arrange.cpp LIBS clearroute_deform)
 add_executable(bench_arrange bench/bench_arrange.cpp)
-target_link_libraries(bench_arrange PRIVATE clearroute_cdt_cgal clearroute_route_keyframes benchmark::benchmark)
+target_link_libraries(bench_arrange PRIVATE clearroute_cdt_cgal clearroute_route_keyframes clearroute_test_support
+                                            benchmark::benchmark)
 clearroute_set_warnings(bench_arrange)
 
 # --- clearroute-panorama (issue 6, bake/panorama): feature map, region, the tool end to end ---

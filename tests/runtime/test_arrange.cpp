@@ -211,7 +211,7 @@ TEST(Arrange, CountFoldOversOnHandMadeTriangles) {
   EXPECT_EQ(countFoldOvers(sq, sr, std::vector<ArrangeTriangle>{{0, 1, 2}}), 0u);
 }
 
-// Two road edges crossing as an X: CGAL inserts one Steiner vertex; the arrangement is valid.
+// Two road edges crossing as an X: the CDT inserts one Steiner vertex; the arrangement is valid.
 TEST(Arrange, CrossingRoadsGiveAValidArrangement) {
   std::vector<ArrangeLandmark> ls = {road(0, 0, 5, -20), road(100, 100, 110, 60), road(0, 100, -5, 70),
                                      road(100, 0, 95, -30), terrain(50, 20, 50, -10), terrain(50, 80, 60, 30),

@@ -29,7 +29,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <map>
 #include <numbers>
 #include <random>
@@ -64,7 +63,9 @@ double segmentDistance(CdtPoint p, CdtPoint a, CdtPoint b) {
   return std::hypot(p.x - (a.x + t * dx), p.y - (a.y + t * dy));
 }
 
-bool strictlyBetween(CdtPoint p, CdtPoint a, CdtPoint b) {  // p on the open segment (a, b), given collinear
+// Whether p lies strictly inside the bounding box of (a, b) (on a flat side: on it): for p
+// collinear with a and b, whether it lies on the open segment.
+bool strictlyBetween(CdtPoint p, CdtPoint a, CdtPoint b) {
   const bool inX = (a.x < p.x && p.x < b.x) || (b.x < p.x && p.x < a.x);
   const bool inY = (a.y < p.y && p.y < b.y) || (b.y < p.y && p.y < a.y);
   return (a.x != b.x ? inX : p.x == a.x) && (a.y != b.y ? inY : p.y == a.y);
@@ -134,8 +135,8 @@ std::vector<std::string> cdtProblems(std::span<const CdtPoint> points, std::span
     }
     if (fromFaces != listed) problem("the edge list differs from the faces' edges");
     // Euler's formula for a triangulated disk: V - E + F = 1.
-    const long long euler = static_cast<long long>(nv) - static_cast<long long>(listed.size()) +
-                            static_cast<long long>(mesh.faces.size());
+    const long long euler =
+        static_cast<long long>(nv) - static_cast<long long>(listed.size()) + static_cast<long long>(mesh.faces.size());
     if (euler != 1) problem("Euler characteristic " + std::to_string(euler));
     const double hull = cgalConvexHullArea(mesh.vertices);
     if (std::fabs(area - hull) > 1e-9 * std::max(1.0, hull))
@@ -144,7 +145,8 @@ std::vector<std::string> cdtProblems(std::span<const CdtPoint> points, std::span
     // No faces: every vertex on one line, the edges a path.
     if (nv > 0 && listed.size() != nv - 1) problem("a collinear set needs V - 1 edges");
     for (std::uint32_t v = 2; v < nv; ++v)
-      if (cgalOrientation(mesh.vertices[0], mesh.vertices[1], mesh.vertices[v]) != 0) problem("no faces but not collinear");
+      if (cgalOrientation(mesh.vertices[0], mesh.vertices[1], mesh.vertices[v]) != 0)
+        problem("no faces but not collinear");
   }
 
   // Constraints as chains.
@@ -177,7 +179,7 @@ std::vector<std::string> cdtProblems(std::span<const CdtPoint> points, std::span
     for (std::uint32_t v = 0; v < mesh.pointVertexCount && chains == Chains::Strict; ++v) {
       if (v == a || v == b || along.count(v)) continue;
       const CdtPoint p = mesh.vertices[v];
-      if (cgalOrientation(pa, pb, p) == 0 && strictlyBetween(p, pa, pb)) problem(name + ": misses a vertex on it");
+      if (strictlyBetween(p, pa, pb) && cgalOrientation(pa, pb, p) == 0) problem(name + ": misses a vertex on it");
     }
   }
 
@@ -271,8 +273,9 @@ TEST(Cdt, SquareHasTwoTrianglesAndItsCentreFour) {
   res = buildConstrainedDelaunay(withCentre, {});
   ASSERT_TRUE(res.ok());
   EXPECT_EQ(res.value->faces.size(), 4u);
-  for (const auto& f : res.value->faces) EXPECT_TRUE(f[0] == res.value->pointVertex[4] || f[1] == res.value->pointVertex[4] ||
-                                                     f[2] == res.value->pointVertex[4]);
+  for (const auto& f : res.value->faces)
+    EXPECT_TRUE(f[0] == res.value->pointVertex[4] || f[1] == res.value->pointVertex[4] ||
+                f[2] == res.value->pointVertex[4]);
   EXPECT_TRUE(cdtProblems(withCentre, {}, *res.value, 0).empty());
 }
 
@@ -310,7 +313,8 @@ TEST(Cdt, BadInputIsAnError) {
   const double nan = std::nan("");
   EXPECT_FALSE(buildConstrainedDelaunay(std::vector<CdtPoint>{{0, 0}, {nan, 1}, {1, 0}}, {}).ok());
   EXPECT_FALSE(buildConstrainedDelaunay(std::vector<CdtPoint>{{0, 0}, {1e300, 1}, {1, 0}}, {}).ok());
-  EXPECT_FALSE(buildConstrainedDelaunay(std::vector<CdtPoint>{{0, 0}, {1, 1}, {1, 0}}, std::vector<Constraint>{{0, 3}}).ok());
+  EXPECT_FALSE(
+      buildConstrainedDelaunay(std::vector<CdtPoint>{{0, 0}, {1, 1}, {1, 0}}, std::vector<Constraint>{{0, 3}}).ok());
   const auto empty = buildConstrainedDelaunay({}, {});
   ASSERT_TRUE(empty.ok());
   EXPECT_EQ(empty.value->vertexCount(), 0u);
@@ -377,15 +381,6 @@ TEST(Cdt, MatchesCgalOnRandomConfigurations) {
     ASSERT_TRUE(theirs.ok()) << trial << ": " << theirs.errors.joinedErrors();
     const double tolerance = 1e-9 + 1e-12 * std::fabs(c.points[0].x);
     const std::string diff = compareMeshes(*ours.value, *theirs.value, tolerance);
-    if (!diff.empty() && std::getenv("CDT_DUMP")) {
-      for (const auto& p : c.points) std::printf("P %.17g %.17g\n", p.x, p.y);
-      for (const auto& k : c.constraints) std::printf("C %u %u\n", k[0], k[1]);
-      for (const auto* m : {&*ours.value, &*theirs.value}) {
-        std::printf("MESH\n");
-        for (std::uint32_t v = m->pointVertexCount; v < m->vertexCount(); ++v) std::printf("S %.17g %.17g\n", m->vertices[v].x, m->vertices[v].y);
-        for (const auto& ch : m->constraintChains) { std::printf("CH"); for (auto v : ch) std::printf(" %u", v); std::printf("\n"); }
-      }
-    }
     ASSERT_EQ(diff, "") << "trial " << trial << " (kind " << kind << ", " << c.points.size() << " points, "
                         << c.constraints.size() << " constraints)";
     const auto problems = cdtProblems(c.points, c.constraints, *ours.value, tolerance);
@@ -421,7 +416,8 @@ TEST(Cdt, CocircularPointsGiveValidTriangulations) {
     Config c;
     c.points.push_back({320, 240});
     for (int k = 0; k < n; ++k)
-      c.points.push_back({320 + 100 * std::cos(2 * std::numbers::pi * k / n), 240 + 100 * std::sin(2 * std::numbers::pi * k / n)});
+      c.points.push_back(
+          {320 + 100 * std::cos(2 * std::numbers::pi * k / n), 240 + 100 * std::sin(2 * std::numbers::pi * k / n)});
     expectBothValid(c, 1e-9, "regular " + std::to_string(n) + "-gon");
     for (int k = 1; k + n / 2 <= n; ++k)  // diagonals across (crossing near the centre)
       c.constraints.push_back({static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(k + n / 2)});
@@ -440,6 +436,36 @@ TEST(Cdt, CocircularPointsGiveValidTriangulations) {
   for (int j = 0; j < 12; ++j)
     for (int i = 0; i < 12; ++i) grid.points.push_back({i * 8.0, j * 8.0});
   expectBothValid(grid, 0, "square grid");
+}
+
+// Configurations where plain floating-point predicates give inconsistent answers (a walk may
+// loop, a flip may fold): points on a grid of neighbouring doubles beside a line (Kettner et
+// al.'s example), with constraints across it, and the exactly cocircular lattice circle far from
+// the origin (2^27), where the incircle terms lose their low bits.
+TEST(Cdt, NearDegenerateClustersNeedExactPredicates) {
+  Config ulpGrid;
+  ulpGrid.points = {{12, 12}, {24, 24}, {-3, 9}, {30, -2}};
+  double x = 0.5;
+  for (int i = 0; i < 12; ++i, x = std::nextafter(x, 1.0)) {
+    double y = 0.5;
+    for (int j = 0; j < 12; ++j, y = std::nextafter(y, 1.0)) ulpGrid.points.push_back({x, y});
+  }
+  expectBothValid(ulpGrid, 1e-12, "ulp grid");
+  ulpGrid.constraints = {{2, 3}, {0, 2}, {1, 3}, {2, 4 + 143}, {3, 4 + 5}};
+  expectBothValid(ulpGrid, 1e-12, "ulp grid with constraints", Chains::Path);
+
+  Config farCircle;
+  const double base = 0x1p27;
+  const int r = 5 * 13 * 17;
+  farCircle.points.push_back({base, base});
+  for (int x0 = -r; x0 <= r; ++x0) {
+    const int y0 = static_cast<int>(std::lround(std::sqrt(static_cast<double>(r * r - x0 * x0))));
+    if (x0 * x0 + y0 * y0 != r * r) continue;
+    farCircle.points.push_back({base + x0, base + y0});
+    if (y0 != 0) farCircle.points.push_back({base + x0, base - y0});
+  }
+  ASSERT_GT(farCircle.points.size(), 40u);
+  expectBothValid(farCircle, 0, "lattice circle at 2^27");
 }
 
 TEST(Cdt, CollinearAndRepeatedPoints) {
@@ -525,7 +551,8 @@ TEST(Cdt, CrossingOverlappingAndThroughVertexConstraints) {
     for (int k = 0; k < 20; ++k) {
       c.points.push_back({u(rng), 0});
       c.points.push_back({u(rng), 640});
-      c.constraints.push_back({static_cast<std::uint32_t>(c.points.size() - 2), static_cast<std::uint32_t>(c.points.size() - 1)});
+      c.constraints.push_back(
+          {static_cast<std::uint32_t>(c.points.size() - 2), static_cast<std::uint32_t>(c.points.size() - 1)});
     }
     const double y = u(rng);
     c.points.push_back({0, y});
@@ -541,7 +568,8 @@ TEST(Cdt, CrossingOverlappingAndThroughVertexConstraints) {
     ASSERT_TRUE(problems.empty()) << "dense " << trial << ": " << problems.front();
     const auto theirs = cgalConstrainedDelaunay(c.points, c.constraints);
     ASSERT_TRUE(theirs.ok());
-    EXPECT_TRUE(cdtProblems(c.points, c.constraints, *theirs.value, 1e-6, Chains::Path).empty()) << "CGAL, dense " << trial;
+    EXPECT_TRUE(cdtProblems(c.points, c.constraints, *theirs.value, 1e-6, Chains::Path).empty())
+        << "CGAL, dense " << trial;
   }
 
   // Grid diagonals: every cell's two diagonals cross at its centre (exactly representable), and
@@ -576,8 +604,8 @@ TEST(CdtAndorra, Route1KeyframesMatchCgal) {
   std::size_t points = 0;
   std::vector<double> oursMs, cgalMs;
   std::vector<std::string> failures;
-  const std::string error = clearroute::test::forEachRouteKeyframe(
-      tiles, routes, 0, 1, [&](const clearroute::test::RouteKeyframe& key) {
+  const std::string error =
+      clearroute::test::forEachRouteKeyframe(tiles, routes, 0, 1, [&](const clearroute::test::RouteKeyframe& key) {
         const std::vector<CdtPoint> q = clearroute::deform::arrangementCdtPoints(key.input.landmarks);
         const auto t0 = std::chrono::steady_clock::now();
         const auto ours = buildConstrainedDelaunay(q, key.input.edges);
@@ -605,10 +633,11 @@ TEST(CdtAndorra, Route1KeyframesMatchCgal) {
     std::sort(v.begin(), v.end());
     return v.empty() ? 0.0 : v[v.size() / 2];
   };
-  std::printf("route 1: %d keyframes, %.0f landmarks each on average, %d with Steiner vertices; median CDT %.3f ms "
-              "ours, %.3f ms CGAL (wall clock in this test; bench_arrange times them properly)\n",
-              keyframes, keyframes > 0 ? static_cast<double>(points) / keyframes : 0.0, withSteiner, medianOf(oursMs),
-              medianOf(cgalMs));
+  std::printf(
+      "route 1: %d keyframes, %.0f landmarks each on average, %d with Steiner vertices; median CDT %.3f ms "
+      "ours, %.3f ms CGAL (wall clock in this test; bench_arrange times them properly)\n",
+      keyframes, keyframes > 0 ? static_cast<double>(points) / keyframes : 0.0, withSteiner, medianOf(oursMs),
+      medianOf(cgalMs));
   EXPECT_GT(keyframes, 1500);
   EXPECT_TRUE(failures.empty()) << failures.size() << " keyframes differ; first: " << failures.front();
 }

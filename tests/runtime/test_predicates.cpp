@@ -26,8 +26,12 @@ namespace {
 
 __extension__ typedef __int128 Int128;
 
-int signOf(Int128 v) { return (v > 0) - (v < 0); }
-int signOf(double v) { return (v > 0) - (v < 0); }
+int signOf(Int128 v) {
+  return (v > 0) - (v < 0);
+}
+int signOf(double v) {
+  return (v > 0) - (v < 0);
+}
 
 double up(double v, int ulps = 1) {
   for (int k = 0; k < ulps; ++k) v = std::nextafter(v, std::numeric_limits<double>::infinity());
@@ -73,7 +77,9 @@ int incircleNaive(Point2 a, Point2 b, Point2 c, Point2 d) {
                 (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady));
 }
 
-Point2 scale(Point2 p, double s) { return {p.x * s, p.y * s}; }
+Point2 scale(Point2 p, double s) {
+  return {p.x * s, p.y * s};
+}
 
 // The classic failure of floating-point orientation (Kettner et al. 2008): a = (12, 12),
 // b = (24, 24) and c on a 256 x 256 grid of neighbouring doubles around (0.5, 0.5). Exactly,
@@ -130,7 +136,7 @@ TEST(Predicates, OrientationAt1e17FromALine) {
 // in the last place outwards is outside, inwards inside. The same after translating by 2^30 and
 // scaling by 2^150 and 2^-150 (exact operations, so the answers stay).
 TEST(Predicates, IncircleOnExactlyCocircularPoints) {
-  const std::vector<Point2> circle = {{5, 0}, {4, 3}, {3, 4}, {0, 5}, {-3, 4}, {-4, 3},
+  const std::vector<Point2> circle = {{5, 0},  {4, 3},   {3, 4},   {0, 5},  {-3, 4}, {-4, 3},
                                       {-5, 0}, {-4, -3}, {-3, -4}, {0, -5}, {3, -4}, {4, -3}};  // counterclockwise
   for (const double shift : {0.0, 0x1p30}) {
     for (const double s : {1.0, 0x1p150, 0x1p-150}) {
@@ -250,7 +256,8 @@ TEST(Predicates, InexactDifferencesTakeTheExactStages) {
   for (int k = 0; k < 20000; ++k) {
     auto big = [&] { return std::ldexp(0x1p52 + static_cast<double>(rng() >> 12), -34); };  // in [2^18, 2^19)
     const Point2 a{big(), big()};
-    const Point2 b{std::ldexp(static_cast<double>(rng() % 1024), -40), std::ldexp(static_cast<double>(rng() % 1024), -40)};
+    const Point2 b{std::ldexp(static_cast<double>(rng() % 1024), -40),
+                   std::ldexp(static_cast<double>(rng() % 1024), -40)};
     const double t = 0.9 * unit(rng);
     const Point2 c{perturb(a.x + t * (b.x - a.x)), perturb(a.y + t * (b.y - a.y))};
     const int expected = orientExactInt(a, b, c, 40);

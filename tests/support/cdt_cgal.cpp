@@ -47,7 +47,9 @@ using Cdt = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predi
 using CdtPlus = CGAL::Constrained_triangulation_plus_2<Cdt>;
 using Point = K::Point_2;
 
-std::uint32_t idOf(CdtPlus::Vertex_handle v) { return static_cast<std::uint32_t>(v->info().id); }
+std::uint32_t idOf(CdtPlus::Vertex_handle v) {
+  return static_cast<std::uint32_t>(v->info().id);
+}
 
 CdtMesh triangulate(std::span<const CdtPoint> points, std::span<const std::array<std::uint32_t, 2>> constraints) {
   CdtPlus cdt;

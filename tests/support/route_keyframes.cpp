@@ -93,8 +93,8 @@ std::string forEachRouteKeyframe(const std::filesystem::path& tiles, const std::
     const DriveFrame& f = frames[static_cast<std::size_t>(key.frame)];
     auto camera = navigationCamera(o.camera, f.car, f.headingRad);
     if (!camera.ok()) return camera.errors.joinedErrors();
-    const SelectedLandmarks sel =
-        selectLandmarks(o.deform.selection, *camera.value, f.car, all, tileset.viewDirections, *route.value, f.distanceM);
+    const SelectedLandmarks sel = selectLandmarks(o.deform.selection, *camera.value, f.car, all, tileset.viewDirections,
+                                                  *route.value, f.distanceM);
     key.input = deform::arrangementInput(*camera.value, f.car, sel);
     visit(key);
   }

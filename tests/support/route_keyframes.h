@@ -13,8 +13,8 @@
 namespace clearroute::test {
 
 struct RouteKeyframe {
-  int keyframe = 0;  ///< keyframe number k (drive frame k * framesPerKeyframe)
-  int frame = 0;     ///< the drive frame
+  int keyframe = 0;                ///< keyframe number k (drive frame k * framesPerKeyframe)
+  int frame = 0;                   ///< the drive frame
   deform::ArrangementInput input;  ///< what deformFrame hands arrangeLandmarks for it
 };
 

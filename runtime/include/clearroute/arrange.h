@@ -126,7 +126,7 @@ struct ArrangeResult {
   std::vector<SideCheck> sideChecks;       ///< the side tests that define a side violation for this frame
   std::size_t neighbourPairs = 0;          ///< undirected neighbour pairs (springs) between landmark vertices
   std::size_t mergedDuplicates = 0;        ///< landmarks sharing another landmark's q (they share its t)
-  std::size_t steinerVertices = 0;         ///< vertices CGAL inserted at road-edge crossings
+  std::size_t steinerVertices = 0;         ///< vertices the CDT inserted at road-edge crossings
   std::size_t sideViolations = 0;          ///< countSideViolations on the result (0 by construction)
   std::size_t foldOvers = 0;               ///< countFoldOvers on the result (0 by construction)
   std::size_t restoredBySampling = 0;      ///< terrain landmarks whose t was re-sampled (Sec. 5.2) to restore a condition
@@ -145,7 +145,7 @@ struct ArrangeResult {
 /// frame's result (clamped to the range; fewer sweeps, and smoother from frame to frame). It only
 /// changes where the relaxations start, never the guarantee.
 /// Errors (no value): a non-finite p, q or initial t, initialT of the wrong size, a road edge index
-/// out of range or naming a terrain landmark, invalid options, a CGAL failure. Warnings:
+/// out of range or naming a terrain landmark, invalid options, a triangulation failure. Warnings:
 /// zero-length road edges (skipped), merged duplicate positions, fallbacks. Never throws.
 Result<ArrangeResult> arrangeLandmarks(std::span<const ArrangeLandmark> landmarks, std::span<const RoadEdge> roadEdges,
                                        const ArrangeOptions& options = {}, std::span<const double> initialT = {});

@@ -32,8 +32,9 @@
 // from the exact orientations if the first point is not strictly inside the two triangles beside
 // (c, d). If neither is, or the point is within 4 units in the last place of c or d, the piece
 // goes through the nearer of c and d instead (the only rounded decisions; the result is still a
-// valid CDT of the vertices and constrained edges it reports). Every constraint's chain is kept up to date as its edges are split, through a map from
-// constrained edge to the input constraints that own it (overlapping constraints share edges).
+// valid CDT of the vertices and constrained edges it reports). Every constraint's chain is kept up to date as its edges
+// are split, through a map from constrained edge to the input constraints that own it (overlapping constraints share
+// edges).
 //
 // Robustness: every decision is an exact predicate (predicates.h), so walks end (a visibility walk
 // ends in a Delaunay triangulation; a step cap falls back to a scan all the same), and any
@@ -57,8 +58,12 @@ constexpr std::uint32_t kNone = 0xFFFFFFFFu;
 constexpr std::uint32_t kInfinite = 0xFFFFFFFEu;  // the vertex at infinity of ghost triangles
 constexpr double kMaxCoordinate = 0x1p200;        // predicates.h's exact range
 
-int next3(int i) { return i == 2 ? 0 : i + 1; }
-int prev3(int i) { return i == 0 ? 2 : i - 1; }
+int next3(int i) {
+  return i == 2 ? 0 : i + 1;
+}
+int prev3(int i) {
+  return i == 0 ? 2 : i - 1;
+}
 
 std::uint64_t edgeKey(std::uint32_t a, std::uint32_t b) {
   const std::uint32_t lo = std::min(a, b), hi = std::max(a, b);
@@ -70,12 +75,14 @@ std::uint64_t halfEdgeKey(std::uint32_t from, std::uint32_t to) {
 }
 
 struct Triangle {
-  std::array<std::uint32_t, 3> v{};      ///< counterclockwise; kInfinite in one slot for a ghost
-  std::array<std::uint32_t, 3> n{};      ///< n[i]: the neighbour across the edge opposite v[i]
-  std::array<bool, 3> constrained{};     ///< the edge opposite v[i] is part of a constraint
+  std::array<std::uint32_t, 3> v{};   ///< counterclockwise; kInfinite in one slot for a ghost
+  std::array<std::uint32_t, 3> n{};   ///< n[i]: the neighbour across the edge opposite v[i]
+  std::array<bool, 3> constrained{};  ///< the edge opposite v[i] is part of a constraint
 };
 
-bool isGhost(const Triangle& t) { return t.v[0] == kInfinite || t.v[1] == kInfinite || t.v[2] == kInfinite; }
+bool isGhost(const Triangle& t) {
+  return t.v[0] == kInfinite || t.v[1] == kInfinite || t.v[2] == kInfinite;
+}
 
 int indexOf(const Triangle& t, std::uint32_t vertex) {
   for (int k = 0; k < 3; ++k)
@@ -120,7 +127,9 @@ std::vector<std::uint32_t> hilbertOrder(std::span<const CdtPoint> points) {
   return order;
 }
 
-bool samePoint(CdtPoint a, CdtPoint b) { return a.x == b.x && a.y == b.y; }
+bool samePoint(CdtPoint a, CdtPoint b) {
+  return a.x == b.x && a.y == b.y;
+}
 
 /// Step 2: every point on one line (or all on one spot). Vertices in line order (lexicographic
 /// order is line order for collinear points), an edge between each consecutive pair, each chain
@@ -186,8 +195,10 @@ class Triangulator {
       } else {
         const std::uint32_t p = addVertex(points_[i]);
         pointVertex_[i] = p;
-        if (at.where == Where::OnEdge) splitEdge(at.triangle, at.index, p);
-        else splitTriangle(at.triangle, p);
+        if (at.where == Where::OnEdge)
+          splitEdge(at.triangle, at.index, p);
+        else
+          splitTriangle(at.triangle, p);
         legalize(p);
       }
       hint = vertexTriangle_[pointVertex_[i]];
@@ -204,8 +215,10 @@ class Triangulator {
     for (std::uint32_t k = 0; k < m && ok(); ++k) {
       const std::uint32_t a = pointVertex_[constraints_[k][0]], b = pointVertex_[constraints_[k][1]];
       const auto [it, fresh] = firstWithEnds.try_emplace(edgeKey(a, b), k);
-      if (fresh) insertConstraint(k, a, b);
-      else repeats.emplace_back(k, it->second);
+      if (fresh)
+        insertConstraint(k, a, b);
+      else
+        repeats.emplace_back(k, it->second);
     }
     for (const auto& [k, earlier] : repeats) {
       chains_[k] = chains_[earlier];
@@ -462,7 +475,7 @@ class Triangulator {
         const int oa = orient2d(pu, at(a), pw), ob = orient2d(pu, at(b), pw);
         if (oa == 0 && ob < 0) return splitPieceAt(u, a, w);  // a lies on the segment
         if (ob == 0 && oa > 0) return splitPieceAt(u, b, w);
-        if (oa > 0 && ob < 0) return walk(k, t, i, u, w);     // the segment crosses the edge (a, b)
+        if (oa > 0 && ob < 0) return walk(k, t, i, u, w);  // the segment crosses the edge (a, b)
       }
       t = tri.n[next3(i)];  // the next triangle counterclockwise around u
       if (t == first) break;
@@ -550,13 +563,16 @@ class Triangulator {
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t outer = tri.n[k];
         if (inCavity(outer)) continue;
-        boundary_.push_back({halfEdgeKey(tri.v[next3(k)], tri.v[prev3(k)]), outer, edgeIndexTo(outer, t),
-                             tri.constrained[k]});
+        const int outerIndex = edgeIndexTo(outer, t);
+        if (outerIndex < 0) {
+          for (const std::uint32_t c : cavity_) inCavity(c) = 0;
+          return fail("asymmetric neighbours");
+        }
+        boundary_.push_back({halfEdgeKey(tri.v[next3(k)], tri.v[prev3(k)]), outer, outerIndex, tri.constrained[k]});
       }
     }
     for (const std::uint32_t t : cavity_) inCavity(t) = 0;
-    std::sort(boundary_.begin(), boundary_.end(),
-              [](const Boundary& x, const Boundary& y) { return x.key < y.key; });
+    std::sort(boundary_.begin(), boundary_.end(), [](const Boundary& x, const Boundary& y) { return x.key < y.key; });
 
     newTriangles_.clear();
     triangulatePseudoPolygon(u, end, leftChain_);
@@ -572,8 +588,7 @@ class Triangulator {
         const auto& v = newTriangles_[s];
         halfEdges_.push_back({halfEdgeKey(v[next3(k)], v[prev3(k)]), cavity_[s], k});
       }
-    std::sort(halfEdges_.begin(), halfEdges_.end(),
-              [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
+    std::sort(halfEdges_.begin(), halfEdges_.end(), [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
     for (std::uint32_t s = 0; s < newTriangles_.size(); ++s) {
       const auto& v = newTriangles_[s];
       Triangle tri;
@@ -639,7 +654,9 @@ class Triangulator {
       const double f = oc / (oc - od);
       return CdtPoint{pc.x + f * (pd.x - pc.x), pc.y + f * (pd.y - pc.y)};
     };
-    auto cross = [](CdtPoint o, CdtPoint p, CdtPoint q) { return (p.x - o.x) * (q.y - o.y) - (p.y - o.y) * (q.x - o.x); };
+    auto cross = [](CdtPoint o, CdtPoint p, CdtPoint q) {
+      return (p.x - o.x) * (q.y - o.y) - (p.y - o.y) * (q.x - o.x);
+    };
     CdtPoint s = along(cross(pu, pw, pc), cross(pu, pw, pd));
     if (!fits(s)) s = along(orient2dValue(pu, pw, pc), orient2dValue(pu, pw, pd));
     std::uint32_t via = kNone;
@@ -732,7 +749,8 @@ class Triangulator {
   std::vector<Task> tasks_;
 };
 
-Result<CdtMesh> triangulate(std::span<const CdtPoint> points, std::span<const std::array<std::uint32_t, 2>> constraints) {
+Result<CdtMesh> triangulate(std::span<const CdtPoint> points,
+                            std::span<const std::array<std::uint32_t, 2>> constraints) {
   Result<CdtMesh> result;
   const std::vector<std::uint32_t> order = hilbertOrder(points);
   // The first triangle: the first point, the first point distinct from it, the first point off
@@ -741,8 +759,7 @@ Result<CdtMesh> triangulate(std::span<const CdtPoint> points, std::span<const st
   while (second < order.size() && samePoint(points[order[second]], points[order[0]])) ++second;
   if (second < order.size()) {
     third = second + 1;
-    while (third < order.size() &&
-           orient2d(points[order[0]], points[order[second]], points[order[third]]) == 0)
+    while (third < order.size() && orient2d(points[order[0]], points[order[second]], points[order[third]]) == 0)
       ++third;
   }
   if (second >= order.size() || third >= order.size()) {

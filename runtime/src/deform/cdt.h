@@ -36,11 +36,11 @@ using CdtPoint = Point2;
 /// [pointVertexCount, vertexCount()) are Steiner vertices inserted where two constraints cross
 /// (they hold no input point).
 struct CdtMesh {
-  std::vector<CdtPoint> vertices;                      ///< position of each vertex id
-  std::uint32_t pointVertexCount = 0;                  ///< vertices holding input points come first
-  std::vector<std::uint32_t> pointVertex;              ///< input point -> vertex id
-  std::vector<std::array<std::uint32_t, 3>> faces;     ///< finite faces, orientation +1 (see above)
-  std::vector<std::array<std::uint32_t, 2>> edges;     ///< finite edges, each once
+  std::vector<CdtPoint> vertices;                   ///< position of each vertex id
+  std::uint32_t pointVertexCount = 0;               ///< vertices holding input points come first
+  std::vector<std::uint32_t> pointVertex;           ///< input point -> vertex id
+  std::vector<std::array<std::uint32_t, 3>> faces;  ///< finite faces, orientation +1 (see above)
+  std::vector<std::array<std::uint32_t, 2>> edges;  ///< finite edges, each once
   /// Per input constraint, the vertex ids along it from its first to its second point, including
   /// the Steiner vertices at crossings and input points lying exactly on it. Empty for a
   /// zero-length constraint (both ends on one vertex).
@@ -65,10 +65,14 @@ Result<CdtMesh> buildConstrainedDelaunay(std::span<const CdtPoint> points,
                                          std::span<const std::array<std::uint32_t, 2>> constraints);
 
 /// The exact sign of cross(b - a, c - a): +1, -1 or 0 (collinear). predicates.h's orient2d.
-inline int orientationExact(CdtPoint a, CdtPoint b, CdtPoint c) { return orient2d(a, b, c); }
+inline int orientationExact(CdtPoint a, CdtPoint b, CdtPoint c) {
+  return orient2d(a, b, c);
+}
 
 /// The same exact sign (kept for the arrangement's callers): orient2d's inline floating-point
 /// filter decides almost every call, near-collinear triples go to the exact stages.
-inline int orientationSign(CdtPoint a, CdtPoint b, CdtPoint c) { return orient2d(a, b, c); }
+inline int orientationSign(CdtPoint a, CdtPoint b, CdtPoint c) {
+  return orient2d(a, b, c);
+}
 
 }  // namespace clearroute::deform

@@ -19,8 +19,8 @@
 namespace clearroute::deform {
 namespace {
 
-constexpr double kEpsilon = 0x1p-53;         // unit roundoff of double
-constexpr double kSplitter = 0x1p27 + 1.0;   // 2^ceil(53 / 2) + 1
+constexpr double kEpsilon = 0x1p-53;        // unit roundoff of double
+constexpr double kSplitter = 0x1p27 + 1.0;  // 2^ceil(53 / 2) + 1
 constexpr double kResultBound = (3.0 + 8.0 * kEpsilon) * kEpsilon;
 constexpr double kOrientBoundB = (2.0 + 12.0 * kEpsilon) * kEpsilon;
 constexpr double kOrientBoundC = (9.0 + 64.0 * kEpsilon) * kEpsilon * kEpsilon;
@@ -68,7 +68,9 @@ void twoProduct(double a, double b, double& x, double& y) {
   y = aLo * bLo - err;
 }
 
-int signOf(double v) { return (v > 0) - (v < 0); }
+int signOf(double v) {
+  return (v > 0) - (v < 0);
+}
 
 /// An expansion in a fixed buffer: components [0, size), increasing magnitude.
 template <std::size_t N>
@@ -168,6 +170,19 @@ Expansion<2 * N * M> multiply(const Expansion<N>& e, const Expansion<M>& f) {
   return acc;
 }
 
+/// u * v - x * y, exactly (four components): the 2 x 2 determinant of doubles.
+Expansion<4> exactCross(double u, double v, double x, double y) {
+  double p = 0, pTail = 0, q = 0, qTail = 0;
+  twoProduct(u, v, p, pTail);
+  twoProduct(x, y, q, qTail);
+  Expansion<2> first, minusSecond;
+  first.push(pTail);
+  first.push(p);
+  minusSecond.push(-qTail);
+  minusSecond.push(-q);
+  return add(first, minusSecond);
+}
+
 /// (a.x - c.x)(b.y - c.y) - (a.y - c.y)(b.x - c.x), exactly (Shewchuk's stage D, from the exact
 /// differences).
 Expansion<16> orient2dExact(Point2 a, Point2 b, Point2 c) {
@@ -203,15 +218,7 @@ int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum) {
   const double acx = a.x - c.x, bcx = b.x - c.x, acy = a.y - c.y, bcy = b.y - c.y;
 
   // Stage B: the determinant of the rounded differences, exactly (four components).
-  double detLeft = 0, detLeftTail = 0, detRight = 0, detRightTail = 0;
-  twoProduct(acx, bcy, detLeft, detLeftTail);
-  twoProduct(acy, bcx, detRight, detRightTail);
-  Expansion<2> left, minusRight;
-  left.push(detLeftTail);
-  left.push(detLeft);
-  minusRight.push(-detRightTail);
-  minusRight.push(-detRight);
-  const Expansion<4> stageB = add(left, minusRight);
+  const Expansion<4> stageB = exactCross(acx, bcy, acy, bcx);
   double det = stageB.estimate();
   double bound = kOrientBoundB * detSum;
   if (det > bound || -det > bound) return signOf(det);
@@ -251,23 +258,12 @@ int incircle(Point2 a, Point2 b, Point2 c, Point2 d) {
   if (det > boundA || -det > boundA) return signOf(det);
 
   // Stage B: the determinant of the rounded differences, exactly.
-  auto crossOf = [](double ux, double vy, double vx, double uy) {  // ux vy - vx uy, four components
-    double p = 0, pTail = 0, q = 0, qTail = 0;
-    twoProduct(ux, vy, p, pTail);
-    twoProduct(vx, uy, q, qTail);
-    Expansion<2> first, minusSecond;
-    first.push(pTail);
-    first.push(p);
-    minusSecond.push(-qTail);
-    minusSecond.push(-q);
-    return add(first, minusSecond);
-  };
   auto liftTimes = [](const Expansion<4>& cross, double x, double y) {  // (x^2 + y^2) cross, 32 components
     return add(scale(scale(cross, x), x), scale(scale(cross, y), y));
   };
-  const Expansion<32> aTerm = liftTimes(crossOf(bdx, cdy, cdx, bdy), adx, ady);
-  const Expansion<32> bTerm = liftTimes(crossOf(cdx, ady, adx, cdy), bdx, bdy);
-  const Expansion<32> cTerm = liftTimes(crossOf(adx, bdy, bdx, ady), cdx, cdy);
+  const Expansion<32> aTerm = liftTimes(exactCross(bdx, cdy, cdx, bdy), adx, ady);
+  const Expansion<32> bTerm = liftTimes(exactCross(cdx, ady, adx, cdy), bdx, bdy);
+  const Expansion<32> cTerm = liftTimes(exactCross(adx, bdy, bdx, ady), cdx, cdy);
   const Expansion<96> stageB = add(add(aTerm, bTerm), cTerm);
   const double estimate = stageB.estimate();
   const double boundB = kIncircleBoundB * permanent;
@@ -282,6 +278,8 @@ int incircle(Point2 a, Point2 b, Point2 c, Point2 d) {
   return incircleExact(a, b, c, d);
 }
 
-double orient2dValue(Point2 a, Point2 b, Point2 c) { return orient2dExact(a, b, c).estimate(); }
+double orient2dValue(Point2 a, Point2 b, Point2 c) {
+  return orient2dExact(a, b, c).estimate();
+}
 
 }  // namespace clearroute::deform
