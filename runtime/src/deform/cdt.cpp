@@ -209,7 +209,8 @@ class Triangulator {
     // chain is the earlier one's, copied once every split is done).
     chains_.resize(constraints_.size());
     const std::size_t m = constraints_.size();
-    workLeft_ = 1024 + 16 * (n + m) + 4 * m * m;
+    // Pieces: one per constraint, two more per vertex found on it and per crossing (at most m^2).
+    workLeft_ = 1024 + 8 * (n + m) * (m + 1);
     std::unordered_map<std::uint64_t, std::uint32_t> firstWithEnds;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> repeats;  // (constraint, earlier constraint)
     for (std::uint32_t k = 0; k < m && ok(); ++k) {
