@@ -24,7 +24,6 @@ set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRE
 
 find_package(CLI11 CONFIG REQUIRED)  # the tools' command lines
 
-
 # LBFGS++ (header-only, no CMake config in Debian) for the variational panorama solver.
 find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
 if(NOT TARGET LBFGSpp)
