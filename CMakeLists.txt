@@ -12,6 +12,7 @@ endif()
 
 option(CLEARROUTE_BUILD_BAKE "Build the offline bake tool" ON)
 option(CLEARROUTE_BUILD_TESTS "Build tests and benchmarks" ON)
+option(CLEARROUTE_BUILD_GL "Build the OpenGL ES 3.0 renderer (EGL, headless; gl_renderer.h)" ON)
 option(CLEARROUTE_WERROR "Treat warnings in our own targets as errors" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

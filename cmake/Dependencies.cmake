@@ -35,6 +35,17 @@ if(NOT TARGET LBFGSpp)
   target_include_directories(LBFGSpp INTERFACE ${LBFGSPP_INCLUDE_DIR})
   target_link_libraries(LBFGSpp INTERFACE Eigen3::Eigen)
 endif()
+# EGL and OpenGL ES 3 (glvnd's libEGL and libGLESv2) for the GL renderer; Mesa's EGL and DRI
+# drivers (libegl-mesa0, libgl1-mesa-dri) give llvmpipe where there is no GPU.
+if(CLEARROUTE_BUILD_GL)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(EGL IMPORTED_TARGET egl)
+  pkg_check_modules(GLESV2 IMPORTED_TARGET glesv2)
+  if(NOT EGL_FOUND OR NOT GLESV2_FOUND)
+    message(FATAL_ERROR "CLEARROUTE_BUILD_GL: EGL or GLESv2 not found (Debian: libegl-dev libgles-dev, which "
+                        "scripts/setup installs); or configure with -DCLEARROUTE_BUILD_GL=OFF")
+  endif()
+endif()
 if(CLEARROUTE_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   find_package(benchmark CONFIG REQUIRED)

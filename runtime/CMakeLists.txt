@@ -29,6 +29,7 @@ add_library(clearroute_render STATIC
   src/render/lines.cpp
   src/render/png_io.cpp
   src/render/route_visibility.cpp
+  src/render/car_wedge.cpp
 )
 target_include_directories(clearroute_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -51,6 +52,48 @@ target_include_directories(clearroute_deform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(clearroute_deform PUBLIC clearroute_runtime PRIVATE CGAL::CGAL)
 set_target_properties(clearroute_deform PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_deform)
+
+# The deformation on the GPU: the reference GLSL ES 3.00 shaders of shaders/, embedded at build
+# time (cmake/EmbedShaders.cmake writes them into a source, so the strings are the files), and the
+# uniform values and field texture they take (deform_shader.h). No GL calls: any renderer can use it.
+set(_shaders kDeformGlsl=deform.glsl kTerrainVert=terrain.vert kTerrainFrag=terrain.frag kLineVert=line.vert
+             kLineFrag=line.frag kCarVert=car.vert kSolidFrag=solid.frag)
+set(_shader_files)
+set(_shader_pairs)
+foreach(_pair IN LISTS _shaders)
+  string(REPLACE "=" ";" _parts "${_pair}")
+  list(GET _parts 0 _name)
+  list(GET _parts 1 _file)
+  list(APPEND _shader_files ${CMAKE_CURRENT_SOURCE_DIR}/shaders/${_file})
+  list(APPEND _shader_pairs "${_name}=${CMAKE_CURRENT_SOURCE_DIR}/shaders/${_file}")
+endforeach()
+list(JOIN _shader_pairs "|" _shader_arg)
+set(_shader_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/shader_files.cpp)
+add_custom_command(OUTPUT ${_shader_cpp}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_shader_cpp} -DHEADER=gl/shader_files.h "-DSHADERS=${_shader_arg}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
+  DEPENDS ${_shader_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
+  COMMENT "Embedding runtime/shaders/" VERBATIM)
+add_library(clearroute_deform_shader STATIC src/gl/deform_shader.cpp ${_shader_cpp})
+target_include_directories(clearroute_deform_shader PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                                    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(clearroute_deform_shader PUBLIC clearroute_runtime)
+set_target_properties(clearroute_deform_shader PROPERTIES POSITION_INDEPENDENT_CODE ON)
+clearroute_set_warnings(clearroute_deform_shader)
+
+# The GL renderer (gl_renderer.h): OpenGL ES 3.0 through headless EGL, the reference shaders,
+# route visibility from its depth buffer through visibility.h.
+if(CLEARROUTE_BUILD_GL)
+  add_library(clearroute_gl STATIC src/gl/egl_context.cpp src/gl/gl_renderer.cpp)
+  target_include_directories(clearroute_gl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  # EGL_NO_X11: EGL's native types without Xlib's headers (we never open a window).
+  target_compile_definitions(clearroute_gl PRIVATE EGL_NO_X11)
+  target_link_libraries(clearroute_gl PUBLIC clearroute_deform_shader clearroute_render
+                                      PRIVATE PkgConfig::EGL PkgConfig::GLESV2)
+  set_target_properties(clearroute_gl PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  clearroute_set_warnings(clearroute_gl)
+endif()
 
 add_subdirectory(tools)
 

@@ -191,3 +191,11 @@ add_test(NAME synthetic_nonperspective
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/synthetic_test.py $<TARGET_FILE:clearroute-synth>
                  $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-drive> ${CLEARROUTE_TEST_SCRATCH}/synthetic)
 set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)
+
+# --- the deformation on the GPU: the reference shader (deform_shader.h) and the GL renderer
+# (gl_renderer.h), held to deformPoint and to the CPU reference renderer. Without an EGL display
+# the GL cases skip with the reason (fail under CI=true). ---
+if(CLEARROUTE_BUILD_GL)
+  clearroute_add_gtest(test_gl_shader runtime/test_gl_shader.cpp LIBS clearroute_gl clearroute_deform)
+  target_compile_definitions(test_gl_shader PRIVATE CLEARROUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
