@@ -202,3 +202,24 @@ endif()
 if(CLEARROUTE_BUILD_GL)
   clearroute_add_gtest(test_gl_renderer runtime/test_gl_renderer.cpp LIBS clearroute_gl clearroute_deform)
 endif()
+# On the real Andorra drive (route 1): the shader's positions on a keyframe and 50 frames in both
+# views against the CPU renderer. Needs the fixture's bake: one ctest test, like andorra_tiles.
+if(CLEARROUTE_BUILD_GL)
+  add_executable(test_gl_andorra runtime/test_gl_andorra.cpp)
+  target_link_libraries(test_gl_andorra PRIVATE clearroute_test_support GTest::gtest_main clearroute_gl
+                                                clearroute_drive_core nlohmann_json::nlohmann_json)
+  clearroute_set_warnings(test_gl_andorra)
+  add_test(NAME andorra_gl COMMAND ${_needs_andorra} $<TARGET_FILE:test_gl_andorra>)
+  set_tests_properties(andorra_gl PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
+                       LABELS realdata SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()
+# GL frames per second on the Andorra drive at 640 x 480 and 1280 x 720, and the host's time on
+# the field (tests/bench/bench_gl.cpp; prints numbers, not a test).
+if(CLEARROUTE_BUILD_GL)
+  add_executable(bench_gl bench/bench_gl.cpp)
+  target_link_libraries(bench_gl PRIVATE clearroute_gl clearroute_drive_core nlohmann_json::nlohmann_json)
+  target_include_directories(bench_gl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+  target_compile_definitions(bench_gl PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
+                                              CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}")
+  clearroute_set_warnings(bench_gl)
+endif()

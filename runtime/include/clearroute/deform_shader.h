@@ -97,6 +97,10 @@ struct DeformShaderValues {
   std::span<const float> texels;            ///< textureWidth * textureHeight values, row 0 first
   std::array<float, 2> viewport{};          ///< uViewport: width, height, pixels
   bool affineProjection = false;            ///< uAffineProjection: orthographic (bottom row 0 0 0 1)
+  /// The least and greatest phi the shader can see (0 included: phi is 0 outside the samples).
+  /// Within [0, 1] every drawn point lies on the screen between its p and its q, so a renderer may
+  /// cull geometry whose original box and its drop to the car's plane are both off screen.
+  std::array<float, 2> flatteningRange{};
 };
 
 /// Packs a frame for the shaders. Pure: no GL calls, no allocation. `deformation` null: the

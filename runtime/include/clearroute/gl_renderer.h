@@ -97,6 +97,15 @@ struct GlReadback {
   bool depth = true;
 };
 
+/// Where the host's time went in the last draw call, milliseconds of wall time on the calling
+/// thread. The GPU's own time shows in readbackMs (a read-back waits for the frame) or in finish().
+struct GlFrameTimings {
+  double fieldMs = 0;     ///< packDeformation and the field texture's upload
+  double uploadMs = 0;    ///< meshes uploaded because the cache did not hold them
+  double drawMs = 0;      ///< culling and issuing the draw calls (terrain, lines, car)
+  double readbackMs = 0;  ///< glReadPixels and the conversion to FrameBuffers
+};
+
 /// Counters of the mesh cache since the renderer was made.
 struct GlCacheStats {
   std::size_t meshes = 0, bytes = 0;  ///< now cached
@@ -114,6 +123,11 @@ class GlRenderer {
 
   [[nodiscard]] const GlDeviceInfo& device() const;
   [[nodiscard]] GlCacheStats cacheStats() const;
+  [[nodiscard]] const GlFrameTimings& lastFrameTimings() const;
+
+  /// Waits until the GPU has finished everything drawn so far (glFinish), for timing frames that
+  /// read nothing back.
+  void finish();
 
   /// Draws one frame: clears to shading.sky, draws the meshes z-buffered (GL_LESS: on ties the
   /// first drawn; back faces culled when shading.cullBackFaces), then the lines in order, then the

@@ -4,6 +4,7 @@
 
 #include "shader_files.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace clearroute {
@@ -102,8 +103,13 @@ Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewD
       !std::isfinite(d.planeHeightM))
     return Result<DeformShaderValues>::failure("deform shader: the field's origin, step or plane height is not finite "
                                                "and positive");
-  for (const float x : f.v)
+  float lo = 0, hi = 0;  // 0 is in the range: the field is 0 outside its samples
+  for (const float x : f.v) {
     if (!std::isfinite(x)) return Result<DeformShaderValues>::failure("deform shader: the field holds a non-finite value");
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  s.flatteningRange = {lo, hi};
   s.fieldSize = {f.nx, f.ny};
   s.fieldOrigin = {static_cast<float>(f.x0 - eyeEnu[0]), static_cast<float>(f.y0 - eyeEnu[1])};
   s.fieldStep = static_cast<float>(f.step);

@@ -17,6 +17,7 @@
 #include <GLES3/gl3.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <list>
@@ -29,6 +30,9 @@ namespace clearroute {
 namespace {
 
 using gl_detail::EglContext;
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 std::string glErrorName(GLenum e) {
   switch (e) {
@@ -58,6 +62,16 @@ constexpr GLuint kOffset = 0;                                   // car
 // Texture units.
 constexpr GLint kFieldUnit = 0, kTextureUnit = 1, kDepthUnit = 2;
 
+// A shader's or program's info log (glGetShaderiv / glGetShaderInfoLog or the program pair).
+template <typename GetIv, typename GetLog>
+std::string infoLog(GLuint object, GetIv getIv, GetLog getLog) {
+  GLint length = 0;
+  getIv(object, GL_INFO_LOG_LENGTH, &length);
+  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
+  getLog(object, length, nullptr, log.data());
+  return log.c_str();
+}
+
 GLuint compileShader(GLenum type, const std::string& source, const char* name, std::string& error) {
   const GLuint shader = glCreateShader(type);
   const char* text = source.c_str();
@@ -66,11 +80,8 @@ GLuint compileShader(GLenum type, const std::string& source, const char* name, s
   GLint ok = GL_FALSE;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
   if (ok == GL_TRUE) return shader;
-  GLint length = 0;
-  glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
-  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  glGetShaderInfoLog(shader, length, nullptr, log.data());
-  error = std::string(name) + (type == GL_VERTEX_SHADER ? " vertex" : " fragment") + " shader: " + log.c_str();
+  error = std::string(name) + (type == GL_VERTEX_SHADER ? " vertex" : " fragment") +
+          " shader: " + infoLog(shader, glGetShaderiv, glGetShaderInfoLog);
   glDeleteShader(shader);
   return 0;
 }
@@ -98,11 +109,7 @@ GLuint linkProgram(const GlslProgram& source, const char* name, std::span<const 
   GLint ok = GL_FALSE;
   glGetProgramiv(program, GL_LINK_STATUS, &ok);
   if (ok == GL_TRUE) return program;
-  GLint length = 0;
-  glGetProgramiv(program, GL_INFO_LOG_LENGTH, &length);
-  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  glGetProgramInfoLog(program, length, nullptr, log.data());
-  error = std::string(name) + " program: " + log.c_str();
+  error = std::string(name) + " program: " + infoLog(program, glGetProgramiv, glGetProgramInfoLog);
   glDeleteProgram(program);
   return 0;
 }
@@ -165,8 +172,16 @@ MeshIdentity identityOf(const RenderMesh& m) {
           textured ? m.texture->width : 0, textured ? m.texture->height : 0};
 }
 
+// A run of a mesh's triangles (kClusterTriangles of them, render.h) and the box of its original
+// vertices, for culling runs off screen before the GPU transforms them.
+struct Run {
+  std::uint32_t firstIndex = 0, indexCount = 0;
+  std::array<float, 3> lo{}, hi{};
+};
+
 struct MeshEntry {
   MeshIdentity identity;
+  std::vector<Run> runs;
   GLuint vao = 0, vertexBuffer = 0, indexBuffer = 0, texture = 0;
   GLsizei indexCount = 0;
   bool hasNormals = false, textured = false;
@@ -184,6 +199,68 @@ struct Segment {
   float style[4];  // width px, depth bias m, depth tested, through the field
 };
 static_assert(sizeof(Segment) == 44);
+
+// What can be left out of a frame before the GPU transforms it: runs of terrain triangles and
+// line segments wholly off screen. The frustum's planes as world half-spaces a . p + d >= 0 (left,
+// right, bottom, top, near, far), as render.h's MeshClusters culling uses them. With a field, a
+// drawn point r lies on the screen between p and q (phi in [0, 1]) at the eye depth of s, so
+// geometry is off screen when its box and the box's drop to the car's plane are both outside one
+// side plane, or its box alone is outside the near or far plane.
+struct Culling {
+  Mat4 viewProj{};
+  double width = 1, height = 1;
+  bool enabled = true;
+  bool depthPlanes = true;  // r keeps the clip z of s (the projection's z row has no x or y terms)
+  bool field = false;       // the field is on: side planes test the box spread down to the car's plane
+  double planeU = 0;
+
+  Culling(const CameraView& c, const DeformShaderValues& v, const ViewDeformation* d)
+      : viewProj(multiply(c.projection, c.view)), width(c.width), height(c.height) {
+    if (d == nullptr || v.fieldSize[0] < 2) return;
+    field = true;
+    planeU = d->planeHeightM;
+    depthPlanes = c.projection[2] == 0 && c.projection[6] == 0;
+    enabled = v.flatteningRange[0] >= 0 && v.flatteningRange[1] <= 1;
+  }
+
+  // Plane k (0..5) widened by marginPx on screen (side planes only): clip w * (1 + 2 margin /
+  // size) +- x or y, w +- z.
+  std::array<double, 4> plane(int k, double marginPx) const {
+    const double grow = 1 + 2 * marginPx / (k < 2 ? width : height);
+    const int axis = k / 2;  // x, y, z
+    const double sign = k % 2 == 0 ? 1 : -1;
+    std::array<double, 4> q{};
+    for (std::size_t c = 0; c < 4; ++c)
+      q[c] = viewProj[4 * c + 3] * (k < 4 ? grow : 1) + sign * viewProj[4 * c + static_cast<std::size_t>(axis)];
+    return q;
+  }
+
+  // True when no point of the box lo .. hi lies inside plane q (by a margin far above the float
+  // rounding of the vertices).
+  static bool outside(const std::array<double, 4>& q, const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
+    double reach = q[3], scale = std::abs(q[3]);
+    for (std::size_t a = 0; a < 3; ++a) {
+      reach += q[a] * (q[a] > 0 ? hi[a] : lo[a]);
+      scale += std::abs(q[a]) * std::max(std::abs(lo[a]), std::abs(hi[a]));
+    }
+    return reach < -1e-6 * scale;
+  }
+
+  // Geometry in the box lo .. hi, drawn up to marginPx beyond its points, through the field or not.
+  bool culled(std::array<double, 3> lo, std::array<double, 3> hi, double marginPx, bool throughField,
+              bool testFar) const {
+    if (!enabled) return false;
+    if (depthPlanes && (outside(plane(4, 0), lo, hi) || (testFar && outside(plane(5, 0), lo, hi)))) return true;
+    if (field && throughField) lo[2] = std::min(lo[2], planeU), hi[2] = std::max(hi[2], planeU);
+    for (int k = 0; k < 4; ++k)
+      if (outside(plane(k, marginPx), lo, hi)) return true;
+    return false;
+  }
+
+  bool culled(const Run& r) const {
+    return culled({r.lo[0], r.lo[1], r.lo[2]}, {r.hi[0], r.hi[1], r.hi[2]}, 0, true, true);
+  }
+};
 
 }  // namespace
 
@@ -217,6 +294,7 @@ struct GlRenderer::State {
   std::unordered_map<std::uint64_t, MeshEntry> meshes;
   std::list<std::uint64_t> lru;  // most recently drawn first
   GlCacheStats stats;
+  GlFrameTimings timings;
   std::uint64_t frame = 0;
 
   // Scratch reused from frame to frame.
@@ -264,7 +342,7 @@ struct GlRenderer::State {
   void uploadField(const DeformShaderValues& v);
   const MeshEntry* meshFor(const GlMesh& mesh, ErrorList& errors);
   void evictOverBudget();
-  void buildSegments(const GlScene& scene);
+  void buildSegments(const GlScene& scene, const Culling& culling);
   void readBack(const GlReadback& what, FrameBuffers& out);
 };
 
@@ -424,6 +502,12 @@ const MeshEntry* GlRenderer::State::meshFor(const GlMesh& mesh, ErrorList& error
     ++stats.hits;
     return &e;
   }
+  const auto started = Clock::now();
+  struct AddTime {
+    double& to;
+    Clock::time_point from;
+    ~AddTime() { to += msSince(from); }
+  } addTime{timings.uploadMs, started};
   if (found != meshes.end()) {  // the key's mesh changed: drop the old upload
     stats.bytes -= found->second.bytes;
     release(found->second);
@@ -462,6 +546,24 @@ const MeshEntry* GlRenderer::State::meshFor(const GlMesh& mesh, ErrorList& error
   }
 
   MeshEntry e;
+  const MeshClusters clusters = buildMeshClusters(indices);
+  for (std::size_t c = 0; c < clusters.firstTriangle.size(); ++c) {
+    const std::size_t v0 = clusters.firstVertex[c];
+    const std::size_t v1 = c + 1 < clusters.firstVertex.size() ? clusters.firstVertex[c + 1] : clusters.vertices.size();
+    const std::size_t t1 = c + 1 < clusters.firstTriangle.size() ? clusters.firstTriangle[c + 1] : indices.size() / 3;
+    Run run;
+    run.firstIndex = 3 * clusters.firstTriangle[c];
+    run.indexCount = static_cast<std::uint32_t>(3 * t1) - run.firstIndex;
+    run.lo = {INFINITY, INFINITY, INFINITY};
+    run.hi = {-INFINITY, -INFINITY, -INFINITY};
+    for (std::size_t i = v0; i < v1; ++i)
+      for (std::size_t a = 0; a < 3; ++a) {
+        const float x = m.positions[3 * clusters.vertices[i] + a];
+        run.lo[a] = std::min(run.lo[a], x);
+        run.hi[a] = std::max(run.hi[a], x);
+      }
+    e.runs.push_back(run);
+  }
   e.identity = identity;
   e.hasNormals = hasNormals;
   e.textured = textured;
@@ -524,14 +626,20 @@ void GlRenderer::State::evictOverBudget() {
   stats.meshes = meshes.size();
 }
 
-void GlRenderer::State::buildSegments(const GlScene& scene) {
+void GlRenderer::State::buildSegments(const GlScene& scene, const Culling& culling) {
   segments.clear();
   auto add = [&](const RenderLine& line, bool throughField) {
     if (!(line.widthPx > 0) || !std::isfinite(line.widthPx)) return;
     const float bias = std::isfinite(line.depthBiasM) ? static_cast<float>(line.depthBiasM) : 0.0f;
     auto finite = [](const Enu& p) { return std::isfinite(p.e) && std::isfinite(p.n) && std::isfinite(p.u); };
+    // A pixel is painted up to half the width from the segment; a pixel more is margin.
+    const double marginPx = 0.5 * line.widthPx + 1;
     auto push = [&](const Enu& a, const Enu& b) {
       if (!finite(a) || !finite(b)) return;
+      // Lines are clipped at the near plane only (render.h), so the far plane culls nothing.
+      if (culling.culled({std::min(a.e, b.e), std::min(a.n, b.n), std::min(a.u, b.u)},
+                         {std::max(a.e, b.e), std::max(a.n, b.n), std::max(a.u, b.u)}, marginPx, throughField, false))
+        return;
       Segment s{};
       s.start[0] = static_cast<float>(a.e), s.start[1] = static_cast<float>(a.n), s.start[2] = static_cast<float>(a.u);
       s.end[0] = static_cast<float>(b.e), s.end[1] = static_cast<float>(b.n), s.end[2] = static_cast<float>(b.u);
@@ -617,6 +725,13 @@ const GlDeviceInfo& GlRenderer::device() const { return state_->egl->info(); }
 
 GlCacheStats GlRenderer::cacheStats() const { return state_->stats; }
 
+const GlFrameTimings& GlRenderer::lastFrameTimings() const { return state_->timings; }
+
+void GlRenderer::finish() {
+  std::string error;
+  if (state_->egl->makeCurrent(error)) glFinish();
+}
+
 ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const ShadingOptions& shading,
                            const ViewDeformation* deformation, FrameBuffers& out, GlReadback readback) {
   State& s = *state_;
@@ -626,11 +741,13 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
     out.depth.clear();
     return errors;
   };
+  s.timings = {};
   std::string error;
   if (!s.egl->makeCurrent(error)) {
     errors.addError("gl: " + error);
     return fail();
   }
+  auto t = Clock::now();
   const auto packed = packDeformation(camera, deformation);
   if (!packed.ok()) {
     errors.merge(packed.errors);
@@ -644,6 +761,8 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   if (errors.hasErrors()) return fail();
   ++s.frame;
   s.uploadField(v);
+  s.timings.fieldMs = msSince(t);
+  t = Clock::now();
 
   // 1. Terrain.
   glBindFramebuffer(GL_FRAMEBUFFER, s.terrainFbo);
@@ -676,6 +795,7 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   glUniform1f(s.tAmbient, static_cast<float>(ambient));
   glUniform1i(s.tTexture, kTextureUnit);
   glUniform3ui(s.tBaseColor, shading.baseColor[0], shading.baseColor[1], shading.baseColor[2]);
+  const Culling culling(camera, v, deformation);
   for (const GlMesh& mesh : scene.meshes) {
     const MeshEntry* e = s.meshFor(mesh, errors);
     if (e == nullptr) return fail();
@@ -686,7 +806,23 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
     glActiveTexture(GL_TEXTURE0 + kTextureUnit);
     glBindTexture(GL_TEXTURE_2D, e->texture);
     glBindVertexArray(e->vao);
-    glDrawElements(GL_TRIANGLES, e->indexCount, GL_UNSIGNED_INT, nullptr);
+    // Consecutive runs on screen go in one call; triangles keep their order (ties: the first drawn).
+    std::size_t first = 0, count = 0;
+    auto flush = [&] {
+      if (count > 0)
+        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
+      count = 0;
+    };
+    for (const Run& run : e->runs) {
+      if (culling.culled(run)) {
+        flush();
+        continue;
+      }
+      if (count == 0) first = run.firstIndex;
+      count += run.indexCount;
+    }
+    flush();
   }
   glBindVertexArray(0);
 
@@ -695,7 +831,7 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   glDisable(GL_DEPTH_TEST);
   glDepthMask(GL_FALSE);
   glDisable(GL_CULL_FACE);
-  s.buildSegments(scene);
+  s.buildSegments(scene, culling);
   if (!s.segments.empty()) {
     glUseProgram(s.lineProgram);
     s.lineDeform.set(v);
@@ -736,7 +872,10 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
     glBindVertexArray(0);
   }
 
+  s.timings.drawMs = msSince(t) - s.timings.uploadMs;
+  t = Clock::now();
   s.readBack(readback, out);
+  s.timings.readbackMs = msSince(t);
   s.evictOverBudget();
   if (!checkGl(errors, "drawing the frame")) return fail();
   return errors;
