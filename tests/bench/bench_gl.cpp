@@ -39,7 +39,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 volatile int g_visibleSink = 0;  // keeps the metric's result alive
 
@@ -119,9 +121,10 @@ int benchResolution(const Options& o, int width, int height) {
   const GlDeviceInfo& info = gl.device();
   std::printf("  GL: %s, %s (EGL %s, %s)\n", info.renderer.c_str(), info.version.c_str(), info.platform.c_str(),
               info.software ? "software" : "hardware");
-  std::printf("  fresh renderer: create %.1f ms (EGL display, context, shaders); first frame %.1f ms (mesh uploads "
-              "%.1f ms)\n",
-              createMs, firstMs, gl.lastFrameTimings().uploadMs);
+  std::printf(
+      "  fresh renderer: create %.1f ms (EGL display, context, shaders); first frame %.1f ms (mesh uploads "
+      "%.1f ms)\n",
+      createMs, firstMs, gl.lastFrameTimings().uploadMs);
   for (const auto& f : frames) (void)test::renderGlView(gl, d, f, true, out, {false, false});  // every tile uploaded
 
   enum class Mode { Draw, Colour, Metrics, Perspective };
@@ -137,7 +140,8 @@ int benchResolution(const Options& o, int width, int height) {
         (void)test::renderGlView(gl, d, f, mode != Mode::Perspective, out, readback);
         if (mode == Mode::Draw || mode == Mode::Perspective) gl.finish();
         if (mode == Mode::Metrics)
-          g_visibleSink = measureRouteVisibility(f.camera, out, f.deformedRoute, f.drive.distanceM, d.visibility).visible;
+          g_visibleSink =
+              measureRouteVisibility(f.camera, out, f.deformedRoute, f.drive.distanceM, d.visibility).visible;
         ms.push_back(msSince(start));
         cpuMs.push_back(processCpuMs() - cpuStart);
         if (mode == Mode::Draw) fieldMs.push_back(gl.lastFrameTimings().fieldMs);
@@ -152,9 +156,10 @@ int benchResolution(const Options& o, int width, int height) {
   print("GL deformed, draw + colour, depth + metric", run(Mode::Metrics));
   print("GL perspective (no field), draw", run(Mode::Perspective));
   std::sort(fieldMs.begin(), fieldMs.end());
-  std::printf("  host time on the field per frame (packDeformation + %d x %d R32F upload): median %.3f ms, p90 %.3f ms\n",
-              frames[0].field->flattening.nx, frames[0].field->flattening.ny, median(fieldMs),
-              fieldMs[std::min(fieldMs.size() - 1, fieldMs.size() * 9 / 10)]);
+  std::printf(
+      "  host time on the field per frame (packDeformation + %d x %d R32F upload): median %.3f ms, p90 %.3f ms\n",
+      frames[0].field->flattening.nx, frames[0].field->flattening.ny, median(fieldMs),
+      fieldMs[std::min(fieldMs.size() - 1, fieldMs.size() * 9 / 10)]);
 
   Runs cpu;
   std::vector<std::vector<float>> xyz;
@@ -179,11 +184,16 @@ int benchResolution(const Options& o, int width, int height) {
 int main(int argc, char** argv) {
   Options o;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--tiles") == 0) o.tiles = argv[i + 1];
-    else if (std::strcmp(argv[i], "--routes") == 0) o.routes = argv[i + 1];
-    else if (std::strcmp(argv[i], "--start-m") == 0) o.startM = std::atof(argv[i + 1]);
-    else if (std::strcmp(argv[i], "--frames") == 0) o.frames = std::max(1, std::atoi(argv[i + 1]));
-    else if (std::strcmp(argv[i], "--runs") == 0) o.runs = std::max(1, std::atoi(argv[i + 1]));
+    if (std::strcmp(argv[i], "--tiles") == 0)
+      o.tiles = argv[i + 1];
+    else if (std::strcmp(argv[i], "--routes") == 0)
+      o.routes = argv[i + 1];
+    else if (std::strcmp(argv[i], "--start-m") == 0)
+      o.startM = std::atof(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--frames") == 0)
+      o.frames = std::max(1, std::atoi(argv[i + 1]));
+    else if (std::strcmp(argv[i], "--runs") == 0)
+      o.runs = std::max(1, std::atoi(argv[i + 1]));
     else {
       std::printf("usage: bench_gl [--tiles DIR] [--routes routes.json] [--start-m M] [--frames N] [--runs R]\n");
       return 2;

@@ -32,7 +32,9 @@ std::filesystem::path tilesDir() {
   return d ? std::filesystem::path(d) : std::filesystem::path(CLEARROUTE_TEST_SCRATCH) / "andorra";
 }
 
-std::filesystem::path routesPath() { return test::sharedDir() / "data/andorra/routes.json"; }
+std::filesystem::path routesPath() {
+  return test::sharedDir() / "data/andorra/routes.json";
+}
 
 constexpr int kFrames = 50;
 
@@ -63,13 +65,15 @@ Rendered render(const test::GlDrive& d, const test::GlDriveFrame& f, bool deform
   const ErrorList e = test::renderGlView(*test::glRenderer(), d, f, deformed, out.gl);
   EXPECT_FALSE(e.hasErrors()) << e.joinedErrors();
   // The same metric on the GL's depth buffer.
-  out.glVisibility = measureRouteVisibility(f.camera, out.gl, deformed ? f.deformedRoute : d.route, f.drive.distanceM,
-                                            d.visibility);
+  out.glVisibility =
+      measureRouteVisibility(f.camera, out.gl, deformed ? f.deformedRoute : d.route, f.drive.distanceM, d.visibility);
   out.glMs = msSince(t);
   return out;
 }
 
-double fraction(const VisibilityResult& v) { return v.samples > 0 ? v.visibleFraction : 1.0; }
+double fraction(const VisibilityResult& v) {
+  return v.samples > 0 ? v.visibleFraction : 1.0;
+}
 
 // The edge mask (see the top of the file) and the mean absolute difference away from it.
 struct Comparison {
@@ -84,9 +88,12 @@ Comparison compare(const CameraView& c, const Rendered& r) {
   const int w = c.width, h = c.height;
   const auto n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   std::vector<std::uint8_t> edge(n, 0);
-  auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  auto at = [&](int x, int y) {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+  };
   auto drawnOver = [&](std::size_t p) {
-    return r.cpu.color.rgb[3 * p] != r.cpuTerrain.rgb[3 * p] || r.cpu.color.rgb[3 * p + 1] != r.cpuTerrain.rgb[3 * p + 1] ||
+    return r.cpu.color.rgb[3 * p] != r.cpuTerrain.rgb[3 * p] ||
+           r.cpu.color.rgb[3 * p + 1] != r.cpuTerrain.rgb[3 * p + 1] ||
            r.cpu.color.rgb[3 * p + 2] != r.cpuTerrain.rgb[3 * p + 2];
   };
   auto sky = [&](std::size_t p) { return r.cpu.depth[p] >= 1.0f; };
@@ -115,7 +122,8 @@ Comparison compare(const CameraView& c, const Rendered& r) {
         }
       const std::size_t p = at(x, y);
       out.mask[p] = masked;
-      out.differing += r.cpu.color.rgb[3 * p] != r.gl.color.rgb[3 * p] || r.cpu.color.rgb[3 * p + 1] != r.gl.color.rgb[3 * p + 1] ||
+      out.differing += r.cpu.color.rgb[3 * p] != r.gl.color.rgb[3 * p] ||
+                       r.cpu.color.rgb[3 * p + 1] != r.gl.color.rgb[3 * p + 1] ||
                        r.cpu.color.rgb[3 * p + 2] != r.gl.color.rgb[3 * p + 2];
       if (masked) continue;
       for (int k = 0; k < 3; ++k) sum += std::abs(int{r.cpu.color.rgb[3 * p + k]} - int{r.gl.color.rgb[3 * p + k]});
@@ -144,12 +152,12 @@ Image panels(const Rendered& r, const Comparison& cmp) {
   return out;
 }
 
-#define CLEARROUTE_REQUIRE_ANDORRA()                               \
-  do {                                                            \
-    CLEARROUTE_REQUIRE_DATA(tilesDir() / "tileset.json");         \
-    CLEARROUTE_REQUIRE_DATA(routesPath());                        \
-    CLEARROUTE_REQUIRE_GL();                                      \
-    ASSERT_TRUE(drive().error.empty()) << drive().error;          \
+#define CLEARROUTE_REQUIRE_ANDORRA()                      \
+  do {                                                    \
+    CLEARROUTE_REQUIRE_DATA(tilesDir() / "tileset.json"); \
+    CLEARROUTE_REQUIRE_DATA(routesPath());                \
+    CLEARROUTE_REQUIRE_GL();                              \
+    ASSERT_TRUE(drive().error.empty()) << drive().error;  \
   } while (0)
 
 // The keyframe at 8.1 km (the README's still: the perspective hides a third of the route ahead).
@@ -179,15 +187,17 @@ TEST(GlAndorra, ShaderPositionsEqualDeformPositionsOnAKeyframe) {
       const double y = (1 - g[1] / static_cast<double>(g[3])) * 0.5 * c.height;
       worst = std::max(worst, std::hypot(x - want.x, y - want.y));
       ++compared;
-      const ScreenPoint p = projectToScreen(c, Enu{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]});
+      const ScreenPoint p =
+          projectToScreen(c, Enu{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]});
       const double shift = std::hypot(p.x - want.x, p.y - want.y);
       moved = std::max(moved, shift);
       deformedCount += shift > 0.01;
     }
   }
-  std::printf("keyframe at %.0f m: %zu vertices on screen, %zu moved by the field (up to %.1f px); shader vs "
-              "deformPositions: largest difference %.4f px\n",
-              f.drive.distanceM, compared, deformedCount, moved, worst);
+  std::printf(
+      "keyframe at %.0f m: %zu vertices on screen, %zu moved by the field (up to %.1f px); shader vs "
+      "deformPositions: largest difference %.4f px\n",
+      f.drive.distanceM, compared, deformedCount, moved, worst);
   EXPECT_GT(compared, 2000u);
   EXPECT_GT(deformedCount, compared / 10);
   EXPECT_GT(moved, 20.0);
@@ -229,12 +239,13 @@ TEST(GlAndorra, FiftyFramesAgreeWithTheCpuRendererInBothViews) {
       }
     }
   }
-  std::printf("%d frames x 2 views of route 1: route visible (CPU) perspective %.1f %%, deformed %.1f %%; GL vs CPU "
-              "visible fraction: largest difference %.2f percentage points; mean pixel difference away from edges "
-              "%.4f / 255 (worst view %.4f), %.1f %% of pixels masked, %.3f %% of all pixels differ at all; per view "
-              "CPU %.1f ms, GL %.1f ms (with readback)\n",
-              kFrames, 100 * perspectiveVisibleCpu, 100 * deformedVisibleCpu, 100 * worstVisibility, sumMean / views,
-              worstMean, 100 * sumMasked / views, 100 * differing / views, cpuMs / views, glMs / views);
+  std::printf(
+      "%d frames x 2 views of route 1: route visible (CPU) perspective %.1f %%, deformed %.1f %%; GL vs CPU "
+      "visible fraction: largest difference %.2f percentage points; mean pixel difference away from edges "
+      "%.4f / 255 (worst view %.4f), %.1f %% of pixels masked, %.3f %% of all pixels differ at all; per view "
+      "CPU %.1f ms, GL %.1f ms (with readback)\n",
+      kFrames, 100 * perspectiveVisibleCpu, 100 * deformedVisibleCpu, 100 * worstVisibility, sumMean / views, worstMean,
+      100 * sumMasked / views, 100 * differing / views, cpuMs / views, glMs / views);
 }
 
 }  // namespace

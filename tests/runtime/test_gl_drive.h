@@ -53,7 +53,8 @@ struct GlDrive {
 };
 
 /// Loads route `routeIndex` (0-based) of routes.json over the bake in `tiles`.
-inline GlDrive loadGlDrive(const std::filesystem::path& tiles, const std::filesystem::path& routesJson, int routeIndex) {
+inline GlDrive loadGlDrive(const std::filesystem::path& tiles, const std::filesystem::path& routesJson,
+                           int routeIndex) {
   GlDrive d;
   d.shading.ambient = 0.65;  // clearroute-drive's
   auto fail = [&](std::string message) {
@@ -64,7 +65,8 @@ inline GlDrive loadGlDrive(const std::filesystem::path& tiles, const std::filesy
   std::stringstream text;
   text << in.rdbuf();
   const auto routes = nlohmann::json::parse(text.str(), nullptr, false);
-  if (routes.is_discarded() || !routes.contains("routes") || routes["routes"].size() <= static_cast<std::size_t>(routeIndex))
+  if (routes.is_discarded() || !routes.contains("routes") ||
+      routes["routes"].size() <= static_cast<std::size_t>(routeIndex))
     return fail(routesJson.string() + ": no route " + std::to_string(routeIndex + 1));
   const auto& r = routes["routes"][static_cast<std::size_t>(routeIndex)];
   TileCacheOptions cache;
@@ -96,7 +98,7 @@ struct GlDriveFrame {
   std::vector<const HeightRaster*> rasters;  // theirs
   std::vector<LocatedTile> located;          // the visible tiles', for deformDraped
   std::optional<ViewDeformation> field;
-  Route deformedRoute;                          // the route as the deformed view draws it (deformDraped)
+  Route deformedRoute;                           // the route as the deformed view draws it (deformDraped)
   std::vector<RenderLine> lines, deformedLines;  // driveLines over the route / deformedRoute (roads original)
 };
 
@@ -156,8 +158,10 @@ inline GlDriveFrame prepareGlDriveFrame(GlDrive& d, std::size_t index, const Nav
   if (makeField) {
     auto made = deformFrame(d.deform, f.camera, f.drive.car, f.around, tileset.viewDirections, d.route,
                             f.drive.distanceM, f.rasters);
-    if (!made.ok()) d.error = made.errors.joinedErrors();
-    else setField(d, f, combinedField(*made.value, d.deform));
+    if (!made.ok())
+      d.error = made.errors.joinedErrors();
+    else
+      setField(d, f, combinedField(*made.value, d.deform));
   }
   return f;
 }
@@ -191,8 +195,8 @@ inline VisibilityResult renderCpuView(const GlDrive& d, const GlDriveFrame& f, b
     for (std::size_t k = 0; k + 2 < lines.size(); ++k)  // the roads; the route is placed already
       for (Enu& p : lines[k].points) p = deformPoint(*field, p);
   renderTerrain(f.camera, meshes, out, d.shading);
-  const VisibilityResult v =
-      measureRouteVisibility(f.camera, out, field != nullptr ? f.deformedRoute : d.route, f.drive.distanceM, d.visibility);
+  const VisibilityResult v = measureRouteVisibility(f.camera, out, field != nullptr ? f.deformedRoute : d.route,
+                                                    f.drive.distanceM, d.visibility);
   if (terrainOnly != nullptr) *terrainOnly = out.color;
   drawLines(f.camera, lines, out);
   drawCar(f.camera, field != nullptr ? deformPoint(*field, f.drive.car) : f.drive.car, f.drive.headingRad, out);

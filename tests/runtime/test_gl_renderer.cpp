@@ -36,12 +36,14 @@ OwnedMesh terrain(int cells, double size, Height h, Gradient grad) {
   for (int j = 0; j <= cells; ++j)
     for (int i = 0; i <= cells; ++i) {
       const double e = -size / 2 + i * step, n = -size / 2 + j * step;
-      m.positions.insert(m.positions.end(), {static_cast<float>(e), static_cast<float>(n), static_cast<float>(h(e, n))});
+      m.positions.insert(m.positions.end(),
+                         {static_cast<float>(e), static_cast<float>(n), static_cast<float>(h(e, n))});
       const auto [gx, gy] = grad(e, n);
       const double len = std::sqrt(gx * gx + gy * gy + 1);
       m.normals.insert(m.normals.end(),
                        {static_cast<float>(-gx / len), static_cast<float>(-gy / len), static_cast<float>(1 / len)});
-      m.texcoords.insert(m.texcoords.end(), {static_cast<float>(i) / static_cast<float>(cells), 1.0f - static_cast<float>(j) / static_cast<float>(cells)});
+      m.texcoords.insert(m.texcoords.end(), {static_cast<float>(i) / static_cast<float>(cells),
+                                             1.0f - static_cast<float>(j) / static_cast<float>(cells)});
     }
   const auto at = [&](int i, int j) { return static_cast<std::uint32_t>(j * (cells + 1) + i); };
   for (int j = 0; j < cells; ++j)
@@ -53,13 +55,17 @@ OwnedMesh terrain(int cells, double size, Height h, Gradient grad) {
 }
 
 // A Gaussian hill of 300 m, 600 m wide, north-east of the origin.
-double hill(double e, double n) { return 300 * std::exp(-((e - 300) * (e - 300) + (n - 400) * (n - 400)) / (2 * 300.0 * 300)); }
+double hill(double e, double n) {
+  return 300 * std::exp(-((e - 300) * (e - 300) + (n - 400) * (n - 400)) / (2 * 300.0 * 300));
+}
 std::pair<double, double> hillGradient(double e, double n) {
   const double h = hill(e, n);
   return {-h * (e - 300) / (300.0 * 300), -h * (n - 400) / (300.0 * 300)};
 }
 
-OwnedMesh hillTerrain() { return terrain(96, 4000, hill, hillGradient); }
+OwnedMesh hillTerrain() {
+  return terrain(96, 4000, hill, hillGradient);
+}
 
 // A texture with structure at every scale: smooth gradients and a fine checker.
 Image texture(int w, int h) {
@@ -82,8 +88,8 @@ CameraView navCamera(Enu car, double headingRad) {
 }
 
 struct Difference {
-  double mean = 0;        // mean absolute difference per channel, 0..255
-  double share = 0;       // share of pixels with any channel more than `tolerance` apart
+  double mean = 0;   // mean absolute difference per channel, 0..255
+  double share = 0;  // share of pixels with any channel more than `tolerance` apart
 };
 
 Difference difference(const Image& a, const Image& b, int tolerance) {
@@ -107,7 +113,8 @@ Difference difference(const Image& a, const Image& b, int tolerance) {
 
 std::size_t countColor(const Image& img, Rgb8 c) {
   std::size_t n = 0;
-  for (std::size_t p = 0; p < img.rgb.size(); p += 3) n += img.rgb[p] == c[0] && img.rgb[p + 1] == c[1] && img.rgb[p + 2] == c[2];
+  for (std::size_t p = 0; p < img.rgb.size(); p += 3)
+    n += img.rgb[p] == c[0] && img.rgb[p + 1] == c[1] && img.rgb[p + 2] == c[2];
   return n;
 }
 
@@ -168,7 +175,11 @@ TEST(GlRenderer, TexturedTerrainMatchesTheCpuRenderer) {
 
 TEST(GlRenderer, UntexturedAndUnlitMeshesTakeTheBaseColour) {
   CLEARROUTE_REQUIRE_GL();
-  const OwnedMesh m = terrain(8, 4000, [](double, double) { return 0.0; }, [](double, double) { return std::pair{0.0, 0.0}; });
+  const OwnedMesh m = terrain(
+      8, 4000, [](double, double) { return 0.0; },
+      [](double, double) {
+        return std::pair{0.0, 0.0};
+      });
   const CameraView c = navCamera({0, -1200, 0}, M_PI / 2);
   for (const double ambient : {0.3, 1.0}) {
     ShadingOptions shading;
@@ -192,7 +203,11 @@ struct RouteScene {
   double carDistance = 0;
 
   RouteScene() {
-    ground = terrain(40, 8000, [](double, double) { return 0.0; }, [](double, double) { return std::pair{0.0, 0.0}; });
+    ground = terrain(
+        40, 8000, [](double, double) { return 0.0; },
+        [](double, double) {
+          return std::pair{0.0, 0.0};
+        });
     // A wall 120 m high across the road 1 km ahead, 600 m wide, facing the car.
     wall.positions = {-300, 400, 0, 300, 400, 0, 300, 400, 120, -300, 400, 120};
     wall.normals = {0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0};
@@ -266,13 +281,15 @@ TEST(GlRenderer, DeformedViewMatchesTheCpuRenderer) {
   SampledField f;
   f.x0 = -2000, f.y0 = -2000, f.step = 25, f.nx = 161, f.ny = 161;
   for (int j = 0; j < f.ny; ++j)
-    for (int i = 0; i < f.nx; ++i) f.v.push_back(static_cast<float>(0.8 * hill(f.x0 + i * f.step, f.y0 + j * f.step) / 300));
+    for (int i = 0; i < f.nx; ++i)
+      f.v.push_back(static_cast<float>(0.8 * hill(f.x0 + i * f.step, f.y0 + j * f.step) / 300));
   const ViewDeformation d{c, car.u, f};
   std::vector<float> deformed(m.positions.size());
   ASSERT_TRUE(deformPositions(d, m.positions, deformed));
   OwnedMesh moved = m;
   moved.positions = deformed;
-  std::vector<RenderLine> roads = {{{{-1500, -500, 0}, {-500, 300, 120}, {600, 900, 200}}, {150, 150, 150}, 3.0, false, 2.0}};
+  std::vector<RenderLine> roads = {
+      {{{-1500, -500, 0}, {-500, 300, 120}, {600, 900, 200}}, {150, 150, 150}, 3.0, false, 2.0}};
   RenderLine draped{{}, {220, 0, 0}, 6.0, true, 2.0};  // over the hill's top, on its surface
   for (double n = -800; n <= 1600; n += 20) draped.points.push_back({300.0, n, hill(300, n)});
   roads.push_back(draped);
@@ -286,11 +303,13 @@ TEST(GlRenderer, DeformedViewMatchesTheCpuRenderer) {
   drawLines(c, movedRoads, cpu);
   drawCar(c, deformPoint(d, car), M_PI / 2, cpu);
   const GlMesh glMesh{3, m.view(&tex)};
-  const ErrorList e = test::glRenderer()->draw(c, GlScene{{&glMesh, 1}, roads, {}, true, car, M_PI / 2}, shading, &d, gl);
+  const ErrorList e =
+      test::glRenderer()->draw(c, GlScene{{&glMesh, 1}, roads, {}, true, car, M_PI / 2}, shading, &d, gl);
   ASSERT_FALSE(e.hasErrors()) << e.joinedErrors();
   // The deformation moved the picture (the hill is lower), and both renderers moved it alike.
   FrameBuffers flat;
-  ASSERT_FALSE(test::glRenderer()->draw(c, GlScene{{&glMesh, 1}, roads, {}, true, car, M_PI / 2}, shading, nullptr, flat)
+  ASSERT_FALSE(test::glRenderer()
+                   ->draw(c, GlScene{{&glMesh, 1}, roads, {}, true, car, M_PI / 2}, shading, nullptr, flat)
                    .hasErrors());
   EXPECT_GT(difference(flat.color, gl.color, 2).share, 0.05);
   const auto dir = test::scratchDir("gl_renderer_deformed");

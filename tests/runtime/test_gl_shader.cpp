@@ -140,14 +140,16 @@ TEST(DeformShader, OrthographicCameraIsAffine) {
 }
 
 TEST(DeformShader, EmbeddedSourcesAreTheShaderFiles) {
-  const std::string library = test::readText(std::filesystem::path(CLEARROUTE_SOURCE_DIR) / "runtime/shaders/deform.glsl");
+  const std::string library =
+      test::readText(std::filesystem::path(CLEARROUTE_SOURCE_DIR) / "runtime/shaders/deform.glsl");
   EXPECT_EQ(std::string(deformShaderLibrary()), library);
   for (const GlslProgram& p : {terrainProgram(), lineProgram(), carProgram()}) {
     EXPECT_EQ(p.vertex.rfind("#version 300 es\n", 0), 0u);
     EXPECT_EQ(p.fragment.rfind("#version 300 es\n", 0), 0u);
     EXPECT_NE(p.vertex.find(library), std::string::npos);
   }
-  const std::string terrain = test::readText(std::filesystem::path(CLEARROUTE_SOURCE_DIR) / "runtime/shaders/terrain.vert");
+  const std::string terrain =
+      test::readText(std::filesystem::path(CLEARROUTE_SOURCE_DIR) / "runtime/shaders/terrain.vert");
   EXPECT_NE(terrainProgram().vertex.find(terrain), std::string::npos);
 }
 
@@ -174,7 +176,8 @@ TEST(DeformShaderGl, FlatPlaneWithConstantFieldMovesHalfwayToTheCarPlane) {
   ASSERT_EQ(clip.size(), expected.size() * 4);
   int compared = 0;
   const double closedForm = maxScreenError(c, clip, expected, &compared);
-  std::printf("flat plane: %d vertices on screen, largest error against the closed form %.2g px\n", compared, closedForm);
+  std::printf("flat plane: %d vertices on screen, largest error against the closed form %.2g px\n", compared,
+              closedForm);
   EXPECT_LT(closedForm, 0.01);
   EXPECT_GT(compared, 1000);
   // The CPU reference says the same.

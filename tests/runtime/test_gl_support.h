@@ -23,11 +23,11 @@ inline GlRenderer* glRenderer(std::string* why = nullptr) {
 }  // namespace clearroute::test
 
 /// Skips the test (locally) or fails it (CI=true) when no EGL display and GL context can be had.
-#define CLEARROUTE_REQUIRE_GL()                                                              \
-  do {                                                                                      \
-    std::string why_;                                                                       \
-    if (::clearroute::test::glRenderer(&why_) == nullptr) {                                 \
-      if (::clearroute::test::inCi()) FAIL() << "no GL renderer (CI=true): " << why_;       \
-      GTEST_SKIP() << "no GL renderer, skipping: " << why_;                                 \
-    }                                                                                       \
+#define CLEARROUTE_REQUIRE_GL()                                                       \
+  do {                                                                                \
+    std::string why_;                                                                 \
+    if (::clearroute::test::glRenderer(&why_) == nullptr) {                           \
+      if (::clearroute::test::inCi()) FAIL() << "no GL renderer (CI=true): " << why_; \
+      GTEST_SKIP() << "no GL renderer, skipping: " << why_;                           \
+    }                                                                                 \
   } while (0)

@@ -88,8 +88,8 @@ struct DeformShaderValues {
   std::array<float, 3> eyeHigh{}, eyeLow{};
   std::array<float, 9> viewRotation{};  ///< mat3, column-major
   std::array<float, 3> viewOffset{};
-  std::array<float, 16> projection{};   ///< mat4, column-major
-  std::array<int, 2> fieldSize{};       ///< (nx, ny); (0, 0): no field
+  std::array<float, 16> projection{};  ///< mat4, column-major
+  std::array<int, 2> fieldSize{};      ///< (nx, ny); (0, 0): no field
   std::array<float, 2> fieldOrigin{};
   float fieldStep = 1;
   float planeHeight = 0;

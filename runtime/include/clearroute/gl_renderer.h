@@ -25,7 +25,10 @@
 //
 // Tiles' vertex and index buffers and textures are uploaded once and kept while they are used (an
 // LRU keyed by GlMesh::key, bounded by GlRendererOptions::meshBudgetBytes); the field texture is
-// uploaded every frame. Steady frames allocate nothing on the host.
+// uploaded every frame. Runs of kClusterTriangles triangles and line segments wholly off screen
+// are left out before the GPU sees them (with a field in [0, 1] a point is drawn on the screen
+// between its p and q, so the test spans the geometry's drop to the car's plane too); this
+// changes no pixel. Steady frames allocate nothing on the host.
 //
 // Thread-safety: one GlRenderer owns one GL context; use it from one thread at a time (any thread:
 // each call makes its context current on the calling thread). Distinct renderers may be used
@@ -60,9 +63,9 @@ struct GlRendererOptions {
 
 /// The EGL display and GL implementation a renderer got.
 struct GlDeviceInfo {
-  std::string platform;  ///< "device" (EGL device enumeration), "surfaceless" (Mesa) or "default"
+  std::string platform;                   ///< "device" (EGL device enumeration), "surfaceless" (Mesa) or "default"
   std::string vendor, renderer, version;  ///< GL_VENDOR, GL_RENDERER, GL_VERSION
-  bool software = false;  ///< a software rasteriser (llvmpipe, softpipe, swrast)
+  bool software = false;                  ///< a software rasteriser (llvmpipe, softpipe, swrast)
 };
 
 /// The cache key of a baked tile's mesh (its address).

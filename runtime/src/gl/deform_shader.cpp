@@ -15,7 +15,9 @@ std::string vertexStage(const char* stage) {
   return std::string("#version 300 es\n#line 1 1\n") + shader_files::kDeformGlsl + "#line 1 2\n" + stage;
 }
 
-std::string fragmentStage(const char* stage) { return std::string("#version 300 es\n#line 1 2\n") + stage; }
+std::string fragmentStage(const char* stage) {
+  return std::string("#version 300 es\n#line 1 2\n") + stage;
+}
 
 bool finiteMatrix(const Mat4& m) {
   for (const double v : m)
@@ -37,15 +39,21 @@ constexpr float kZeroTexel[1] = {0.0f};
 
 }  // namespace
 
-std::string_view deformShaderLibrary() { return shader_files::kDeformGlsl; }
+std::string_view deformShaderLibrary() {
+  return shader_files::kDeformGlsl;
+}
 
 GlslProgram terrainProgram() {
   return {vertexStage(shader_files::kTerrainVert), fragmentStage(shader_files::kTerrainFrag)};
 }
 
-GlslProgram lineProgram() { return {vertexStage(shader_files::kLineVert), fragmentStage(shader_files::kLineFrag)}; }
+GlslProgram lineProgram() {
+  return {vertexStage(shader_files::kLineVert), fragmentStage(shader_files::kLineFrag)};
+}
 
-GlslProgram carProgram() { return {vertexStage(shader_files::kCarVert), fragmentStage(shader_files::kSolidFrag)}; }
+GlslProgram carProgram() {
+  return {vertexStage(shader_files::kCarVert), fragmentStage(shader_files::kSolidFrag)};
+}
 
 Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewDeformation* deformation) {
   if (!finiteMatrix(camera.view) || !finiteMatrix(camera.projection))
@@ -61,7 +69,8 @@ Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewD
   std::array<double, 3> eyeEnu{};
   for (int c = 0; c < 3; ++c)
     for (int r = 0; r < 3; ++r)
-      eyeEnu[static_cast<std::size_t>(c)] -= v[static_cast<std::size_t>(c * 4 + r)] * v[static_cast<std::size_t>(12 + r)];
+      eyeEnu[static_cast<std::size_t>(c)] -=
+          v[static_cast<std::size_t>(c * 4 + r)] * v[static_cast<std::size_t>(12 + r)];
   for (int a = 0; a < 3; ++a) {
     const double eye = eyeEnu[static_cast<std::size_t>(a)];
     s.eyeHigh[static_cast<std::size_t>(a)] = static_cast<float>(eye);
@@ -101,11 +110,13 @@ Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewD
                                                " samples");
   if (!std::isfinite(f.x0) || !std::isfinite(f.y0) || !std::isfinite(f.step) || !(f.step > 0) ||
       !std::isfinite(d.planeHeightM))
-    return Result<DeformShaderValues>::failure("deform shader: the field's origin, step or plane height is not finite "
-                                               "and positive");
+    return Result<DeformShaderValues>::failure(
+        "deform shader: the field's origin, step or plane height is not finite "
+        "and positive");
   float lo = 0, hi = 0;  // 0 is in the range: the field is 0 outside its samples
   for (const float x : f.v) {
-    if (!std::isfinite(x)) return Result<DeformShaderValues>::failure("deform shader: the field holds a non-finite value");
+    if (!std::isfinite(x))
+      return Result<DeformShaderValues>::failure("deform shader: the field holds a non-finite value");
     lo = std::min(lo, x);
     hi = std::max(hi, x);
   }

@@ -32,16 +32,24 @@ namespace {
 using gl_detail::EglContext;
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 std::string glErrorName(GLenum e) {
   switch (e) {
-    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
-    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
-    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
-    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
-    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
-    default: return "GL error " + std::to_string(e);
+    case GL_INVALID_ENUM:
+      return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE:
+      return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION:
+      return "GL_INVALID_OPERATION";
+    case GL_INVALID_FRAMEBUFFER_OPERATION:
+      return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    case GL_OUT_OF_MEMORY:
+      return "GL_OUT_OF_MEMORY";
+    default:
+      return "GL error " + std::to_string(e);
   }
 }
 
@@ -56,7 +64,7 @@ bool checkGl(ErrorList& errors, const char* step) {
 }
 
 // Attribute locations, bound before linking so vertex arrays need no lookups.
-constexpr GLuint kPosition = 0, kNormal = 1, kTexcoord = 2;  // terrain
+constexpr GLuint kPosition = 0, kNormal = 1, kTexcoord = 2;     // terrain
 constexpr GLuint kStart = 0, kEnd = 1, kColor = 2, kStyle = 3;  // lines
 constexpr GLuint kOffset = 0;                                   // car
 // Texture units.
@@ -86,8 +94,8 @@ GLuint compileShader(GLenum type, const std::string& source, const char* name, s
   return 0;
 }
 
-GLuint linkProgram(const GlslProgram& source, const char* name, std::span<const std::pair<GLuint, const char*>> attributes,
-                   bool captureClip, std::string& error) {
+GLuint linkProgram(const GlslProgram& source, const char* name,
+                   std::span<const std::pair<GLuint, const char*>> attributes, bool captureClip, std::string& error) {
   const GLuint vs = compileShader(GL_VERTEX_SHADER, source.vertex, name, error);
   if (vs == 0) return 0;
   const GLuint fs = compileShader(GL_FRAGMENT_SHADER, source.fragment, name, error);
@@ -116,8 +124,8 @@ GLuint linkProgram(const GlslProgram& source, const char* name, std::span<const 
 
 // The locations of deform.glsl's uniforms in one program (-1 where the linker dropped one).
 struct DeformLocations {
-  GLint eyeHigh = -1, eyeLow = -1, viewRotation = -1, viewOffset = -1, projection = -1, flattening = -1,
-        fieldSize = -1, fieldOrigin = -1, fieldStep = -1, planeHeight = -1;
+  GLint eyeHigh = -1, eyeLow = -1, viewRotation = -1, viewOffset = -1, projection = -1, flattening = -1, fieldSize = -1,
+        fieldOrigin = -1, fieldStep = -1, planeHeight = -1;
 
   explicit DeformLocations(GLuint p = 0) {
     if (p == 0) return;
@@ -167,9 +175,17 @@ struct MeshIdentity {
 
 MeshIdentity identityOf(const RenderMesh& m) {
   const bool textured = validImage(m.texture);
-  return {m.positions.data(), m.normals.data(), m.texcoords.data(), m.indices.data(), m.positions.size(),
-          m.normals.size(),   m.texcoords.size(), m.indices.size(), m.texture,
-          textured ? m.texture->width : 0, textured ? m.texture->height : 0};
+  return {m.positions.data(),
+          m.normals.data(),
+          m.texcoords.data(),
+          m.indices.data(),
+          m.positions.size(),
+          m.normals.size(),
+          m.texcoords.size(),
+          m.indices.size(),
+          m.texture,
+          textured ? m.texture->width : 0,
+          textured ? m.texture->height : 0};
 }
 
 // A run of a mesh's triangles (kClusterTriangles of them, render.h) and the box of its original
@@ -237,7 +253,8 @@ struct Culling {
 
   // True when no point of the box lo .. hi lies inside plane q (by a margin far above the float
   // rounding of the vertices).
-  static bool outside(const std::array<double, 4>& q, const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
+  static bool outside(const std::array<double, 4>& q, const std::array<double, 3>& lo,
+                      const std::array<double, 3>& hi) {
     double reach = q[3], scale = std::abs(q[3]);
     for (std::size_t a = 0; a < 3; ++a) {
       reach += q[a] * (q[a] > 0 ? hi[a] : lo[a]);
@@ -282,7 +299,7 @@ struct GlRenderer::State {
   // The offscreen target at the last frame's size.
   int width = 0, height = 0;
   GLuint terrainFbo = 0, lineFbo = 0, colorBuffer = 0, depthBuffer = 0, depthBits = 0;
-  GLenum colorReadType = GL_UNSIGNED_INT;   // RGBA_INTEGER with UNSIGNED_BYTE when offered, else UNSIGNED_INT
+  GLenum colorReadType = GL_UNSIGNED_INT;    // RGBA_INTEGER with UNSIGNED_BYTE when offered, else UNSIGNED_INT
   GLenum depthReadFormat = GL_RGBA_INTEGER;  // RED_INTEGER when offered
 
   GLuint fieldTexture = 0;
@@ -535,7 +552,8 @@ const MeshEntry* GlRenderer::State::meshFor(const GlMesh& mesh, ErrorList& error
     const float* p = m.positions.data() + 3 * i;
     finiteVertex[i] = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
     o[0] = p[0], o[1] = p[1], o[2] = p[2];
-    for (int k = 0; k < 3; ++k) o[3 + k] = hasNormals ? finiteOr0(m.normals[3 * i + static_cast<std::size_t>(k)]) : 0.0f;
+    for (int k = 0; k < 3; ++k)
+      o[3 + k] = hasNormals ? finiteOr0(m.normals[3 * i + static_cast<std::size_t>(k)]) : 0.0f;
     for (int k = 0; k < 2; ++k) o[6 + k] = hasUv ? finiteOr0(m.texcoords[2 * i + static_cast<std::size_t>(k)]) : 0.0f;
   }
   indices.clear();
@@ -583,8 +601,8 @@ const MeshEntry* GlRenderer::State::meshFor(const GlMesh& mesh, ErrorList& error
   glVertexAttribPointer(kTexcoord, 2, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(6 * sizeof(float)));
   glGenBuffers(1, &e.indexBuffer);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, e.indexBuffer);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(std::uint32_t)),
-               indices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(std::uint32_t)), indices.data(),
+               GL_STATIC_DRAW);
   glBindVertexArray(0);
   e.bytes = interleaved.size() * sizeof(float) + indices.size() * sizeof(std::uint32_t);
   if (textured) {
@@ -674,7 +692,8 @@ void GlRenderer::State::readBack(const GlReadback& what, FrameBuffers& out) {
       for (int y = 0; y < height; ++y) {
         const std::uint8_t* src = readBytes.data() + static_cast<std::size_t>(height - 1 - y) * w * 4;
         std::uint8_t* dst = out.color.rgb.data() + static_cast<std::size_t>(y) * w * 3;
-        for (std::size_t x = 0; x < w; ++x) dst[3 * x] = src[4 * x], dst[3 * x + 1] = src[4 * x + 1], dst[3 * x + 2] = src[4 * x + 2];
+        for (std::size_t x = 0; x < w; ++x)
+          dst[3 * x] = src[4 * x], dst[3 * x + 1] = src[4 * x + 1], dst[3 * x + 2] = src[4 * x + 2];
       }
     } else {
       readWords.resize(n * 4);
@@ -683,7 +702,9 @@ void GlRenderer::State::readBack(const GlReadback& what, FrameBuffers& out) {
         const std::uint32_t* src = readWords.data() + static_cast<std::size_t>(height - 1 - y) * w * 4;
         std::uint8_t* dst = out.color.rgb.data() + static_cast<std::size_t>(y) * w * 3;
         for (std::size_t x = 0; x < w; ++x)
-          for (int k = 0; k < 3; ++k) dst[3 * x + static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(src[4 * x + static_cast<std::size_t>(k)]);
+          for (int k = 0; k < 3; ++k)
+            dst[3 * x + static_cast<std::size_t>(k)] =
+                static_cast<std::uint8_t>(src[4 * x + static_cast<std::size_t>(k)]);
       }
     }
   }
@@ -721,11 +742,17 @@ Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOptions& 
   return {std::unique_ptr<GlRenderer>(new GlRenderer(std::move(state))), {}};
 }
 
-const GlDeviceInfo& GlRenderer::device() const { return state_->egl->info(); }
+const GlDeviceInfo& GlRenderer::device() const {
+  return state_->egl->info();
+}
 
-GlCacheStats GlRenderer::cacheStats() const { return state_->stats; }
+GlCacheStats GlRenderer::cacheStats() const {
+  return state_->stats;
+}
 
-const GlFrameTimings& GlRenderer::lastFrameTimings() const { return state_->timings; }
+const GlFrameTimings& GlRenderer::lastFrameTimings() const {
+  return state_->timings;
+}
 
 void GlRenderer::finish() {
   std::string error;
