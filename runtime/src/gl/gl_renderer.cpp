@@ -686,26 +686,22 @@ void GlRenderer::State::readBack(const GlReadback& what, FrameBuffers& out) {
   if (what.color) {
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     // GL rows go up from the bottom; ours go down from the top.
+    auto copyRgb = [&](const auto* read) {
+      for (int y = 0; y < height; ++y) {
+        const auto* src = read + static_cast<std::size_t>(height - 1 - y) * w * 4;
+        std::uint8_t* dst = out.color.rgb.data() + static_cast<std::size_t>(y) * w * 3;
+        for (std::size_t x = 0; x < w; ++x)
+          for (std::size_t k = 0; k < 3; ++k) dst[3 * x + k] = static_cast<std::uint8_t>(src[4 * x + k]);
+      }
+    };
     if (colorReadType == GL_UNSIGNED_BYTE) {
       readBytes.resize(n * 4);
       glReadPixels(0, 0, width, height, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, readBytes.data());
-      for (int y = 0; y < height; ++y) {
-        const std::uint8_t* src = readBytes.data() + static_cast<std::size_t>(height - 1 - y) * w * 4;
-        std::uint8_t* dst = out.color.rgb.data() + static_cast<std::size_t>(y) * w * 3;
-        for (std::size_t x = 0; x < w; ++x)
-          dst[3 * x] = src[4 * x], dst[3 * x + 1] = src[4 * x + 1], dst[3 * x + 2] = src[4 * x + 2];
-      }
+      copyRgb(readBytes.data());
     } else {
       readWords.resize(n * 4);
       glReadPixels(0, 0, width, height, GL_RGBA_INTEGER, GL_UNSIGNED_INT, readWords.data());
-      for (int y = 0; y < height; ++y) {
-        const std::uint32_t* src = readWords.data() + static_cast<std::size_t>(height - 1 - y) * w * 4;
-        std::uint8_t* dst = out.color.rgb.data() + static_cast<std::size_t>(y) * w * 3;
-        for (std::size_t x = 0; x < w; ++x)
-          for (int k = 0; k < 3; ++k)
-            dst[3 * x + static_cast<std::size_t>(k)] =
-                static_cast<std::uint8_t>(src[4 * x + static_cast<std::size_t>(k)]);
-      }
+      copyRgb(readWords.data());
     }
   }
   if (what.depth) {
