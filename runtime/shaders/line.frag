@@ -2,7 +2,8 @@
 // (so ends and joins are round), and, for depth-tested lines, when the segment's 3D point at the
 // centre line's nearest point (found perspective-correctly), moved the depth bias towards the
 // eye, is not behind the terrain depth there, interpolated bilinearly between pixel centres
-// (terrainDepthAt in render.h): the CPU reference renderer's rule and the visibility metric's.
+// (terrainDepthAt in render.h): the CPU reference renderer's rule and the visibility metric's. The
+// bias grows with the terrain's depth change per pixel there (drapedDepthBiasM, render.h).
 
 precision highp float;
 precision highp int;
@@ -38,6 +39,35 @@ highp float terrainDepthAt(highp vec2 p) {
   return top + ay * (bottom - top);
 }
 
+// Eye depth (metres) of a window depth value; negative for an empty pixel (depth 1).
+highp float eyeDepthOf(highp float d01) {
+  if (!(d01 < 1.0)) return -1.0;
+  highp float ndc = 2.0 * d01 - 1.0;
+  highp float den = ndc * uProjection[2][3] - uProjection[2][2];
+  return abs(den) > 0.0 ? -(uProjection[3][2] - ndc * uProjection[3][3]) / den : -1.0;
+}
+
+// terrainDepthSlopeM (render.h): at the pixel holding p, per axis the smaller one-sided eye-depth
+// difference to a neighbour with terrain, the larger of the two axes; 0 without terrain.
+highp float terrainDepthSlopeM(highp vec2 p) {
+  if (!(p.x >= 0.0 && p.y >= 0.0 && p.x < uViewport.x && p.y < uViewport.y)) return 0.0;
+  int px = int(p.x), py = int(p.y), w = int(uViewport.x), h = int(uViewport.y);
+  highp float centre = eyeDepthOf(depthAt(px, py));
+  if (centre < 0.0) return 0.0;
+  highp float slope = 0.0;
+  for (int axis = 0; axis < 2; ++axis) {
+    highp float best = -1.0;
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+      int x = px + (axis == 0 ? sgn : 0), y = py + (axis == 1 ? sgn : 0);
+      if (x < 0 || y < 0 || x >= w || y >= h) continue;
+      highp float z = eyeDepthOf(depthAt(x, y));
+      if (z >= 0.0) best = best < 0.0 ? abs(z - centre) : min(best, abs(z - centre));
+    }
+    slope = max(slope, max(best, 0.0));
+  }
+  return slope;
+}
+
 void main() {
   highp vec2 c = vec2(gl_FragCoord.x, uViewport.y - gl_FragCoord.y);
   highp vec2 a = vEnds.xy, d = vEnds.zw - vEnds.xy;
@@ -49,12 +79,14 @@ void main() {
     highp float iw = vInvW.x + t * (vInvW.y - vInvW.x);
     highp float s = iw > 0.0 ? t * vInvW.y / iw : t;
     highp vec3 eye = mix(vEyeA, vEyeB, s);
+    // The bias: metres plus (vStyle.z - 1) pixels of the terrain's depth change (drapedDepthBiasM).
+    highp float bias = vStyle.y + (vStyle.z - 1.0) * terrainDepthSlopeM(a + t * d);
     // pullTowardsEye (render_internal.h)
     if (uAffineProjection) {
-      eye.z += vStyle.y;
+      eye.z += bias;
     } else {
       highp float dist = length(eye);
-      eye *= dist > vStyle.y ? 1.0 - vStyle.y / dist : 0.0;
+      eye *= dist > bias ? 1.0 - bias / dist : 0.0;
     }
     highp vec4 clip = uProjection * vec4(eye, 1.0);
     highp float depth = clip.w > 0.0 && clip.z >= -clip.w ? 0.5 * clip.z / clip.w + 0.5 : 0.0;

@@ -8,7 +8,7 @@
 in highp vec3 aStart;      // ENU metres
 in highp vec3 aEnd;        // ENU metres
 in highp uvec4 aColor;     // RGB 0..255
-in highp vec4 aStyle;      // width px, depth bias m, depth tested (0 / 1), through the field (0 / 1)
+in highp vec4 aStyle;      // width px, depth bias m, depth tested (0, or 1 + slope bias px), through the field (0 / 1)
 
 uniform highp vec2 uViewport;  // width, height, pixels
 
@@ -17,7 +17,7 @@ flat out highp vec2 vInvW;   // 1 / clip w of both ends
 flat out highp vec3 vEyeA;   // eye-space ends, metres
 flat out highp vec3 vEyeB;
 flat out highp uvec4 vColor;
-flat out highp vec3 vStyle;  // radius px, depth bias m, depth tested
+flat out highp vec3 vStyle;  // radius px, depth bias m, depth tested (0, or 1 + slope bias px)
 
 highp vec3 placedEye(highp vec3 s) {
   return aStyle.w > 0.5 ? clearrouteDeformedEye(s) : uViewRotation * clearrouteRelative(s) + uViewOffset;

@@ -212,7 +212,7 @@ struct Segment {
   float start[3];
   float end[3];
   std::uint8_t color[4];
-  float style[4];  // width px, depth bias m, depth tested, through the field
+  float style[4];  // width px, depth bias m, depth tested (0, or 1 + slope bias px), through the field
 };
 static_assert(sizeof(Segment) == 44);
 
@@ -664,7 +664,8 @@ void GlRenderer::State::buildSegments(const GlScene& scene, const Culling& culli
       s.color[0] = line.rgb[0], s.color[1] = line.rgb[1], s.color[2] = line.rgb[2], s.color[3] = 255;
       s.style[0] = static_cast<float>(line.widthPx);
       s.style[1] = bias;
-      s.style[2] = line.depthTested ? 1.0f : 0.0f;
+      // Depth tested: 1 + the slope bias in pixels (line.frag reads both from it); 0: not tested.
+      s.style[2] = line.depthTested ? 1.0f + static_cast<float>(std::max(0.0, line.depthSlopeBiasPx)) : 0.0f;
       s.style[3] = throughField ? 1.0f : 0.0f;
       segments.push_back(s);
     };
