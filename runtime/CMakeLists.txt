@@ -1,6 +1,7 @@
 # The runtime library. Public headers: include/clearroute/. It never depends on bake/.
-# libcurl for HTTP(S) tile fetching; threads for the prefetch loader.
+# libcurl for HTTP(S) tile fetching; threads for the prefetch loader; expat for GPX route files.
 find_package(CURL REQUIRED)
+find_package(EXPAT REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
   src/format/glb_writer.cpp
@@ -9,6 +10,8 @@ add_library(clearroute_runtime
   src/format/routing_graph_reader.cpp
   src/geo/geodesy.cpp
   src/nav/route.cpp
+  src/nav/route_match.cpp
+  src/nav/route_file.cpp
   src/nav/camera.cpp
   src/nav/drive.cpp
   src/stream/fetch.cpp
@@ -18,7 +21,8 @@ add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(clearroute_runtime
-  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl Threads::Threads)
+  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl EXPAT::EXPAT
+          Threads::Threads)
 set_target_properties(clearroute_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_runtime)
 

@@ -47,6 +47,9 @@ clearroute_add_gtest(test_terrain_landmarks bake/test_terrain_landmarks.cpp LIBS
 clearroute_add_gtest(test_road_landmarks bake/test_road_landmarks.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_road_network bake/test_road_network.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_route runtime/test_route.cpp LIBS clearroute::runtime clearroute_bake_core)
+# Route files (route_file.h): GeoJSON and GPX readers, their example files in tests/data/routes.
+clearroute_add_gtest(test_route_file runtime/test_route_file.cpp LIBS clearroute::runtime)
+target_compile_definitions(test_route_file PRIVATE CLEARROUTE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 clearroute_add_gtest(test_roads_andorra bake/test_roads_andorra.cpp LIBS clearroute::runtime clearroute_bake_core
                      LABELS realdata)
 
@@ -75,6 +78,16 @@ target_link_libraries(test_bake_andorra PRIVATE clearroute_test_support GTest::g
                                                 clearroute_bake_core)
 clearroute_set_warnings(test_bake_andorra)
 # gtest_discover_tests cannot attach fixtures per test; run the whole binary as one ctest test instead.
+# Route matching (route_match.h): the analytic tests one by one; the Andorra ones (routes 1 to 4
+# matched back, route files, landmarks) as one test on the fixture's bake.
+add_executable(test_route_match runtime/test_route_match.cpp)
+target_link_libraries(test_route_match PRIVATE clearroute_test_support GTest::gtest_main clearroute::runtime
+                                               clearroute_deform clearroute_bake_core nlohmann_json::nlohmann_json)
+clearroute_set_warnings(test_route_match)
+gtest_discover_tests(test_route_match TEST_FILTER "-AndorraRouteMatch.*" DISCOVERY_TIMEOUT 60)
+add_test(NAME andorra_route_match COMMAND ${_needs_andorra} $<TARGET_FILE:test_route_match> --gtest_filter=AndorraRouteMatch.*)
+set_tests_properties(andorra_route_match PROPERTIES FIXTURES_REQUIRED andorra
+                     ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}" LABELS realdata SKIP_RETURN_CODE 77)
 add_test(NAME andorra_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_bake_andorra>)
 set_tests_properties(andorra_tiles PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
                      LABELS realdata SKIP_RETURN_CODE 77)

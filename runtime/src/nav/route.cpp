@@ -188,32 +188,68 @@ void search(const RoutingGraph& g, std::int64_t fromId, std::int64_t toId, Resul
   }
   legs.insert(legs.end(), bestTail.begin(), bestTail.end());
 
-  route.nodeIds.push_back(fromId);
-  route.points.push_back(start->position);
-  route.pointIds.push_back(fromId);
-  route.tunnel.push_back(0);
-  for (const Leg& leg : legs) {
-    const GraphEdge& edge = g.edges[leg.edge];
-    route.edges.push_back(leg.edge);
-    route.edgeFirstPoint.push_back(static_cast<std::uint32_t>(route.points.size() - 1));
-    if (edge.tunnel()) route.tunnel.back() = 1;
-    for (std::uint32_t k = leg.k0 + 1; k <= leg.k1; ++k) {
-      route.points.push_back(g.edgePoint(edge, k));
-      route.pointIds.push_back(g.pointIds[g.edgePointIndex(edge, k)]);
-      route.tunnel.push_back(edge.tunnel() ? 1 : 0);
-    }
-    if (leg.k1 == edge.pointCount - 1) route.nodeIds.push_back(g.nodes[edge.to].id);
+  RouteBuilder builder(g);
+  for (const Leg& leg : legs) builder.addLeg(leg.edge, EdgePosition{leg.k0, 0}, EdgePosition{leg.k1, 0});
+  route = builder.finish();
+  result.value = std::move(route);
+}
+
+}  // namespace
+
+Enu pointAt(const RoutingGraph& graph, std::uint32_t edge, EdgePosition at) {
+  const GraphEdge& e = graph.edges[edge];
+  const Enu& a = graph.edgePoint(e, at.k);
+  if (at.t == 0 || at.k + 1 >= e.pointCount) return a;
+  const Enu& b = graph.edgePoint(e, at.k + 1);
+  return {a.e + at.t * (b.e - a.e), a.n + at.t * (b.n - a.n), a.u + at.t * (b.u - a.u)};
+}
+
+void RouteBuilder::addPoint(const Enu& p, std::int64_t id, bool tunnel) {
+  if (route_.points.empty()) route_.nodeIds.push_back(id);
+  route_.points.push_back(p);
+  route_.pointIds.push_back(id);
+  route_.tunnel.push_back(tunnel ? 1 : 0);
+}
+
+void RouteBuilder::addLeg(std::uint32_t edgeIndex, EdgePosition from, EdgePosition to) {
+  if (to.k < from.k || (to.k == from.k && to.t <= from.t)) return;  // nothing to travel
+  const GraphEdge& edge = graph_.edges[edgeIndex];
+  const bool tunnel = edge.tunnel();
+  auto idAt = [&](EdgePosition at) { return at.t == 0 ? graph_.pointIds[graph_.edgePointIndex(edge, at.k)] : 0; };
+  const bool atStartNode = from.k == 0 && from.t == 0 && atNode_ == edge.from;
+  if (!atStartNode) addPoint(pointAt(graph_, edgeIndex, from), idAt(from), tunnel);
+  if (tunnel) route_.tunnel.back() = 1;  // the portal
+  route_.edges.push_back(edgeIndex);
+  route_.edgeFirstPoint.push_back(static_cast<std::uint32_t>(route_.points.size() - 1));
+  for (std::uint32_t k = from.k + 1; k <= to.k; ++k)
+    addPoint(graph_.edgePoint(edge, k), graph_.pointIds[graph_.edgePointIndex(edge, k)], tunnel);
+  if (to.t > 0) addPoint(pointAt(graph_, edgeIndex, to), 0, tunnel);
+  atNode_.reset();
+  if (to.k == edge.pointCount - 1 && to.t == 0) {
+    route_.nodeIds.push_back(graph_.nodes[edge.to].id);
+    atNode_ = edge.to;
   }
-  if (route.nodeIds.back() != toId) route.nodeIds.push_back(toId);
+}
+
+void RouteBuilder::addFreePoint(const Enu& p) {
+  addPoint(p, 0, false);
+  atNode_.reset();
+}
+
+Route RouteBuilder::finish() {
+  Route route = std::move(route_);
+  route_ = Route{};
+  atNode_.reset();
+  if (route.points.empty()) return route;
+  if (route.nodeIds.size() == 1 || route.nodeIds.back() != route.pointIds.back())
+    route.nodeIds.push_back(route.pointIds.back());
   route.distanceM.resize(route.points.size());
   route.distanceM[0] = 0;
   for (std::size_t k = 1; k < route.points.size(); ++k)
     route.distanceM[k] = route.distanceM[k - 1] + distance3(route.points[k - 1], route.points[k]);
   route.lengthM = route.distanceM.back();
-  result.value = std::move(route);
+  return route;
 }
-
-}  // namespace
 
 Result<Route> findRoute(const RoutingGraph& graph, std::int64_t fromNodeId, std::int64_t toNodeId) {
   Result<Route> result;
