@@ -88,6 +88,11 @@ gtest_discover_tests(test_route_match TEST_FILTER "-AndorraRouteMatch.*" DISCOVE
 add_test(NAME andorra_route_match COMMAND ${_needs_andorra} $<TARGET_FILE:test_route_match> --gtest_filter=AndorraRouteMatch.*)
 set_tests_properties(andorra_route_match PROPERTIES FIXTURES_REQUIRED andorra
                      ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}" LABELS realdata SKIP_RETURN_CODE 77)
+add_executable(bench_route_match bench/bench_route_match.cpp)
+target_link_libraries(bench_route_match PRIVATE clearroute::runtime benchmark::benchmark nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_route_match PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
+                                                     CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}")
+clearroute_set_warnings(bench_route_match)
 add_test(NAME andorra_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_bake_andorra>)
 set_tests_properties(andorra_tiles PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
                      LABELS realdata SKIP_RETURN_CODE 77)

@@ -15,7 +15,9 @@ using namespace clearroute;
 
 namespace {
 
-std::filesystem::path dataDir() { return std::filesystem::path(CLEARROUTE_TEST_DATA) / "routes"; }
+std::filesystem::path dataDir() {
+  return std::filesystem::path(CLEARROUTE_TEST_DATA) / "routes";
+}
 
 std::vector<Geodetic> geojson(const std::string& text) {
   auto r = parseGeoJsonRoute(text, "r.geojson");
@@ -46,8 +48,7 @@ std::string gpxError(const std::string& text, const RouteFileLimits& limits = {}
 const std::string kLine = R"({"type": "LineString", "coordinates": [[1.5, 42.5, 1000], [1.51, 42.51, 1010.5]]})";
 
 std::string gpxDoc(const std::string& body) {
-  return "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" xmlns=\"http://www.topografix.com/GPX/1/1\">" + body +
-         "</gpx>";
+  return "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" xmlns=\"http://www.topografix.com/GPX/1/1\">" + body + "</gpx>";
 }
 
 }  // namespace
@@ -163,10 +164,10 @@ TEST(RouteFile, GpxBadInputNamesTheProblem) {
             "r.gpx: rtept 1: latitude 91.000000 outside [-90, 90]");
   EXPECT_EQ(gpxError(gpxDoc(R"(<rte><rtept lat="42" lon="1"><ele>high</ele></rtept></rte>)")),
             "r.gpx: rtept 0: <ele> \"high\" is not a number");
-  EXPECT_EQ(gpxError(gpxDoc(R"(<rte><rtept lat="42" lon="1"/></rte>)")), "r.gpx: 1 point(s); a route needs at least two");
+  EXPECT_EQ(gpxError(gpxDoc(R"(<rte><rtept lat="42" lon="1"/></rte>)")),
+            "r.gpx: 1 point(s); a route needs at least two");
   EXPECT_EQ(gpxError(gpxDoc(R"(<trk><trkseg><trkpt lat="42.5" lon="1.5"/><trkpt lat="42.6" lon="1.6"/></trkseg>
-      <trkseg><trkpt lat="42.7" lon="1.6"/><trkpt lat="42.8" lon="1.6"/></trkseg></trk>)"))
-,
+      <trkseg><trkpt lat="42.7" lon="1.6"/><trkpt lat="42.8" lon="1.6"/></trkseg></trk>)")),
             "r.gpx: track segments 0 and 1 do not connect (11108.6 m apart); one continuous route expected");
   // Entity expansion (a "billion laughs") never starts: a DOCTYPE is refused.
   EXPECT_EQ(gpxError(R"(<?xml version="1.0"?><!DOCTYPE gpx [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>
@@ -209,9 +210,9 @@ TEST(RouteFile, ReadRouteFileTellsTheFormatByContent) {
   EXPECT_EQ(readRouteFile(empty).errors.joinedErrors(), empty.string() + ": empty");
   const auto csv = write("route.csv", "lat,lon\n42.5,1.5\n");
   EXPECT_EQ(readRouteFile(csv).errors.joinedErrors(), csv.string() + ": neither GeoJSON nor GPX");
-  EXPECT_EQ(readRouteFile(dir / "missing.geojson").errors.joinedErrors().rfind((dir / "missing.geojson").string() +
-                                                                                   ": cannot read: ",
-                                                                               0),
+  EXPECT_EQ(readRouteFile(dir / "missing.geojson")
+                .errors.joinedErrors()
+                .rfind((dir / "missing.geojson").string() + ": cannot read: ", 0),
             0u);
   RouteFileLimits small;
   small.maxBytes = 16;

@@ -36,7 +36,9 @@ namespace {
 
 const EnuRect kWide{-1e5, -1e5, 1e5, 1e5};
 
-Enu identityEnu(double e, double n, double h) { return {e, n, h}; }
+Enu identityEnu(double e, double n, double h) {
+  return {e, n, h};
+}
 
 /// A graph from a road set in plain metres, draped on the plane u = slope * e.
 RoutingGraph makeGraph(const RoadSet& set, double slope = 0.01) {
@@ -48,8 +50,8 @@ RoutingGraph makeGraph(const RoadSet& set, double slope = 0.01) {
 }
 
 /// Nodes every `step` metres from (e0, n0) to (e1, n1), ids from `firstId`.
-std::vector<std::int64_t> line(test::RoadSetBuilder& b, std::int64_t firstId, double e0, double n0, double e1, double n1,
-                               int pieces) {
+std::vector<std::int64_t> line(test::RoadSetBuilder& b, std::int64_t firstId, double e0, double n0, double e1,
+                               double n1, int pieces) {
   std::vector<std::int64_t> ids;
   for (int k = 0; k <= pieces; ++k) {
     const double t = static_cast<double>(k) / pieces;
@@ -107,8 +109,8 @@ std::vector<Enu> jittered(std::span<const Enu> p, double amplitude, double step 
     const int pieces = std::max(1, static_cast<int>(std::ceil(len / step)));
     for (int q = 0; q < pieces; ++q) {
       const double t = static_cast<double>(q) / pieces;
-      out.push_back({p[k].e + t * (p[k + 1].e - p[k].e), p[k].n + t * (p[k + 1].n - p[k].n),
-                     p[k].u + t * (p[k + 1].u - p[k].u)});
+      out.push_back(
+          {p[k].e + t * (p[k + 1].e - p[k].e), p[k].n + t * (p[k + 1].n - p[k].n), p[k].u + t * (p[k + 1].u - p[k].u)});
     }
   }
   out.push_back(p.back());
@@ -125,7 +127,9 @@ std::vector<std::int64_t> wayIdsOf(const RoutingGraph& g, const Route& r) {
   return ways;
 }
 
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
 
 // --- analytic graphs ---
 
@@ -184,7 +188,7 @@ namespace {
 //        S (0, -500)
 RoadSet crossing(bool withNorth) {
   test::RoadSetBuilder b;
-  b.way(1, line(b, 100, -500, 0, 500, 0, 10));                // W .. E through J (node 105)
+  b.way(1, line(b, 100, -500, 0, 500, 0, 10));                         // W .. E through J (node 105)
   std::vector<std::int64_t> south = line(b, 200, 0, -50, 0, -500, 9);  // J-S, 50 m steps
   south.insert(south.begin(), 105);
   b.way(2, south);
@@ -201,8 +205,8 @@ RoadSet crossing(bool withNorth) {
 TEST(RouteMatch, TJunctionExactAndNoisy) {
   const RoutingGraph g = makeGraph(crossing(false));
   const RouteMatcher m(g, kWide);
-  for (const auto& [from, to] : std::vector<std::pair<std::int64_t, std::int64_t>>{
-           {100, 209}, {209, 100}, {110, 209}, {100, 110}, {203, 102}}) {
+  for (const auto& [from, to] :
+       std::vector<std::pair<std::int64_t, std::int64_t>>{{100, 209}, {209, 100}, {110, 209}, {100, 110}, {203, 102}}) {
     const Route expected = nodeRoute(g, from, to);
     expectSameRoute(matched(m, expected.points).route, expected);
     // Noise: 3 m on every point but the ends, on the polyline resampled every 20 m.
@@ -293,8 +297,8 @@ TEST(RouteMatch, LoopRoadIsDrivenAroundAndBack) {
   b.way(2, {2, 3, 4, 5, 2});
   const RoutingGraph g = makeGraph(b.set);
   const RouteMatcher m(g, kWide);
-  const std::vector<Enu> around = {{-300, 0, 0}, {0, 0, 0}, {200, 100, 0}, {400, 0, 0}, {200, -100, 0}, {0, 0, 0},
-                                   {-300, 0, 0}};
+  const std::vector<Enu> around = {{-300, 0, 0},   {0, 0, 0}, {200, 100, 0}, {400, 0, 0},
+                                   {200, -100, 0}, {0, 0, 0}, {-300, 0, 0}};
   for (std::uint64_t seed = 0; seed <= 3; ++seed) {
     const MatchedRoute got = matched(m, seed == 0 ? around : jittered(around, 3, 20, seed));
     const Route& r = got.route;
@@ -691,8 +695,9 @@ TEST(AndorraRouteMatch, Routes1To4MatchBackExactly) {
       expectSameRoute(n.value->route, expected);
       EXPECT_TRUE(n.errors.warnings.empty()) << n.errors.warnings.front();
     }
-    std::printf("[andorra] route %zu: %zu points, %.2f km; %zu points simplified; WGS84 match %.1f ms (index %.1f ms)\n",
-                k + 1, expected.points.size(), expected.lengthM / 1000, simple.size(), matchMs, indexMs);
+    std::printf(
+        "[andorra] route %zu: %zu points, %.2f km; %zu points simplified; WGS84 match %.1f ms (index %.1f ms)\n", k + 1,
+        expected.points.size(), expected.lengthM / 1000, simple.size(), matchMs, indexMs);
   }
 }
 
@@ -756,7 +761,8 @@ TEST(AndorraRouteMatch, Route1LandmarksEqualTheNodeRoutes) {
     // road landmarks are the node route's.
     const Route& pr = partial.value->route;
     std::size_t same = 0;  // where the cut route passes the node route's point 10
-    while (same < pr.points.size() && (pr.points[same].e != nodes.points[10].e || pr.points[same].n != nodes.points[10].n))
+    while (same < pr.points.size() &&
+           (pr.points[same].e != nodes.points[10].e || pr.points[same].n != nodes.points[10].n))
       ++same;
     ASSERT_LT(same, pr.points.size());
     const double offset = nodes.distanceM[10] - pr.distanceM[same];
@@ -796,5 +802,6 @@ TEST(AndorraRouteMatch, PointsFarFromTheRoadsAreErrors) {
   // A route in Africa is outside the tileset.
   auto r = m.match(std::vector<Geodetic>{{10, 10, 0}, {10.01, 10.01, 0}}, frame);
   ASSERT_FALSE(r.ok());
-  EXPECT_TRUE(contains(r.errors.joinedErrors(), "lies entirely outside the tileset's extent")) << r.errors.joinedErrors();
+  EXPECT_TRUE(contains(r.errors.joinedErrors(), "lies entirely outside the tileset's extent"))
+      << r.errors.joinedErrors();
 }

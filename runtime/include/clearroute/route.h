@@ -20,21 +20,21 @@ struct Route {
   /// Graph nodes passed, in order; the start and end ids are first and last (for a matched route,
   /// route_match.h, the ids of its first and last points: 0 where it starts or ends off a node).
   std::vector<std::int64_t> nodeIds;
-  std::vector<std::uint32_t> edges;     ///< directed edge indices, in travel order
-  std::vector<Enu> points;              ///< the polyline in ENU metres (shared edge ends once)
+  std::vector<std::uint32_t> edges;  ///< directed edge indices, in travel order
+  std::vector<Enu> points;           ///< the polyline in ENU metres (shared edge ends once)
   /// Per point: its source node id (OSM id, or synthetic < 0); 0 for a point that stands for no
   /// node: one the bake added where the road crosses a mesh triangle edge
   /// (schemas/routing-graph.md), or one a matched route added (route_match.h: where it joins or
   /// leaves a road part-way along a segment, and its points off the roads).
   std::vector<std::int64_t> pointIds;
-  std::vector<double> distanceM;        ///< per point: 3D distance from the start along the polyline, metres
-  std::vector<std::uint8_t> tunnel;     ///< per point: 1 when the point lies on a tunnel edge (portals included)
+  std::vector<double> distanceM;     ///< per point: 3D distance from the start along the polyline, metres
+  std::vector<std::uint8_t> tunnel;  ///< per point: 1 when the point lies on a tunnel edge (portals included)
   /// per edge: index into `points` of its first point (its last is edgeFirstPoint[k + 1], or the
   /// final point); so segment s belongs to the edge k with edgeFirstPoint[k] <= s < its last point.
   /// A matched route's stretches off the roads (route_match.h, MatchedRoute::unmatched) belong
   /// to no edge.
   std::vector<std::uint32_t> edgeFirstPoint;
-  double lengthM = 0;                   ///< total 3D length, metres (== distanceM.back())
+  double lengthM = 0;  ///< total 3D length, metres (== distanceM.back())
 };
 
 /// The shortest route between two nodes given by id (OSM node id, or synthetic). Either may be a

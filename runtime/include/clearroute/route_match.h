@@ -111,8 +111,7 @@ class RouteMatcher {
   /// without a height is placed at the height of `heights`, else of the nearest road within the
   /// tolerance, else of the frame origin, so its east/north do not lean with the frame's tilt.
   [[nodiscard]] Result<MatchedRoute> match(std::span<const Geodetic> polyline, const LocalFrame& frame,
-                                           const MatchOptions& options = {},
-                                           const HeightFunction& heights = {}) const;
+                                           const MatchOptions& options = {}, const HeightFunction& heights = {}) const;
 
   [[nodiscard]] const RoutingGraph& graph() const { return graph_; }
 

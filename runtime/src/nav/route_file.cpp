@@ -74,8 +74,7 @@ Result<Line> joinParts(std::vector<Line> parts, const std::string& prefix, const
 Result<Line> finish(Result<Line> line, const std::string& prefix, const RouteFileLimits& limits) {
   if (!line.ok()) return line;
   if (line.value->size() < 2)
-    return Result<Line>::failure(prefix + std::to_string(line.value->size()) +
-                                 " point(s); a route needs at least two");
+    return Result<Line>::failure(prefix + std::to_string(line.value->size()) + " point(s); a route needs at least two");
   if (line.value->size() > limits.maxPoints)
     return Result<Line>::failure(prefix + "more than " + std::to_string(limits.maxPoints) + " points");
   return line;

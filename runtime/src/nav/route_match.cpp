@@ -25,7 +25,10 @@ constexpr std::size_t kMaxCandidatesPerSample = 32;
 /// Largest number of grid cells of the index; beyond it the cells grow.
 constexpr double kMaxCells = 4.0e6;
 
-double horizontal(const Enu& a, const Enu& b) { return std::hypot(b.e - a.e, b.n - a.n); }
+double horizontal(const Enu& a, const Enu& b) {
+  const double de = b.e - a.e, dn = b.n - a.n;
+  return std::sqrt(de * de + dn * dn);
+}
 
 std::string fixed(double v, int decimals) {
   char buf[64];
@@ -34,7 +37,9 @@ std::string fixed(double v, int decimals) {
 }
 
 /// "1.23 km" above 1 km, else "230 m".
-std::string lengthText(double m) { return m >= 1000 ? fixed(m / 1000, 2) + " km" : fixed(m, 0) + " m"; }
+std::string lengthText(double m) {
+  return m >= 1000 ? fixed(m / 1000, 2) + " km" : fixed(m, 0) + " m";
+}
 
 /// Distance (metres) from (e, n) to the rectangle; 0 inside.
 double outsideBy(const EnuRect& r, double e, double n) {
@@ -218,7 +223,11 @@ RouteMatcher::RouteMatcher(const RoutingGraph& graph, const EnuRect& extent) : g
 class RouteMatcher::Run {
  public:
   Run(const RouteMatcher& m, const MatchOptions& o)
-      : m_(m), g_(m.graph_), o_(o), segmentStamp_(m.segments_.size(), 0), dist_(g_.nodes.size(), kInf),
+      : m_(m),
+        g_(m.graph_),
+        o_(o),
+        segmentStamp_(m.segments_.size(), 0),
+        dist_(g_.nodes.size(), kInf),
         via_(g_.nodes.size(), kNone) {}
 
   /// The candidates of the point (e, n) within `radius`, nearest first (at most
@@ -248,13 +257,15 @@ class RouteMatcher::Run {
       return a.at.t < b.at.t;
     };
     std::sort(out.begin() + static_cast<std::ptrdiff_t>(begin), out.end(), nearer);
-    // A graph point is found from both segments beside it: keep it once.
+    // One candidate per edge and approach: the nearest, and others only where the edge comes
+    // back (a hairpin's other leg), more than `radius` further along it. So a graph point found
+    // from both segments beside it, or the neighbouring segments of a bend, count once.
     std::size_t kept = begin;
-    for (std::size_t k = begin; k < out.size(); ++k) {
-      bool duplicate = false;
-      for (std::size_t q = begin; q < kept && !duplicate; ++q)
-        duplicate = out[q].edge == out[k].edge && out[q].at.k == out[k].at.k && out[q].at.t == out[k].at.t;
-      if (!duplicate && kept - begin < kMaxCandidatesPerSample) out[kept++] = out[k];
+    for (std::size_t k = begin; k < out.size() && kept - begin < kMaxCandidatesPerSample; ++k) {
+      bool near = false;
+      for (std::size_t q = begin; q < kept && !near; ++q)
+        near = out[q].edge == out[k].edge && std::abs(out[q].offsetM - out[k].offsetM) <= radius;
+      if (!near) out[kept++] = out[k];
     }
     out.resize(kept);
   }
@@ -327,7 +338,7 @@ class RouteMatcher::Run {
     bool inRun = false;
     // Per step: the distinct source nodes (ends of the current candidates' edges), their
     // search bounds, and the path lengths to the distinct target nodes (starts of the next ones).
-    std::vector<std::uint32_t> sources, targets;
+    std::vector<std::uint32_t> sources, targets, sourceOf, targetOf;  // slots per candidate
     std::vector<double> bounds, table;
     for (std::size_t i = 0; i < count; ++i) {
       if (first[i] == first[i + 1]) {  // no road near this sample
@@ -345,23 +356,27 @@ class RouteMatcher::Run {
       sources.clear();
       bounds.clear();
       targets.clear();
+      sourceOf.assign(first[i] - first[i - 1], kNone);
+      targetOf.assign(first[i + 1] - first[i], kNone);
       for (std::uint32_t a = first[i - 1]; a < first[i]; ++a) {
         const double rest = m_.edgeLengthM_[cands[a].edge] - cands[a].offsetM;
         const double bound = step + maxDeviation - rest;
         if (cost[a] == kInf || bound < 0) continue;
         const std::uint32_t u = g_.edges[cands[a].edge].to;
-        const auto it = std::find(sources.begin(), sources.end(), u);
-        if (it == sources.end()) {
+        const auto slot = static_cast<std::uint32_t>(std::find(sources.begin(), sources.end(), u) - sources.begin());
+        if (slot == sources.size()) {
           sources.push_back(u);
           bounds.push_back(bound);
         } else {
-          double& b = bounds[static_cast<std::size_t>(it - sources.begin())];
-          b = std::max(b, bound);
+          bounds[slot] = std::max(bounds[slot], bound);
         }
+        sourceOf[a - first[i - 1]] = slot;
       }
       for (std::uint32_t b = first[i]; b < first[i + 1]; ++b) {
         const std::uint32_t v = g_.edges[cands[b].edge].from;
-        if (std::find(targets.begin(), targets.end(), v) == targets.end()) targets.push_back(v);
+        const auto slot = static_cast<std::uint32_t>(std::find(targets.begin(), targets.end(), v) - targets.begin());
+        if (slot == targets.size()) targets.push_back(v);
+        targetOf[b - first[i]] = slot;
       }
       table.assign(sources.size() * targets.size(), kInf);
       for (std::size_t s = 0; s < sources.size(); ++s) {
@@ -371,19 +386,15 @@ class RouteMatcher::Run {
       bool any = false;
       for (std::uint32_t b = first[i]; b < first[i + 1]; ++b) {
         const Candidate& cb = cands[b];
-        const std::size_t t = static_cast<std::size_t>(
-            std::find(targets.begin(), targets.end(), g_.edges[cb.edge].from) - targets.begin());
+        const std::size_t t = targetOf[b - first[i]];
         for (std::uint32_t a = first[i - 1]; a < first[i]; ++a) {
           if (cost[a] == kInf) continue;
           const Candidate& ca = cands[a];
           double road = kInf;
           if (ca.edge == cb.edge && cb.offsetM >= ca.offsetM - backSlack) {
             road = std::max(0.0, cb.offsetM - ca.offsetM);
-          } else {
-            const auto s = std::find(sources.begin(), sources.end(), g_.edges[ca.edge].to);
-            if (s != sources.end())
-              road = m_.edgeLengthM_[ca.edge] - ca.offsetM +
-                     table[static_cast<std::size_t>(s - sources.begin()) * targets.size() + t] + cb.offsetM;
+          } else if (const std::uint32_t s = sourceOf[a - first[i - 1]]; s != kNone) {
+            road = m_.edgeLengthM_[ca.edge] - ca.offsetM + table[s * targets.size() + t] + cb.offsetM;
           }
           const double deviation = std::abs(road - step);
           if (!(deviation <= maxDeviation)) continue;
@@ -537,9 +548,8 @@ class RouteMatcher::Run {
       prevArc = samples[run.last].arcM;
     }
     if (!addGap(std::nullopt, kInf))
-      return Result<MatchedRoute>::failure(
-          "route: no heights: no baked road within " + fixed(o_.toleranceM, 0) +
-          " m, no heights in the polyline and no height function");
+      return Result<MatchedRoute>::failure("route: no heights: no baked road within " + fixed(o_.toleranceM, 0) +
+                                           " m, no heights in the polyline and no height function");
 
     MatchedRoute matched;
     matched.route = builder.finish();
@@ -549,9 +559,9 @@ class RouteMatcher::Run {
       s.toM = route.distanceM[s.lastPoint];
       s.lengthM = s.toM - s.fromM;
       if (!(s.lengthM > 0)) continue;
-      err.addWarning("route: no baked road within " + fixed(o_.toleranceM, 0) + " m from " +
-                     fixed(s.fromM / 1000, 2) + " km to " + fixed(s.toM / 1000, 2) + " km along the route (" +
-                     lengthText(s.lengthM) + "); the route follows the given polyline there");
+      err.addWarning("route: no baked road within " + fixed(o_.toleranceM, 0) + " m from " + fixed(s.fromM / 1000, 2) +
+                     " km to " + fixed(s.toM / 1000, 2) + " km along the route (" + lengthText(s.lengthM) +
+                     "); the route follows the given polyline there");
       matched.unmatched.push_back(s);
     }
     result.value = std::move(matched);
@@ -577,8 +587,10 @@ class RouteMatcher::Run {
     const double len2 = de * de + dn * dn;
     double t = len2 > 0 ? ((e - a.e) * de + (n - a.n) * dn) / len2 : 0;
     t = std::clamp(t, 0.0, 1.0);
-    const double d = std::hypot(a.e + t * de - e, a.n + t * dn - n);
-    if (!(d <= radius)) return;
+    const double fe = a.e + t * de - e, fn = a.n + t * dn - n;
+    const double d2 = fe * fe + fn * fn;
+    if (!(d2 <= radius * radius)) return;
+    const double d = std::sqrt(d2);
     const double segLen = std::sqrt(len2);
     for (std::uint32_t c = 0; c < geo.edgeCount; ++c) {
       const std::uint32_t edge = geo.edges[c];
@@ -613,7 +625,7 @@ class RouteMatcher::Run {
   /// into the next edge. The run's leading and trailing samples that do not move along the road
   /// (past a dead end, or off its side) are left to the gaps beside it.
   RoadRun buildRun(const std::vector<Sample>& samples, const std::vector<Candidate>& cands,
-               const std::vector<std::uint32_t>& chain, std::size_t start, double backSlack) {
+                   const std::vector<std::uint32_t>& chain, std::size_t start, double backSlack) {
     RoadRun run;
     run.first = run.last = start;
     bool moved = false;
@@ -647,8 +659,7 @@ class RouteMatcher::Run {
         flush();
         search(edge.to, samples[sample].arcM - samples[sample - 1].arcM + 2 * o_.toleranceM);
         std::vector<std::uint32_t> path;
-        for (std::uint32_t v = g_.edges[next.edge].from; v != edge.to && via_[v] != kNone;
-             v = g_.edges[via_[v]].from)
+        for (std::uint32_t v = g_.edges[next.edge].from; v != edge.to && via_[v] != kNone; v = g_.edges[via_[v]].from)
           path.push_back(via_[v]);
         for (auto it = path.rbegin(); it != path.rend(); ++it) {
           const GraphEdge& pe = g_.edges[*it];
@@ -706,11 +717,11 @@ Result<MatchedRoute> RouteMatcher::match(std::span<const Geodetic> polyline, con
       if (!std::isfinite(p.latDeg) || !std::isfinite(p.lonDeg) || std::isinf(p.heightM))
         return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + " has a non-finite coordinate");
       if (std::abs(p.latDeg) > 90)
-        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": latitude " +
-                                             fixed(p.latDeg, 6) + " outside [-90, 90]");
+        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": latitude " + fixed(p.latDeg, 6) +
+                                             " outside [-90, 90]");
       if (std::abs(p.lonDeg) > 180)
-        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": longitude " +
-                                             fixed(p.lonDeg, 6) + " outside [-180, 180]");
+        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": longitude " + fixed(p.lonDeg, 6) +
+                                             " outside [-180, 180]");
       if (std::isfinite(p.heightM)) {
         enu[i] = frame.toEnu(p);
         continue;
@@ -773,8 +784,8 @@ Result<SnappedPoint> snapToRoadNode(const RoutingGraph& graph, const LocalFrame&
   if (std::isfinite(p.heightM)) return snap(graph, frame.toEnu(p), what + " (lat,lon)", options);
   // No height: once at the frame origin's, then again at the height of the node found, so the
   // point's east/north are those of the ground point (they lean with the frame's tilt otherwise).
-  auto first = snap(graph, frame.toEnu(Geodetic{p.latDeg, p.lonDeg, frame.origin().heightM}), what + " (lat,lon)",
-                    options);
+  auto first =
+      snap(graph, frame.toEnu(Geodetic{p.latDeg, p.lonDeg, frame.origin().heightM}), what + " (lat,lon)", options);
   if (!first.ok()) return first;
   return snap(graph, frame.toEnu(Geodetic{p.latDeg, p.lonDeg, first.value->position.u}), what + " (lat,lon)", options);
 }
