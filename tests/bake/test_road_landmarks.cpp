@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_random.h"
+
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -51,19 +53,12 @@ struct Road {
   }
 };
 
-/// Deterministic jitter in [-amp, amp] on both coordinates of every vertex (splitmix64, so it is
-/// the same on every platform, unlike std::uniform_real_distribution).
+/// Deterministic jitter in [-amp, amp] on both coordinates of every vertex (test_random.h).
 std::vector<Point> jitter(std::vector<Point> pts, double amp, std::uint64_t seed) {
-  auto next = [&seed] {
-    std::uint64_t z = (seed += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return static_cast<double>(z >> 11) * 0x1.0p-53;  // [0, 1)
-  };
+  clearroute::test::Random rng(seed);
   for (Point& p : pts) {
-    p[0] += amp * (2 * next() - 1);
-    p[1] += amp * (2 * next() - 1);
+    p[0] += amp * (2 * rng.next() - 1);
+    p[1] += amp * (2 * rng.next() - 1);
   }
   return pts;
 }

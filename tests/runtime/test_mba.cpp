@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_random.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -16,22 +18,7 @@ using namespace clearroute;
 
 namespace {
 
-/// Deterministic uniform numbers in [0, 1) (splitmix64), the same on every platform.
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : state_(seed) {}
-  double next() {
-    std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return static_cast<double>(z >> 11) * 0x1.0p-53;
-  }
-  double in(double lo, double hi) { return lo + (hi - lo) * next(); }
-
- private:
-  std::uint64_t state_;
-};
+using test::Random;
 
 std::vector<MbaPoint> randomPoints(Random& rng, int n, double x0, double y0, double w, double h) {
   std::vector<MbaPoint> p;

@@ -19,30 +19,32 @@ std::filesystem::path dataDir() {
   return std::filesystem::path(CLEARROUTE_TEST_DATA) / "routes";
 }
 
+using Parser = Result<std::vector<Geodetic>> (*)(std::string_view, std::string_view, const RouteFileLimits&);
+
+std::vector<Geodetic> parsed(Parser parse, const std::string& text) {
+  auto r = parse(text, parse == &parseGpxRoute ? "r.gpx" : "r.geojson", {});
+  EXPECT_TRUE(r.ok()) << r.errors.joinedErrors();
+  return r.ok() ? *r.value : std::vector<Geodetic>{};
+}
+
+std::string parseError(Parser parse, const std::string& text, const RouteFileLimits& limits) {
+  auto r = parse(text, parse == &parseGpxRoute ? "r.gpx" : "r.geojson", limits);
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.errors.errors.size(), 1u);
+  return r.errors.joinedErrors();
+}
+
 std::vector<Geodetic> geojson(const std::string& text) {
-  auto r = parseGeoJsonRoute(text, "r.geojson");
-  EXPECT_TRUE(r.ok()) << r.errors.joinedErrors();
-  return r.ok() ? *r.value : std::vector<Geodetic>{};
+  return parsed(&parseGeoJsonRoute, text);
 }
-
-std::string geojsonError(const std::string& text, const RouteFileLimits& limits = {}) {
-  auto r = parseGeoJsonRoute(text, "r.geojson", limits);
-  EXPECT_FALSE(r.ok());
-  EXPECT_EQ(r.errors.errors.size(), 1u);
-  return r.errors.joinedErrors();
-}
-
 std::vector<Geodetic> gpx(const std::string& text) {
-  auto r = parseGpxRoute(text, "r.gpx");
-  EXPECT_TRUE(r.ok()) << r.errors.joinedErrors();
-  return r.ok() ? *r.value : std::vector<Geodetic>{};
+  return parsed(&parseGpxRoute, text);
 }
-
+std::string geojsonError(const std::string& text, const RouteFileLimits& limits = {}) {
+  return parseError(&parseGeoJsonRoute, text, limits);
+}
 std::string gpxError(const std::string& text, const RouteFileLimits& limits = {}) {
-  auto r = parseGpxRoute(text, "r.gpx", limits);
-  EXPECT_FALSE(r.ok());
-  EXPECT_EQ(r.errors.errors.size(), 1u);
-  return r.errors.joinedErrors();
+  return parseError(&parseGpxRoute, text, limits);
 }
 
 const std::string kLine = R"({"type": "LineString", "coordinates": [[1.5, 42.5, 1000], [1.51, 42.51, 1010.5]]})";

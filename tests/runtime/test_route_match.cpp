@@ -6,6 +6,7 @@
 // landmarks selected along route 1.
 #include "build_road_network.h"
 #include "road_fixtures.h"
+#include "test_random.h"
 #include "test_support.h"
 #include "write_routing_graph.h"
 
@@ -91,15 +92,6 @@ void expectSameRoute(const Route& a, const Route& b) {
   EXPECT_DOUBLE_EQ(a.lengthM, b.lengthM);
 }
 
-/// Deterministic noise in [-1, 1] (a 64-bit mix of the index; no library generator).
-double noise(std::uint64_t k) {
-  k += 0x9E3779B97F4A7C15ull;
-  k = (k ^ (k >> 30)) * 0xBF58476D1CE4E5B9ull;
-  k = (k ^ (k >> 27)) * 0x94D049BB133111EBull;
-  k ^= k >> 31;
-  return static_cast<double>(k >> 11) / static_cast<double>(1ull << 52) - 1;
-}
-
 /// The polyline resampled every `step` metres (its own points kept) and every point but the two
 /// ends moved by up to `amplitude` metres east and north.
 std::vector<Enu> jittered(std::span<const Enu> p, double amplitude, double step = 1e9, std::uint64_t seed = 1) {
@@ -114,9 +106,10 @@ std::vector<Enu> jittered(std::span<const Enu> p, double amplitude, double step 
     }
   }
   out.push_back(p.back());
+  test::Random rng(seed);
   for (std::size_t k = 1; k + 1 < out.size(); ++k) {
-    out[k].e += amplitude * noise(seed * 1000003 + 2 * k);
-    out[k].n += amplitude * noise(seed * 1000003 + 2 * k + 1);
+    out[k].e += rng.in(-amplitude, amplitude);
+    out[k].n += rng.in(-amplitude, amplitude);
   }
   return out;
 }

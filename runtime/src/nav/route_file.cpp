@@ -33,6 +33,12 @@ std::string mib(std::size_t bytes) {
   return fixed(static_cast<double>(bytes) / (1 << 20), 1) + " MiB";
 }
 
+/// The error of a file too large for `limits`; empty when it is not.
+std::string sizeError(std::size_t bytes, const RouteFileLimits& limits) {
+  if (bytes <= limits.maxBytes) return {};
+  return mib(bytes) + "; at most " + mib(limits.maxBytes) + " are accepted";
+}
+
 /// The range checks every point passes; empty when fine.
 std::string checkPoint(const Geodetic& p) {
   if (!std::isfinite(p.latDeg) || !std::isfinite(p.lonDeg) || std::isinf(p.heightM)) return "a non-finite coordinate";
@@ -302,8 +308,7 @@ class GpxReader {
 Result<std::vector<Geodetic>> parseGeoJsonRoute(std::string_view text, std::string_view name,
                                                 const RouteFileLimits& limits) {
   const std::string prefix = std::string(name) + ": ";
-  if (text.size() > limits.maxBytes)
-    return Result<Line>::failure(prefix + mib(text.size()) + "; at most " + mib(limits.maxBytes) + " are accepted");
+  if (const std::string e = sizeError(text.size(), limits); !e.empty()) return Result<Line>::failure(prefix + e);
   try {
     json doc;
     try {
@@ -351,8 +356,7 @@ Result<std::vector<Geodetic>> parseGeoJsonRoute(std::string_view text, std::stri
 Result<std::vector<Geodetic>> parseGpxRoute(std::string_view text, std::string_view name,
                                             const RouteFileLimits& limits) {
   const std::string prefix = std::string(name) + ": ";
-  if (text.size() > limits.maxBytes)
-    return Result<Line>::failure(prefix + mib(text.size()) + "; at most " + mib(limits.maxBytes) + " are accepted");
+  if (const std::string e = sizeError(text.size(), limits); !e.empty()) return Result<Line>::failure(prefix + e);
   try {
     GpxReader reader(limits);
     XML_Parser parser = XML_ParserCreate(nullptr);
@@ -384,8 +388,7 @@ Result<std::vector<Geodetic>> readRouteFile(const std::filesystem::path& path, c
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return Result<Line>::failure(name + ": cannot read: " + ec.message());
-  if (size > limits.maxBytes)
-    return Result<Line>::failure(name + ": " + mib(size) + "; at most " + mib(limits.maxBytes) + " are accepted");
+  if (const std::string e = sizeError(size, limits); !e.empty()) return Result<Line>::failure(name + ": " + e);
   std::ifstream in(path, std::ios::binary);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (!in.good() && !in.eof()) return Result<Line>::failure(name + ": cannot read");
