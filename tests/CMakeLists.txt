@@ -90,6 +90,7 @@ set_tests_properties(andorra_route_match PROPERTIES FIXTURES_REQUIRED andorra
                      ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}" LABELS realdata SKIP_RETURN_CODE 77)
 add_executable(bench_route_match bench/bench_route_match.cpp)
 target_link_libraries(bench_route_match PRIVATE clearroute::runtime benchmark::benchmark nlohmann_json::nlohmann_json)
+target_include_directories(bench_route_match PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(bench_route_match PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
                                                      CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}")
 clearroute_set_warnings(bench_route_match)

@@ -1,11 +1,14 @@
 // Benchmark: route matching (route_match.h) on the Andorra bake. Prints numbers; not a test.
-//   bench_route_match [BAKE_DIR] [benchmark flags]
+//   bench_route_match [BAKE_DIR] [--tolerance M] [--sigma M] [--beta M] [--uturn M] [benchmark flags]
 //   BAKE_DIR: default the Andorra fixture bake, $CLEARROUTE_TEST_SCRATCH/andorra; routes 1 to 4
 //   of routes.json (node ids, through findRoute) give the polylines. Skipped with a message when
 //   the bake or routes.json is missing.
 //   First, in this fresh process: the first index build and the first match of route 1 (WGS84),
-//   wall clock. Then warm loops: BuildIndex (RouteMatcher over the whole graph), MatchEnu/N and
-//   MatchWgs84/N (route N's points as a polyline, ENU or WGS84 with heights).
+//   wall clock and CPU. Then a noise sweep: each route simplified to 5 m (Douglas-Peucker, as a
+//   head unit hands it over), resampled every 25 m and moved by up to A metres east and north
+//   (5 seeds per A): how many come back as exactly the node route, with its edges, and the
+//   stretches left unmatched, with the default MatchOptions or those given. Then warm loops: BuildIndex (RouteMatcher
+//   over the whole graph), MatchEnu/N and MatchWgs84/N (route N's points as a polyline, ENU or WGS84 with heights).
 #include <clearroute/route.h>
 #include <clearroute/route_match.h>
 #include <clearroute/routing_graph.h>
@@ -16,6 +19,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -23,6 +27,7 @@
 #include <memory>
 #include <string>
 #include <vector>
+#include "route_polylines.h"
 
 namespace {
 
@@ -105,11 +110,51 @@ void MatchWgs84(benchmark::State& state) {
 }
 BENCHMARK(MatchWgs84)->DenseRange(1, 4)->Unit(benchmark::kMillisecond);
 
+void noiseSweep(const RouteMatcher& m, const MatchOptions& o) {
+  std::printf(
+      "noise sweep (routes 1-4 simplified to 5 m, resampled every 25 m, 5 seeds each; tolerance %.0f m, "
+      "sigma %.1f m, beta %.1f m, U-turn %.0f m):\n",
+      o.toleranceM, o.noiseSigmaM, o.lengthBetaM, o.uTurnPenaltyM);
+  std::printf("  A (m)  exact  same edges  unmatched stretches  unmatched km\n");
+  for (const double amplitude : {0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 15.0, 20.0}) {
+    int runs = 0, exact = 0, sameEdges = 0, stretches = 0;
+    double unmatchedM = 0;
+    for (const Route& route : g_routes) {
+      const std::vector<Enu> simple = test::simplifiedPolyline(route.points, 5);
+      for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+        auto r = m.match(test::jitteredPolyline(simple, amplitude, 25, seed), o);
+        ++runs;
+        if (!r.ok()) continue;
+        const Route& got = r.value->route;
+        sameEdges += got.edges == route.edges;
+        exact += got.edges == route.edges && got.pointIds == route.pointIds && got.lengthM == route.lengthM;
+        stretches += static_cast<int>(r.value->unmatched.size());
+        for (const auto& u : r.value->unmatched) unmatchedM += u.lengthM;
+      }
+    }
+    std::printf("  %5.0f  %2d/%2d  %5d/%2d  %19d  %12.3f\n", amplitude, exact, runs, sameEdges, runs, stretches,
+                unmatchedM / 1000);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  if (argc > 1) g_dir = argv[1];
+  MatchOptions sweep;
+  for (int k = 1; k < argc; ++k) {
+    const std::string a = argv[k];
+    double* target = a == "--tolerance" ? &sweep.toleranceM
+                     : a == "--sigma"   ? &sweep.noiseSigmaM
+                     : a == "--beta"    ? &sweep.lengthBetaM
+                     : a == "--uturn"   ? &sweep.uTurnPenaltyM
+                                        : nullptr;
+    if (target != nullptr && k + 1 < argc) {
+      *target = std::atof(argv[++k]);
+    } else {
+      g_dir = a;
+    }
+  }
   std::string why;
   if (!load(why)) {
     std::printf("bench_route_match: skipped: %s\n", why.c_str());
@@ -132,6 +177,7 @@ int main(int argc, char** argv) {
       "%.2f km) %.2f ms (CPU %.2f ms)\n",
       std::chrono::duration<double, std::milli>(t1 - t0).count(), c1 - c0, g_wgs84[0].size(),
       g_routes[0].lengthM / 1000, std::chrono::duration<double, std::milli>(t2 - t1).count(), c2 - c1);
+  noiseSweep(*matcher, sweep);
   benchmark::RunSpecifiedBenchmarks();
   return 0;
 }

@@ -6,7 +6,7 @@
 // landmarks selected along route 1.
 #include "build_road_network.h"
 #include "road_fixtures.h"
-#include "test_random.h"
+#include "route_polylines.h"
 #include "test_support.h"
 #include "write_routing_graph.h"
 
@@ -90,28 +90,6 @@ void expectSameRoute(const Route& a, const Route& b) {
     EXPECT_DOUBLE_EQ(a.distanceM[k], b.distanceM[k]) << k;
   }
   EXPECT_DOUBLE_EQ(a.lengthM, b.lengthM);
-}
-
-/// The polyline resampled every `step` metres (its own points kept) and every point but the two
-/// ends moved by up to `amplitude` metres east and north.
-std::vector<Enu> jittered(std::span<const Enu> p, double amplitude, double step = 1e9, std::uint64_t seed = 1) {
-  std::vector<Enu> out;
-  for (std::size_t k = 0; k + 1 < p.size(); ++k) {
-    const double len = std::hypot(p[k + 1].e - p[k].e, p[k + 1].n - p[k].n);
-    const int pieces = std::max(1, static_cast<int>(std::ceil(len / step)));
-    for (int q = 0; q < pieces; ++q) {
-      const double t = static_cast<double>(q) / pieces;
-      out.push_back(
-          {p[k].e + t * (p[k + 1].e - p[k].e), p[k].n + t * (p[k + 1].n - p[k].n), p[k].u + t * (p[k + 1].u - p[k].u)});
-    }
-  }
-  out.push_back(p.back());
-  test::Random rng(seed);
-  for (std::size_t k = 1; k + 1 < out.size(); ++k) {
-    out[k].e += rng.in(-amplitude, amplitude);
-    out[k].n += rng.in(-amplitude, amplitude);
-  }
-  return out;
 }
 
 std::vector<std::int64_t> wayIdsOf(const RoutingGraph& g, const Route& r) {
@@ -204,7 +182,7 @@ TEST(RouteMatch, TJunctionExactAndNoisy) {
     expectSameRoute(matched(m, expected.points).route, expected);
     // Noise: 3 m on every point but the ends, on the polyline resampled every 20 m.
     for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-      const MatchedRoute noisy = matched(m, jittered(expected.points, 3, 20, seed));
+      const MatchedRoute noisy = matched(m, test::jitteredPolyline(expected.points, 3, 20, seed));
       expectSameRoute(noisy.route, expected);
       EXPECT_TRUE(noisy.unmatched.empty());
     }
@@ -227,14 +205,15 @@ TEST(RouteMatch, ParallelRoadsFortyMetresApartDoNotSwap) {
   for (const MatchOptions& o : {MatchOptions{}, wide})
     for (std::uint64_t seed = 1; seed <= 5; ++seed) {
       // 5 m of noise, and the polyline pulled 10 m towards the other road.
-      std::vector<Enu> pa = jittered(alongA.points, 5, 20, seed), pb = jittered(alongB.points, 5, 20, seed);
+      std::vector<Enu> pa = test::jitteredPolyline(alongA.points, 5, 20, seed),
+                       pb = test::jitteredPolyline(alongB.points, 5, 20, seed);
       for (std::size_t k = 1; k + 1 < pa.size(); ++k) pa[k].n += 10;
       for (std::size_t k = 1; k + 1 < pb.size(); ++k) pb[k].n -= 10;
       expectSameRoute(matched(m, pa, o).route, alongA);
       expectSameRoute(matched(m, pb, o).route, alongB);
     }
   // The polyline's last point nearer B (10 m) than A (30 m): the chain of distances keeps A.
-  std::vector<Enu> lateB = jittered(alongA.points, 5, 20, 9);
+  std::vector<Enu> lateB = test::jitteredPolyline(alongA.points, 5, 20, 9);
   for (std::size_t k = 1; k + 1 < lateB.size(); ++k) lateB[k].n += 10;
   lateB.back().n = 30;
   expectSameRoute(matched(m, lateB, wide).route, alongA);
@@ -293,7 +272,7 @@ TEST(RouteMatch, LoopRoadIsDrivenAroundAndBack) {
   const std::vector<Enu> around = {{-300, 0, 0},   {0, 0, 0}, {200, 100, 0}, {400, 0, 0},
                                    {200, -100, 0}, {0, 0, 0}, {-300, 0, 0}};
   for (std::uint64_t seed = 0; seed <= 3; ++seed) {
-    const MatchedRoute got = matched(m, seed == 0 ? around : jittered(around, 3, 20, seed));
+    const MatchedRoute got = matched(m, seed == 0 ? around : test::jitteredPolyline(around, 3, 20, seed));
     const Route& r = got.route;
     EXPECT_EQ(r.pointIds, (std::vector<std::int64_t>{1, 2, 3, 4, 5, 2, 1}));
     EXPECT_EQ(wayIdsOf(g, r), (std::vector<std::int64_t>{1, 2, 1}));
@@ -317,7 +296,7 @@ TEST(RouteMatch, OneWayRoadOnlyInItsDirection) {
   const RouteMatcher m(g, kWide);
   const Route forward = nodeRoute(g, 1, 11);
   expectSameRoute(matched(m, forward.points).route, forward);
-  expectSameRoute(matched(m, jittered(forward.points, 3, 20, 7)).route, forward);
+  expectSameRoute(matched(m, test::jitteredPolyline(forward.points, 3, 20, 7)).route, forward);
   // Against it: no road to take, so the route is the polyline itself, with a warning.
   std::vector<Enu> backward(forward.points.rbegin(), forward.points.rend());
   auto r = m.match(backward);
@@ -364,6 +343,15 @@ TEST(RouteMatch, GapOffTheRoadsIsReportedWithItsLength) {
   EXPECT_EQ(r.errors.warnings[0],
             "route: no baked road within 25 m from 0.40 km to 0.60 km along the route (200 m); the route follows "
             "the given polyline there");
+
+  // The view still works in the gap: its route samples are landmarks there (no tiles needed).
+  auto camera = navigationCamera(NavCameraOptions{}, Enu{300, 0, 0}, 0);
+  ASSERT_TRUE(camera.ok());
+  const SelectedLandmarks sel = selectLandmarks(SelectionOptions{}, *camera.value, Enu{300, 0, 0}, {}, {}, route, 300);
+  int inGap = 0;
+  for (const auto& l : sel.landmarks)
+    inGap += l.source == LandmarkSource::RouteSample && l.onRoute && l.position.e > 400 && l.position.e < 600;
+  EXPECT_EQ(inGap, 1);  // at 500 m (samples every 100 m)
 
   // A detour through (500, 60) with its own height: the gap takes the polyline's point.
   const std::vector<Enu> detour = {{0, 0, 0}, {400, 0, 0}, {500, 60, 12}, {600, 0, 0}, {1000, 0, 0}};
@@ -589,34 +577,6 @@ std::vector<Geodetic> toWgs84(const LocalFrame& frame, std::span<const Enu> poin
   return out;
 }
 
-/// Douglas-Peucker in the east-north plane: a head unit's simplified polyline.
-std::vector<Enu> simplified(std::span<const Enu> p, double toleranceM) {
-  std::vector<std::uint8_t> keep(p.size(), 0);
-  keep.front() = keep.back() = 1;
-  std::vector<std::pair<std::size_t, std::size_t>> stack = {{0, p.size() - 1}};
-  while (!stack.empty()) {
-    const auto [a, b] = stack.back();
-    stack.pop_back();
-    double worst = 0;
-    std::size_t at = a;
-    const double de = p[b].e - p[a].e, dn = p[b].n - p[a].n, len = std::hypot(de, dn);
-    for (std::size_t k = a + 1; k < b; ++k) {
-      const double d = len > 0 ? std::abs((p[k].e - p[a].e) * dn - (p[k].n - p[a].n) * de) / len
-                               : std::hypot(p[k].e - p[a].e, p[k].n - p[a].n);
-      if (d > worst) worst = d, at = k;
-    }
-    if (worst > toleranceM) {
-      keep[at] = 1;
-      stack.push_back({a, at});
-      stack.push_back({at, b});
-    }
-  }
-  std::vector<Enu> out;
-  for (std::size_t k = 0; k < p.size(); ++k)
-    if (keep[k]) out.push_back(p[k]);
-  return out;
-}
-
 void writeGeoJson(const std::filesystem::path& path, std::span<const Geodetic> points) {
   std::ofstream out(path);
   out << "{\"type\": \"Feature\", \"properties\": {\"name\": \"route\"}, \"geometry\": {\"type\": \"LineString\", "
@@ -680,9 +640,9 @@ TEST(AndorraRouteMatch, Routes1To4MatchBackExactly) {
     ASSERT_TRUE(noHeights.ok());
     expectSameRoute(noHeights.value->route, expected);
     // A head unit's polyline: simplified to 5 m, resampled every 25 m, 3 m of noise (ends kept).
-    const std::vector<Enu> simple = simplified(expected.points, 5);
+    const std::vector<Enu> simple = test::simplifiedPolyline(expected.points, 5);
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-      const std::vector<Enu> noisy = jittered(simple, 3, 25, seed);
+      const std::vector<Enu> noisy = test::jitteredPolyline(simple, 3, 25, seed);
       auto n = m.match(toWgs84(frame, noisy), frame);
       ASSERT_TRUE(n.ok()) << n.errors.joinedErrors();
       expectSameRoute(n.value->route, expected);

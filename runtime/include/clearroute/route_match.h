@@ -11,7 +11,8 @@
 // segments built once. A candidate costs 0.5 (d / noiseSigmaM)^2 for its distance d; a step from
 // one sample's candidate to the next one's costs |g - p| / lengthBetaM, where g is the
 // horizontal length of the shortest graph path between them (one-way roads honoured) and p the
-// polyline's length between the samples. A step is possible only when |g - p| <= 2 toleranceM:
+// polyline's length between the samples, plus uTurnPenaltyM / lengthBetaM where the step turns
+// back on the road it came by. A step is possible only when |g - p| <= 2 toleranceM:
 // the graph path must be about as long as the polyline, so a polyline never "jumps" to a
 // parallel road. The cheapest chain of candidates wins; consecutive steps are joined by their
 // shortest graph paths, so a route given by graph nodes and handed back as its points matches
@@ -26,7 +27,8 @@
 // Heights there: `heights` (the caller's terrain, e.g. sampled from the tiles) where it gives a
 // finite value, the gap is then resampled every gapPointSpacingM metres so the route follows the
 // terrain; else the polyline's own heights; else interpolated along the gap between the road
-// heights at its ends.
+// heights at its ends. A gap has no road landmarks; the deformation's route samples
+// (SelectionOptions::routeSampleSpacingM) hold the route there.
 //
 // Frames: ENU = the tileset frame (geodesy.h), metres, z up; distances along the route are 3D
 // (Route::distanceM), tolerances and the matching's lengths horizontal (east, north).
@@ -72,6 +74,10 @@ struct MatchOptions {
   double sampleSpacingM = 10;  ///< largest spacing of the samples along the polyline, metres (> 0)
   double noiseSigmaM = 5;      ///< the polyline's expected distance from its road, metres (> 0)
   double lengthBetaM = 5;      ///< scale of the path-length mismatch cost, metres (> 0)
+  /// A U-turn (a road driven back the way it came, at a node) costs as much as this much path
+  /// length mismatch (metres, >= 0): head units route none but at dead ends, and without it a
+  /// noisy polyline is drawn into every short dead-end spur beside the road.
+  double uTurnPenaltyM = 100;
   /// A projection closer than this to a graph point (metres) is that point, so a route's ends
   /// given as the graph's points come back as those points (with their ids).
   double vertexSnapM = 0.5;
@@ -132,6 +138,7 @@ class RouteMatcher {
   std::vector<Geometry> geometries_;
   std::vector<double> cumulativeM_;  // per graph point: horizontal length from its geometry's first point
   std::vector<double> edgeLengthM_;  // per directed edge: horizontal length
+  std::vector<std::uint32_t> twin_;  // per directed edge: the other direction of its road, or none
   std::vector<Segment> segments_;
   double cellM_ = 100, originE_ = 0, originN_ = 0;
   int cellsE_ = 0, cellsN_ = 0;

@@ -58,6 +58,8 @@ ErrorList validate(const MatchOptions& o) {
   positive(o.noiseSigmaM, "noiseSigmaM");
   positive(o.lengthBetaM, "lengthBetaM");
   positive(o.gapPointSpacingM, "gapPointSpacingM");
+  if (!(o.uTurnPenaltyM >= 0) || !std::isfinite(o.uTurnPenaltyM))
+    e.addError("match options: uTurnPenaltyM must be >= 0");
   positive(o.maxLengthM, "maxLengthM");
   if (!(o.vertexSnapM >= 0) || !std::isfinite(o.vertexSnapM)) e.addError("match options: vertexSnapM must be >= 0");
   if (o.maxPoints < 2) e.addError("match options: maxPoints must be >= 2");
@@ -159,6 +161,7 @@ RouteMatcher::RouteMatcher(const RoutingGraph& graph, const EnuRect& extent) : g
   // Geometries: each stored polyline once, with the one or two directed edges over it.
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> byPoints;
   edgeLengthM_.assign(g.edges.size(), 0);
+  twin_.assign(g.edges.size(), kNone);
   for (std::uint32_t k = 0; k < g.edges.size(); ++k) {
     const GraphEdge& e = g.edges[k];
     if (e.pointCount < 2 || static_cast<std::size_t>(e.pointOffset) + e.pointCount > g.points.size()) continue;
@@ -182,6 +185,10 @@ RouteMatcher::RouteMatcher(const RoutingGraph& graph, const EnuRect& extent) : g
     }
     for (std::uint32_t c = 0; c < geo.edgeCount; ++c)
       edgeLengthM_[geo.edges[c]] = cumulativeM_[geo.firstPoint + geo.pointCount - 1];
+    if (geo.edgeCount == 2 && g.edges[geo.edges[0]].reversed() != g.edges[geo.edges[1]].reversed()) {
+      twin_[geo.edges[0]] = geo.edges[1];
+      twin_[geo.edges[1]] = geo.edges[0];
+    }
   }
   if (segments_.empty()) return;
 
@@ -340,6 +347,7 @@ class RouteMatcher::Run {
     // search bounds, and the path lengths to the distinct target nodes (starts of the next ones).
     std::vector<std::uint32_t> sources, targets, sourceOf, targetOf;  // slots per candidate
     std::vector<double> bounds, table;
+    std::vector<std::uint32_t> pathFirst, pathLast;  // per (source, target): the path's first and last edges
     for (std::size_t i = 0; i < count; ++i) {
       if (first[i] == first[i + 1]) {  // no road near this sample
         if (inRun) closeRun(runStart, i - 1);
@@ -379,10 +387,20 @@ class RouteMatcher::Run {
         targetOf[b - first[i]] = slot;
       }
       table.assign(sources.size() * targets.size(), kInf);
+      pathFirst.assign(table.size(), kNone);
+      pathLast.assign(table.size(), kNone);
       for (std::size_t s = 0; s < sources.size(); ++s) {
         search(sources[s], bounds[s]);
-        for (std::size_t t = 0; t < targets.size(); ++t) table[s * targets.size() + t] = dist_[targets[t]];
+        for (std::size_t t = 0; t < targets.size(); ++t) {
+          const std::size_t st = s * targets.size() + t;
+          table[st] = dist_[targets[t]];
+          if (table[st] == kInf) continue;
+          pathLast[st] = via_[targets[t]];
+          for (std::uint32_t v = targets[t]; v != sources[s] && via_[v] != kNone; v = g_.edges[via_[v]].from)
+            pathFirst[st] = via_[v];
+        }
       }
+      const double uTurnCost = o_.uTurnPenaltyM / o_.lengthBetaM;
       bool any = false;
       for (std::uint32_t b = first[i]; b < first[i + 1]; ++b) {
         const Candidate& cb = cands[b];
@@ -391,14 +409,18 @@ class RouteMatcher::Run {
           if (cost[a] == kInf) continue;
           const Candidate& ca = cands[a];
           double road = kInf;
+          bool uTurn = false;
           if (ca.edge == cb.edge && cb.offsetM >= ca.offsetM - backSlack) {
             road = std::max(0.0, cb.offsetM - ca.offsetM);
           } else if (const std::uint32_t s = sourceOf[a - first[i - 1]]; s != kNone) {
-            road = m_.edgeLengthM_[ca.edge] - ca.offsetM + table[s * targets.size() + t] + cb.offsetM;
+            const std::size_t st = s * targets.size() + t;
+            road = m_.edgeLengthM_[ca.edge] - ca.offsetM + table[st] + cb.offsetM;
+            const std::uint32_t reverse = m_.twin_[ca.edge];
+            uTurn = reverse != kNone && (reverse == cb.edge || reverse == pathFirst[st] || m_.twin_[cb.edge] == pathLast[st]);
           }
           const double deviation = std::abs(road - step);
           if (!(deviation <= maxDeviation)) continue;
-          const double c = cost[a] + deviation / o_.lengthBetaM;
+          const double c = cost[a] + deviation / o_.lengthBetaM + (uTurn ? uTurnCost : 0);
           if (c < cost[b]) {
             cost[b] = c;
             back[b] = a;
