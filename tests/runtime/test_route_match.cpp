@@ -128,6 +128,22 @@ TEST(RouteMatch, StraightRoadRoundTripIsExact) {
   expectSameRoute(matched(m, two).route, nodeRoute(g, 1, 11));
 }
 
+TEST(RouteMatch, LongDiagonalSegmentIsFoundAllAlong) {
+  // One 3.6 km segment across 30 x 20 index cells: every sample along it finds it.
+  test::RoadSetBuilder b;
+  b.node(1, 0, 0);
+  b.node(2, 3000, 2000);
+  b.way(1, {1, 2});
+  const RoutingGraph g = makeGraph(b.set);
+  const RouteMatcher m(g, kWide);
+  const std::vector<Enu> p = {{0, 0, 0}, {1506, 991, 0}, {3000, 2000, 0}};  // the middle 10.8 m off
+  const MatchedRoute got = matched(m, p);
+  EXPECT_TRUE(got.unmatched.empty());
+  EXPECT_EQ(got.route.pointIds, (std::vector<std::int64_t>{1, 2}));
+  for (std::uint64_t seed = 1; seed <= 3; ++seed)
+    EXPECT_EQ(matched(m, test::jitteredPolyline(p, 5, 10, seed)).route.pointIds, (std::vector<std::int64_t>{1, 2}));
+}
+
 TEST(RouteMatch, StartAndEndPartWayAlongASegment) {
   const RoutingGraph g = makeGraph(straightRoad());
   const RouteMatcher m(g, kWide);

@@ -199,31 +199,35 @@ RouteMatcher::RouteMatcher(const RoutingGraph& graph, const EnuRect& extent) : g
   originN_ = lo[1];
   cellsE_ = static_cast<int>(spanE / cellM_) + 1;
   cellsN_ = static_cast<int>(spanN / cellM_) + 1;
-  auto cellRange = [&](const Segment& s, int out[4]) {
+  // The cells a segment passes through, row by row (its east range within each row's band), so a
+  // long diagonal segment is not entered in every cell of its bounding box.
+  auto forCells = [&](const Segment& s, auto&& visit) {
     const Enu& a = g.points[geometries_[s.geometry].firstPoint + s.index];
     const Enu& b = g.points[geometries_[s.geometry].firstPoint + s.index + 1];
-    out[0] = std::clamp(static_cast<int>((std::min(a.e, b.e) - originE_) / cellM_), 0, cellsE_ - 1);
-    out[1] = std::clamp(static_cast<int>((std::max(a.e, b.e) - originE_) / cellM_), 0, cellsE_ - 1);
-    out[2] = std::clamp(static_cast<int>((std::min(a.n, b.n) - originN_) / cellM_), 0, cellsN_ - 1);
-    out[3] = std::clamp(static_cast<int>((std::max(a.n, b.n) - originN_) / cellM_), 0, cellsN_ - 1);
+    auto column = [&](double e) { return std::clamp(static_cast<int>((e - originE_) / cellM_), 0, cellsE_ - 1); };
+    auto row = [&](double n) { return std::clamp(static_cast<int>((n - originN_) / cellM_), 0, cellsN_ - 1); };
+    const double nLo = std::min(a.n, b.n), nHi = std::max(a.n, b.n);
+    for (int j = row(nLo); j <= row(nHi); ++j) {
+      double e0 = std::min(a.e, b.e), e1 = std::max(a.e, b.e);
+      if (nHi > nLo) {  // the segment's east at the band's edges, clipped to the segment
+        const double n0 = std::max(nLo, originN_ + j * cellM_), n1 = std::min(nHi, originN_ + (j + 1) * cellM_);
+        const double ea = a.e + (n0 - a.n) / (b.n - a.n) * (b.e - a.e);
+        const double eb = a.e + (n1 - a.n) / (b.n - a.n) * (b.e - a.e);
+        e0 = std::min(ea, eb);
+        e1 = std::max(ea, eb);
+      }
+      for (int i = column(e0); i <= column(e1); ++i) visit(static_cast<std::size_t>(j) * cellsE_ + i);
+    }
   };
   // Compressed rows: count, prefix sums, fill.
   const std::size_t cells = static_cast<std::size_t>(cellsE_) * static_cast<std::size_t>(cellsN_);
   cellFirst_.assign(cells + 1, 0);
-  int r[4];
-  for (const Segment& s : segments_) {
-    cellRange(s, r);
-    for (int j = r[2]; j <= r[3]; ++j)
-      for (int i = r[0]; i <= r[1]; ++i) ++cellFirst_[static_cast<std::size_t>(j) * cellsE_ + i + 1];
-  }
+  for (const Segment& s : segments_) forCells(s, [&](std::size_t c) { ++cellFirst_[c + 1]; });
   for (std::size_t c = 0; c < cells; ++c) cellFirst_[c + 1] += cellFirst_[c];
   cellSegments_.assign(cellFirst_[cells], 0);
   std::vector<std::uint32_t> fill(cellFirst_.begin(), cellFirst_.end() - 1);
-  for (std::uint32_t k = 0; k < segments_.size(); ++k) {
-    cellRange(segments_[k], r);
-    for (int j = r[2]; j <= r[3]; ++j)
-      for (int i = r[0]; i <= r[1]; ++i) cellSegments_[fill[static_cast<std::size_t>(j) * cellsE_ + i]++] = k;
-  }
+  for (std::uint32_t k = 0; k < segments_.size(); ++k)
+    forCells(segments_[k], [&](std::size_t c) { cellSegments_[fill[c]++] = k; });
 }
 
 /// One call of match(): its workspaces, the candidates, the Viterbi pass and the assembly.
@@ -416,7 +420,8 @@ class RouteMatcher::Run {
             const std::size_t st = s * targets.size() + t;
             road = m_.edgeLengthM_[ca.edge] - ca.offsetM + table[st] + cb.offsetM;
             const std::uint32_t reverse = m_.twin_[ca.edge];
-            uTurn = reverse != kNone && (reverse == cb.edge || reverse == pathFirst[st] || m_.twin_[cb.edge] == pathLast[st]);
+            uTurn = reverse != kNone &&
+                    (reverse == cb.edge || reverse == pathFirst[st] || m_.twin_[cb.edge] == pathLast[st]);
           }
           const double deviation = std::abs(road - step);
           if (!(deviation <= maxDeviation)) continue;
