@@ -281,8 +281,9 @@ class RouteMatcher::Run {
     out.resize(kept);
   }
 
-  /// Horizontal length of the shortest graph path from the end of edge `a` ... : bounded Dijkstra
-  /// from node `source`; afterwards dist_[v] is exact for every v with dist_[v] <= bound.
+  /// Shortest graph paths (horizontal lengths) from node `source`, up to `bound` metres: a bounded
+  /// Dijkstra; afterwards dist_[v] and via_[v] (the last edge) are exact for every v with
+  /// dist_[v] <= bound, and kInf / kNone elsewhere.
   void search(std::uint32_t source, double bound) {
     for (const std::uint32_t v : touched_) {
       dist_[v] = kInf;
@@ -419,9 +420,10 @@ class RouteMatcher::Run {
           } else if (const std::uint32_t s = sourceOf[a - first[i - 1]]; s != kNone) {
             const std::size_t st = s * targets.size() + t;
             road = m_.edgeLengthM_[ca.edge] - ca.offsetM + table[st] + cb.offsetM;
-            const std::uint32_t reverse = m_.twin_[ca.edge];
-            uTurn = reverse != kNone &&
-                    (reverse == cb.edge || reverse == pathFirst[st] || m_.twin_[cb.edge] == pathLast[st]);
+            // Back the way it came: at the end of a's edge, or onto b's edge from its far end.
+            const std::uint32_t backOfA = m_.twin_[ca.edge], backOfB = m_.twin_[cb.edge];
+            uTurn = (backOfA != kNone && (backOfA == cb.edge || backOfA == pathFirst[st])) ||
+                    (backOfB != kNone && backOfB == pathLast[st]);
           }
           const double deviation = std::abs(road - step);
           if (!(deviation <= maxDeviation)) continue;
