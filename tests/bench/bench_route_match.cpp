@@ -15,6 +15,7 @@
 #include <clearroute/tileset.h>
 
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -160,23 +161,36 @@ int main(int argc, char** argv) {
     std::printf("bench_route_match: skipped: %s\n", why.c_str());
     return 0;
   }
-  // The first calls in this fresh process: what a head unit pays once per route.
+  // The first calls in this fresh process, then a second match: what a head unit pays once per
+  // route, and what of it is the first touch of the workspaces' memory (minor page faults).
   using Clock = std::chrono::steady_clock;
   auto cpuMs = [] { return 1000.0 * static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
+  auto faults = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_minflt;
+  };
   const auto t0 = Clock::now();
   const double c0 = cpuMs();
   const auto matcher = std::make_unique<RouteMatcher>(g_graph, tilesetExtent(g_tileset));
   const auto t1 = Clock::now();
   const double c1 = cpuMs();
+  const long f1 = faults();
   auto first = matcher->match(g_wgs84.at(0), g_tileset.frame);
   const auto t2 = Clock::now();
   const double c2 = cpuMs();
-  if (!first.ok()) std::printf("bench_route_match: route 1 did not match: %s\n", first.errors.joinedErrors().c_str());
+  const long f2 = faults();
+  auto second = matcher->match(g_wgs84.at(0), g_tileset.frame);
+  const double c3 = cpuMs();
+  const long f3 = faults();
+  if (!first.ok() || !second.ok())
+    std::printf("bench_route_match: route 1 did not match: %s\n", first.errors.joinedErrors().c_str());
   std::printf(
       "fresh process: first index build %.2f ms (CPU %.2f ms), first match of route 1 (WGS84, %zu points, "
-      "%.2f km) %.2f ms (CPU %.2f ms)\n",
+      "%.2f km) %.2f ms (CPU %.2f ms, %ld minor page faults), second match CPU %.2f ms (%ld faults)\n",
       std::chrono::duration<double, std::milli>(t1 - t0).count(), c1 - c0, g_wgs84[0].size(),
-      g_routes[0].lengthM / 1000, std::chrono::duration<double, std::milli>(t2 - t1).count(), c2 - c1);
+      g_routes[0].lengthM / 1000, std::chrono::duration<double, std::milli>(t2 - t1).count(), c2 - c1, f2 - f1, c3 - c2,
+      f3 - f2);
   noiseSweep(*matcher, sweep);
   benchmark::RunSpecifiedBenchmarks();
   return 0;

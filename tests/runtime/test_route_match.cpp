@@ -273,6 +273,25 @@ TEST(RouteMatch, HairpinLegsAreNotJoinedRoundTheApex) {
   EXPECT_DOUBLE_EQ(whole.lengthM, 840);
 }
 
+TEST(RouteMatch, NoUTurnIntoADeadEndSpur) {
+  // A road along n = 0 with an 8 m dead-end spur north at x = 500; the polyline bulges 7 m
+  // towards the spur's end. Up the spur and back would fit the bulge better; the U-turn's cost
+  // keeps the route on the road.
+  test::RoadSetBuilder b;
+  b.way(1, line(b, 1, 0, 0, 1000, 0, 10));
+  b.node(20, 500, 8);
+  b.way(2, {6, 20});
+  const RoutingGraph g = makeGraph(b.set, 0);
+  const RouteMatcher m(g, kWide);
+  const std::vector<Enu> bulge = {{0, 0, 0}, {495, 0, 0}, {500, 7, 0}, {505, 0, 0}, {1000, 0, 0}};
+  const Route r = matched(m, bulge).route;
+  EXPECT_EQ(wayIdsOf(g, r), (std::vector<std::int64_t>{1, 1}));
+  EXPECT_EQ(r.pointIds, nodeRoute(g, 1, 11).pointIds);
+  MatchOptions noPenalty;
+  noPenalty.uTurnPenaltyM = 0;
+  EXPECT_EQ(wayIdsOf(g, matched(m, bulge, noPenalty).route), (std::vector<std::int64_t>{1, 2, 2, 1}));
+}
+
 TEST(RouteMatch, LoopRoadIsDrivenAroundAndBack) {
   // A stem S-J and a closed loop from J: J (0, 0) - (200, 100) - (400, 0) - (200, -100) - J.
   test::RoadSetBuilder b;
