@@ -28,10 +28,15 @@ int main(int argc, char** argv) {
   std::string mode = "perspective", solver = "landmark";
   CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility"};
   app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL")->required();
-  app.add_option("--from", from, "start LAT,LON (WGS84 degrees), snapped to the nearest road node");
+  std::string routeFile;
+  app.add_option("--route", routeFile,
+                 "the route as a GeoJSON LineString or a GPX track (WGS84), matched to the baked roads");
+  app.add_option("--from", from, "start LAT,LON (WGS84 degrees), snapped to the nearest road node (at most --snap-m away)");
   app.add_option("--to", to, "end LAT,LON");
   app.add_option("--from-node", o.ends.fromNode, "start OSM node id");
   app.add_option("--to-node", o.ends.toNode, "end OSM node id");
+  app.add_option("--snap-m", o.ends.snap.maxDistanceM, "--from/--to farther than this from a road node are an error, metres")
+      ->capture_default_str();
   app.add_option("--out", out, "output directory (frames/, metrics.json, report.html, drive.mp4)")->required();
   app.add_option("--speed", o.drive.speedKmh, "car speed, km/h")->capture_default_str();
   app.add_option("--fps", o.drive.framesPerSecond, "frames per second")->capture_default_str();
@@ -88,6 +93,14 @@ int main(int argc, char** argv) {
   app.add_option("--repair-margin", o.deform.repair.marginPx,
                  "visibility repair: pixels the terrain must end below the route in each frame")
       ->capture_default_str();
+  std::string floorRange = "window";
+  app.add_option("--floor-range", floorRange,
+                 "visibility floor's worst case: the whole blend window (window) or the keyframes made before it (made)")
+      ->check(CLI::IsMember({"window", "made"}))
+      ->capture_default_str();
+  app.add_option("--depth-slope-bias", o.visibility.depthSlopeBiasPx,
+                 "draped lines and the metric: extra depth bias in pixels of the terrain's depth change (0: metres only)")
+      ->capture_default_str();
   bool noRepair = false;
   app.add_flag("--no-repair", noRepair, "no per-frame visibility repair");
   bool noFloor = false;
@@ -100,8 +113,12 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     const bool byPoint = !from.empty() || !to.empty(), byNode = o.ends.fromNode != 0 || o.ends.toNode != 0;
-    if (byPoint == byNode) throw CLI::ValidationError("route", "give either --from and --to, or --from-node and --to-node");
-    if (byPoint) {
+    const bool byFile = !routeFile.empty();
+    if (static_cast<int>(byPoint) + static_cast<int>(byNode) + static_cast<int>(byFile) != 1)
+      throw CLI::ValidationError("route", "give one of --route FILE, --from and --to, or --from-node and --to-node");
+    if (byFile) {
+      o.ends.routeFile = routeFile;
+    } else if (byPoint) {
       Geodetic a, b;
       if (!parseLatLon(from, a) || !parseLatLon(to, b)) throw CLI::ValidationError("--from/--to", "expected LAT,LON");
       o.ends.fromPoint = a;
@@ -118,6 +135,7 @@ int main(int argc, char** argv) {
   o.solver = solver == "variational" ? DriveSolver::Variational : DriveSolver::Landmarks;
   o.deform.floor.enabled = !noFloor;
   o.deform.repair.enabled = !noRepair;
+  o.deform.floor.wholeWindow = floorRange == "window";
   o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
@@ -130,6 +148,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const DriveSummary& s = *r.value;
+  for (const std::string& w : s.warnings) std::fprintf(stderr, "clearroute-drive: warning: %s\n", w.c_str());
   std::printf("clearroute-drive: drove %d frames over a %.1f km route.", s.frames, s.routeLengthM / 1000);
   if (s.perspective.present)
     std::printf(" In the ordinary perspective view the terrain left on average %.1f %% of the route ahead (%.0f m) "

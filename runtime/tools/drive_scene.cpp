@@ -15,7 +15,8 @@ std::vector<Enu> routeSlice(const Route& route, double from, double to) {
 }
 
 std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
-                                   double carDistanceM, double depthBiasM, const PointMap& map) {
+                                   double carDistanceM, const VisibilityOptions& visibility, const PointMap& map) {
+  const double depthBiasM = visibility.depthBiasM, slope = visibility.depthSlopeBiasPx;
   std::vector<RenderLine> lines;
   for (const auto& tile : tiles)
     for (const auto& road : tile->roads) {
@@ -25,10 +26,10 @@ std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMes
         const Enu e{p[0], p[1], p[2]};
         pts.push_back(map ? map(e, (road.flags & kEdgeTunnel) != 0) : e);
       }
-      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM});
+      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM, slope});
     }
-  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM});
-  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM});
+  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM, slope});
+  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM, slope});
   return lines;
 }
 

@@ -6,6 +6,7 @@
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 #include <clearroute/tile.h>
+#include <clearroute/visibility.h>
 
 #include <functional>
 #include <memory>
@@ -22,9 +23,10 @@ std::vector<Enu> routeSlice(const Route& route, double from, double to);
 using PointMap = std::function<Enu(const Enu& point, bool tunnel)>;
 
 /// The lines of a view: the tiles' roads grey (1.5 px), the route behind the car light blue
-/// (4 px), the route ahead red (6 px), all depth-tested with depthBiasM. The route is drawn as
+/// (4 px), the route ahead red (6 px), all depth-tested as the visibility metric tests (its
+/// depthBiasM and depthSlopeBiasPx, visibility.h). The route is drawn as
 /// given (map it before); the roads' points go through `map`.
 std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
-                                   double carDistanceM, double depthBiasM, const PointMap& map = {});
+                                   double carDistanceM, const VisibilityOptions& visibility, const PointMap& map = {});
 
 }  // namespace clearroute::tools

@@ -9,6 +9,7 @@
 #include <clearroute/occlusion_free_view.h>
 #include <clearroute/render.h>
 #include <clearroute/route.h>
+#include <clearroute/route_file.h>
 #include <clearroute/routing_graph.h>
 #include <clearroute/statistics.h>
 
@@ -193,18 +194,34 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   const auto graph = parseRoutingGraph(*graphBytes.value);
   if (!graph.ok()) return fail(o.tiles + "/routing_graph.bin: " + graph.errors.joinedErrors());
 
-  // The route: node ids, or WGS84 points snapped to the nearest node.
+  // The route: a route file matched to the roads, or node ids (WGS84 points snapped to the nearest
+  // road node within the limit).
+  Result<Route> foundRoute;
+  std::vector<std::string> routeWarnings;
   std::int64_t from = o.ends.fromNode, to = o.ends.toNode;
-  if (o.ends.fromPoint && o.ends.toPoint) {
-    const auto a = nearestNode(*graph.value, tileset.frame.toEnu(*o.ends.fromPoint));
-    const auto b = nearestNode(*graph.value, tileset.frame.toEnu(*o.ends.toPoint));
-    if (!a || !b) return fail("the routing graph has no nodes");
-    from = graph.value->nodes[*a].id;
-    to = graph.value->nodes[*b].id;
+  if (!o.ends.routeFile.empty()) {
+    const auto points = readRouteFile(o.ends.routeFile);
+    if (!points.ok()) return fail(points.errors.joinedErrors());
+    const RouteMatcher matcher(*graph.value, tilesetExtent(tileset));
+    auto matched = matcher.match(*points.value, tileset.frame, o.ends.match);
+    if (!matched.ok()) return fail(o.ends.routeFile.string() + ": " + matched.errors.joinedErrors());
+    for (const std::string& w : matched.errors.warnings) routeWarnings.push_back(o.ends.routeFile.string() + ": " + w);
+    foundRoute.value = std::move(matched.value->route);
+    from = foundRoute.value->nodeIds.empty() ? 0 : foundRoute.value->nodeIds.front();
+    to = foundRoute.value->nodeIds.empty() ? 0 : foundRoute.value->nodeIds.back();
+  } else {
+    if (o.ends.fromPoint && o.ends.toPoint) {
+      const auto a = snapToRoadNode(*graph.value, tileset.frame, *o.ends.fromPoint, o.ends.snap);
+      if (!a.ok()) return fail("--from: " + a.errors.joinedErrors());
+      const auto b = snapToRoadNode(*graph.value, tileset.frame, *o.ends.toPoint, o.ends.snap);
+      if (!b.ok()) return fail("--to: " + b.errors.joinedErrors());
+      from = a.value->nodeId;
+      to = b.value->nodeId;
+    }
+    foundRoute = findRoute(*graph.value, from, to);
+    if (!foundRoute.ok()) return fail("no route from node " + std::to_string(from) + " to " + std::to_string(to) + ": " +
+                                      foundRoute.errors.joinedErrors());
   }
-  const auto foundRoute = findRoute(*graph.value, from, to);
-  if (!foundRoute.ok()) return fail("no route from node " + std::to_string(from) + " to " + std::to_string(to) + ": " +
-                                    foundRoute.errors.joinedErrors());
   const Route& route = *foundRoute.value;
   const auto drive = simulateDrive(route, o.drive);
   if (!drive.ok()) return fail(drive.errors.joinedErrors());
@@ -376,7 +393,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     if (wantPerspective) {
       ViewScene scene;
       for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-      scene.lines = driveLines(visible, route, frame.distanceM, o.visibility.depthBiasM);
+      scene.lines = driveLines(visible, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
                                perspectiveBuffers);
@@ -437,7 +454,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
       PointMap map;
       if (field) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
-      scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility.depthBiasM, map);
+      scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility, map);
       scene.car = field ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);
 
@@ -572,10 +589,13 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   s.visibleMin = mainSummary.visibleMin;
   s.framesWithMissingTiles = framesWithMissing;
   s.errors = errorCount;
+  s.warnings = routeWarnings;
   json summary = {{"frames", s.frames},
                   {"route_length_m", s.routeLengthM},
                   {"route_from_node", from},
                   {"route_to_node", to},
+                  {"route_file", o.ends.routeFile.string()},
+                  {"warnings", routeWarnings},
                   {"mode", wantPerspective && wantDeformed ? "both" : wantDeformed ? "nonperspective" : "perspective"},
                   {"route_visible_fraction_mean", s.visibleMean},
                   {"route_visible_fraction_min", s.visibleMin},

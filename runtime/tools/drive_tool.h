@@ -8,6 +8,7 @@
 #include <clearroute/camera.h>
 #include <clearroute/deform.h>
 #include <clearroute/drive.h>
+#include <clearroute/route_match.h>
 #include <clearroute/tile_cache.h>
 #include <clearroute/visibility.h>
 
@@ -19,10 +20,15 @@
 
 namespace clearroute::tools {
 
-/// Where the route starts and ends: WGS84 points snapped to the nearest graph node, or node ids.
+/// The route: a head unit's own route file (GeoJSON LineString or GPX, route_file.h), matched to
+/// the baked roads (route_match.h); or WGS84 points snapped to the nearest road node (at most
+/// SnapOptions::maxDistanceM away) and routed on the graph; or node ids.
 struct RouteEnds {
+  std::filesystem::path routeFile;
   std::optional<Geodetic> fromPoint, toPoint;
   std::int64_t fromNode = 0, toNode = 0;
+  SnapOptions snap;    ///< how far --from/--to may lie from a road node
+  MatchOptions match;  ///< how a route file is matched to the roads
 };
 
 /// Which views a drive renders and measures. Both: the perspective view on the left of each frame
@@ -87,6 +93,7 @@ struct DriveSummary {
   VariationalSummary variational;
   int framesWithMissingTiles = 0;
   int errors = 0;
+  std::vector<std::string> warnings;  ///< e.g. stretches of a route file with no baked road
   std::filesystem::path metrics, report, video;
 };
 

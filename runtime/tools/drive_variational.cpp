@@ -238,7 +238,7 @@ Result<VariationalFrame> solveVariationalFrame(const VariationalFrameInput& in) 
   out.visibilityBefore = measureRouteVisibility(in.view, buffers, restRoute, in.carDistanceM, in.visibility);
   renderTerrain(in.view, after, buffers, in.shading);
   out.visibility = measureRouteVisibility(in.view, buffers, deformedRoute, in.carDistanceM, in.visibility);
-  const auto drawn = driveLines(in.tiles, deformedRoute, in.carDistanceM, in.visibility.depthBiasM,
+  const auto drawn = driveLines(in.tiles, deformedRoute, in.carDistanceM, in.visibility,
                                 [&](const Enu& p, bool tunnel) { return deformation.apply(p, !tunnel); });
   drawLines(in.view, drawn, buffers);
   drawCar(in.view, deformation.apply(in.car, true), in.headingRad, buffers);

@@ -19,12 +19,24 @@ def report(checks: dict) -> int:
 MEAN_VISIBLE_MIN = 0.99
 FRAME_VISIBLE_MIN = 0.95
 JITTER_RATIO_MAX = 1.5
+# And in every frame the deformed view shows at least as much of the route as the plain
+# perspective view of the same frame, give or take this much (a fraction of the samples).
+FRAME_BELOW_PERSPECTIVE_MAX = 0.005
 
 
-def occlusion_free_problems(summary: dict, label: str) -> list:
-    """The acceptance's failures for one `--mode both` drive, each prefixed with `label`."""
+def occlusion_free_problems(metrics: dict, label: str) -> list:
+    """The acceptance's failures for one `--mode both` drive (its metrics.json), each prefixed with `label`."""
+    summary = metrics["summary"]
     p, n = summary["perspective"], summary["nonperspective"]
     problems = []
+    below = [(f["index"], f["perspective"]["route_visible_fraction"], f["nonperspective"]["route_visible_fraction"])
+             for f in metrics["frames"]
+             if f["perspective"]["route_samples"] > 0 and f["nonperspective"]["route_samples"] > 0 and
+             f["nonperspective"]["route_visible_fraction"] <
+             f["perspective"]["route_visible_fraction"] - FRAME_BELOW_PERSPECTIVE_MAX]
+    if below:
+        shown = ", ".join(f"{i} ({a:.3f} -> {b:.3f})" for i, a, b in below[:6])
+        problems.append(f"{label}: {len(below)} frames show less of the route than the perspective view: {shown}")
     if n["route_visible_fraction_mean"] < MEAN_VISIBLE_MIN:
         problems.append(f"{label}: mean visibility {n['route_visible_fraction_mean']:.4f} < {MEAN_VISIBLE_MIN}")
     if n["route_visible_fraction_min"] < FRAME_VISIBLE_MIN:

@@ -139,8 +139,41 @@ def main() -> int:
               f"{p['route_visible_fraction_mean']:.4f} min {p['route_visible_fraction_min']:.4f}; non-perspective "
               f"mean {n['route_visible_fraction_mean']:.4f} min {n['route_visible_fraction_min']:.4f}; jitter "
               f"{n['jitter_px_median']:.3f} px vs {p['jitter_px_median']:.3f} px; deformation {n['deform_ms_median']:.2f} ms")
-        problems += occlusion_free_problems(a["summary"], f"route {index + 1}")
+        problems += occlusion_free_problems(a, f"route {index + 1}")
     checks["acceptance on routes 1, 3, 4"] = problems
+
+    # 4. The view object's classic pipeline (the floor over the keyframes made before it, no
+    # per-frame repair, the metric's fixed 2 m bias) against the tool before the view object
+    # (tests/data/golden): the perspective view frame for frame the same; the occlusion-free view
+    # the same up to the arithmetic that changed with it (our triangulation numbers its vertices in
+    # another order, the floor's worst case is sampled), which moves a few marginal samples.
+    problems = []
+    golden = json.load(open(os.path.join(os.path.dirname(__file__), "..", "data", "golden", "route_visibility_1fps.json")))
+    for index in (0, 2, 3):
+        a, _ = drive(exe, tiles, os.path.join(scratch, f"classic{index + 1}"), routes[index], "--fps", "1", "--no-frames",
+                     "--floor-range", "made", "--no-repair", "--depth-slope-bias", "0")
+        rows = golden["routes"][str(index + 1)]
+        if len(rows) != len(a["frames"]):
+            problems.append(f"route {index + 1}: {len(a['frames'])} frames, the golden drive had {len(rows)}")
+            continue
+        differing, worst, sums = 0, 0.0, [0.0, 0.0]
+        for f, (ps, pv, ns, nv) in zip(a["frames"], rows):
+            p, n = f["perspective"], f["nonperspective"]
+            if (p["route_samples"], round(p["route_visible_fraction"] * p["route_samples"])) != (ps, pv):
+                problems.append(f"route {index + 1} frame {f['index']}: perspective {p['route_visible_fraction']:.4f} "
+                                f"of {p['route_samples']} samples, golden {pv}/{ps}")
+            now, then = n["route_visible_fraction"], (nv / ns if ns else 1.0)
+            sums[0] += now
+            sums[1] += then
+            if abs(now - then) > 1e-9:
+                differing += 1
+                worst = max(worst, abs(now - then))
+        print(f"route {index + 1} classic: {differing} of {len(rows)} occlusion-free frames differ from the golden "
+              f"drive, by at most {100 * worst:.2f} pp; means {sums[0] / len(rows):.5f} vs {sums[1] / len(rows):.5f}")
+        if differing > 0.03 * len(rows) or worst > 0.02 or abs(sums[0] - sums[1]) / len(rows) > 1e-4:
+            problems.append(f"route {index + 1}: {differing} occlusion-free frames differ (at most 3 %), by up to "
+                            f"{100 * worst:.2f} pp (at most 2), means {sums[0] / len(rows):.5f} vs {sums[1] / len(rows):.5f}")
+    checks["classic pipeline against the tool before the view object"] = problems
 
     return report(checks)
 

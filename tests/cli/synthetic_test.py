@@ -34,13 +34,14 @@ def main():
                 "--speed", "100", "--fps", "2", "--mode", "both", "--synchronous", "--no-video", "--no-frames",
                 "--out", out])
     print(line.strip())
-    summary = json.load(open(os.path.join(out, "metrics.json")))["summary"]
+    metrics = json.load(open(os.path.join(out, "metrics.json")))
+    summary = metrics["summary"]
     p = summary["perspective"]
 
     checks = {}
     checks["the perspective view hides part of the pass road"] = (
         [] if p["route_visible_fraction_min"] < 0.9 else [f"worst perspective frame {p['route_visible_fraction_min']:.4f}"])
-    checks["occlusion-free acceptance on the synthetic pass road"] = occlusion_free_problems(summary, "pass road")
+    checks["occlusion-free acceptance on the synthetic pass road"] = occlusion_free_problems(metrics, "pass road")
     return report(checks)
 
 

@@ -118,7 +118,7 @@ inline void setField(const GlDrive& d, GlDriveFrame& f, SampledField phi) {
   f.field = ViewDeformation{f.camera, f.drive.car.u, std::move(phi)};
   f.deformedRoute = d.route;
   for (Enu& p : f.deformedRoute.points) p = deformDraped(*f.field, f.located, p);
-  f.deformedLines = tools::driveLines(f.visible, f.deformedRoute, f.drive.distanceM, d.visibility.depthBiasM);
+  f.deformedLines = tools::driveLines(f.visible, f.deformedRoute, f.drive.distanceM, d.visibility);
 }
 
 /// Frame `index` of the drive with `camera`'s options; with makeField, its own field (deformFrame
@@ -153,7 +153,7 @@ inline GlDriveFrame prepareGlDriveFrame(GlDrive& d, std::size_t index, const Nav
       d.textures.emplace(key, image.ok() ? std::move(*image.value) : Image{});
     }
   }
-  f.lines = tools::driveLines(f.visible, d.route, f.drive.distanceM, d.visibility.depthBiasM);
+  f.lines = tools::driveLines(f.visible, d.route, f.drive.distanceM, d.visibility);
   f.deformedRoute = d.route;
   if (makeField) {
     auto made = deformFrame(d.deform, f.camera, f.drive.car, f.around, tileset.viewDirections, d.route,

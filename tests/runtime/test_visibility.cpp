@@ -120,17 +120,57 @@ TEST(RouteVisibility, TwoWallsGiveTwoStretches) {
 TEST(RouteVisibility, BiasIsInMetresAlongTheLineOfSight) {
   const CameraView cam = camera();
   const FrameBuffers f = render(groundPlane(), cam);
-  // 5 m under the ground: hidden everywhere with the 2 m bias (the line of sight enters the
+  // 5 m under the ground: hidden everywhere with a fixed 2 m bias (the line of sight enters the
   // ground at least 5 m before reaching it).
-  const VisibilityResult under = measureRouteVisibility(cam, f, straightRoute(3000, -5), 0, {});
+  const VisibilityResult under = measureRouteVisibility(cam, f, straightRoute(3000, -5), 0, {10, 3000, 2, 0});
   EXPECT_EQ(under.visible, 0);
   EXPECT_EQ(under.hiddenStretches, 1);
   EXPECT_EQ(under.firstHiddenDistanceM, 0);
   // 1 m under the ground at the car (300 m ahead, 300 m down: the sight line meets the ground
   // sqrt(300^2 + 301^2) / 301 = 1.412 m before the point): hidden with 1.3 m of bias, visible with 1.5 m.
   Route r = straightRoute(0, -1);
-  EXPECT_EQ(measureRouteVisibility(cam, f, r, 0, {10, 0, 1.3}).visible, 0);
-  EXPECT_EQ(measureRouteVisibility(cam, f, r, 0, {10, 0, 1.5}).visible, 1);
+  EXPECT_EQ(measureRouteVisibility(cam, f, r, 0, {10, 0, 1.3, 0}).visible, 0);
+  EXPECT_EQ(measureRouteVisibility(cam, f, r, 0, {10, 0, 1.5, 0}).visible, 1);
+}
+
+// The slope-scaled part of the bias (render.h kDefaultDepthSlopeBiasPx): far away the ground is
+// seen at grazing angles and one pixel spans tens of metres of depth, so a point 1.5 m under it is
+// less than a quarter pixel's depth behind it and counts as visible; nearer it stays hidden (and
+// with the fixed 2 m bias alone it is hidden everywhere).
+// Each sample's verdict is predicted from the geometry: the sight line to a point h under the
+// ground, from an eye H above it, enters the ground a fraction h / (H + h) of its length before it.
+TEST(RouteVisibility, BiasGrowsWithTheTerrainsDepthChangePerPixel) {
+  const CameraView cam = camera();
+  const FrameBuffers f = render(groundPlane(), cam);
+  constexpr double kUnder = 1.5;
+  const Route r = straightRoute(3000, -kUnder);
+  EXPECT_EQ(measureRouteVisibility(cam, f, r, 0, {10, 3000, 2, 0}).visible, 0);
+  const VisibilityOptions o;  // 2 m plus a quarter pixel of depth change
+  int expectedVisible = 0, undecided = 0, samples = 0, nearHidden = 0, farVisible = 0;
+  for (double d = 0; d <= 3000; d += o.sampleSpacingM) {
+    const Enu p = pointAtDistance(r, d);
+    const ScreenPoint s = projectToScreen(cam, p);
+    if (!s.inFront || s.x < 0 || s.y < 0 || s.x >= cam.width || s.y >= cam.height) continue;
+    ++samples;
+    const double sight = std::hypot(p.e, p.n - kEyeN, p.u - kEyeH);
+    const double entry = sight * kUnder / (kEyeH + kUnder);
+    const double bias = o.depthBiasM + o.depthSlopeBiasPx * terrainDepthSlopeM(cam, f, s.x, s.y);
+    // Samples within the depth buffer's resolution of the threshold (float depth: about half a
+    // metre at 3 km) are left out of the prediction.
+    if (std::abs(bias - entry) < 0.5 + 0.02 * entry) {
+      ++undecided;
+      continue;
+    }
+    if (bias > entry) ++expectedVisible;
+    if (d < 1500 && bias < entry) ++nearHidden;
+    if (d > 2700 && bias > entry) ++farVisible;
+  }
+  const VisibilityResult v = measureRouteVisibility(cam, f, r, 0, o);
+  EXPECT_EQ(v.samples, samples);
+  EXPECT_GT(nearHidden, 0);
+  EXPECT_GT(farVisible, 0);
+  EXPECT_GE(v.visible, expectedVisible);
+  EXPECT_LE(v.visible, expectedVisible + undecided);
 }
 
 TEST(RouteVisibility, TunnelsAndOffScreenSamplesAreNotCounted) {

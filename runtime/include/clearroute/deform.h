@@ -94,6 +94,12 @@ struct VisibilityFloorOptions {
   /// headroom 2; without the floor 97.2 %.)
   int coarsening = 4;
   int levels = 4;
+  /// The worst case the walk guards against. true: every landmark field and the earlier floors of
+  /// the whole blend window the keyframe's floor will be drawn with (the frames that blend it blend
+  /// keyframes k - 2M - 1 .. k + 2M + 1, so fields are made 3M + 2 keyframes ahead); false: only the
+  /// landmark fields of the keyframes already made when it is made (k - 2M - 1 .. k; the floor
+  /// until the view object, measured in docs/design/occlusion-free.md).
+  bool wholeWindow = true;
 };
 
 /// Where we add to the paper (2): each displayed frame's own check. The keyframe floors hold in

@@ -262,7 +262,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
         const auto f = s.keyframes.find(j);
         if (f == s.keyframes.end()) continue;
         if (f->second.hasField) s.rangeFields.push_back(&f->second.field);
-        if (j < k && f->second.hasFloor) s.rangeFloors.push_back(&f->second.floor);
+        if (o.floor.wholeWindow && j < k && f->second.hasFloor) s.rangeFloors.push_back(&f->second.floor);
       }
       flatteningRange(o, kf.car, s.rangeFields, s.rangeFloors, floorWalkBounds(o, kf.camera, s.route, kf.distanceM),
                       s.range, s.scratch);
@@ -285,7 +285,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       out.newestKeyframe = k;
       ++out.keyframesMade;
     };
-    const int fieldLead = 3 * m + 2, floorLead = m + 1;
+    const int floorLead = m + 1, fieldLead = o.floor.wholeWindow ? 3 * m + 2 : floorLead;
     auto pastEnd = [&](int k) { return in.carDistanceM + in.speedMps * (s.t0 + k * s.intervalS - in.timeS) > s.route.lengthM; };
     // Keyframes made while tiles were missing saw only part of the terrain (their floor misses the
     // occluders there): they are made again once every wanted tile has arrived, while still in use.
