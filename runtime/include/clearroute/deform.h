@@ -116,6 +116,10 @@ struct VisibilityFloorOptions {
 struct VisibilityRepairOptions {
   bool enabled = true;
   double sampleSpacingM = 20;  ///< route samples checked, metres along the route (up to the floor's look-ahead)
+  /// Terrain samples along each sight line, metres, and the floor's fine steps over its last
+  /// fineRunM: the floors have already lowered the ridges between the eye and the route, and what
+  /// the repair catches is the terrain right in front of it.
+  double marchStepM = 50;
   double marginPx = 1;         ///< the terrain in front must end this far below the sample on screen
   double innerRadiusM = 60;    ///< full raise within this distance of a raised point (> the field's sample diagonal)
   double outerRadiusM = 180;   ///< ... fading to nothing here

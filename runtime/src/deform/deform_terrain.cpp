@@ -146,7 +146,7 @@ ErrorList validate(const DeformOptions& o) {
     e.addError("deform: floor.coarsening must divide latticeCells into cells divisible by 2^(floor.levels - 1)");
   if (!(o.floor.sampleSpacingM > 0) || !(o.floor.marchStepM > 0) || !(o.floor.cellM > 0))
     e.addError("deform: floor spacings must be > 0");
-  if (!(o.repair.sampleSpacingM > 0) || !(o.repair.marginPx >= 0) || !(o.repair.innerRadiusM > 0) ||
+  if (!(o.repair.sampleSpacingM > 0) || !(o.repair.marchStepM > 0) || !(o.repair.marginPx >= 0) || !(o.repair.innerRadiusM > 0) ||
       !(o.repair.outerRadiusM > o.repair.innerRadiusM))
     e.addError("deform: repair spacing must be > 0, margin >= 0 and 0 < innerRadiusM < outerRadiusM");
   if (o.temporalM < 0 || o.temporalM > 32) e.addError("deform: temporalM must be in 0 .. 32");

@@ -361,6 +361,23 @@ void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<T> out, 
     lo = std::min(lo, colCell[i]);
     hi = std::max(hi, colCell[i]);
   }
+  // A grid whose step divides the knot spacing, wholly inside the domain, repeats its columns'
+  // basis every `period` samples (one cell further on): the rows then take the filter loop below.
+  std::size_t period = 0;
+  bool periodic = false;
+  if (C == 1 && grid.dx > 0 && nx > 0) {
+    const double ratio = lat.spacing / grid.dx, offset = (grid.x0 - lat.x0) / grid.dx;
+    period = static_cast<std::size_t>(std::lround(ratio));
+    // Integer steps per knot, samples on the knot grid's subdivision, and every sample inside: then
+    // sample j0 + c * period lies in cell colCell[j0] + c at the same fraction. (A sample exactly on
+    // a knot may sit at s = 1 of one cell or s = 0 of the next; the basis gives the same value.)
+    periodic = period >= 1 && period <= 16 && std::abs(ratio - static_cast<double>(period)) < 1e-9 * ratio &&
+               std::abs(offset - std::round(offset)) < 1e-6 && colCell[0] >= 0 && colCell[nx - 1] >= 0;
+    for (std::size_t j0 = 0; periodic && j0 < period && j0 < nx; ++j0) {
+      const std::size_t last = j0 + (nx - 1 - j0) / period * period;
+      periodic = colCell[j0] + static_cast<int>((last - j0) / period) + 3 < static_cast<int>(stride);
+    }
+  }
   // One row of the lattice collapsed along y, only over the control columns the grid reaches.
   std::vector<double>& rowBuf = scratch.rowBuf;
   rowBuf.resize(stride * C);
@@ -381,6 +398,19 @@ void evaluateGrid(const MbaLattice& lat, const MbaGrid& grid, std::span<T> out, 
     const double* r2 = r1 + stride * C;
     const double* r3 = r2 + stride * C;
     for (std::size_t a = aLo; a < aHi; ++a) rowBuf[a] = wy[0] * r0[a] + wy[1] * r1[a] + wy[2] * r2[a] + wy[3] * r3[a];
+    if (periodic) {
+      // The columns repeat every `period` samples one cell further on: per phase, a 4-tap filter
+      // running along the collapsed row (contiguous loads, the compiler's vector loop).
+      for (std::size_t j0 = 0; j0 < period && j0 < nx; ++j0) {
+        const double* w = &colW[4 * j0];
+        const double* q = &rowBuf[static_cast<std::size_t>(colCell[j0])];
+        const std::size_t count = (nx - j0 + period - 1) / period;
+        T* dst = o + j0;
+        for (std::size_t c = 0; c < count; ++c)
+          dst[c * period] = static_cast<T>(w[0] * q[c] + w[1] * q[c + 1] + w[2] * q[c + 2] + w[3] * q[c + 3]);
+      }
+      continue;
+    }
     for (std::size_t i = 0; i < nx; ++i) {
       const int ix = colCell[i];
       if (ix < 0) {

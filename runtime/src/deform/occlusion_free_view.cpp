@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -69,6 +70,52 @@ void raiseToFloor(const MbaLattice& floor, SampledField& phi, SampledField& part
     const float* f = part.v.data() + static_cast<std::size_t>(j) * part.nx;
     for (int i = 0; i < part.nx; ++i) row[i] = std::max(row[i], f[i]);
   }
+}
+
+// Narrows the sample grid `grid` (nodes only) to the deformation area's box: the part of the disc
+// of the area's radius around the car that lies in front of the eye (the area is also inside the
+// double-sized screen, landmark_selection.h), grown by two knots of the field. Every constraint of
+// the fields and floors lies in the area, so outside it the field is only the fit's leakage, and
+// the frame draws it as 0 (sampleAt is 0 outside the grid). Halves the samples of a frame. False
+// when nothing is left.
+bool clipToArea(const DeformOptions& o, const CameraView& camera, const Enu& car, SampledField& grid) {
+  const double r = o.selection.region.radiusM;
+  // The view direction in plan (eye space -z in world coordinates: minus the view matrix's third row).
+  double fe = -camera.view[2], fn = -camera.view[6];
+  const double len = std::hypot(fe, fn);
+  double x0 = car.e - r, y0 = car.n - r, x1 = car.e + r, y1 = car.n + r;
+  if (len > 1e-9) {
+    fe /= len, fn /= len;
+    // The half-disc in front of the eye: the circle's points in front, and where the line through
+    // the eye across the view meets the circle.
+    x0 = y0 = std::numeric_limits<double>::infinity();
+    x1 = y1 = -std::numeric_limits<double>::infinity();
+    auto add = [&](double e, double n) {
+      x0 = std::min(x0, e), y0 = std::min(y0, n), x1 = std::max(x1, e), y1 = std::max(y1, n);
+    };
+    const double ahead = (car.e - camera.eye[0]) * fe + (car.n - camera.eye[1]) * fn;  // car in front of the eye, metres
+    for (int k = 0; k < 72; ++k) {
+      const double a = k * (2 * 3.14159265358979323846 / 72);
+      const double e = car.e + r * std::cos(a), n = car.n + r * std::sin(a);
+      if ((e - camera.eye[0]) * fe + (n - camera.eye[1]) * fn >= 0) add(e, n);
+    }
+    const double half = ahead < r ? std::sqrt(r * r - ahead * ahead) : 0;  // the chord through the eye
+    add(car.e - ahead * fe - half * fn, car.n - ahead * fn + half * fe);
+    add(car.e - ahead * fe + half * fn, car.n - ahead * fn - half * fe);
+    if (!(x1 >= x0)) return false;
+    // The 72 points cut corners of the circle by at most r (1 - cos 2.5 deg), under a metre.
+  }
+  const double pad = 2 * grid.step / o.sampleStepKnots;
+  const int i0 = std::max(0, static_cast<int>(std::floor((x0 - pad - grid.x0) / grid.step)));
+  const int j0 = std::max(0, static_cast<int>(std::floor((y0 - pad - grid.y0) / grid.step)));
+  const int i1 = std::min(grid.nx - 1, static_cast<int>(std::ceil((x1 + pad - grid.x0) / grid.step)));
+  const int j1 = std::min(grid.ny - 1, static_cast<int>(std::ceil((y1 + pad - grid.y0) / grid.step)));
+  if (i1 - i0 < 1 || j1 - j0 < 1) return false;
+  grid.x0 += i0 * grid.step;
+  grid.y0 += j0 * grid.step;
+  grid.nx = i1 - i0 + 1;
+  grid.ny = j1 - j0 + 1;
+  return true;
 }
 
 }  // namespace
@@ -333,6 +380,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     const bool haveFloor = blendWindow(true, s.blendedFloor);
     s.haveDeformation = false;
     if (haveField && sampleGridOf(s.blendedField, s.blendedField.spacing * o.sampleStepKnots, s.deformation.flattening) &&
+        clipToArea(o, in.camera, in.car, s.deformation.flattening) &&
         sampleFieldInto(s.blendedField, s.deformation.flattening, s.gridScratch)) {
       SampledField& phi = s.deformation.flattening;
       if (haveFloor) raiseToFloor(s.blendedFloor, phi, s.floorSampled, s.gridScratch);

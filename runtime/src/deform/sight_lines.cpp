@@ -204,6 +204,7 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
     return result;
   VisibilityFloorOptions walk = o.floor;
   walk.sampleSpacingM = r.sampleSpacingM;
+  walk.marchStepM = r.marchStepM;
   for (int pass = 0; pass < 2; ++pass) {
     ws.raise.assign(phi.v.begin(), phi.v.end());
     bool raised = false;
