@@ -4,10 +4,10 @@ find_package(CURL REQUIRED)
 find_package(EXPAT REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
-  src/format/glb_writer.cpp
-  src/format/tile_reader.cpp
-  src/format/tileset_reader.cpp
-  src/format/routing_graph_reader.cpp
+  src/format/glb_write.cpp
+  src/format/tile.cpp
+  src/format/tileset.cpp
+  src/format/routing_graph.cpp
   src/geo/geodesy.cpp
   src/nav/route.cpp
   src/nav/route_match.cpp
@@ -29,10 +29,10 @@ clearroute_set_warnings(clearroute_runtime)
 
 # The deterministic CPU reference renderer and the route-visibility metric (render.h, visibility.h).
 add_library(clearroute_render STATIC
-  src/render/rasterizer.cpp
-  src/render/lines.cpp
-  src/render/png_io.cpp
-  src/render/route_visibility.cpp
+  src/render/render.cpp
+  src/render/render_lines.cpp
+  src/render/image.cpp
+  src/render/visibility.cpp
   src/render/car_wedge.cpp
 )
 target_include_directories(clearroute_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -51,7 +51,7 @@ add_library(clearroute_deform STATIC
   src/deform/arrangement_input.cpp
   src/deform/arrange_landmarks.cpp
   src/deform/select_landmarks.cpp
-  src/deform/deform_terrain.cpp
+  src/deform/deform_frame.cpp
   src/deform/temporal_blend.cpp
   src/deform/occlusion_free_view.cpp
   src/deform/sight_lines.cpp
@@ -114,8 +114,8 @@ add_subdirectory(tools)
 # gradients, a coarse-to-fine control grid and L-BFGS (LBFGS++, header-only).
 add_library(clearroute_panorama STATIC
   src/panorama/control_grid.cpp
-  src/panorama/energy.cpp
-  src/panorama/solve.cpp
+  src/panorama/panorama_energy.cpp
+  src/panorama/panorama.cpp
   src/panorama/terrain_grid.cpp
 )
 target_include_directories(clearroute_panorama PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

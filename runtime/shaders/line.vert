@@ -1,6 +1,6 @@
 // clearroute lines (roads, the route, past positions): one instance per segment, drawn as a
 // screen-space rectangle around it; line.frag keeps the pixels the CPU reference renderer paints
-// (runtime/src/render/lines.cpp, RenderLine in render.h). The segment's ends go through the field
+// (runtime/src/render/render_lines.cpp, RenderLine in render.h). The segment's ends go through the field
 // (deform.glsl) when aStyle.w is 1 (points on the original terrain), and are taken as given when
 // it is 0 (points the caller already placed, e.g. a route deformed with deformDraped).
 // Screen coordinates in the varyings are the CPU renderer's: pixels, x right, y DOWN.

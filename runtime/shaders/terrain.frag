@@ -1,5 +1,5 @@
 // clearroute terrain: texture times shade, in the CPU reference renderer's integer arithmetic
-// (runtime/src/render/rasterizer.cpp): a bilinear texture sample, clamped to the edge, with 8-bit
+// (runtime/src/render/render.cpp): a bilinear texture sample, clamped to the edge, with 8-bit
 // sub-texel weights (texel centres at (i + 0.5) / size), times the shade in 1/256 steps; so the
 // two renderers give the same bytes up to the interpolation of the texture coordinate and shade.
 // The second output is the fragment's depth as bits, the depth buffer the library reads back
