@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(clearroute VERSION 0.1.0 LANGUAGES CXX)
 
-# clearroute: occlusion-free navigation terrain. See README.md and DEVELOPERS.md.
+# clearroute: occlusion-free navigation terrain. See README.md.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -18,6 +18,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Warnings)
 include(Dependencies)
 
+add_subdirectory(cli)
 add_subdirectory(runtime)
 if(CLEARROUTE_BUILD_BAKE)
   add_subdirectory(bake)

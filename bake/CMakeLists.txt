@@ -5,6 +5,8 @@ find_package(BZip2 REQUIRED)
 find_package(EXPAT REQUIRED)
 
 add_library(clearroute_bake_core STATIC
+  check_settings.cpp
+  input_file.cpp
   open_dem.cpp
   plan_grid.cpp
   sample_dem.cpp
@@ -23,18 +25,19 @@ add_library(clearroute_bake_core STATIC
   checksum.cpp
   progress.cpp
   inspect.cpp
+  library_versions.cpp
   bake.cpp
 )
 target_include_directories(clearroute_bake_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(clearroute_bake_core
-  PUBLIC clearroute::runtime GDAL::GDAL
+  PUBLIC clearroute::runtime clearroute_cli_headers GDAL::GDAL
   PRIVATE draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json GeographicLib::GeographicLib
           OpenImageIO::OpenImageIO TBB::tbb OpenSSL::Crypto ZLIB::ZLIB BZip2::BZip2 EXPAT::EXPAT Threads::Threads)
 clearroute_set_warnings(clearroute_bake_core)
 
-# CLI11 is heavy to parse: it lives in main.cpp only.
+# The command line (CLI11, heavy to parse) lives in main.cpp and the shared cli/ helper only.
 add_executable(clearroute-bake main.cpp)
-target_link_libraries(clearroute-bake PRIVATE clearroute_bake_core CLI11::CLI11)
+target_link_libraries(clearroute-bake PRIVATE clearroute_bake_core clearroute_cli)
 clearroute_set_warnings(clearroute-bake)
 
 # The deterministic synthetic mountain region used by the demo and the large-DEM benchmark.
@@ -44,7 +47,7 @@ target_link_libraries(clearroute_synth_core PUBLIC GDAL::GDAL)
 clearroute_set_warnings(clearroute_synth_core)
 
 add_executable(clearroute-synth synth_main.cpp)
-target_link_libraries(clearroute-synth PRIVATE clearroute_synth_core CLI11::CLI11)
+target_link_libraries(clearroute-synth PRIVATE clearroute_synth_core clearroute_cli)
 clearroute_set_warnings(clearroute-synth)
 
 # clearroute-panorama (issue 6): variational panoramic maps; needs the bake's DEM and OSM reading.

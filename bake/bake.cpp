@@ -5,9 +5,11 @@
 
 #include "bake_error.h"
 #include "build_mesh.h"
+#include "check_settings.h"
 #include "checksum.h"
 #include "encode_tile.h"
 #include "fill_voids.h"
+#include "input_file.h"
 #include "open_dem.h"
 #include "paint_texture.h"
 #include "place_roads.h"
@@ -29,6 +31,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <mutex>
 #include <thread>
 
@@ -151,33 +154,51 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
 BakeReport runBake(const BakeSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
   GDALAllRegister();
-  CPLSetConfigOption("GDAL_CACHEMAX", kGdalCacheMegabytes);
+  // A GDAL_CACHEMAX the user gave (environment, --config) wins.
+  if (CPLGetConfigOption("GDAL_CACHEMAX", nullptr) == nullptr) CPLSetConfigOption("GDAL_CACHEMAX", kGdalCacheMegabytes);
   CPLSetErrorHandler(CPLQuietErrorHandler);  // GDAL's messages reach the user through BakeError
 
-  // 1. Inputs, checked before anything is written.
+  // 1. Settings and inputs, checked before anything is written.
+  checkSettings(settings);
   const DemSource dem = openDem(settings.demPaths);
-  if (settings.outDir.empty()) throw BakeError(ExitCode::Usage, "bake", "", "no --out given");
-  if (settings.silhouettes.directionCount < 0 || settings.silhouettes.directionCount > kViewMaskWords * 32)
-    throw BakeError(ExitCode::Usage, "bake", "", "--view-directions must be 0 (no terrain landmarks) to 128");
   ensureWritableDirectory(settings.outDir);
-  const DemStats stats = scanDem(dem);
 
-  // 2. The grid, the tiles and the shared quantisation.
+  // 2. The grid, the tiles and the shared quantisation. The grid's rectangle does not depend on
+  //    the heights, so it is planned first; then only the DEM posts under it are scanned (the
+  //    report's statistics and the quantisation's height range are the baked area's, not the
+  //    whole file's), and the plan is made again with their height range.
+  const GridPlan area = planGrid(dem, DemStats{}, settings);
+  const DemStats stats = scanDem(
+      dem, postsUnderGrid(dem, area.crsWkt, area.originE, area.originN, area.spacingM, area.verticesX, area.verticesY),
+      settings.heights);
   const GridPlan plan = planGrid(dem, stats, settings);
 
   // 3. Roads: read, projected and clipped to the grid. A road file that cannot be used costs the
   //    roads, not the terrain: the bake goes on and the tool reports the error at the end.
   TilesetContent content;
   BakeReport& report = content.report;
+  if (stats.implausiblePosts > 0) {
+    char text[300];
+    std::snprintf(text, sizeof text, "%lld heights are outside the plausible %g .. %g m (--plausible-heights), the first %g m at (%d, %d)",
+                  static_cast<long long>(stats.implausiblePosts), settings.heights.minPlausibleM,
+                  settings.heights.maxPlausibleM, stats.firstImplausibleM, stats.firstImplausibleX, stats.firstImplausibleY);
+    report.warnings.push_back(dem.displayName + ": " + text);
+  }
   std::optional<RoadNetwork> network;
   if (!settings.roadsPath.empty()) {
     RoadReadOutcome roads = tryReadRoads(settings.roadsPath, settings.roadOptions);
     if (roads.error) {
       report.roadsError = roads.error;
     } else {
-      network = buildRoadNetwork(*roads.roads, plan);
+      report.roadStats = roads.roads->stats;
       for (const auto& w : roads.roads->warnings) report.warnings.push_back(settings.roadsPath.string() + ": " + w);
-      if (network->edges.empty()) {
+      try {
+        network = buildRoadNetwork(*roads.roads, plan);
+      } catch (const BakeError& e) {
+        if (!isRoadInputError(e.code())) throw;
+        report.roadsError = e;
+      }
+      if (network && network->edges.empty()) {
         report.warnings.push_back(settings.roadsPath.string() + ": no road lies inside the DEM; baked terrain only");
         network.reset();
       }
@@ -190,8 +211,10 @@ BakeReport runBake(const BakeSettings& settings) {
   content.settings = &settings;
   std::vector<std::filesystem::path> inputPaths = settings.demPaths;
   if (network) inputPaths.push_back(settings.roadsPath);
-  for (const auto& p : inputPaths)
-    content.inputs.push_back({p.string(), static_cast<std::uint64_t>(std::filesystem::file_size(p)), sha256File(p)});
+  for (const auto& p : inputPaths) {
+    const InputDigest d = digestInput(p);
+    content.inputs.push_back({p.string(), d.bytes, d.sha256});
+  }
   content.bakeParametersJson = bakeParameters(settings, plan);
   std::string identity = "clearroute tile format " + std::to_string(kTileFormatVersion) + "\n" + content.bakeParametersJson;
   for (const auto& in : content.inputs) identity += "\n" + in.sha256;
@@ -231,7 +254,7 @@ BakeReport runBake(const BakeSettings& settings) {
     for (int x = 0; x < plan.tilesX; ++x) addresses.push_back({x, y});
   std::vector<TileRecord> records(addresses.size());
   std::vector<char> resumed(addresses.size(), 0);
-  Progress progress(static_cast<int>(addresses.size()), settings.progressBar);
+  Progress progress(static_cast<int>(addresses.size()), settings.progressBar, settings.quiet);
   const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::task_arena arena(threads);
   tbb::enumerable_thread_specific<std::unique_ptr<DemSampler>> samplers;
@@ -264,17 +287,21 @@ BakeReport runBake(const BakeSettings& settings) {
     content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(settings.outDir / kRoutingGraphFileName)};
     content.routingGraphEdges = g.directedEdges;
     report.bytesWritten += g.bytes;
+    report.routingGraphBytes = g.bytes;
   }
   report.tilesTotal = static_cast<int>(addresses.size());
   for (std::size_t k = 0; k < records.size(); ++k) {
     report.filledVertices += records[k].filledVertices;
     report.terrainLandmarks += records[k].terrainLandmarks;
-    report.bytesWritten += resumed[k] ? 0 : records[k].bytes;
+    report.tileBytesWritten += resumed[k] ? 0 : records[k].bytes;
     (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
   }
+  report.bytesWritten += report.tileBytesWritten;
   report.gridVertices = static_cast<std::int64_t>(plan.verticesX) * plan.verticesY;
   report.sourcePosts = stats.posts;
   report.sourceVoidPosts = stats.voidPosts;
+  report.sourceFilePosts = static_cast<std::int64_t>(dem.width) * dem.height;
+  report.implausiblePosts = stats.implausiblePosts;
   report.heightMinM = stats.minM;
   report.heightMaxM = stats.maxM;
   report.crsName = plan.crsName;

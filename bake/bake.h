@@ -3,6 +3,7 @@
 
 #include "extract_road_landmarks.h"
 #include "extract_terrain_landmarks.h"
+#include "open_dem.h"
 #include "read_roads.h"
 
 #include <array>
@@ -45,7 +46,13 @@ struct BakeSettings {
   SilhouetteOptions silhouettes;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
-  bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
+  bool progressBar = true;        ///< a progress bar on stderr when it is a terminal (else log lines)
+  bool quiet = false;             ///< no progress output at all (errors only, --quiet)
+  HeightChecks heights;           ///< plausible heights: warn outside, fail when most are outside
+  /// The bake refuses grids of more cells than this (--max-cells): a slip in --grid or --bbox
+  /// fails at once instead of running for days. 400 M cells, a 1,000 km square at 50 m: four
+  /// times the benchmark's largest DEM, about 6 minutes at its 1.2 M cells/s.
+  std::int64_t maxGridCells = 400'000'000;
 };
 
 /// What a finished bake reports (also recorded in tileset.json extras).
@@ -54,8 +61,10 @@ struct BakeReport {
   int tilesWritten = 0;
   int tilesResumed = 0;
   std::int64_t gridVertices = 0;     ///< vertices of the bake grid (each counted once)
-  std::int64_t sourcePosts = 0;      ///< posts (pixels) of the input DEM
+  std::int64_t sourcePosts = 0;      ///< DEM posts (pixels) under the baked area (the grid and --bbox)
   std::int64_t sourceVoidPosts = 0;  ///< of which nodata
+  std::int64_t sourceFilePosts = 0;  ///< posts of the whole DEM (the mosaic's)
+  std::int64_t implausiblePosts = 0; ///< valid posts under the baked area outside BakeSettings::heights
   std::int64_t filledVertices = 0;   ///< grid vertices whose height was filled by interpolation
   std::int64_t terrainLandmarks = 0;
   std::int64_t roadLandmarksByKind[5] = {0, 0, 0, 0, 0};  ///< indexed by RoadLandmarkKind
@@ -64,10 +73,14 @@ struct BakeReport {
   std::vector<std::string> warnings;   ///< problems that did not stop the bake
   /// A road input that could not be used: the terrain is baked without roads, and the tool exits
   /// with this error's code.
-  std::optional<BakeError> roadsError;  double heightMinM = 0, heightMaxM = 0;
+  std::optional<BakeError> roadsError;
+  RoadReadStats roadStats;           ///< what read_roads saw (duplicates and bad nodes included)
+  double heightMinM = 0, heightMaxM = 0;  ///< valid heights under the baked area, metres
   std::string crsName;
   double seconds = 0;
-  std::uint64_t bytesWritten = 0;
+  std::uint64_t bytesWritten = 0;      ///< everything this bake wrote: tiles, routing graph, tileset.json
+  std::uint64_t tileBytesWritten = 0;  ///< of which the tiles written (kept tiles are not counted)
+  std::uint64_t routingGraphBytes = 0; ///< of which routing_graph.bin
 };
 
 /// Runs the whole bake. Throws BakeError (bake_error.h) on any failure.

@@ -1,4 +1,4 @@
-// clearroute-bake: the one exception type of the bake, and its exit codes.
+// clearroute-bake: the one exception type of the bake, carrying its exit code.
 //
 // Error policy (bake): every stage reports a failure by throwing BakeError with its context
 // (stage, file, tile). main() catches it once, prints one line naming the file and the problem,
@@ -6,29 +6,18 @@
 // tileset.json last, a failed bake never leaves a half-written file behind.
 #pragma once
 
+#include "exit_codes.h"
+
 #include <stdexcept>
 #include <string>
 
 namespace clearroute::bake {
 
-/// Process exit codes, one per failure class. Documented in README.md.
-enum class ExitCode : int {
-  Ok = 0,
-  Internal = 1,           ///< a bug or an unexpected library failure
-  Usage = 2,              ///< bad command line or option value
-  InputMissing = 3,       ///< an input file does not exist or cannot be read
-  NotARaster = 4,         ///< an input is not a raster GDAL can read
-  NoCrs = 5,              ///< an input raster has no coordinate reference system
-  AllNodata = 6,          ///< the DEM holds no valid height in the baked area
-  EmptyIntersection = 7,  ///< the requested area and the DEM do not overlap
-  OutputUnwritable = 8,   ///< the output directory or a file in it cannot be written
-  BadData = 9,            ///< the input is readable but unusable (for example a void too large to fill)
-  // Road input (stage read_roads; a missing road file is InputMissing). See read_roads.h:
-  // isRoadInputError() lets the bake downgrade these to warnings.
-  RoadsUnreadable = 10,   ///< the road file is not a readable OSM or vector file (corrupt PBF/XML, unknown format)
-  RoadsNoCrs = 11,        ///< a vector road layer has no coordinate reference system
-  RoadsEmpty = 12,        ///< the road file is empty or holds no drivable road
-};
+/// The exit codes are the one table of every tool (exit_codes.h, README "Exit codes"). The road
+/// classes (RoadsUnreadable, RoadsNoCrs, RoadsEmpty; a missing road file is InputMissing) are
+/// raised by the stage read_roads: isRoadInputError() (read_roads.h) lets the bake downgrade them
+/// to warnings, so the terrain is not lost.
+using ExitCode = cli::ExitCode;
 
 class BakeError : public std::runtime_error {
  public:

@@ -213,6 +213,17 @@ RoadNetwork buildFromProjected(const RoadSet& roads, std::vector<Vertex> verts, 
     c.joints += n.kind == NodeKind::Joint;
     c.boundaryNodes += n.kind == NodeKind::Boundary;
   }
+  // The cap on parallel edges: one way running back and forth between two nodes makes an edge
+  // per pass.
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> perPair;
+  for (const auto& e : net.edges) {
+    const int n = ++perPair[{std::min(e.from, e.to), std::max(e.from, e.to)}];
+    if (n > kMaxEdgesPerNodePair)
+      throw BakeError(ExitCode::RoadsUnreadable, kStage, roads.source,
+                      "more than " + std::to_string(kMaxEdgesPerNodePair) + " edges join nodes " +
+                          std::to_string(net.nodes[e.from].id) + " and " + std::to_string(net.nodes[e.to].id) +
+                          " (way " + std::to_string(e.wayId) + " runs back and forth between them); the road file is broken there");
+  }
   c.edges = static_cast<std::int64_t>(net.edges.size());
   for (const auto& e : net.edges) {
     c.onewayEdges += e.oneway;

@@ -89,13 +89,20 @@ struct RoadNetwork {
   NetworkCounts counts;
 };
 
+/// At most this many edges may join one pair of nodes (either direction, loops included). Real
+/// road data has a few (a dual carriageway between two junctions, a loop road, parallel service
+/// roads); a way that runs back and forth between two nodes thousands of times is broken or
+/// hostile, and would make a graph of tens of MB and a drive at seconds per frame.
+inline constexpr int kMaxEdgesPerNodePair = 16;
+
 /// Builds the network in the plan's CRS (OGR: WGS84 -> crsWkt), clipped to gridRect(plan).
-/// Throws BakeError(Internal) when the CRS cannot be used.
+/// Throws BakeError(Internal) when the CRS cannot be used, and BakeError(RoadsUnreadable) naming
+/// the way when more than kMaxEdgesPerNodePair edges join two nodes.
 RoadNetwork buildRoadNetwork(const RoadSet& roads, const GridPlan& plan);
 /// Same with a given CRS (WKT, or anything OGRSpatialReference::SetFromUserInput takes, e.g.
 /// "EPSG:32631") and rectangle.
 RoadNetwork buildRoadNetwork(const RoadSet& roads, const std::string& crsWkt, const ClipRect& rect);
-/// Same with any projection. Pure apart from calling `project`.
+/// Same with any projection. Pure apart from calling `project`. All three throw as the first.
 RoadNetwork buildRoadNetwork(const RoadSet& roads, const ProjectFn& project, const ClipRect& rect);
 
 /// Sets the height of every edge point and node to heightAt(easting, northing) (metres). A

@@ -38,14 +38,18 @@ std::string digest(Feed&& feed) {
 
 }  // namespace
 
+std::string sha256Stream(const std::function<std::size_t(unsigned char* buffer, std::size_t capacity)>& read) {
+  return digest([&](EVP_MD_CTX* ctx) {
+    std::vector<unsigned char> chunk(1 << 20);
+    std::size_t n = 0;
+    while ((n = read(chunk.data(), chunk.size())) > 0) EVP_DigestUpdate(ctx, chunk.data(), n);
+  });
+}
+
 std::string sha256File(const std::filesystem::path& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) throw BakeError(ExitCode::InputMissing, "checksum", path.string(), "cannot be read");
-  std::string result = digest([&](EVP_MD_CTX* ctx) {
-    std::vector<unsigned char> chunk(1 << 20);
-    std::size_t n = 0;
-    while ((n = std::fread(chunk.data(), 1, chunk.size(), f)) > 0) EVP_DigestUpdate(ctx, chunk.data(), n);
-  });
+  std::string result = sha256Stream([f](unsigned char* buffer, std::size_t capacity) { return std::fread(buffer, 1, capacity, f); });
   std::fclose(f);
   return result;
 }

@@ -1,56 +1,121 @@
-// clearroute-bake command line. The only file that includes CLI11 (slow to compile).
-// Catches BakeError once and maps it to the exit codes of bake_error.h.
+// clearroute-bake command line: the conventions every tool shares (cli/command_line.h), then one
+// call of runBake or inspectTileset. Catches BakeError once and exits with its code (the table
+// of cli/exit_codes.h).
 #include "bake.h"
 #include "bake_error.h"
+#include "command_line.h"
 #include "inspect.h"
+#include "library_versions.h"
 
-#include <CLI/CLI.hpp>
+#include <cpl_conv.h>
 
 #include <cstdio>
 #include <exception>
 
+namespace {
+
+using namespace clearroute;
+
+void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+  std::printf("clearroute-bake: %d tiles (%d written, %d kept) in %s, CRS %s, %lld grid vertices\n",
+              r.tilesTotal, r.tilesWritten, r.tilesResumed, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
+              static_cast<long long>(r.gridVertices));
+  std::printf("  DEM under the baked area: %lld posts (of %lld in the file), %lld voids; %lld grid vertices filled by "
+              "interpolation; heights %.1f .. %.1f m\n",
+              static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceFilePosts),
+              static_cast<long long>(r.sourceVoidPosts), static_cast<long long>(r.filledVertices), r.heightMinM,
+              r.heightMaxM);
+  std::printf("  %.2f s, %.2f M grid vertices/s; %.1f MB of tiles written", r.seconds,
+              static_cast<double>(r.gridVertices) / r.seconds / 1e6, static_cast<double>(r.tileBytesWritten) / 1e6);
+  if (r.routingGraphBytes > 0) std::printf(", %.1f MB routing graph", static_cast<double>(r.routingGraphBytes) / 1e6);
+  std::printf("\n  %lld terrain landmarks\n", static_cast<long long>(r.terrainLandmarks));
+  if (r.roadWays > 0)
+    std::printf(
+        "  roads: %lld ways, %.1f km (%lld ways clipped at the DEM edge), %lld junctions, %lld dead ends, %lld tunnel edges\n"
+        "  road landmarks: %lld curvature extrema, %lld inflections, %lld dead ends, %lld junctions\n",
+        static_cast<long long>(r.roadWays), r.roadKm, static_cast<long long>(r.roadWaysClipped),
+        static_cast<long long>(r.junctions), static_cast<long long>(r.deadEnds), static_cast<long long>(r.tunnelEdges),
+        static_cast<long long>(r.roadLandmarksByKind[1]), static_cast<long long>(r.roadLandmarksByKind[2]),
+        static_cast<long long>(r.roadLandmarksByKind[3]), static_cast<long long>(r.roadLandmarksByKind[4]));
+  const bake::RoadReadStats& o = r.roadStats;
+  if (o.nodesDuplicated + o.waysDuplicated + o.nodesInvalid > 0)
+    std::printf("  OSM oddities: %lld node ids repeated with other coordinates, %lld way ids repeated (dropped), %lld nodes "
+                "with an invalid location (%lld ways dropped)\n",
+                static_cast<long long>(o.nodesDuplicated), static_cast<long long>(o.waysDuplicated),
+                static_cast<long long>(o.nodesInvalid), static_cast<long long>(o.waysInvalidNode));
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace clearroute::bake;
   BakeSettings s;
-  CLI::App app{"clearroute-bake: DEM rasters in, Draco glTF terrain tiles under a 3D Tiles 1.1 tileset out"};
+  CLI::App app{"clearroute-bake: DEM rasters in, Draco glTF terrain tiles under a 3D Tiles 1.1 tileset out",
+               "clearroute-bake"};
+  cli::LibraryVersions libraries = bakeLibraryVersions();
+  for (auto& l : cli::runtimeLibraryVersions()) libraries.push_back(std::move(l));
+  cli::addVersionFlag(app, libraries);
   app.require_subcommand(0, 1);
-  std::vector<std::string> dems;
+  std::vector<std::string> dems, config;
   std::string out, roads, classes;
-  std::vector<double> bbox;
-  app.add_option("--dem", dems, "DEM raster(s) GDAL can read (SRTM .hgt, GeoTIFF, VRT, ASCII grid); several form a mosaic");
-  app.add_option("--out", out, "output directory (tileset.json, tiles/, routing_graph.bin)");
+  std::vector<double> bbox, plausible;
+  app.add_option("--dem", dems,
+                 "DEM raster(s) GDAL can read (SRTM .hgt, GeoTIFF, VRT, ASCII grid), or a GDAL /vsi path "
+                 "(/vsigzip/, /vsizip/, /vsicurl/...); several form a mosaic (required)");
+  app.add_option("--out", out, "output directory (tileset.json, tiles/, routing_graph.bin) (required)");
   app.add_option("--roads", roads, "road network: OSM PBF/XML, or any OGR vector file (GeoJSON, GeoPackage, Shapefile)");
   app.add_option("--road-classes", classes, "comma-separated highway=* classes to keep (default: drivable classes)");
   app.add_option("--view-directions", s.silhouettes.directionCount, "terrain landmark view directions (0: no terrain landmarks, at most 128)")
       ->capture_default_str();
-  app.add_option("--silhouette-sigma", s.silhouettes.smoothingSigmaM, "Gaussian pre-filter of the terrain, metres")
+  app.add_option("--silhouette-sigma", s.silhouettes.smoothingSigmaM, "Gaussian pre-filter of the terrain, metres (0: none)")
       ->capture_default_str();
-  app.add_option("--landmark-spacing", s.silhouettes.minSpacingM, "minimum spacing of terrain landmarks, metres")
+  app.add_option("--landmark-spacing", s.silhouettes.minSpacingM, "minimum spacing of terrain landmarks, metres (> 0)")
       ->capture_default_str();
   app.add_option("--grid", s.gridSpacingM, "grid spacing in metres")->capture_default_str();
   app.add_option("--crs", s.crs, "projected metric CRS, e.g. EPSG:32631 (default: UTM zone of the DEM centre)");
-  app.add_option("--tile-cells", s.tileCells, "cells per tile side")->capture_default_str();
+  app.add_option("--tile-cells", s.tileCells, "cells per tile side (1 .. 1024)")->capture_default_str();
   app.add_option("--bbox", bbox, "bake only west,south,east,north (WGS84 degrees)")->delimiter(',')->expected(4);
   app.add_option("--position-step", s.positionStepM, "Draco position quantisation step in metres (<= 0.5)")
       ->capture_default_str();
-  app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray")
+  app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray (0 .. 256)")
       ->capture_default_str();
-  app.add_option("--threads", s.threads, "worker threads (0: all cores)")->capture_default_str();
+  app.add_option("--threads", s.threads, "worker threads (default: all cores)");
+  app.add_option("--max-cells", s.maxGridCells, "refuse grids of more cells than this")->capture_default_str();
+  app.add_option("--plausible-heights", plausible,
+                 "MIN,MAX metres: heights outside warn, most of the DEM outside fails (default -500,9000)")
+      ->delimiter(',')
+      ->expected(2);
+  app.add_option("--config", config, "KEY VALUE: a GDAL configuration option (repeatable), as in GDAL's tools")
+      ->expected(2)
+      ->type_name("KEY VALUE");
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
-  bool quiet = false;
-  app.add_flag("--no-progress", quiet, "no progress bar, even on a terminal");
+  bool noProgress = false;
+  app.add_flag("--no-progress", noProgress, "no progress bar, even on a terminal (log lines instead)");
+  app.add_flag("-q,--quiet", s.quiet, "print nothing but errors");
   CLI::App* inspect = app.add_subcommand("inspect", "per-tile and total counts of a baked tileset");
   std::string inspectDir;
   bool inspectJson = false;
-  inspect->add_option("DIR", inspectDir, "a directory holding tileset.json")->required();
+  inspect->add_option("DIR", inspectDir, "a directory holding tileset.json");
   inspect->add_flag("--json", inspectJson, "machine-readable output");
-  try {
-    app.parse(argc, argv);
-    if (!*inspect && (dems.empty() || out.empty())) throw CLI::RequiredError("--dem and --out");
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : static_cast<int>(ExitCode::Usage);
-  }
+  const auto exit = cli::parse(app, argc, argv, [&] {
+    if (*inspect) {
+      if (inspectDir.empty()) throw cli::UsageError(cli::missingOptionsMessage({"DIR (clearroute-bake inspect DIR)"}));
+      return;
+    }
+    cli::requireOptions(app, {"--dem", "--out"});
+    if (cli::given(app, "--threads") && s.threads < 1)
+      throw cli::UsageError("--threads " + std::to_string(s.threads) + ": must be at least 1 (leave it out for all cores)");
+    if (!classes.empty()) {
+      s.roadOptions.highwayClasses.clear();
+      for (const std::string& c : cli::splitList(classes))
+        s.roadOptions.highwayClasses.push_back(cli::chooseValue("--road-classes", c, knownHighwayClasses()));
+      if (s.roadOptions.highwayClasses.empty()) throw cli::UsageError("--road-classes: give at least one class");
+    }
+    for (std::size_t k = 0; k < config.size(); k += 2)
+      if (config[k].empty()) throw cli::UsageError("--config: the KEY of KEY VALUE is empty");
+  });
+  if (exit) return *exit;
+  for (std::size_t k = 0; k + 1 < config.size(); k += 2) CPLSetConfigOption(config[k].c_str(), config[k + 1].c_str());
 
   if (*inspect) {
     try {
@@ -58,60 +123,41 @@ int main(int argc, char** argv) {
       std::fputs((inspectJson ? formatInspectJson(r) : formatInspectText(r)).c_str(), stdout);
       if (r.unreadableTiles > 0) {
         std::fprintf(stderr, "clearroute-bake: error: %s: %d tiles could not be read\n", inspectDir.c_str(), r.unreadableTiles);
-        return static_cast<int>(ExitCode::BadData);
+        return cli::exitStatus(ExitCode::BadData);
       }
       return 0;
     } catch (const BakeError& e) {
       std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-      return static_cast<int>(e.code());
+      return cli::exitStatus(e.code());
     }
   }
   for (const auto& d : dems) s.demPaths.emplace_back(d);
   s.outDir = out;
   if (!bbox.empty()) s.bboxDeg = std::array<double, 4>{bbox[0], bbox[1], bbox[2], bbox[3]};
-  s.progressBar = !quiet;
-  s.roadsPath = roads;
-  if (!classes.empty()) {
-    s.roadOptions.highwayClasses.clear();
-    for (std::size_t at = 0; at <= classes.size();) {
-      const std::size_t comma = std::min(classes.find(',', at), classes.size());
-      if (comma > at) s.roadOptions.highwayClasses.push_back(classes.substr(at, comma - at));
-      at = comma + 1;
-    }
+  if (!plausible.empty()) {
+    s.heights.minPlausibleM = plausible[0];
+    s.heights.maxPlausibleM = plausible[1];
   }
+  s.progressBar = !noProgress;
+  s.roadsPath = roads;
 
   try {
     const BakeReport r = runBake(s);
-    for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
-    std::printf(
-        "clearroute-bake: %d tiles (%d written, %d kept) in %s, CRS %s, %lld grid vertices\n"
-        "  DEM: %lld posts, %lld voids; %lld grid vertices filled by interpolation; heights %.1f .. %.1f m\n"
-        "  %.2f s, %.2f M grid vertices/s, %.1f MB written to %s\n",
-        r.tilesTotal, r.tilesWritten, r.tilesResumed, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
-        static_cast<long long>(r.gridVertices), static_cast<long long>(r.sourcePosts),
-        static_cast<long long>(r.sourceVoidPosts), static_cast<long long>(r.filledVertices), r.heightMinM,
-        r.heightMaxM, r.seconds, static_cast<double>(r.gridVertices) / r.seconds / 1e6,
-        static_cast<double>(r.bytesWritten) / 1e6, (s.outDir / "tileset.json").c_str());
-    std::printf("  %lld terrain landmarks\n", static_cast<long long>(r.terrainLandmarks));
-    if (r.roadWays > 0)
-      std::printf(
-          "  roads: %lld ways, %.1f km (%lld ways clipped at the DEM edge), %lld junctions, %lld dead ends, %lld tunnel edges\n"
-          "  road landmarks: %lld curvature extrema, %lld inflections, %lld dead ends, %lld junctions\n",
-          static_cast<long long>(r.roadWays), r.roadKm, static_cast<long long>(r.roadWaysClipped),
-          static_cast<long long>(r.junctions), static_cast<long long>(r.deadEnds), static_cast<long long>(r.tunnelEdges),
-          static_cast<long long>(r.roadLandmarksByKind[1]), static_cast<long long>(r.roadLandmarksByKind[2]),
-          static_cast<long long>(r.roadLandmarksByKind[3]), static_cast<long long>(r.roadLandmarksByKind[4]));
+    if (!s.quiet) {
+      for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
+      printReport(s, r);
+    }
     if (r.roadsError) {
       // The terrain is baked and valid; the roads are not in it.
       std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
-      return static_cast<int>(r.roadsError->code());
+      return cli::exitStatus(r.roadsError->code());
     }
     return 0;
   } catch (const BakeError& e) {
     std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-    return static_cast<int>(e.code());
+    return cli::exitStatus(e.code());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
-    return static_cast<int>(ExitCode::Internal);
+    return cli::exitStatus(ExitCode::Internal);
   }
 }

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 
@@ -162,6 +163,17 @@ GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSetting
   if (!(e1 > e0) || !(n1 > n0))
     throw BakeError(ExitCode::EmptyIntersection, kStage, dem.displayName,
                     settings.bboxDeg ? "the --bbox and the DEM do not overlap" : "the DEM covers less than one grid cell");
+  // The size caps come before anything walks the grid: a typo in --grid must fail at once.
+  const double cellsX = std::round((e1 - e0) / g), cellsY = std::round((n1 - n0) / g);
+  if (cellsX * cellsY > static_cast<double>(settings.maxGridCells) || cellsX >= std::numeric_limits<int>::max() ||
+      cellsY >= std::numeric_limits<int>::max()) {
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "the grid would have %.4g cells (%.0f x %.0f at --grid %g m), more than --max-cells %lld; use a "
+                  "coarser --grid or a smaller --bbox, or raise --max-cells",
+                  cellsX * cellsY, cellsX, cellsY, g, static_cast<long long>(settings.maxGridCells));
+    throw BakeError(ExitCode::Usage, kStage, dem.displayName, text);
+  }
   plan.spacingM = g;
   plan.originE = e0;
   plan.originN = n0;

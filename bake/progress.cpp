@@ -5,12 +5,14 @@
 
 namespace clearroute::bake {
 
-Progress::Progress(int total, bool allowBar)
-    : total_(total), bar_(allowBar && isatty(STDERR_FILENO) != 0), start_(std::chrono::steady_clock::now()) {}
+Progress::Progress(int total, bool allowBar, bool silent)
+    : total_(total), bar_(!silent && allowBar && isatty(STDERR_FILENO) != 0), silent_(silent),
+      start_(std::chrono::steady_clock::now()) {}
 
 void Progress::tick(const std::string& what) {
   std::lock_guard lock(mutex_);
   ++done_;
+  if (silent_) return;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (bar_) {
     constexpr int kWidth = 40;

@@ -1,4 +1,5 @@
-// Progress reporting on stderr: a redrawn bar on a terminal, plain log lines otherwise (CI logs).
+// Progress reporting on stderr: a redrawn bar on a terminal, plain log lines otherwise (CI logs),
+// or nothing at all (--quiet).
 #pragma once
 
 #include <chrono>
@@ -10,7 +11,8 @@ namespace clearroute::bake {
 /// Thread-safe: workers call tick() concurrently.
 class Progress {
  public:
-  Progress(int total, bool allowBar);
+  /// allowBar: a bar when stderr is a terminal; silent: no output at all.
+  Progress(int total, bool allowBar, bool silent = false);
   void tick(const std::string& what);
   void finish();
 
@@ -19,6 +21,7 @@ class Progress {
   int total_;
   int done_ = 0;
   bool bar_;
+  bool silent_;
   int lastLogged_ = -1;
   std::chrono::steady_clock::time_point start_;
 };

@@ -1,10 +1,12 @@
 #include "coordinate_transform.h"
+#include "input_file.h"
 #include "read_roads.h"
 
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
 #include <ogrsf_frmts.h>
 
+#include <expat.h>
 #include <osmium/handler.hpp>
 #include <osmium/io/any_input.hpp>
 #include <osmium/visitor.hpp>
@@ -12,6 +14,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -75,6 +79,8 @@ bool finishNodes(RoadWay& way) {
 struct WayPass : osmium::handler::Handler {
   const OsmWayQuery* query = nullptr;
   std::int64_t waysRead = 0;
+  std::int64_t duplicates = 0;                     // selected ways whose id came before
+  std::unordered_set<std::int64_t> seen;           // ids of the selected ways
   std::vector<OsmWay> ways;                        // selected, `nodes` still empty
   std::vector<std::vector<std::int64_t>> wayRefs;  // node ids per selected way, as in the file
 
@@ -84,6 +90,10 @@ struct WayPass : osmium::handler::Handler {
     for (const std::string& key : query->keys)
       if (const char* value = w.tags().get_value_by_key(key.c_str())) tags.emplace(key, value);
     if (!query->select(tags)) return;
+    if (!seen.insert(w.id()).second) {
+      ++duplicates;
+      return;
+    }
     std::vector<std::int64_t> refs;
     refs.reserve(w.nodes().size());
     for (const auto& nr : w.nodes()) refs.push_back(nr.ref());
@@ -92,20 +102,83 @@ struct WayPass : osmium::handler::Handler {
   }
 };
 
-struct NodePass : osmium::handler::Handler {
+/// The nodes the selected ways use, as the node pass meets them: the first occurrence of an id
+/// wins; a later one with other coordinates is counted.
+struct NodeTable {
+  enum : std::uint8_t { kUnseen = 0, kValid = 1, kInvalid = 2 };
   const std::unordered_map<std::int64_t, std::uint32_t>* index = nullptr;  // node id -> slot
-  std::vector<RoadNode>* nodes = nullptr;  // by slot
-  std::vector<std::uint8_t>* found = nullptr;
+  std::vector<RoadNode> slots;
+  std::vector<std::uint8_t> state;
+  std::int64_t duplicates = 0;
 
-  void node(const osmium::Node& n) {
-    const auto it = index->find(n.id());
-    if (it == index->end() || !n.location().valid()) return;
-    RoadNode& out = (*nodes)[it->second];
-    out.lonDeg = n.location().lon_without_check();
-    out.latDeg = n.location().lat_without_check();
-    (*found)[it->second] = 1;
+  void record(std::int64_t id, bool valid, double lonDeg, double latDeg) {
+    const auto it = index->find(id);
+    if (it == index->end()) return;
+    std::uint8_t& st = state[it->second];
+    RoadNode& node = slots[it->second];
+    if (st != kUnseen) {
+      if ((st == kValid) != valid || (valid && (node.lonDeg != lonDeg || node.latDeg != latDeg))) ++duplicates;
+      return;
+    }
+    st = valid ? kValid : kInvalid;
+    if (valid) {
+      node.lonDeg = lonDeg;
+      node.latDeg = latDeg;
+    }
+  }
+  void reset() {
+    std::fill(state.begin(), state.end(), kUnseen);
+    duplicates = 0;
   }
 };
+
+struct NodePass : osmium::handler::Handler {
+  NodeTable* table = nullptr;
+  void node(const osmium::Node& n) {
+    const osmium::Location l = n.location();
+    table->record(n.id(), l.valid(), l.valid() ? l.lon_without_check() : 0.0, l.valid() ? l.lat_without_check() : 0.0);
+  }
+};
+
+/// A coordinate as libosmium keeps it (1e-7 degrees), or NaN when it is not a finite number
+/// within +-limit degrees.
+double parseCoordinate(const char* text, double limit) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(v) || std::abs(v) > limit) return std::numeric_limits<double>::quiet_NaN();
+  return static_cast<double>(std::llround(v * 1e7)) / 1e7;
+}
+
+/// The node pass for an OSM XML file whose coordinates libosmium refuses to parse (it stops the
+/// whole file at lat="1000" or lat="nan"): every <node> element through expat, decompressed as
+/// libosmium would, an unusable coordinate making that node invalid instead of the file.
+void readXmlNodesTolerantly(const osmium::io::File& file, NodeTable& table) {
+  const int fd = osmium::io::detail::open_for_reading(file.filename());
+  const auto decompressor = osmium::io::CompressionFactory::instance().create_decompressor(file.compression(), fd);
+  std::unique_ptr<std::remove_pointer_t<XML_Parser>, decltype(&XML_ParserFree)> parser(XML_ParserCreate(nullptr),
+                                                                                       &XML_ParserFree);
+  XML_SetUserData(parser.get(), &table);
+  XML_SetStartElementHandler(parser.get(), [](void* user, const XML_Char* name, const XML_Char** attrs) {
+    if (std::strcmp(name, "node") != 0) return;
+    const char *id = nullptr, *lat = nullptr, *lon = nullptr;
+    for (; *attrs != nullptr; attrs += 2) {
+      if (std::strcmp(attrs[0], "id") == 0) id = attrs[1];
+      if (std::strcmp(attrs[0], "lat") == 0) lat = attrs[1];
+      if (std::strcmp(attrs[0], "lon") == 0) lon = attrs[1];
+    }
+    if (id == nullptr) return;
+    const double la = lat ? parseCoordinate(lat, 90) : std::numeric_limits<double>::quiet_NaN();
+    const double lo = lon ? parseCoordinate(lon, 180) : std::numeric_limits<double>::quiet_NaN();
+    const bool valid = std::isfinite(la) && std::isfinite(lo);
+    static_cast<NodeTable*>(user)->record(std::strtoll(id, nullptr, 10), valid, valid ? lo : 0.0, valid ? la : 0.0);
+  });
+  for (std::string chunk = decompressor->read(); !chunk.empty(); chunk = decompressor->read())
+    if (XML_Parse(parser.get(), chunk.data(), static_cast<int>(chunk.size()), 0) == XML_STATUS_ERROR)
+      throw std::runtime_error(std::string("XML error: ") + XML_ErrorString(XML_GetErrorCode(parser.get())));
+  if (XML_Parse(parser.get(), nullptr, 0, 1) == XML_STATUS_ERROR)
+    throw std::runtime_error(std::string("XML error: ") + XML_ErrorString(XML_GetErrorCode(parser.get())));
+  decompressor->close();
+}
 
 /// The two passes; libosmium's exceptions pass through.
 OsmWaySet readOsmPasses(const std::filesystem::path& path, const OsmWayQuery& query) {
@@ -119,33 +192,49 @@ OsmWaySet readOsmPasses(const std::filesystem::path& path, const OsmWayQuery& qu
   }
   // One slot per node in order of first use by the selected ways.
   std::unordered_map<std::int64_t, std::uint32_t> index;
-  std::vector<RoadNode> slots;
+  NodeTable table;
+  table.index = &index;
   for (const auto& refs : ways.wayRefs)
     for (std::int64_t id : refs)
-      if (index.emplace(id, static_cast<std::uint32_t>(slots.size())).second) slots.push_back({id, 0, 0});
-  std::vector<std::uint8_t> found(slots.size(), 0);
-  if (!slots.empty()) {
-    NodePass nodes;
-    nodes.index = &index;
-    nodes.nodes = &slots;
-    nodes.found = &found;
-    osmium::io::Reader reader(file, osmium::osm_entity_bits::node);
-    osmium::apply(reader, nodes);
-    reader.close();
+      if (index.emplace(id, static_cast<std::uint32_t>(table.slots.size())).second) table.slots.push_back({id, 0, 0});
+  table.state.assign(table.slots.size(), NodeTable::kUnseen);
+  if (!table.slots.empty()) {
+    try {
+      NodePass nodes;
+      nodes.table = &table;
+      osmium::io::Reader reader(file, osmium::osm_entity_bits::node);
+      osmium::apply(reader, nodes);
+      reader.close();
+    } catch (const osmium::invalid_location&) {
+      if (file.format() != osmium::io::file_format::xml) throw;
+      table.reset();
+      readXmlNodesTolerantly(file, table);
+    }
   }
 
-  // Only the nodes found in the file, order kept; way refs without a node are dropped.
+  // Only the valid nodes found in the file, order kept; way refs without a node are dropped;
+  // ways using a node with an invalid location are dropped whole.
   OsmWaySet out;
   out.waysRead = ways.waysRead;
+  out.waysDuplicated = ways.duplicates;
+  out.nodesDuplicated = table.duplicates;
   constexpr std::uint32_t kMissing = std::numeric_limits<std::uint32_t>::max();
-  std::vector<std::uint32_t> remap(slots.size(), kMissing);
-  for (std::size_t k = 0; k < slots.size(); ++k)
-    if (found[k]) {
+  std::vector<std::uint32_t> remap(table.slots.size(), kMissing);
+  for (std::size_t k = 0; k < table.slots.size(); ++k) {
+    if (table.state[k] == NodeTable::kInvalid && out.nodesInvalid++ == 0) out.firstInvalidNode = table.slots[k].id;
+    if (table.state[k] == NodeTable::kValid) {
       remap[k] = static_cast<std::uint32_t>(out.nodes.size());
-      out.nodes.push_back(slots[k]);
+      out.nodes.push_back(table.slots[k]);
     }
+  }
   for (std::size_t w = 0; w < ways.ways.size(); ++w) {
     OsmWay& way = ways.ways[w];
+    bool usesInvalid = false;
+    for (std::int64_t id : ways.wayRefs[w]) usesInvalid |= table.state[index.at(id)] == NodeTable::kInvalid;
+    if (usesInvalid) {
+      ++out.waysInvalidNode;
+      continue;
+    }
     way.nodes.reserve(ways.wayRefs[w].size());
     for (std::int64_t id : ways.wayRefs[w]) {
       const std::uint32_t k = remap[index.at(id)];
@@ -155,8 +244,9 @@ OsmWaySet readOsmPasses(const std::filesystem::path& path, const OsmWayQuery& qu
         way.nodes.push_back(k);
       }
     }
+    out.ways.push_back(std::move(way));
   }
-  out.ways = std::move(ways.ways);
+  // Nodes used only by dropped ways stay in `nodes`: harmless, and their order is the file's.
   return out;
 }
 
@@ -181,8 +271,13 @@ RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std:
   set.hasOsmNodeIds = true;
   set.nodes = std::move(osm.nodes);
   set.stats.waysRead = osm.waysRead;
-  set.stats.waysOtherClass = osm.waysRead - static_cast<std::int64_t>(osm.ways.size());
+  set.stats.waysOtherClass =
+      osm.waysRead - static_cast<std::int64_t>(osm.ways.size()) - osm.waysDuplicated - osm.waysInvalidNode;
   set.stats.nodeRefsMissing = osm.nodeRefsMissing;
+  set.stats.nodesDuplicated = osm.nodesDuplicated;
+  set.stats.waysDuplicated = osm.waysDuplicated;
+  set.stats.nodesInvalid = osm.nodesInvalid;
+  set.stats.waysInvalidNode = osm.waysInvalidNode;
   for (OsmWay& selected : osm.ways) {
     RoadWay way;
     way.id = selected.id;
@@ -197,6 +292,15 @@ RoadSet readOsm(const std::filesystem::path& path, const std::unordered_set<std:
   if (set.stats.nodeRefsMissing > 0)
     set.warnings.push_back(std::to_string(set.stats.nodeRefsMissing) +
                            " way node references have no node in the file; they were dropped");
+  if (osm.nodesDuplicated > 0)
+    set.warnings.push_back(std::to_string(osm.nodesDuplicated) +
+                           " node ids appear again with other coordinates; the first of each was used");
+  if (osm.waysDuplicated > 0)
+    set.warnings.push_back(std::to_string(osm.waysDuplicated) + " way ids appear again; the later ways were dropped");
+  if (osm.nodesInvalid > 0)
+    set.warnings.push_back(std::to_string(osm.nodesInvalid) + " nodes have an invalid location (the first: node " +
+                           std::to_string(osm.firstInvalidNode) + "); the " + std::to_string(osm.waysInvalidNode) +
+                           " ways using them were dropped");
   return set;
 }
 
@@ -425,6 +529,31 @@ RoadSet readOgr(const std::filesystem::path& path, const std::unordered_set<std:
   return set;
 }
 
+/// The checks before a road file is opened. OGR reads directories (a Shapefile directory) and
+/// GDAL /vsi paths; libosmium reads files on disk only. Returns what the path is.
+InputKind checkRoadInput(const std::filesystem::path& path, bool osm, const std::string& stage) {
+  const InputKind kind = inputKind(path);
+  switch (kind) {
+    case InputKind::Missing:
+      throw BakeError(ExitCode::InputMissing, stage, path.string(), osm ? "no such OSM file" : "no such road file");
+    case InputKind::Special:
+      throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(),
+                      "is not a regular file (a FIFO, device or socket); give a file or a GDAL /vsi path");
+    case InputKind::Directory:
+      if (osm) throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(), "is a directory, not an OSM file");
+      break;
+    case InputKind::GdalVirtual:
+      if (osm)
+        throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(),
+                        "OSM files are read from disk only, not through GDAL's /vsi paths (.osm.gz and .osm.bz2 "
+                        "are read directly)");
+      break;
+    case InputKind::RegularFile:
+      break;
+  }
+  return kind;
+}
+
 }  // namespace
 
 bool isOsmFile(const std::filesystem::path& path) {
@@ -432,6 +561,14 @@ bool isOsmFile(const std::filesystem::path& path) {
   for (const char* suffix : {".osm", ".osm.pbf", ".pbf", ".osm.bz2", ".osm.gz", ".o5m"})
     if (endsWith(name, suffix)) return true;
   return false;
+}
+
+std::vector<std::string> knownHighwayClasses() {
+  std::vector<std::string> all = defaultCarHighwayClasses();
+  for (const char* other : {"track", "road", "busway", "bus_guideway", "escape", "raceway", "pedestrian", "footway",
+                            "cycleway", "bridleway", "path", "steps"})
+    all.emplace_back(other);
+  return all;
 }
 
 std::vector<std::string> defaultCarHighwayClasses() {
@@ -462,10 +599,7 @@ bool isRoadInputError(ExitCode code) {
 }
 
 OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& query, const std::string& stage) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw BakeError(ExitCode::InputMissing, stage, path.string(), "no such OSM file");
-  if (std::filesystem::is_directory(path, ec))
-    throw BakeError(ExitCode::RoadsUnreadable, stage, path.string(), "is a directory, not an OSM file");
+  checkRoadInput(path, true, stage);
   try {
     return readOsmPasses(path, query);
   } catch (const BakeError&) {
@@ -478,14 +612,11 @@ OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& quer
 }
 
 RoadSet readRoads(const std::filesystem::path& path, const RoadReadOptions& options) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec))
-    throw BakeError(ExitCode::InputMissing, kStage, path.string(), "no such road file");
   const bool osm = isOsmFile(path);
-  if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) == 0)
+  const InputKind kind = checkRoadInput(path, osm, kStage);
+  std::error_code ec;
+  if (kind == InputKind::RegularFile && std::filesystem::file_size(path, ec) == 0)
     throw BakeError(ExitCode::RoadsEmpty, kStage, path.string(), "the road file is empty");
-  if (osm && std::filesystem::is_directory(path, ec))
-    throw BakeError(ExitCode::RoadsUnreadable, kStage, path.string(), "is a directory, not an OSM file");
   const std::unordered_set<std::string> classes(options.highwayClasses.begin(), options.highwayClasses.end());
 
   RoadSet set;

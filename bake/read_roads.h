@@ -4,8 +4,13 @@
 // Inputs, chosen by file name:
 //   *.osm, *.osm.pbf, *.pbf, *.osm.bz2, *.osm.gz, *.o5m  libosmium, two passes (ways, then only the
 //       nodes those ways use). Node ids are the OSM node ids (> 0); a way node missing from the
-//       file is dropped from its way (counted in RoadReadStats::nodeRefsMissing).
-//   anything else  GDAL/OGR vector data (GeoJSON, GeoPackage, Shapefile, ...): every LineString or
+//       file is dropped from its way (counted in RoadReadStats::nodeRefsMissing). A node whose
+//       location is invalid (latitude beyond +-90, longitude beyond +-180, not a number) drops
+//       every way that uses it, with a warning. A node id given twice with other coordinates and
+//       a way id given twice are warnings: the first node and the first way win.
+//       Only files on disk (libosmium reads .osm.gz and .osm.bz2 itself), no /vsi paths.
+//   anything else  GDAL/OGR vector data (GeoJSON, GeoPackage, Shapefile, ...; /vsi paths such as
+//       /vsizip/roads.zip/roads.shp too): every LineString or
 //       MultiLineString feature of every layer (other geometries are skipped). Attributes used if
 //       present: highway, oneway, junction, tunnel, bridge, name, ref, and osm_id or id (else the
 //       FID) as the way id. A layer without a "highway" field keeps all its lines (class Other).
@@ -26,7 +31,8 @@
 // panorama's pistes and lifts) share: readRoads is readOsmWays with a highway selector.
 //
 // Errors: BakeError with stage "read_roads" and the file: InputMissing (no such file),
-// RoadsUnreadable (not a readable OSM or vector file, corrupt PBF/XML), RoadsNoCrs (an OGR line
+// RoadsUnreadable (not a readable OSM or vector file, corrupt PBF/XML, a directory, a FIFO or
+// device, an OSM file behind a /vsi path), RoadsNoCrs (an OGR line
 // layer without a spatial reference), RoadsEmpty (an empty file, or no kept way at all).
 // isRoadInputError(code) is true for all four, so the bake can downgrade them to warnings
 // (the terrain bake is not lost); tryReadRoads() returns the error instead of throwing it.
@@ -51,6 +57,11 @@ inline constexpr double kCoincidentM = 0.01;
 
 /// The highway classes kept by default: drivable by car.
 std::vector<std::string> defaultCarHighwayClasses();
+
+/// Every highway=* value --road-classes accepts: the car classes, then the other OSM highway
+/// values of ways (track, road, busway, bus_guideway, escape, raceway, pedestrian, footway,
+/// cycleway, bridleway, path, steps), which become RoadClass::Other.
+std::vector<std::string> knownHighwayClasses();
 
 struct RoadReadOptions {
   std::vector<std::string> highwayClasses = defaultCarHighwayClasses();  ///< highway=* values to keep
@@ -86,13 +97,22 @@ struct OsmWaySet {
   std::vector<OsmWay> ways;           ///< in file order
   std::int64_t waysRead = 0;          ///< every way of the file
   std::int64_t nodeRefsMissing = 0;   ///< way node refs without a node in the file (dropped from `nodes`)
+  std::int64_t nodesDuplicated = 0;   ///< nodes of the selected ways given again with other coordinates (first kept)
+  std::int64_t waysDuplicated = 0;    ///< selected ways whose id an earlier selected way has (dropped)
+  std::int64_t nodesInvalid = 0;      ///< nodes of the selected ways with an invalid location
+  std::int64_t waysInvalidNode = 0;   ///< selected ways dropped because they use such a node
+  std::int64_t firstInvalidNode = 0;  ///< the id of the first of them, for messages
 };
 
 /// Reads the ways of an OSM file (PBF, XML, o5m; libosmium picks by the name) that `query.select`
 /// keeps, in two passes: the ways, then the locations of only the nodes those ways use. `select`
-/// is called once per way, in file order, on the calling thread. Reentrant (each call opens its
+/// is called once per way, in file order, on the calling thread. Duplicate way ids: the first is
+/// kept. Duplicate node ids: the first location is kept. A way that uses a node with an invalid
+/// location is dropped (an XML file whose coordinates libosmium cannot parse at all, lat="1000"
+/// or lat="nan", has its nodes read again by a tolerant expat pass). Reentrant (each call opens its
 /// own readers). Throws BakeError with `stage` and the file: InputMissing (no such file),
-/// RoadsUnreadable (a directory, or libosmium cannot parse it), Internal (out of memory).
+/// RoadsUnreadable (a directory, a FIFO or device, a /vsi path, or libosmium cannot parse it),
+/// Internal (out of memory).
 OsmWaySet readOsmWays(const std::filesystem::path& path, const OsmWayQuery& query, const std::string& stage);
 
 /// Whether a file name is one libosmium reads (.osm, .osm.pbf, .pbf, .osm.bz2, .osm.gz, .o5m; any
@@ -117,6 +137,10 @@ struct RoadReadStats {
   std::int64_t waysDegenerate = 0;    ///< dropped: fewer than 2 distinct nodes
   std::int64_t nodeRefsMissing = 0;   ///< OSM way node refs without a node in the file
   std::int64_t verticesMerged = 0;    ///< OGR vertices merged into a coincident end point
+  std::int64_t nodesDuplicated = 0;   ///< OSM: node ids given again with other coordinates (first kept)
+  std::int64_t waysDuplicated = 0;    ///< OSM: kept-class way ids given again (later ones dropped)
+  std::int64_t nodesInvalid = 0;      ///< OSM: nodes with an invalid location
+  std::int64_t waysInvalidNode = 0;   ///< OSM: kept-class ways dropped because they use such a node
 };
 
 /// The kept roads of one input file.

@@ -1,10 +1,12 @@
 // clearroute-synth command line: writes the synthetic region (dem.tif, roads.osm, routes.json).
 // Every file is written under a temporary name and renamed into place. On failure: one line on
-// stderr naming the file and the problem, exit code 1 (2 for a bad command line).
+// stderr naming the file and the problem, and the exit code of its class (cli/exit_codes.h): 2
+// for a bad command line or option value, 8 when an output cannot be written.
+#include "command_line.h"
 #include "synth_region.h"
 
 #include <cpl_error.h>
-#include <CLI/CLI.hpp>
+#include <gdal.h>
 
 #include <chrono>
 #include <cstdio>
@@ -13,31 +15,40 @@
 #include <system_error>
 
 int main(int argc, char** argv) {
+  using namespace clearroute;
   using namespace clearroute::synth;
   SynthOptions opt;
   std::string out;
   bool noRoads = false;
-  CLI::App app{"clearroute-synth: writes the deterministic synthetic mountain region (UTM 31N)"};
-  app.add_option("--out", out, "output directory (dem.tif, roads.osm, routes.json)")->required();
-  app.add_option("--cells", opt.cells, "DEM width and height in cells")->capture_default_str();
-  app.add_option("--spacing", opt.spacingM, "cell size in metres")->capture_default_str();
+  CLI::App app{"clearroute-synth: writes the deterministic synthetic mountain region (UTM 31N)", "clearroute-synth"};
+  cli::LibraryVersions libraries{{"GDAL", GDALVersionInfo("RELEASE_NAME")}};
+  for (auto& l : cli::runtimeLibraryVersions()) libraries.push_back(std::move(l));
+  cli::addVersionFlag(app, libraries);
+  app.add_option("--out", out, "output directory (dem.tif, roads.osm, routes.json) (required)");
+  app.add_option("--cells", opt.cells, "DEM width and height in cells (1 .. 50000)")->capture_default_str();
+  app.add_option("--spacing", opt.spacingM, "cell size in metres (0.1 .. 10000)")->capture_default_str();
   app.add_flag("--no-roads", noRoads, "write only dem.tif (the terrain keeps its road benches)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  opt.roads = !noRoads;
+  const auto exit = cli::parse(app, argc, argv, [&] {
+    cli::requireOptions(app, {"--out"});
+    opt.roads = !noRoads;
+    const std::filesystem::path dem = std::filesystem::path(out) / "dem.tif";
+    try {
+      validate(opt, dem);
+      if (opt.roads) checkRoadsInsideDem(opt, std::filesystem::path(out) / "roads.osm");
+    } catch (const SynthError& e) {
+      throw cli::UsageError(e.what());
+    }
+  });
+  if (exit) return *exit;
   CPLSetErrorHandler(CPLQuietErrorHandler);  // GDAL's messages go into our one error line
 
-  const std::filesystem::path dir(out);
-  const std::filesystem::path dem = dir / "dem.tif", osm = dir / "roads.osm", routes = dir / "routes.json";
+  const std::filesystem::path outDir(out);
+  const std::filesystem::path dem = outDir / "dem.tif", osm = outDir / "roads.osm", routes = outDir / "routes.json";
   try {
     std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec || !std::filesystem::is_directory(dir))
-      throw SynthError(dir, "cannot create output directory" + (ec ? ": " + ec.message() : std::string()));
-    if (opt.roads) checkRoadsInsideDem(opt, osm);  // fail before the long DEM write
+    std::filesystem::create_directories(outDir, ec);
+    if (ec || !std::filesystem::is_directory(outDir))
+      throw SynthError(outDir, "cannot create output directory" + (ec ? ": " + ec.message() : std::string()));
 
     const auto t0 = std::chrono::steady_clock::now();
     const DemSummary d = writeDem(opt, dem);
@@ -63,10 +74,11 @@ int main(int argc, char** argv) {
     }
     return 0;
   } catch (const SynthError& e) {
+    // The options were checked above: what is left is writing the outputs.
     std::fprintf(stderr, "clearroute-synth: error: %s\n", e.what());
-    return 1;
+    return cli::exitStatus(cli::ExitCode::OutputUnwritable);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "clearroute-synth: internal error: %s\n", e.what());
-    return 1;
+    return cli::exitStatus(cli::ExitCode::Internal);
   }
 }

@@ -938,13 +938,6 @@ std::string lastGdalError(const char* fallback) {
   return msg.empty() ? std::string(fallback) : msg;
 }
 
-void validate(const SynthOptions& o, const std::filesystem::path& file) {
-  if (o.cells < 1 || o.cells > 50000)
-    throw SynthError(file, "--cells must be 1 .. 50000, got " + std::to_string(o.cells));
-  if (!(o.spacingM >= 0.1 && o.spacingM <= 10000))
-    throw SynthError(file, "--spacing must be 0.1 .. 10000 m, got " + std::to_string(o.spacingM));
-}
-
 struct DatasetCloser {
   void operator()(GDALDataset* ds) const { GDALClose(ds); }
 };
@@ -982,6 +975,13 @@ std::string jsonEscape(const std::string& s) {
 }
 
 }  // namespace
+
+void validate(const SynthOptions& o, const std::filesystem::path& file) {
+  if (o.cells < 1 || o.cells > 50000)
+    throw SynthError(file, "--cells must be 1 .. 50000, got " + std::to_string(o.cells));
+  if (!(o.spacingM >= 0.1 && o.spacingM <= 10000))
+    throw SynthError(file, "--spacing must be 0.1 .. 10000 m, got " + std::to_string(o.spacingM));
+}
 
 // ---------------------------------------------------------------------------------------------
 

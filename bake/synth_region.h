@@ -115,6 +115,10 @@ struct DemSummary {
 /// the time of the large-DEM benchmark.
 inline constexpr int kMaxCompressedCells = 4000;
 
+/// Throws SynthError naming `file` when --cells is outside 1 .. 50000 or --spacing outside
+/// 0.1 .. 10000 m (writeDem and checkRoadsInsideDem check the same).
+void validate(const SynthOptions& options, const std::filesystem::path& file);
+
 /// Writes the DEM as a tiled (256 x 256) Float32 GeoTIFF in EPSG:32631, north-up, pixel-is-area:
 /// cell (col, row) covers [E0 + col*s, E0 + (col+1)*s] x [N0 - (row+1)*s, N0 - row*s] and holds
 /// terrainHeight at its centre. Streams 256-row strips, so memory does not grow with the size.

@@ -13,5 +13,5 @@ target_link_libraries(clearroute_panorama_core
 clearroute_set_warnings(clearroute_panorama_core)
 
 add_executable(clearroute-panorama panorama_main.cpp)
-target_link_libraries(clearroute-panorama PRIVATE clearroute_panorama_core CLI11::CLI11)
+target_link_libraries(clearroute-panorama PRIVATE clearroute_panorama_core clearroute_cli)
 clearroute_set_warnings(clearroute-panorama)

@@ -2,6 +2,9 @@
 // render, write. See panorama_tool.h.
 #include "panorama_tool.h"
 
+#include "bake_error.h"
+#include "coordinate_transform.h"
+#include "open_dem.h"
 #include "paint_texture.h"
 #include "read_roads.h"
 
@@ -11,7 +14,9 @@
 #include <clearroute/route.h>
 #include <clearroute/routing_graph.h>
 
+#include <gdal.h>
 #include <nlohmann/json.hpp>
+#include <ogr_spatialref.h>
 
 #include <algorithm>
 #include <chrono>
@@ -25,6 +30,7 @@ namespace {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using cli::ExitCode;
 
 // Feature samples along every polyline, this many per grid cell of length.
 constexpr double kSamplesPerCell = 4;
@@ -102,10 +108,35 @@ struct KindCounts {
   VisibleCount all;
 };
 
+// The terrain the images draw: the context region (undeformed) with the solver region inside it,
+// region vertex (i, j) at context vertex (i + di, j + dj). `positions` are the context's, with the
+// region's vertices deformed or not.
+struct DrawnTerrain {
+  const Region* context = nullptr;
+  int di = 0, dj = 0;
+  std::vector<float> positions;
+
+  [[nodiscard]] SurfacePoint at(const std::array<double, 2>& regionIj) const {
+    return surfacePoint(positions, context->nx, context->ny, regionIj[0] + di, regionIj[1] + dj);
+  }
+};
+
+// The context's positions with the region's vertices replaced by `regionPositions`.
+DrawnTerrain drawnTerrain(const Region& context, int di, int dj, const Region& region, std::span<const float> regionPositions) {
+  DrawnTerrain t{&context, di, dj, context.positions};
+  for (int j = 0; j < region.ny; ++j)
+    for (int i = 0; i < region.nx; ++i) {
+      const std::size_t from = 3 * (static_cast<std::size_t>(j) * region.nx + i);
+      const std::size_t to = 3 * (static_cast<std::size_t>(j + dj) * context.nx + (i + di));
+      for (std::size_t c = 0; c < 3; ++c) t.positions[to + c] = regionPositions[from + c];
+    }
+  return t;
+}
+
 // The feature samples counted in the undeformed view (onScreenBefore), and how many are
-// visible on `positions` (see runPanorama in the header).
+// visible on `terrain` (see runPanorama in the header).
 KindCounts countVisible(const CameraView& camera, bool orthographic, const std::array<double, 3>& viewDir,
-                        const Region& region, std::span<const float> positions, const FrameBuffers& terrain,
+                        const DrawnTerrain& terrain, const FrameBuffers& depth,
                         const std::vector<GridFeature>& features, const std::vector<std::vector<std::uint8_t>>& counted,
                         double biasM) {
   KindCounts c;
@@ -115,8 +146,8 @@ KindCounts countVisible(const CameraView& camera, bool orthographic, const std::
     for (std::size_t s = 0; s < samples.size(); ++s) {
       if (!counted[f][s]) continue;
       bool onScreen = false;
-      const SurfacePoint sp = surfacePoint(positions, region.nx, region.ny, samples[s][0], samples[s][1]);
-      const bool visible = sampleVisible(camera, orthographic, viewDir, terrain, sp, biasM, onScreen);
+      const SurfacePoint sp = terrain.at(samples[s]);
+      const bool visible = sampleVisible(camera, orthographic, viewDir, depth, sp, biasM, onScreen);
       ++kind.samples;
       ++c.all.samples;
       kind.visible += visible;
@@ -137,29 +168,29 @@ Rgb8 kindColor(FeatureKind k) {
   return {200, 0, 200};
 }
 
-// Features draped on `positions`, a point every half cell so the line follows the surface.
-std::vector<std::vector<Enu>> drape(const std::vector<GridFeature>& features, const Region& region,
-                                    std::span<const float> positions) {
+// Features draped on `terrain`, a point every half cell so the line follows the surface.
+std::vector<std::vector<Enu>> drape(const std::vector<GridFeature>& features, const DrawnTerrain& terrain) {
   std::vector<std::vector<Enu>> out;
   for (const GridFeature& f : features) {
     std::vector<Enu> line;
-    for (const auto& ij : resample(f, 2)) line.push_back(surfacePoint(positions, region.nx, region.ny, ij[0], ij[1]).position);
+    for (const auto& ij : resample(f, 2)) line.push_back(terrain.at(ij).position);
     out.push_back(std::move(line));
   }
   return out;
 }
 
-Image renderView(const CameraView& camera, const Region& region, std::span<const float> positions,
-                 const std::vector<GridFeature>& features, FrameBuffers& frame, double biasM) {
+Image renderView(const CameraView& camera, const DrawnTerrain& terrain, const std::vector<GridFeature>& features,
+                 FrameBuffers& frame, double biasM) {
   // The texture already carries a hillshade; the renderer's Lambert term is kept light, as in
   // clearroute-drive. Normals are the ORIGINAL ones: the map keeps its shading when deformed.
   ShadingOptions shading;
   shading.ambient = 0.65;
-  const RenderMesh mesh{positions, region.normals, region.texcoords, region.indices, &region.texture};
+  const Region& c = *terrain.context;
+  const RenderMesh mesh{terrain.positions, c.normals, c.texcoords, c.indices, &c.texture};
   renderTerrain(camera, std::span<const RenderMesh>(&mesh, 1), frame, shading);
   FrameBuffers withLines = frame;  // `frame` keeps the terrain-only depth for the metric
   std::vector<RenderLine> lines;
-  const auto draped = drape(features, region, positions);
+  const auto draped = drape(features, terrain);
   for (std::size_t k = 0; k < features.size(); ++k) {
     // The route as thick as clearroute-drive draws it; roads thinner than the features they serve.
     const FeatureKind kind = features[k].kind;
@@ -170,9 +201,91 @@ Image renderView(const CameraView& camera, const Region& region, std::span<const
   return withLines.color;
 }
 
+// Inclusive bake-grid vertex box.
+struct GridBox {
+  int i0 = 0, j0 = 0, i1 = -1, j1 = -1;
+  [[nodiscard]] bool contains(const GridBox& o) const { return o.i0 >= i0 && o.j0 >= j0 && o.i1 <= i1 && o.j1 <= j1; }
+};
+
+// The bake-grid box of the ground the camera can see: every ray through the viewport's border
+// pixels (every 8 px) between where it comes down to the highest ground (topM; its start when it
+// starts below) and where it meets the lowest (groundM), stopped at maxDistanceM horizontally
+// from its start (rays that never come down stop there too), grown by two vertices. Terrain
+// between the two heights that such a ray can hit lies inside, so the frame shows no sky below
+// the terrain's edge except beyond maxDistanceM.
+GridBox visibleGround(const CameraView& camera, bool orthographic, double orthoHalfH, double groundM, double topM,
+                      double maxDistanceM, const GridGeoref& georef) {
+  const Mat4& v = camera.view;  // column-major: rows of the rotation are right, up, back
+  const std::array<double, 3> right{v[0], v[4], v[8]}, up{v[1], v[5], v[9]}, forward{-v[2], -v[6], -v[10]};
+  const double aspect = double(camera.width) / camera.height;
+  const double tanY = std::tan(camera.fovyDeg * std::numbers::pi / 360);
+  double i0 = 1e300, j0 = 1e300, i1 = -1e300, j1 = -1e300;
+  auto ray = [&](double px, double py) {
+    const double nx = 2 * px / camera.width - 1, ny = 1 - 2 * py / camera.height;  // NDC, y up
+    std::array<double, 3> o = camera.eye, d = forward;
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (orthographic) {
+        o[a] += nx * orthoHalfH * aspect * right[a] + ny * orthoHalfH * up[a];
+      } else {
+        d[a] += nx * tanY * aspect * right[a] + ny * tanY * up[a];
+      }
+    }
+    const double horizontal = std::hypot(d[0], d[1]);
+    if (!(horizontal > 1e-12)) {  // straight down: the point below
+      if (d[2] >= 0) return;
+      d = {0, 0, -1};
+    }
+    const double tMax = horizontal > 1e-12 ? maxDistanceM / horizontal : 1e300;
+    double tLow = tMax, tHigh = 0;
+    if (d[2] < 0) {
+      tLow = std::min(tMax, std::max(0.0, (groundM - o[2]) / d[2]));
+      tHigh = std::min(tLow, std::max(0.0, (topM - o[2]) / d[2]));
+    } else if (o[2] > topM) {
+      tHigh = tLow;  // it never comes down to the terrain: only its far end counts
+    }
+    for (double t : {tHigh, tLow}) {
+      if (!(t < 1e299)) continue;
+      const auto ij = georef.enuToGrid(Enu{o[0] + t * d[0], o[1] + t * d[1], groundM});
+      if (!std::isfinite(ij[0]) || !std::isfinite(ij[1])) continue;
+      i0 = std::min(i0, ij[0]);
+      j0 = std::min(j0, ij[1]);
+      i1 = std::max(i1, ij[0]);
+      j1 = std::max(j1, ij[1]);
+    }
+  };
+  constexpr int kStepPx = 8;
+  for (int x = 0; x <= camera.width; x += kStepPx) {
+    ray(x, 0);
+    ray(x, camera.height);
+  }
+  for (int y = 0; y <= camera.height; y += kStepPx) {
+    ray(0, y);
+    ray(camera.width, y);
+  }
+  if (!(i0 <= i1 && j0 <= j1)) return {};
+  constexpr double kGrowVertices = 2;
+  const auto clampInt = [](double x) { return static_cast<int>(std::clamp(x, -1e9, 1e9)); };
+  return {clampInt(std::floor(i0 - kGrowVertices)), clampInt(std::floor(j0 - kGrowVertices)),
+          clampInt(std::ceil(i1 + kGrowVertices)), clampInt(std::ceil(j1 + kGrowVertices))};
+}
+
+// WGS84 latitude, longitude of bake-grid vertex (i, j).
+std::optional<std::array<double, 2>> gridToGeodetic(const ExtractedRegion& ex, double spacingM, double i, double j) {
+  OGRSpatialReference crs, geo;
+  if (crs.importFromWkt(ex.crsWkt.c_str()) != OGRERR_NONE) return std::nullopt;
+  geo.importFromEPSG(4326);
+  crs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  bake::TransformPtr t(OGRCreateCoordinateTransformation(&crs, &geo));
+  double x = ex.originE + i * spacingM, y = ex.originN + j * spacingM;
+  if (!t || !t->Transform(1, &x, &y)) return std::nullopt;
+  return std::array<double, 2>{y, x};
+}
+
 json energiesJson(const PanoramaEnergies& e) {
   return {{"curvature", e.curvature}, {"tangential", e.tangential}, {"screen", e.screen},
-          {"back_face", e.backFace},  {"occlusion", e.occlusion},   {"total", e.total}};
+          {"back_face", e.backFace},  {"occlusion", e.occlusion},   {"anchor", e.anchor},
+          {"total", e.total}};
 }
 
 json countsJson(const KindCounts& c) {
@@ -192,9 +305,10 @@ bool writeText(const std::filesystem::path& path, const std::string& text) {
 
 }  // namespace
 
-Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
+Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o, ExitCode* failureClass) {
   Result<PanoramaToolSummary> result;
-  auto fail = [&](const std::string& message) {
+  auto fail = [&](ExitCode code, const std::string& message) {
+    if (failureClass != nullptr) *failureClass = code;
     result.errors.addError(message);
     result.value.reset();
     return result;
@@ -204,27 +318,44 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
   const std::string terrainName = fromTiles ? o.tiles.string() : o.dem.string();
   {
     const ErrorList solverErrors = validate(o.solver);
-    if (solverErrors.hasErrors()) return fail("solver options: " + solverErrors.joinedErrors());
+    if (solverErrors.hasErrors()) return fail(ExitCode::Usage, "solver options: " + solverErrors.joinedErrors());
   }
-  if (o.regionVertices < 8) return fail("--region: at least 8 vertices per side");
-  if (!(o.fovDeg > 0 && o.fovDeg < 180)) return fail("--fov: must be in (0, 180) degrees");
+  if (o.regionVertices < 8) return fail(ExitCode::Usage, "--region: at least 8 vertices per side");
+  if (!(o.fovDeg > 0 && o.fovDeg < 180)) return fail(ExitCode::Usage, "--fov: must be in (0, 180) degrees");
   if (o.width < 16 || o.height < 16 || o.width > kMaxViewportPx || o.height > kMaxViewportPx)
-    return fail("--width/--height: must be in [16, " + std::to_string(kMaxViewportPx) + "] pixels");
-  if (o.features.empty()) return fail("--features: give at least one of route, roads, pistes, lifts or a file");
+    return fail(ExitCode::Usage, "--width/--height: must be in [16, " + std::to_string(kMaxViewportPx) + "] pixels");
+  if (o.features.empty()) return fail(ExitCode::Usage, "--features: give at least one of route, roads, pistes, lifts or a file");
+
+  // The terrain source, before anything reads it: a missing tileset or a DEM GDAL cannot use is
+  // its own failure class, as in the bake.
+  if (fromTiles) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(o.tiles / "tileset.json", ec))
+      return fail(ExitCode::InputMissing, o.tiles.string() + ": no tileset.json (not a baked tileset directory)");
+  } else {
+    try {
+      GDALAllRegister();
+      (void)bake::openDem({o.dem});
+    } catch (const bake::BakeError& e) {
+      return fail(e.code(), e.what());
+    }
+  }
 
   // --- 1. the region.
   RegionRequest request;
   request.centreLatDeg = o.regionCentreLatLon ? (*o.regionCentreLatLon)[0] : o.lookAtLatDeg;
   request.centreLonDeg = o.regionCentreLatLon ? (*o.regionCentreLatLon)[1] : o.lookAtLonDeg;
   request.nx = request.ny = o.regionVertices;
-  auto extracted = fromTiles ? extractRegionFromTiles(o.tiles, request) : extractRegionFromDem(o.dem, o.gridSpacingM, request);
-  if (!extracted.ok()) return fail(extracted.errors.joinedErrors());
+  auto extract = [&](const RegionRequest& r) {
+    return fromTiles ? extractRegionFromTiles(o.tiles, r) : extractRegionFromDem(o.dem, o.gridSpacingM, r);
+  };
+  auto extracted = extract(request);
+  if (!extracted.ok()) return fail(ExitCode::BadData, extracted.errors.joinedErrors());
   ExtractedRegion& ex = *extracted.value;
   const Region& region = ex.region;
-  PanoramaToolSummary& summary = result.value.emplace();
-  summary.warnings = ex.warnings;
+  std::vector<std::string> warnings = ex.warnings;
   auto georefMade = GridGeoref::make(ex.frame, ex.crsWkt, ex.originE, ex.originN, region.spacingM);
-  if (!georefMade.ok()) return fail(terrainName + ": " + georefMade.errors.joinedErrors());
+  if (!georefMade.ok()) return fail(ExitCode::BadData, terrainName + ": " + georefMade.errors.joinedErrors());
   const GridGeoref& georef = *georefMade.value;
 
   // --- 2. the camera (before the features, so a camera that cannot see the region fails first).
@@ -232,19 +363,20 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
   const auto lookIj = georef.geodeticToGrid(o.lookAtLatDeg, o.lookAtLonDeg);
   const double li = lookIj[0] - region.i0, lj = lookIj[1] - region.j0;
   if (!(li >= 0 && lj >= 0 && li <= region.nx - 1 && lj <= region.ny - 1))
-    return fail("--look-at " + latLonText(o.lookAtLatDeg, o.lookAtLonDeg) + ": outside the region (the camera looks away from it)");
+    return fail(ExitCode::EmptyIntersection, "--look-at " + latLonText(o.lookAtLatDeg, o.lookAtLonDeg) +
+                                                 ": outside the region (the camera looks away from it)");
   const Enu target = surfacePoint(region.positions, region.nx, region.ny, li, lj).position;
   {
     const auto eyeIj = georef.enuToGrid(eye);
     const double ei = eyeIj[0] - region.i0, ej = eyeIj[1] - region.j0;
     if (ei >= 0 && ej >= 0 && ei <= region.nx - 1 && ej <= region.ny - 1 &&
         surfacePoint(region.positions, region.nx, region.ny, ei, ej).position.u >= eye.u)
-      return fail("--eye " + latLonText(o.eye.latDeg, o.eye.lonDeg) + "," + std::to_string(o.eye.heightM) +
-                  ": the eye is under the terrain of " + terrainName);
+      return fail(ExitCode::Usage, "--eye " + latLonText(o.eye.latDeg, o.eye.lonDeg) + "," + std::to_string(o.eye.heightM) +
+                                       ": the eye is under the terrain of " + terrainName);
   }
   const double dx = target.e - eye.e, dy = target.n - eye.n, dz = target.u - eye.u;
   const double lookDistance = std::sqrt(dx * dx + dy * dy + dz * dz);
-  if (!(lookDistance > 1)) return fail("--eye and --look-at: the eye is at the look-at point");
+  if (!(lookDistance > 1)) return fail(ExitCode::Usage, "--eye and --look-at: the eye is at the look-at point");
   const std::array<double, 3> viewDir{dx / lookDistance, dy / lookDistance, dz / lookDistance};
   CameraView camera;
   camera.width = o.width;
@@ -252,22 +384,79 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
   camera.fovyDeg = o.fovDeg;
   camera.eye = {eye.e, eye.n, eye.u};
   camera.view = lookAt(eye, target, Enu{0, 0, 1});
-  // Clip planes from the region's depth range along the view direction: everything of it is
-  // drawn, and the depth buffer's precision is spent on it.
-  double nearest = 1e300, farthest = -1e300;
+  const double aspect = double(o.width) / o.height;
+  const double orthoHalfH = lookDistance * std::tan(o.fovDeg * std::numbers::pi / 360);  // frame height at the look-at
+
+  // The terrain drawn around the region (undeformed): the ground the camera sees out to the
+  // region's far distance, so the region's edges never show (see the header). Its lowest ground
+  // is not known before it is extracted: grow it until its own lowest height is covered.
+  double farthestHorizontal = 0, lowest = 1e300, highest = -1e300;
   for (std::size_t v = 0; v < region.positions.size() / 3; ++v) {
-    const double d = (region.positions[3 * v] - eye.e) * viewDir[0] + (region.positions[3 * v + 1] - eye.n) * viewDir[1] +
-                     (region.positions[3 * v + 2] - eye.u) * viewDir[2];
+    farthestHorizontal = std::max(farthestHorizontal, std::hypot(region.positions[3 * v] - eye.e, region.positions[3 * v + 1] - eye.n));
+    lowest = std::min(lowest, static_cast<double>(region.positions[3 * v + 2]));
+    highest = std::max(highest, static_cast<double>(region.positions[3 * v + 2]));
+  }
+  const GridBox regionBox{region.i0, region.j0, region.i0 + region.nx - 1, region.j0 + region.ny - 1};
+  const int maxContextSide = std::max(1024, 4 * std::max(region.nx, region.ny));
+  std::optional<ExtractedRegion> context;
+  bool contextClipped = false;
+  for (int round = 0; round < 3; ++round) {
+    GridBox box = visibleGround(camera, o.orthographic, orthoHalfH, lowest, highest, farthestHorizontal, georef);
+    box = {std::min(box.i0, regionBox.i0), std::min(box.j0, regionBox.j0), std::max(box.i1, regionBox.i1),
+           std::max(box.j1, regionBox.j1)};
+    // At most maxContextSide a side (around the region), and inside the terrain.
+    box.i0 = std::max(box.i0, regionBox.i1 - maxContextSide + 1);
+    box.j0 = std::max(box.j0, regionBox.j1 - maxContextSide + 1);
+    box.i1 = std::min(box.i1, regionBox.i0 + maxContextSide - 1);
+    box.j1 = std::min(box.j1, regionBox.j0 + maxContextSide - 1);
+    const GridBox clamped{std::max(box.i0, 0), std::max(box.j0, 0), std::min(box.i1, ex.gridVertices[0] - 1),
+                          std::min(box.j1, ex.gridVertices[1] - 1)};
+    contextClipped = !(clamped.i0 == box.i0 && clamped.j0 == box.j0 && clamped.i1 == box.i1 && clamped.j1 == box.j1);
+    box = clamped;
+    if (context && GridBox{context->region.i0, context->region.j0, context->region.i0 + context->region.nx - 1,
+                           context->region.j0 + context->region.ny - 1}
+                       .contains(box))
+      break;
+    // centredWindow puts a window of n vertices at round(centre) - n / 2.
+    const int nx = box.i1 - box.i0 + 1, ny = box.j1 - box.j0 + 1;
+    const auto centre = gridToGeodetic(ex, region.spacingM, box.i0 + nx / 2, box.j0 + ny / 2);
+    if (!centre) return fail(ExitCode::BadData, terrainName + ": the grid CRS cannot be transformed to WGS84");
+    RegionRequest wanted;
+    wanted.centreLatDeg = (*centre)[0];
+    wanted.centreLonDeg = (*centre)[1];
+    wanted.nx = nx;
+    wanted.ny = ny;
+    auto got = extract(wanted);
+    if (!got.ok()) return fail(ExitCode::BadData, got.errors.joinedErrors());
+    context = std::move(*got.value);
+    for (std::size_t v = 0; v < context->region.positions.size() / 3; ++v) {
+      lowest = std::min(lowest, static_cast<double>(context->region.positions[3 * v + 2]));
+      highest = std::max(highest, static_cast<double>(context->region.positions[3 * v + 2]));
+    }
+  }
+  const Region& around = context->region;
+  const int di = region.i0 - around.i0, dj = region.j0 - around.j0;
+  if (di < 0 || dj < 0 || di + region.nx > around.nx || dj + region.ny > around.ny)
+    return fail(ExitCode::Internal, terrainName + ": the drawn terrain does not contain the region");
+  if (contextClipped)
+    warnings.push_back("the terrain of " + terrainName + " ends inside the view: its edge shows in the images");
+  const DrawnTerrain rest = drawnTerrain(around, di, dj, region, region.positions);
+
+  // Clip planes from the drawn terrain's depth range along the view direction: everything of it
+  // is drawn, and the depth buffer's precision is spent on it.
+  double nearest = 1e300, farthest = -1e300;
+  for (std::size_t v = 0; v < around.positions.size() / 3; ++v) {
+    const double d = (around.positions[3 * v] - eye.e) * viewDir[0] + (around.positions[3 * v + 1] - eye.n) * viewDir[1] +
+                     (around.positions[3 * v + 2] - eye.u) * viewDir[2];
     nearest = std::min(nearest, d);
     farthest = std::max(farthest, d);
   }
-  if (!(farthest > 0)) return fail("--eye/--look-at: the camera looks away from the region (all of it is behind the eye)");
+  if (!(farthest > 0))
+    return fail(ExitCode::EmptyIntersection, "--eye/--look-at: the camera looks away from the region (all of it is behind the eye)");
   const double farM = farthest * 1.5 + 100;
-  const double aspect = double(o.width) / o.height;
   if (o.orthographic) {
-    // The frame height at the look-at point is that of the perspective camera of --fov.
-    const double halfH = lookDistance * std::tan(o.fovDeg * std::numbers::pi / 360);
-    camera.projection = orthographic(-halfH * aspect, halfH * aspect, -halfH, halfH, std::max(1.0, nearest - 100), farM);
+    camera.projection = orthographic(-orthoHalfH * aspect, orthoHalfH * aspect, -orthoHalfH, orthoHalfH,
+                                     std::max(1.0, nearest - 100), farM);
   } else {
     const double nearM = std::clamp(0.5 * nearest, 1.0, 0.05 * lookDistance);
     camera.projection = perspective(o.fovDeg, aspect, nearM, farM);
@@ -278,7 +467,8 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
       const ScreenPoint p = projectToScreen(camera, Enu{region.positions[3 * v], region.positions[3 * v + 1], region.positions[3 * v + 2]});
       seen += p.beyondNear && p.depthNdc <= 1 && p.x >= 0 && p.y >= 0 && p.x < o.width && p.y < o.height;
     }
-    if (seen == 0) return fail("--eye/--look-at: the camera looks away from the region (no part of it is in view)");
+    if (seen == 0)
+      return fail(ExitCode::EmptyIntersection, "--eye/--look-at: the camera looks away from the region (no part of it is in view)");
   }
 
   // --- 3. the features, each kind from its source, in region grid coordinates.
@@ -290,26 +480,27 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
     std::vector<GridFeature> got;
     std::string what = kind;
     if (kind == "route") {
-      if (!fromTiles) return fail("--features route: needs --tiles (the baked routing graph)");
+      if (!fromTiles) return fail(ExitCode::Usage, "--features route: needs --tiles (the baked routing graph)");
       const bool byNode = o.routeFromNode != 0 && o.routeToNode != 0;
       if (!byNode && !(o.routeFrom && o.routeTo))
-        return fail("--features route: give --route-from-node/--route-to-node or --route-from/--route-to");
+        return fail(ExitCode::Usage, "--features route: give --route-from-node/--route-to-node or --route-from/--route-to");
       auto bytes = FileFetcher(o.tiles).fetch("routing_graph.bin");
-      if (!bytes.ok()) return fail(o.tiles.string() + ": no routing graph (bake with --roads): " + bytes.errors.joinedErrors());
+      if (!bytes.ok())
+        return fail(ExitCode::InputMissing, o.tiles.string() + ": no routing graph (bake with --roads): " + bytes.errors.joinedErrors());
       const auto graph = parseRoutingGraph(*bytes.value);
-      if (!graph.ok()) return fail(o.tiles.string() + "/routing_graph.bin: " + graph.errors.joinedErrors());
+      if (!graph.ok()) return fail(ExitCode::BadData, o.tiles.string() + "/routing_graph.bin: " + graph.errors.joinedErrors());
       std::int64_t from = o.routeFromNode, to = o.routeToNode;
       if (!byNode) {
         const auto a = nearestNode(*graph.value, ex.frame.toEnu(*o.routeFrom));
         const auto b = nearestNode(*graph.value, ex.frame.toEnu(*o.routeTo));
-        if (!a || !b) return fail(o.tiles.string() + "/routing_graph.bin: the routing graph has no nodes");
+        if (!a || !b) return fail(ExitCode::BadData, o.tiles.string() + "/routing_graph.bin: the routing graph has no nodes");
         from = graph.value->nodes[*a].id;
         to = graph.value->nodes[*b].id;
       }
       const auto route = findRoute(*graph.value, from, to);
       if (!route.ok())
-        return fail("--features route: no route from node " + std::to_string(from) + " to " + std::to_string(to) + ": " +
-                    route.errors.joinedErrors());
+        return fail(ExitCode::BadData, "--features route: no route from node " + std::to_string(from) + " to " +
+                                           std::to_string(to) + ": " + route.errors.joinedErrors());
       got = enuToRegion({route.value->points}, FeatureKind::Route, {o.weights.route},
                         {"route " + std::to_string(from) + " -> " + std::to_string(to)}, georef, region);
     } else if (kind == "roads") {
@@ -326,9 +517,9 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
         }
         got = enuToRegion(lines, FeatureKind::Road, weights, names, georef, region);
       } else {
-        if (o.roads.empty()) return fail("--features roads: needs --roads FILE with --dem");
+        if (o.roads.empty()) return fail(ExitCode::Usage, "--features roads: needs --roads FILE with --dem");
         const auto read = bake::tryReadRoads(o.roads);
-        if (read.error) return fail(read.error->what());
+        if (read.error) return fail(read.error->code(), read.error->what());
         std::vector<GeoFeature> geo;
         for (const auto& way : read.roads->ways) {
           GeoFeature f{FeatureKind::Road, roadWeight(way.roadClass, o.weights), way.name.empty() ? "way " + std::to_string(way.id) : way.name, {}};
@@ -339,23 +530,26 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
       }
     } else if (kind == "pistes" || kind == "lifts") {
       const std::filesystem::path osm = !o.osm.empty() ? o.osm : (!fromTiles && bake::isOsmFile(o.roads) ? o.roads : std::filesystem::path{});
-      if (osm.empty()) return fail("--features " + kind + ": needs OSM data: give --osm FILE" + (fromTiles ? "" : " or an OSM --roads file"));
+      if (osm.empty())
+        return fail(ExitCode::Usage, "--features " + kind + ": needs OSM data: give --osm FILE" + (fromTiles ? "" : " or an OSM --roads file"));
       // Both kinds come from one read of the file, so only the first of them reads it.
       if (kind == "lifts" && wantPistes) continue;
       try {
         const auto geo = readOsmFeatures(osm, wantPistes, wantLifts, o.weights);
         got = toRegionGrid(geo, georef, region);
+      } catch (const bake::BakeError& e) {
+        return fail(e.code(), e.what());
       } catch (const std::exception& e) {
-        return fail(e.what());
+        return fail(ExitCode::BadData, e.what());
       }
       what = wantPistes && wantLifts ? "pistes and lifts" : kind;
     } else {
       std::error_code ec;
       if (!std::filesystem::is_regular_file(kind, ec))
-        return fail("--features " + kind + ": neither route, roads, pistes, lifts nor an existing file");
+        return fail(ExitCode::InputMissing, "--features " + kind + ": neither route, roads, pistes, lifts nor an existing file");
       try {
         const auto geo = readVectorFeatures(kind, o.weights);
-        if (geo.empty()) return fail(kind + ": holds no line or polygon features");
+        if (geo.empty()) return fail(ExitCode::BadData, kind + ": holds no line or polygon features");
         // Outside the whole terrain (DEM or tileset) is a different mistake from outside the region.
         bool anyOnTerrain = false;
         for (const auto& f : geo)
@@ -363,11 +557,15 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
             const auto ij = georef.geodeticToGrid(p[1], p[0]);
             anyOnTerrain |= ij[0] >= 0 && ij[1] >= 0 && ij[0] <= ex.gridVertices[0] - 1 && ij[1] <= ex.gridVertices[1] - 1;
           }
-        if (!anyOnTerrain) return fail(kind + ": all its features lie outside the " + std::string(fromTiles ? "tileset's terrain" : "DEM") + " (" + terrainName + ")");
+        if (!anyOnTerrain)
+          return fail(ExitCode::EmptyIntersection, kind + ": all its features lie outside the " +
+                                                       std::string(fromTiles ? "tileset's terrain" : "DEM") + " (" + terrainName + ")");
         got = toRegionGrid(geo, georef, region);
-        if (got.empty()) return fail(kind + ": none of its features lies inside the region around " + latLonText(request.centreLatDeg, request.centreLonDeg));
+        if (got.empty())
+          return fail(ExitCode::EmptyIntersection, kind + ": none of its features lies inside the region around " +
+                                                       latLonText(request.centreLatDeg, request.centreLonDeg));
       } catch (const std::exception& e) {
-        return fail(e.what());
+        return fail(ExitCode::BadData, e.what());
       }
     }
     featureCounts[what] = got.size();
@@ -376,8 +574,9 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
   if (features.empty()) {
     std::string kinds;
     for (const auto& k : o.features) kinds += (kinds.empty() ? "" : ",") + k;
-    return fail("empty feature set: no features of the requested kinds (" + kinds + ") in the region around " +
-                latLonText(request.centreLatDeg, request.centreLonDeg) + " of " + terrainName);
+    return fail(ExitCode::EmptyIntersection, "empty feature set: no features of the requested kinds (" + kinds +
+                                                 ") in the region around " +
+                                                 latLonText(request.centreLatDeg, request.centreLonDeg) + " of " + terrainName);
   }
   const std::vector<float> featureMap = rasterizeFeatures(region.nx, region.ny, features, o.falloffCells);
 
@@ -387,44 +586,47 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
     if (e.hasErrors()) {
       const std::string text = e.joinedErrors();
       if (text.find("camera") != std::string::npos || text.find("frustum") != std::string::npos)
-        return fail("--eye/--look-at: the camera does not see the region or its features: " + text);
-      return fail(text);
+        return fail(ExitCode::EmptyIntersection, "--eye/--look-at: the camera does not see the region or its features: " + text);
+      return fail(ExitCode::BadData, text);
     }
   }
 
   // --- 4. before: render, and which feature samples are in view.
   FrameBuffers beforeFrame;
-  const Image beforeImage = renderView(camera, region, region.positions, features, beforeFrame, o.depthBiasM);
+  const Image beforeImage = renderView(camera, rest, features, beforeFrame, o.depthBiasM);
   std::vector<std::vector<std::uint8_t>> counted(features.size());
   for (std::size_t f = 0; f < features.size(); ++f) {
     const auto samples = resample(features[f], kSamplesPerCell);
     counted[f].resize(samples.size());
     for (std::size_t s = 0; s < samples.size(); ++s) {
-      const ScreenPoint p = projectToScreen(camera, surfacePoint(region.positions, region.nx, region.ny, samples[s][0], samples[s][1]).position);
+      const ScreenPoint p = projectToScreen(camera, rest.at(samples[s]).position);
       counted[f][s] = p.beyondNear && p.depthNdc <= 1 && p.x >= 0 && p.y >= 0 && p.x < o.width && p.y < o.height;
     }
   }
-  const KindCounts before = countVisible(camera, o.orthographic, viewDir, region, region.positions, beforeFrame, features, counted, o.depthBiasM);
+  const KindCounts before = countVisible(camera, o.orthographic, viewDir, rest, beforeFrame, features, counted, o.depthBiasM);
   if (before.all.samples == 0)
-    return fail("--eye/--look-at: none of the features in the region is in the camera's view");
+    return fail(ExitCode::EmptyIntersection, "--eye/--look-at: none of the features in the region is in the camera's view");
 
   // --- 5. solve.
   auto solved = solvePanorama(solverRegion, camera, o.solver);
-  if (!solved.ok()) return fail("solver: " + solved.errors.joinedErrors());
+  if (!solved.ok()) return fail(ExitCode::Internal, "solver: " + solved.errors.joinedErrors());
   const PanoramaResult& pr = *solved.value;
-  for (const auto& w : solved.errors.warnings) summary.warnings.push_back("solver: " + w);
+  for (const auto& w : solved.errors.warnings) warnings.push_back("solver: " + w);
 
   // --- 6. after.
+  const DrawnTerrain deformed = drawnTerrain(around, di, dj, region, pr.positions);
   FrameBuffers afterFrame;
-  const Image afterImage = renderView(camera, region, pr.positions, features, afterFrame, o.depthBiasM);
-  const KindCounts after = countVisible(camera, o.orthographic, viewDir, region, pr.positions, afterFrame, features, counted, o.depthBiasM);
-  double maxDisplacement = 0, meanDisplacement = 0;
+  const Image afterImage = renderView(camera, deformed, features, afterFrame, o.depthBiasM);
+  const KindCounts after = countVisible(camera, o.orthographic, viewDir, deformed, afterFrame, features, counted, o.depthBiasM);
+  double maxDisplacement = 0, meanDisplacement = 0, borderDisplacement = 0;
   for (std::size_t v = 0; v < region.positions.size() / 3; ++v) {
     const double ddx = pr.positions[3 * v] - region.positions[3 * v], ddy = pr.positions[3 * v + 1] - region.positions[3 * v + 1],
                  ddz = pr.positions[3 * v + 2] - region.positions[3 * v + 2];
     const double d = std::sqrt(ddx * ddx + ddy * ddy + ddz * ddz);
     maxDisplacement = std::max(maxDisplacement, d);
     meanDisplacement += d;
+    const int i = static_cast<int>(v) % region.nx, j = static_cast<int>(v) / region.nx;
+    if (i == 0 || j == 0 || i == region.nx - 1 || j == region.ny - 1) borderDisplacement = std::max(borderDisplacement, d);
   }
   meanDisplacement /= double(region.positions.size() / 3);
 
@@ -436,11 +638,11 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
   std::error_code ec;
   std::filesystem::remove_all(staging, ec);
   std::filesystem::create_directories(staging, ec);
-  if (ec) return fail(staging.string() + ": cannot create the output directory: " + ec.message());
+  if (ec) return fail(ExitCode::OutputUnwritable, staging.string() + ": cannot create the output directory: " + ec.message());
   auto cleanup = [&](const std::string& message) {
     std::error_code ignored;
     std::filesystem::remove_all(staging, ignored);
-    return fail(message);
+    return fail(ExitCode::OutputUnwritable, message);
   };
   if (!writePng((staging / "before.png").string(), beforeImage) || !writePng((staging / "after.png").string(), afterImage))
     return cleanup(outDir.string() + ": cannot write the PNG images");
@@ -454,12 +656,17 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
     const Rgb8 c = kindColor(kind);
     // sRGB bytes to linear glTF factors.
     auto linear = [](std::uint8_t v) { return static_cast<float>(std::pow(v / 255.0, 2.2)); };
-    scene.lines.push_back({featureKindName(kind), drape(list, region, pr.positions), {linear(c[0]), linear(c[1]), linear(c[2]), 1}});
+    const DrawnTerrain regionOnly = drawnTerrain(region, 0, 0, region, pr.positions);
+    scene.lines.push_back({featureKindName(kind), drape(list, regionOnly), {linear(c[0]), linear(c[1]), linear(c[2]), 1}});
   }
   scene.camera = camera;
   const ErrorList glbErrors = writeSceneGlb(staging / "panorama.glb", scene);
   if (glbErrors.hasErrors()) return cleanup(glbErrors.joinedErrors());
 
+  PanoramaToolSummary& summary = result.value.emplace();
+  summary.warnings = warnings;
+  summary.contextVertices = {around.nx, around.ny};
+  summary.borderDisplacementMaxM = borderDisplacement;
   summary.before = before.all;
   summary.after = after.all;
   summary.energiesBefore = pr.before;
@@ -474,7 +681,13 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
        {{"vertices", {region.nx, region.ny}},
         {"spacing_m", region.spacingM},
         {"grid_first_vertex", {region.i0, region.j0}},
-        {"south_west_corner_lat_lon", {corner.latDeg, corner.lonDeg}}}},
+        {"south_west_corner_lat_lon", {corner.latDeg, corner.lonDeg}},
+        {"border_taper_vertices", o.solver.borderTaperFraction * (std::min(region.nx, region.ny) - 1)},
+        {"drawn_terrain",
+         {{"definition", "the undeformed terrain the images draw around the region: the ground the camera sees out to the "
+                         "region's far distance"},
+          {"vertices", {around.nx, around.ny}},
+          {"grid_first_vertex", {around.i0, around.j0}}}}}},
       {"camera",
        {{"frame", "tileset ENU (metres, z up); view and projection column-major, OpenGL clip space; screen pixels x right, y down"},
         {"eye_lat_lon_height", {o.eye.latDeg, o.eye.lonDeg, o.eye.heightM}},
@@ -506,10 +719,12 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o) {
         {"weights",
          {{"curvature", o.solver.weights.curvature}, {"tangential", o.solver.weights.tangential},
           {"screen", o.solver.weights.screen}, {"back_face", o.solver.weights.backFace},
-          {"occlusion", o.solver.weights.occlusion}}},
+          {"occlusion", o.solver.weights.occlusion}, {"anchor", o.solver.weights.anchor}}},
+        {"anchor_length_m", o.solver.anchorLengthM},
+        {"border_taper_fraction", o.solver.borderTaperFraction},
         {"levels", o.solver.levels},
         {"control_spacing_vertices", o.solver.controlSpacingVertices}}},
-      {"displacement_m", {{"max", maxDisplacement}, {"mean", meanDisplacement}}},
+      {"displacement_m", {{"max", maxDisplacement}, {"mean", meanDisplacement}, {"border_max", borderDisplacement}}},
       {"time_s", summary.totalSeconds},
       {"warnings", summary.warnings}};
   if (!writeText(staging / "metrics.json", metrics.dump(1) + "\n")) return cleanup(outDir.string() + ": cannot write metrics.json");

@@ -5,14 +5,22 @@
 // deformed positions), panorama.glb (the deformed region, its features and the camera) and
 // metrics.json. The library half of the tool (panorama_main.cpp is the command line).
 //
-// Errors: every failure comes back as one message naming the input and the problem; nothing is
-// written to the output directory unless everything succeeded (the files are made in a sibling
-// "<out>.partial" directory and moved into place at the end).
+// The region's edges never show: the solver tapers the deformation to zero towards the region's
+// border (PanoramaOptions::borderTaperFraction), and the images draw the region inside a larger
+// undeformed context, the ground the camera sees out to the region's far distance (the rays
+// through the viewport's border pixels), so neither sky below the region's near edge nor a step at
+// its border shows. panorama.glb holds the deformed region only.
+//
+// Errors: every failure comes back as one message naming the input and the problem, with the
+// class of its exit code (cli/exit_codes.h); nothing is written to the output directory unless
+// everything succeeded (the files are made in a sibling "<out>.partial" directory and moved into
+// place at the end).
 //
 // Thread-safety: runPanorama keeps no state between calls; concurrent calls need distinct
 // output directories.
 #pragma once
 
+#include "exit_codes.h"
 #include "panorama_features.h"
 #include "panorama_region.h"
 
@@ -70,13 +78,23 @@ struct PanoramaToolSummary {
   int iterations = 0;
   std::vector<std::string> warnings;
   std::filesystem::path metrics;
+  std::array<int, 2> contextVertices{};  ///< the undeformed terrain drawn around the region, vertices
+  double borderDisplacementMaxM = 0;     ///< the largest displacement of a region border vertex (0 by the taper)
 };
+
+/// The feature kinds --features names (besides vector file paths).
+inline const std::vector<std::string> kFeatureKinds{"route", "roads", "pistes", "lifts"};
 
 /// Runs the whole tool. Visible fraction: features are sampled every quarter grid cell; the
 /// samples that project inside the undeformed view's viewport (in front of the near plane) are
 /// counted, before and after (a sample the deformation pushes off screen counts as hidden). A
 /// sample is visible when its triangle faces the camera and it passes the depth test
-/// (biasedDepth01 <= terrainDepthAt) against the terrain-only depth buffer of the same geometry.
-Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& options);
+/// (biasedDepth01 <= terrainDepthAt) against the terrain-only depth buffer of the same geometry
+/// (the region and its context). On failure `*failureClass` (when given) receives the exit class:
+/// Usage (option values), InputMissing (tileset, DEM, OSM or vector file, routing graph), the DEM's
+/// own classes, EmptyIntersection (the camera does not see the region or its features, no
+/// features of the requested kinds in the region), BadData (unusable data, no route),
+/// OutputUnwritable, Internal (the solver failed).
+Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& options, cli::ExitCode* failureClass = nullptr);
 
 }  // namespace clearroute::panorama

@@ -5,5 +5,5 @@ target_link_libraries(clearroute_drive_core PUBLIC clearroute_render clearroute_
 clearroute_set_warnings(clearroute_drive_core)
 
 add_executable(clearroute-drive drive_main.cpp)
-target_link_libraries(clearroute-drive PRIVATE clearroute_drive_core CLI11::CLI11)
+target_link_libraries(clearroute-drive PRIVATE clearroute_drive_core clearroute_cli)
 clearroute_set_warnings(clearroute-drive)

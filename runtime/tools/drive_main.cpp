@@ -1,7 +1,10 @@
-// clearroute-drive command line (the only file of the tool that includes CLI11).
+// clearroute-drive command line: the conventions every tool shares (cli/command_line.h), then one
+// call of runDrive. Exit codes (cli/exit_codes.h): 2 for a bad command line, 3 when the tileset
+// cannot be found or read, 9 when it can but the drive cannot use it (no routing graph, no route).
+#include "command_line.h"
 #include "drive_tool.h"
 
-#include <CLI/CLI.hpp>
+#include <clearroute/fetch.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -26,13 +29,15 @@ int main(int argc, char** argv) {
   double cacheMb = static_cast<double>(o.cache.budgetBytes) / (1 << 20);
   bool noFrames = false, noVideo = false;
   std::string mode = "perspective", solver = "landmark";
-  CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility"};
-  app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL")->required();
+  CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility",
+               "clearroute-drive"};
+  cli::addVersionFlag(app, cli::runtimeLibraryVersions());
+  app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL (required)");
   app.add_option("--from", from, "start LAT,LON (WGS84 degrees), snapped to the nearest road node");
   app.add_option("--to", to, "end LAT,LON");
   app.add_option("--from-node", o.ends.fromNode, "start OSM node id");
   app.add_option("--to-node", o.ends.toNode, "end OSM node id");
-  app.add_option("--out", out, "output directory (frames/, metrics.json, report.html, drive.mp4)")->required();
+  app.add_option("--out", out, "output directory (frames/, metrics.json, report.html, drive.mp4) (required)");
   app.add_option("--speed", o.drive.speedKmh, "car speed, km/h")->capture_default_str();
   app.add_option("--fps", o.drive.framesPerSecond, "frames per second")->capture_default_str();
   app.add_flag("--gnss", o.drive.gnss, "take 1 Hz GNSS-like fixes and interpolate between them");
@@ -46,14 +51,12 @@ int main(int argc, char** argv) {
   app.add_option("--cache-mb", cacheMb, "tile cache budget, MB")->capture_default_str();
   app.add_flag("--synchronous", o.cache.synchronous, "load tiles inline (reproducible runs) instead of prefetching");
   app.add_option("--mode", mode,
-                 "perspective (the ordinary view), nonperspective (occlusion-free, Takahashi et al. 2006) or both "
-                 "(side by side)")
-      ->check(CLI::IsMember({"perspective", "nonperspective", "both"}))
+                 "perspective (the ordinary view), occlusion-free (the deformed view of Takahashi et al. 2006; "
+                 "also accepted: nonperspective) or both (side by side)")
       ->capture_default_str();
   app.add_option("--solver", solver,
                  "landmark (Takahashi et al. 2006, the --mode views) or variational (also every "
                  "--variational-every frames solved with Degener & Klein 2009, to compare)")
-      ->check(CLI::IsMember({"landmark", "variational"}))
       ->capture_default_str();
   app.add_option("--variational-every", o.variationalEvery, "with --solver variational: every K-th frame")
       ->check(CLI::PositiveNumber)
@@ -92,36 +95,56 @@ int main(int argc, char** argv) {
                "use every terrain landmark in the area, not only those on a silhouette seen from the eye");
   app.add_flag("--no-frames", noFrames, "do not write frame PNGs (metrics only)");
   app.add_flag("--no-video", noVideo, "do not encode drive.mp4");
-  try {
-    app.parse(argc, argv);
-    const bool byPoint = !from.empty() || !to.empty(), byNode = o.ends.fromNode != 0 || o.ends.toNode != 0;
-    if (byPoint == byNode) throw CLI::ValidationError("route", "give either --from and --to, or --from-node and --to-node");
+  const auto exit = cli::parse(app, argc, argv, [&] {
+    const bool byPoint = cli::given(app, "--from") || cli::given(app, "--to");
+    const bool byNode = cli::given(app, "--from-node") || cli::given(app, "--to-node");
+    std::vector<std::string> missing;
+    for (const char* name : {"--tiles", "--out"})
+      if (!cli::given(app, name)) missing.emplace_back(name);
+    if (!byPoint && !byNode) missing.emplace_back("--from and --to (or --from-node and --to-node)");
+    if (byPoint) {
+      for (const char* name : {"--from", "--to"})
+        if (!cli::given(app, name)) missing.emplace_back(name);
+    } else if (byNode) {
+      for (const char* name : {"--from-node", "--to-node"})
+        if (!cli::given(app, name)) missing.emplace_back(name);
+    }
+    if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+    if (byPoint && byNode) throw cli::UsageError("give either --from and --to, or --from-node and --to-node, not both");
     if (byPoint) {
       Geodetic a, b;
-      if (!parseLatLon(from, a) || !parseLatLon(to, b)) throw CLI::ValidationError("--from/--to", "expected LAT,LON");
+      if (!parseLatLon(from, a)) throw cli::UsageError("--from " + from + ": expected LAT,LON");
+      if (!parseLatLon(to, b)) throw cli::UsageError("--to " + to + ": expected LAT,LON");
       o.ends.fromPoint = a;
       o.ends.toPoint = b;
-    } else if (o.ends.fromNode == 0 || o.ends.toNode == 0) {
-      throw CLI::ValidationError("route", "give both --from-node and --to-node");
     }
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
+    mode = cli::chooseValue("--mode", mode, {"perspective", "occlusion-free", "both"}, {{"nonperspective", "occlusion-free"}});
+    solver = cli::chooseValue("--solver", solver, {"landmark", "variational"});
+    if (mode != "perspective") {
+      const ErrorList e = validate(o.deform);
+      if (e.hasErrors()) throw cli::UsageError(e.joinedErrors());
+    }
+  });
+  if (exit) return *exit;
   o.outDir = out;
   o.deform.selection.silhouettesForView = !allTerrainLandmarks;
   o.solver = solver == "variational" ? DriveSolver::Variational : DriveSolver::Landmarks;
   o.deform.floor.enabled = !noFloor;
-  o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
+  o.mode = mode == "both" ? DriveMode::Both : mode == "occlusion-free" ? DriveMode::NonPerspective : DriveMode::Perspective;
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
   o.writeFrames = !noFrames;
   o.writeVideo = !noVideo;
 
+  // A tileset that is not there (or not readable) is "input missing", whatever else is wrong.
+  if (const auto probe = makeFetcher(o.tiles)->fetch("tileset.json"); !probe.ok()) {
+    std::fprintf(stderr, "clearroute-drive: error: %s: no tileset: %s\n", o.tiles.c_str(), probe.errors.joinedErrors().c_str());
+    return cli::exitStatus(cli::ExitCode::InputMissing);
+  }
   const auto r = runDrive(o);
   if (!r.ok()) {
     std::fprintf(stderr, "clearroute-drive: error: %s\n", r.errors.joinedErrors().c_str());
-    return 1;
+    return cli::exitStatus(cli::ExitCode::BadData);
   }
   const DriveSummary& s = *r.value;
   std::printf("clearroute-drive: drove %d frames over a %.1f km route.", s.frames, s.routeLengthM / 1000);

@@ -5,15 +5,21 @@
 // camera, it computes a deformation phi of the terrain that makes the features unobstructed and
 // well visible while the landscape keeps its shape, by minimising
 //
-//   E = w_curv E_curv + w_tang E_tang + w_screen E_screen + w_back E_back + w_occ E_occ
+//   E = w_curv E_curv + w_tang E_tang + w_screen E_screen + w_back E_back + w_occ E_occ + w_anchor E_anchor
 //
 // over a displacement defined on a coarse control grid (cubic B-spline or bilinear interpolation
-// to the vertices, the region's border pinned by default), refined coarse to fine, with L-BFGS
+// to the vertices, tapered to zero towards the region's border), refined coarse to fine, with L-BFGS
 // (LBFGS++, backtracking line search with the Wolfe conditions) and analytic gradients. The
 // paper's text ends at the occlusion measure: the discretisation, the back-face term, the control
 // grid and the optimiser are ours.
 //
 // The discretisation:
+//   Border taper  (ours) a vertex's displacement is the control grid's interpolation times
+//               tau(i, j) = s(i, nx) s(j, ny), s(i, n) = smootherstep(min(i, n - 1 - i) / T) with
+//               T = borderTaperFraction * (min(nx, ny) - 1) vertices (C2, 0 on the border, 1 from
+//               T vertices inside it); the feature map f is multiplied by the same tau, so the
+//               energies do not ask the band to show features it may barely move. Every f below is
+//               this tapered f.
 //   Triangles   two per grid cell, split along the diagonal (i, j)-(i+1, j+1), counter-clockwise
 //               seen from above (z up), as the tiles' meshes (tile.h).
 //   Areas       dOmega_A is the area of the UNDEFORMED surface: a triangle's 3D area at rest,
@@ -74,6 +80,12 @@
 //               visits only the vertices in its column band and not far below it. Vertices
 //               behind the eye, or off screen by more than a viewport width (x outside
 //               [-W, 2W]), take no part.
+//   E_anchor    (ours) the terrain stays where it is unless a feature needs it moved:
+//               E_anchor = sum_v a_v |x_B - x_A|^2 / (A_tot L^2), L = anchorLengthM (a displacement of L
+//               everywhere costs 1). The shape terms are blind to rigid motions: with only the border
+//               held, the solver moved the whole interior nearly rigidly, sinking it by up to 2 km (as
+//               if it raised the camera; Grandvalira, the synthetic pass road), so the held border
+//               stood up as walls and cones at the region's edge (docs/design/panorama-edges.md).
 //   Perspective projection: vertices with clip w <= 0 (behind the eye) are skipped by E_screen,
 //               E_back and E_occ (their triangles contribute nothing), so a region reaching
 //               behind the camera is allowed; the part behind it is shaped by E_curv and E_tang only.
@@ -116,7 +128,8 @@ enum class PanoramaControlBasis {
 };
 
 /// The energy terms, for evaluatePanoramaTerm.
-enum class PanoramaTerm { Curvature, Tangential, Screen, BackFace, Occlusion };
+enum class PanoramaTerm { Curvature, Tangential, Screen, BackFace, Occlusion, Anchor };
+inline constexpr std::size_t kPanoramaTermCount = 6;
 
 /// Weights of the terms in the total energy. The shape terms are 0 at rest and grow
 /// quadratically; the visibility terms are O(1) (E_screen in [-1, 0]) or a count (E_occ, mean
@@ -126,19 +139,22 @@ enum class PanoramaTerm { Curvature, Tangential, Screen, BackFace, Occlusion };
 /// at a mean E_tang ~ 0.12 (w_tang 10 leaves 2 % hidden, 30 leaves 10 %); w_curv = 10 cuts the
 /// curvature change 3x against w_curv = 1 for no visibility lost (100 starts to cost some).
 /// Screen and back-face weights 1: both are O(1) and should matter as much as one occluder per
-/// feature point.
+/// feature point. Anchor weight 1: moving the whole region by anchorLengthM costs as much as one
+/// occluder per feature point (docs/design/panorama-edges.md has the measurements).
 struct PanoramaWeights {
   double curvature = kDefaultCurvatureWeight;    ///< w_curv >= 0
   double tangential = kDefaultTangentialWeight;  ///< w_tang >= 0
   double screen = kDefaultScreenWeight;          ///< w_screen >= 0
   double backFace = kDefaultBackFaceWeight;      ///< w_back >= 0
   double occlusion = kDefaultOcclusionWeight;    ///< w_occ >= 0
+  double anchor = kDefaultAnchorWeight;          ///< w_anchor >= 0
 
   static constexpr double kDefaultCurvatureWeight = 10.0;
   static constexpr double kDefaultTangentialWeight = 3.0;
   static constexpr double kDefaultScreenWeight = 1.0;
   static constexpr double kDefaultBackFaceWeight = 1.0;
   static constexpr double kDefaultOcclusionWeight = 1.0;
+  static constexpr double kDefaultAnchorWeight = 1.0;
 };
 
 /// Solver and energy options. Every field is validated by validate(const PanoramaOptions&).
@@ -231,6 +247,21 @@ struct PanoramaOptions {
   /// the solver finds on the ridge test without it); and a pinned border joins the deformed
   /// region seamlessly to the unchanged terrain around it.
   bool fixBoundary = true;
+  /// Width of the border band over which the displacement (and the feature weight) fades to
+  /// zero, as a fraction of the region's smaller side (see "Border taper" above); in [0, 0.5), 0:
+  /// no taper (the border is still pinned by fixBoundary). Why: with the border only pinned, a
+  /// feature that leaves the region (a route running to its far edge) was raised next to the
+  /// border into a cone: on the synthetic pass road 1.3 km of displacement within 800 m of the
+  /// border, slopes of 67 degrees where the terrain had 20, and the cone's edge showed against the
+  /// sky. 0.125: 32 vertices (1.6 km at 50 m) of a 256-vertex region, enough for the terrain to
+  /// rise at the slopes it already has (docs/design/panorama-edges.md).
+  double borderTaperFraction = 0.125;
+  /// E_anchor's length scale L, metres (> 0). 300 m: moving the whole region by 300 m costs as
+  /// much as one occluder per feature point, while the few hundred metres features need over a
+  /// small part of the region stay cheap. On Grandvalira it cut the mean displacement from 334 m
+  /// to 63 m (the largest from 1.6 km to 0.8 km) for the same 99.7-99.8 % visible; at 1 km the
+  /// interior still sank by up to 1.2 km (docs/design/panorama-edges.md).
+  double anchorLengthM = 300.0;
 };
 
 /// Each term's (unweighted) value and the weighted total (the energy the solver minimises).
@@ -240,6 +271,7 @@ struct PanoramaEnergies {
   double screen = 0;      ///< E_screen, in [-1, 0]
   double backFace = 0;    ///< E_back, >= 0
   double occlusion = 0;   ///< E_occ, mean weighted occluder count per feature point, >= 0
+  double anchor = 0;      ///< E_anchor, dimensionless, 0 at the identity
   double total = 0;       ///< sum of weights * terms
 };
 
@@ -265,7 +297,7 @@ struct PanoramaResult {
   /// Bilinear: node a at vertex column min(a * s, nx - 1) (the last cell may be shorter);
   /// CubicBSpline: node a at vertex column (a - 1) * s (one node before the region, up to two
   /// past it); rows alike. Displacement xyz per node, ENU metres: a vertex's displacement is the
-  /// tensor-product interpolation (options.controlBasis) of these.
+  /// tensor-product interpolation (options.controlBasis) of these times the border taper tau.
   int controlNx = 0;
   int controlNy = 0;
   int controlSpacingVertices = 0;

@@ -17,6 +17,7 @@ constexpr int kTang = static_cast<int>(PanoramaTerm::Tangential);
 constexpr int kScreen = static_cast<int>(PanoramaTerm::Screen);
 constexpr int kBack = static_cast<int>(PanoramaTerm::BackFace);
 constexpr int kOcc = static_cast<int>(PanoramaTerm::Occlusion);
+constexpr int kAnchor = static_cast<int>(PanoramaTerm::Anchor);
 
 /// h_occ is treated as exactly 0 below this many sigmas (Phi(-6) ~ 1e-9), which bounds the
 /// screen-y range a feature point has to look at in its column.
@@ -58,6 +59,22 @@ double curvatureTerm(const EnergyModel& m, std::span<const double> xb, double gw
         for (int k = 0; k < 5; ++k)
           for (int a = 0; a < 3; ++a) grad[3 * static_cast<std::size_t>(idx[k]) + a] += s * lu[a] * w[k];
       }
+    }
+  }
+  return e;
+}
+
+// ---------------------------------------------------------------------------------------------
+// E_anchor: (1 / (A_tot L^2)) sum_v a_v |x_B - x_A|^2.
+double anchorTerm(const EnergyModel& m, std::span<const double> xb, double gw, std::span<double> grad) {
+  const double scale = 1.0 / (m.totalArea * m.options.anchorLengthM * m.options.anchorLengthM);
+  double e = 0;
+  for (std::size_t v = 0; v < m.vertexArea.size(); ++v) {
+    const double w = scale * m.vertexArea[v];
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double u = xb[3 * v + a] - m.rest[3 * v + a];
+      e += w * u * u;
+      if (gw != 0 && !grad.empty()) grad[3 * v + a] += gw * w * 2 * u;
     }
   }
   return e;
@@ -276,6 +293,12 @@ double occlusionTerm(const EnergyModel& m, std::span<const Projected> proj, doub
 
 }  // namespace
 
+double borderTaper(int i, int n, double widthVertices) {
+  if (!(widthVertices > 0)) return 1.0;
+  const double t = std::clamp(std::min(i, n - 1 - i) / widthVertices, 0.0, 1.0);
+  return t * t * t * (t * (6 * t - 15) + 10);
+}
+
 Projector makeProjector(const CameraView& camera) {
   Projector p;
   for (int r = 0; r < 4; ++r)
@@ -320,7 +343,15 @@ EnergyModel buildModel(const PanoramaRegion& region, const CameraView& camera, c
   m.projector = makeProjector(camera);
   const std::size_t n = static_cast<std::size_t>(m.nx) * static_cast<std::size_t>(m.ny);
   m.rest.assign(region.positions.begin(), region.positions.begin() + static_cast<std::ptrdiff_t>(3 * n));
-  m.feature.assign(region.feature.begin(), region.feature.begin() + static_cast<std::ptrdiff_t>(n));
+  const double taperWidth = options.borderTaperFraction * (std::min(m.nx, m.ny) - 1);
+  m.taper.resize(n);
+  m.feature.resize(n);
+  for (int j = 0; j < m.ny; ++j)
+    for (int i = 0; i < m.nx; ++i) {
+      const std::size_t v = static_cast<std::size_t>(j) * static_cast<std::size_t>(m.nx) + static_cast<std::size_t>(i);
+      m.taper[v] = borderTaper(i, m.nx, taperWidth) * borderTaper(j, m.ny, taperWidth);
+      m.feature[v] = region.feature[v] * m.taper[v];
+    }
   m.vertexArea.assign(n, 0.0);
   for (int j = 0; j + 1 < m.ny; ++j) {
     for (int i = 0; i + 1 < m.nx; ++i) {
@@ -382,14 +413,15 @@ EnergyModel buildModel(const PanoramaRegion& region, const CameraView& camera, c
   return m;
 }
 
-std::array<double, 5> evaluateTerms(const EnergyModel& m, std::span<const double> xb, const TermSelection& sel,
-                                    std::span<double> grad) {
+std::array<double, kPanoramaTermCount> evaluateTerms(const EnergyModel& m, std::span<const double> xb,
+                                                     const TermSelection& sel, std::span<double> grad) {
   std::fill(grad.begin(), grad.end(), 0.0);
-  std::array<double, 5> values{0, 0, 0, 0, 0};
+  std::array<double, kPanoramaTermCount> values{};
   const auto& ev = sel.evaluate;
   const auto& gw = sel.gradientWeight;
   if (ev[kCurv]) values[kCurv] = curvatureTerm(m, xb, gw[kCurv], grad);
   if (ev[kTang]) values[kTang] = tangentialTerm(m, xb, gw[kTang], grad);
+  if (ev[kAnchor]) values[kAnchor] = anchorTerm(m, xb, gw[kAnchor], grad);
   if (ev[kScreen] || ev[kBack] || ev[kOcc]) {
     const std::size_t n = xb.size() / 3;
     std::vector<Projected> proj(n);

@@ -48,7 +48,8 @@ struct EnergyModel {
   int nx = 0, ny = 0;
   double spacing = 0;
   std::vector<double> rest;            ///< x_A, xyz per vertex
-  std::vector<double> feature;         ///< f per vertex
+  std::vector<double> taper;           ///< tau per vertex, the border taper (panorama.h)
+  std::vector<double> feature;         ///< f per vertex, times tau
   std::vector<Triangle> triangles;     ///< all grid triangles
   std::vector<RestTriangle> restTriangles;
   std::vector<int> featureTriangles;   ///< indices of triangles with f_T > 0
@@ -64,18 +65,23 @@ struct EnergyModel {
 
 EnergyModel buildModel(const PanoramaRegion& region, const CameraView& camera, const PanoramaOptions& options);
 
+/// The border taper tau of vertex i on an axis of n vertices (panorama.h, "Border taper"): a C2
+/// smootherstep of the distance to the nearer end, in units of `widthVertices` (> 0); 1 when the
+/// width is 0. Pure.
+double borderTaper(int i, int n, double widthVertices);
+
 /// Per-term gradient weights: the gradient accumulated is sum_k weight_k * dE_k / dx_B. A term is
 /// evaluated (value) when `evaluate` is set for it; its gradient only when its weight is non-zero
 /// and a gradient span is given.
 struct TermSelection {
-  std::array<bool, 5> evaluate{true, true, true, true, true};   ///< in PanoramaTerm order
-  std::array<double, 5> gradientWeight{0, 0, 0, 0, 0};          ///< in PanoramaTerm order
+  std::array<bool, kPanoramaTermCount> evaluate{true, true, true, true, true, true};  ///< in PanoramaTerm order
+  std::array<double, kPanoramaTermCount> gradientWeight{};                           ///< in PanoramaTerm order
 };
 
 /// Evaluates the selected terms at x_B (`deformed`, xyz per vertex). `gradient` is either empty
 /// or 3 * nx * ny long; it is overwritten with the weighted gradient. Returns the terms' values in
 /// PanoramaTerm order (unselected terms are 0).
-std::array<double, 5> evaluateTerms(const EnergyModel& model, std::span<const double> deformed,
-                                    const TermSelection& selection, std::span<double> gradient);
+std::array<double, kPanoramaTermCount> evaluateTerms(const EnergyModel& model, std::span<const double> deformed,
+                                                     const TermSelection& selection, std::span<double> gradient);
 
 }  // namespace clearroute::panorama_detail

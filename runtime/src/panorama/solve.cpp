@@ -48,18 +48,20 @@ ErrorList validateDeformed(const PanoramaRegion& region, std::span<const double>
 
 TermSelection totalSelection(const PanoramaWeights& w) {
   TermSelection s;
-  s.gradientWeight = {w.curvature, w.tangential, w.screen, w.backFace, w.occlusion};
+  s.gradientWeight = {w.curvature, w.tangential, w.screen, w.backFace, w.occlusion, w.anchor};
   return s;
 }
 
-PanoramaEnergies toEnergies(const std::array<double, 5>& v, const PanoramaWeights& w) {
+PanoramaEnergies toEnergies(const std::array<double, kPanoramaTermCount>& v, const PanoramaWeights& w) {
   PanoramaEnergies e;
   e.curvature = v[0];
   e.tangential = v[1];
   e.screen = v[2];
   e.backFace = v[3];
   e.occlusion = v[4];
-  e.total = w.curvature * v[0] + w.tangential * v[1] + w.screen * v[2] + w.backFace * v[3] + w.occlusion * v[4];
+  e.anchor = v[5];
+  e.total = w.curvature * v[0] + w.tangential * v[1] + w.screen * v[2] + w.backFace * v[3] + w.occlusion * v[4] +
+            w.anchor * v[5];
   return e;
 }
 
@@ -102,12 +104,13 @@ class LevelObjective {
     return x;
   }
 
-  /// Vertex displacement u and positions x_B = x_A + u for free node values q.
+  /// The control grid's field u at the vertices for free node values q, and the positions
+  /// x_B = x_A + tau u (tau: the border taper). u, untapered, is what the next level fits.
   void deform(std::span<const double> q, std::vector<double>& u, std::vector<double>& xb) const {
     u.resize(model_.rest.size());
     xb.resize(model_.rest.size());
     panorama_detail::evaluateGrid(grid_, q, u);
-    for (std::size_t k = 0; k < xb.size(); ++k) xb[k] = model_.rest[k] + u[k];
+    for (std::size_t k = 0; k < xb.size(); ++k) xb[k] = model_.rest[k] + model_.taper[k / 3] * u[k];
   }
 
   /// LBFGS++'s objective: value, and the gradient w.r.t. the variables. Remembers the best point.
@@ -116,7 +119,8 @@ class LevelObjective {
     deform(nodesFromVariables(x), displacement_, deformed_);
     const auto values = panorama_detail::evaluateTerms(model_, deformed_, selection_, gradX_);
     const PanoramaEnergies e = toEnergies(values, model_.options.weights);
-    // Chain rule through the (linear) control grid, then the variables' scale.
+    // Chain rule through the taper and the (linear) control grid, then the variables' scale.
+    for (std::size_t k = 0; k < gradX_.size(); ++k) gradX_[k] *= model_.taper[k / 3];
     panorama_detail::evaluateGridTranspose(grid_, gradX_, gradQ_);
     grad.resize(x.size());
     Eigen::Index k = 0;
@@ -184,7 +188,7 @@ ErrorList validate(const PanoramaOptions& o) {
   const PanoramaWeights& w = o.weights;
   for (auto [name, value] : {std::pair{"curvature", w.curvature}, std::pair{"tangential", w.tangential},
                              std::pair{"screen", w.screen}, std::pair{"backFace", w.backFace},
-                             std::pair{"occlusion", w.occlusion}})
+                             std::pair{"occlusion", w.occlusion}, std::pair{"anchor", w.anchor}})
     if (!(value >= 0) || !std::isfinite(value))
       errs.addError(std::string("panorama options: weights.") + name + " " + num(value) + " must be finite and >= 0");
   for (auto [name, value] : {std::pair{"alphaLength", o.alphaLength}, std::pair{"alphaArea", o.alphaArea},
@@ -200,6 +204,10 @@ ErrorList validate(const PanoramaOptions& o) {
     if (!positiveFinite(value)) errs.addError(std::string("panorama options: ") + name + " " + num(value) + " must be finite and > 0");
   if (!(o.occColumnMinCells >= 0) || !std::isfinite(o.occColumnMinCells))
     errs.addError("panorama options: occColumnMinCells " + num(o.occColumnMinCells) + " must be finite and >= 0");
+  if (!positiveFinite(o.anchorLengthM))
+    errs.addError("panorama options: anchorLengthM " + num(o.anchorLengthM) + " must be finite and > 0");
+  if (!(o.borderTaperFraction >= 0 && o.borderTaperFraction < 0.5))
+    errs.addError("panorama options: borderTaperFraction " + num(o.borderTaperFraction) + " must lie in [0, 0.5)");
   if (!(o.screenMarginFraction >= 0 && o.screenMarginFraction < 0.5))
     errs.addError("panorama options: screenMarginFraction " + num(o.screenMarginFraction) + " must lie in [0, 0.5)");
   if (!std::isfinite(o.occOffsetSigmas)) errs.addError("panorama options: occOffsetSigmas must be finite");
@@ -306,7 +314,7 @@ Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, 
   const EnergyModel model = panorama_detail::buildModel(region, camera, options);
   TermSelection sel;
   const auto k = static_cast<std::size_t>(term);
-  sel.evaluate = {false, false, false, false, false};
+  sel.evaluate.fill(false);
   sel.evaluate[k] = true;
   sel.gradientWeight[k] = 1.0;
   PanoramaTermGradient g;
@@ -328,7 +336,8 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
   PanoramaResult res;
   res.before = toEnergies(panorama_detail::evaluateTerms(model, model.rest, TermSelection{}, {}), options.weights);
 
-  // The displacement carried from level to level, xyz per vertex (metres); the identity first.
+  // The control grid's (untapered) field carried from level to level, xyz per vertex (metres);
+  // the identity first.
   std::vector<double> displacement(model.rest.size(), 0.0);
   std::vector<double> deformed = model.rest;
   std::vector<double> finestNodes;
