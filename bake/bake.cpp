@@ -120,7 +120,8 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
     for (int i = around.i0; i <= around.i1; ++i) {
       const std::uint8_t s = window.state[window.index(i, j)];
       if (s == kVoidCell) {
-        throw BakeError(ExitCode::BadData, "fill_voids", "",
+        throw BakeError(ExitCode::BadData, "fill_voids",
+                        settings.demPaths.size() == 1 ? settings.demPaths[0].string() : "the DEM mosaic",
                         "a DEM void near grid vertex (" + std::to_string(i) + ", " + std::to_string(j) +
                             ") is larger than --void-search " + std::to_string(settings.voidSearchCells) +
                             " cells in every direction",

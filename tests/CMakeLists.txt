@@ -102,6 +102,18 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
+# The command-line conventions of every tool: --version, --help, did-you-mean, missing options,
+# valid values, the one exit-code table (tests/cli/cli_conventions_test.py).
+add_test(NAME cli_conventions
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_conventions_test.py $<TARGET_FILE:clearroute-bake>
+                 $<TARGET_FILE:clearroute-synth> $<TARGET_FILE:clearroute-panorama> $<TARGET_FILE:clearroute-drive>
+                 ${PROJECT_VERSION} ${CLEARROUTE_TEST_SCRATCH}/cli_conventions)
+# The bake's report on Andorra: DEM statistics of the baked area (whole file and --bbox) against an
+# independent count of the .hgt posts, and the bytes written against the files (tests/cli/bake_report_test.py).
+add_test(NAME andorra_bake_report
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_report_test.py $<TARGET_FILE:clearroute-bake>
+                 ${ANDORRA_DEM} ${CLEARROUTE_TEST_SCRATCH}/bake_report)
+set_tests_properties(andorra_bake_report PROPERTIES LABELS realdata SKIP_RETURN_CODE 77)
 clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
