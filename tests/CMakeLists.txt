@@ -102,6 +102,7 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
+clearroute_add_gtest(test_command_line cli/test_command_line.cpp LIBS clearroute_cli)
 # The command-line conventions of every tool: --version, --help, did-you-mean, missing options,
 # valid values, the one exit-code table (tests/cli/cli_conventions_test.py).
 add_test(NAME cli_conventions
@@ -181,6 +182,12 @@ add_test(NAME andorra_panorama
                  ${ANDORRA_OUT} ${ANDORRA_PBF} ${ANDORRA_DEM} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs
                  ${CLEARROUTE_TEST_SCRATCH}/panorama)
 set_tests_properties(andorra_panorama PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+
+# The panorama's edges on the synthetic region, as scripts/demo makes it (tests/cli/panorama_edges_test.py).
+add_test(NAME panorama_edges
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/panorama_edges_test.py $<TARGET_FILE:clearroute-synth>
+                 $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-panorama> ${CLEARROUTE_TEST_SCRATCH}/panorama_edges)
+set_tests_properties(panorama_edges PROPERTIES TIMEOUT 1200)
 
 # --- the shared libosmium way reader (read_roads.h: readOsmWays, used by roads and the panorama) ---
 clearroute_add_gtest(test_read_osm_ways bake/test_read_osm_ways.cpp LIBS clearroute_bake_core)

@@ -720,7 +720,7 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o, ExitCode* 
          {{"curvature", o.solver.weights.curvature}, {"tangential", o.solver.weights.tangential},
           {"screen", o.solver.weights.screen}, {"back_face", o.solver.weights.backFace},
           {"occlusion", o.solver.weights.occlusion}, {"anchor", o.solver.weights.anchor}}},
-        {"anchor_length_m", o.solver.anchorLengthM},
+        {"anchor_fraction", o.solver.anchorFraction},
         {"border_taper_fraction", o.solver.borderTaperFraction},
         {"levels", o.solver.levels},
         {"control_spacing_vertices", o.solver.controlSpacingVertices}}},

@@ -9,16 +9,23 @@ Checks:
      least 20 % of the pistes and lifts, the panorama shows at least 95 % of them; before.png,
      after.png, panorama.glb (0 errors in the Khronos validator) and metrics.json with every energy
      term before and after, the iterations, the time and the visible fractions.
-  2. The same view from the DEM and the OSM file directly (the bake's stages): it runs and improves.
-  3. Bad input: a camera looking away from the region, an empty feature set, features outside the
-     DEM, a missing tileset and malformed arguments each fail with a non-zero exit, one line naming
-     the input, and nothing written.
+  2. The panorama's edges (panorama_checks.py): the region's border does not move and the band
+     next to it barely does (before the border taper: 116 m); the lifts' ends are not raised into
+     cones (the steepest terrain within 300 m of them steepens by at most 12 degrees on average, no
+     end rises by more than 1 km; 9.3 degrees and 754 m now, 16.4 degrees and 1249 m before the
+     taper and the anchor); both images show terrain down to their bottom edge.
+  3. The same view from the DEM and the OSM file directly (the bake's stages): it runs and improves.
+  4. Bad input: a camera looking away from the region, an empty feature set, features outside the
+     DEM, a missing tileset and malformed arguments each fail with the exit code of their class
+     (cli/exit_codes.h), one line naming the input, and nothing written.
 """
 import json
 import os
 import shutil
 import subprocess
 import sys
+
+import panorama_checks as pc
 
 EYE, LOOK_AT = "42.49,1.63,4200", "42.55,1.70"
 TERMS = ("curvature", "tangential", "screen", "back_face", "occlusion", "total")
@@ -75,7 +82,39 @@ def main() -> int:
     print(f"tiles: visible {before:.3f} -> {after:.3f}; E_curv {m['energies']['after']['curvature']:.4g}, "
           f"E_tang {m['energies']['after']['tangential']:.4g}; solver {m['solver']['seconds']:.2f} s")
 
-    # 2. The same view straight from the DEM and the OSM file.
+    # 2. The edges, against the rest surface of the same region.
+    rest_out = os.path.join(scratch, "grandvalira_rest")
+    r = run(exe, "--tiles", tiles, "--osm", osm, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes,lifts",
+            "--out", rest_out, *pc.IDENTITY)
+    if r.returncode != 0:
+        problems.append(f"the rest-surface run failed ({r.returncode}): {r.stderr.strip()}")
+    else:
+        nx, ny = m["region"]["vertices"]
+        spacing = m["region"]["spacing_m"]
+        rest, deformed = pc.glb_terrain(os.path.join(rest_out, "panorama.glb")), pc.glb_terrain(os.path.join(out, "panorama.glb"))
+        by_distance = pc.border_displacements(rest, deformed, nx, ny)
+        if by_distance[0] != 0 or m["displacement_m"]["border_max"] != 0:
+            problems.append(f"the border moved: {by_distance[0]} m (metrics: {m['displacement_m']['border_max']})")
+        if max(by_distance[:3]) > 0.01 * max(by_distance):
+            problems.append(f"the band of 2 vertices next to the border moved {max(by_distance[:3]):.1f} m, more than 1 % of "
+                            f"the largest displacement {max(by_distance):.1f} m")
+        ends = pc.feature_end_changes(os.path.join(rest_out, "panorama.glb"), os.path.join(out, "panorama.glb"), "lift",
+                                      nx, ny, spacing)
+        steepening = sum(e[0] for e in ends) / max(1, len(ends))
+        rise = max(e[1] for e in ends) if ends else 0
+        if not ends or steepening > 12 or rise > 1000:
+            problems.append(f"lift ends raised into cones: {len(ends)} ends steepen by {steepening:.1f} degrees on average "
+                            f"(at most 12), the highest rises {rise:.0f} m (at most 1000)")
+        for image in ("before.png", "after.png"):
+            sky = pc.sky_pixels_in_bottom_rows(os.path.join(out, image), 8)
+            if sky:
+                problems.append(f"{image}: {sky} sky pixels in the bottom 8 rows: the region's near edge shows")
+        drawn = m["region"]["drawn_terrain"]["vertices"]
+        print(f"edges: border band (2 vertices) moved {max(by_distance[:3]):.2f} m of {max(by_distance):.0f} m; lift ends "
+              f"steepen {steepening:.1f} deg on average, rise at most {rise:.0f} m; drawn terrain {drawn[0]} x {drawn[1]} "
+              f"vertices around the {nx} x {ny} region")
+
+    # 3. The same view straight from the DEM and the OSM file.
     out_dem = os.path.join(scratch, "from_dem")
     r = run(exe, "--dem", dem, "--roads", osm, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes,lifts",
             "--out", out_dem)
@@ -89,23 +128,23 @@ def main() -> int:
         if a <= b:
             problems.append(f"--dem: the panorama did not improve visibility ({b:.3f} -> {a:.3f})")
 
-    # 3. Bad input.
+    # 4. Bad input.
     far = os.path.join(scratch, "far.geojson")
     with open(far, "w") as f:
         json.dump({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {}, "geometry": {
             "type": "LineString", "coordinates": [[5.0, 45.0], [5.1, 45.1]]}}]}, f)
     base = ["--tiles", tiles, "--osm", osm]
     cases = [
-        ("camera looking away", 1, "looks away",
+        ("camera looking away", 7, "looks away",
          base + ["--eye", EYE, "--look-at", LOOK_AT, "--region-centre", "42.45,1.45", "--region", "64",
                  "--features", "pistes"]),
-        ("empty feature set", 1, "empty feature set",
+        ("empty feature set", 7, "empty feature set",
          base + ["--eye", "42.27,1.20,3000", "--look-at", "42.30,1.20", "--features", "pistes,lifts"]),
-        ("features outside the DEM", 1, far,
+        ("features outside the DEM", 7, far,
          base + ["--eye", EYE, "--look-at", LOOK_AT, "--features", far]),
-        ("unknown feature kind", 1, "slopes",
+        ("unknown feature kind", 2, "slopes",
          base + ["--eye", EYE, "--look-at", LOOK_AT, "--features", "slopes"]),
-        ("missing tileset", 1, "no_such_tileset",
+        ("missing tileset", 3, "no_such_tileset",
          ["--tiles", os.path.join(scratch, "no_such_tileset"), "--eye", EYE, "--look-at", LOOK_AT,
           "--features", "roads"]),
         ("eye without a height", 2, "--eye", base + ["--eye", "42.49,1.63", "--look-at", LOOK_AT,
@@ -121,7 +160,7 @@ def main() -> int:
             problems.append(f"{label}: exit {r.returncode}, expected {code} ({r.stderr.strip()})")
         if needle not in first:
             problems.append(f"{label}: the first error line does not name '{needle}': {first!r}")
-        if code == 1 and len(r.stderr.strip().splitlines()) != 1:
+        if len(r.stderr.strip().splitlines()) != 1:
             problems.append(f"{label}: expected one error line, got: {r.stderr.strip()!r}")
         if os.path.exists(bad_out) or os.path.exists(bad_out + ".partial"):
             problems.append(f"{label}: output was written")

@@ -148,8 +148,10 @@ TEST(PanoramaEnergy, ShapeTermsVanishAtIdentityAndUnderRigidMotions) {
   EXPECT_GE(id.value->backFace, 0.0);
   EXPECT_GT(id.value->occlusion, 0.0);  // the hill occludes part of the feature band
 
-  // The identity is a stationary point of both shape terms.
-  for (PanoramaTerm term : {PanoramaTerm::Curvature, PanoramaTerm::Tangential}) {
+  EXPECT_EQ(id.value->anchor, 0.0);
+
+  // The identity is a stationary point of both shape terms and of the anchor.
+  for (PanoramaTerm term : {PanoramaTerm::Curvature, PanoramaTerm::Tangential, PanoramaTerm::Anchor}) {
     const auto t = evaluatePanoramaTerm(g.region(), cam, o, term, g.rest());
     ASSERT_TRUE(t.ok());
     double gmax = 0;
@@ -254,6 +256,7 @@ TEST(PanoramaEnergy, OcclusionCountsTheOccludersOfAPoint) {
   const CameraView cam = orthoCamera({5, -500, 10}, {5, 0, 10}, {0, 0, 1}, 100, 100, 100);
   PanoramaOptions o;
   o.occColumnHalfWidthPx = 20;  // 1 px per metre: the vertices 10 m east are inside the column
+  o.borderTaperFraction = 0;    // every vertex of a 2 x 2 grid is on the border
   const auto e = evaluatePanoramaEnergies(g.region(), cam, o, g.rest());
   ASSERT_TRUE(e.ok()) << e.errors.joinedErrors();
   // Occluders of p = (0, 10, 0): q0 = (0, 0, 30) (dx 0, 30 px above, 10 m nearer: full depth weight
@@ -306,13 +309,14 @@ std::string termName(const ::testing::TestParamInfo<PanoramaTerm>& param) {
     case PanoramaTerm::Screen: return "Screen";
     case PanoramaTerm::BackFace: return "BackFace";
     case PanoramaTerm::Occlusion: return "Occlusion";
+    case PanoramaTerm::Anchor: return "Anchor";
   }
   return "Unknown";
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTerms, PanoramaGradient,
                          ::testing::Values(PanoramaTerm::Curvature, PanoramaTerm::Tangential, PanoramaTerm::Screen,
-                                           PanoramaTerm::BackFace, PanoramaTerm::Occlusion),
+                                           PanoramaTerm::BackFace, PanoramaTerm::Occlusion, PanoramaTerm::Anchor),
                          termName);
 
 // ---------------------------------------------------------------------------------------------
@@ -320,17 +324,19 @@ namespace {
 
 /// The ridge scene: a 48 x 48 grid at 25 m, an east-west ridge 150 m high at y = 400 m, a valley
 /// road along y = 700 m (row 28) behind it, and a camera south of the ridge, 120 m up, looking
-/// at the road.
+/// at the road. The road stops 8 vertices short of the east and west borders (outside the border
+/// taper's band, panorama.h), or with `acrossTheRegion` runs from border to border.
 struct RidgeScene {
   Grid grid;
   CameraView camera;
   int roadRow = 28;
 };
 
-RidgeScene ridgeScene() {
+RidgeScene ridgeScene(bool acrossTheRegion = false) {
   RidgeScene s;
   s.grid = makeGrid(48, 48, 25.0, [](double, double y) { return 150.0 * std::exp(-std::pow((y - 400) / 90.0, 2)); });
-  for (int i = 0; i < s.grid.nx; ++i) {
+  const int margin = acrossTheRegion ? 0 : 8;
+  for (int i = margin; i < s.grid.nx - margin; ++i) {
     s.grid.feature[static_cast<std::size_t>(s.roadRow * s.grid.nx + i)] = 1.0f;
     s.grid.feature[static_cast<std::size_t>((s.roadRow - 1) * s.grid.nx + i)] = 0.5f;
     s.grid.feature[static_cast<std::size_t>((s.roadRow + 1) * s.grid.nx + i)] = 0.5f;
@@ -357,6 +363,7 @@ double visibleRoadFraction(const RidgeScene& s, std::span<const float> positions
   int onScreen = 0, visible = 0;
   for (int i = 0; i < s.grid.nx; ++i) {
     const std::size_t v = static_cast<std::size_t>(s.roadRow * s.grid.nx + i);
+    if (!(s.grid.feature[v] > 0)) continue;
     const Enu p{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
     const ScreenPoint sp = projectToScreen(s.camera, p);
     if (!sp.inFront || sp.x < 0 || sp.x >= s.camera.width || sp.y < 0 || sp.y >= s.camera.height) continue;
@@ -453,6 +460,61 @@ TEST(PanoramaSolve, PinnedBorderWithoutInteriorNodesLeavesTheTerrainAndWarns) {
   EXPECT_LT(free.value->after.total, free.value->before.total);
 }
 
+
+/// The largest displacement (metres) of the vertices at most `band` vertices from the border.
+double borderDisplacement(const Grid& g, std::span<const float> deformed, int band) {
+  double worst = 0;
+  for (int j = 0; j < g.ny; ++j)
+    for (int i = 0; i < g.nx; ++i) {
+      if (std::min({i, j, g.nx - 1 - i, g.ny - 1 - j}) > band) continue;
+      const std::size_t v = static_cast<std::size_t>(j * g.nx + i);
+      double d2 = 0;
+      for (std::size_t c = 0; c < 3; ++c) d2 += std::pow(deformed[3 * v + c] - g.positions[3 * v + c], 2);
+      worst = std::max(worst, std::sqrt(d2));
+    }
+  return worst;
+}
+
+TEST(PanoramaSolve, DeformationFadesOutAtTheBorderAndStaysWhereFeaturesNeedIt) {
+  // The ridge scene with the road from border to border, so the solver wants to move the terrain
+  // right up to the held border. The old solver (border pinned only, no anchor) did, with a ramp
+  // at the border, and moved the whole region (the shape terms are blind to rigid motion). With
+  // the taper and the anchor the deformation fades out smoothly into the border and is smaller
+  // everywhere, and the road still comes into view.
+  const RidgeScene s = ridgeScene(true);
+  PanoramaOptions o;
+  o.controlSpacingVertices = 8;
+  o.levels = 3;
+  PanoramaOptions old = o;
+  old.borderTaperFraction = 0;
+  old.weights.anchor = 0;
+  const auto now = solvePanorama(s.grid.region(), s.camera, o);
+  const auto before = solvePanorama(s.grid.region(), s.camera, old);
+  ASSERT_TRUE(now.ok() && before.ok()) << now.errors.joinedErrors() << before.errors.joinedErrors();
+  const auto& p = now.value->positions;
+  const auto& q = before.value->positions;
+
+  auto mean = [&](std::span<const float> x) {
+    double sum = 0;
+    for (std::size_t v = 0; v < x.size() / 3; ++v)
+      sum += std::hypot(x[3 * v] - s.grid.positions[3 * v], x[3 * v + 1] - s.grid.positions[3 * v + 1],
+                        x[3 * v + 2] - s.grid.positions[3 * v + 2]);
+    return sum / static_cast<double>(x.size() / 3);
+  };
+  const double largest = borderDisplacement(s.grid, p, s.grid.nx), largestOld = borderDisplacement(s.grid, q, s.grid.nx);
+  const double ring = borderDisplacement(s.grid, p, 1), ringOld = borderDisplacement(s.grid, q, 1);
+  EXPECT_EQ(borderDisplacement(s.grid, p, 0), 0.0);  // the border itself never moves
+  // One vertex in, the smootherstep lets through a few per cent of the largest displacement; the
+  // pinned border's ramp let through a sixth of it.
+  EXPECT_LT(ring, 0.05 * largest) << "largest " << largest;
+  EXPECT_GT(ringOld, 0.1 * largestOld) << "the old solver should ramp at the border: the check would be vacuous";
+  EXPECT_LT(mean(p), 0.5 * mean(q));
+  EXPECT_GE(visibleRoadFraction(s, p), 0.85);  // the road's ends lie in the band, which is not asked to show them
+  std::printf("one vertex from the border: %.2f m of a largest %.1f m (old solver %.2f of %.1f m); mean displacement "
+              "%.1f m (old %.1f m); road visible %.2f (old %.2f)\n",
+              ring, largest, ringOld, largestOld, mean(p), mean(q), visibleRoadFraction(s, p), visibleRoadFraction(s, q));
+}
+
 // ---------------------------------------------------------------------------------------------
 TEST(PanoramaInput, BadInputGivesClearErrors) {
   const RidgeScene s = ridgeScene();
@@ -503,10 +565,16 @@ TEST(PanoramaInput, BadInputGivesClearErrors) {
   // for a camera looking north from the middle of the region).
   Grid offView = s.grid;
   std::fill(offView.feature.begin(), offView.feature.end(), 0.0f);
-  offView.feature[0] = 1.0f;  // south-west corner
+  offView.feature[10 * offView.nx + 10] = 1.0f;  // in the south-west, clear of the border taper's band
   const CameraView north = perspectiveCamera({587.5, 600, 300}, {587.5, 1100, 0}, 320, 240, 30, 10, 5000);
   r = solvePanorama(offView.region(), north, o);
   EXPECT_TRUE(mentions(r.errors, "no feature vertex")) << r.errors.joinedErrors();
+  // Features only on the border, which the taper holds.
+  Grid onBorder = s.grid;
+  std::fill(onBorder.feature.begin(), onBorder.feature.end(), 0.0f);
+  onBorder.feature[5] = 1.0f;
+  r = solvePanorama(onBorder.region(), s.camera, o);
+  EXPECT_TRUE(mentions(r.errors, "on the region's border")) << r.errors.joinedErrors();
 
   // Bad options name the field.
   PanoramaOptions bad;

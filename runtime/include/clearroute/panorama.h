@@ -81,8 +81,12 @@
 //               behind the eye, or off screen by more than a viewport width (x outside
 //               [-W, 2W]), take no part.
 //   E_anchor    (ours) the terrain stays where it is unless a feature needs it moved:
-//               E_anchor = sum_v a_v |x_B - x_A|^2 / (A_tot L^2), L = anchorLengthM (a displacement of L
-//               everywhere costs 1). The shape terms are blind to rigid motions: with only the border
+//               E_anchor = sum_v a_v |x_B - x_A|^2 / (tau_v^2 A_tot L^2) over the vertices with
+//               tau_v > 0, L = anchorFraction * (min(nx, ny) - 1) * spacing: a displacement of L
+//               everywhere costs 1 (scaled with the region like every other term, so the default
+//               weight does not depend on its size), and dividing by the taper makes it the size of
+//               the untapered field, so the solver cannot make the field grow in the border band to
+//               make up for the taper (without it the band still moved by tens of metres). The shape terms are blind to rigid motions: with only the border
 //               held, the solver moved the whole interior nearly rigidly, sinking it by up to 2 km (as
 //               if it raised the camera; Grandvalira, the synthetic pass road), so the held border
 //               stood up as walls and cones at the region's edge (docs/design/panorama-edges.md).
@@ -139,8 +143,8 @@ inline constexpr std::size_t kPanoramaTermCount = 6;
 /// at a mean E_tang ~ 0.12 (w_tang 10 leaves 2 % hidden, 30 leaves 10 %); w_curv = 10 cuts the
 /// curvature change 3x against w_curv = 1 for no visibility lost (100 starts to cost some).
 /// Screen and back-face weights 1: both are O(1) and should matter as much as one occluder per
-/// feature point. Anchor weight 1: moving the whole region by anchorLengthM costs as much as one
-/// occluder per feature point (docs/design/panorama-edges.md has the measurements).
+/// feature point. Anchor weight 1: moving the whole region by anchorFraction of its side costs as
+/// much as one occluder per feature point (docs/design/panorama-edges.md has the measurements).
 struct PanoramaWeights {
   double curvature = kDefaultCurvatureWeight;    ///< w_curv >= 0
   double tangential = kDefaultTangentialWeight;  ///< w_tang >= 0
@@ -256,12 +260,13 @@ struct PanoramaOptions {
   /// sky. 0.125: 32 vertices (1.6 km at 50 m) of a 256-vertex region, enough for the terrain to
   /// rise at the slopes it already has (docs/design/panorama-edges.md).
   double borderTaperFraction = 0.125;
-  /// E_anchor's length scale L, metres (> 0). 300 m: moving the whole region by 300 m costs as
-  /// much as one occluder per feature point, while the few hundred metres features need over a
-  /// small part of the region stay cheap. On Grandvalira it cut the mean displacement from 334 m
-  /// to 63 m (the largest from 1.6 km to 0.8 km) for the same 99.7-99.8 % visible; at 1 km the
-  /// interior still sank by up to 1.2 km (docs/design/panorama-edges.md).
-  double anchorLengthM = 300.0;
+  /// E_anchor's length scale L as a fraction of the region's side (> 0). 0.025, 320 m on a
+  /// 256-vertex region at 50 m: moving the whole region that far costs as much as one occluder per
+  /// feature point, while the few hundred metres features need over a small part of it stay
+  /// cheap. On Grandvalira it cut the mean displacement from 334 m to 59 m (the largest from 1.6 to
+  /// 0.8 km) for the same 99.7-99.8 % visible; with L three times longer the interior still sank
+  /// by up to 1.2 km (docs/design/panorama-edges.md).
+  double anchorFraction = 0.025;
 };
 
 /// Each term's (unweighted) value and the weighted total (the energy the solver minimises).

@@ -65,12 +65,17 @@ double curvatureTerm(const EnergyModel& m, std::span<const double> xb, double gw
 }
 
 // ---------------------------------------------------------------------------------------------
-// E_anchor: (1 / (A_tot L^2)) sum_v a_v |x_B - x_A|^2.
+// E_anchor: (1 / (A_tot L^2)) sum_v a_v |x_B - x_A|^2 / tau_v^2, L = anchorFraction * the region's
+// side, over the vertices the taper lets move (tau_v > 0). Through the taper the solver sets
+// x_B - x_A = tau u, so this is the area-weighted |u|^2: the displacement cannot grow in the
+// border band to make up for the taper.
 double anchorTerm(const EnergyModel& m, std::span<const double> xb, double gw, std::span<double> grad) {
-  const double scale = 1.0 / (m.totalArea * m.options.anchorLengthM * m.options.anchorLengthM);
+  const double length = m.options.anchorFraction * (std::min(m.nx, m.ny) - 1) * m.spacing;
+  const double scale = 1.0 / (m.totalArea * length * length);
   double e = 0;
   for (std::size_t v = 0; v < m.vertexArea.size(); ++v) {
-    const double w = scale * m.vertexArea[v];
+    if (!(m.taper[v] > 0)) continue;
+    const double w = scale * m.vertexArea[v] / (m.taper[v] * m.taper[v]);
     for (std::size_t a = 0; a < 3; ++a) {
       const double u = xb[3 * v + a] - m.rest[3 * v + a];
       e += w * u * u;

@@ -204,8 +204,8 @@ ErrorList validate(const PanoramaOptions& o) {
     if (!positiveFinite(value)) errs.addError(std::string("panorama options: ") + name + " " + num(value) + " must be finite and > 0");
   if (!(o.occColumnMinCells >= 0) || !std::isfinite(o.occColumnMinCells))
     errs.addError("panorama options: occColumnMinCells " + num(o.occColumnMinCells) + " must be finite and >= 0");
-  if (!positiveFinite(o.anchorLengthM))
-    errs.addError("panorama options: anchorLengthM " + num(o.anchorLengthM) + " must be finite and > 0");
+  if (!positiveFinite(o.anchorFraction))
+    errs.addError("panorama options: anchorFraction " + num(o.anchorFraction) + " must be finite and > 0");
   if (!(o.borderTaperFraction >= 0 && o.borderTaperFraction < 0.5))
     errs.addError("panorama options: borderTaperFraction " + num(o.borderTaperFraction) + " must lie in [0, 0.5)");
   if (!(o.screenMarginFraction >= 0 && o.screenMarginFraction < 0.5))
@@ -272,6 +272,11 @@ ErrorList validate(const PanoramaRegion& region, const CameraView& camera, const
     }
 
   // The camera must see the region, and some of its features.
+  if (std::none_of(model.feature.begin(), model.feature.end(), [](double f) { return f > 0; })) {
+    errs.addError("panorama: every feature vertex lies on the region's border, where the border taper holds the "
+                  "terrain (borderTaperFraction)");
+    return errs;
+  }
   std::size_t inView = 0, featuresInView = 0;
   for (std::size_t v = 0; v < n; ++v) {
     const double* p = &model.rest[3 * v];
