@@ -101,4 +101,43 @@ TEST(ReadOsmWays, ErrorsNameTheFileAndTheCallersStage) {
   EXPECT_EQ(codeOf(dir / "corrupt.osm"), ExitCode::RoadsUnreadable);
 }
 
+// Node 2 twice (other coordinates: the first wins), way 20 twice (the first wins), node 5 at
+// lat 1000 and node 6 at lat nan, which libosmium's XML parser cannot read at all: their ways 22
+// and 23 are dropped, and the file is still read (by the tolerant pass).
+constexpr const char* kOddOsm = R"(<?xml version="1.0" encoding="UTF-8"?>
+<osm version="0.6" generator="test">
+  <node id="1" lat="42.50" lon="1.50"/>
+  <node id="2" lat="42.51" lon="1.50"/>
+  <node id="2" lat="42.61" lon="1.60"/>
+  <node id="3" lat="42.52" lon="1.51"/>
+  <node id="5" lat="1000" lon="1.53"/>
+  <node id="6" lat="nan" lon="1.54"/>
+  <way id="20"><nd ref="1"/><nd ref="2"/><tag k="piste:type" v="downhill"/></way>
+  <way id="21"><nd ref="2"/><nd ref="3"/><tag k="piste:type" v="nordic"/></way>
+  <way id="20"><nd ref="3"/><nd ref="1"/><tag k="piste:type" v="downhill"/></way>
+  <way id="22"><nd ref="3"/><nd ref="5"/><tag k="piste:type" v="downhill"/></way>
+  <way id="23"><nd ref="6"/><nd ref="1"/><tag k="piste:type" v="downhill"/></way>
+</osm>
+)";
+
+TEST(ReadOsmWays, DuplicatesAndInvalidLocationsAreCountedNotFatal) {
+  const auto dir = test::scratchDir("read_osm_ways_odd");
+  writeText(dir / "odd.osm", kOddOsm);
+  const OsmWaySet set = readOsmWays(dir / "odd.osm", {{"piste:type"}, hasPiste}, "test_stage");
+  EXPECT_EQ(set.waysRead, 5);
+  EXPECT_EQ(set.waysDuplicated, 1);
+  EXPECT_EQ(set.nodesDuplicated, 1);
+  EXPECT_EQ(set.nodesInvalid, 2);
+  EXPECT_EQ(set.waysInvalidNode, 2);
+  EXPECT_EQ(set.firstInvalidNode, 5);
+  ASSERT_EQ(set.ways.size(), 2u);
+  EXPECT_EQ(set.ways[0].id, 20);
+  EXPECT_EQ(set.ways[1].id, 21);
+  // Node 2 keeps its first coordinates, at libosmium's 1e-7 degree precision.
+  ASSERT_EQ(set.nodes.size(), 3u);
+  EXPECT_EQ(set.nodes[1].id, 2);
+  EXPECT_DOUBLE_EQ(set.nodes[1].latDeg, 42.51);
+  EXPECT_DOUBLE_EQ(set.nodes[1].lonDeg, 1.50);
+}
+
 }  // namespace
