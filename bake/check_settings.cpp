@@ -13,7 +13,9 @@ namespace {
 
 constexpr const char* kStage = "check_settings";
 
-[[noreturn]] void bad(const std::string& message) { throw BakeError(ExitCode::Usage, kStage, "", message); }
+[[noreturn]] void bad(const std::string& message) {
+  throw BakeError(ExitCode::Usage, kStage, "", message);
+}
 
 std::string number(double v) {
   char text[64];
@@ -51,7 +53,8 @@ void checkSettings(const BakeSettings& s) {
         number(kMaxLandmarkScaleM) + " metres");
   if (!(l.minElevationDeg >= 0 && l.minElevationDeg <= l.maxElevationDeg && l.maxElevationDeg < 90))
     bad("the terrain landmarks' elevation band must satisfy 0 <= min <= max < 90 degrees");
-  if (s.threads < 0) bad("--threads " + std::to_string(s.threads) + ": must be at least 1 (0 in the settings: all cores)");
+  if (s.threads < 0)
+    bad("--threads " + std::to_string(s.threads) + ": must be at least 1 (0 in the settings: all cores)");
   const HeightChecks& h = s.heights;
   if (!(std::isfinite(h.minPlausibleM) && std::isfinite(h.maxPlausibleM) && h.minPlausibleM < h.maxPlausibleM))
     bad("--plausible-heights " + number(h.minPlausibleM) + "," + number(h.maxPlausibleM) +

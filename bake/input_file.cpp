@@ -9,7 +9,9 @@
 
 namespace clearroute::bake {
 
-bool isGdalVirtualPath(const std::filesystem::path& path) { return path.string().rfind("/vsi", 0) == 0; }
+bool isGdalVirtualPath(const std::filesystem::path& path) {
+  return path.string().rfind("/vsi", 0) == 0;
+}
 
 InputKind inputKind(const std::filesystem::path& path) {
   if (isGdalVirtualPath(path)) {

@@ -5,8 +5,8 @@
 #include <gdal.h>
 #include <ogr_srs_api.h>
 #include <openssl/crypto.h>
-#include <osmium/version.hpp>
 #include <tbb/version.h>
+#include <osmium/version.hpp>
 
 #include <string>
 

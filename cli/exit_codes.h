@@ -24,6 +24,8 @@ enum class ExitCode : int {
 };
 
 /// The code as the int main() returns.
-constexpr int exitStatus(ExitCode code) { return static_cast<int>(code); }
+constexpr int exitStatus(ExitCode code) {
+  return static_cast<int>(code);
+}
 
 }  // namespace clearroute::cli

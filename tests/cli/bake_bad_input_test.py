@@ -65,6 +65,21 @@ def run(exe, args):
         return None
 
 
+def exit_problems(r, code, mention, one_line):
+    """The run finished with `code`, and its stderr (one line when `one_line`) names `mention`."""
+    if r is None:
+        return [f"did not finish within {TIMEOUT_S} s"]
+    problems = []
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    if r.returncode != code:
+        problems.append(f"exit {r.returncode}, expected {code}")
+    if one_line and len(lines) != 1:
+        problems.append(f"expected one line on stderr, got {len(lines)}: {lines}")
+    elif not any(mention in l for l in lines):
+        problems.append(f"no message names {mention!r}: {lines}")
+    return problems
+
+
 def main() -> int:
     exe, scratch = sys.argv[1], pathlib.Path(sys.argv[2])
     shutil.rmtree(scratch, ignore_errors=True)
@@ -181,17 +196,7 @@ def main() -> int:
     for name, args, code, mention in cases:
         out = blocker / "sub" if name == "unwritable output" else out_dir(name)
         r = run(exe, [*args, "--out", str(out), "--no-progress"])
-        problems = []
-        if r is None:
-            problems.append(f"did not finish within {TIMEOUT_S} s")
-        else:
-            lines = [l for l in r.stderr.splitlines() if l.strip()]
-            if r.returncode != code:
-                problems.append(f"exit {r.returncode}, expected {code}")
-            if len(lines) != 1:
-                problems.append(f"expected one line on stderr, got {len(lines)}: {lines}")
-            elif mention not in lines[0]:
-                problems.append(f"message does not name {mention!r}: {lines[0]}")
+        problems = exit_problems(r, code, mention, one_line=True)
         written = sorted(str(p) for p in out.rglob("*") if p.is_file()) if out.exists() else []
         if written:
             problems.append(f"output written: {written[:3]}")
@@ -201,10 +206,7 @@ def main() -> int:
     for name, args, mention in [("nothing given", [], "missing required options --dem and --out"),
                                 ("an option without its value", ["--dem"], "--dem")]:
         r = run(exe, args)
-        lines = [l for l in r.stderr.splitlines() if l.strip()] if r else []
-        problems = [] if r and r.returncode == USAGE and len(lines) == 1 and mention in lines[0] else \
-            [f"expected exit {USAGE} and one line naming {mention!r}: {lines}"]
-        verdict(name, r, problems)
+        verdict(name, r, exit_problems(r, USAGE, mention, one_line=True))
 
     # 2. Road problems: the terrain is baked, the roads are not, the line names the file.
     road_cases = [
@@ -218,15 +220,7 @@ def main() -> int:
     for name, roads, code, mention in road_cases:
         out = out_dir(name)
         r = run(exe, ["--dem", str(good), "--roads", str(roads), "--out", str(out), "--no-progress"])
-        problems = []
-        if r is None:
-            problems.append(f"did not finish within {TIMEOUT_S} s")
-        else:
-            lines = [l for l in r.stderr.splitlines() if l.strip()]
-            if r.returncode != code:
-                problems.append(f"exit {r.returncode}, expected {code}")
-            if not any(mention in l for l in lines):
-                problems.append(f"no message names {mention!r}: {lines}")
+        problems = exit_problems(r, code, mention, one_line=False)
         if not (out / "tileset.json").exists():
             problems.append("the terrain bake was lost (no tileset.json)")
         if (out / "routing_graph.bin").exists():

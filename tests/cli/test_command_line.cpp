@@ -13,11 +13,11 @@ using namespace clearroute::cli;
 TEST(EditDistance, CountsInsertionsDeletionsSubstitutionsAndSwaps) {
   EXPECT_EQ(editDistance("", ""), 0u);
   EXPECT_EQ(editDistance("dem", "dem"), 0u);
-  EXPECT_EQ(editDistance("dme", "dem"), 1u);          // one swap of neighbours
+  EXPECT_EQ(editDistance("dme", "dem"), 1u);             // one swap of neighbours
   EXPECT_EQ(editDistance("secondry", "secondary"), 1u);  // one insertion
-  EXPECT_EQ(editDistance("kitten", "sitting"), 3u);   // the classic: 2 substitutions, 1 insertion
+  EXPECT_EQ(editDistance("kitten", "sitting"), 3u);      // the classic: 2 substitutions, 1 insertion
   EXPECT_EQ(editDistance("abc", ""), 3u);
-  EXPECT_EQ(editDistance("ca", "abc"), 3u);           // optimal string alignment (not Damerau's 2)
+  EXPECT_EQ(editDistance("ca", "abc"), 3u);  // optimal string alignment (not Damerau's 2)
 }
 
 TEST(ClosestMatch, SuggestsOnlyWhatIsClose) {
@@ -28,7 +28,7 @@ TEST(ClosestMatch, SuggestsOnlyWhatIsClose) {
   EXPECT_EQ(closestMatch("--view", options), "--view-directions");  // the one option it is a prefix of
   EXPECT_EQ(closestMatch("--road", options), "--roads");            // distance 1 wins over the prefix rule
   EXPECT_EQ(closestMatch("--xyzzy", options), "");
-  EXPECT_EQ(closestMatch("--ro", options), "");                      // too short to guess
+  EXPECT_EQ(closestMatch("--ro", options), "");  // too short to guess
   EXPECT_EQ(closestMatch("secondry", {"primary", "secondary", "tertiary"}), "secondary");
 }
 
@@ -52,8 +52,9 @@ TEST(ChooseValue, AcceptsValidValuesAndAliasesAndListsTheValidOnes) {
     chooseValue("--mode", "perspectiv", modes);
     FAIL() << "no UsageError";
   } catch (const UsageError& e) {
-    EXPECT_STREQ(e.what(), "--mode: unknown value 'perspectiv' (did you mean 'perspective'?); valid values: "
-                           "perspective, occlusion-free, both");
+    EXPECT_STREQ(e.what(),
+                 "--mode: unknown value 'perspectiv' (did you mean 'perspective'?); valid values: "
+                 "perspective, occlusion-free, both");
   }
 }
 
@@ -64,8 +65,9 @@ struct Tool {
   std::string dem, out;
   int parse(std::vector<const char*> args) {
     args.insert(args.begin(), "test-tool");
-    const auto exit = clearroute::cli::parse(app, static_cast<int>(args.size()), args.data(),
-                                             [this] { requireOptions(app, {"--dem", "--out"}); });
+    const auto exit = clearroute::cli::parse(app, static_cast<int>(args.size()), args.data(), [this] {
+      requireOptions(app, {"--dem", "--out"});
+    });
     return exit ? *exit : -1;
   }
   Tool() {
