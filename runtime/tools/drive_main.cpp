@@ -1,7 +1,10 @@
-// clearroute-drive command line (the only file of the tool that includes CLI11).
+// clearroute-drive command line: the conventions every tool shares (cli/command_line.h), then one
+// call of runDrive. Exit codes (cli/exit_codes.h): 2 for a bad command line, 3 when the tileset
+// cannot be found or read, 9 when it can but the drive cannot use it (no routing graph, no route).
+#include "command_line.h"
 #include "drive_tool.h"
 
-#include <CLI/CLI.hpp>
+#include <clearroute/fetch.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -26,8 +29,10 @@ int main(int argc, char** argv) {
   double cacheMb = static_cast<double>(o.cache.budgetBytes) / (1 << 20);
   bool noFrames = false, noVideo = false;
   std::string mode = "perspective", solver = "landmark";
-  CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility"};
-  app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL")->required();
+  CLI::App app{"clearroute-drive: drive a route over a baked tileset, render each frame, measure route visibility",
+               "clearroute-drive"};
+  cli::addVersionFlag(app, cli::runtimeLibraryVersions());
+  app.add_option("--tiles", o.tiles, "baked tileset: a directory or an http(s) URL (required)");
   std::string routeFile;
   app.add_option("--route", routeFile,
                  "the route as a GeoJSON LineString or a GPX track (WGS84), matched to the baked roads");
@@ -37,7 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--to-node", o.ends.toNode, "end OSM node id");
   app.add_option("--snap-m", o.ends.snap.maxDistanceM, "--from/--to farther than this from a road node are an error, metres")
       ->capture_default_str();
-  app.add_option("--out", out, "output directory (frames/, metrics.json, report.html, drive.mp4)")->required();
+  app.add_option("--out", out, "output directory (frames/, metrics.json, report.html, drive.mp4) (required)");
   app.add_option("--speed", o.drive.speedKmh, "car speed, km/h")->capture_default_str();
   app.add_option("--fps", o.drive.framesPerSecond, "frames per second")->capture_default_str();
   app.add_flag("--gnss", o.drive.gnss, "take 1 Hz GNSS-like fixes and interpolate between them");
@@ -51,14 +56,12 @@ int main(int argc, char** argv) {
   app.add_option("--cache-mb", cacheMb, "tile cache budget, MB")->capture_default_str();
   app.add_flag("--synchronous", o.cache.synchronous, "load tiles inline (reproducible runs) instead of prefetching");
   app.add_option("--mode", mode,
-                 "perspective (the ordinary view), nonperspective (occlusion-free, Takahashi et al. 2006) or both "
-                 "(side by side)")
-      ->check(CLI::IsMember({"perspective", "nonperspective", "both"}))
+                 "perspective (the ordinary view), occlusion-free (the deformed view of Takahashi et al. 2006; "
+                 "also accepted: nonperspective) or both (side by side)")
       ->capture_default_str();
   app.add_option("--solver", solver,
                  "landmark (Takahashi et al. 2006, the --mode views) or variational (also every "
                  "--variational-every frames solved with Degener & Klein 2009, to compare)")
-      ->check(CLI::IsMember({"landmark", "variational"}))
       ->capture_default_str();
   app.add_option("--variational-every", o.variationalEvery, "with --solver variational: every K-th frame")
       ->check(CLI::PositiveNumber)
@@ -96,7 +99,6 @@ int main(int argc, char** argv) {
   std::string floorRange = "window";
   app.add_option("--floor-range", floorRange,
                  "visibility floor's worst case: the whole blend window (window) or the keyframes made before it (made)")
-      ->check(CLI::IsMember({"window", "made"}))
       ->capture_default_str();
   app.add_option("--depth-slope-bias", o.visibility.depthSlopeBiasPx,
                  "draped lines and the metric: extra depth bias in pixels of the terrain's depth change (0: metres only)")
@@ -110,42 +112,62 @@ int main(int argc, char** argv) {
                "use every terrain landmark in the area, not only those on a silhouette seen from the eye");
   app.add_flag("--no-frames", noFrames, "do not write frame PNGs (metrics only)");
   app.add_flag("--no-video", noVideo, "do not encode drive.mp4");
-  try {
-    app.parse(argc, argv);
-    const bool byPoint = !from.empty() || !to.empty(), byNode = o.ends.fromNode != 0 || o.ends.toNode != 0;
-    const bool byFile = !routeFile.empty();
-    if (static_cast<int>(byPoint) + static_cast<int>(byNode) + static_cast<int>(byFile) != 1)
-      throw CLI::ValidationError("route", "give one of --route FILE, --from and --to, or --from-node and --to-node");
-    if (byFile) {
-      o.ends.routeFile = routeFile;
-    } else if (byPoint) {
+  const auto exit = cli::parse(app, argc, argv, [&] {
+    const bool byPoint = cli::given(app, "--from") || cli::given(app, "--to");
+    const bool byNode = cli::given(app, "--from-node") || cli::given(app, "--to-node");
+    const bool byFile = cli::given(app, "--route");
+    std::vector<std::string> missing;
+    for (const char* name : {"--tiles", "--out"})
+      if (!cli::given(app, name)) missing.emplace_back(name);
+    if (!byPoint && !byNode && !byFile) missing.emplace_back("--route FILE, --from and --to, or --from-node and --to-node");
+    if (byPoint) {
+      for (const char* name : {"--from", "--to"})
+        if (!cli::given(app, name)) missing.emplace_back(name);
+    } else if (byNode) {
+      for (const char* name : {"--from-node", "--to-node"})
+        if (!cli::given(app, name)) missing.emplace_back(name);
+    }
+    if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+    if (static_cast<int>(byPoint) + static_cast<int>(byNode) + static_cast<int>(byFile) > 1)
+      throw cli::UsageError("give one of --route FILE, --from and --to, or --from-node and --to-node, not several");
+    if (byFile) o.ends.routeFile = routeFile;
+    if (byPoint) {
       Geodetic a, b;
-      if (!parseLatLon(from, a) || !parseLatLon(to, b)) throw CLI::ValidationError("--from/--to", "expected LAT,LON");
+      if (!parseLatLon(from, a)) throw cli::UsageError("--from " + from + ": expected LAT,LON");
+      if (!parseLatLon(to, b)) throw cli::UsageError("--to " + to + ": expected LAT,LON");
       o.ends.fromPoint = a;
       o.ends.toPoint = b;
-    } else if (o.ends.fromNode == 0 || o.ends.toNode == 0) {
-      throw CLI::ValidationError("route", "give both --from-node and --to-node");
     }
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
+    mode = cli::chooseValue("--mode", mode, {"perspective", "occlusion-free", "both"}, {{"nonperspective", "occlusion-free"}});
+    solver = cli::chooseValue("--solver", solver, {"landmark", "variational"});
+    floorRange = cli::chooseValue("--floor-range", floorRange, {"window", "made"});
+    if (mode != "perspective") {
+      const ErrorList e = validate(o.deform);
+      if (e.hasErrors()) throw cli::UsageError(e.joinedErrors());
+    }
+  });
+  if (exit) return *exit;
   o.outDir = out;
   o.deform.selection.silhouettesForView = !allTerrainLandmarks;
   o.solver = solver == "variational" ? DriveSolver::Variational : DriveSolver::Landmarks;
   o.deform.floor.enabled = !noFloor;
   o.deform.repair.enabled = !noRepair;
   o.deform.floor.wholeWindow = floorRange == "window";
-  o.mode = mode == "both" ? DriveMode::Both : mode == "nonperspective" ? DriveMode::NonPerspective : DriveMode::Perspective;
+  o.mode = mode == "both" ? DriveMode::Both : mode == "occlusion-free" ? DriveMode::NonPerspective : DriveMode::Perspective;
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
   o.writeFrames = !noFrames;
   o.writeVideo = !noVideo;
 
+  // A tileset that is not there (or not readable) is "input missing", whatever else is wrong.
+  if (const auto probe = makeFetcher(o.tiles)->fetch("tileset.json"); !probe.ok()) {
+    std::fprintf(stderr, "clearroute-drive: error: %s: no tileset: %s\n", o.tiles.c_str(), probe.errors.joinedErrors().c_str());
+    return cli::exitStatus(cli::ExitCode::InputMissing);
+  }
   const auto r = runDrive(o);
   if (!r.ok()) {
     std::fprintf(stderr, "clearroute-drive: error: %s\n", r.errors.joinedErrors().c_str());
-    return 1;
+    return cli::exitStatus(cli::ExitCode::BadData);
   }
   const DriveSummary& s = *r.value;
   for (const std::string& w : s.warnings) std::fprintf(stderr, "clearroute-drive: warning: %s\n", w.c_str());
