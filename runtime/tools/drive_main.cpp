@@ -103,6 +103,9 @@ int main(int argc, char** argv) {
   app.add_option("--depth-slope-bias", o.visibility.depthSlopeBiasPx,
                  "draped lines and the metric: extra depth bias in pixels of the terrain's depth change (0: metres only)")
       ->capture_default_str();
+  app.add_option("--repair-step", o.deform.repair.marchStepM,
+                 "visibility repair: terrain samples along each sight line, metres")
+      ->capture_default_str();
   bool noRepair = false;
   app.add_flag("--no-repair", noRepair, "no per-frame visibility repair");
   bool noFloor = false;

@@ -105,14 +105,14 @@ struct VisibilityFloorOptions {
 /// Where we add to the paper (2): each displayed frame's own check. The keyframe floors hold in
 /// their keyframes' cameras and in the worst case over the blend's range, but a frame is drawn in
 /// its own camera, between keyframes, and a route that runs along a ridge line within a pixel of
-/// its silhouette can slip behind it by a fraction of a pixel. For each route sample ahead the
-/// frame walks the sight line with the flattening exactly as it will be drawn; where the terrain in
-/// front would end less than marginPx below the sample, the least uniform flattening that shows it
-/// is found (as for the floor), and the terrain points that still hide it (and the sample, if it is
-/// flattened less) are raised to it through a flat-topped smooth kernel. Nothing else changes, and
-/// a raise starts from nothing as a sample reaches the margin, so it comes in smoothly as the view
-/// moves. On the synthetic demo drive it is what keeps every frame at or above the perspective
-/// view's visibility (docs/design/occlusion-free.md).
+/// its silhouette can slip behind it by a fraction of a pixel. For each route sample ahead that the
+/// perspective view shows, the frame walks the sight line with the flattening exactly as it will be
+/// drawn; where the terrain in front would end closer below the sample than it does in the
+/// perspective view (or than marginPx, whichever is less), the least uniform flattening that
+/// restores it is found (as for the floor), and the terrain points that still hide it (and the
+/// sample, if it is flattened less) are raised to it through a flat-topped smooth kernel. A raise
+/// starts from nothing as a sample reaches that clearance, so it comes in smoothly as the view
+/// moves (docs/design/occlusion-free.md).
 struct VisibilityRepairOptions {
   bool enabled = true;
   double sampleSpacingM = 20;  ///< route samples checked, metres along the route (up to the floor's look-ahead)

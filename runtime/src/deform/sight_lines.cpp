@@ -219,6 +219,13 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
       if (!ps.inFront || ps.x < 0 || ps.y < 0 || ps.x >= camera.width || ps.y >= camera.height) continue;
       if (!walkSightLine(walk, r.marginPx, camera, frame.planeHeightM, s, heights, ws.line)) continue;
       if (pass == 0) ++result.samplesChecked;
+      // What the frame must not lose: the sample's clearance in the perspective view (pixels its
+      // terrain in front ends below it at phi = 0). A sample the perspective view hides is the
+      // floors' business; one it shows keeps at least that clearance, up to the margin.
+      double clearance = std::numeric_limits<double>::infinity();
+      for (const SightPoint& x : ws.line.points) clearance = std::min(clearance, -x.aX);
+      if (!(clearance > 0)) continue;
+      for (SightPoint& x : ws.line.points) x.margin = std::min(x.margin, clearance);
       // The sample as drawn: draped on the deformed mesh, which at a steep change of the
       // flattening sinks it by its triangle's corners' flattening, not by its own. Its flattening
       // here is that position's along the plane's screen line.
