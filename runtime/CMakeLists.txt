@@ -8,7 +8,9 @@ add_library(clearroute_runtime
   src/format/tile.cpp
   src/format/tileset.cpp
   src/format/routing_graph.cpp
+  src/format/road_class.cpp
   src/geo/geodesy.cpp
+  src/geo/projection.cpp
   src/nav/route.cpp
   src/nav/route_match.cpp
   src/nav/route_file.cpp
@@ -51,6 +53,7 @@ add_library(clearroute_deform STATIC
   src/deform/arrangement_input.cpp
   src/deform/arrange_landmarks.cpp
   src/deform/select_landmarks.cpp
+  src/deform/deform.cpp
   src/deform/deform_frame.cpp
   src/deform/temporal_blend.cpp
   src/deform/occlusion_free_view.cpp

@@ -6,6 +6,8 @@ set(CLEARROUTE_SHARED_DIR "${_shared}" CACHE PATH "shared/ beside the checkout (
 set(CLEARROUTE_TEST_SCRATCH "${CMAKE_BINARY_DIR}/test-scratch")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 find_program(NODE_EXECUTABLE node REQUIRED)
+# Tests may include the runtime's private headers by their path under runtime/src ("deform/mba.h").
+include_directories(${PROJECT_SOURCE_DIR}/runtime/src)
 
 add_library(clearroute_test_support STATIC support/test_support.cpp)
 target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
@@ -196,7 +198,7 @@ add_test(NAME andorra_cdt_keyframes COMMAND ${_needs_andorra} $<TARGET_FILE:test
 set_tests_properties(andorra_cdt_keyframes PROPERTIES FIXTURES_REQUIRED andorra ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}"
                      LABELS realdata SKIP_RETURN_CODE 77)
 
-# --- 2D landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) ---
+# --- 2D landmark arrangement (arrange_landmarks.h, Takahashi et al. 2006, Sec. 5) ---
 clearroute_add_gtest(test_arrange runtime/test_arrange.cpp LIBS clearroute_deform)
 add_executable(bench_arrange bench/bench_arrange.cpp)
 target_link_libraries(bench_arrange PRIVATE clearroute_cdt_cgal clearroute_route_keyframes clearroute_test_support
@@ -217,7 +219,7 @@ set_tests_properties(andorra_panorama PROPERTIES FIXTURES_REQUIRED andorra LABEL
 # --- the shared libosmium way reader (read_roads.h: readOsmWays, used by roads and the panorama) ---
 clearroute_add_gtest(test_read_osm_ways bake/test_read_osm_ways.cpp LIBS clearroute_bake_core)
 
-# --- the occlusion-free deformation (deform.h, landmark_selection.h) ---
+# --- the occlusion-free deformation (deform.h, select_landmarks.h) ---
 clearroute_add_gtest(test_deform runtime/test_deform.cpp LIBS clearroute_deform clearroute_render)
 
 # --- clearroute-drive's variational frames (issue 6: drive_variational.h) and the tile stitching (terrain_grid.h) ---

@@ -25,7 +25,7 @@ uniform highp vec2 uFieldOrigin;    // (x0, y0) - eye (east, north), metres
 uniform highp float uFieldStep;     // sample spacing, metres
 uniform highp float uPlaneHeight;   // the car's plane, ENU up minus the eye's, metres
 
-// kNegligiblePhi of runtime/src/deform/deform_frame.cpp: below it a point is left where it is.
+// kNegligiblePhi of runtime/src/deform/deform.cpp: below it a point is left where it is.
 const highp float kClearrouteNegligiblePhi = 1e-4;
 
 // s - eye, ENU metres.

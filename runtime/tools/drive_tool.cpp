@@ -427,7 +427,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                                              {"mba_fit", vt.mbaFit}, {"floor", vt.floor}, {"blend", vt.blend},
                                              {"repair", vt.repair}};
       const bool haveLatest = update.keyframesMade > 0;
-      const FrameDeformation& latest = update.newest;
+      const KeyframeMeasures& latest = update.newest;
       const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
       const int latestKey = update.newestKeyframe * every;
 

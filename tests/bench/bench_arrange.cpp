@@ -1,4 +1,4 @@
-// The 2D landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) and its constrained
+// The 2D landmark arrangement (arrange_landmarks.h, Takahashi et al. 2006, Sec. 5) and its constrained
 // Delaunay triangulation, ours against CGAL's, one core.
 //   Frame: 640 x 480 pixels. A main road winds up the screen from the car (bottom centre) to the
 //     horizon band, a side road branches off it;
@@ -22,7 +22,7 @@
 //     ArrangeKeyframes: arrangeLandmarks on them (its cdt_ms: the CDT plus the neighbour lists).
 // Run: build/tests/bench_arrange [--benchmark_min_time=2] [--tiles DIR]
 //   DIR defaults to the Andorra test bake ($CLEARROUTE_ANDORRA_OUT, else the test scratch).
-#include <clearroute/arrange.h>
+#include "deform/arrange_landmarks.h"
 
 #include "deform/arrangement_input.h"
 #include "deform/cdt.h"
@@ -44,6 +44,7 @@
 #include <vector>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 
 namespace {
 
@@ -161,15 +162,15 @@ BENCHMARK(ArrangeWarm)->Arg(500)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 // ---- the triangulation alone, ours and CGAL's ----
 
-using CdtBuilder = Result<deform::CdtMesh> (*)(std::span<const deform::CdtPoint>, std::span<const RoadEdge>);
+using CdtBuilder = Result<detail::CdtMesh> (*)(std::span<const detail::CdtPoint>, std::span<const RoadEdge>);
 
 struct CdtInput {
-  std::vector<deform::CdtPoint> points;
+  std::vector<detail::CdtPoint> points;
   std::vector<RoadEdge> edges;
 };
 
 CdtInput cdtInputOf(std::span<const ArrangeLandmark> landmarks, std::vector<RoadEdge> edges) {
-  return {deform::arrangementCdtPoints(landmarks), std::move(edges)};
+  return {detail::arrangementCdtPoints(landmarks), std::move(edges)};
 }
 
 // Runs call(i) for i = 0, 1, ... (mod count) in turn, one per iteration, and returns the wall
@@ -209,7 +210,7 @@ void timeCdt(benchmark::State& state, CdtBuilder build, const std::vector<CdtInp
 
 void CdtOurs(benchmark::State& state) {
   const Frame frame = makeFrame(static_cast<int>(state.range(0)));
-  timeCdt(state, deform::buildConstrainedDelaunay, {cdtInputOf(frame.landmarks, frame.edges)});
+  timeCdt(state, detail::buildConstrainedDelaunay, {cdtInputOf(frame.landmarks, frame.edges)});
 }
 BENCHMARK(CdtOurs)->Arg(500)->Arg(2000)->Unit(benchmark::kMillisecond);
 
@@ -226,7 +227,7 @@ std::filesystem::path g_tiles;
 
 struct Keyframes {
   std::string error;  // non-empty: the benchmarks skip with this message
-  std::vector<deform::ArrangementInput> inputs;
+  std::vector<detail::ArrangementInput> inputs;
 };
 
 const Keyframes& routeKeyframes() {
@@ -264,7 +265,7 @@ void timeKeyframes(benchmark::State& state, CdtBuilder build) {
 }
 
 void CdtOursKeyframes(benchmark::State& state) {
-  timeKeyframes(state, deform::buildConstrainedDelaunay);
+  timeKeyframes(state, detail::buildConstrainedDelaunay);
 }
 BENCHMARK(CdtOursKeyframes)->Unit(benchmark::kMillisecond)->Iterations(2000);
 

@@ -7,7 +7,7 @@
 //   FitAndGrid/C: fitMba + evaluateMbaGrid with C channels (1; 3 = dx, dy, dz), the issue's
 //     target is <= 1.5 ms; Fit/C and Grid/C alone. Counter median_ms over the iterations.
 // Run: build/tests/bench_mba [--benchmark_min_time=2]
-#include <clearroute/mba.h>
+#include "deform/mba.h"
 
 #include <benchmark/benchmark.h>
 
@@ -18,6 +18,7 @@
 #include <vector>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 
 namespace {
 

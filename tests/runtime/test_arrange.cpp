@@ -1,7 +1,7 @@
-// The landmark arrangement (arrange.h, Takahashi et al. 2006, Sec. 5) on configurations with
+// The landmark arrangement (arrange_landmarks.h, Takahashi et al. 2006, Sec. 5) on configurations with
 // answers computed by hand, the public fold-over and side counters on hand-made shapes, crossing
 // roads, duplicates, a seeded random stress and bad input. Screen pixels, y down.
-#include <clearroute/arrange.h>
+#include "deform/arrange_landmarks.h"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +11,7 @@
 #include <vector>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 
 namespace {
 

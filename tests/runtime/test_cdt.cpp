@@ -36,9 +36,9 @@
 #include <string>
 #include <vector>
 
-using clearroute::deform::buildConstrainedDelaunay;
-using clearroute::deform::CdtMesh;
-using clearroute::deform::CdtPoint;
+using clearroute::detail::buildConstrainedDelaunay;
+using clearroute::detail::CdtMesh;
+using clearroute::detail::CdtPoint;
 using clearroute::test::cgalConstrainedDelaunay;
 using clearroute::test::cgalConvexHullArea;
 using clearroute::test::cgalIncircle;
@@ -606,7 +606,7 @@ TEST(CdtAndorra, Route1KeyframesMatchCgal) {
   std::vector<std::string> failures;
   const std::string error =
       clearroute::test::forEachRouteKeyframe(tiles, routes, 0, 1, [&](const clearroute::test::RouteKeyframe& key) {
-        const std::vector<CdtPoint> q = clearroute::deform::arrangementCdtPoints(key.input.landmarks);
+        const std::vector<CdtPoint> q = clearroute::detail::arrangementCdtPoints(key.input.landmarks);
         const auto t0 = std::chrono::steady_clock::now();
         const auto ours = buildConstrainedDelaunay(q, key.input.edges);
         const auto t1 = std::chrono::steady_clock::now();

@@ -1,10 +1,17 @@
-// The occlusion-free deformation (deform.h, landmark_selection.h) on cases with known answers:
+// The occlusion-free deformation (deform.h, select_landmarks.h) on cases with known answers:
 // unprojection at equal depth, Gaussian weights, blending on one knot grid, the area's weight,
 // landmark selection, the flattening of a point, mesh rasters, and an analytic ridge in front of a
 // straight road that the perspective view partly hides and the deformed view shows.
+#include <clearroute/camera.h>
 #include <clearroute/deform.h>
+#include <clearroute/drive.h>
 #include <clearroute/render.h>
 #include <clearroute/visibility.h>
+
+#include "deform/deform_frame.h"
+#include "deform/mba.h"
+#include "deform/select_landmarks.h"
+#include "deform/temporal_blend.h"
 
 #include <gtest/gtest.h>
 
@@ -15,6 +22,7 @@
 #include <vector>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 
 namespace {
 

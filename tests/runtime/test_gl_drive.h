@@ -9,6 +9,7 @@
 // Header-only: shared by two executables, one of them without gtest.
 #pragma once
 
+#include <clearroute/camera.h>
 #include <clearroute/deform.h>
 #include <clearroute/drive.h>
 #include <clearroute/fetch.h>
@@ -19,6 +20,7 @@
 #include <clearroute/tile_cache.h>
 #include <clearroute/visibility.h>
 
+#include "deform/deform_frame.h"
 #include "drive_scene.h"
 
 #include <nlohmann/json.hpp>
@@ -35,6 +37,8 @@
 #include <vector>
 
 namespace clearroute::test {
+
+using namespace clearroute::detail;  // deformFrame and the field's sampling (runtime/src/deform/)
 
 inline constexpr double kGlDriveViewRadiusM = 8000;      // clearroute-drive's DriveToolOptions::viewRadiusM
 inline constexpr double kGlDriveHeightRasterStepM = 25;  // clearroute-drive's rasters for the visibility floor

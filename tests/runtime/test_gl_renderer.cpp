@@ -3,6 +3,7 @@
 // the same route visibility through the same metric (visibility.h), the deformed view against
 // deformPositions, bad data skipped as the CPU skips it, and the mesh cache. Skips without an EGL
 // display (fails under CI=true).
+#include <clearroute/camera.h>
 #include <clearroute/deform.h>
 #include <clearroute/gl_renderer.h>
 #include <clearroute/render.h>

@@ -2,7 +2,7 @@
 // Sec. 6.1 and 7.2) against analytic answers: affine fields exactly, interpolation when the
 // points' supports are disjoint, convergence on a smooth field as levels are added, zero
 // boundaries, channel independence, linearity of the fit and of addScaled, and bad input.
-#include <clearroute/mba.h>
+#include "deform/mba.h"
 
 #include <gtest/gtest.h>
 
@@ -15,6 +15,7 @@
 #include <vector>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 
 namespace {
 

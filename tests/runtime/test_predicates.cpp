@@ -15,10 +15,10 @@
 #include <random>
 #include <vector>
 
-using clearroute::deform::incircle;
-using clearroute::deform::orient2d;
-using clearroute::deform::orient2dValue;
-using clearroute::deform::Point2;
+using clearroute::detail::incircle;
+using clearroute::detail::orient2d;
+using clearroute::detail::orient2dValue;
+using clearroute::detail::Point2;
 using clearroute::test::cgalIncircle;
 using clearroute::test::cgalOrientation;
 

@@ -12,7 +12,7 @@
 
 #include <clearroute/camera.h>
 #include <clearroute/drive.h>
-#include <clearroute/landmark_selection.h>
+#include "deform/select_landmarks.h"
 #include <clearroute/route.h>
 #include <clearroute/route_file.h>
 #include <clearroute/route_match.h>
@@ -31,6 +31,7 @@
 #include <set>
 
 using namespace clearroute;
+using namespace clearroute::detail;  // the deformation's private steps (runtime/src/deform/)
 using namespace clearroute::bake;
 
 namespace {

@@ -1,5 +1,6 @@
 // Route visibility (visibility.h) on scenes with exact answers: a flat plane, and a wall across
 // the road whose shadow on the ground (the hidden stretch) follows from similar triangles.
+#include <clearroute/drive.h>
 #include <clearroute/visibility.h>
 
 #include <gtest/gtest.h>

@@ -31,8 +31,8 @@
 namespace clearroute::test {
 namespace {
 
-using deform::CdtMesh;
-using deform::CdtPoint;
+using detail::CdtMesh;
+using detail::CdtPoint;
 
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 

@@ -5,7 +5,7 @@
 #include <clearroute/camera.h>
 #include <clearroute/drive.h>
 #include <clearroute/fetch.h>
-#include <clearroute/landmark_selection.h>
+#include "deform/select_landmarks.h"
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 #include <clearroute/routing_graph.h>
@@ -93,9 +93,9 @@ std::string forEachRouteKeyframe(const std::filesystem::path& tiles, const std::
     const DriveFrame& f = frames[static_cast<std::size_t>(key.frame)];
     auto camera = navigationCamera(o.camera, f.car, f.headingRad);
     if (!camera.ok()) return camera.errors.joinedErrors();
-    const SelectedLandmarks sel = selectLandmarks(o.deform.selection, *camera.value, f.car, all, tileset.viewDirections,
+    const detail::SelectedLandmarks sel = detail::selectLandmarks(o.deform.selection, *camera.value, f.car, all, tileset.viewDirections,
                                                   *route.value, f.distanceM);
-    key.input = deform::arrangementInput(*camera.value, f.car, sel);
+    key.input = detail::arrangementInput(*camera.value, f.car, sel);
     visit(key);
   }
   return "";

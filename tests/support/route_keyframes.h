@@ -15,7 +15,7 @@ namespace clearroute::test {
 struct RouteKeyframe {
   int keyframe = 0;                ///< keyframe number k (drive frame k * framesPerKeyframe)
   int frame = 0;                   ///< the drive frame
-  deform::ArrangementInput input;  ///< what deformFrame hands arrangeLandmarks for it
+  detail::ArrangementInput input;  ///< what deformFrame hands arrangeLandmarks for it
 };
 
 /// Opens the baked tileset `tiles` (a directory with routing_graph.bin), routes route

@@ -1,19 +1,12 @@
-// clearroute runtime: camera matrices and the navigation camera (Takahashi et al. 2006, Sec. 3.1:
+// clearroute runtime: the navigation camera (Takahashi et al. 2006, Sec. 3.1:
 // "the tilt angle of the camera is set to 30 degrees and the distance of the camera from the
 // current car position is fixed to be constant ... The car position is fixed at the lower center
 // of the 2D screen").
 //
-// This header owns the camera types shared by the runtime (render.h uses them too): CameraView,
-// Mat4, lookAt, perspective, orthographic, projectToScreen.
+// The camera types (Mat4, CameraView, ScreenPoint) and the frames (world, eye, clip, screen) are
+// projection.h's, which this header builds on.
 //
-// Conventions (OpenGL):
-//   Mat4      4x4 matrix, column-major: element (row r, column c) is m[c * 4 + r].
-//   world     the tileset ENU frame (metres, z up; geodesy.h).
-//   eye       the camera frame (metres): the camera at the origin, looking down -z, y up, x right.
-//   clip/NDC  projection * eye; NDC = clip.xyz / clip.w, each in [-1, 1] inside the frustum
-//             (z = -1 on the near plane, +1 on the far plane).
-//   screen    pixels: x right from the left edge, y DOWN from the top edge, both continuous, so
-//             pixel (i, j) covers [i, i+1) x [j, j+1) and its centre is (i + 0.5, j + 0.5).
+// Conventions:
 //   heading   the travel direction in the east-north plane, radians from east towards north
 //             (counter-clockwise seen from above): 0 = east, pi/2 = north.
 //
@@ -22,59 +15,10 @@
 
 #include <clearroute/drive.h>
 #include <clearroute/geodesy.h>
+#include <clearroute/projection.h>
 #include <clearroute/result.h>
 
-#include <array>
-
 namespace clearroute {
-
-/// 4x4 matrix, column-major (OpenGL): element (row r, column c) is m[c * 4 + r].
-using Mat4 = std::array<double, 16>;
-
-/// A camera: what a renderer needs to draw one frame.
-struct CameraView {
-  Mat4 view{};                   ///< world (tileset ENU, metres) -> eye (metres, looks down -z, y up)
-  Mat4 projection{};             ///< eye -> clip (OpenGL, NDC z in [-1, 1])
-  std::array<double, 3> eye{};   ///< camera position, tileset ENU metres
-  int width = 640;               ///< viewport, pixels (the paper's 640x480, Sec. 8.3)
-  int height = 480;              ///< viewport, pixels
-  double fovyDeg = 45;           ///< vertical field of view, degrees (full angle)
-};
-
-/// The view matrix of a camera at `eye` looking at `target` with `up` showing up on screen
-/// (gluLookAt): world -> eye. All in world metres (ENU). Always a valid rigid transform: when
-/// `up` is (nearly) parallel to the view direction, north and then east are used as up instead;
-/// eye == target gives the identity rotation translated to the eye; non-finite input gives the
-/// identity.
-Mat4 lookAt(const std::array<double, 3>& eye, const std::array<double, 3>& target, const std::array<double, 3>& up);
-Mat4 lookAt(const Enu& eye, const Enu& target, const Enu& up);
-
-/// The projection matrix (gluPerspective): eye -> clip, NDC z in [-1, 1]. fovyDeg: vertical full
-/// angle, degrees, in (0, 180); aspect = width / height > 0; 0 < nearM < farM, metres. Invalid
-/// input gives the identity.
-Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM);
-
-/// The orthographic projection matrix (glOrtho): eye -> clip, clip w = 1, NDC z in [-1, 1]. The
-/// view volume is the box x in [left, right], y in [bottom, top] (eye metres) and eye distance
-/// (-z) in [nearM, farM]; nearM may be 0 or negative (glOrtho allows it). Needs left < right,
-/// bottom < top, nearM < farM, all finite; invalid input gives the identity. For a camera of
-/// width x height pixels and a visible height of H metres: right = -left = H / 2 * width / height,
-/// top = -bottom = H / 2.
-Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM);
-
-/// A world point projected to the screen.
-struct ScreenPoint {
-  double x = 0;            ///< pixels from the left edge
-  double y = 0;            ///< pixels from the top edge (y down)
-  double depthNdc = 0;     ///< NDC z: -1 on the near plane, +1 on the far plane
-  bool inFront = false;    ///< in front of the eye (clip w > 0); when false x, y, depthNdc are NaN
-  bool beyondNear = false; ///< inFront and not nearer than the near plane (clip z >= -w)
-};
-
-/// Projects a world point (tileset ENU metres) with `camera`'s view and projection to pixels.
-/// Points outside the frustum but in front still get their (off-screen) pixel coordinates.
-ScreenPoint projectToScreen(const CameraView& camera, const Enu& world);
-ScreenPoint projectToScreen(const CameraView& camera, const std::array<double, 3>& world);
 
 /// The paper's tilt (Sec. 3.1): the view direction 30 deg below the horizontal.
 inline constexpr double kDefaultNavTiltDeg = 30;

@@ -1,15 +1,17 @@
-// clearroute runtime: the occlusion-free per-frame terrain deformation of Takahashi et al. 2006.
+// clearroute runtime: the occlusion-free per-frame terrain deformation of Takahashi et al. 2006:
+// its options and the field as it is drawn (the view object that makes it: occlusion_free_view.h).
+// The steps are private to runtime/src/deform/.
 //
-// One frame (deformFrame):
-//   1. select the landmarks of the frame's area (Sec. 4.4; landmark_selection.h);
+// One frame (deformFrame, deform_frame.h):
+//   1. select the landmarks of the frame's area (Sec. 4.4; select_landmarks.h);
 //   2. arrange them on the screen between their perspective positions p_i and their positions
 //      q_i on the horizontal plane at the car's height, r_i = (1 - t_i) q_i + t_i p_i (Sec. 5;
-//      arrange.h);
+//      arrange_landmarks.h);
 //   3. fit a smooth field to the arrangement with multilevel B-splines (Sec. 6.1; mba.h) over the
 //      deformation area, zero outside it (Sec. 6.2), and move every terrain point on the screen
 //      the way the field says, at its own eye depth (Sec. 6.1, Fig. 9).
 // Over frames (Sec. 7.2): the fields of 2M + 1 frames are blended with Gaussian weights
-// (blendFields). B-splines are linear in their control points and every frame's lattice lies on
+// (blendFields, temporal_blend.h). B-splines are linear in their control points and every frame's lattice lies on
 // one world-aligned knot grid, so blending the lattices blends the fields exactly.
 //
 // Where we depart from Sec. 6.1, and why. The paper fits the 3D displacements w_i - s_i of the
@@ -27,25 +29,125 @@
 // shape blend of Sec. 7.2 up to the change of view over those frames (a few metres of driving).
 //
 // Frames and units: world = the tileset ENU frame, metres, z up; phi is dimensionless, over the
-// ORIGINAL horizontal position (e, n). Screen = pixels, x right, y down (camera.h).
+// ORIGINAL horizontal position (e, n). Screen = pixels, x right, y down (projection.h).
 // Texture and shading keep coming from the original geometry (the renderer is given the original
 // normals and texcoords).
 // Thread-safety: pure functions; safe to call concurrently.
 #pragma once
 
-#include <clearroute/arrange.h>
-#include <clearroute/camera.h>
-#include <clearroute/landmark_selection.h>
-#include <clearroute/mba.h>
+#include <clearroute/projection.h>
 #include <clearroute/result.h>
-#include <clearroute/route.h>
 #include <clearroute/tile.h>
 
+#include <cstddef>
+#include <cstdint>
 #include <span>
-#include <utility>
 #include <vector>
 
 namespace clearroute {
+
+/// The double-sized screen of Sec. 4.4, as a factor on the viewport's NDC extent.
+inline constexpr double kDefaultRegionScreenScale = 2.0;
+/// Radius of the deformation area around the car, metres. The paper leaves it open. Why 5 km: the
+/// route is measured 3 km ahead of the car (visibility.h) and the camera is ~0.7 km behind it, so
+/// every occluder of a measured route point lies within ~3.5 km of the car; the last 1.5 km are
+/// the fade band, far enough from the eye that incoming landmarks are not perceived (Sec. 6.2).
+inline constexpr double kDefaultRegionRadiusM = 5000;
+
+/// Where the deformation acts and how its boundary fades.
+struct RegionOptions {
+  double radiusM = kDefaultRegionRadiusM;          ///< horizontal distance from the car, metres, > 0
+  double screenScale = kDefaultRegionScreenScale;  ///< NDC half-extent of the region's screen, >= 1
+  double radialFadeM = 1500;  ///< width of the fade band inside the radius, metres (0 < fade <= radius)
+  double screenFadeNdc = 0.5; ///< width of the fade band inside the screen edge, NDC units (> 0)
+};
+
+/// Which landmarks are selected (Sec. 4.4), with defaults and reasons.
+struct SelectionOptions {
+  RegionOptions region;
+  /// Keep only terrain landmarks that lie on a silhouette for a sampled view direction within
+  /// silhouetteAngleDeg of the direction from the eye to the landmark (their view mask, tile.h).
+  /// A landmark that is not a silhouette from here cannot hide anything behind it, and dropping it
+  /// halves the landmark count. 18 deg: 1.4 times the mean spacing of the bake's 128 directions
+  /// on the hemisphere (13 deg), so at least one sampled direction is always in reach.
+  bool silhouettesForView = true;
+  double silhouetteAngleDeg = 18;
+  /// Road landmarks on other roads within this distance (metres, horizontal) of a junction on the
+  /// route are kept too, so the shapes of the roads leaving the route survive (Sec. 4.4, Fig. 5b).
+  double junctionRadiusM = 300;
+  /// Where we add to the paper: points of the route itself every routeSampleSpacingM metres
+  /// (route distance) become road landmarks too (0 = off, the paper's road landmarks only). The
+  /// paper's road landmarks sit at curvature extrema, inflections, junctions and dead ends; on a
+  /// long straight or gently bending stretch behind a ridge they are too sparse for the side test
+  /// (Sec. 5.2) to keep the ridge's landmarks off the route between them.
+  double routeSampleSpacingM = 100;
+};
+
+// The paper's constants (Sec. 5.2: "set to 0.1, 0.5, and 0.1 in our experiment"; "delta = 0.2").
+inline constexpr double kArrangeKa = 0.1;     ///< spring keeping the CDT neighbour distances of q
+inline constexpr double kArrangeKb = 0.5;     ///< spring pulling r_i towards p_i
+inline constexpr double kArrangeKc = 0.1;     ///< spring pulling r_i towards its neighbours' mean
+inline constexpr double kArrangeDelta = 0.2;  ///< margin of t beyond [0, 1]
+
+struct ArrangeOptions {
+  double ka = kArrangeKa;
+  double kb = kArrangeKb;
+  double kc = kArrangeKc;
+  double delta = kArrangeDelta;
+  /// Iteration caps of step one (roads) and step two (terrain); an iteration is one Gauss-Seidel
+  /// sweep over the moving landmarks. The steps are scaled by the springs' stiffness, so a typical
+  /// frame converges in 10 to 30 sweeps; 60 bounds the worst case within the time budget.
+  int maxRoadIterations = 60;
+  int maxTerrainIterations = 60;
+  /// Cap on the sweeps of the checked relaxation of the terrain the conditions held back (every
+  /// move tested, so dearer per sweep); 10 sweeps settle most of them to the tolerance.
+  int maxPolishIterations = 10;
+  /// A landmark has settled when a sweep moves it by no more than this, pixels; a relaxation ends
+  /// when every landmark has settled. A tenth of a pixel is invisible on screen and well inside
+  /// what the displacement surface (Sec. 6) resolves.
+  double tolerancePx = 0.1;
+  /// Scale of each landmark's step: 1 moves it to the equilibrium of the linearised springs acting
+  /// on it (with only kb, straight to p). Values in (0, 2) converge; about 1.5 (over-relaxation)
+  /// saved a third of the sweeps on the benchmark frame, but 1 keeps every step inside what the
+  /// springs ask for.
+  double stepScale = 1.0;
+  /// Width of the fallback's fade, in rings of CDT neighbours: around landmarks pulled back to q,
+  /// t returns to the relaxed value over this many rings so the patch does not fold its
+  /// surroundings. 2 rings: each ring then takes a third of the displacement, which the
+  /// triangles of a typical frame absorb without folding.
+  int fallbackRings = 2;
+  /// Cap on the sweeps of the checked approach that moves the pulled-back patches towards the
+  /// relaxed arrangement again (each sweep moves every landmark that has not arrived as far as the
+  /// conditions allow). Landmarks not arrived by then stay where they are, valid. 10 sweeps let a
+  /// patch of the default width recover most of the way within the time budget.
+  int maxApproachSweeps = 10;
+  /// How often a move that would fold a triangle or cross a road is halved before it is dropped
+  /// for this sweep. Six halvings bring a step below 2 % of its size.
+  int maxBacktracks = 6;
+  /// Samples of t over [-delta, 1 + delta] (end points included) when a terrain landmark's side
+  /// must be restored (Sec. 5.2, "by sampling the range"). 15 gives steps of 0.1 in t, a few
+  /// pixels for typical |p - q|; the checked relaxation afterwards closes the rest of the gap.
+  int sideSamples = 15;
+  /// |p - q| at or below this, pixels: the landmark is degenerate, t is irrelevant and it keeps
+  /// r = p = q (t reported as 0).
+  double degenerateDistancePx = 1e-9;
+};
+
+struct MbaOptions {
+  /// Number of levels of the hierarchy, >= 1. The finest level has the caller's spacing h; level
+  /// k coarser has h * 2^k, so the coarsest has h * 2^(levels - 1), and cellsX and cellsY must be
+  /// divisible by 2^(levels - 1). Default 6: on the 128-cell domain of the benchmark the coarsest
+  /// lattice then has 4 x 4 cells. Lee et al. start from a lattice with a few cells over the whole
+  /// domain so the first BA captures the global, low-frequency shape; a landmark's displacement then
+  /// spreads about 2 coarsest spacings (64 h) and each finer level adds detail. Takahashi Sec. 6.1
+  /// controls smoothness with the finest level, which here is the caller's h.
+  int levels = 6;
+  /// Fit and subtract the least-squares plane per channel first, add it back exactly at the end
+  /// (see the file comment; a departure from Lee et al., who have no trend). With fewer than 3
+  /// points, or points (nearly) on one line, the trend is the mean value instead.
+  /// false: Lee et al. exactly, the field decays to 0 away from the data.
+  bool fitAffineTrend = true;
+};
 
 /// Where we add to the paper: a floor under the flattening from the route's own sight lines.
 /// The paper's landmarks keep ridges off the route, but on real DEMs most of the route that
@@ -121,28 +223,6 @@ struct VisibilityRepairOptions {
   double outerRadiusM = 180;   ///< ... fading to nothing here
 };
 
-/// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
-/// no triangle.
-struct HeightRaster {
-  double x0 = 0, y0 = 0, step = 1;  ///< first sample and spacing, ENU metres
-  int nx = 0, ny = 0;
-  std::vector<float> h;
-  std::vector<std::int32_t> triangle;  ///< per node: the tile triangle holding it (index / 3), -1 none
-};
-
-/// Samples a tile's terrain mesh at the nodes of a regular ENU grid stepM apart (linear on its
-/// triangles). Pure; a few milliseconds per tile, so callers keep it while the tile is in use.
-HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
-
-/// The height at (e, n) from the first raster that covers it, bilinear; NaN where none does.
-double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
-
-/// A tile and its raster (rasterizeHeights of that tile), for locating points on the mesh.
-struct LocatedTile {
-  const TileMesh* tile = nullptr;
-  const HeightRaster* raster = nullptr;
-};
-
 /// The paper's temporal half-width (Sec. 7.2): 2M + 1 frames are blended.
 inline constexpr int kDefaultTemporalM = 4;
 
@@ -186,70 +266,40 @@ struct DeformOptions {
 /// Checks the options; the errors name the wrong field.
 ErrorList validate(const DeformOptions& options);
 
-/// The eye depth of a world point: its distance in front of the camera along the view axis
-/// (metres, = -z in eye space). Negative behind the eye.
-double eyeDepthM(const CameraView& camera, const Enu& world);
+/// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
+/// no triangle.
+struct HeightRaster {
+  double x0 = 0, y0 = 0, step = 1;  ///< first sample and spacing, ENU metres
+  int nx = 0, ny = 0;
+  std::vector<float> h;
+  std::vector<std::int32_t> triangle;  ///< per node: the tile triangle holding it (index / 3), -1 none
+};
 
-/// The world point (ENU metres) that projects to screen point (x, y) (pixels, y down) at eye
-/// depth depthM (metres, > 0): the Fig. 9 unprojection that keeps a landmark's distance from
-/// the screen. Exact inverse of projectToScreen for points at that depth. NaN for depth <= 0 or a
-/// singular camera.
-Enu unprojectAtEyeDepth(const CameraView& camera, double x, double y, double depthM);
+/// Samples a tile's terrain mesh at the nodes of a regular ENU grid stepM apart (linear on its
+/// triangles). Pure; a few milliseconds per tile, so callers keep it while the tile is in use.
+HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
 
-/// One frame's deformation and what it measured.
-struct FrameDeformation {
-  /// The flattening phi = 1 - t over original horizontal ENU positions (metres); 1 channel.
-  /// 0: the perspective position, 1: the position on the car's horizontal plane.
-  MbaLattice field;
-  /// The visibility floor of phi (VisibilityFloorOptions), on a coarser lattice over the same
-  /// domain; empty (no control points) when no route sample needed one. The frame's flattening is
-  /// max(field, floorField).
-  MbaLattice floorField;
+/// The height at (e, n) from the first raster that covers it, bilinear; NaN where none does.
+double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
+
+/// A tile and its raster (rasterizeHeights of that tile), for locating points on the mesh.
+struct LocatedTile {
+  const TileMesh* tile = nullptr;
+  const HeightRaster* raster = nullptr;
+};
+
+/// What one keyframe's steps 1 to 3 measured (deform_frame.h makes them; the view reports the
+/// newest in ViewUpdate::newest).
+struct KeyframeMeasures {
   int terrainLandmarks = 0, roadLandmarks = 0, edges = 0;
   double displacementPxMedian = 0, displacementPxMax = 0;  ///< |r_i - p_i|, pixels, over landmarks
-  int sideViolations = 0, foldOvers = 0, fallbacks = 0;    ///< arrange.h's definitions
+  int sideViolations = 0, foldOvers = 0, fallbacks = 0;    ///< arrange_landmarks.h's definitions
   double fitMaxResidual = 0;   ///< MBA residual of phi at the constraints
   int floorSamples = 0;        ///< route samples that needed a flattening floor
   double floorMax = 0;         ///< the largest floor
   double floorMs = 0;          ///< wall ms of the sight-line walk
   double selectMs = 0, cdtMs = 0, springsMs = 0, mbaFitMs = 0;  ///< stage timings, wall ms
 };
-
-/// Steps 1 to 3 for one frame: the camera, the car (ENU metres, at carDistanceM along the route)
-/// and the tiles around it. With no landmarks the field is zero. Errors: invalid options, a
-/// non-finite car.
-/// `heights`: rasters of the tiles around (rasterizeHeights) for the visibility floor; empty: no floor.
-/// `neighbourFields`: the landmark fields (FrameDeformation::field) of the keyframes already made
-/// that this one will be blended with; the floor then holds for any blend of them (see floorFor).
-Result<FrameDeformation> deformFrame(const DeformOptions& options, const CameraView& camera, const Enu& car,
-                                     std::span<const TileMesh* const> tiles,
-                                     std::span<const std::array<double, 3>> viewDirections, const Route& route,
-                                     double carDistanceM, std::span<const HeightRaster* const> heights = {},
-                                     std::span<const MbaLattice* const> neighbourFields = {});
-
-/// The temporal weights of Sec. 7.2 for a frame `phase` (in [0, 1)) of the way from one keyframe
-/// to the next: weights for the keyframes at offsets k = -M .. M + 1 (size 2M + 2), Gaussian in
-/// x = k - phase with sigma keyframes, minus the Gaussian's value at M + 1 so they fall to zero at
-/// the window's edges, normalised to sum to one. At phase 0 the last weight is 0: exactly the
-/// paper's 2M + 1 frames. The taper makes the blended shape continuous as frames move between
-/// keyframes. M >= 0, sigma > 0; otherwise {1, 0}.
-std::vector<double> gaussianWeights(int m, double sigmaFrames, double phase = 0);
-/// The same weights into `out` (its memory reused).
-void gaussianWeights(int m, double sigmaFrames, double phase, std::vector<double>& out);
-
-/// The blended field: sum of weights[k] * fields[k], on the lattice of `base` (the current
-/// frame's, whose domain covers its deformation area). Fields that are null are skipped (frames
-/// before the start or after the end of the drive), and the remaining weights renormalised so
-/// they still sum to one. Errors: sizes differ, or lattices not on one knot grid.
-Result<MbaLattice> blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields,
-                               std::span<const double> weights);
-/// The same blend into `out` (its memory reused, so a steady caller allocates nothing).
-ErrorList blendFields(const MbaLattice& base, std::span<const MbaLattice* const> fields, std::span<const double> weights,
-                      MbaLattice& out);
-
-/// The eye depth (metres in front of the camera) of a depth-buffer value ([0, 1], render.h) for
-/// the camera's projection (perspective or orthographic). NaN for a singular projection.
-double eyeDepthFromDepth01(const CameraView& camera, double depth01);
 
 /// A 1-channel field sampled on a regular ENU grid, for applying it to hundreds of thousands of
 /// vertices per frame: bilinear between samples costs a few nanoseconds a vertex, against the
@@ -264,26 +314,6 @@ struct SampledField {
   std::vector<float> v;   ///< one value per sample, row-major from (x0, y0)
 };
 
-/// Samples a 1-channel field over its whole domain, stepM apart (> 0). Empty for a malformed lattice.
-SampledField sampleField(const MbaLattice& field, double stepM);
-/// The nodes sampleField samples on (x0, y0, step, nx, ny of `grid`; its values untouched).
-/// False for stepM <= 0.
-bool sampleGridOf(const MbaLattice& field, double stepM, SampledField& grid);
-
-/// Samples a 1-channel field at the nodes of `grid` (its values are ignored), so two fields can be
-/// combined sample by sample. Empty for a malformed lattice.
-SampledField sampleFieldOn(const MbaLattice& field, const SampledField& grid);
-/// sampleFieldOn in place: `grid` gives the nodes (x0, y0, step, nx, ny) and receives the values
-/// (its memory reused). False for a malformed lattice.
-bool sampleFieldInto(const MbaLattice& field, SampledField& grid, MbaGridScratch& scratch);
-
-/// Clamps a flattening to [0, 1] before it is applied. Where we depart from the paper: its t may
-/// reach 1 + delta (phi = -delta), which exaggerates the relief beyond the perspective view and
-/// can only add occlusion (on Andorra route 4 it hid a stretch the perspective view showed), and
-/// phi > 1 would push terrain below the car's plane. The arrangement and its metrics keep the
-/// paper's range; only the drawn terrain is clamped.
-void clampFlattening(SampledField& field);
-
 /// The field at (e, n) (ENU metres), bilinear; 0 outside the samples (and for a malformed field).
 /// Inline: it runs for every vertex of every drawn tile.
 inline double sampleAt(const SampledField& f, double e, double n) {
@@ -297,65 +327,6 @@ inline double sampleAt(const SampledField& f, double e, double n) {
   const double lo = a[0] + fx * (a[1] - a[0]), hi = b[0] + fx * (b[1] - b[0]);
   return lo + fy * (hi - lo);
 }
-
-/// Scratch memory of a keyframe's steps (deformKeyframeField, addVisibilityFloor), kept by a caller
-/// that makes keyframes continually so a steady one allocates no large buffers (glibc returns
-/// freed memory above its trim threshold to the system, and the next keyframe page-faults it in).
-struct DeformScratch {
-  MbaWorkspace mba;
-  MbaFit fit;
-  std::vector<MbaPoint> points;
-  std::vector<double> values;
-  std::vector<std::pair<Enu, double>> floorCells;
-  MbaLattice rangeLo, rangeHi, floorLo, floorHi;
-  SampledField floorLoSamples, floorHiSamples;
-  MbaGridScratch grid;
-};
-
-/// Steps 1 to 3 without the visibility floor: the keyframe's landmark field (FrameDeformation::field
-/// and its measures; floorField stays empty). Errors as deformFrame.
-Result<FrameDeformation> deformKeyframeField(const DeformOptions& options, const CameraView& camera, const Enu& car,
-                                             std::span<const TileMesh* const> tiles,
-                                             std::span<const std::array<double, 3>> viewDirections,
-                                             const Route& route, double carDistanceM);
-/// The same into `f` (f.field's memory reused; the rest of f is overwritten), with the caller's scratch.
-ErrorList deformKeyframeField(const DeformOptions& options, const CameraView& camera, const Enu& car,
-                              std::span<const TileMesh* const> tiles,
-                              std::span<const std::array<double, 3>> viewDirections, const Route& route,
-                              double carDistanceM, FrameDeformation& f, DeformScratch& scratch);
-
-/// The least and the greatest flattening any frame may draw at each point, for the floor's
-/// worst case: the frames a keyframe's floor is blended into draw max(blend of landmark fields,
-/// blend of floors), clamped, and every blend with non-negative weights lies between the
-/// control-point-wise bounds of the lattices blended (mba.h boundLattices). Sampled on the grid
-/// the drawn field is sampled on (DeformOptions::sampleStepKnots), so the bounds hold at every
-/// point between samples too. Empty outside the bounds it was made for.
-struct FlatteningRange {
-  SampledField lo, hi;
-};
-
-/// The plan box (ENU metres: west, south, east, north) of the eye and the route from the car to
-/// the floor's look-ahead: where the floor's sight lines run.
-std::array<double, 4> floorWalkBounds(const DeformOptions& options, const CameraView& camera, const Route& route,
-                                      double carDistanceM);
-
-/// The range over the landmark fields and floors (null entries skipped) of the keyframes whose
-/// blends a keyframe for the car at `car` takes part in, sampled over `bounds` (floorWalkBounds).
-FlatteningRange flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
-                                std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds);
-/// The same into `range` (its memory reused), with the caller's scratch.
-void flatteningRange(const DeformOptions& options, const Enu& car, std::span<const MbaLattice* const> fields,
-                     std::span<const MbaLattice* const> floors, const std::array<double, 4>& bounds,
-                     FlatteningRange& range, DeformScratch& scratch);
-
-
-/// The visibility floor of a keyframe (VisibilityFloorOptions): fills f.floorField, floorSamples,
-/// floorMax and floorMs. `range` bounds the flattening the floor's frames draw (it must include the
-/// keyframe's own field); `heights` is the terrain around, the tiles' rasters merged into one grid
-/// (empty: no floor, a zero field on the floor's lattice).
-void addVisibilityFloor(const DeformOptions& options, const CameraView& camera, const Enu& car, const Route& route,
-                        double carDistanceM, const HeightRaster& heights, const FlatteningRange& range,
-                        FrameDeformation& f, DeformScratch& scratch);
 
 /// A frame's deformation as it is drawn: the (blended) flattening in that frame's view.
 struct ViewDeformation {

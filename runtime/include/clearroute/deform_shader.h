@@ -37,7 +37,7 @@
 // Errors: packDeformation returns them (never throws) for bad data; see there.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/deform.h>
 #include <clearroute/result.h>
 

@@ -19,7 +19,7 @@
 // terrain's fragment shader writes gl_FragCoord.z's bits beside its colour (docs/design/gpu.md).
 //
 // Frames and units: world = the tileset ENU frame, metres, z up; screen pixels x right, y down,
-// as camera.h and render.h. The deformation (ViewDeformation, deform.h) moves every terrain
+// as projection.h and render.h. The deformation (ViewDeformation, deform.h) moves every terrain
 // vertex, every point of GlScene::lines and the car as deformPoint does; normals and texture
 // coordinates stay the original's.
 //
@@ -37,7 +37,7 @@
 // out of range, non-finite positions) is skipped, as the CPU renderer skips it.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/deform.h>
 #include <clearroute/render.h>
 #include <clearroute/result.h>

@@ -9,7 +9,7 @@
 // RenderMesh do, and are written unchanged.
 //
 // The camera: glTF cameras look down their node's local -z with +y up, which is exactly the
-// OpenGL eye frame of CameraView::view (camera.h). So the node's matrix (camera -> glTF world) is
+// OpenGL eye frame of CameraView::view (projection.h). So the node's matrix (camera -> glTF world) is
 // C * inverse(view), where inverse(view) takes eye to ENU and C is the ENU -> glTF rotation
 // above (rows (1,0,0), (0,0,1), (0,-1,0)). The projection is read back from CameraView::projection:
 // a gluPerspective matrix gives a perspective camera (yfov, aspectRatio, znear, zfar), a glOrtho
@@ -21,7 +21,7 @@
 // any number of threads may call them on distinct paths.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 

@@ -18,7 +18,7 @@
 //
 // Frames and units: world = the tileset ENU frame (geodesy.h), metres, z up; distances along the
 // route are Route::distanceM (metres); times are the caller's clock in seconds (monotonic; only
-// differences matter); screen = pixels, x right, y down (camera.h).
+// differences matter); screen = pixels, x right, y down (projection.h).
 //
 // The field (ViewDeformation::flattening, a SampledField, deform.h) as a float texture: nx x ny
 // float32 values, row-major, row 0 the southernmost (n = y0), column 0 the westernmost (e = x0);
@@ -87,10 +87,10 @@ struct ViewUpdate {
   const ViewDeformation* deformation = nullptr;
   int keyframesMade = 0;     ///< keyframes deformed in this update (new and remade)
   /// The newest keyframe made in this update (when keyframesMade > 0): its index, and what its
-  /// arrangement measured (deform.h FrameDeformation: landmarks, displacement, side violations,
+  /// arrangement measured (deform.h KeyframeMeasures: landmarks, displacement, side violations,
   /// fold-overs, fallbacks, the fit's residual and the floor).
   int newestKeyframe = -1;
-  FrameDeformation newest;
+  KeyframeMeasures newest;
   int repairedSamples = 0;   ///< route samples whose terrain in front the frame's repair raised
   double repairMax = 0;      ///< the largest raise of the flattening by the repair
   ViewTimings timings;

@@ -82,14 +82,14 @@
 // not depend on the grid size or spacing.
 //
 // Frames and units: world positions in the tileset ENU frame (geodesy.h), metres, z up; screen in
-// pixels, x right, y DOWN (camera.h). The camera is camera.h's CameraView with perspective() or
+// pixels, x right, y DOWN (projection.h). The camera is projection.h's CameraView with perspective() or
 // orthographic() projection.
 //
 // Thread-safety: all functions are pure (no hidden state, no I/O) and may be called from any
 // number of threads at once. Bad data returns a Result with errors; nothing throws.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/result.h>
 
 #include <array>

@@ -17,16 +17,17 @@
 // Matrices are 4x4, column-major (element (row r, column c) at index c * 4 + r), as in OpenGL.
 // Projections may be perspective or orthographic (bottom row 0 0 0 1, clip w = 1): clipping,
 // depth and the attribute interpolation are written in homogeneous terms and hold for both.
-// The camera types (Mat4, CameraView, lookAt, perspective, ScreenPoint, projectToScreen) are
-// camera.h's; the renderer reads CameraView's view, projection, width and height only.
+// The camera types (Mat4, CameraView, lookAt, perspective, ScreenPoint, projectToScreen, boxInView)
+// are projection.h's, the image type and its PNG codec image.h's; the renderer reads CameraView's view, projection, width and height only.
 //
 // Thread-safety: every function is reentrant. Functions writing a FrameBuffers must not be called
 // concurrently on the same FrameBuffers; distinct buffers may be rendered in parallel.
 // Bad data (out-of-range indices, short attribute arrays, NaNs) never throws: it is skipped.
 #pragma once
 
-#include <clearroute/camera.h>
 #include <clearroute/geodesy.h>
+#include <clearroute/image.h>
+#include <clearroute/projection.h>
 #include <clearroute/result.h>
 
 #include <array>
@@ -36,18 +37,6 @@
 #include <vector>
 
 namespace clearroute {
-
-using Rgb8 = std::array<std::uint8_t, 3>;
-
-/// An 8-bit RGB image, rows top to bottom, 3 bytes per pixel. Valid when
-/// rgb.size() == width * height * 3; functions treat anything else as "no image".
-struct Image {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;
-};
-
-/// a * b (apply b first), column-major.
-Mat4 multiply(const Mat4& a, const Mat4& b);
 
 /// Depth-buffer value ([0, 1], as stored in FrameBuffers::depth) of the world point `p` moved
 /// `biasM` metres towards the eye along its line of sight (a bias in metres, whatever the
@@ -120,12 +109,6 @@ struct FrameBuffers {
 /// empty buffers, and every drawing call on them does nothing.
 inline constexpr int kMaxViewportPx = 8192;
 
-/// Tile-level frustum culling: false when all 8 corners of the oriented box (3D Tiles layout:
-/// centre, then the three half-axis vectors; ENU metres, as TilesetTile::box) lie outside the same
-/// clip plane (left, right, bottom, top, near or far) of camera.projection * camera.view, so
-/// nothing of the box can be drawn. Conservative: true may still draw nothing. Pure.
-bool boxInView(const CameraView& camera, const std::array<double, 12>& box);
-
 /// Sizes the buffers to the camera's viewport and clears them to the sky colour and depth 1.
 void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading);
 
@@ -196,11 +179,5 @@ double terrainDepthSlopeM(const CameraView& camera, const FrameBuffers& frame, d
 /// is tested with: biasM + slopeBiasPx * terrainDepthSlopeM (see kDefaultDepthSlopeBiasPx).
 double drapedDepthBiasM(const CameraView& camera, const FrameBuffers& frame, double x, double y, double biasM,
                         double slopeBiasPx);
-
-/// Decodes PNG bytes (any bit depth / channel count OpenImageIO reads) to RGB8. Never throws.
-Result<Image> decodePng(std::span<const std::uint8_t> png);
-
-/// Writes an RGB8 image as a PNG file. False (and nothing thrown) on failure.
-bool writePng(const std::string& path, const Image& image);
 
 }  // namespace clearroute

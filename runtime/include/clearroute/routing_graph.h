@@ -9,6 +9,7 @@
 
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
+#include <clearroute/road_class.h>
 
 #include <cstdint>
 #include <optional>
@@ -32,30 +33,6 @@ inline constexpr std::uint32_t kRoutingGraphPointBytes = 32;
 
 /// The header's checksum: 64-bit FNV-1a over every byte after the header. Pure.
 std::uint64_t routingGraphChecksum(std::span<const std::uint8_t> payload);
-
-/// OSM highway classes, as stored in the graph (one byte). Values are part of the format.
-enum class RoadClass : std::uint8_t {
-  Other = 0,  ///< anything else (or unknown): a reader treats unknown codes as Other
-  Motorway = 1,
-  Trunk = 2,
-  Primary = 3,
-  Secondary = 4,
-  Tertiary = 5,
-  Unclassified = 6,
-  Residential = 7,
-  LivingStreet = 8,
-  Service = 9,
-  MotorwayLink = 10,
-  TrunkLink = 11,
-  PrimaryLink = 12,
-  SecondaryLink = 13,
-  TertiaryLink = 14,
-};
-
-/// "motorway", "primary_link", ... → class; anything else Other. Pure.
-RoadClass roadClassFromHighway(std::string_view highway);
-/// The OSM highway value of a class ("other" for Other). Pure.
-std::string_view roadClassName(RoadClass c);
 
 /// What a graph node is in the road topology. Values are part of the format.
 enum class NodeKind : std::uint8_t {

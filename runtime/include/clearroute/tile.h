@@ -11,7 +11,7 @@
 #pragma once
 
 #include <clearroute/result.h>
-#include <clearroute/routing_graph.h>
+#include <clearroute/road_class.h>
 
 #include <array>
 #include <cstdint>

@@ -1,9 +1,9 @@
-// clearroute deform: the 2D landmark arrangement of Takahashi et al. 2006, Sec. 5 (arrange.h).
+// clearroute deform: the 2D landmark arrangement of Takahashi et al. 2006, Sec. 5 (arrange_landmarks.h).
 //
 // Outline (top to bottom in arrangeLandmarks):
 //   1. validate; triangulate the q_i with the road edges as constraints (cdt.h);
 //   2. flat lists over the CDT vertices: members, neighbours with rest lengths, incident
-//      triangles, side checks (who is "nearby": arrange.h, SideCheck);
+//      triangles, side checks (who is "nearby": arrange_landmarks.h, SideCheck);
 //   3. step one (Sec. 5.2): relax the road landmarks, the terrain landmarks at their initial t;
 //   4. step two: relax the terrain landmarks with the roads fixed; then make the arrangement valid:
 //      the paper's sampling of t, then the fallback (pull-back) for what sampling cannot fix, then
@@ -52,8 +52,8 @@
 // - Steiner vertices (crossing road edges): they are not landmarks. They stay out of the
 //   neighbour graph and the triangles returned (a triangle touching one is not checked for
 //   fold-over); instead each road edge is also a neighbour pair of its two end landmarks, so the
-//   split sub-edges' ends stay connected. They do count for "nearby" (arrange.h, SideCheck).
-#include <clearroute/arrange.h>
+//   split sub-edges' ends stay connected. They do count for "nearby" (arrange_landmarks.h, SideCheck).
+#include "deform/arrange_landmarks.h"
 
 #include "deform/arrangement_input.h"
 #include "deform/cdt.h"
@@ -64,13 +64,13 @@
 #include <string>
 #include <utility>
 
-namespace clearroute {
+namespace clearroute::detail {
 namespace {
 
-using deform::CdtPoint;
+using detail::CdtPoint;
 
 int orient(ScreenXY a, ScreenXY b, ScreenXY c) {
-  return deform::orientationSign(CdtPoint{a.x, a.y}, CdtPoint{b.x, b.y}, CdtPoint{c.x, c.y});
+  return detail::orientationSign(CdtPoint{a.x, a.y}, CdtPoint{b.x, b.y}, CdtPoint{c.x, c.y});
 }
 
 ScreenXY along(ScreenXY q, ScreenXY d, double t) { return {q.x + t * d.x, q.y + t * d.y}; }
@@ -523,14 +523,14 @@ ErrorList validate(std::span<const ArrangeLandmark> landmarks, std::span<const R
 Result<Problem> buildProblem(std::span<const ArrangeLandmark> landmarks, std::span<const RoadEdge> roadEdges,
                              const ArrangeOptions& o, ArrangeResult& out, ErrorList& warnings) {
   const auto n = static_cast<std::uint32_t>(landmarks.size());
-  const std::vector<CdtPoint> points = deform::arrangementCdtPoints(landmarks);
-  Result<deform::CdtMesh> built = deform::buildConstrainedDelaunay(points, roadEdges);
+  const std::vector<CdtPoint> points = detail::arrangementCdtPoints(landmarks);
+  Result<detail::CdtMesh> built = detail::buildConstrainedDelaunay(points, roadEdges);
   if (!built.ok()) {
     Result<Problem> failed;
     failed.errors = built.errors;
     return failed;
   }
-  const deform::CdtMesh& mesh = *built.value;
+  const detail::CdtMesh& mesh = *built.value;
 
   Problem pb;
   pb.roadEdges.assign(roadEdges.begin(), roadEdges.end());
@@ -630,7 +630,7 @@ Result<Problem> buildProblem(std::span<const ArrangeLandmark> landmarks, std::sp
   }
   pb.incidentTriangles = buildLists(nv, entries);
 
-  // Side checks: terrain landmarks in the 1-ring of each road edge's chain (arrange.h, SideCheck).
+  // Side checks: terrain landmarks in the 1-ring of each road edge's chain (arrange_landmarks.h, SideCheck).
   entries.clear();
   for (const auto& e : mesh.edges) {
     entries.emplace_back(e[0], e[1]);
@@ -803,4 +803,4 @@ Result<ArrangeResult> arrangeLandmarks(std::span<const ArrangeLandmark> landmark
   return result;
 }
 
-}  // namespace clearroute
+}  // namespace clearroute::detail

@@ -4,7 +4,7 @@
 
 #include <clearroute/deform.h>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 
 ArrangementInput arrangementInput(const CameraView& camera, const Enu& car, const SelectedLandmarks& selection) {
   ArrangementInput in;
@@ -30,4 +30,4 @@ std::vector<CdtPoint> arrangementCdtPoints(std::span<const ArrangeLandmark> land
   return points;
 }
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -10,15 +10,15 @@
 
 #include "deform/cdt.h"
 
-#include <clearroute/arrange.h>
-#include <clearroute/camera.h>
-#include <clearroute/landmark_selection.h>
+#include "deform/arrange_landmarks.h"
+#include <clearroute/projection.h>
+#include "deform/select_landmarks.h"
 
 #include <cstdint>
 #include <span>
 #include <vector>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 
 /// The arrangement's input for one frame.
 struct ArrangementInput {
@@ -36,4 +36,4 @@ ArrangementInput arrangementInput(const CameraView& camera, const Enu& car, cons
 /// as given).
 std::vector<CdtPoint> arrangementCdtPoints(std::span<const ArrangeLandmark> landmarks);
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -51,7 +51,7 @@
 #include <unordered_map>
 #include <utility>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 namespace {
 
 constexpr std::uint32_t kNone = 0xFFFFFFFFu;
@@ -804,4 +804,4 @@ Result<CdtMesh> buildConstrainedDelaunay(std::span<const CdtPoint> points,
   }
 }
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

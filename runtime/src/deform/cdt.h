@@ -26,7 +26,7 @@
 #include <span>
 #include <vector>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 
 using CdtPoint = Point2;
 
@@ -75,4 +75,4 @@ inline int orientationSign(CdtPoint a, CdtPoint b, CdtPoint c) {
   return orient2d(a, b, c);
 }
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

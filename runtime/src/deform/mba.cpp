@@ -13,7 +13,7 @@
 // finest cells per cell uses u / factor (exact: factor is a power of two). In cell c with local
 // parameter s the 4 control indices are c .. c + 3 (Lee's i = floor(u) - 1, shifted by the +1 of
 // our 0-based indices).
-#include <clearroute/mba.h>
+#include "deform/mba.h"
 
 #include <algorithm>
 #include <limits>
@@ -21,7 +21,7 @@
 #include <cstddef>
 #include <string>
 
-namespace clearroute {
+namespace clearroute::detail {
 namespace {
 
 constexpr int kMaxChannels = 4;
@@ -647,4 +647,4 @@ ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice&
   return errors;
 }
 
-}  // namespace clearroute
+}  // namespace clearroute::detail

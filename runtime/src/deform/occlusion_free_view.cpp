@@ -4,7 +4,10 @@
 #include <clearroute/drive.h>
 #include <clearroute/occlusion_free_view.h>
 
-#include "sight_lines.h"
+#include "deform/deform_frame.h"
+#include "deform/mba.h"
+#include "deform/sight_lines.h"
+#include "deform/temporal_blend.h"
 
 #include <algorithm>
 #include <chrono>
@@ -16,6 +19,23 @@
 #include <utility>
 
 namespace clearroute {
+
+// The view's building blocks, private to runtime/src/deform/.
+using detail::addVisibilityFloor;
+using detail::blendFields;
+using detail::clampFlattening;
+using detail::DeformScratch;
+using detail::deformKeyframeField;
+using detail::FlatteningRange;
+using detail::flatteningRange;
+using detail::floorWalkBounds;
+using detail::FrameDeformation;
+using detail::gaussianWeights;
+using detail::MbaGridScratch;
+using detail::MbaLattice;
+using detail::sampleFieldInto;
+using detail::sampleGridOf;
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -105,7 +125,7 @@ struct OcclusionFreeView::State {
   MbaLattice blendedField, blendedFloor;
   SampledField floorSampled;
   MbaGridScratch gridScratch;
-  deform::RepairWorkspace repair;
+  detail::RepairWorkspace repair;
   DeformScratch scratch;
   FlatteningRange range;
   std::vector<const MbaLattice*> rangeFields, rangeFloors;
@@ -207,7 +227,7 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       s.rasters = std::move(keep);
       std::vector<const HeightRaster*> rasters;
       for (const auto& [key, r] : s.rasters) rasters.push_back(&r.raster);
-      s.heights = deform::mergeHeightRasters(rasters);
+      s.heights = detail::mergeHeightRasters(rasters);
     }
     const std::span<const TileMesh* const> tiles = s.tiles;
     out.timings.select += msSince(t);
@@ -345,8 +365,8 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
       t = Clock::now();
       s.located.clear();
       for (const auto& [key, r] : s.rasters) s.located.push_back({r.tile.get(), &r.raster});
-      const deform::RepairResult repaired =
-          deform::repairVisibility(o, s.deformation, s.route, in.carDistanceM, s.heights, s.located, s.repair);
+      const detail::RepairResult repaired =
+          detail::repairVisibility(o, s.deformation, s.route, in.carDistanceM, s.heights, s.located, s.repair);
       out.repairedSamples = repaired.samplesRepaired;
       out.repairMax = repaired.raiseMax;
       out.timings.repair = msSince(t);
@@ -387,7 +407,7 @@ std::size_t OcclusionFreeView::memoryBytes() const {
   bytes += s.heights.h.capacity() * sizeof(float);
   bytes += s.deformation.flattening.v.capacity() * sizeof(float) + s.floorSampled.v.capacity() * sizeof(float) +
            (s.blendedField.control.capacity() + s.blendedFloor.control.capacity()) * sizeof(double);
-  bytes += s.repair.raise.capacity() * sizeof(float) + s.repair.line.points.capacity() * sizeof(deform::SightPoint);
+  bytes += s.repair.raise.capacity() * sizeof(float) + s.repair.line.points.capacity() * sizeof(detail::SightPoint);
   bytes += s.route.points.capacity() * sizeof(Enu) + s.route.distanceM.capacity() * sizeof(double) +
            s.route.pointIds.capacity() * sizeof(std::int64_t);
   return bytes;

@@ -16,7 +16,7 @@
 #include <cstddef>
 #include <utility>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 namespace {
 
 constexpr double kEpsilon = 0x1p-53;        // unit roundoff of double
@@ -212,7 +212,6 @@ int incircleExact(Point2 a, Point2 b, Point2 c, Point2 d) {
 
 }  // namespace
 
-namespace detail {
 
 int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum) {
   const double acx = a.x - c.x, bcx = b.x - c.x, acy = a.y - c.y, bcy = b.y - c.y;
@@ -237,7 +236,6 @@ int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum) {
   return orient2dExact(a, b, c).sign();
 }
 
-}  // namespace detail
 
 int incircle(Point2 a, Point2 b, Point2 c, Point2 d) {
   const double adx = a.x - d.x, bdx = b.x - d.x, cdx = c.x - d.x;
@@ -282,4 +280,4 @@ double orient2dValue(Point2 a, Point2 b, Point2 c) {
   return orient2dExact(a, b, c).estimate();
 }
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -26,7 +26,7 @@
 
 #include <cmath>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 
 /// A point of the plane (whatever frame the caller's coordinates are in).
 struct Point2 {
@@ -34,13 +34,11 @@ struct Point2 {
   double y = 0;
 };
 
-namespace detail {
 /// Shewchuk's bound for the stage-A evaluation of orient2d: (3 + 16 eps) eps, eps = 2^-53.
 inline constexpr double kOrientBoundA = (3.0 + 16.0 * 0x1p-53) * 0x1p-53;
 /// Stages B to D of orient2d, for triples the filter could not decide. `detSum` is the
 /// filter's |detLeft| + |detRight|.
 int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum);
-}  // namespace detail
 
 /// The exact sign of (a.x - c.x)(b.y - c.y) - (a.y - c.y)(b.x - c.x), which equals
 /// cross(b - a, c - a): +1, -1, or 0 when the three points are collinear (or two coincide).
@@ -49,10 +47,10 @@ inline int orient2d(Point2 a, Point2 b, Point2 c) {
   const double detLeft = (a.x - c.x) * (b.y - c.y);
   const double detRight = (a.y - c.y) * (b.x - c.x);
   const double det = detLeft - detRight;
-  const double bound = detail::kOrientBoundA * (std::fabs(detLeft) + std::fabs(detRight));
+  const double bound = kOrientBoundA * (std::fabs(detLeft) + std::fabs(detRight));
   if (det > bound) return 1;
   if (-det > bound) return -1;
-  return detail::orient2dAdaptive(a, b, c, std::fabs(detLeft) + std::fabs(detRight));
+  return orient2dAdaptive(a, b, c, std::fabs(detLeft) + std::fabs(detRight));
 }
 
 /// The exact sign of the incircle determinant: for a, b, c with orient2d(a, b, c) > 0, +1 when d
@@ -65,4 +63,4 @@ int incircle(Point2 a, Point2 b, Point2 c, Point2 d);
 /// segments. Always takes the exact path, so about 20 times dearer than orient2d.
 double orient2dValue(Point2 a, Point2 b, Point2 c);
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -1,8 +1,8 @@
 // Landmark selection and the deformation area: Takahashi et al. 2006, Sec. 4.4 and 6.2.
-// Departures from the paper are listed in landmark_selection.h (fade bands, route samples,
+// Departures from the paper are listed in select_landmarks.h (fade bands, route samples,
 // the per-view silhouette filter).
 #include <clearroute/drive.h>
-#include <clearroute/landmark_selection.h>
+#include "deform/select_landmarks.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +13,7 @@
 #include <unordered_set>
 #include <utility>
 
-namespace clearroute {
+namespace clearroute::detail {
 namespace {
 
 double smoothstep01(double t) {
@@ -195,4 +195,4 @@ SelectedLandmarks selectLandmarks(const SelectionOptions& o, const CameraView& c
   return out;
 }
 
-}  // namespace clearroute
+}  // namespace clearroute::detail

@@ -1,17 +1,17 @@
 // Sight lines over the terrain (sight_lines.h): the walk behind the visibility floor and the
 // visibility repair. Takahashi et al. 2006, Sec. 5.1 for p and q; the floor and the repair are ours
 // (docs/design/occlusion-free.md).
-#include "sight_lines.h"
+#include "deform/sight_lines.h"
 
 #include <clearroute/drive.h>
-#include <clearroute/landmark_selection.h>
+#include "deform/select_landmarks.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 namespace {
 
 using Vec4 = std::array<double, 4>;
@@ -263,4 +263,4 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
   return result;
 }
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -11,14 +11,15 @@
 // Thread-safety: pure functions over their arguments; a workspace must not be shared by threads.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/deform.h>
+#include <clearroute/route.h>
 
 #include <array>
 #include <span>
 #include <vector>
 
-namespace clearroute::deform {
+namespace clearroute::detail {
 
 /// Height rasters of several tiles (rasterizeHeights, all with the same step and origins on one
 /// grid of that step) merged into one over their union; NaN where none has terrain. Rasters on
@@ -80,4 +81,4 @@ RepairResult repairVisibility(const DeformOptions& options, ViewDeformation& fra
                               double carDistanceM, const HeightRaster& heights, std::span<const LocatedTile> tiles,
                               RepairWorkspace& workspace);
 
-}  // namespace clearroute::deform
+}  // namespace clearroute::detail

@@ -1,19 +1,19 @@
 // Temporal coherence: Takahashi et al. 2006, Sec. 7.
 //
 // Sec. 7.1 (tracking): landmarks carry stable ids (tile.h; route samples are indexed by route
-// distance) and every landmark's constraint is scaled by the area weight (landmark_selection.h),
+// distance) and every landmark's constraint is scaled by the area weight (select_landmarks.h),
 // which is continuous in the camera, so a landmark entering or leaving the area fades in or out
 // instead of switching on. Sec. 7.2 (interpolating shapes): the current terrain is replaced by the
 // Gaussian-weighted sum of the shapes of 2M + 1 frames, future frames included (the route is
 // known). A shape is the original terrain plus a frame's displacement field, and the weights sum
 // to one, so the blended shape is the original plus the blended field; the fields are B-spline
 // lattices on one knot grid, so blending them is adding their control points (mba.h addScaled).
-#include <clearroute/deform.h>
+#include "deform/temporal_blend.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace clearroute {
+namespace clearroute::detail {
 
 std::vector<double> gaussianWeights(int m, double sigma, double phase) {
   std::vector<double> w;
@@ -74,4 +74,4 @@ ErrorList blendFields(const MbaLattice& base, std::span<const MbaLattice* const>
   return errors;
 }
 
-}  // namespace clearroute
+}  // namespace clearroute::detail

@@ -12,7 +12,7 @@ namespace {
 
 // "#line 1 N" numbers the parts in compile logs: 1 is deform.glsl, 2 the stage's own file.
 std::string vertexStage(const char* stage) {
-  return std::string("#version 300 es\n#line 1 1\n") + shader_files::kDeformGlsl + "#line 1 2\n" + stage;
+  return std::string("#version 300 es\n#line 1 1\n") + detail::kDeformGlsl + "#line 1 2\n" + stage;
 }
 
 std::string fragmentStage(const char* stage) {
@@ -40,19 +40,19 @@ constexpr float kZeroTexel[1] = {0.0f};
 }  // namespace
 
 std::string_view deformShaderLibrary() {
-  return shader_files::kDeformGlsl;
+  return detail::kDeformGlsl;
 }
 
 GlslProgram terrainProgram() {
-  return {vertexStage(shader_files::kTerrainVert), fragmentStage(shader_files::kTerrainFrag)};
+  return {vertexStage(detail::kTerrainVert), fragmentStage(detail::kTerrainFrag)};
 }
 
 GlslProgram lineProgram() {
-  return {vertexStage(shader_files::kLineVert), fragmentStage(shader_files::kLineFrag)};
+  return {vertexStage(detail::kLineVert), fragmentStage(detail::kLineFrag)};
 }
 
 GlslProgram carProgram() {
-  return {vertexStage(shader_files::kCarVert), fragmentStage(shader_files::kSolidFrag)};
+  return {vertexStage(detail::kCarVert), fragmentStage(detail::kSolidFrag)};
 }
 
 Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewDeformation* deformation) {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace clearroute::gl_detail {
+namespace clearroute::detail {
 namespace {
 
 // EGL displays are per process: initialising one twice is harmless, terminating it ends every
@@ -187,4 +187,4 @@ bool EglContext::makeCurrent(std::string& error) const {
   return false;
 }
 
-}  // namespace clearroute::gl_detail
+}  // namespace clearroute::detail

@@ -8,7 +8,7 @@
 
 #include <memory>
 
-namespace clearroute::gl_detail {
+namespace clearroute::detail {
 
 /// One EGL context on a display of its own choosing. Not copyable; destroying it destroys the
 /// context, and terminates the display when no other EglContext of this process uses it.
@@ -34,4 +34,4 @@ class EglContext {
   GlDeviceInfo info_;
 };
 
-}  // namespace clearroute::gl_detail
+}  // namespace clearroute::detail

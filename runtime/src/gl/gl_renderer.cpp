@@ -29,7 +29,7 @@
 namespace clearroute {
 namespace {
 
-using gl_detail::EglContext;
+using detail::EglContext;
 
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t) {

@@ -2,7 +2,7 @@
 // (runtime/CMakeLists.txt lists them), so the embedded shaders never drift from the files.
 #pragma once
 
-namespace clearroute::shader_files {
+namespace clearroute::detail {
 
 extern const char kDeformGlsl[];   // deform.glsl: the deformation's uniforms and function
 extern const char kTerrainVert[];  // terrain.vert
@@ -12,4 +12,4 @@ extern const char kLineFrag[];     // line.frag
 extern const char kCarVert[];      // car.vert
 extern const char kSolidFrag[];    // solid.frag
 
-}  // namespace clearroute::shader_files
+}  // namespace clearroute::detail

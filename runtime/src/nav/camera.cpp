@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <numbers>
 #include <string>
 
@@ -13,113 +12,12 @@ using V3 = std::array<double, 3>;
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-V3 sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-V3 cross(const V3& a, const V3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-
-Mat4 identity() {
-  Mat4 m{};
-  m[0] = m[5] = m[10] = m[15] = 1;
-  return m;
-}
-
-bool finite3(const V3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
-
 /// The car ray's angle below the optical axis, radians (negative when the car is above centre).
 double carAngleBelowAxis(const NavCameraOptions& o) {
   return std::atan((o.carScreenFraction - 0.5) * 2.0 * std::tan(0.5 * o.fovyDeg * kDegToRad));
 }
 
 }  // namespace
-
-Mat4 lookAt(const V3& eye, const V3& target, const V3& up) {
-  if (!finite3(eye) || !finite3(target) || !finite3(up)) return identity();
-  V3 f = sub(target, eye);
-  const double fl = std::sqrt(dot(f, f));
-  if (!(fl > 0)) {
-    Mat4 m = identity();
-    m[12] = -eye[0];
-    m[13] = -eye[1];
-    m[14] = -eye[2];
-    return m;
-  }
-  f = {f[0] / fl, f[1] / fl, f[2] / fl};
-  V3 s{1, 0, 0};
-  // Fall back to north, then east, when up is (nearly) parallel to the view direction.
-  for (const V3& candidate : {up, V3{0, 1, 0}, V3{1, 0, 0}}) {
-    const V3 c = cross(f, candidate);
-    const double cl = std::sqrt(dot(c, c));
-    if (cl > 1e-9 * std::max(1.0, std::sqrt(dot(candidate, candidate)))) {
-      s = {c[0] / cl, c[1] / cl, c[2] / cl};
-      break;
-    }
-  }
-  const V3 u = cross(s, f);
-  // Rows s, u, -f; column-major: m[c * 4 + r].
-  return Mat4{s[0], u[0], -f[0], 0, s[1], u[1], -f[1], 0, s[2], u[2], -f[2], 0, -dot(s, eye), -dot(u, eye), dot(f, eye), 1};
-}
-
-Mat4 lookAt(const Enu& eye, const Enu& target, const Enu& up) {
-  return lookAt(V3{eye.e, eye.n, eye.u}, V3{target.e, target.n, target.u}, V3{up.e, up.n, up.u});
-}
-
-Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM) {
-  if (!(fovyDeg > 0 && fovyDeg < 180) || !(aspect > 0) || !std::isfinite(aspect) || !(nearM > 0) ||
-      !(farM > nearM) || !std::isfinite(farM))
-    return identity();
-  const double f = 1.0 / std::tan(0.5 * fovyDeg * kDegToRad);
-  Mat4 m{};
-  m[0] = f / aspect;
-  m[5] = f;
-  m[10] = (farM + nearM) / (nearM - farM);
-  m[11] = -1;
-  m[14] = 2.0 * farM * nearM / (nearM - farM);
-  return m;
-}
-
-Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM) {
-  const bool finite = std::isfinite(left) && std::isfinite(right) && std::isfinite(bottom) && std::isfinite(top) &&
-                      std::isfinite(nearM) && std::isfinite(farM);
-  if (!finite || !(left < right) || !(bottom < top) || !(nearM < farM)) return identity();
-  Mat4 m{};
-  m[0] = 2.0 / (right - left);
-  m[5] = 2.0 / (top - bottom);
-  m[10] = -2.0 / (farM - nearM);
-  m[12] = -(right + left) / (right - left);
-  m[13] = -(top + bottom) / (top - bottom);
-  m[14] = -(farM + nearM) / (farM - nearM);
-  m[15] = 1;
-  return m;
-}
-
-ScreenPoint projectToScreen(const CameraView& camera, const V3& world) {
-  const Mat4& v = camera.view;
-  const Mat4& p = camera.projection;
-  std::array<double, 4> e{};
-  for (std::size_t r = 0; r < 4; ++r)
-    e[r] = v[0 * 4 + r] * world[0] + v[1 * 4 + r] * world[1] + v[2 * 4 + r] * world[2] + v[3 * 4 + r];
-  std::array<double, 4> c{};
-  for (std::size_t r = 0; r < 4; ++r)
-    c[r] = p[0 * 4 + r] * e[0] + p[1 * 4 + r] * e[1] + p[2 * 4 + r] * e[2] + p[3 * 4 + r] * e[3];
-  ScreenPoint out;
-  if (!(c[3] > 0)) {
-    out.x = out.y = out.depthNdc = std::numeric_limits<double>::quiet_NaN();
-    return out;
-  }
-  const double nx = c[0] / c[3], ny = c[1] / c[3];
-  out.x = 0.5 * (nx + 1.0) * camera.width;
-  out.y = 0.5 * (1.0 - ny) * camera.height;
-  out.depthNdc = c[2] / c[3];
-  out.inFront = true;
-  out.beyondNear = c[2] >= -c[3];
-  return out;
-}
-
-ScreenPoint projectToScreen(const CameraView& camera, const Enu& world) {
-  return projectToScreen(camera, V3{world.e, world.n, world.u});
-}
 
 ErrorList validate(const NavCameraOptions& o) {
   ErrorList errs;

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace clearroute::panorama_detail {
+namespace clearroute::detail {
 namespace {
 
 /// Weights below this are dropped from the sparse rows (round-off of the elimination).
@@ -184,4 +184,4 @@ std::vector<double> allNodeValues(const ControlGrid& g, std::span<const double> 
   return p;
 }
 
-}  // namespace clearroute::panorama_detail
+}  // namespace clearroute::detail

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-namespace clearroute::panorama_detail {
+namespace clearroute::detail {
 
 /// A sparse combination: (free node index, weight) pairs.
 using SparseRow = std::vector<std::pair<int, double>>;
@@ -50,4 +50,4 @@ std::vector<double> fitGrid(const ControlGrid& grid, std::span<const double> u);
 /// Every node's value (the eliminated ones too), xyz per node, row-major over all nodes.
 std::vector<double> allNodeValues(const ControlGrid& grid, std::span<const double> q);
 
-}  // namespace clearroute::panorama_detail
+}  // namespace clearroute::detail

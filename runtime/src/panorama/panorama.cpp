@@ -18,9 +18,9 @@
 namespace clearroute {
 namespace {
 
-using panorama_detail::ControlGrid;
-using panorama_detail::EnergyModel;
-using panorama_detail::TermSelection;
+using detail::ControlGrid;
+using detail::EnergyModel;
+using detail::TermSelection;
 
 std::string num(double x) { return std::to_string(x); }
 
@@ -106,7 +106,7 @@ class LevelObjective {
   void deform(std::span<const double> q, std::vector<double>& u, std::vector<double>& xb) const {
     u.resize(model_.rest.size());
     xb.resize(model_.rest.size());
-    panorama_detail::evaluateGrid(grid_, q, u);
+    detail::evaluateGrid(grid_, q, u);
     for (std::size_t k = 0; k < xb.size(); ++k) xb[k] = model_.rest[k] + u[k];
   }
 
@@ -114,10 +114,10 @@ class LevelObjective {
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     ++evaluations_;
     deform(nodesFromVariables(x), displacement_, deformed_);
-    const auto values = panorama_detail::evaluateTerms(model_, deformed_, selection_, gradX_);
+    const auto values = detail::evaluateTerms(model_, deformed_, selection_, gradX_);
     const PanoramaEnergies e = toEnergies(values, model_.options.weights);
     // Chain rule through the (linear) control grid, then the variables' scale.
-    panorama_detail::evaluateGridTranspose(grid_, gradX_, gradQ_);
+    detail::evaluateGridTranspose(grid_, gradX_, gradQ_);
     grad.resize(x.size());
     Eigen::Index k = 0;
     for (std::size_t node = 0; node < grid_.freeNodes(); ++node)
@@ -256,7 +256,7 @@ ErrorList validate(const PanoramaRegion& region, const CameraView& camera, const
   if (errs.hasErrors()) return errs;
 
   // Degenerate rest triangles would make g_A singular.
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   for (const auto& r : model.restTriangles)
     if (!(r.detA > 0)) {
       errs.addError("panorama: the rest surface has a degenerate triangle (coincident vertices)");
@@ -290,8 +290,8 @@ Result<PanoramaEnergies> evaluatePanoramaEnergies(const PanoramaRegion& region, 
   out.errors = validate(region, camera, options);
   if (!out.errors.hasErrors()) out.errors.merge(validateDeformed(region, deformed));
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
-  const auto values = panorama_detail::evaluateTerms(model, deformed, TermSelection{}, {});
+  const EnergyModel model = detail::buildModel(region, camera, options);
+  const auto values = detail::evaluateTerms(model, deformed, TermSelection{}, {});
   out.value = toEnergies(values, options.weights);
   return out;
 }
@@ -303,7 +303,7 @@ Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, 
   out.errors = validate(region, camera, options);
   if (!out.errors.hasErrors()) out.errors.merge(validateDeformed(region, deformed));
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   TermSelection sel;
   const auto k = static_cast<std::size_t>(term);
   sel.evaluate = {false, false, false, false, false};
@@ -311,7 +311,7 @@ Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, 
   sel.gradientWeight[k] = 1.0;
   PanoramaTermGradient g;
   g.gradient.assign(deformed.size(), 0.0);
-  g.value = panorama_detail::evaluateTerms(model, deformed, sel, g.gradient)[k];
+  g.value = detail::evaluateTerms(model, deformed, sel, g.gradient)[k];
   out.value = std::move(g);
   return out;
 }
@@ -322,11 +322,11 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
   Result<PanoramaResult> out;
   out.errors = validate(region, camera, options);
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   const std::array<bool, 3> free{options.freeEast, options.freeNorth, options.freeUp};
 
   PanoramaResult res;
-  res.before = toEnergies(panorama_detail::evaluateTerms(model, model.rest, TermSelection{}, {}), options.weights);
+  res.before = toEnergies(detail::evaluateTerms(model, model.rest, TermSelection{}, {}), options.weights);
 
   // The displacement carried from level to level, xyz per vertex (metres); the identity first.
   std::vector<double> displacement(model.rest.size(), 0.0);
@@ -335,7 +335,7 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
   ControlGrid grid;
   int spacing = options.controlSpacingVertices;
   for (int level = 0; level < options.levels; ++level, spacing = std::max(1, spacing / 2)) {
-    grid = panorama_detail::makeControlGrid(options.controlBasis, region.nx, region.ny, spacing, options.fixBoundary);
+    grid = detail::makeControlGrid(options.controlBasis, region.nx, region.ny, spacing, options.fixBoundary);
     LevelObjective objective(model, grid, free);
     if (objective.variableCount() == 0) {
       std::vector<double> q;  // no free node: the displacement is zero
@@ -344,10 +344,10 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
       res.iterationsPerLevel.push_back(0);
       res.evaluationsPerLevel.push_back(0);
       objective.deform(q, displacement, deformed);
-      finestNodes = panorama_detail::allNodeValues(grid, q);
+      finestNodes = detail::allNodeValues(grid, q);
       continue;
     }
-    std::vector<double> q = panorama_detail::fitGrid(grid, displacement);
+    std::vector<double> q = detail::fitGrid(grid, displacement);
     Eigen::VectorXd x = objective.variablesFromNodes(q);
     LBFGSpp::LBFGSParam<double> param;
     param.epsilon = options.gradientTolerance;
@@ -378,11 +378,11 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
     if (objective.hasBest()) x = objective.best();
     q = objective.nodesFromVariables(x);
     objective.deform(q, displacement, deformed);
-    finestNodes = panorama_detail::allNodeValues(grid, q);
+    finestNodes = detail::allNodeValues(grid, q);
     res.iterationsPerLevel.push_back(objective.iterations());
     res.evaluationsPerLevel.push_back(objective.evaluations());
   }
-  res.after = toEnergies(panorama_detail::evaluateTerms(model, deformed, TermSelection{}, {}), options.weights);
+  res.after = toEnergies(detail::evaluateTerms(model, deformed, TermSelection{}, {}), options.weights);
   res.positions.assign(deformed.begin(), deformed.end());
   res.controlNx = static_cast<int>(grid.x.nodePosition.size());
   res.controlNy = static_cast<int>(grid.y.nodePosition.size());

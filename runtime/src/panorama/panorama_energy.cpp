@@ -9,7 +9,7 @@
 #include <limits>
 #include <numbers>
 
-namespace clearroute::panorama_detail {
+namespace clearroute::detail {
 namespace {
 
 constexpr int kCurv = static_cast<int>(PanoramaTerm::Curvature);
@@ -405,4 +405,4 @@ std::array<double, 5> evaluateTerms(const EnergyModel& m, std::span<const double
   return values;
 }
 
-}  // namespace clearroute::panorama_detail
+}  // namespace clearroute::detail

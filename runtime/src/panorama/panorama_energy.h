@@ -3,14 +3,14 @@
 // holds the precomputed rest-state model and the evaluation entry point.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/projection.h>
 #include <clearroute/panorama.h>
 
 #include <array>
 #include <span>
 #include <vector>
 
-namespace clearroute::panorama_detail {
+namespace clearroute::detail {
 
 /// A grid triangle: three vertex indices, counter-clockwise seen from above.
 struct Triangle {
@@ -24,7 +24,7 @@ struct RestTriangle {
   double feature = 0;  ///< f_T: the mean feature value of the three vertices
 };
 
-/// World -> screen pixels and eye depth for one camera, with the Jacobians (camera.h's
+/// World -> screen pixels and eye depth for one camera, with the Jacobians (projection.h's
 /// conventions; perspective and orthographic alike).
 struct Projector {
   Mat4 clipFromWorld{};  ///< projection * view
@@ -78,4 +78,4 @@ struct TermSelection {
 std::array<double, 5> evaluateTerms(const EnergyModel& model, std::span<const double> deformed,
                                     const TermSelection& selection, std::span<double> gradient);
 
-}  // namespace clearroute::panorama_detail
+}  // namespace clearroute::detail

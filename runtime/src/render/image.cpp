@@ -1,6 +1,6 @@
 // PNG decoding (tile textures, held in memory) and writing (debug frames) via OpenImageIO.
 // Decoding reads through an in-memory ioproxy so textures never touch the file system.
-#include <clearroute/render.h>
+#include <clearroute/image.h>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -20,8 +20,8 @@ Result<Image> decodePng(std::span<const std::uint8_t> png) {
     auto in = OIIO::ImageInput::open("texture.png", nullptr, &proxy);
     if (!in) return Result<Image>::failure("PNG: cannot decode: " + OIIO::geterror());
     const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > kMaxViewportPx || spec.height > kMaxViewportPx)
-      return Result<Image>::failure("PNG: bad size (sides 1 to kMaxViewportPx)");
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > kMaxImageSidePx || spec.height > kMaxImageSidePx)
+      return Result<Image>::failure("PNG: bad size (sides 1 to kMaxImageSidePx)");
     const int channels = spec.nchannels;
     std::vector<std::uint8_t> all(static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) *
                                   static_cast<std::size_t>(channels));

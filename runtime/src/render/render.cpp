@@ -25,8 +25,8 @@
 
 namespace clearroute {
 
-using render_detail::transformPoint;
-using render_detail::Vec4;
+using detail::transformPoint;
+using detail::Vec4;
 
 namespace {
 
@@ -262,7 +262,7 @@ void clipAndRaster(const ClipVert* in, int count, int width, int height, bool cu
         const double din = pin ? dp : dq, dout = pin ? dq : dp;
         const double t = din / (din - dout);
         ClipVert r;
-        r.c = render_detail::lerp(inV.c, outV.c, t);
+        r.c = detail::lerp(inV.c, outV.c, t);
         r.u = inV.u + t * (outV.u - inV.u);
         r.v = inV.v + t * (outV.v - inV.v);
         r.s = inV.s + t * (outV.s - inV.s);
@@ -513,17 +513,6 @@ void drawMesh(const CameraView& camera, const Mat4& viewProj, const RenderMesh& 
 
 }  // namespace
 
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-  Mat4 m{};
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[static_cast<std::size_t>(k * 4 + r)] * b[static_cast<std::size_t>(c * 4 + k)];
-      m[static_cast<std::size_t>(c * 4 + r)] = s;
-    }
-  return m;
-}
-
 MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices) {
   MeshClusters out;
   out.indexCount = indices.size();
@@ -543,32 +532,11 @@ MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices) {
 
 double biasedDepth01(const CameraView& camera, const Enu& p, double biasM) {
   const Vec4 eye = transformPoint(camera.view, p.e, p.n, p.u);
-  return render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, biasM));
-}
-
-bool boxInView(const CameraView& camera, const std::array<double, 12>& box) {
-  const Mat4 m = multiply(camera.projection, camera.view);
-  int outside[6] = {0, 0, 0, 0, 0, 0};
-  for (int corner = 0; corner < 8; ++corner) {
-    double p[3];
-    for (std::size_t a = 0; a < 3; ++a)
-      p[a] = box[a] + ((corner & 1) ? 1 : -1) * box[3 + a] + ((corner & 2) ? 1 : -1) * box[6 + a] +
-             ((corner & 4) ? 1 : -1) * box[9 + a];
-    const Vec4 c = transformPoint(m, p[0], p[1], p[2]);
-    outside[0] += c.x < -c.w;
-    outside[1] += c.x > c.w;
-    outside[2] += c.y < -c.w;
-    outside[3] += c.y > c.w;
-    outside[4] += c.z < -c.w;
-    outside[5] += c.z > c.w;
-  }
-  for (int plane : outside)
-    if (plane == 8) return false;
-  return true;
+  return detail::eyeToDepth01(camera.projection, detail::pullTowardsEye(camera.projection, eye, biasM));
 }
 
 void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading) {
-  const bool ok = render_detail::validViewport(camera);
+  const bool ok = detail::validViewport(camera);
   const std::size_t n = ok ? static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height) : 0;
   frame.color.width = ok ? camera.width : 0;
   frame.color.height = ok ? camera.height : 0;
@@ -590,7 +558,7 @@ void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOpti
 void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
                    const ShadingOptions& shading) {
   clearFrame(camera, frame, shading);
-  if (!render_detail::validViewport(camera)) return;
+  if (!detail::validViewport(camera)) return;
   const Mat4 viewProj = multiply(camera.projection, camera.view);
   // Scratch reused across frames on the same thread: a frame of a few tiles transforms ~250k
   // vertices, and reallocating their screen positions every frame costs measurable time.
@@ -601,7 +569,7 @@ void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes,
 }
 
 void drawCar(const CameraView& camera, const Enu& position, double headingRad, FrameBuffers& frame) {
-  if (!render_detail::validViewport(camera) || frame.color.width != camera.width ||
+  if (!detail::validViewport(camera) || frame.color.width != camera.width ||
       frame.color.height != camera.height || frame.depth.size() * 3 != frame.color.rgb.size())
     return;
   if (!std::isfinite(position.e) || !std::isfinite(position.n) || !std::isfinite(position.u) ||

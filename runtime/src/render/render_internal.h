@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-namespace clearroute::render_detail {
+namespace clearroute::detail {
 
 struct Vec4 {
   double x = 0, y = 0, z = 0, w = 0;
@@ -57,4 +57,4 @@ inline Vec4 pullTowardsEye(const Mat4& projection, const Vec4& eye, double biasM
   return {eye.x * s, eye.y * s, eye.z * s, 1};
 }
 
-}  // namespace clearroute::render_detail
+}  // namespace clearroute::detail

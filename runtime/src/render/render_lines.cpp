@@ -13,7 +13,7 @@
 
 namespace clearroute {
 
-using render_detail::Vec4;
+using detail::Vec4;
 
 namespace {
 
@@ -56,10 +56,10 @@ void paintSegment(const CameraView& camera, const LineEnd& p, const LineEnd& q, 
         // ends' biased depths would under-bias the middle of segments spanning wide angles.
         const double iw = p.invW + t * (q.invW - p.invW);
         const double s = iw > 0 ? t * q.invW / iw : t;
-        const Vec4 eye = render_detail::lerp(p.eye, q.eye, s);
+        const Vec4 eye = detail::lerp(p.eye, q.eye, s);
         const double x = p.x + t * dx, y = p.y + t * dy;
         const double bias = drapedDepthBiasM(camera, frame, x, y, biasM, line.depthSlopeBiasPx);
-        const double d = render_detail::eyeToDepth01(camera.projection, render_detail::pullTowardsEye(camera.projection, eye, bias));
+        const double d = detail::eyeToDepth01(camera.projection, detail::pullTowardsEye(camera.projection, eye, bias));
         if (!(d <= terrainDepthAt(frame, x, y))) continue;
       }
       frame.color.rgb[idx * 3] = line.rgb[0];
@@ -72,10 +72,10 @@ void paintSegment(const CameraView& camera, const LineEnd& p, const LineEnd& q, 
 // Ends of a segment after near-plane clipping, as screen points with biased depth. False when
 // the segment is wholly behind the near plane.
 bool projectSegment(const CameraView& camera, const Enu& a, const Enu& b, LineEnd& pa, LineEnd& pb) {
-  Vec4 ea = render_detail::transformPoint(camera.view, a.e, a.n, a.u);
-  Vec4 eb = render_detail::transformPoint(camera.view, b.e, b.n, b.u);
-  const Vec4 ca = render_detail::transform(camera.projection, ea);
-  const Vec4 cb = render_detail::transform(camera.projection, eb);
+  Vec4 ea = detail::transformPoint(camera.view, a.e, a.n, a.u);
+  Vec4 eb = detail::transformPoint(camera.view, b.e, b.n, b.u);
+  const Vec4 ca = detail::transform(camera.projection, ea);
+  const Vec4 cb = detail::transform(camera.projection, eb);
   const double da = ca.z + ca.w, db = cb.z + cb.w;  // >= 0: in front of the near plane
   if (!(da >= 0) && !(db >= 0)) return false;
   if (!(da >= 0) || !(db >= 0)) {
@@ -83,12 +83,12 @@ bool projectSegment(const CameraView& camera, const Enu& a, const Enu& b, LineEn
     const bool aIn = da >= 0;
     const double t = aIn ? da / (da - db) : db / (db - da);
     if (aIn)
-      eb = render_detail::lerp(ea, eb, t);
+      eb = detail::lerp(ea, eb, t);
     else
-      ea = render_detail::lerp(eb, ea, t);
+      ea = detail::lerp(eb, ea, t);
   }
   auto toEnd = [&](const Vec4& eye, LineEnd& out) {
-    const Vec4 c = render_detail::transform(camera.projection, eye);
+    const Vec4 c = detail::transform(camera.projection, eye);
     if (!(c.w > 0)) return false;
     out.x = (c.x / c.w + 1) * 0.5 * camera.width;
     out.y = (1 - c.y / c.w) * 0.5 * camera.height;
@@ -102,7 +102,7 @@ bool projectSegment(const CameraView& camera, const Enu& a, const Enu& b, LineEn
 }  // namespace
 
 void drawLines(const CameraView& camera, std::span<const RenderLine> lines, FrameBuffers& frame) {
-  if (!render_detail::validViewport(camera) || frame.color.width != camera.width ||
+  if (!detail::validViewport(camera) || frame.color.width != camera.width ||
       frame.color.height != camera.height || frame.depth.size() * 3 != frame.color.rgb.size() ||
       frame.depth.size() != static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height))
     return;

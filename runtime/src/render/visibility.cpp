@@ -14,7 +14,7 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
   const std::size_t np = route.points.size();
   const std::size_t pixels = static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height);
   if (np == 0 || route.distanceM.size() != np || (!route.tunnel.empty() && route.tunnel.size() != np) ||
-      !render_detail::validViewport(camera) || terrainOnly.color.width != camera.width ||
+      !detail::validViewport(camera) || terrainOnly.color.width != camera.width ||
       terrainOnly.color.height != camera.height || terrainOnly.depth.size() != pixels)
     return result;
   const double spacing = options.sampleSpacingM, lookAhead = options.lookAheadM;
@@ -50,7 +50,7 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
           tunnel = t <= 0 ? ta : (t >= 1 ? tb : (ta && tb));
         }
       }
-      const render_detail::Vec4 c = render_detail::transformPoint(viewProj, p.e, p.n, p.u);
+      const detail::Vec4 c = detail::transformPoint(viewProj, p.e, p.n, p.u);
       if (!tunnel && c.w > 0 && c.z >= -c.w && c.z <= c.w) {
         const double x = (c.x / c.w + 1) * 0.5 * camera.width;
         const double y = (1 - c.y / c.w) * 0.5 * camera.height;

@@ -14,7 +14,8 @@
 // Thread-safety: pure functions of their arguments; safe to call concurrently.
 #pragma once
 
-#include <clearroute/camera.h>
+#include <clearroute/deform.h>
+#include <clearroute/projection.h>
 #include <clearroute/route.h>
 #include <clearroute/tile.h>
 
@@ -23,49 +24,12 @@
 #include <span>
 #include <vector>
 
-namespace clearroute {
-
-/// The double-sized screen of Sec. 4.4, as a factor on the viewport's NDC extent.
-inline constexpr double kDefaultRegionScreenScale = 2.0;
-/// Radius of the deformation area around the car, metres. The paper leaves it open. Why 5 km: the
-/// route is measured 3 km ahead of the car (visibility.h) and the camera is ~0.7 km behind it, so
-/// every occluder of a measured route point lies within ~3.5 km of the car; the last 1.5 km are
-/// the fade band, far enough from the eye that incoming landmarks are not perceived (Sec. 6.2).
-inline constexpr double kDefaultRegionRadiusM = 5000;
-
-/// Where the deformation acts and how its boundary fades.
-struct RegionOptions {
-  double radiusM = kDefaultRegionRadiusM;          ///< horizontal distance from the car, metres, > 0
-  double screenScale = kDefaultRegionScreenScale;  ///< NDC half-extent of the region's screen, >= 1
-  double radialFadeM = 1500;  ///< width of the fade band inside the radius, metres (0 < fade <= radius)
-  double screenFadeNdc = 0.5; ///< width of the fade band inside the screen edge, NDC units (> 0)
-};
+namespace clearroute::detail {
 
 /// Weight in [0, 1] of the world point `p` (ENU metres) in the deformation area of the camera with
 /// the car at `car`: 1 well inside, a smoothstep down to 0 across the fade bands, 0 outside or
 /// behind the eye. Continuous in p, the camera and the car, so faded landmarks enter smoothly.
 double regionWeight(const RegionOptions& options, const CameraView& camera, const Enu& car, const Enu& p);
-
-/// Which landmarks are selected (Sec. 4.4), with defaults and reasons.
-struct SelectionOptions {
-  RegionOptions region;
-  /// Keep only terrain landmarks that lie on a silhouette for a sampled view direction within
-  /// silhouetteAngleDeg of the direction from the eye to the landmark (their view mask, tile.h).
-  /// A landmark that is not a silhouette from here cannot hide anything behind it, and dropping it
-  /// halves the landmark count. 18 deg: 1.4 times the mean spacing of the bake's 128 directions
-  /// on the hemisphere (13 deg), so at least one sampled direction is always in reach.
-  bool silhouettesForView = true;
-  double silhouetteAngleDeg = 18;
-  /// Road landmarks on other roads within this distance (metres, horizontal) of a junction on the
-  /// route are kept too, so the shapes of the roads leaving the route survive (Sec. 4.4, Fig. 5b).
-  double junctionRadiusM = 300;
-  /// Where we add to the paper: points of the route itself every routeSampleSpacingM metres
-  /// (route distance) become road landmarks too (0 = off, the paper's road landmarks only). The
-  /// paper's road landmarks sit at curvature extrema, inflections, junctions and dead ends; on a
-  /// long straight or gently bending stretch behind a ridge they are too sparse for the side test
-  /// (Sec. 5.2) to keep the ridge's landmarks off the route between them.
-  double routeSampleSpacingM = 100;
-};
 
 /// Where a selected landmark comes from. Ids are unique within a source only.
 ///   Terrain, Road: the baked landmarks of the tiles (Sec. 4.2, 4.3).
@@ -101,4 +65,4 @@ SelectedLandmarks selectLandmarks(const SelectionOptions& options, const CameraV
                                   std::span<const std::array<double, 3>> viewDirections, const Route& route,
                                   double carDistanceM);
 
-}  // namespace clearroute
+}  // namespace clearroute::detail

@@ -10,7 +10,7 @@
 // the roads fixed; then every terrain landmark is kept on its side of the nearby road edges and no
 // triangle folds over (the paper's sampling of t, and a fallback towards q where sampling fails).
 //
-// Frame: every position here is in screen pixels, x right, y DOWN (camera.h's screen frame). The
+// Frame: every position here is in screen pixels, x right, y DOWN (projection.h's screen frame). The
 // caller computes p and q; nothing here knows about cameras or metres.
 //
 // Guarantee: the arrangement returned has no fold-over and no side violation as defined by
@@ -21,6 +21,7 @@
 // Thread-safety: plain value types and pure functions; any number of threads may call them.
 #pragma once
 
+#include <clearroute/deform.h>
 #include <clearroute/result.h>
 
 #include <array>
@@ -29,7 +30,7 @@
 #include <span>
 #include <vector>
 
-namespace clearroute {
+namespace clearroute::detail {
 
 /// A screen position, pixels: x right from the left edge, y DOWN from the top edge.
 struct ScreenXY {
@@ -67,56 +68,6 @@ using ArrangeTriangle = std::array<std::uint32_t, 3>;
 struct SideCheck {
   std::uint32_t landmark = 0;
   std::uint32_t roadEdge = 0;
-};
-
-// The paper's constants (Sec. 5.2: "set to 0.1, 0.5, and 0.1 in our experiment"; "delta = 0.2").
-inline constexpr double kArrangeKa = 0.1;     ///< spring keeping the CDT neighbour distances of q
-inline constexpr double kArrangeKb = 0.5;     ///< spring pulling r_i towards p_i
-inline constexpr double kArrangeKc = 0.1;     ///< spring pulling r_i towards its neighbours' mean
-inline constexpr double kArrangeDelta = 0.2;  ///< margin of t beyond [0, 1]
-
-struct ArrangeOptions {
-  double ka = kArrangeKa;
-  double kb = kArrangeKb;
-  double kc = kArrangeKc;
-  double delta = kArrangeDelta;
-  /// Iteration caps of step one (roads) and step two (terrain); an iteration is one Gauss-Seidel
-  /// sweep over the moving landmarks. The steps are scaled by the springs' stiffness, so a typical
-  /// frame converges in 10 to 30 sweeps; 60 bounds the worst case within the time budget.
-  int maxRoadIterations = 60;
-  int maxTerrainIterations = 60;
-  /// Cap on the sweeps of the checked relaxation of the terrain the conditions held back (every
-  /// move tested, so dearer per sweep); 10 sweeps settle most of them to the tolerance.
-  int maxPolishIterations = 10;
-  /// A landmark has settled when a sweep moves it by no more than this, pixels; a relaxation ends
-  /// when every landmark has settled. A tenth of a pixel is invisible on screen and well inside
-  /// what the displacement surface (Sec. 6) resolves.
-  double tolerancePx = 0.1;
-  /// Scale of each landmark's step: 1 moves it to the equilibrium of the linearised springs acting
-  /// on it (with only kb, straight to p). Values in (0, 2) converge; about 1.5 (over-relaxation)
-  /// saved a third of the sweeps on the benchmark frame, but 1 keeps every step inside what the
-  /// springs ask for.
-  double stepScale = 1.0;
-  /// Width of the fallback's fade, in rings of CDT neighbours: around landmarks pulled back to q,
-  /// t returns to the relaxed value over this many rings so the patch does not fold its
-  /// surroundings. 2 rings: each ring then takes a third of the displacement, which the
-  /// triangles of a typical frame absorb without folding.
-  int fallbackRings = 2;
-  /// Cap on the sweeps of the checked approach that moves the pulled-back patches towards the
-  /// relaxed arrangement again (each sweep moves every landmark that has not arrived as far as the
-  /// conditions allow). Landmarks not arrived by then stay where they are, valid. 10 sweeps let a
-  /// patch of the default width recover most of the way within the time budget.
-  int maxApproachSweeps = 10;
-  /// How often a move that would fold a triangle or cross a road is halved before it is dropped
-  /// for this sweep. Six halvings bring a step below 2 % of its size.
-  int maxBacktracks = 6;
-  /// Samples of t over [-delta, 1 + delta] (end points included) when a terrain landmark's side
-  /// must be restored (Sec. 5.2, "by sampling the range"). 15 gives steps of 0.1 in t, a few
-  /// pixels for typical |p - q|; the checked relaxation afterwards closes the rest of the gap.
-  int sideSamples = 15;
-  /// |p - q| at or below this, pixels: the landmark is degenerate, t is irrelevant and it keeps
-  /// r = p = q (t reported as 0).
-  double degenerateDistancePx = 1e-9;
 };
 
 struct ArrangeResult {
@@ -162,5 +113,5 @@ std::size_t countFoldOvers(std::span<const ScreenXY> q, std::span<const ScreenXY
 std::size_t countSideViolations(std::span<const ScreenXY> q, std::span<const ScreenXY> r,
                                 std::span<const RoadEdge> roadEdges, std::span<const SideCheck> checks);
 
-}  // namespace clearroute
+}  // namespace clearroute::detail
 

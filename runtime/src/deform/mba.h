@@ -37,34 +37,19 @@
 // reentrant); concurrent calls are safe as long as no two write the same output.
 #pragma once
 
+#include <clearroute/deform.h>
 #include <clearroute/result.h>
 
 #include <array>
 #include <span>
 #include <vector>
 
-namespace clearroute {
+namespace clearroute::detail {
 
 /// A constraint or evaluation position in the ENU horizontal plane, metres (x east, y north).
 struct MbaPoint {
   double x = 0;
   double y = 0;
-};
-
-struct MbaOptions {
-  /// Number of levels of the hierarchy, >= 1. The finest level has the caller's spacing h; level
-  /// k coarser has h * 2^k, so the coarsest has h * 2^(levels - 1), and cellsX and cellsY must be
-  /// divisible by 2^(levels - 1). Default 6: on the 128-cell domain of the benchmark the coarsest
-  /// lattice then has 4 x 4 cells. Lee et al. start from a lattice with a few cells over the whole
-  /// domain so the first BA captures the global, low-frequency shape; a landmark's displacement then
-  /// spreads about 2 coarsest spacings (64 h) and each finer level adds detail. Takahashi Sec. 6.1
-  /// controls smoothness with the finest level, which here is the caller's h.
-  int levels = 6;
-  /// Fit and subtract the least-squares plane per channel first, add it back exactly at the end
-  /// (see the file comment; a departure from Lee et al., who have no trend). With fewer than 3
-  /// points, or points (nearly) on one line, the trend is the mean value instead.
-  /// false: Lee et al. exactly, the field decays to 0 away from the data.
-  bool fitAffineTrend = true;
 };
 
 /// One uniform bicubic B-spline control lattice with 1 to 4 channels. Plain value.
@@ -178,4 +163,4 @@ ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
 /// Errors: malformed lattices, more than one channel, other spacings or knot grids.
 ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice& lo, MbaLattice& hi);
 
-}  // namespace clearroute
+}  // namespace clearroute::detail
