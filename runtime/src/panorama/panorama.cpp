@@ -18,9 +18,9 @@
 namespace clearroute {
 namespace {
 
-using panorama_detail::ControlGrid;
-using panorama_detail::EnergyModel;
-using panorama_detail::TermSelection;
+using detail::ControlGrid;
+using detail::EnergyModel;
+using detail::TermSelection;
 
 std::string num(double x) { return std::to_string(x); }
 
@@ -109,7 +109,7 @@ class LevelObjective {
   void deform(std::span<const double> q, std::vector<double>& u, std::vector<double>& xb) const {
     u.resize(model_.rest.size());
     xb.resize(model_.rest.size());
-    panorama_detail::evaluateGrid(grid_, q, u);
+    detail::evaluateGrid(grid_, q, u);
     for (std::size_t k = 0; k < xb.size(); ++k) xb[k] = model_.rest[k] + model_.taper[k / 3] * u[k];
   }
 
@@ -117,11 +117,11 @@ class LevelObjective {
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     ++evaluations_;
     deform(nodesFromVariables(x), displacement_, deformed_);
-    const auto values = panorama_detail::evaluateTerms(model_, deformed_, selection_, gradX_);
+    const auto values = detail::evaluateTerms(model_, deformed_, selection_, gradX_);
     const PanoramaEnergies e = toEnergies(values, model_.options.weights);
     // Chain rule through the taper and the (linear) control grid, then the variables' scale.
     for (std::size_t k = 0; k < gradX_.size(); ++k) gradX_[k] *= model_.taper[k / 3];
-    panorama_detail::evaluateGridTranspose(grid_, gradX_, gradQ_);
+    detail::evaluateGridTranspose(grid_, gradX_, gradQ_);
     grad.resize(x.size());
     Eigen::Index k = 0;
     for (std::size_t node = 0; node < grid_.freeNodes(); ++node)
@@ -264,7 +264,7 @@ ErrorList validate(const PanoramaRegion& region, const CameraView& camera, const
   if (errs.hasErrors()) return errs;
 
   // Degenerate rest triangles would make g_A singular.
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   for (const auto& r : model.restTriangles)
     if (!(r.detA > 0)) {
       errs.addError("panorama: the rest surface has a degenerate triangle (coincident vertices)");
@@ -303,8 +303,8 @@ Result<PanoramaEnergies> evaluatePanoramaEnergies(const PanoramaRegion& region, 
   out.errors = validate(region, camera, options);
   if (!out.errors.hasErrors()) out.errors.merge(validateDeformed(region, deformed));
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
-  const auto values = panorama_detail::evaluateTerms(model, deformed, TermSelection{}, {});
+  const EnergyModel model = detail::buildModel(region, camera, options);
+  const auto values = detail::evaluateTerms(model, deformed, TermSelection{}, {});
   out.value = toEnergies(values, options.weights);
   return out;
 }
@@ -316,7 +316,7 @@ Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, 
   out.errors = validate(region, camera, options);
   if (!out.errors.hasErrors()) out.errors.merge(validateDeformed(region, deformed));
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   TermSelection sel;
   const auto k = static_cast<std::size_t>(term);
   sel.evaluate.fill(false);
@@ -324,7 +324,7 @@ Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, 
   sel.gradientWeight[k] = 1.0;
   PanoramaTermGradient g;
   g.gradient.assign(deformed.size(), 0.0);
-  g.value = panorama_detail::evaluateTerms(model, deformed, sel, g.gradient)[k];
+  g.value = detail::evaluateTerms(model, deformed, sel, g.gradient)[k];
   out.value = std::move(g);
   return out;
 }
@@ -335,11 +335,11 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
   Result<PanoramaResult> out;
   out.errors = validate(region, camera, options);
   if (out.errors.hasErrors()) return out;
-  const EnergyModel model = panorama_detail::buildModel(region, camera, options);
+  const EnergyModel model = detail::buildModel(region, camera, options);
   const std::array<bool, 3> free{options.freeEast, options.freeNorth, options.freeUp};
 
   PanoramaResult res;
-  res.before = toEnergies(panorama_detail::evaluateTerms(model, model.rest, TermSelection{}, {}), options.weights);
+  res.before = toEnergies(detail::evaluateTerms(model, model.rest, TermSelection{}, {}), options.weights);
 
   // The control grid's (untapered) field carried from level to level, xyz per vertex (metres);
   // the identity first.
@@ -349,7 +349,7 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
   ControlGrid grid;
   int spacing = options.controlSpacingVertices;
   for (int level = 0; level < options.levels; ++level, spacing = std::max(1, spacing / 2)) {
-    grid = panorama_detail::makeControlGrid(options.controlBasis, region.nx, region.ny, spacing, options.fixBoundary);
+    grid = detail::makeControlGrid(options.controlBasis, region.nx, region.ny, spacing, options.fixBoundary);
     LevelObjective objective(model, grid, free);
     if (objective.variableCount() == 0) {
       std::vector<double> q;  // no free node: the displacement is zero
@@ -358,10 +358,10 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
       res.iterationsPerLevel.push_back(0);
       res.evaluationsPerLevel.push_back(0);
       objective.deform(q, displacement, deformed);
-      finestNodes = panorama_detail::allNodeValues(grid, q);
+      finestNodes = detail::allNodeValues(grid, q);
       continue;
     }
-    std::vector<double> q = panorama_detail::fitGrid(grid, displacement);
+    std::vector<double> q = detail::fitGrid(grid, displacement);
     Eigen::VectorXd x = objective.variablesFromNodes(q);
     LBFGSpp::LBFGSParam<double> param;
     param.epsilon = options.gradientTolerance;
@@ -392,11 +392,11 @@ Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraV
     if (objective.hasBest()) x = objective.best();
     q = objective.nodesFromVariables(x);
     objective.deform(q, displacement, deformed);
-    finestNodes = panorama_detail::allNodeValues(grid, q);
+    finestNodes = detail::allNodeValues(grid, q);
     res.iterationsPerLevel.push_back(objective.iterations());
     res.evaluationsPerLevel.push_back(objective.evaluations());
   }
-  res.after = toEnergies(panorama_detail::evaluateTerms(model, deformed, TermSelection{}, {}), options.weights);
+  res.after = toEnergies(detail::evaluateTerms(model, deformed, TermSelection{}, {}), options.weights);
   res.positions.assign(deformed.begin(), deformed.end());
   res.controlNx = static_cast<int>(grid.x.nodePosition.size());
   res.controlNy = static_cast<int>(grid.y.nodePosition.size());

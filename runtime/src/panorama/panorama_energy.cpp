@@ -9,7 +9,7 @@
 #include <limits>
 #include <numbers>
 
-namespace clearroute::panorama_detail {
+namespace clearroute::detail {
 namespace {
 
 constexpr int kCurv = static_cast<int>(PanoramaTerm::Curvature);
@@ -442,4 +442,4 @@ std::array<double, kPanoramaTermCount> evaluateTerms(const EnergyModel& m, std::
   return values;
 }
 
-}  // namespace clearroute::panorama_detail
+}  // namespace clearroute::detail
