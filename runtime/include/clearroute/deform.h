@@ -14,19 +14,11 @@
 // (blendFields, temporal_blend.h). B-splines are linear in their control points and every frame's lattice lies on
 // one world-aligned knot grid, so blending the lattices blends the fields exactly.
 //
-// Where we depart from Sec. 6.1, and why. The paper fits the 3D displacements w_i - s_i of the
-// landmarks and adds the fitted displacement surface to every vertex. We fit the flattening
-// phi_i = 1 - t_i instead (the fraction of the way from p_i to q_i) and give every terrain point
-// s its own screen position r(s) = p(s) + phi(s) (q(s) - p(s)), unprojected at its own eye depth
-// (Fig. 9), which is exactly where the landmarks' r_i came from. Why: the displacement of a point
-// moved from p towards q grows with its height above the car, so the displacement surface carries
-// the terrain's own relief (neighbouring landmarks on a ridge and in the valley beside it need
-// displacements tens of metres apart), which a smooth B-spline cannot follow at 80 m knots: it
-// smears a ridge's lowering into the road beside it, dents the road into the slope and hides it
-// (we measured 86 % route visibility that way on Andorra, against 98 % with phi). phi varies
-// smoothly, carries no relief, and a landmark whose phi is fitted exactly lands at its r_i.
-// Blending the phi fields of 2M + 1 frames and applying them in the current frame's view is the
-// shape blend of Sec. 7.2 up to the change of view over those frames (a few metres of driving).
+// Where we depart from the paper, each measured (docs/design/occlusion-free.md): we fit the
+// flattening phi = 1 - t, not the 3D displacement (a displacement surface carries the terrain's
+// relief, which 80 m knots smear into the road beside a ridge); keyframes at 1 Hz; the drawn phi is
+// clamped to [0, 1]; route samples become landmarks; a visibility floor from the route's own sight
+// lines; and each displayed frame's own repair.
 //
 // Frames and units: world = the tileset ENU frame, metres, z up; phi is dimensionless, over the
 // ORIGINAL horizontal position (e, n). Screen = pixels, x right, y down (projection.h).
@@ -149,30 +141,14 @@ struct MbaOptions {
   bool fitAffineTrend = true;
 };
 
-/// Where we add to the paper: a floor under the flattening from the route's own sight lines.
-/// The paper's landmarks keep ridges off the route, but on real DEMs most of the route that
-/// perspective hides is hidden by the slope right beside it (a road cut into a hillside, seen
-/// from behind and above) where no landmark lies. For each route sample ahead we walk the terrain
-/// in the vertical plane through the eye and the sample; in that plane every point's p and q lie
-/// on one screen line, so the flattening phi at which each terrain point in front drops below the
-/// sample solves a linear equation. The largest is the sample's floor. It goes to the sample and
-/// to the whole sight line in front of it (the walk assumes one phi along the line: flattening
-/// only the occluders would sink the sample below the rest) as constraints of a second, smoother
-/// field on its own lattice (FrameDeformation::floorField); a frame's flattening is the larger of
-/// the two fields. Only terrain in front of hidden route is flattened, and about as far as needed.
-/// The walk takes the landmark flattening into account as it will be drawn: a blend of this
-/// keyframe's field and its neighbours', which lies between their least and greatest value, so the
-/// walk asks for the floor that shows the sample in the worst case (the sample sunk by the most,
-/// the terrain in front by the least). With this keyframe's own field only, route 4's worst frame
-/// was 90.1 % (the blend sank a stretch the perspective view showed); with the range, 98.7 %.
-/// Measured on Andorra routes 1, 3 and 4 at 1 fps, roads draped at every mesh-triangle crossing
-/// (bake/place_roads.h): the landmarks alone show 95.3, 96.9 and 97.8 % on average (perspective
-/// 96.2, 93.0 and 97.0 %), worst frames 73.8, 78.1 and 82.7 %; with the floor 99.9-100 % on
-/// average, worst frames 97.7-98.3 % at headroom 2 and 98.7-99.3 % at 4, as at the default 6. At
-/// 10 fps the default's worst frames are 98.7, 99.3 and 98.7 %. (Before roads were draped at the
-/// crossings, chords under the surface read as hidden, and the measurements that chose the
-/// headroom were route 1, first 6 km at 2 fps: 89.3 % with the landmarks alone, 98.4 % at
-/// headroom 2, 99.4 % at 4.)
+/// Where we add to the paper: a floor under the flattening from the route's own sight lines. For
+/// each route sample ahead a keyframe walks the terrain in the vertical plane through the eye and
+/// the sample (in that plane p and q of every point lie on one screen line, so "the terrain in front
+/// ends below the sample" is linear in phi) and asks for the flattening that shows it in the worst
+/// case of what its frames will draw; the sample and its whole sight line take it, as constraints of
+/// a second, smoother field. A frame's flattening is the larger of the two fields. Why: on real
+/// DEMs most of the route perspective hides is hidden by the slope right beside the road, where no
+/// landmark lies. Defaults and their measurements: docs/design/occlusion-free.md, section 3.4.
 struct VisibilityFloorOptions {
   bool enabled = true;
   double sampleSpacingM = 20;   ///< route samples, metres along the route (the metric uses 10)
@@ -185,15 +161,12 @@ struct VisibilityFloorOptions {
   double depthToleranceM = 3;
   double marginPx = 3;          ///< the occluder must end this far below the sample on screen
   /// phi found for one frame is scaled by this (and capped at 1): the smooth fit undershoots an
-  /// isolated peak and the temporal blend averages the floors of 2M + 1 keyframes, so each
-  /// keyframe's floor needs headroom (see the measurements above).
+  /// isolated peak and the temporal blend averages the floors of 2M + 1 keyframes.
   double headroom = 6;
   double cellM = 40;            ///< floor constraints are merged per cell of this size, metres
   /// The floor's field has knots this many of the main lattice's apart (4: ~320 m), and this many
   /// levels: smooth at the scale of a sight line's last few hundred metres, so a route sample and
-  /// the terrain in front of it get nearly the same phi, as the walk assumes. (Measured on
-  /// Andorra route 1, 2.0 to 2.6 km: knots 160, 320 and 650 m gave 97.3, 97.7 and 97.4 % with
-  /// headroom 2; without the floor 97.2 %.)
+  /// the terrain in front of it get nearly the same phi, as the walk assumes.
   int coarsening = 4;
   int levels = 4;
   /// The worst case the walk guards against. true: every landmark field and the earlier floors of
@@ -235,10 +208,8 @@ struct DeformOptions {
   ArrangeOptions arrange;      ///< Sec. 5: ka, kb, kc, delta and the relaxation
   /// Sec. 6.1: the B-spline hierarchy. The finest lattice has latticeCells cells across the
   /// area's bounding square (2 * radius plus two cells of margin): 128 cells over ~10 km gives
-  /// knots ~80 m apart, a little over the DEM's 50 m, so the field is smooth at the scale of a
-  /// hairpin and cannot wrinkle single grid cells; 6 levels start from 4 x 4 cells over the area,
-  /// the global shape. The paper selects "the appropriate maximum level ... to guarantee global
-  /// smoothness" without numbers; these are ours.
+  /// knots ~80 m apart, a little over the DEM's 50 m (smooth at a hairpin's scale); 6 levels start
+  /// from 4 x 4 cells over the area. The paper gives no numbers; these are ours.
   MbaOptions mba{6, false};
   int latticeCells = 128;
   /// Zero constraints (phi = 0) outside the deformation area (Sec. 6.2), on a grid of this many
@@ -246,20 +217,15 @@ struct DeformOptions {
   /// constraint about two coarsest knots, so without them the field would leak out of the area.
   int exteriorEveryCells = 2;
   /// Gaussian sigma of the temporal weights, in keyframes (Sec. 7.2 says "Gaussian-like"). 3: with
-  /// M = 4 the weights fall to a third at the window's edge and then taper to zero (measured on
-  /// Andorra route 1, 2.0 to 2.6 km at 10 fps and 1 Hz keyframes: sigma 2 gave a jitter 1.45 times
-  /// the perspective animation's, sigma 3 1.16 times, both at 99.5 % route visibility).
+  /// M = 4 the weights fall to a third at the window's edge and then taper to zero (measured in
+  /// docs/design/occlusion-free.md, section 3.3).
   int temporalM = kDefaultTemporalM;
   double temporalSigmaFrames = 3;
   /// Where we depart from the paper: the deformation runs on keyframes at this rate (Hz), and the
   /// 2M + 1 frames of Sec. 7.2 are keyframes; every displayed frame blends the keyframes around
-  /// it with weights continuous in its time (gaussianWeights' phase). The paper computed 4-5
-  /// frames a second and blended those; a head unit shows 10 or more, and deforming every one of
-  /// them makes the landmarks' small frame-to-frame changes a visible shimmer (measured: a jitter
-  /// 21 times the perspective animation's at 10 fps with M = 4 frames; 2.2 times with 2 Hz
-  /// keyframes, 1.45 times with 1 Hz). 1 Hz: at 50 km/h a keyframe every 14 m, and M = 4 keyframes
-  /// blend +-4 s of driving; it also divides the per-frame cost of steps 1 to 3 by the frame rate.
-  /// Drives at or below this rate deform every frame.
+  /// it with weights continuous in its time. Deforming every one of a head unit's 10 frames a
+  /// second makes the landmarks' small frame-to-frame changes a visible shimmer (section 3.3 of
+  /// docs/design/occlusion-free.md). Drives at or below this rate deform every frame.
   double keyframeRateHz = 1;
   /// Spacing of the sampled field (SampledField) in knots of the finest lattice.
   double sampleStepKnots = 1.0 / 3;
