@@ -84,7 +84,7 @@ def main() -> int:
             ("clearroute-panorama", panorama, ["--tiles", missing_tiles, "--features", "pistes"],
              "missing required options --eye, --look-at and --out"),
             ("clearroute-drive", drive, [],
-             "missing required options --tiles, --out and --from and --to (or --from-node and --to-node)"),
+             "missing required options --tiles, --out and --route FILE, --from and --to, or --from-node and --to-node"),
             ("clearroute-drive", drive, ["--tiles", missing_tiles, "--out", out, "--from-node", "1"],
              "missing required option --to-node")]:
         problems = []
