@@ -4,16 +4,6 @@
 
 namespace clearroute::tools {
 
-std::vector<Enu> routeSlice(const Route& route, double from, double to) {
-  std::vector<Enu> out;
-  for (std::size_t k = 0; k < route.points.size() && k < route.distanceM.size(); ++k) {
-    const double d = route.distanceM[k];
-    if (d >= from && d <= to) out.push_back(route.points[k]);
-  }
-  if (out.size() < 2) out.clear();
-  return out;
-}
-
 std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,
                                    double carDistanceM, const VisibilityOptions& visibility, const PointMap& map) {
   const double depthBiasM = visibility.depthBiasM, slope = visibility.depthSlopeBiasPx;

@@ -15,9 +15,6 @@
 
 namespace clearroute::tools {
 
-/// Route points from `from` to `to` metres along the route (ENU metres); empty when fewer than 2.
-std::vector<Enu> routeSlice(const Route& route, double from, double to);
-
 /// Maps a point drawn on the terrain to where the view shows it (a deformation); `tunnel` is true
 /// for road points in tunnels. Empty: the identity.
 using PointMap = std::function<Enu(const Enu& point, bool tunnel)>;

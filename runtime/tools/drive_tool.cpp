@@ -281,24 +281,16 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     // cull: the tiles near the car in view, and for the deformation those within its radius;
     // prefetch those along the next stretch of the route.
     auto t = Clock::now();
-    std::vector<TileAddress> wanted;
+    const FrameTiles wanted =
+        frameTiles(tileset, view, frame.car, o.viewRadiusM, wantDeformed ? occlusionFree->wantedRadiusM() : 0);
     std::set<std::pair<int, int>> drawn;
-    for (const TileAddress& a : tilesAround(tileset, frame.car, o.viewRadiusM)) {
-      const auto it = boxes.find({a.x, a.y});
-      if (it != boxes.end() && boxInView(view, *it->second)) {
-        wanted.push_back(a);
-        drawn.insert({a.x, a.y});
-      }
-    }
-    if (wantDeformed)
-      for (const TileAddress& a : tilesAround(tileset, frame.car, occlusionFree->wantedRadiusM()))
-        if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
+    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert({wanted.tiles[k].x, wanted.tiles[k].y});
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
     const double cullMs = msSince(t);
 
     t = Clock::now();
-    const TileRequestResult got = stream.acquire(wanted);
+    const TileRequestResult got = stream.acquire(wanted.tiles);
     const double waitMs = msSince(t);
     errorCount += static_cast<int>(got.errors.errors.size());
     framesWithMissing += got.missing.empty() ? 0 : 1;

@@ -68,14 +68,6 @@ struct Drive {
 
 std::string g_tiles = CLEARROUTE_TEST_SCRATCH "/andorra";
 
-std::vector<Enu> routeSlice(const Route& route, double from, double to) {
-  std::vector<Enu> out;
-  for (std::size_t k = 0; k < route.points.size(); ++k)
-    if (route.distanceM[k] >= from && route.distanceM[k] <= to) out.push_back(route.points[k]);
-  if (out.size() < 2) out.clear();
-  return out;
-}
-
 void load(Drive& d) {
   if (!std::filesystem::exists(g_tiles + "/tileset.json")) {
     d.error = g_tiles + "/tileset.json is missing: bake Andorra there (or pass --tiles DIR)";
@@ -112,8 +104,6 @@ void load(Drive& d) {
     d.error = drive.errors.joinedErrors();
     return;
   }
-  std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;
-  for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
   d.shading.ambient = 0.65;  // as clearroute-drive
   for (std::size_t fi = 0; fi < drive.value->size(); fi += kFrameStride) {
     const DriveFrame& df = (*drive.value)[fi];
@@ -127,12 +117,7 @@ void load(Drive& d) {
     f.distanceM = df.distanceM;
     f.car = df.car;
     f.headingRad = df.headingRad;
-    std::vector<TileAddress> wanted;
-    for (const TileAddress& a : tilesAround(tileset, df.car, kViewRadiusM)) {
-      const auto it = boxes.find({a.x, a.y});
-      if (it != boxes.end() && boxInView(f.camera, *it->second)) wanted.push_back(a);
-    }
-    TileRequestResult got = stream.acquire(wanted);
+    TileRequestResult got = stream.acquire(frameTiles(tileset, f.camera, df.car, kViewRadiusM, 0).tiles);
     if (!got.missing.empty()) {
       d.error = "tiles missing from the bake: " + got.errors.joinedErrors();
       return;

@@ -151,18 +151,10 @@ int main(int argc, char** argv) {
     const DriveFrame& f = (*frames.value)[static_cast<std::size_t>(fi)];
     const auto camera = navigationCamera(vo.camera, f.car, f.headingRad);
     if (!camera.ok()) return 1;
-    std::vector<TileAddress> wanted;
+    const FrameTiles wanted = frameTiles(tileset, *camera.value, f.car, kViewRadiusM, view.wantedRadiusM());
     std::set<std::pair<int, int>> drawn;
-    for (const TileAddress& a : tilesAround(tileset, f.car, kViewRadiusM)) {
-      const auto it = boxes.find({a.x, a.y});
-      if (it != boxes.end() && boxInView(*camera.value, *it->second)) {
-        wanted.push_back(a);
-        drawn.insert({a.x, a.y});
-      }
-    }
-    for (const TileAddress& a : tilesAround(tileset, f.car, view.wantedRadiusM()))
-      if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
-    const TileRequestResult got = stream.acquire(wanted);
+    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert({wanted.tiles[k].x, wanted.tiles[k].y});
+    const TileRequestResult got = stream.acquire(wanted.tiles);
     ViewFrameInput in;
     in.timeS = f.timeS;
     in.carDistanceM = f.distanceM;

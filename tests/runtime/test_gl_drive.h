@@ -48,7 +48,6 @@ struct GlDrive {
   std::unique_ptr<TileStream> stream;
   Route route;
   std::vector<DriveFrame> frames;
-  std::map<std::pair<int, int>, std::array<double, 12>> boxes;
   std::map<std::pair<int, int>, Image> textures;
   std::map<std::pair<int, int>, HeightRaster> heights;
   DeformOptions deform;
@@ -79,7 +78,6 @@ inline GlDrive loadGlDrive(const std::filesystem::path& tiles, const std::filesy
   auto opened = TileStream::open(makeFetcher(tiles.string()), cache);
   if (!opened.ok()) return fail(opened.errors.joinedErrors());
   d.stream = std::move(*opened.value);
-  for (const TilesetTile& t : d.stream->tileset().tiles) d.boxes[{t.address.x, t.address.y}] = t.box;
   auto graphBytes = makeFetcher(tiles.string())->fetch("routing_graph.bin");
   if (!graphBytes.ok()) return fail(graphBytes.errors.joinedErrors());
   const auto graph = parseRoutingGraph(*graphBytes.value);
@@ -132,16 +130,11 @@ inline GlDriveFrame prepareGlDriveFrame(GlDrive& d, std::size_t index, const Nav
   f.drive = d.frames[index];
   f.camera = *navigationCamera(camera, f.drive.car, f.drive.headingRad).value;
   const TilesetInfo& tileset = d.stream->tileset();
-  std::vector<TileAddress> wanted;
+  const FrameTiles wanted =
+      frameTiles(tileset, f.camera, f.drive.car, kGlDriveViewRadiusM, d.deform.selection.region.radiusM);
   std::map<std::pair<int, int>, bool> drawn;
-  for (const TileAddress& a : tilesAround(tileset, f.drive.car, kGlDriveViewRadiusM))
-    if (boxInView(f.camera, d.boxes.at({a.x, a.y}))) {
-      wanted.push_back(a);
-      drawn[{a.x, a.y}] = true;
-    }
-  for (const TileAddress& a : tilesAround(tileset, f.drive.car, d.deform.selection.region.radiusM))
-    if (!drawn.count({a.x, a.y})) wanted.push_back(a);
-  const TileRequestResult got = d.stream->acquire(wanted);
+  for (std::size_t k = 0; k < wanted.drawn; ++k) drawn[{wanted.tiles[k].x, wanted.tiles[k].y}] = true;
+  const TileRequestResult got = d.stream->acquire(wanted.tiles);
   if (!got.missing.empty()) d.error = "tiles missing: " + got.errors.joinedErrors();
   for (const auto& tile : got.tiles) {
     const std::pair<int, int> key{tile->address.x, tile->address.y};

@@ -210,6 +210,20 @@ TEST(Route, NearestNode) {
   EXPECT_FALSE(nearestNode(RoutingGraph{}, Enu{}).has_value());
 }
 
+TEST(Route, SliceByDistance) {
+  Route r;
+  r.points = {{0, 0, 0}, {10, 0, 0}, {20, 0, 0}, {30, 0, 0}};
+  r.distanceM = {0, 10, 20, 30};
+  r.lengthM = 30;
+  const std::vector<Enu> middle = routeSlice(r, 5, 25);
+  ASSERT_EQ(middle.size(), 2u);
+  EXPECT_EQ(middle[0].e, 10);
+  EXPECT_EQ(middle[1].e, 20);
+  EXPECT_EQ(routeSlice(r, 0, 30).size(), 4u);  // both ends included
+  EXPECT_TRUE(routeSlice(r, 5, 15).empty());   // one point is no line
+  EXPECT_TRUE(routeSlice(Route{}, 0, 1).empty());
+}
+
 TEST(RoutingGraph, TruncatedBytesGiveErrors) {
   const auto bytes = squareBytes();
   for (std::size_t n = 0; n < bytes.size(); ++n) {

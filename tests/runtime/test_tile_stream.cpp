@@ -490,6 +490,46 @@ TEST(TileStream, TilesAroundAndAlong) {
   EXPECT_TRUE(tilesAlong(info, {}, 100.0).empty());
 }
 
+TEST(TileStream, FrameTilesAreTheDrawnOnesFirstThenTheDeformationsArea) {
+  const fs::path dir = bakeSmall("select");
+  const auto ts = parseTileset(test::readText(dir / "tileset.json"));
+  ASSERT_TRUE(ts.ok());
+  const TilesetInfo& info = *ts.value;
+  const TilesetTile* t21 = nullptr;
+  for (const auto& t : info.tiles)
+    if (t.address == TileAddress{2, 1}) t21 = &t;
+  ASSERT_NE(t21, nullptr);
+  const Enu centre{t21->box[0], t21->box[1], 0};
+  // Straight down on tile 2_1 with an orthographic view 400 m wide: only that tile (800 m a side)
+  // is in the frustum.
+  CameraView down;
+  down.view = lookAt(Enu{centre.e, centre.n, 5000}, centre, Enu{0, 1, 0});
+  down.projection = orthographic(-200, 200, -200, 200, 1, 10000);
+  down.width = down.height = 100;
+  const FrameTiles drawnOnly = frameTiles(info, down, centre, 1e6, 0);
+  EXPECT_EQ(drawnOnly.tiles, (std::vector<TileAddress>{{2, 1}}));
+  EXPECT_EQ(drawnOnly.drawn, 1u);
+  // The deformation's area adds the ring around it, nearest first, each tile once.
+  const double ring = 16 * 50.0 * 0.75;
+  const FrameTiles withArea = frameTiles(info, down, centre, 1e6, ring);
+  std::vector<TileAddress> expected = {{2, 1}};
+  for (const TileAddress& a : tilesAround(info, centre, ring))
+    if (!(a == TileAddress{2, 1})) expected.push_back(a);
+  EXPECT_EQ(withArea.tiles, expected);
+  EXPECT_EQ(withArea.tiles.size(), 9u);
+  EXPECT_EQ(withArea.drawn, 1u);
+  // Beyond the draw radius nothing is drawn, in the frustum or not.
+  const Enu far{centre.e + 5000, centre.n, 0};
+  const FrameTiles outOfReach = frameTiles(info, down, far, 100, 0);
+  EXPECT_TRUE(outOfReach.tiles.empty());
+  // Looking up at the sky: nothing drawn, the area still wanted.
+  CameraView up = down;
+  up.view = lookAt(Enu{centre.e, centre.n, 5000}, Enu{centre.e, centre.n, 10000}, Enu{0, 1, 0});
+  const FrameTiles sky = frameTiles(info, up, centre, 1e6, ring);
+  EXPECT_EQ(sky.drawn, 0u);
+  EXPECT_EQ(sky.tiles, tilesAround(info, centre, ring));
+}
+
 // Measurement, not a check: decode time of a full 257 x 257-vertex tile.
 TEST(TileStream, DecodeTimeOfA257Tile) {
   // 14.4 x 14.4 km at 30 m: one full 256-cell tile at 50 m (tile 0_0).

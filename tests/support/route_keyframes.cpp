@@ -58,8 +58,6 @@ std::string forEachRouteKeyframe(const std::filesystem::path& tiles, const std::
   const auto drive = simulateDrive(*route.value, o.drive);
   if (!drive.ok()) return drive.errors.joinedErrors();
   const std::vector<DriveFrame>& frames = *drive.value;
-  std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;
-  for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
 
   const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
   const int m = o.deform.temporalM;
@@ -71,18 +69,8 @@ std::string forEachRouteKeyframe(const std::filesystem::path& tiles, const std::
     const DriveFrame& shown = frames[static_cast<std::size_t>(std::max(0, k - m - 1) * every)];
     auto shownCamera = navigationCamera(o.camera, shown.car, shown.headingRad);
     if (!shownCamera.ok()) return shownCamera.errors.joinedErrors();
-    std::vector<TileAddress> wanted;
-    std::set<std::pair<int, int>> drawn;
-    for (const TileAddress& a : tilesAround(tileset, shown.car, o.viewRadiusM)) {
-      const auto it = boxes.find({a.x, a.y});
-      if (it != boxes.end() && boxInView(*shownCamera.value, *it->second)) {
-        wanted.push_back(a);
-        drawn.insert({a.x, a.y});
-      }
-    }
-    for (const TileAddress& a : tilesAround(tileset, shown.car, o.deform.selection.region.radiusM))
-      if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
-    const TileRequestResult got = stream.acquire(wanted);
+    const TileRequestResult got = stream.acquire(
+        frameTiles(tileset, *shownCamera.value, shown.car, o.viewRadiusM, o.deform.selection.region.radiusM).tiles);
     if (!got.missing.empty()) return "tiles missing from the bake: " + got.errors.joinedErrors();
     std::vector<const TileMesh*> all;
     for (const auto& tile : got.tiles) all.push_back(tile.get());

@@ -85,6 +85,10 @@ class RouteBuilder {
   std::optional<std::uint32_t> atNode_;  // the graph node the route's last point is, if it is one
 };
 
+/// The route's points from `fromM` to `toM` metres along it (Route::distanceM, both ends included),
+/// ENU metres; empty when fewer than 2 (a slice to draw or to prefetch tiles along). Pure.
+std::vector<Enu> routeSlice(const Route& route, double fromM, double toM);
+
 /// The node nearest to `p` in horizontal (east, north) distance; empty for an empty graph.
 /// Linear scan: O(nodes).
 std::optional<std::uint32_t> nearestNode(const RoutingGraph& graph, const Enu& p);

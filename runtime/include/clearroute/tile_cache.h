@@ -24,6 +24,7 @@
 
 #include <clearroute/fetch.h>
 #include <clearroute/geodesy.h>
+#include <clearroute/projection.h>
 #include <clearroute/result.h>
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
@@ -117,6 +118,17 @@ class TileStream {
 /// Tiles whose box (TilesetTile::box, ENU metres) comes within `radiusM` of `centre` in plan
 /// (east, north), nearest first (ties by address). Pure.
 std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
+
+/// The tiles one frame wants, in the order to acquire() them: first those it draws, whose box
+/// (TilesetTile::box) comes within drawRadiusM of the car in plan (metres) and lies at least partly
+/// in the camera's frustum (boxInView), nearest first; then the others within extraRadiusM of the
+/// car (the deformation's area, OcclusionFreeView::wantedRadiusM; <= 0: none), nearest first.
+struct FrameTiles {
+  std::vector<TileAddress> tiles;
+  std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
+};
+FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
+                      double extraRadiusM);
 
 /// Tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that

@@ -276,4 +276,14 @@ std::optional<std::uint32_t> nearestNode(const RoutingGraph& graph, const Enu& p
   return best;
 }
 
+std::vector<Enu> routeSlice(const Route& route, double fromM, double toM) {
+  std::vector<Enu> out;
+  for (std::size_t k = 0; k < route.points.size() && k < route.distanceM.size(); ++k) {
+    const double d = route.distanceM[k];
+    if (d >= fromM && d <= toM) out.push_back(route.points[k]);
+  }
+  if (out.size() < 2) out.clear();
+  return out;
+}
+
 }  // namespace clearroute

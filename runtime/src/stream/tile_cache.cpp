@@ -387,18 +387,43 @@ CacheStats TileStream::stats() const {
   return state_->stats;
 }
 
-std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM) {
-  std::vector<std::pair<double, TileAddress>> found;
+namespace {
+
+// The tileset's tiles within radiusM of centre in plan, nearest first (ties by address).
+std::vector<const TilesetTile*> tileEntriesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM) {
+  std::vector<std::pair<double, const TilesetTile*>> found;
   for (const auto& t : tileset.tiles) {
     const double d = pointRectDistance(centre.e, centre.n, planRect(t.box));
-    if (d <= radiusM) found.emplace_back(d, t.address);
+    if (d <= radiusM) found.emplace_back(d, &t);
   }
   std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first < b.first : addressLess(a.second, b.second);
+    return a.first != b.first ? a.first < b.first : addressLess(a.second->address, b.second->address);
   });
-  std::vector<TileAddress> out;
+  std::vector<const TilesetTile*> out;
   out.reserve(found.size());
   for (const auto& f : found) out.push_back(f.second);
+  return out;
+}
+
+}  // namespace
+
+std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM) {
+  std::vector<TileAddress> out;
+  for (const TilesetTile* t : tileEntriesAround(tileset, centre, radiusM)) out.push_back(t->address);
+  return out;
+}
+
+FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
+                      double extraRadiusM) {
+  FrameTiles out;
+  for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
+    if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+  out.drawn = out.tiles.size();
+  if (!(extraRadiusM > 0)) return out;
+  for (const TilesetTile* t : tileEntriesAround(tileset, car, extraRadiusM)) {
+    const auto drawn = out.tiles.begin() + static_cast<std::ptrdiff_t>(out.drawn);
+    if (std::find(out.tiles.begin(), drawn, t->address) == drawn) out.tiles.push_back(t->address);
+  }
   return out;
 }
 
