@@ -1,8 +1,25 @@
 # clearroute-bake: the offline tool. bake_core holds the stages so tests can call them directly.
-# libosmium (OSM PBF/XML input) is header-only; it needs zlib, bzip2 and expat.
+# The bake's own dependencies, found here only (a runtime-only build needs none of them): GDAL
+# (rasters, vector roads), OpenImageIO (texture PNGs), TBB (tiles in parallel), OpenSSL (the bake
+# id's SHA-256); libosmium (OSM PBF/XML input) is header-only and needs zlib, bzip2 and expat.
+find_package(Threads REQUIRED)
+find_package(GDAL CONFIG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(BZip2 REQUIRED)
 find_package(EXPAT REQUIRED)
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
+find_package(draco CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+include(GeographicLibTarget)
+# Debian's OpenImageIOConfig.cmake lists /usr/include/opencv4, which exists only with OpenCV's
+# headers installed: the include path is dropped (we use no OpenCV).
+find_package(OpenImageIO CONFIG REQUIRED)
+get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
+list(FILTER _oiio_inc EXCLUDE REGEX "opencv4")
+set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_inc}")
 
 add_library(clearroute_bake_core STATIC
   open_dem.cpp
@@ -47,5 +64,7 @@ add_executable(clearroute-synth synth_main.cpp)
 target_link_libraries(clearroute-synth PRIVATE clearroute_synth_core CLI11::CLI11)
 clearroute_set_warnings(clearroute-synth)
 
-# clearroute-panorama (issue 6): variational panoramic maps; needs the bake's DEM and OSM reading.
+install(TARGETS clearroute-bake clearroute-synth RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# clearroute-panorama: variational panoramic maps; needs the bake's DEM and OSM reading.
 add_subdirectory(panorama)

@@ -1,11 +1,21 @@
-# Tests (ctest). Unit tests are small and exact; real-data tests use ../shared/data/andorra and
-# fail when CI=true and it is missing, skip otherwise (CLEARROUTE_REQUIRE_DATA).
+# Tests (ctest). Unit tests are small and exact; real-data tests use the Andorra data under
+# CLEARROUTE_SHARED_DIR and fail when CI=true and it is missing, skip otherwise (require_data.py).
 include(GoogleTest)
 get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 set(CLEARROUTE_SHARED_DIR "${_shared}" CACHE PATH "shared/ beside the checkout (papers, real data, schemas)")
 set(CLEARROUTE_TEST_SCRATCH "${CMAKE_BINARY_DIR}/test-scratch")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 find_program(NODE_EXECUTABLE node REQUIRED)
+# The tests' own dependencies: GoogleTest, Google Benchmark, CGAL (GPL-3, header-only: only the
+# oracle of our triangulation and predicates, support/cdt_cgal.cpp, the one file that includes
+# it); GDAL for the test support's rasters; draco, Eigen and nlohmann_json for tinygltf.
+find_package(GTest CONFIG REQUIRED)
+find_package(benchmark CONFIG REQUIRED)
+find_package(CGAL CONFIG REQUIRED)
+find_package(GDAL CONFIG REQUIRED)
+find_package(draco CONFIG REQUIRED)
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 # Tests may include the runtime's private headers by their path under runtime/src ("deform/mba.h").
 include_directories(${PROJECT_SOURCE_DIR}/runtime/src)
 
@@ -26,8 +36,8 @@ function(clearroute_add_gtest name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
-# tinygltf, compiled once in its own file with Draco decoding and hidden symbols (see
-# ../shared/docs/dependencies.md: libdraco exports its own tinygltf). Tests use it as an
+# tinygltf, compiled once in its own file with Draco decoding and hidden symbols (Debian's libdraco
+# exports its own copy of tinygltf's symbols, which would otherwise clash). Tests use it as an
 # independent second reader of our tiles.
 add_library(clearroute_tinygltf STATIC support/tinygltf_impl.cpp)
 target_compile_definitions(clearroute_tinygltf PUBLIC TINYGLTF_ENABLE_DRACO TINYGLTF_NO_STB_IMAGE
@@ -164,7 +174,7 @@ clearroute_set_warnings(bench_mba)
 
 # --- renderer speed on the real Andorra drive (tests/bench/bench_drive_render.cpp) ---
 add_executable(bench_drive_render bench/bench_drive_render.cpp)
-target_link_libraries(bench_drive_render PRIVATE clearroute_render benchmark::benchmark)
+target_link_libraries(bench_drive_render PRIVATE clearroute_render clearroute::stream benchmark::benchmark)
 target_compile_definitions(bench_drive_render PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_drive_render)
 
@@ -177,12 +187,12 @@ clearroute_set_warnings(bench_panorama)
 # --- our constrained Delaunay triangulation and exact predicates (runtime/src/deform/cdt.h,
 # predicates.h), with CGAL (GPL-3, tests only: support/cdt_cgal.cpp) as the oracle ---
 add_library(clearroute_cdt_cgal STATIC support/cdt_cgal.cpp)
-target_include_directories(clearroute_cdt_cgal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${PROJECT_SOURCE_DIR}/runtime/src)
+target_include_directories(clearroute_cdt_cgal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(clearroute_cdt_cgal PUBLIC clearroute_deform PRIVATE CGAL::CGAL)
 clearroute_set_warnings(clearroute_cdt_cgal)
 # The arrangement inputs of a real drive's keyframes (route_keyframes.h), for test_cdt and bench_arrange.
 add_library(clearroute_route_keyframes STATIC support/route_keyframes.cpp)
-target_include_directories(clearroute_route_keyframes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${PROJECT_SOURCE_DIR}/runtime/src)
+target_include_directories(clearroute_route_keyframes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(clearroute_route_keyframes PUBLIC CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 target_link_libraries(clearroute_route_keyframes PUBLIC clearroute_drive_core PRIVATE nlohmann_json::nlohmann_json)
 clearroute_set_warnings(clearroute_route_keyframes)
@@ -205,7 +215,7 @@ target_link_libraries(bench_arrange PRIVATE clearroute_cdt_cgal clearroute_route
                                             benchmark::benchmark)
 clearroute_set_warnings(bench_arrange)
 
-# --- clearroute-panorama (issue 6, bake/panorama): feature map, region, the tool end to end ---
+# --- clearroute-panorama (bake/panorama): feature map, region, the tool end to end ---
 clearroute_add_gtest(test_panorama_features bake/test_panorama_features.cpp LIBS clearroute_panorama_core)
 clearroute_add_gtest(test_panorama_tool bake/test_panorama_tool.cpp LIBS clearroute_panorama_core)
 # clearroute-panorama on Andorra: the Grandvalira viewpoint's acceptance (>= 20 % hidden before,
@@ -222,7 +232,7 @@ clearroute_add_gtest(test_read_osm_ways bake/test_read_osm_ways.cpp LIBS clearro
 # --- the occlusion-free deformation (deform.h, select_landmarks.h) ---
 clearroute_add_gtest(test_deform runtime/test_deform.cpp LIBS clearroute_deform clearroute_render)
 
-# --- clearroute-drive's variational frames (issue 6: drive_variational.h) and the tile stitching (terrain_grid.h) ---
+# --- clearroute-drive's variational frames (drive_variational.h) and the tile stitching (terrain_grid.h) ---
 clearroute_add_gtest(test_drive_variational runtime/test_drive_variational.cpp LIBS clearroute_drive_core)
 # clearroute-drive --mode both on Andorra: per-view metrics, GLB snapshots, and the acceptance of the
 # occlusion-free view on routes 1, 3 and 4 (tests/cli/deform_test.py).
@@ -240,7 +250,7 @@ set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)
 
 # --- OcclusionFreeView::update on the Andorra drive: per-frame CPU, keyframes, heap churn (prints numbers) ---
 add_executable(bench_view bench/bench_view.cpp)
-target_link_libraries(bench_view PRIVATE clearroute_deform clearroute_render)
+target_link_libraries(bench_view PRIVATE clearroute_deform clearroute_render clearroute::stream)
 target_compile_definitions(bench_view PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_view)
 
@@ -275,3 +285,54 @@ if(CLEARROUTE_BUILD_GL)
                                               CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}")
   clearroute_set_warnings(bench_gl)
 endif()
+
+# --- the installed package (README "The package"): the runtime alone, as a head unit builds it
+# (shared, none of GDAL, OpenImageIO, TBB or CGAL found), installed and used by a project of its own
+# (tests/package/runtime_only_test.py) ---
+add_test(NAME package_runtime_only
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/package/runtime_only_test.py ${PROJECT_SOURCE_DIR}
+                 ${CLEARROUTE_TEST_SCRATCH}/package_runtime_only ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER_LAUNCHER})
+set_tests_properties(package_runtime_only PROPERTIES TIMEOUT 3000 LABELS package)
+
+# Andorra route 1 as a head unit's GeoJSON polyline (routed on the bake's graph), for the example
+# and the C API tests.
+add_executable(write_route_geojson package/write_route_geojson.cpp)
+target_link_libraries(write_route_geojson PRIVATE clearroute::runtime nlohmann_json::nlohmann_json)
+clearroute_set_warnings(write_route_geojson)
+set(ANDORRA_ROUTE1_GEOJSON "${CLEARROUTE_TEST_SCRATCH}/andorra_route1.geojson")
+add_test(NAME andorra_route1_geojson
+         COMMAND ${_needs_andorra} $<TARGET_FILE:write_route_geojson> ${ANDORRA_OUT} ${ANDORRA_ROUTES} 1
+                 ${ANDORRA_ROUTE1_GEOJSON})
+set_tests_properties(andorra_route1_geojson PROPERTIES FIXTURES_REQUIRED andorra FIXTURES_SETUP andorra_route1
+                     LABELS realdata SKIP_RETURN_CODE 77)
+
+# examples/ built against this build installed into a prefix (find_package(clearroute)): its route
+# visibility on route 1 at 1 fps equals clearroute-drive's (tests/package/example_test.py).
+add_test(NAME andorra_example
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/package/example_test.py ${CMAKE_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR} ${CLEARROUTE_TEST_SCRATCH}/example ${CMAKE_COMMAND} $<TARGET_FILE:clearroute-drive>
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTE1_GEOJSON} ${CMAKE_CXX_COMPILER_LAUNCHER})
+set_tests_properties(andorra_example PROPERTIES FIXTURES_REQUIRED "andorra;andorra_route1" LABELS realdata
+                     SKIP_RETURN_CODE 77 TIMEOUT 1800)
+
+# --- the C API (clearroute.h): a test written in C11, linked against the library; without data its
+# argument and error checks, on Andorra a short drive equal bit for bit to the C++ API's
+# (c_api/c_api_reference.cpp writes the C++ answers) ---
+enable_language(C)
+add_executable(test_c_api c_api/test_c_api.c)
+set_target_properties(test_c_api PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(test_c_api PRIVATE clearroute::c)
+clearroute_set_warnings(test_c_api)
+add_test(NAME c_api COMMAND test_c_api)
+add_executable(c_api_reference c_api/c_api_reference.cpp)
+target_link_libraries(c_api_reference PRIVATE clearroute::deform clearroute::runtime)
+clearroute_set_warnings(c_api_reference)
+set(C_API_REFERENCE "${CLEARROUTE_TEST_SCRATCH}/c_api_reference.bin")
+add_test(NAME andorra_c_api_reference
+         COMMAND ${_needs_andorra} $<TARGET_FILE:c_api_reference> ${ANDORRA_OUT} ${ANDORRA_ROUTE1_GEOJSON} ${C_API_REFERENCE})
+set_tests_properties(andorra_c_api_reference PROPERTIES FIXTURES_REQUIRED "andorra;andorra_route1"
+                     FIXTURES_SETUP c_api_reference LABELS realdata SKIP_RETURN_CODE 77)
+add_test(NAME andorra_c_api COMMAND ${_needs_andorra} $<TARGET_FILE:test_c_api> ${ANDORRA_OUT} ${C_API_REFERENCE})
+set_tests_properties(andorra_c_api PROPERTIES FIXTURES_REQUIRED "andorra;c_api_reference" LABELS realdata
+                     SKIP_RETURN_CODE 77)
+

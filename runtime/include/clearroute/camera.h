@@ -13,6 +13,7 @@
 // Thread-safety: plain value types and pure functions; any number of threads may call them.
 #pragma once
 
+#include <clearroute/nav_export.h>
 #include <clearroute/drive.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/projection.h>
@@ -50,7 +51,7 @@ struct NavCameraOptions {
 /// Checks the options; the errors say which field is wrong. Also rejects combinations in which
 /// the car ray would be at or beyond vertical (tilt + the car's angle below the axis >= 90 deg) or
 /// the car would be clipped by the near or far plane.
-ErrorList validate(const NavCameraOptions& options);
+CLEARROUTE_NAV_EXPORT ErrorList validate(const NavCameraOptions& options);
 
 /// The navigation camera for a car at `car` (tileset ENU metres) travelling towards `headingRad`
 /// (radians from east, counter-clockwise): the camera is behind the car (opposite the heading)
@@ -61,11 +62,11 @@ ErrorList validate(const NavCameraOptions& options);
 /// tan(fovy / 2)) below the axis, so the eye is at car - distance * (cos(tilt + alpha) * h -
 /// sin(tilt + alpha) * z) with h the unit heading. Screen up is world up tilted with the axis (no
 /// roll). Errors: invalid options (see validate) or a non-finite car or heading.
-Result<CameraView> navigationCamera(const NavCameraOptions& options, const Enu& car, double headingRad);
+CLEARROUTE_NAV_EXPORT Result<CameraView> navigationCamera(const NavCameraOptions& options, const Enu& car, double headingRad);
 
 /// navigationCamera for the car at `distanceM` along `route`: pointAtDistance and
 /// smoothedHeading(route, distanceM, options.headingSmoothingM). Errors: as navigationCamera, and
 /// an empty route.
-Result<CameraView> navigationCameraOnRoute(const NavCameraOptions& options, const Route& route, double distanceM);
+CLEARROUTE_NAV_EXPORT Result<CameraView> navigationCameraOnRoute(const NavCameraOptions& options, const Route& route, double distanceM);
 
 }  // namespace clearroute

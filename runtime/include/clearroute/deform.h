@@ -35,6 +35,7 @@
 // Thread-safety: pure functions; safe to call concurrently.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/result.h>
 #include <clearroute/tile.h>
@@ -264,7 +265,7 @@ struct DeformOptions {
 };
 
 /// Checks the options; the errors name the wrong field.
-ErrorList validate(const DeformOptions& options);
+CLEARROUTE_DEFORM_EXPORT ErrorList validate(const DeformOptions& options);
 
 /// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
 /// no triangle.
@@ -277,10 +278,10 @@ struct HeightRaster {
 
 /// Samples a tile's terrain mesh at the nodes of a regular ENU grid stepM apart (linear on its
 /// triangles). Pure; a few milliseconds per tile, so callers keep it while the tile is in use.
-HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
+CLEARROUTE_DEFORM_EXPORT HeightRaster rasterizeHeights(const TileMesh& tile, double stepM);
 
 /// The height at (e, n) from the first raster that covers it, bilinear; NaN where none does.
-double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
+CLEARROUTE_DEFORM_EXPORT double heightAt(std::span<const HeightRaster* const> rasters, double e, double n);
 
 /// A tile and its raster (rasterizeHeights of that tile), for locating points on the mesh.
 struct LocatedTile {
@@ -338,7 +339,7 @@ struct ViewDeformation {
 /// The deformed position of the original terrain point s (ENU metres): its screen point moved from
 /// p(s) towards q(s) by phi(s), unprojected at its eye depth. Points behind the eye or where phi
 /// is 0 are unchanged.
-Enu deformPoint(const ViewDeformation& d, const Enu& s);
+CLEARROUTE_DEFORM_EXPORT Enu deformPoint(const ViewDeformation& d, const Enu& s);
 
 /// A point draped on the terrain mesh (a route or road point), deformed as the mesh is drawn: the
 /// deformed vertices of the triangle under it, interpolated linearly, plus the point's own offset
@@ -346,10 +347,10 @@ Enu deformPoint(const ViewDeformation& d, const Enu& s);
 /// point itself would differ from the drawn triangle by the deformation's curvature over the
 /// triangle, a metre or so, which at grazing angles puts a draped route metres under the surface
 /// along the line of sight. Points on no tile's mesh fall back to deformPoint.
-Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p);
+CLEARROUTE_DEFORM_EXPORT Enu deformDraped(const ViewDeformation& d, std::span<const LocatedTile> tiles, const Enu& p);
 
 /// deformPoint for every vertex (xyz per vertex, ENU metres). out.size() must equal in.size();
 /// returns false (out untouched) otherwise.
-bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out);
+CLEARROUTE_DEFORM_EXPORT bool deformPositions(const ViewDeformation& d, std::span<const float> in, std::span<float> out);
 
 }  // namespace clearroute

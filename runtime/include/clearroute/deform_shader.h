@@ -37,6 +37,7 @@
 // Errors: packDeformation returns them (never throws) for bad data; see there.
 #pragma once
 
+#include <clearroute/deform_shader_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/deform.h>
 #include <clearroute/result.h>
@@ -58,7 +59,7 @@ struct GlslProgram {
 /// deform.glsl as it is: the deformation's uniforms and functions (clearrouteDeformedEye(s): the
 /// eye-space point, metres, at which the original ENU point s is drawn), without a #version line,
 /// for a renderer that writes its own main.
-std::string_view deformShaderLibrary();
+CLEARROUTE_DEFORM_SHADER_EXPORT std::string_view deformShaderLibrary();
 
 /// The terrain program (terrain.vert + terrain.frag). Vertex inputs: aPosition (vec3, ENU metres,
 /// original), aNormal (vec3, unit, ENU), aTexcoord (vec2, glTF convention, v down). Uniforms
@@ -66,18 +67,18 @@ std::string_view deformShaderLibrary();
 /// uShaded (bool: Lambert on; false: shade 1), uTexture (usampler2D, RGB8UI, row 0 the image's top),
 /// uTextureSize (ivec2, texels), uTextured (bool), uBaseColor (uvec3, 0..255, untextured meshes).
 /// Outputs: location 0 RGBA8UI colour, location 1 R32UI the window depth's float bits.
-GlslProgram terrainProgram();
+CLEARROUTE_DEFORM_SHADER_EXPORT GlslProgram terrainProgram();
 
 /// The line program (line.vert + line.frag): one instance per segment, 4 vertices (a triangle
 /// strip). Instance inputs: aStart, aEnd (vec3, ENU metres), aColor (uvec4, 0..255), aStyle (vec4:
 /// width px, depth bias m, depth tested 0 / 1, through the field 0 / 1). Uniforms besides
 /// deform.glsl's: uViewport (vec2, pixels), uAffineProjection (bool), uDepthBits (usampler2D, the
 /// terrain pass's R32UI depth). Output: location 0 RGBA8UI colour.
-GlslProgram lineProgram();
+CLEARROUTE_DEFORM_SHADER_EXPORT GlslProgram lineProgram();
 
 /// The car program (car.vert + solid.frag): aOffset (vec2, corner minus centroid, ENU metres),
 /// uCar (vec3, the car's original ENU position), uColor (uvec4, 0..255). Output: RGBA8UI colour.
-GlslProgram carProgram();
+CLEARROUTE_DEFORM_SHADER_EXPORT GlslProgram carProgram();
 
 /// Largest field side, samples: GL_MAX_TEXTURE_SIZE is at least 2048 in every ES 3.0 driver.
 inline constexpr int kMaxFieldSamples = 2048;
@@ -111,6 +112,6 @@ struct DeformShaderValues {
 /// and viewport must be equal: the field is applied in the frame's own view); a field whose values
 /// do not number nx * ny, with a non-finite value, origin or step, a step <= 0, or a side above
 /// kMaxFieldSamples.
-Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewDeformation* deformation);
+CLEARROUTE_DEFORM_SHADER_EXPORT Result<DeformShaderValues> packDeformation(const CameraView& camera, const ViewDeformation* deformation);
 
 }  // namespace clearroute

@@ -11,6 +11,7 @@
 // threads may call them at once, also on one shared Route.
 #pragma once
 
+#include <clearroute/nav_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/route.h>
@@ -31,7 +32,7 @@ inline constexpr double kDefaultHeadingSmoothingM = 150;
 /// The point at `distanceM` metres along the route (3D arc length), interpolated linearly on its
 /// segment; distances outside [0, lengthM] are clamped to the ends, NaN gives the start. An empty
 /// route gives the ENU origin {0, 0, 0}. ENU metres.
-Enu pointAtDistance(const Route& route, double distanceM);
+CLEARROUTE_NAV_EXPORT Enu pointAtDistance(const Route& route, double distanceM);
 
 /// The heading (radians from east, counter-clockwise, in [-pi, pi]) of the route at `distanceM`
 /// (metres along it), smoothed so that bends and hairpins do not jerk the view:
@@ -54,7 +55,7 @@ Enu pointAtDistance(const Route& route, double distanceM);
 /// Segments without horizontal extent (vertical or zero length) carry no direction and get no
 /// weight. sigmaM <= 0 (or NaN) gives the unsmoothed direction of the segment at d. A route with
 /// no segment of horizontal extent gives 0 (east). Cost: O(segments in the window + log points).
-double smoothedHeading(const Route& route, double distanceM, double sigmaM = kDefaultHeadingSmoothingM);
+CLEARROUTE_NAV_EXPORT double smoothedHeading(const Route& route, double distanceM, double sigmaM = kDefaultHeadingSmoothingM);
 
 /// How to drive a route.
 struct DriveOptions {
@@ -92,6 +93,6 @@ struct DriveFrame {
 /// speed / fps metres apart along the route. Errors (never throws): an empty route, a speed,
 /// frame rate or GNSS rate that is not finite and > 0, a start or end outside the route or an
 /// end before the start, a negative or NaN smoothing sigma, or more than 10 million frames.
-Result<std::vector<DriveFrame>> simulateDrive(const Route& route, const DriveOptions& options);
+CLEARROUTE_NAV_EXPORT Result<std::vector<DriveFrame>> simulateDrive(const Route& route, const DriveOptions& options);
 
 }  // namespace clearroute

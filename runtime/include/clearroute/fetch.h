@@ -7,6 +7,7 @@
 // never throws (result.h).
 #pragma once
 
+#include <clearroute/stream_export.h>
 #include <clearroute/result.h>
 
 #include <cstdint>
@@ -18,7 +19,7 @@
 namespace clearroute {
 
 /// Source of the tileset's files. Implementations must be safe to call from several threads at once.
-class Fetcher {
+class CLEARROUTE_STREAM_EXPORT Fetcher {
  public:
   virtual ~Fetcher() = default;
 
@@ -32,7 +33,7 @@ class Fetcher {
 };
 
 /// Reads files under a root directory. Stateless after construction, so thread-safe.
-class FileFetcher final : public Fetcher {
+class CLEARROUTE_STREAM_EXPORT FileFetcher final : public Fetcher {
  public:
   explicit FileFetcher(std::filesystem::path root);
   Result<std::vector<std::uint8_t>> fetch(const std::string& relativePath) override;
@@ -52,7 +53,7 @@ struct HttpOptions {
 /// GETs `baseUrl + "/" + relativePath` with libcurl. Thread-safe: one curl easy handle per call,
 /// no shared mutable state (libcurl's global initialisation happens once, on first construction).
 /// Redirects are followed; any final status other than 200 is an error.
-class HttpFetcher final : public Fetcher {
+class CLEARROUTE_STREAM_EXPORT HttpFetcher final : public Fetcher {
  public:
   explicit HttpFetcher(std::string baseUrl, HttpOptions options = {});
   Result<std::vector<std::uint8_t>> fetch(const std::string& relativePath) override;
@@ -64,6 +65,6 @@ class HttpFetcher final : public Fetcher {
 };
 
 /// "http://..." or "https://..." gives an HttpFetcher, anything else a FileFetcher of that directory.
-std::unique_ptr<Fetcher> makeFetcher(const std::string& location);
+CLEARROUTE_STREAM_EXPORT std::unique_ptr<Fetcher> makeFetcher(const std::string& location);
 
 }  // namespace clearroute

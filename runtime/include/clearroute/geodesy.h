@@ -11,6 +11,8 @@
 // the source's vertical datum.
 #pragma once
 
+#include <clearroute/core_export.h>
+
 #include <array>
 
 namespace clearroute {
@@ -31,7 +33,7 @@ struct Enu {
 
 /// A local east-north-up frame at a geodetic origin. Immutable after construction, so one
 /// instance may be shared by many threads.
-class LocalFrame {
+class CLEARROUTE_CORE_EXPORT LocalFrame {
  public:
   LocalFrame() : LocalFrame(Geodetic{}) {}
   explicit LocalFrame(Geodetic origin);
@@ -52,7 +54,7 @@ class LocalFrame {
 };
 
 /// WGS84 geodetic to ECEF and back (GeographicLib). Thread-safe.
-Ecef geodeticToEcef(const Geodetic& g);
-Geodetic ecefToGeodetic(const Ecef& p);
+CLEARROUTE_CORE_EXPORT Ecef geodeticToEcef(const Geodetic& g);
+CLEARROUTE_CORE_EXPORT Geodetic ecefToGeodetic(const Ecef& p);
 
 }  // namespace clearroute

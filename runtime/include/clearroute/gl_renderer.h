@@ -37,6 +37,7 @@
 // out of range, non-finite positions) is skipped, as the CPU renderer skips it.
 #pragma once
 
+#include <clearroute/gl_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/deform.h>
 #include <clearroute/render.h>
@@ -69,7 +70,7 @@ struct GlDeviceInfo {
 };
 
 /// The cache key of a baked tile's mesh (its address).
-std::uint64_t glMeshKey(TileAddress address);
+CLEARROUTE_GL_EXPORT std::uint64_t glMeshKey(TileAddress address);
 
 /// A mesh to draw, with the key it is cached under: the same key must always name the same
 /// mesh (a tile address does); a key whose vertex or index count, data or texture changed is
@@ -115,7 +116,7 @@ struct GlCacheStats {
   std::size_t uploads = 0, hits = 0, evictions = 0;
 };
 
-class GlRenderer {
+class CLEARROUTE_GL_EXPORT GlRenderer {
  public:
   /// Opens an EGL display, makes an OpenGL ES 3.0 context and compiles the shaders. Errors: no
   /// EGL display or context on any platform (each one's reason), a shader that does not compile.

@@ -3,6 +3,7 @@
 // (padded with zeros). Pure functions, thread-safe, safe on untrusted bytes.
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/result.h>
 
 #include <cstdint>
@@ -19,9 +20,9 @@ struct GlbChunks {
 };
 
 /// Splits a GLB into its chunks, checking magic, version and every length.
-Result<GlbChunks> parseGlb(std::span<const std::uint8_t> bytes);
+CLEARROUTE_FORMAT_EXPORT Result<GlbChunks> parseGlb(std::span<const std::uint8_t> bytes);
 
 /// Builds a GLB from a JSON text and a binary payload (which may be empty).
-std::vector<std::uint8_t> composeGlb(std::string_view json, std::span<const std::uint8_t> bin);
+CLEARROUTE_FORMAT_EXPORT std::vector<std::uint8_t> composeGlb(std::string_view json, std::span<const std::uint8_t> bin);
 
 }  // namespace clearroute

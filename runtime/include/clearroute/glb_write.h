@@ -21,6 +21,7 @@
 // any number of threads may call them on distinct paths.
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
@@ -76,19 +77,19 @@ struct GlbCameraParameters {
 
 /// Decodes a gluPerspective or glOrtho matrix. Errors: a matrix of neither form (off-centre,
 /// skewed, non-finite, or with non-positive extents / clip distances).
-Result<GlbCameraParameters> cameraParameters(const Mat4& projection);
+CLEARROUTE_FORMAT_EXPORT Result<GlbCameraParameters> cameraParameters(const Mat4& projection);
 
 /// The camera node's matrix: C * inverse(view), column-major (glTF node.matrix). `view` must be
 /// rigid (lookAt makes it so).
-Mat4 cameraNodeMatrix(const Mat4& view);
+CLEARROUTE_FORMAT_EXPORT Mat4 cameraNodeMatrix(const Mat4& view);
 
 /// The whole GLB file in memory. Errors: mismatched attribute lengths, out-of-range indices, a
 /// texture without texcoords, non-finite positions, an unrepresentable camera, an empty scene.
-Result<std::vector<std::uint8_t>> composeSceneGlb(const GlbScene& scene);
+CLEARROUTE_FORMAT_EXPORT Result<std::vector<std::uint8_t>> composeSceneGlb(const GlbScene& scene);
 
 /// composeSceneGlb, written atomically: to a temporary file beside `path`, then renamed over it,
 /// so readers never see a partial file. Errors: as composeSceneGlb, or the file cannot be
 /// written (the message names the path). Never throws.
-ErrorList writeSceneGlb(const std::filesystem::path& path, const GlbScene& scene);
+CLEARROUTE_FORMAT_EXPORT ErrorList writeSceneGlb(const std::filesystem::path& path, const GlbScene& scene);
 
 }  // namespace clearroute

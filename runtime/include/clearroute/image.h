@@ -4,6 +4,7 @@
 // writePng returns false; neither throws, also on hostile bytes.
 #pragma once
 
+#include <clearroute/render_export.h>
 #include <clearroute/result.h>
 
 #include <array>
@@ -30,11 +31,11 @@ inline constexpr int kMaxImageSidePx = 8192;
 /// rounded to 8 bits, alpha dropped, grey repeated in the three channels) to RGB8. Errors: no
 /// bytes, not a PNG, a corrupt or truncated stream, a side of 0 or above kMaxImageSidePx. Never
 /// throws.
-Result<Image> decodePng(std::span<const std::uint8_t> png);
+CLEARROUTE_RENDER_EXPORT Result<Image> decodePng(std::span<const std::uint8_t> png);
 
 /// Writes an RGB8 image as a PNG file (8-bit RGB, zlib level 1: a drive writes a frame every
 /// 100 ms of simulated time). False (and nothing thrown) on failure: an invalid image, a file
 /// that cannot be written.
-bool writePng(const std::string& path, const Image& image);
+CLEARROUTE_RENDER_EXPORT bool writePng(const std::string& path, const Image& image);
 
 }  // namespace clearroute

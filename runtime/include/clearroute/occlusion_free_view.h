@@ -34,6 +34,7 @@
 // Different objects are independent.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/camera.h>
 #include <clearroute/deform.h>
 #include <clearroute/result.h>
@@ -97,7 +98,7 @@ struct ViewUpdate {
   ErrorList errors;          ///< what went wrong this frame; the view carries on
 };
 
-class OcclusionFreeView {
+class CLEARROUTE_DEFORM_EXPORT OcclusionFreeView {
  public:
   /// A view over `route` (tileset ENU) with the tileset's view directions (TilesetInfo::viewDirections,
   /// for the silhouette filter; may be empty). Errors: invalid options, a route with fewer than two
@@ -137,6 +138,6 @@ class OcclusionFreeView {
 /// Whether an oriented box (3D Tiles layout: centre, then three half-axes; ENU metres, as
 /// TilesetTile::box) overlaps a sampled field's domain in plan: tiles outside it are drawn as they
 /// are. Pure.
-bool boxTouchesField(const std::array<double, 12>& box, const SampledField& field);
+CLEARROUTE_DEFORM_EXPORT bool boxTouchesField(const std::array<double, 12>& box, const SampledField& field);
 
 }  // namespace clearroute

@@ -89,6 +89,7 @@
 // number of threads at once. Bad data returns a Result with errors; nothing throws.
 #pragma once
 
+#include <clearroute/panorama_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/result.h>
 
@@ -273,31 +274,31 @@ struct PanoramaResult {
 };
 
 /// Checks the options; each error names the field.
-ErrorList validate(const PanoramaOptions& options);
+CLEARROUTE_PANORAMA_EXPORT ErrorList validate(const PanoramaOptions& options);
 
 /// Checks region, camera and options together: sizes (positions 3 * nx * ny, feature nx * ny,
 /// nx, ny >= 2, spacing > 0), finite positions and features in [0, 1], a non-empty feature set
 /// (some f > 0), a camera whose viewport is positive and which sees the region (at least one
 /// vertex inside the view frustum: NDC in [-1, 1]^3) and at least one feature vertex.
-ErrorList validate(const PanoramaRegion& region, const CameraView& camera, const PanoramaOptions& options);
+CLEARROUTE_PANORAMA_EXPORT ErrorList validate(const PanoramaRegion& region, const CameraView& camera, const PanoramaOptions& options);
 
 /// All terms at the deformed positions `deformed` (xyz per vertex, 3 * nx * ny, ENU metres;
 /// pass the region's own positions for the identity). Errors: as validate, and a size mismatch
 /// or non-finite `deformed`.
-Result<PanoramaEnergies> evaluatePanoramaEnergies(const PanoramaRegion& region, const CameraView& camera,
+CLEARROUTE_PANORAMA_EXPORT Result<PanoramaEnergies> evaluatePanoramaEnergies(const PanoramaRegion& region, const CameraView& camera,
                                                   const PanoramaOptions& options, std::span<const double> deformed);
 
 /// One term and its analytic gradient w.r.t. the deformed vertex positions (for tests against
 /// finite differences, and for callers who want to see where a term pulls). Same inputs and
 /// errors as evaluatePanoramaEnergies.
-Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, const CameraView& camera,
+CLEARROUTE_PANORAMA_EXPORT Result<PanoramaTermGradient> evaluatePanoramaTerm(const PanoramaRegion& region, const CameraView& camera,
                                                   const PanoramaOptions& options, PanoramaTerm term,
                                                   std::span<const double> deformed);
 
 /// Minimises the total energy over the control-grid displacement, coarse to fine, starting at the
 /// identity. Errors: as validate. An optimiser failure on a level (LBFGS++ line search) is not an
 /// error: the best point so far is kept and a warning says which level stopped and why.
-Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraView& camera,
+CLEARROUTE_PANORAMA_EXPORT Result<PanoramaResult> solvePanorama(const PanoramaRegion& region, const CameraView& camera,
                                      const PanoramaOptions& options);
 
 }  // namespace clearroute

@@ -14,6 +14,7 @@
 // Thread-safety: plain value types and pure functions; any number of threads may call them.
 #pragma once
 
+#include <clearroute/core_export.h>
 #include <clearroute/geodesy.h>
 
 #include <array>
@@ -38,13 +39,13 @@ struct CameraView {
 /// `up` is (nearly) parallel to the view direction, north and then east are used as up instead;
 /// eye == target gives the identity rotation translated to the eye; non-finite input gives the
 /// identity.
-Mat4 lookAt(const std::array<double, 3>& eye, const std::array<double, 3>& target, const std::array<double, 3>& up);
-Mat4 lookAt(const Enu& eye, const Enu& target, const Enu& up);
+CLEARROUTE_CORE_EXPORT Mat4 lookAt(const std::array<double, 3>& eye, const std::array<double, 3>& target, const std::array<double, 3>& up);
+CLEARROUTE_CORE_EXPORT Mat4 lookAt(const Enu& eye, const Enu& target, const Enu& up);
 
 /// The projection matrix (gluPerspective): eye -> clip, NDC z in [-1, 1]. fovyDeg: vertical full
 /// angle, degrees, in (0, 180); aspect = width / height > 0; 0 < nearM < farM, metres. Invalid
 /// input gives the identity.
-Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM);
+CLEARROUTE_CORE_EXPORT Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM);
 
 /// The orthographic projection matrix (glOrtho): eye -> clip, clip w = 1, NDC z in [-1, 1]. The
 /// view volume is the box x in [left, right], y in [bottom, top] (eye metres) and eye distance
@@ -52,7 +53,7 @@ Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM);
 /// bottom < top, nearM < farM, all finite; invalid input gives the identity. For a camera of
 /// width x height pixels and a visible height of H metres: right = -left = H / 2 * width / height,
 /// top = -bottom = H / 2.
-Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM);
+CLEARROUTE_CORE_EXPORT Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM);
 
 /// A world point projected to the screen.
 struct ScreenPoint {
@@ -65,30 +66,30 @@ struct ScreenPoint {
 
 /// Projects a world point (tileset ENU metres) with `camera`'s view and projection to pixels.
 /// Points outside the frustum but in front still get their (off-screen) pixel coordinates.
-ScreenPoint projectToScreen(const CameraView& camera, const Enu& world);
-ScreenPoint projectToScreen(const CameraView& camera, const std::array<double, 3>& world);
+CLEARROUTE_CORE_EXPORT ScreenPoint projectToScreen(const CameraView& camera, const Enu& world);
+CLEARROUTE_CORE_EXPORT ScreenPoint projectToScreen(const CameraView& camera, const std::array<double, 3>& world);
 
 /// a * b (apply b first), column-major.
-Mat4 multiply(const Mat4& a, const Mat4& b);
+CLEARROUTE_CORE_EXPORT Mat4 multiply(const Mat4& a, const Mat4& b);
 
 /// The eye depth of a world point: its distance in front of the camera along the view axis
 /// (metres, = -z in eye space). Negative behind the eye.
-double eyeDepthM(const CameraView& camera, const Enu& world);
+CLEARROUTE_CORE_EXPORT double eyeDepthM(const CameraView& camera, const Enu& world);
 
 /// The world point (ENU metres) that projects to screen point (x, y) (pixels, y down) at eye
 /// depth depthM (metres, > 0): the Fig. 9 unprojection that keeps a landmark's distance from
 /// the screen. Exact inverse of projectToScreen for points at that depth. NaN for depth <= 0 or a
 /// singular camera.
-Enu unprojectAtEyeDepth(const CameraView& camera, double x, double y, double depthM);
+CLEARROUTE_CORE_EXPORT Enu unprojectAtEyeDepth(const CameraView& camera, double x, double y, double depthM);
 
 /// The eye depth (metres in front of the camera) of a depth-buffer value ([0, 1], render.h) for
 /// the camera's projection (perspective or orthographic). NaN for a singular projection.
-double eyeDepthFromDepth01(const CameraView& camera, double depth01);
+CLEARROUTE_CORE_EXPORT double eyeDepthFromDepth01(const CameraView& camera, double depth01);
 
 /// Tile-level frustum culling: false when all 8 corners of the oriented box (3D Tiles layout:
 /// centre, then the three half-axis vectors; ENU metres, as TilesetTile::box) lie outside the same
 /// clip plane (left, right, bottom, top, near or far) of camera.projection * camera.view, so
 /// nothing of the box can be drawn. Conservative: true may still draw nothing. Pure.
-bool boxInView(const CameraView& camera, const std::array<double, 12>& box);
+CLEARROUTE_CORE_EXPORT bool boxInView(const CameraView& camera, const std::array<double, 12>& box);
 
 }  // namespace clearroute

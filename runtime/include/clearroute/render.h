@@ -25,6 +25,7 @@
 // Bad data (out-of-range indices, short attribute arrays, NaNs) never throws: it is skipped.
 #pragma once
 
+#include <clearroute/render_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/image.h>
 #include <clearroute/projection.h>
@@ -42,7 +43,7 @@ namespace clearroute {
 /// `biasM` metres towards the eye along its line of sight (a bias in metres, whatever the
 /// distance; for an orthographic projection, clip w = 1, the line of sight is parallel to the
 /// view axis). Points at or behind the near plane after the move give 0 (nearest). Pure.
-double biasedDepth01(const CameraView& camera, const Enu& p, double biasM);
+CLEARROUTE_RENDER_EXPORT double biasedDepth01(const CameraView& camera, const Enu& p, double biasM);
 
 /// A triangle mesh to draw, borrowed (spans must outlive the call). Vertex i has position
 /// positions[3i..3i+2] (ENU metres), normal normals[3i..3i+2] (unit, ENU; optional: without it
@@ -83,7 +84,7 @@ struct MeshClusters {
 inline constexpr std::size_t kClusterTriangles = 64;
 
 /// Splits the triangles (index triples) into runs of kClusterTriangles. Pure; O(indices).
-MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices);
+CLEARROUTE_RENDER_EXPORT MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices);
 
 /// Terrain shading. Lambert per vertex from the mesh's normals (Gouraud, interpolated
 /// perspective-correctly): shade = ambient + (1 - ambient) * max(0, n . sun), times the
@@ -110,7 +111,7 @@ struct FrameBuffers {
 inline constexpr int kMaxViewportPx = 8192;
 
 /// Sizes the buffers to the camera's viewport and clears them to the sky colour and depth 1.
-void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading);
+CLEARROUTE_RENDER_EXPORT void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOptions& shading);
 
 /// Clears the frame (clearFrame) and draws the meshes, z-buffered: a pixel takes the nearest
 /// surface, on exact depth ties the first drawn. Triangles are clipped against the near plane in
@@ -118,7 +119,7 @@ void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOpti
 /// behind the camera never wraps around; parts beyond the far plane are not drawn. Keeps
 /// per-thread scratch memory (the projected vertices) between calls, so steady frames do not
 /// allocate.
-void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
+CLEARROUTE_RENDER_EXPORT void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
                    const ShadingOptions& shading);
 
 /// A point drawn on the terrain (a draped route or road) is tested against the depth buffer with
@@ -150,7 +151,7 @@ struct RenderLine {
 
 /// Draws the lines in order over the frame (which renderTerrain filled). Segments are clipped
 /// against the near plane.
-void drawLines(const CameraView& camera, std::span<const RenderLine> lines, FrameBuffers& frame);
+CLEARROUTE_RENDER_EXPORT void drawLines(const CameraView& camera, std::span<const RenderLine> lines, FrameBuffers& frame);
 
 /// The car: a green wedge (flat triangle in the horizontal plane at position.u) pointing along
 /// headingRad (camera.h's convention: radians from east towards north, 0 = east, pi / 2 = north),
@@ -159,25 +160,25 @@ void drawLines(const CameraView& camera, std::span<const RenderLine> lines, Fram
 inline constexpr double kCarLengthM = 40;
 inline constexpr double kCarWidthM = 24;
 inline constexpr Rgb8 kCarColor{20, 200, 40};
-void drawCar(const CameraView& camera, const Enu& position, double headingRad, FrameBuffers& frame);
+CLEARROUTE_RENDER_EXPORT void drawCar(const CameraView& camera, const Enu& position, double headingRad, FrameBuffers& frame);
 
 /// Depth-buffer value ([0, 1]) at screen point (x, y) (pixels, Screen frame), interpolated
 /// bilinearly between the four pixel centres around it (clamped at the border): exact on planar
 /// surfaces, where the nearest pixel's value would be half a pixel's depth gradient off (hundreds
 /// of metres at grazing angles kilometres away). Across a silhouette it blends the two depths.
 /// 1 (far / empty) outside the viewport or for buffers of the wrong size.
-float terrainDepthAt(const FrameBuffers& frame, double x, double y);
+CLEARROUTE_RENDER_EXPORT float terrainDepthAt(const FrameBuffers& frame, double x, double y);
 
 /// The terrain's eye-depth change per pixel at screen point (x, y) (metres per pixel): at the pixel
 /// holding (x, y), per screen axis the smaller of the two one-sided differences to the
 /// neighbouring pixels (so a silhouette beside the pixel does not count), the larger of the two
 /// axes. Empty pixels (depth 1) are skipped; 0 where no neighbour has terrain, outside the
 /// viewport or for buffers of the wrong size.
-double terrainDepthSlopeM(const CameraView& camera, const FrameBuffers& frame, double x, double y);
+CLEARROUTE_RENDER_EXPORT double terrainDepthSlopeM(const CameraView& camera, const FrameBuffers& frame, double x, double y);
 
 /// The bias (metres along the line of sight) a point drawn on the terrain at screen point (x, y)
 /// is tested with: biasM + slopeBiasPx * terrainDepthSlopeM (see kDefaultDepthSlopeBiasPx).
-double drapedDepthBiasM(const CameraView& camera, const FrameBuffers& frame, double x, double y, double biasM,
+CLEARROUTE_RENDER_EXPORT double drapedDepthBiasM(const CameraView& camera, const FrameBuffers& frame, double x, double y, double biasM,
                         double slopeBiasPx);
 
 }  // namespace clearroute

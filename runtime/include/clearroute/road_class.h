@@ -4,6 +4,8 @@
 // Thread-safety: pure functions.
 #pragma once
 
+#include <clearroute/format_export.h>
+
 #include <cstdint>
 #include <string_view>
 
@@ -29,8 +31,8 @@ enum class RoadClass : std::uint8_t {
 };
 
 /// "motorway", "primary_link", ... → class; anything else Other. Pure.
-RoadClass roadClassFromHighway(std::string_view highway);
+CLEARROUTE_FORMAT_EXPORT RoadClass roadClassFromHighway(std::string_view highway);
 /// The OSM highway value of a class ("other" for Other). Pure.
-std::string_view roadClassName(RoadClass c);
+CLEARROUTE_FORMAT_EXPORT std::string_view roadClassName(RoadClass c);
 
 }  // namespace clearroute

@@ -6,6 +6,7 @@
 // permitted directed edges.
 #pragma once
 
+#include <clearroute/nav_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/routing_graph.h>
@@ -42,7 +43,7 @@ struct Route {
 /// linear scan of the points); routes then start or end part-way along that edge. Errors: an
 /// unknown node id, or no route (one-way roads or disconnected parts). From == to gives a route of
 /// one point and length 0. Never throws.
-Result<Route> findRoute(const RoutingGraph& graph, std::int64_t fromNodeId, std::int64_t toNodeId);
+CLEARROUTE_NAV_EXPORT Result<Route> findRoute(const RoutingGraph& graph, std::int64_t fromNodeId, std::int64_t toNodeId);
 
 /// A position on a directed edge: on its travel-order segment k (from point k towards k + 1) at
 /// the fraction t in [0, 1) of the segment; t == 0 is point k itself (k == pointCount - 1, t == 0:
@@ -54,12 +55,12 @@ struct EdgePosition {
 
 /// The ENU point (metres) at `at` on directed edge `edge`, interpolated linearly in 3D on its
 /// segment. Precondition: edge < graph.edges.size(), `at` on the edge.
-Enu pointAt(const RoutingGraph& graph, std::uint32_t edge, EdgePosition at);
+CLEARROUTE_NAV_EXPORT Enu pointAt(const RoutingGraph& graph, std::uint32_t edge, EdgePosition at);
 
 /// Assembles a Route piece by piece: travel along directed edges, and points off the graph.
 /// findRoute and matchRoute (route_match.h) both build their routes with it, so the two agree on
 /// every field. Not thread-safe (one builder per route); the graph must outlive it.
-class RouteBuilder {
+class CLEARROUTE_NAV_EXPORT RouteBuilder {
  public:
   explicit RouteBuilder(const RoutingGraph& graph) : graph_(graph) {}
 
@@ -87,10 +88,10 @@ class RouteBuilder {
 
 /// The route's points from `fromM` to `toM` metres along it (Route::distanceM, both ends included),
 /// ENU metres; empty when fewer than 2 (a slice to draw or to prefetch tiles along). Pure.
-std::vector<Enu> routeSlice(const Route& route, double fromM, double toM);
+CLEARROUTE_NAV_EXPORT std::vector<Enu> routeSlice(const Route& route, double fromM, double toM);
 
 /// The node nearest to `p` in horizontal (east, north) distance; empty for an empty graph.
 /// Linear scan: O(nodes).
-std::optional<std::uint32_t> nearestNode(const RoutingGraph& graph, const Enu& p);
+CLEARROUTE_NAV_EXPORT std::optional<std::uint32_t> nearestNode(const RoutingGraph& graph, const Enu& p);
 
 }  // namespace clearroute

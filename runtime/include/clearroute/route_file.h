@@ -20,6 +20,7 @@
 // fewer than two points, more than maxPoints. Thread-safety: pure functions.
 #pragma once
 
+#include <clearroute/nav_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/route_match.h>
@@ -42,12 +43,12 @@ struct RouteFileLimits {
 };
 
 /// Parses GeoJSON text; `name` (the file name) starts every message.
-Result<std::vector<Geodetic>> parseGeoJsonRoute(std::string_view text, std::string_view name,
+CLEARROUTE_NAV_EXPORT Result<std::vector<Geodetic>> parseGeoJsonRoute(std::string_view text, std::string_view name,
                                                 const RouteFileLimits& limits = {});
 /// Parses GPX text; `name` starts every message.
-Result<std::vector<Geodetic>> parseGpxRoute(std::string_view text, std::string_view name,
+CLEARROUTE_NAV_EXPORT Result<std::vector<Geodetic>> parseGpxRoute(std::string_view text, std::string_view name,
                                             const RouteFileLimits& limits = {});
 /// Reads a GeoJSON or GPX file (told apart by its first non-blank character).
-Result<std::vector<Geodetic>> readRouteFile(const std::filesystem::path& path, const RouteFileLimits& limits = {});
+CLEARROUTE_NAV_EXPORT Result<std::vector<Geodetic>> readRouteFile(const std::filesystem::path& path, const RouteFileLimits& limits = {});
 
 }  // namespace clearroute

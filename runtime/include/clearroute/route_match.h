@@ -39,6 +39,7 @@
 // construction; any number of threads may call match() at once. Snapping functions are pure.
 #pragma once
 
+#include <clearroute/nav_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/route.h>
@@ -63,7 +64,7 @@ struct EnuRect {
 };
 
 /// The union of the tileset's tile bounding boxes (east, north), ENU metres. Pure.
-EnuRect tilesetExtent(const TilesetInfo& tileset);
+CLEARROUTE_NAV_EXPORT EnuRect tilesetExtent(const TilesetInfo& tileset);
 
 /// How a polyline is matched. Defaults and their reasons: docs/design/route-matching.md.
 struct MatchOptions {
@@ -103,7 +104,7 @@ struct MatchedRoute {
 };
 
 /// A graph's segments in a grid index, built once, and the matching on it.
-class RouteMatcher {
+class CLEARROUTE_NAV_EXPORT RouteMatcher {
  public:
   /// Indexes `graph` (kept by reference: it must outlive the matcher). `extent`: the tileset's
   /// (tilesetExtent); points outside it, grown by the tolerance, are errors. O(segments).
@@ -162,9 +163,9 @@ struct SnappedPoint {
 /// The road node (any graph point with an id, not a mesh crossing) nearest to `p` in horizontal
 /// distance. Errors: a non-finite point, a graph without points, or the nearest farther than
 /// maxDistanceM (the message gives the distance). Linear scan: O(points).
-Result<SnappedPoint> snapToRoadNode(const RoutingGraph& graph, const Enu& p, const SnapOptions& options = {});
+CLEARROUTE_NAV_EXPORT Result<SnappedPoint> snapToRoadNode(const RoutingGraph& graph, const Enu& p, const SnapOptions& options = {});
 /// The same for a WGS84 point (lat/lon checked; heightM NaN allowed) through the tileset's frame.
-Result<SnappedPoint> snapToRoadNode(const RoutingGraph& graph, const LocalFrame& frame, const Geodetic& p,
+CLEARROUTE_NAV_EXPORT Result<SnappedPoint> snapToRoadNode(const RoutingGraph& graph, const LocalFrame& frame, const Geodetic& p,
                                     const SnapOptions& options = {});
 
 }  // namespace clearroute

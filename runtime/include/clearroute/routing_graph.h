@@ -7,6 +7,7 @@
 // of a two-way road is a second edge record pointing at the same points with kEdgeReversed set.
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/road_class.h>
@@ -32,7 +33,7 @@ inline constexpr std::uint32_t kRoutingGraphEdgeBytes = 56;
 inline constexpr std::uint32_t kRoutingGraphPointBytes = 32;
 
 /// The header's checksum: 64-bit FNV-1a over every byte after the header. Pure.
-std::uint64_t routingGraphChecksum(std::span<const std::uint8_t> payload);
+CLEARROUTE_FORMAT_EXPORT std::uint64_t routingGraphChecksum(std::span<const std::uint8_t> payload);
 
 /// What a graph node is in the road topology. Values are part of the format.
 enum class NodeKind : std::uint8_t {
@@ -74,7 +75,7 @@ struct GraphEdge {
 
 /// A decoded, validated routing graph. Plain value (copyable; offsets, not pointers); immutable
 /// use is thread-safe.
-struct RoutingGraph {
+struct CLEARROUTE_FORMAT_EXPORT RoutingGraph {
   std::uint32_t formatVersion = 0;
   Geodetic frameOrigin;  ///< the ENU frame's origin as recorded by the bake (NaN when not recorded)
   std::vector<GraphNode> nodes;
@@ -101,6 +102,6 @@ struct RoutingGraph {
 /// Decodes and validates routing_graph.bin. Never throws: truncated, corrupt or inconsistent bytes
 /// (bad magic or version, a count or offset out of range, a checksum mismatch, a non-finite value,
 /// duplicate node ids) give errors. Safe on untrusted bytes.
-Result<RoutingGraph> parseRoutingGraph(std::span<const std::uint8_t> bytes);
+CLEARROUTE_FORMAT_EXPORT Result<RoutingGraph> parseRoutingGraph(std::span<const std::uint8_t> bytes);
 
 }  // namespace clearroute

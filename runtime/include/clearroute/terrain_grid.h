@@ -21,6 +21,7 @@
 // Thread-safety: every function is pure (no hidden state, no I/O); call from any thread.
 #pragma once
 
+#include <clearroute/panorama_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/render.h>
 #include <clearroute/result.h>
@@ -44,12 +45,12 @@ struct GridWindow {
 };
 
 /// The bake-grid vertex range a tile holds, inclusive: {i0, j0, i1, j1}.
-std::array<int, 4> tileGridRange(const TilesetInfo& tileset, TileAddress address);
+CLEARROUTE_PANORAMA_EXPORT std::array<int, 4> tileGridRange(const TilesetInfo& tileset, TileAddress address);
 
 /// Bake-grid index (I, J) of every vertex of `tile`, from its texcoord (see the header comment);
 /// {-1, -1} for a vertex whose texcoord is not within 0.1 texel of a grid vertex of the tile (or
 /// a tile without texcoords).
-std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile, const TilesetInfo& tileset);
+CLEARROUTE_PANORAMA_EXPORT std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile, const TilesetInfo& tileset);
 
 /// The stitched region. Plain value.
 struct TerrainGrid {
@@ -66,37 +67,37 @@ struct TerrainGrid {
 /// tile-format.md). Errors: an empty or inverted window, a window outside the bake grid, tiles
 /// whose vertices are not on the grid, or window vertices that are in none of the tiles (the
 /// message says how many).
-Result<TerrainGrid> stitchTerrainGrid(std::span<const std::shared_ptr<const TileMesh>> tiles,
+CLEARROUTE_PANORAMA_EXPORT Result<TerrainGrid> stitchTerrainGrid(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                       const TilesetInfo& tileset, const GridWindow& window);
 
 /// The grid's texture, one texel per vertex, row 0 north (so gridTexcoords address it): each
 /// vertex takes the texel of its source tile's texture (textures[k] is the decoded texture of
 /// tiles[k] of stitchTerrainGrid) at its texcoord. A vertex whose texture is missing or
 /// empty stays black.
-Image stitchTexture(const TerrainGrid& grid, std::span<const Image* const> textures);
+CLEARROUTE_PANORAMA_EXPORT Image stitchTexture(const TerrainGrid& grid, std::span<const Image* const> textures);
 
 /// Texel-centre uv of an nx x ny one-texel-per-vertex image for the vertices of an nx x ny grid,
 /// row 0 north (v down), two floats per vertex.
-std::vector<float> gridTexcoords(int nx, int ny);
+CLEARROUTE_PANORAMA_EXPORT std::vector<float> gridTexcoords(int nx, int ny);
 
 /// The grid's triangles: two per cell split along (i, j)-(i+1, j+1), counter-clockwise seen
 /// from above, as panorama.h discretises them and as the tiles are meshed.
-std::vector<std::uint32_t> gridIndices(int nx, int ny);
+CLEARROUTE_PANORAMA_EXPORT std::vector<std::uint32_t> gridIndices(int nx, int ny);
 
 /// The window of nx x ny vertices whose centre vertex is nearest the bake-grid coordinate
 /// (ci, cj), shifted to lie inside a bake grid of gridVertices vertices (and shrunk to it when
 /// the grid is smaller).
-GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 2> gridVertices);
+CLEARROUTE_PANORAMA_EXPORT GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 2> gridVertices);
 
 /// Of the windows of `wanted`'s size whose every vertex is in one of the tiles (by
 /// tileGridRange), the one nearest `wanted` (smallest |di| + |dj|; ties: smaller dj, then di);
 /// empty when there is none. O(area of the tiles' bounding range).
-std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const TileMesh>> tiles,
+CLEARROUTE_PANORAMA_EXPORT std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                         const TilesetInfo& tileset, const GridWindow& wanted);
 
 /// Bake-grid index of the tile vertex nearest `p` in plan (east, north); empty when the tiles
 /// have no grid vertex. O(vertices of the tiles).
-std::optional<std::array<int, 2>> nearestGridVertex(std::span<const std::shared_ptr<const TileMesh>> tiles,
+CLEARROUTE_PANORAMA_EXPORT std::optional<std::array<int, 2>> nearestGridVertex(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                                     const TilesetInfo& tileset, const Enu& p);
 
 /// The point of the triangulated surface `positions` (xyz per vertex of an nx x ny grid, nx,
@@ -107,14 +108,14 @@ struct SurfacePoint {
   Enu position;
   std::array<double, 3> normal{};
 };
-SurfacePoint surfacePoint(std::span<const float> positions, int nx, int ny, double fi, double fj);
+CLEARROUTE_PANORAMA_EXPORT SurfacePoint surfacePoint(std::span<const float> positions, int nx, int ny, double fi, double fj);
 
 /// Fractional region coordinates (fi, fj) of the plan point (p.e, p.n) on the grid `positions`
 /// (xyz per vertex, nx x ny, nx, ny >= 2): the inverse of the bilinear interpolation of the
 /// vertices' plan positions, by Newton's method from the grid's corner-affine guess, on the cell
 /// containing the point. Points outside the grid get coordinates outside [0, nx-1] x [0, ny-1]
 /// (extrapolated with the nearest border cell). Empty for a degenerate grid or non-finite p.
-std::optional<std::array<double, 2>> gridCoordinates(std::span<const float> positions, int nx, int ny, const Enu& p);
+CLEARROUTE_PANORAMA_EXPORT std::optional<std::array<double, 2>> gridCoordinates(std::span<const float> positions, int nx, int ny, const Enu& p);
 
 /// A polyline in fractional region coordinates with an importance weight in [0, 1].
 struct WeightedPolyline {
@@ -133,7 +134,7 @@ inline constexpr double kDefaultFalloffCells = 2.0;
 /// maximum over the lines' segments of weight * (1 - d / falloffCells), d the distance in cells
 /// to the segment. Lines outside the grid contribute only where they come within falloffCells of
 /// a vertex. Weights are clamped to [0, 1]; falloffCells <= 0 gives all zeros.
-std::vector<float> rasterizePolylines(int nx, int ny, std::span<const WeightedPolyline> lines,
+CLEARROUTE_PANORAMA_EXPORT std::vector<float> rasterizePolylines(int nx, int ny, std::span<const WeightedPolyline> lines,
                                       double falloffCells = kDefaultFalloffCells);
 
 }  // namespace clearroute

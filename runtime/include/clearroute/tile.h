@@ -10,6 +10,7 @@
 // decodeTile converts them back to ENU (z up), which is what the runtime works in.
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/result.h>
 #include <clearroute/road_class.h>
 
@@ -34,7 +35,7 @@ struct TileAddress {
 };
 
 /// "x_y", the file stem used for a tile ("tiles/3_4.glb").
-std::string tileName(TileAddress a);
+CLEARROUTE_FORMAT_EXPORT std::string tileName(TileAddress a);
 
 /// Sampled view directions per terrain landmark mask: bit k of word k / 32 is direction k of
 /// the bake's direction set (schemas/tile-format.md lists how directions are numbered).
@@ -94,6 +95,6 @@ struct TileMesh {
 };
 
 /// Decodes a tile GLB. Never throws; bad bytes give errors. Thread-safe (no shared state).
-Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
+CLEARROUTE_FORMAT_EXPORT Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
 
 }  // namespace clearroute

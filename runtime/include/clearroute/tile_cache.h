@@ -22,6 +22,7 @@
 // back in TileRequestResult::errors and the tile in `missing`.
 #pragma once
 
+#include <clearroute/stream_export.h>
 #include <clearroute/fetch.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/projection.h>
@@ -77,9 +78,9 @@ struct TileRequestResult {
 
 /// Decoded size of a tile as the cache counts it: positions, normals, uvs, indices, texture bytes,
 /// landmarks, landmark links, roads and the bake id, in bytes (element sizes, not capacities).
-std::size_t tileByteSize(const TileMesh& tile);
+CLEARROUTE_STREAM_EXPORT std::size_t tileByteSize(const TileMesh& tile);
 
-class TileStream {
+class CLEARROUTE_STREAM_EXPORT TileStream {
  public:
   /// Fetches and parses "tileset.json" through `fetcher`. Errors: the fetch failed, the tileset is
   /// malformed, or the options are invalid (budget 0, no threads while not synchronous).
@@ -117,7 +118,7 @@ class TileStream {
 
 /// Tiles whose box (TilesetTile::box, ENU metres) comes within `radiusM` of `centre` in plan
 /// (east, north), nearest first (ties by address). Pure.
-std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
+CLEARROUTE_STREAM_EXPORT std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
 
 /// The tiles one frame wants, in the order to acquire() them: first those it draws, whose box
 /// (TilesetTile::box) comes within drawRadiusM of the car in plan (metres) and lies at least partly
@@ -127,12 +128,12 @@ struct FrameTiles {
   std::vector<TileAddress> tiles;
   std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
 };
-FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
+CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
                       double extraRadiusM);
 
 /// Tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that
 /// reaches the tile, then by distance from that segment's start. For prefetching along a route. Pure.
-std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const Enu> points, double radiusM);
+CLEARROUTE_STREAM_EXPORT std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const Enu> points, double radiusM);
 
 }  // namespace clearroute

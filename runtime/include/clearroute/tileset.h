@@ -2,6 +2,7 @@
 // The JSON Schema of the extras is schemas/tileset-extras.schema.json.
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/tile.h>
@@ -39,6 +40,6 @@ struct TilesetInfo {
 };
 
 /// Parses tileset.json text. Never throws; malformed input gives errors.
-Result<TilesetInfo> parseTileset(std::string_view json);
+CLEARROUTE_FORMAT_EXPORT Result<TilesetInfo> parseTileset(std::string_view json);
 
 }  // namespace clearroute

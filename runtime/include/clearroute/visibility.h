@@ -11,6 +11,7 @@
 // Thread-safety: pure function of its arguments; safe to call concurrently.
 #pragma once
 
+#include <clearroute/render_export.h>
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 
@@ -42,7 +43,7 @@ struct VisibilityResult {
 /// in a tunnel when both ends of its segment are tunnel points (Route::tunnel), or when it falls
 /// exactly on a tunnel point. Bad input (empty route, mismatched arrays, non-finite numbers, a
 /// buffer not matching the camera) gives a result with 0 samples. Never throws.
-VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
+CLEARROUTE_RENDER_EXPORT VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
                                         double carDistanceM, const VisibilityOptions& options = {});
 
 }  // namespace clearroute

@@ -19,8 +19,11 @@
 // before returning.
 //
 // Thread-safety: plain value types and pure functions; any number of threads may call them.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/deform.h>
 #include <clearroute/result.h>
 
@@ -98,19 +101,19 @@ struct ArrangeResult {
 /// Errors (no value): a non-finite p, q or initial t, initialT of the wrong size, a road edge index
 /// out of range or naming a terrain landmark, invalid options, a triangulation failure. Warnings:
 /// zero-length road edges (skipped), merged duplicate positions, fallbacks. Never throws.
-Result<ArrangeResult> arrangeLandmarks(std::span<const ArrangeLandmark> landmarks, std::span<const RoadEdge> roadEdges,
+CLEARROUTE_DEFORM_EXPORT Result<ArrangeResult> arrangeLandmarks(std::span<const ArrangeLandmark> landmarks, std::span<const RoadEdge> roadEdges,
                                        const ArrangeOptions& options = {}, std::span<const double> initialT = {});
 
 /// Fold-overs: triangles whose orientation in r is degenerate (collinear) or differs from their
 /// orientation in q. Exact predicates. Positions in screen pixels; triangle indices into q and r
 /// (same length); triangles naming an index out of range are skipped.
-std::size_t countFoldOvers(std::span<const ScreenXY> q, std::span<const ScreenXY> r,
+CLEARROUTE_DEFORM_EXPORT std::size_t countFoldOvers(std::span<const ScreenXY> q, std::span<const ScreenXY> r,
                            std::span<const ArrangeTriangle> triangles);
 
 /// Side checks violated in r: the terrain landmark is strictly on one side of the road edge's line
 /// in q and on the other side of, or on, that line in r. Exact predicates. Positions in screen
 /// pixels, indexed like the landmarks; checks naming an index out of range are skipped.
-std::size_t countSideViolations(std::span<const ScreenXY> q, std::span<const ScreenXY> r,
+CLEARROUTE_DEFORM_EXPORT std::size_t countSideViolations(std::span<const ScreenXY> q, std::span<const ScreenXY> r,
                                 std::span<const RoadEdge> roadEdges, std::span<const SideCheck> checks);
 
 }  // namespace clearroute::detail

@@ -6,7 +6,11 @@
 // Frames: landmarks in the tileset ENU frame (metres, z up) in; screen pixels (x right, y down)
 // out, through the frame's camera.
 // Thread-safety: pure functions; any number of threads may call them.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
+
+#include <clearroute/deform_export.h>
 
 #include "deform/cdt.h"
 
@@ -30,10 +34,10 @@ struct ArrangementInput {
 /// p_i (the perspective projection of the landmark) and q_i (the projection of the landmark
 /// dropped onto the horizontal plane at the car's height, car.u), Sec. 5.1. A landmark whose p
 /// or q is behind the eye cannot be arranged; it is dropped with its edges.
-ArrangementInput arrangementInput(const CameraView& camera, const Enu& car, const SelectedLandmarks& selection);
+CLEARROUTE_DEFORM_EXPORT ArrangementInput arrangementInput(const CameraView& camera, const Enu& car, const SelectedLandmarks& selection);
 
 /// The points arrangeLandmarks triangulates: each landmark's q (its constraints are the road edges
 /// as given).
-std::vector<CdtPoint> arrangementCdtPoints(std::span<const ArrangeLandmark> landmarks);
+CLEARROUTE_DEFORM_EXPORT std::vector<CdtPoint> arrangementCdtPoints(std::span<const ArrangeLandmark> landmarks);
 
 }  // namespace clearroute::detail

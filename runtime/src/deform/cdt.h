@@ -15,7 +15,11 @@
 // buildConstrainedDelaunay).
 //
 // Thread-safety: pure functions; any number of threads may call them.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
+
+#include <clearroute/deform_export.h>
 
 #include "deform/predicates.h"
 
@@ -61,7 +65,7 @@ struct CdtMesh {
 /// Errors (no value): a non-finite coordinate or one beyond 2^200 in magnitude (predicates.h), a
 /// constraint index out of range, more than 2^31 points, an internal inconsistency (a walk that
 /// does not end; never seen), allocation failure. Never throws; no recursion.
-Result<CdtMesh> buildConstrainedDelaunay(std::span<const CdtPoint> points,
+CLEARROUTE_DEFORM_EXPORT Result<CdtMesh> buildConstrainedDelaunay(std::span<const CdtPoint> points,
                                          std::span<const std::array<std::uint32_t, 2>> constraints);
 
 /// The exact sign of cross(b - a, c - a): +1, -1 or 0 (collinear). predicates.h's orient2d.

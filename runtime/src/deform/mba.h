@@ -35,8 +35,11 @@
 //
 // Thread-safety: every function here is a pure function of its arguments (no hidden state,
 // reentrant); concurrent calls are safe as long as no two write the same output.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/deform.h>
 #include <clearroute/result.h>
 
@@ -89,7 +92,7 @@ struct MbaFit {
 /// size; a lattice over 2^24 control points.
 /// No usable point (empty input, or all outside the domain) is not an error: the fit of no
 /// constraints is the zero field, returned as an all-zero lattice, with a warning.
-Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0,
+CLEARROUTE_DEFORM_EXPORT Result<MbaFit> fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0,
                       double y0, double h, int cellsX, int cellsY, const MbaOptions& options = {});
 
 /// Scratch memory of fitMba (the points in cell units, their residuals and basis, the level
@@ -107,16 +110,16 @@ struct MbaWorkspace {
 
 /// fitMba into `fit` (its lattice's memory reused), with the caller's scratch. Errors as fitMba;
 /// `fit` is valid when there are none (warnings: no constraint inside, a zero field).
-ErrorList fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0, double y0,
+CLEARROUTE_DEFORM_EXPORT ErrorList fitMba(std::span<const MbaPoint> points, std::span<const double> values, int channels, double x0, double y0,
                  double h, int cellsX, int cellsY, const MbaOptions& options, MbaWorkspace& workspace, MbaFit& fit);
 
 /// The field at (x, y), ENU metres: entries 0 .. channels - 1 hold the channels, the rest are 0.
 /// All 0 outside the domain, and for a malformed lattice (control of the wrong size).
-std::array<double, 4> evaluateMba(const MbaLattice& lattice, double x, double y);
+CLEARROUTE_DEFORM_EXPORT std::array<double, 4> evaluateMba(const MbaLattice& lattice, double x, double y);
 
 /// The field at many points: out[p * channels + c]; 0 outside the domain.
 /// Errors: out.size() != points.size() * channels, a malformed lattice; out is then untouched.
-ErrorList evaluateMba(const MbaLattice& lattice, std::span<const MbaPoint> points, std::span<double> out);
+CLEARROUTE_DEFORM_EXPORT ErrorList evaluateMba(const MbaLattice& lattice, std::span<const MbaPoint> points, std::span<double> out);
 
 /// A regular grid of evaluation points: column i, row j at (x0 + i * dx, y0 + j * dy), metres.
 struct MbaGrid {
@@ -130,7 +133,7 @@ struct MbaGrid {
 /// lattice's 4 control rows, so a sample costs 4 multiply-adds per channel.
 /// Errors: out.size() != nx * ny * channels, negative counts, non-finite grid numbers, a malformed
 /// lattice; out is then untouched.
-ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<double> out);
+CLEARROUTE_DEFORM_EXPORT ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<double> out);
 
 /// acc += weight * other on the control points the two lattices share, for temporal blending
 /// (Takahashi Sec. 7.2: the weighted sum of the terrain shapes of 2M + 1 frames). B-splines are
@@ -149,9 +152,9 @@ struct MbaGridScratch {
 };
 
 /// evaluateMbaGrid into floats, with the caller's scratch.
-ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<float> out, MbaGridScratch& scratch);
+CLEARROUTE_DEFORM_EXPORT ErrorList evaluateMbaGrid(const MbaLattice& lattice, const MbaGrid& grid, std::span<float> out, MbaGridScratch& scratch);
 
-ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
+CLEARROUTE_DEFORM_EXPORT ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
 
 /// The control-point-wise least and greatest of several 1-channel lattices on one knot grid
 /// (addScaled's condition), on the geometry of `lo` and `hi` (set by the caller, same geometry;
@@ -161,6 +164,6 @@ ErrorList addScaled(MbaLattice& acc, const MbaLattice& other, double weight);
 /// of the lattices' values at every point, and the same holds for any blend of them with
 /// non-negative weights summing to one. Null entries are skipped; with none, lo = hi = 0.
 /// Errors: malformed lattices, more than one channel, other spacings or knot grids.
-ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice& lo, MbaLattice& hi);
+CLEARROUTE_DEFORM_EXPORT ErrorList boundLattices(std::span<const MbaLattice* const> lattices, MbaLattice& lo, MbaLattice& hi);
 
 }  // namespace clearroute::detail

@@ -22,7 +22,11 @@
 // rounding error the bound covers).
 //
 // Thread-safety: pure functions, no state; any number of threads may call them.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
+
+#include <clearroute/deform_export.h>
 
 #include <cmath>
 
@@ -38,7 +42,7 @@ struct Point2 {
 inline constexpr double kOrientBoundA = (3.0 + 16.0 * 0x1p-53) * 0x1p-53;
 /// Stages B to D of orient2d, for triples the filter could not decide. `detSum` is the
 /// filter's |detLeft| + |detRight|.
-int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum);
+CLEARROUTE_DEFORM_EXPORT int orient2dAdaptive(Point2 a, Point2 b, Point2 c, double detSum);
 
 /// The exact sign of (a.x - c.x)(b.y - c.y) - (a.y - c.y)(b.x - c.x), which equals
 /// cross(b - a, c - a): +1, -1, or 0 when the three points are collinear (or two coincide).
@@ -56,11 +60,11 @@ inline int orient2d(Point2 a, Point2 b, Point2 c) {
 /// The exact sign of the incircle determinant: for a, b, c with orient2d(a, b, c) > 0, +1 when d
 /// lies strictly inside their circumcircle, -1 strictly outside, 0 on it; the sign flips when
 /// orient2d(a, b, c) < 0 (and is that of a line test when a, b, c are collinear).
-int incircle(Point2 a, Point2 b, Point2 c, Point2 d);
+CLEARROUTE_DEFORM_EXPORT int incircle(Point2 a, Point2 b, Point2 c, Point2 d);
 
 /// The exact orient2d determinant rounded to a double (relative error a few units in the last
 /// place, exact sign): for constructions that need the value, such as the crossing point of two
 /// segments. Always takes the exact path, so about 20 times dearer than orient2d.
-double orient2dValue(Point2 a, Point2 b, Point2 c);
+CLEARROUTE_DEFORM_EXPORT double orient2dValue(Point2 a, Point2 b, Point2 c);
 
 }  // namespace clearroute::detail

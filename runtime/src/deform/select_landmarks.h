@@ -12,8 +12,11 @@
 //
 // Frames: world = the tileset ENU frame (metres, z up); screen = pixels, x right, y down.
 // Thread-safety: pure functions of their arguments; safe to call concurrently.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/deform.h>
 #include <clearroute/projection.h>
 #include <clearroute/route.h>
@@ -29,7 +32,7 @@ namespace clearroute::detail {
 /// Weight in [0, 1] of the world point `p` (ENU metres) in the deformation area of the camera with
 /// the car at `car`: 1 well inside, a smoothstep down to 0 across the fade bands, 0 outside or
 /// behind the eye. Continuous in p, the camera and the car, so faded landmarks enter smoothly.
-double regionWeight(const RegionOptions& options, const CameraView& camera, const Enu& car, const Enu& p);
+CLEARROUTE_DEFORM_EXPORT double regionWeight(const RegionOptions& options, const CameraView& camera, const Enu& car, const Enu& p);
 
 /// Where a selected landmark comes from. Ids are unique within a source only.
 ///   Terrain, Road: the baked landmarks of the tiles (Sec. 4.2, 4.3).
@@ -60,7 +63,7 @@ struct SelectedLandmarks {
 /// repeat it). `viewDirections` are the tileset's (TilesetInfo::viewDirections); when empty the
 /// silhouette filter is off. `route` and carDistanceM (metres along it) give the route; route
 /// points in tunnels give no landmarks (tunnels are meant to be hidden).
-SelectedLandmarks selectLandmarks(const SelectionOptions& options, const CameraView& camera, const Enu& car,
+CLEARROUTE_DEFORM_EXPORT SelectedLandmarks selectLandmarks(const SelectionOptions& options, const CameraView& camera, const Enu& car,
                                   std::span<const TileMesh* const> tiles,
                                   std::span<const std::array<double, 3>> viewDirections, const Route& route,
                                   double carDistanceM);

@@ -9,8 +9,11 @@
 //
 // Frames and units: world = the tileset ENU frame, metres, z up; screen = pixels, y down.
 // Thread-safety: pure functions over their arguments; a workspace must not be shared by threads.
+// Private to runtime/src/deform (not installed); exported from the library only so the tests can
+// call it when the runtime is built as shared libraries.
 #pragma once
 
+#include <clearroute/deform_export.h>
 #include <clearroute/projection.h>
 #include <clearroute/deform.h>
 #include <clearroute/route.h>
@@ -24,7 +27,7 @@ namespace clearroute::detail {
 /// Height rasters of several tiles (rasterizeHeights, all with the same step and origins on one
 /// grid of that step) merged into one over their union; NaN where none has terrain. Rasters on
 /// another grid are skipped.
-HeightRaster mergeHeightRasters(std::span<const HeightRaster* const> rasters);
+CLEARROUTE_DEFORM_EXPORT HeightRaster mergeHeightRasters(std::span<const HeightRaster* const> rasters);
 
 /// One terrain point of a sight line in front of the sample: where it is and its screen positions
 /// along the plane's screen line (pixels up the screen from the sample's perspective position):
@@ -48,14 +51,14 @@ struct SightLine {
 /// Walks the terrain from the eye to the route sample s (VisibilityFloorOptions: coarse steps,
 /// fine ones over the last fineRunM, terrain within depthToleranceM of s in depth skipped) and
 /// fills `line`. False when s cannot be tested (behind the eye, degenerate screen line).
-bool walkSightLine(const VisibilityFloorOptions& options, double marginPx, const CameraView& camera, double planeU,
+CLEARROUTE_DEFORM_EXPORT bool walkSightLine(const VisibilityFloorOptions& options, double marginPx, const CameraView& camera, double planeU,
                    const Enu& s, const HeightRaster& heights, SightLine& line);
 
 /// The least uniform flattening phiF of the whole line (sample and terrain in front) that shows the
 /// sample when the sample is drawn at max(phiS, phiF) and each point X at max(phiX, phiF), with
 /// phiS from `hi` (or sampleFlattening when it is >= 0) and phiX from `lo` (the worst case of a
 /// range; pass one field twice for an exact field). 0 when nothing hides it.
-double uniformFloor(const SightLine& line, const SampledField& lo, const SampledField& hi,
+CLEARROUTE_DEFORM_EXPORT double uniformFloor(const SightLine& line, const SampledField& lo, const SampledField& hi,
                     double sampleFlattening = -1);
 
 /// Scratch memory of repairVisibility, kept by its caller so a steady frame allocates nothing.
@@ -77,7 +80,7 @@ struct RepairResult {
 /// below it gets that terrain's flattening raised, by the least amount that shows it, spread by a
 /// flat-topped smooth kernel; frame.flattening is changed in place (and stays in [0, 1]). A second
 /// pass catches samples the first pass's raises hid.
-RepairResult repairVisibility(const DeformOptions& options, ViewDeformation& frame, const Route& route,
+CLEARROUTE_DEFORM_EXPORT RepairResult repairVisibility(const DeformOptions& options, ViewDeformation& frame, const Route& route,
                               double carDistanceM, const HeightRaster& heights, std::span<const LocatedTile> tiles,
                               RepairWorkspace& workspace);
 
