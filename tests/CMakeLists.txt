@@ -222,6 +222,10 @@ clearroute_add_gtest(test_deform runtime/test_deform.cpp LIBS clearroute_deform 
 
 # --- clearroute-drive's variational frames (issue 6: drive_variational.h) and the tile stitching (terrain_grid.h) ---
 clearroute_add_gtest(test_drive_variational runtime/test_drive_variational.cpp LIBS clearroute_drive_core)
+# clearroute-drive's report, frame labels and ghost, and its verdict on its own measurements.
+clearroute_add_gtest(test_drive_report runtime/test_drive_report.cpp LIBS clearroute_drive_core)
+clearroute_add_gtest(test_drive_labels runtime/test_drive_labels.cpp LIBS clearroute_drive_core)
+clearroute_add_gtest(test_drive_tool runtime/test_drive_tool.cpp LIBS clearroute_drive_core)
 # clearroute-drive --mode both on Andorra: per-view metrics, GLB snapshots, and the acceptance of the
 # occlusion-free view on routes 1, 3 and 4 (tests/cli/deform_test.py).
 add_test(NAME andorra_nonperspective

@@ -149,26 +149,9 @@ int main(int argc, char** argv) {
   }
   const DriveSummary& s = *r.value;
   for (const std::string& w : s.warnings) std::fprintf(stderr, "clearroute-drive: warning: %s\n", w.c_str());
-  std::printf("clearroute-drive: drove %d frames over a %.1f km route.", s.frames, s.routeLengthM / 1000);
-  if (s.perspective.present)
-    std::printf(" In the ordinary perspective view the terrain left on average %.1f %% of the route ahead (%.0f m) "
-                "visible, %.1f %% in the worst frame.",
-                100 * s.perspective.visibleMean, o.visibility.lookAheadM, 100 * s.perspective.visibleMin);
-  if (s.nonperspective.present)
-    std::printf(" In the occlusion-free view %.1f %% was visible on average and %.1f %% in the worst frame, with at "
-                "most %d side violations and %d fold-overs in a frame, jitter %.3f px (perspective %.3f px), and a "
-                "median deformation time of %.2f ms per frame.",
-                100 * s.nonperspective.visibleMean, 100 * s.nonperspective.visibleMin,
-                s.nonperspective.sideViolationsMax, s.nonperspective.foldOversMax, s.nonperspective.jitterMedianPx,
-                s.perspective.jitterMedianPx, s.nonperspective.deformMsMedian);
-  if (o.solver == DriveSolver::Variational)
-    std::printf(" The variational solver (every %d frames, %d frames) showed %.1f %% on average, %.1f %% at worst, in "
-                "a median %.0f ms per frame%s.",
-                o.variationalEvery, s.variational.frames, 100 * s.variational.visibleMean,
-                100 * s.variational.visibleMin, s.variational.solveMsMedian,
-                s.variational.failed > 0 ? " (some frames failed: see metrics.json)" : "");
-  std::printf(" %d frames had tiles missing and %d tile errors were reported. Metrics: %s; report: %s%s%s.\n",
-              s.framesWithMissingTiles, s.errors, s.metrics.c_str(), s.report.c_str(),
-              s.video.empty() ? "" : "; video: ", s.video.c_str());
-  return 0;
+  std::printf("clearroute-drive: %s Metrics: %s; report: %s%s%s.\n", summaryParagraph(s).c_str(), s.metrics.c_str(),
+              s.report.c_str(), s.video.empty() ? "" : "; video: ", s.video.c_str());
+  // Every output is written; a drive that could not measure says why and fails.
+  for (const std::string& p : s.problems) std::fprintf(stderr, "clearroute-drive: error: %s\n", p.c_str());
+  return s.problems.empty() ? 0 : kExitUntrustedDrive;
 }

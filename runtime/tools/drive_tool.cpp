@@ -1,5 +1,6 @@
 #include "drive_tool.h"
 
+#include "drive_labels.h"
 #include "drive_report.h"
 #include "drive_scene.h"
 #include "drive_variational.h"
@@ -41,13 +42,23 @@ json nullable(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 // What one view of one frame measured.
 struct ViewFrame {
   VisibilityResult vis;
+  bool terrainDrawn = false;  ///< the terrain covers at least one pixel
   double renderMs = 0, metricsMs = 0;
   double jitterPx = std::numeric_limits<double>::quiet_NaN();
+
+  /// The route's visible fraction; empty (unknown) when no terrain was drawn (an empty sky hides
+  /// nothing, which says nothing) or no route sample was on screen.
+  std::optional<double> fraction() const {
+    if (!terrainDrawn || vis.samples == 0) return std::nullopt;
+    return vis.visibleFraction;
+  }
+  std::string unknownReason() const { return !terrainDrawn ? "no terrain drawn" : "no route on screen"; }
 };
 
 json visibilityJson(const ViewFrame& v) {
-  const double fraction = v.vis.samples > 0 ? v.vis.visibleFraction : 1.0;
-  return {{"route_visible_fraction", fraction},
+  const std::optional<double> fraction = v.fraction();
+  return {{"route_visible_fraction", fraction ? json(*fraction) : json(nullptr)},
+          {"terrain_drawn", v.terrainDrawn},
           {"route_samples", v.vis.samples},
           {"hidden_stretches", v.vis.hiddenStretches},
           {"first_hidden_m", v.vis.firstHiddenDistanceM >= 0 ? nullable(v.vis.firstHiddenDistanceM) : json(nullptr)},
@@ -61,23 +72,45 @@ struct ViewScene {
   Enu car;
 };
 
+// Whether the terrain covers any pixel. Scanned from the bottom row up: in a navigation view the
+// terrain fills the bottom of the screen, so a frame with terrain answers at its first pixel.
+bool drewTerrain(const FrameBuffers& buffers) {
+  return std::any_of(buffers.depth.rbegin(), buffers.depth.rend(), [](float d) { return d < 1.0f; });
+}
+
 // Renders a view and measures the route in it (the depth buffer holds the terrain only when the
-// metric runs: lines and the car do not write depth).
+// metric runs: lines and the car do not write depth). With `ghost` (a reused list), the samples the
+// metric found hidden are also drawn over the terrain as a dashed ghost of the route
+// (drive_labels.h), before the car.
 ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route& route, double carDistanceM,
                      double headingRad, const VisibilityOptions& visibility, const ShadingOptions& shading,
-                     FrameBuffers& buffers) {
+                     FrameBuffers& buffers, std::vector<RouteSample>* ghost) {
   ViewFrame out;
   auto t = Clock::now();
   renderTerrain(view, scene.meshes, buffers, shading);
   out.renderMs = msSince(t);
   t = Clock::now();
-  out.vis = measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
+  out.terrainDrawn = drewTerrain(buffers);
+  out.vis = ghost != nullptr ? measureRouteVisibility(view, buffers, route, carDistanceM, visibility, *ghost)
+                             : measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
   out.metricsMs = msSince(t);
   t = Clock::now();
   drawLines(view, scene.lines, buffers);
+  if (ghost != nullptr) drawLines(view, hiddenRouteGhost(*ghost), buffers);
   drawCar(view, scene.car, headingRad, buffers);
   out.renderMs += msSince(t);
   return out;
+}
+
+// The label of one view's half of the frame.
+ViewLabel labelOf(const char* name, const ViewFrame& v, bool tilesMissing) {
+  ViewLabel label;
+  label.name = name;
+  label.visibleFraction = v.fraction();
+  if (!label.visibleFraction) label.unknownReason = v.unknownReason();
+  label.tilesMissing = tilesMissing;
+  label.ghostLegend = v.vis.visible < v.vis.samples;
+  return label;
 }
 
 // Two images side by side (same height), left then right.
@@ -120,26 +153,38 @@ double jitterPx(std::span<const Enu> tracked, const PastView& a, const PastView&
   return d.empty() ? std::numeric_limits<double>::quiet_NaN() : median(std::move(d));
 }
 
-// Per-view totals over the drive.
+// Per-view totals over the drive. Only measured frames (visibility known, no tile missing) enter
+// the mean and the minimum.
 struct ViewTotals {
   double visibleSum = 0, visibleMin = 1;
+  int measured = 0, unknown = 0, withoutTerrain = 0;
   std::vector<double> jitter, deformMs, keyframeMs;
   int sideViolationsMax = 0, foldOversMax = 0, sideViolationsTotal = 0, foldOversTotal = 0;
   std::vector<double> displacementMedian;
   double displacementMax = 0;
   std::map<std::string, std::vector<double>> stageMs;
 
-  void add(const ViewFrame& v) {
-    const double fraction = v.vis.samples > 0 ? v.vis.visibleFraction : 1.0;
-    visibleSum += fraction;
-    visibleMin = std::min(visibleMin, fraction);
+  void add(const ViewFrame& v, bool tilesComplete) {
+    const std::optional<double> fraction = v.fraction();
+    if (!fraction) ++unknown;
+    if (!v.terrainDrawn) ++withoutTerrain;
+    if (fraction && tilesComplete) {
+      visibleSum += *fraction;
+      visibleMin = std::min(visibleMin, *fraction);
+      ++measured;
+    }
     if (std::isfinite(v.jitterPx)) jitter.push_back(v.jitterPx);
   }
-  ModeSummary summary(int frames) const {
+  ModeSummary summary() const {
     ModeSummary s;
     s.present = true;
-    s.visibleMean = frames > 0 ? visibleSum / frames : 1;
-    s.visibleMin = visibleMin;
+    if (measured > 0) {
+      s.visibleMean = visibleSum / measured;
+      s.visibleMin = visibleMin;
+    }
+    s.framesMeasured = measured;
+    s.framesUnknown = unknown;
+    s.framesWithoutTerrain = withoutTerrain;
     s.jitterMedianPx = median(jitter);
     s.sideViolationsMax = sideViolationsMax;
     s.foldOversMax = foldOversMax;
@@ -148,9 +193,16 @@ struct ViewTotals {
   }
 };
 
+json optionalJson(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
 json summaryJson(const ModeSummary& s, const ViewTotals& t, bool deformed) {
-  json j = {{"route_visible_fraction_mean", s.visibleMean},
-            {"route_visible_fraction_min", s.visibleMin},
+  json j = {{"route_visible_fraction_mean", optionalJson(s.visibleMean)},
+            {"route_visible_fraction_min", optionalJson(s.visibleMin)},
+            {"frames_measured", s.framesMeasured},
+            {"frames_unknown", s.framesUnknown},
+            {"frames_without_terrain", s.framesWithoutTerrain},
             {"jitter_px_median", s.jitterMedianPx}};
   if (deformed) {
     j["side_violations_max"] = s.sideViolationsMax;
@@ -170,6 +222,74 @@ json summaryJson(const ModeSummary& s, const ViewTotals& t, bool deformed) {
 }
 
 }  // namespace
+
+std::vector<std::string> untrustedDriveProblems(int frames, int framesWithoutTerrain, double maxNoTerrainShare,
+                                                int tileErrors, const std::string& firstTileError) {
+  std::vector<std::string> problems;
+  char line[512];
+  if (frames > 0 && framesWithoutTerrain > maxNoTerrainShare * frames) {
+    std::snprintf(line, sizeof line,
+                  "%d of %d frames (%.1f %%) drew no terrain, more than %.1f %%: the route's visibility is unknown "
+                  "there",
+                  framesWithoutTerrain, frames, 100.0 * framesWithoutTerrain / frames, 100 * maxNoTerrainShare);
+    problems.push_back(line);
+  }
+  if (tileErrors > 0)
+    problems.push_back(std::to_string(tileErrors) + " tile error" + (tileErrors == 1 ? "" : "s") +
+                       " (tiles rejected, their terrain not drawn)" +
+                       (firstTileError.empty() ? "" : "; the first: " + firstTileError));
+  return problems;
+}
+
+std::string summaryParagraph(const DriveSummary& s) {
+  char line[1024];
+  std::snprintf(line, sizeof line, "Drove %d frames over a %.1f km route.", s.frames, s.routeLengthM / 1000);
+  std::string text = line;
+  auto view = [&](const ModeSummary& m, const char* name) {
+    if (!m.present) return;
+    if (!m.visibleMean) {
+      text += std::string(" In the ") + name + " view no frame was measured: the route's visibility is unknown.";
+      return;
+    }
+    std::snprintf(line, sizeof line,
+                  " In the %s view %s of the route ahead (%.0f m) was visible on average and %s in the worst frame "
+                  "(%d frames measured).",
+                  name, percentText(m.visibleMean).c_str(), s.lookAheadM, percentText(m.visibleMin).c_str(),
+                  m.framesMeasured);
+    text += line;
+  };
+  view(s.perspective, "perspective");
+  view(s.occlusionFree, "occlusion-free");
+  if (s.occlusionFree.present) {
+    std::snprintf(line, sizeof line,
+                  " The occlusion-free view had at most %d side violations and %d fold-overs in a frame, jitter "
+                  "%.3f px",
+                  s.occlusionFree.sideViolationsMax, s.occlusionFree.foldOversMax, s.occlusionFree.jitterMedianPx);
+    text += line;
+    if (s.perspective.present) {
+      std::snprintf(line, sizeof line, " (perspective %.3f px)", s.perspective.jitterMedianPx);
+      text += line;
+    }
+    std::snprintf(line, sizeof line, " and a median deformation time of %.2f ms per frame.",
+                  s.occlusionFree.deformMsMedian);
+    text += line;
+  }
+  if (s.variational.every > 0) {
+    std::snprintf(line, sizeof line,
+                  " The variational solver (every %d frames, %d frames) showed %.1f %% on average, %.1f %% at worst, "
+                  "in a median %.0f ms per frame%s.",
+                  s.variational.every, s.variational.frames, 100 * s.variational.visibleMean,
+                  100 * s.variational.visibleMin, s.variational.solveMsMedian,
+                  s.variational.failed > 0 ? " (some frames failed: see metrics.json)" : "");
+    text += line;
+  }
+  std::snprintf(line, sizeof line,
+                " %d frames drew no terrain and %d had tiles missing (left out of the means and minima); %d tile "
+                "errors were reported.",
+                s.framesWithoutTerrain, s.framesWithMissingTiles, s.errors);
+  text += line;
+  return text;
+}
 
 Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   Result<DriveSummary> result;
@@ -266,8 +386,11 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   std::map<std::string, MeshClusters> clusters;          // likewise
   std::map<std::string, std::vector<float>> deformedXyz;  // per tile, reused from frame to frame
   FrameBuffers perspectiveBuffers, deformedBuffers;
+  // The metric's samples per view, for the ghost of the hidden route in the written frames.
+  std::vector<RouteSample> perspectiveSamples, deformedSamples;
   ViewTotals perspectiveTotals, deformedTotals;
-  int framesWithMissing = 0, errorCount = 0, deformErrors = 0, glbWritten = 0;
+  int framesWithMissing = 0, framesWithoutTerrain = 0, errorCount = 0, deformErrors = 0, glbWritten = 0;
+  std::string firstError;
   std::deque<PastView> pastPerspective, pastDeformed;  // the two frames before the current one
   std::vector<double> variationalVisible, variationalSolveMs;
   int variationalFailed = 0;
@@ -301,7 +424,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     const TileRequestResult got = stream.acquire(wanted);
     const double waitMs = msSince(t);
     errorCount += static_cast<int>(got.errors.errors.size());
-    framesWithMissing += got.missing.empty() ? 0 : 1;
+    if (firstError.empty() && got.errors.hasErrors()) firstError = got.errors.errors.front();
+    const bool tilesComplete = got.missing.empty();
+    framesWithMissing += tilesComplete ? 0 : 1;
     std::vector<std::shared_ptr<const TileMesh>> visible;
     for (const auto& tile : got.tiles) {
       if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
@@ -396,15 +521,15 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       scene.lines = driveLines(visible, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
-                               perspectiveBuffers);
+                               perspectiveBuffers, o.writeFrames ? &perspectiveSamples : nullptr);
       if (pastPerspective.size() == 2)
         perspective.jitterPx = jitterPx(tracked, pastPerspective[0], pastPerspective[1], {view, std::nullopt});
       pastPerspective.push_back({view, std::nullopt});
       if (pastPerspective.size() > 2) pastPerspective.pop_front();
-      perspectiveTotals.add(perspective);
+      perspectiveTotals.add(perspective, tilesComplete);
     }
 
-    // The non-perspective view (Takahashi et al. 2006): deform the keyframes up to M + 1 ahead,
+    // The occlusion-free view (Takahashi et al. 2006): deform the keyframes up to M + 1 ahead,
     // blend the fields around this frame, and move the terrain and everything drawn on it.
     ViewFrame deformed;
     json deformJson;
@@ -459,11 +584,11 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       stage["mba_eval"] = msSince(t);
 
       deformed = renderView(view, scene, deformedRoute, frame.distanceM, frame.headingRad, o.visibility, shading,
-                            deformedBuffers);
+                            deformedBuffers, o.writeFrames ? &deformedSamples : nullptr);
       if (pastDeformed.size() == 2) deformed.jitterPx = jitterPx(tracked, pastDeformed[0], pastDeformed[1], {view, field});
       pastDeformed.push_back({view, field});
       if (pastDeformed.size() > 2) pastDeformed.pop_front();
-      deformedTotals.add(deformed);
+      deformedTotals.add(deformed, tilesComplete);
 
       double total = 0;
       for (const auto& [name, ms] : stage) {
@@ -498,12 +623,26 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       }
     }
 
-    // The frame image: one view, or both side by side (perspective left).
+    if ((wantPerspective && !perspective.terrainDrawn) || (wantDeformed && !deformed.terrainDrawn))
+      ++framesWithoutTerrain;
+
+    // The frame image: one view, or both side by side (perspective left), each labelled with its
+    // name and visible fraction (drive_labels.h), the frame and its km in the bottom-right corner.
     t = Clock::now();
     if (o.writeFrames) {
       const std::string path = (o.outDir / "frames" / frameName(fi)).string();
-      if (wantPerspective && wantDeformed) writePng(path, sideBySide(perspectiveBuffers.color, deformedBuffers.color));
-      else writePng(path, wantDeformed ? deformedBuffers.color : perspectiveBuffers.color);
+      const int scale = labelScale(view.height);
+      if (wantPerspective)
+        drawViewLabel(perspectiveBuffers.color, labelOf("perspective", perspective, !tilesComplete), scale);
+      if (wantDeformed)
+        drawViewLabel(deformedBuffers.color, labelOf("occlusion-free", deformed, !tilesComplete), scale);
+      Image image =
+          wantPerspective && wantDeformed ? sideBySide(perspectiveBuffers.color, deformedBuffers.color) : Image{};
+      Image& shown = wantPerspective && wantDeformed ? image
+                     : wantDeformed                  ? deformedBuffers.color
+                                                     : perspectiveBuffers.color;
+      drawFramePosition(shown, fi, frame.distanceM, scale);
+      writePng(path, shown);
     }
     const double writeMs = msSince(t);
 
@@ -532,14 +671,19 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     json missing = json::array();
     for (const auto& a : got.missing) missing.push_back(tileName(a));
     const ViewFrame& main = wantDeformed ? deformed : perspective;
-    FrameBrief brief{frame.distanceM, -1, -1, main.vis.hiddenStretches};
-    if (wantPerspective) brief.perspective = perspective.vis.samples > 0 ? perspective.vis.visibleFraction : 1.0;
-    if (wantDeformed) brief.nonperspective = deformed.vis.samples > 0 ? deformed.vis.visibleFraction : 1.0;
+    FrameBrief brief;
+    brief.index = fi;
+    brief.distanceM = frame.distanceM;
+    brief.timeS = frame.timeS;
+    if (wantPerspective) brief.perspective = perspective.fraction();
+    if (wantDeformed) brief.occlusionFree = deformed.fraction();
+    brief.tilesComplete = tilesComplete;
     briefs.push_back(brief);
     json frameJson = visibilityJson(main);
     frameJson.update(json{{"index", fi},
                           {"time_s", frame.timeS},
                           {"distance_m", frame.distanceM},
+                          {"tiles_complete", tilesComplete},
                           {"timings_ms",
                            {{"cull", cullMs},
                             {"decode_wait", waitMs},
@@ -547,8 +691,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                             {"metrics", perspective.metricsMs + deformed.metricsMs},
                             {"write_png", writeMs}}},
                           {"camera",
-                           {{"frame", "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
-                                      "space; screen pixels x right, y down"},
+                           {{"frame",
+                             "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
+                             "space; screen pixels x right, y down"},
                             {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
                             {"view", matrixJson(view.view)},
                             {"projection", matrixJson(view.projection)},
@@ -571,7 +716,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       d.update(deformJson);
       d["timings_ms"]["render"] = deformed.renderMs;
       d["timings_ms"]["metrics"] = deformed.metricsMs;
-      frameJson["nonperspective"] = d;
+      frameJson["occlusion_free"] = d;
     }
     if (!variationalJson.is_null()) frameJson["variational"] = variationalJson;
     framesOut << frameJson.dump() << "\n";
@@ -582,31 +727,43 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   DriveSummary& s = result.value.emplace();
   s.frames = frameCount;
   s.routeLengthM = route.lengthM;
-  if (wantPerspective) s.perspective = perspectiveTotals.summary(frameCount);
-  if (wantDeformed) s.nonperspective = deformedTotals.summary(frameCount);
-  const ModeSummary& mainSummary = wantDeformed ? s.nonperspective : s.perspective;
+  s.lookAheadM = o.visibility.lookAheadM;
+  if (wantPerspective) s.perspective = perspectiveTotals.summary();
+  if (wantDeformed) s.occlusionFree = deformedTotals.summary();
+  const ModeSummary& mainSummary = wantDeformed ? s.occlusionFree : s.perspective;
   s.visibleMean = mainSummary.visibleMean;
   s.visibleMin = mainSummary.visibleMin;
   s.framesWithMissingTiles = framesWithMissing;
+  s.framesWithoutTerrain = framesWithoutTerrain;
   s.errors = errorCount;
+  s.firstError = firstError;
   s.warnings = routeWarnings;
+  s.problems = untrustedDriveProblems(frameCount, framesWithoutTerrain, o.maxNoTerrainShare, errorCount, firstError);
   json summary = {{"frames", s.frames},
                   {"route_length_m", s.routeLengthM},
                   {"route_from_node", from},
                   {"route_to_node", to},
                   {"route_file", o.ends.routeFile.string()},
                   {"warnings", routeWarnings},
-                  {"mode", wantPerspective && wantDeformed ? "both" : wantDeformed ? "nonperspective" : "perspective"},
-                  {"route_visible_fraction_mean", s.visibleMean},
-                  {"route_visible_fraction_min", s.visibleMin},
+                  {"mode", wantPerspective && wantDeformed ? "both"
+                           : wantDeformed                  ? "occlusion-free"
+                                                           : "perspective"},
+                  {"look_ahead_m", s.lookAheadM},
+                  {"route_visible_fraction_mean", optionalJson(s.visibleMean)},
+                  {"route_visible_fraction_min", optionalJson(s.visibleMin)},
+                  {"frames_measured", mainSummary.framesMeasured},
                   {"frames_with_missing_tiles", framesWithMissing},
+                  {"frames_without_terrain", framesWithoutTerrain},
+                  {"max_no_terrain_share", o.maxNoTerrainShare},
                   {"tile_errors", errorCount},
                   {"deform_errors", deformErrors},
-                  {"glb_written", glbWritten}};
+                  {"glb_written", glbWritten},
+                  {"problems", s.problems}};
   if (wantPerspective) summary["perspective"] = summaryJson(s.perspective, perspectiveTotals, false);
-  if (wantDeformed) summary["nonperspective"] = summaryJson(s.nonperspective, deformedTotals, true);
+  if (wantDeformed) summary["occlusion_free"] = summaryJson(s.occlusionFree, deformedTotals, true);
   if (o.solver == DriveSolver::Variational) {
     VariationalSummary& v = s.variational;
+    v.every = o.variationalEvery;
     v.frames = static_cast<int>(variationalVisible.size());
     v.failed = variationalFailed;
     for (double f : variationalVisible) {
@@ -647,34 +804,18 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   }
   std::filesystem::remove(framesPath, ec);
 
-  // The worst frames of the main view.
-  std::vector<int> order(static_cast<std::size_t>(frameCount));
-  for (int i = 0; i < frameCount; ++i) order[static_cast<std::size_t>(i)] = i;
-  auto mainFraction = [&](int i) {
-    const FrameBrief& b = briefs[static_cast<std::size_t>(i)];
-    return wantDeformed ? b.nonperspective : b.perspective;
-  };
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mainFraction(a) < mainFraction(b); });
-  order.resize(std::min<std::size_t>(order.size(), 6));
-  char line[512];
-  std::snprintf(line, sizeof line, "%d frames over %.0f m of route. Route visible fraction (%.0f m ahead):", s.frames,
-                s.routeLengthM, o.visibility.lookAheadM);
-  std::string summaryLine = line;
-  if (wantPerspective) {
-    std::snprintf(line, sizeof line, " perspective mean %.3f, min %.3f;", s.perspective.visibleMean,
-                  s.perspective.visibleMin);
-    summaryLine += line;
-  }
-  if (wantDeformed) {
-    std::snprintf(line, sizeof line,
-                  " non-perspective mean %.3f, min %.3f, worst side violations %d, worst fold-overs %d, median "
-                  "deformation time %.2f ms per frame.",
-                  s.nonperspective.visibleMean, s.nonperspective.visibleMin, s.nonperspective.sideViolationsMax,
-                  s.nonperspective.foldOversMax, s.nonperspective.deformMsMedian);
-    summaryLine += line;
-  }
+  // The report: the chart, the frames below the perspective view, the worst frames with stills.
+  ReportInput report;
+  report.summary = summaryParagraph(s);
+  report.problems = s.problems;
+  report.frames = std::move(briefs);
+  report.perspective = wantPerspective;
+  report.occlusionFree = wantDeformed;
+  if (o.writeFrames) report.framesDir = o.outDir / "frames";
+  ReportOptions reportOptions = o.report;
+  reportOptions.lookAheadM = o.visibility.lookAheadM;
   s.report = o.outDir / "report.html";
-  std::ofstream(s.report) << reportHtml(summaryLine, briefs, order, o.writeFrames);
+  std::ofstream(s.report) << reportHtml(report, reportOptions);
 
   if (o.writeFrames && o.writeVideo && std::system("command -v ffmpeg >/dev/null 2>&1") == 0) {
     const std::string command = "ffmpeg -loglevel error -y -framerate " + std::to_string(o.drive.framesPerSecond) +

@@ -1,9 +1,16 @@
 // clearroute-drive: drives a route over a baked tileset like a head unit would, renders every
 // frame with the reference renderer and measures how much of the route ahead the terrain hides,
-// in the ordinary perspective view, in the occlusion-free non-perspective view of Takahashi et
-// al. 2006 (deform.h), or both side by side.
+// in the ordinary perspective view, in the occlusion-free view of Takahashi et al. 2006
+// (deform.h), or both side by side.
 // The library half of the tool (drive_main.cpp is the command line), so tests can call it.
+//
+// A drive tells the truth about what it could not measure: a view that drew no terrain, or had no
+// route sample on screen, has an unknown route visibility (null in metrics.json), and frames with
+// tiles missing are left out of the means and minima; a drive where too many frames drew no
+// terrain, or tiles were rejected, writes its outputs and reports problems (kExitUntrustedDrive).
 #pragma once
+
+#include "drive_report.h"
 
 #include <clearroute/camera.h>
 #include <clearroute/deform.h>
@@ -32,7 +39,7 @@ struct RouteEnds {
 };
 
 /// Which views a drive renders and measures. Both: the perspective view on the left of each frame
-/// and the non-perspective one on the right.
+/// and the occlusion-free one on the right. (NonPerspective is the occlusion-free view.)
 enum class DriveMode { Perspective, NonPerspective, Both };
 
 /// Which deformation solvers run. Landmarks: Takahashi et al. 2006 (deform.h), the views of
@@ -49,7 +56,7 @@ struct DriveToolOptions {
   NavCameraOptions camera;           ///< Takahashi 2006 Sec. 3.1 navigation camera, 640 x 480
   DriveOptions drive;                ///< 50 km/h, 10 frames per second
   VisibilityOptions visibility;      ///< every 10 m up to 3 km ahead
-  DeformOptions deform;              ///< the non-perspective deformation (Takahashi 2006 Sec. 4.4 to 7)
+  DeformOptions deform;              ///< the occlusion-free deformation (Takahashi 2006 Sec. 4.4 to 7)
   TileCacheOptions cache;            ///< 64 MB head-unit budget
   double viewRadiusM = 8000;         ///< tiles within this distance of the car (and in the frustum) are drawn
   /// Tiles within prefetchRadiusM of the next prefetchAheadM of route are loaded in the background:
@@ -58,7 +65,7 @@ struct DriveToolOptions {
   int maxFrames = -1;                ///< stop after this many frames (-1: the whole route)
   bool writeFrames = true;           ///< frames/NNNNN.png
   bool writeVideo = true;            ///< drive.mp4 when ffmpeg is installed
-  /// Every K-th frame (K > 0) the drawn terrain (deformed in the non-perspective modes), the route
+  /// Every K-th frame (K > 0) the drawn terrain (deformed in the occlusion-free modes), the route
   /// ahead as a LINES primitive and the frame's camera go to glb/NNNNN.glb. 0: never.
   int exportGlbEvery = 0;
   DriveSolver solver = DriveSolver::Landmarks;
@@ -66,19 +73,35 @@ struct DriveToolOptions {
   /// Terrain vertices tracked for the temporal jitter metric: every jitterStride-th vertex of each
   /// drawn tile within the deformation radius and on screen (a prime, so it does not alias the grid).
   int jitterStride = 61;
+  /// A drive where more than this share of the frames drew no terrain in a view cannot say how
+  /// much of the route the terrain hid: it is reported as a problem (kExitUntrustedDrive). 5 %:
+  /// an asynchronous start on a cold cache leaves the first frame or two empty (2 of the demo's
+  /// 1,700), a tileset that does not cover the route leaves whole stretches empty.
+  double maxNoTerrainShare = 0.05;
+  ReportOptions report;  ///< report.html: how many stills, how far apart the worst frames lie
 };
+
+/// The exit status of clearroute-drive when it wrote all its outputs but its measurements cannot
+/// be trusted (DriveSummary::problems): the next code after the tools' shared table (README, "Exit codes").
+inline constexpr int kExitUntrustedDrive = 13;
 
 /// What one view measured over the drive.
 struct ModeSummary {
   bool present = false;
-  double visibleMean = 0, visibleMin = 1;  ///< route visible fraction, over frames
+  /// Route visible fraction over the measured frames: those with the view's visibility known and
+  /// no tile missing. Empty when no frame was measured.
+  std::optional<double> visibleMean, visibleMin;
+  int framesMeasured = 0;        ///< frames in the mean and minimum
+  int framesUnknown = 0;         ///< frames whose visibility is unknown: no terrain drawn, or no route sample on screen
+  int framesWithoutTerrain = 0;  ///< of those, the frames that drew no terrain
   double jitterMedianPx = 0;   ///< median over frames of the per-frame jitter (pixels)
-  int sideViolationsMax = 0, foldOversMax = 0;  ///< non-perspective only: worst frame
-  double deformMsMedian = 0;   ///< non-perspective only: all four steps per frame, ms
+  int sideViolationsMax = 0, foldOversMax = 0;  ///< occlusion-free only: worst frame
+  double deformMsMedian = 0;                    ///< occlusion-free only: all four steps per frame, ms
 };
 
 /// The variational frames of a drive (DriveSolver::Variational).
 struct VariationalSummary {
+  int every = 0;  ///< every K-th frame was solved (0: the variational solver did not run)
   int frames = 0, failed = 0;
   double visibleMean = 0, visibleMin = 1;  ///< route visible fraction over the variational frames
   double solveMsMedian = 0;
@@ -87,18 +110,33 @@ struct VariationalSummary {
 struct DriveSummary {
   int frames = 0;
   double routeLengthM = 0;
-  /// The main view's (non-perspective when it was rendered, else perspective) route visibility.
-  double visibleMean = 0, visibleMin = 0;
-  ModeSummary perspective, nonperspective;
+  double lookAheadM = 0;  ///< the route ahead the fractions are of, metres
+  /// The main view's (occlusion-free when it was rendered, else perspective) route visibility.
+  std::optional<double> visibleMean, visibleMin;
+  ModeSummary perspective, occlusionFree;
   VariationalSummary variational;
   int framesWithMissingTiles = 0;
-  int errors = 0;
+  int framesWithoutTerrain = 0;  ///< frames where a drawn view had no terrain on screen
+  int errors = 0;          ///< tile errors reported (rejected tiles: corrupt, unreadable, missing from the tileset)
+  std::string firstError;  ///< the first of them
   std::vector<std::string> warnings;  ///< e.g. stretches of a route file with no baked road
+  /// Why the measurements cannot be trusted (untrustedDriveProblems); empty when they can.
+  std::vector<std::string> problems;
   std::filesystem::path metrics, report, video;
 };
 
+/// The drive's problems: more than maxNoTerrainShare of its frames drew no terrain, or any tile
+/// was rejected (tileErrors > 0; firstTileError is quoted). One sentence each; empty: none. Pure.
+std::vector<std::string> untrustedDriveProblems(int frames, int framesWithoutTerrain, double maxNoTerrainShare,
+                                                int tileErrors, const std::string& firstTileError);
+
+/// The drive's one-paragraph summary, as the tool prints it and the report shows it: each view's
+/// mean and worst route visibility, what was left out and why.
+std::string summaryParagraph(const DriveSummary& summary);
+
 /// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/). Never
-/// throws for bad data: a route or tileset that cannot be used comes back as errors.
+/// throws for bad data: a route or tileset that cannot be used comes back as errors; a drive that
+/// ran but could not measure comes back with DriveSummary::problems.
 Result<DriveSummary> runDrive(const DriveToolOptions& options);
 
 }  // namespace clearroute::tools

@@ -214,3 +214,57 @@ TEST(RouteVisibility, BadInputGivesNoSamples) {
   EXPECT_EQ(measureRouteVisibility(cam, FrameBuffers{}, straightRoute(3000), 0, {}).samples, 0);
   EXPECT_DOUBLE_EQ(measureRouteVisibility(cam, f, Route{}, 0, {}).visibleFraction, 1.0);
 }
+
+// The sample list is the metric's own verdict per sample: as many hidden as the counts say, in
+// one run exactly where the wall's shadow lies, each at its projected pixel; tunnel samples are
+// listed as not counted; a reused list is cleared.
+TEST(RouteVisibility, SampleListIsTheMetricsVerdict) {
+  const double wallN = 505, nEnd = 905;
+  const double H = kEyeH * (nEnd - wallN) / (nEnd - kEyeN);
+  Scene s = groundPlane();
+  s.quad({-300, wallN, -1}, {300, wallN, -1}, {300, wallN, H}, {-300, wallN, H});
+  const CameraView cam = camera();
+  const FrameBuffers f = render(s, cam);
+  std::vector<RouteSample> list;
+  const VisibilityResult r = measureRouteVisibility(cam, f, straightRoute(3000), 0, {}, list);
+  const VisibilityResult plain = measureRouteVisibility(cam, f, straightRoute(3000), 0, {});
+  EXPECT_EQ(r.samples, plain.samples);
+  EXPECT_EQ(r.visible, plain.visible);
+  ASSERT_EQ(list.size(), 301u);
+  int hidden = 0;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const RouteSample& sample = list[k];
+    EXPECT_DOUBLE_EQ(sample.aheadM, 10.0 * static_cast<double>(k));
+    EXPECT_DOUBLE_EQ(sample.point.n, sample.aheadM);
+    ASSERT_NE(sample.state, SampleState::NotCounted);
+    const ScreenPoint p = projectToScreen(cam, sample.point);
+    EXPECT_NEAR(sample.x, p.x, 1e-6);
+    EXPECT_NEAR(sample.y, p.y, 1e-6);
+    if (sample.state == SampleState::Hidden) {
+      ++hidden;
+      EXPECT_GT(sample.aheadM, wallN - 10) << k;  // the shadow, within one sample of its ends
+      EXPECT_LT(sample.aheadM, nEnd + 10) << k;
+    }
+  }
+  EXPECT_EQ(hidden, r.samples - r.visible);
+  EXPECT_GE(hidden, 38);
+
+  // Tunnel samples are listed, not counted; the same list, reused, holds only this call's samples.
+  Route t = straightRoute(3000);
+  for (std::size_t i = 0; i < t.points.size(); ++i)
+    if (t.distanceM[i] >= 1000 && t.distanceM[i] <= 1500) t.tunnel[i] = 1;
+  const VisibilityResult inTunnel = measureRouteVisibility(cam, render(groundPlane(), cam), t, 0, {}, list);
+  ASSERT_EQ(list.size(), 301u);
+  int notCounted = 0;
+  for (const RouteSample& sample : list) {
+    const bool tunnel = sample.aheadM >= 1000 && sample.aheadM <= 1500;
+    EXPECT_EQ(sample.state == SampleState::NotCounted, tunnel) << sample.aheadM;
+    notCounted += sample.state == SampleState::NotCounted;
+  }
+  EXPECT_EQ(notCounted, 51);
+  EXPECT_EQ(inTunnel.samples, 301 - 51);
+
+  // Bad input: no samples listed.
+  measureRouteVisibility(cam, f, Route{}, 0, {}, list);
+  EXPECT_TRUE(list.empty());
+}

@@ -14,6 +14,9 @@
 #include <clearroute/render.h>
 #include <clearroute/route.h>
 
+#include <cstdint>
+#include <vector>
+
 namespace clearroute {
 
 struct VisibilityOptions {
@@ -37,6 +40,22 @@ struct VisibilityResult {
   double firstHiddenDistanceM = -1;  ///< along-route metres from the car to the first hidden sample; -1: none
 };
 
+/// How the metric judged one route sample.
+enum class SampleState : std::uint8_t {
+  NotCounted,  ///< off screen, behind the camera or beyond the far plane, in a tunnel, or before the route's start
+  Visible,     ///< counted, not hidden by the terrain
+  Hidden,      ///< counted, behind the terrain
+};
+
+/// One route sample as the metric saw it, for whoever draws or lists what the terrain hides (the
+/// drive tool's ghost of the hidden route): the same depth test, not a second one.
+struct RouteSample {
+  double aheadM = 0;    ///< along-route metres from the car (k * sampleSpacingM)
+  Enu point;            ///< the sample on the route, ENU metres (unset before the route's start)
+  double x = 0, y = 0;  ///< screen pixels (x right, y down); meaningful for counted samples only
+  SampleState state = SampleState::NotCounted;
+};
+
 /// Samples the route at carDistanceM + k * sampleSpacingM (k = 0, 1, ...; route distance in
 /// metres, Route::distanceM) up to carDistanceM + lookAheadM and the route's end. A sample lies
 /// in a tunnel when both ends of its segment are tunnel points (Route::tunnel), or when it falls
@@ -44,5 +63,12 @@ struct VisibilityResult {
 /// buffer not matching the camera) gives a result with 0 samples. Never throws.
 VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
                                         double carDistanceM, const VisibilityOptions& options = {});
+
+/// The same measurement, also listing every sample in order along the route with its verdict.
+/// `samples` is cleared first and only grows, so a caller that keeps it does not allocate in
+/// steady state; on bad input it is left empty.
+VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
+                                        double carDistanceM, const VisibilityOptions& options,
+                                        std::vector<RouteSample>& samples);
 
 }  // namespace clearroute

@@ -7,10 +7,13 @@
 #include <cstddef>
 
 namespace clearroute {
+namespace {
 
-VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
-                                        double carDistanceM, const VisibilityOptions& options) {
+// The metric; `list`, when given, receives every sample with its verdict.
+VisibilityResult measure(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
+                         double carDistanceM, const VisibilityOptions& options, std::vector<RouteSample>* list) {
   VisibilityResult result;
+  if (list != nullptr) list->clear();
   const std::size_t np = route.points.size();
   const std::size_t pixels = static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height);
   if (np == 0 || route.distanceM.size() != np || (!route.tunnel.empty() && route.tunnel.size() != np) ||
@@ -35,6 +38,8 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
     const double d = carDistanceM + static_cast<double>(k) * spacing;
     if (d > routeEnd) break;
     bool counted = false, hidden = false;
+    RouteSample sample;
+    sample.aheadM = d - carDistanceM;
     if (d >= route.distanceM.front()) {
       while (seg + 1 < np && route.distanceM[seg + 1] < d) ++seg;
       Enu p = route.points[seg];
@@ -50,16 +55,23 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
           tunnel = t <= 0 ? ta : (t >= 1 ? tb : (ta && tb));
         }
       }
+      sample.point = p;
       const render_detail::Vec4 c = render_detail::transformPoint(viewProj, p.e, p.n, p.u);
       if (!tunnel && c.w > 0 && c.z >= -c.w && c.z <= c.w) {
         const double x = (c.x / c.w + 1) * 0.5 * camera.width;
         const double y = (1 - c.y / c.w) * 0.5 * camera.height;
         if (x >= 0 && y >= 0 && x < camera.width && y < camera.height) {
           counted = true;
+          sample.x = x;
+          sample.y = y;
           hidden = !(biasedDepth01(camera, p, drapedDepthBiasM(camera, terrainOnly, x, y, bias, options.depthSlopeBiasPx)) <=
                      terrainDepthAt(terrainOnly, x, y));
         }
       }
+    }
+    if (list != nullptr) {
+      sample.state = !counted ? SampleState::NotCounted : hidden ? SampleState::Hidden : SampleState::Visible;
+      list->push_back(sample);
     }
     if (counted) {
       ++result.samples;
@@ -75,6 +87,19 @@ VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuf
   }
   result.visibleFraction = result.samples > 0 ? static_cast<double>(result.visible) / result.samples : 1.0;
   return result;
+}
+
+}  // namespace
+
+VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
+                                        double carDistanceM, const VisibilityOptions& options) {
+  return measure(camera, terrainOnly, route, carDistanceM, options, nullptr);
+}
+
+VisibilityResult measureRouteVisibility(const CameraView& camera, const FrameBuffers& terrainOnly, const Route& route,
+                                        double carDistanceM, const VisibilityOptions& options,
+                                        std::vector<RouteSample>& samples) {
+  return measure(camera, terrainOnly, route, carDistanceM, options, &samples);
 }
 
 }  // namespace clearroute
