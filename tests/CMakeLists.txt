@@ -228,17 +228,17 @@ clearroute_add_gtest(test_drive_labels runtime/test_drive_labels.cpp LIBS clearr
 clearroute_add_gtest(test_drive_tool runtime/test_drive_tool.cpp LIBS clearroute_drive_core)
 # clearroute-drive --mode both on Andorra: per-view metrics, GLB snapshots, and the acceptance of the
 # occlusion-free view on routes 1, 3 and 4 (tests/cli/deform_test.py).
-add_test(NAME andorra_nonperspective
+add_test(NAME andorra_occlusion_free
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/deform_test.py $<TARGET_FILE:clearroute-drive>
-                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/nonperspective ${NODE_EXECUTABLE}
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/occlusion_free ${NODE_EXECUTABLE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs)
-set_tests_properties(andorra_nonperspective PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+set_tests_properties(andorra_occlusion_free PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
                      TIMEOUT 3000)
 # The same acceptance on the synthetic demo region's pass road, as scripts/demo drives it.
-add_test(NAME synthetic_nonperspective
+add_test(NAME synthetic_occlusion_free
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/synthetic_test.py $<TARGET_FILE:clearroute-synth>
                  $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-drive> ${CLEARROUTE_TEST_SCRATCH}/synthetic)
-set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)
+set_tests_properties(synthetic_occlusion_free PROPERTIES TIMEOUT 1200)
 
 # --- OcclusionFreeView::update on the Andorra drive: per-frame CPU, keyframes, heap churn (prints numbers) ---
 add_executable(bench_view bench/bench_view.cpp)

@@ -345,9 +345,15 @@ std::string reportHtml(const ReportInput& in, const ReportOptions& o) {
 
   const std::vector<int> below =
       in.perspective && in.occlusionFree ? framesBelowPerspective(in.frames) : std::vector<int>{};
+  // The worst frames of each view; a frame that shows the whole route ahead is nobody's worst.
+  auto worstOf = [&](bool occlusionFree) {
+    std::vector<int> list = worstFrames(in.frames, occlusionFree, o.worstFrames, o.stretchSeparationM);
+    std::erase_if(list, [&](int i) { return *fractionOf(in.frames[static_cast<std::size_t>(i)], occlusionFree) >= 1; });
+    return list;
+  };
   std::vector<int> worstOccluded, worstPerspective;
-  if (in.occlusionFree) worstOccluded = worstFrames(in.frames, true, o.worstFrames, o.stretchSeparationM);
-  if (in.perspective) worstPerspective = worstFrames(in.frames, false, o.worstFrames, o.stretchSeparationM);
+  if (in.occlusionFree) worstOccluded = worstOf(true);
+  if (in.perspective) worstPerspective = worstOf(false);
   std::vector<int> worst = worstOccluded;
   worst.insert(worst.end(), worstPerspective.begin(), worstPerspective.end());
 
@@ -363,7 +369,8 @@ std::string reportHtml(const ReportInput& in, const ReportOptions& o) {
       "<span class=\"swatch\" style=\"background:#bfbfbf;height:1em\"></span>visibility unknown (both left out of "
       "the means)";
   if (!below.empty()) html += " &nbsp; &#9660; occlusion-free below perspective";
-  html += " &nbsp; | worst frames (top ticks)</p>";
+  if (!worst.empty()) html += " &nbsp; &#9646; worst frames (ticks along the top)";
+  html += "</p>";
   html += "<input type=\"checkbox\" id=\"full-range\"><label for=\"full-range\"> show the full range, 0-100 %</label>";
   html += "<div class=\"chart narrow\">" + chart(in, o, 0.5, below, worst, "range-50") + "</div>";
   html += "<div class=\"chart full\">" + chart(in, o, 0.0, below, worst, "range-0") + "</div>";
@@ -399,7 +406,7 @@ std::string reportHtml(const ReportInput& in, const ReportOptions& o) {
   auto worstSection = [&](const std::vector<int>& list, const char* id, const char* title) {
     html += std::string("<h2 id=\"") + id + "\">" + title + "</h2><p>One frame per stretch of the route (at least " +
             fixed(o.stretchSeparationM, 0) + " m apart), frames with tiles missing or unknown visibility left out.</p>";
-    if (list.empty()) html += "<p>No measured frame.</p>";
+    if (list.empty()) html += "<p class=\"worst-none\">None: every measured frame shows the whole route ahead.</p>";
     for (int i : list) html += still(in, in.frames[static_cast<std::size_t>(i)]);
   };
   if (in.occlusionFree) worstSection(worstOccluded, "worst-occlusion-free", "Worst frames of the occlusion-free view");

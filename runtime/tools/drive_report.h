@@ -5,8 +5,9 @@
 //     frames with tiles missing and frames whose visibility is unknown are marked and left out;
 //   * the frames where the occlusion-free view shows less of the route than the perspective view,
 //     in their own list;
-//   * the worst frames of each view, one per stretch of the route, each still labelled with the
-//     frame, its km along the route and both views' visible fractions.
+//   * the worst frames of each view (worstFrames, less those showing the whole route), one per
+//     stretch of the route, each still labelled with the frame, its km along the route and both
+//     views' visible fractions.
 // Fractions are of the route's samples ahead (visibility.h), in [0, 1]; distances are metres
 // along the route, times seconds from the drive's start. Pure functions but for reportHtml, which
 // reads the stills' PNG files. Never throws.

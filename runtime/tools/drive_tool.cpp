@@ -288,6 +288,12 @@ std::string summaryParagraph(const DriveSummary& s) {
                 "errors were reported.",
                 s.framesWithoutTerrain, s.framesWithMissingTiles, s.errors);
   text += line;
+  const ModeSummary& main = s.occlusionFree.present ? s.occlusionFree : s.perspective;
+  if (main.framesUnknown > main.framesWithoutTerrain) {
+    std::snprintf(line, sizeof line, " %d frames had no route sample on screen (visibility unknown, left out).",
+                  main.framesUnknown - main.framesWithoutTerrain);
+    text += line;
+  }
   return text;
 }
 

@@ -8,10 +8,14 @@ Checks:
      has zero side violations and zero fold-overs, the deformed view shows more of the route than
      the perspective one, and the report and side-by-side frames are written; every 100th frame
      is also solved by the variational solver (--solver variational), which must not hide more;
+     the summary agrees with the frames, report.html with metrics.json (both views in their own
+     colours, the frames below the perspective view, the worst frames of each view one per
+     stretch, labelled stills), and the side-by-side frames carry each view's label and, where the
+     terrain hid the route, its ghost;
   2. --export-glb-every writes valid glTF (Khronos validator) holding the deformed terrain, the
      route as a LINES primitive and a camera node equal to the frame's camera;
   3. acceptance on routes 1, 3 and 4 at one frame per second (the full 10 fps drives are in the
-     README): non-perspective visibility >= 99 % on average, no side violations or fold-overs,
+     README): occlusion-free visibility >= 99 % on average, no side violations or fold-overs,
      jitter at most 1.5 times the perspective animation's, and at least 95 % in every frame.
 """
 import json
@@ -22,7 +26,7 @@ import struct
 import subprocess
 import sys
 
-from checks import occlusion_free_problems, report
+from checks import frame_image_problems, occlusion_free_problems, report, report_problems, summary_problems, worst_frames
 
 
 def drive(exe, tiles, out, route, *extra):
@@ -58,32 +62,39 @@ def main() -> int:
     print(summary.strip())
     problems = []
     s = m["summary"]
-    for mode in ("perspective", "nonperspective"):
+    for mode in ("perspective", "occlusion_free"):
         for key in ("route_visible_fraction_mean", "route_visible_fraction_min", "jitter_px_median"):
             if key not in s.get(mode, {}):
                 problems.append(f"summary.{mode}.{key} missing")
     for f in m["frames"]:
-        n = f["nonperspective"]
-        for key in ("route_visible_fraction", "hidden_stretches", "jitter_px", "timings_ms"):
+        n = f["occlusion_free"]
+        for key in ("route_visible_fraction", "terrain_drawn", "hidden_stretches", "jitter_px", "timings_ms"):
             if key not in n:
-                problems.append(f"frames[{f['index']}].nonperspective.{key} missing")
+                problems.append(f"frames[{f['index']}].occlusion_free.{key} missing")
         for stage in ("select", "cdt", "springs", "mba_fit", "mba_eval", "blend"):
             if stage not in n.get("timings_ms", {}):
-                problems.append(f"frames[{f['index']}].nonperspective.timings_ms.{stage} missing")
+                problems.append(f"frames[{f['index']}].occlusion_free.timings_ms.{stage} missing")
         if n.get("side_violations", 0) != 0 or n.get("fold_overs", 0) != 0:
             problems.append(f"frame {f['index']}: {n.get('side_violations')} side violations, {n.get('fold_overs')} fold-overs")
         if "landmark_displacement_px" in n and n["landmark_displacement_px"]["max"] < n["landmark_displacement_px"]["median"]:
             problems.append(f"frame {f['index']}: displacement max below median")
         if "route_visible_fraction" not in f.get("perspective", {}):
             problems.append(f"frames[{f['index']}].perspective.route_visible_fraction missing")
-    if not s["nonperspective"]["route_visible_fraction_mean"] > s["perspective"]["route_visible_fraction_mean"]:
-        problems.append(f"the deformed view does not show more of the route: {s['nonperspective']} vs {s['perspective']}")
+    if not s["occlusion_free"]["route_visible_fraction_mean"] > s["perspective"]["route_visible_fraction_mean"]:
+        problems.append(f"the deformed view does not show more of the route: {s['occlusion_free']} vs {s['perspective']}")
     if s["deform_errors"] != 0:
         problems.append(f"{s['deform_errors']} deformation errors")
     for name in ("report.html", "frames/00000.png"):
         if not os.path.exists(os.path.join(out, name)):
             problems.append(f"{name} not written")
     checks["metrics of both views"] = problems
+
+    # 1a. The summary, the report and the frames' labels and ghosts.
+    problems = summary_problems(m, 0) + report_problems(os.path.join(out, "report.html"), m, stills=True)
+    for i in worst_frames(m["frames"], "perspective", 2, 500) + worst_frames(m["frames"], "occlusion_free", 1, 500):
+        problems += frame_image_problems(os.path.join(out, "frames", f"{i:05d}.png"), m["frames"][i],
+                                         ["perspective", "occlusion_free"])
+    checks["summary, report and labelled frames"] = problems
 
     # 1b. The variational solver's frames on the same drive (Degener & Klein 2009).
     problems = []
@@ -134,12 +145,12 @@ def main() -> int:
     for index in (0, 2, 3):
         route = routes[index]
         a, line = drive(exe, tiles, os.path.join(scratch, f"route{index + 1}"), route, "--fps", "1", "--no-frames")
-        p, n = a["summary"]["perspective"], a["summary"]["nonperspective"]
+        p, n = a["summary"]["perspective"], a["summary"]["occlusion_free"]
         print(f"route {index + 1} ({route['name']}): {a['summary']['frames']} frames; perspective mean "
-              f"{p['route_visible_fraction_mean']:.4f} min {p['route_visible_fraction_min']:.4f}; non-perspective "
+              f"{p['route_visible_fraction_mean']:.4f} min {p['route_visible_fraction_min']:.4f}; occlusion-free "
               f"mean {n['route_visible_fraction_mean']:.4f} min {n['route_visible_fraction_min']:.4f}; jitter "
               f"{n['jitter_px_median']:.3f} px vs {p['jitter_px_median']:.3f} px; deformation {n['deform_ms_median']:.2f} ms")
-        problems += occlusion_free_problems(a, f"route {index + 1}")
+        problems += occlusion_free_problems(a, f"route {index + 1}") + summary_problems(a, 0)
     checks["acceptance on routes 1, 3, 4"] = problems
 
     # 4. The view object's classic pipeline (the floor over the keyframes made before it, no
@@ -158,11 +169,14 @@ def main() -> int:
             continue
         differing, worst, sums = 0, 0.0, [0.0, 0.0]
         for f, (ps, pv, ns, nv) in zip(a["frames"], rows):
-            p, n = f["perspective"], f["nonperspective"]
+            p, n = f["perspective"], f["occlusion_free"]
+            if p["route_visible_fraction"] is None or n["route_visible_fraction"] is None or ps == 0 or ns == 0:
+                problems.append(f"route {index + 1} frame {f['index']}: unknown visibility (golden {pv}/{ps}, {nv}/{ns})")
+                continue
             if (p["route_samples"], round(p["route_visible_fraction"] * p["route_samples"])) != (ps, pv):
                 problems.append(f"route {index + 1} frame {f['index']}: perspective {p['route_visible_fraction']:.4f} "
                                 f"of {p['route_samples']} samples, golden {pv}/{ps}")
-            now, then = n["route_visible_fraction"], (nv / ns if ns else 1.0)
+            now, then = n["route_visible_fraction"], nv / ns
             sums[0] += now
             sums[1] += then
             if abs(now - then) > 1e-9:

@@ -149,6 +149,14 @@ TEST(DriveReport, PageHasTheAxesTheToggleTheListsAndTheStills) {
   ASSERT_NE(worstPersp, std::string::npos);
   EXPECT_EQ(html.find("<figure data-frame=\"120\"", worstFree), html.find("<figure", worstFree));
   EXPECT_EQ(html.find("<figure data-frame=\"250\"", worstPersp), html.find("<figure", worstPersp));
+  // A view that shows the whole route in every frame has no worst frames.
+  ReportInput whole = in;
+  for (FrameBrief& f : whole.frames)
+    if (f.occlusionFree) f.occlusionFree = 1.0;
+  const std::string wholeHtml = reportHtml(whole, o);
+  EXPECT_EQ(count(wholeHtml, "<p class=\"worst-none\">"), 1);
+  EXPECT_EQ(wholeHtml.find("<figure", wholeHtml.find("id=\"worst-occlusion-free\"")),
+            wholeHtml.find("<figure", wholeHtml.find("id=\"worst-perspective\"")));
   // A still that cannot be read is a note, not a broken page.
   std::filesystem::remove(dir / frameName(250));
   EXPECT_NE(reportHtml(in, o).find("(frames/00250.png could not be read)"), std::string::npos);
