@@ -206,6 +206,7 @@ std::string chart(const ReportInput& in, const ReportOptions& o, double lo, cons
   const int kmDecimals = kmStep < 0.1 ? 2 : kmStep < 1 ? 1 : 0;
   const double yAxis = kPlotTop + kPlotHeight;
   for (double km = std::ceil(a.d0 / 1000 / kmStep - 1e-9) * kmStep; km <= a.d1 / 1000 + 1e-9; km += kmStep) {
+    if (std::abs(km) < 1e-9) km = 0;  // "0", not "-0"
     const double x = a.x(km * 1000);
     svg += "<line x1=\"" + fixed(x, 1) + "\" x2=\"" + fixed(x, 1) + "\" y1=\"" + fixed(yAxis, 1) + "\" y2=\"" +
            fixed(yAxis + 5, 1) + "\" stroke=\"#666\"/><text class=\"x-tick\" x=\"" + fixed(x, 1) + "\" y=\"" +
@@ -276,23 +277,26 @@ bool measured(const FrameBrief& frame, const std::optional<double>& fraction) {
 }
 
 std::vector<int> worstFrames(const std::vector<FrameBrief>& frames, bool occlusionFree, int count, double separationM) {
-  std::vector<int> order;
+  std::vector<int> kept;  // the measured frames, in drive order (distance along the route never falls)
   for (std::size_t i = 0; i < frames.size(); ++i)
-    if (measured(frames[i], fractionOf(frames[i], occlusionFree))) order.push_back(static_cast<int>(i));
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return *fractionOf(frames[static_cast<std::size_t>(a)], occlusionFree) <
-           *fractionOf(frames[static_cast<std::size_t>(b)], occlusionFree);
-  });
-  std::vector<int> taken;
-  for (int i : order) {
-    if (static_cast<int>(taken.size()) >= count) break;
-    const double d = frames[static_cast<std::size_t>(i)].distanceM;
-    const bool apart = std::all_of(taken.begin(), taken.end(), [&](int t) {
-      return std::abs(frames[static_cast<std::size_t>(t)].distanceM - d) >= separationM;
-    });
-    if (apart) taken.push_back(i);
+    if (measured(frames[i], fractionOf(frames[i], occlusionFree))) kept.push_back(static_cast<int>(i));
+  auto value = [&](int i) { return *fractionOf(frames[static_cast<std::size_t>(i)], occlusionFree); };
+  auto distance = [&](int i) { return frames[static_cast<std::size_t>(i)].distanceM; };
+  // A frame is its stretch's worst when no measured frame closer than separationM is lower, and
+  // none before it is as low (so of equal frames the earliest stands for the stretch).
+  std::vector<int> worst;
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    const int i = kept[k];
+    bool lowest = true;
+    for (std::size_t j = k; lowest && j-- > 0 && distance(i) - distance(kept[j]) < separationM;)
+      lowest = value(i) < value(kept[j]);
+    for (std::size_t j = k + 1; lowest && j < kept.size() && distance(kept[j]) - distance(i) < separationM; ++j)
+      lowest = value(i) <= value(kept[j]);
+    if (lowest) worst.push_back(i);
   }
-  return taken;
+  std::stable_sort(worst.begin(), worst.end(), [&](int a, int b) { return value(a) < value(b); });
+  if (static_cast<int>(worst.size()) > std::max(0, count)) worst.resize(static_cast<std::size_t>(std::max(0, count)));
+  return worst;
 }
 
 std::vector<int> framesBelowPerspective(const std::vector<FrameBrief>& frames) {

@@ -33,10 +33,11 @@ struct FrameBrief {
 /// Whether a view's fraction in this frame counts in the means, minima and lists: known, with every tile.
 bool measured(const FrameBrief& frame, const std::optional<double>& fraction);
 
-/// The worst frames of one view (`occlusionFree` picks it), one per stretch of the route: frames
-/// in rising visible fraction (ties: the earlier frame), each taken when it lies at least
-/// separationM metres along the route from every frame already taken, until `count`. Only
-/// measured frames. Indices into `frames`.
+/// The worst frames of one view (`occlusionFree` picks it), one per stretch of the route: the
+/// frames that are the lowest of every frame closer than separationM metres along the route (the
+/// earliest of equal ones), lowest first, at most `count`. So each dip of the curve gives its
+/// lowest frame, and no two frames given are closer than separationM. Only measured frames
+/// (measured()) take part. Indices into `frames`.
 std::vector<int> worstFrames(const std::vector<FrameBrief>& frames, bool occlusionFree, int count, double separationM);
 
 /// The frames where the occlusion-free view shows less of the route than the perspective view

@@ -2,6 +2,7 @@
 every clearroute-drive test shares: the acceptance of the occlusion-free view, the summary against
 the frames, report.html against metrics.json, and the labels and ghost in the written frames."""
 import base64
+import bisect
 import html.parser
 import re
 import struct
@@ -122,16 +123,18 @@ def percent(v):
 
 
 def worst_frames(frames: list, view: str, count: int, separation_m: float) -> list:
-    """An independent reading of the report's rule: the measured frames in rising visible fraction
-    (ties: the earlier frame), each taken when at least separation_m from every one taken."""
-    order = sorted((measured(f, view), f["index"], f["distance_m"]) for f in frames if measured(f, view) is not None)
-    taken = []
-    for _, index, d in order:
-        if len(taken) == count:
-            break
-        if all(abs(d - t[1]) >= separation_m for t in taken):
-            taken.append((index, d))
-    return [i for i, _ in taken]
+    """An independent reading of the report's rule: the measured frames that are the lowest of all
+    measured frames closer than separation_m along the route (of equal ones the earliest), lowest
+    first (ties: the earlier frame), at most `count`."""
+    kept = sorted((f["distance_m"], f["index"], measured(f, view)) for f in frames if measured(f, view) is not None)
+    distances = [d for d, _, _ in kept]
+    worst = []
+    for d, i, v in kept:
+        lo = bisect.bisect_right(distances, d - separation_m)
+        hi = bisect.bisect_left(distances, d + separation_m)
+        if all(v < v2 or (v == v2 and i <= i2) for _, i2, v2 in kept[lo:hi]):
+            worst.append((v, i))
+    return [i for _, i in sorted(worst)[:count]]
 
 
 class _Page(html.parser.HTMLParser):

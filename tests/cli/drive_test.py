@@ -11,11 +11,12 @@ Checks, on route 1 (Encamp to Port d'Envalira):
      agrees with metrics.json (axes, toggle, worst frames one per stretch, embedded labelled
      stills) and the written frames carry their labels and the ghost of the hidden route;
   3. the same drive served over HTTP from a local server on loopback gives the same metrics;
-  4. a truncated and a deleted tile on the way give reported errors and missing tiles, not a crash:
-     the frames missing tiles are left out of the means and marked in the report, and the drive
-     writes everything, then exits 13;
-  5. with every tile of the first frame deleted, the frames that draw no terrain report their
-     route visibility as unknown (null), not 100 %, and the drive exits 13;
+  4. a truncated tile that part of the drive needs gives reported errors and missing tiles, not a
+     crash: the frames missing it are left out of the means (which are the other frames') and
+     marked in the report, and the drive writes everything, then exits 13;
+  5. with every tile of the first frame deleted, the deleted tiles are reported, the frames that
+     draw no terrain report their route visibility as unknown (null), not 100 %, and the drive
+     exits 13;
   6. an asynchronous start on a cold cache (as a head unit starts): whatever the loader's timing,
      the frames that drew no terrain are unknown and counted, and the exit status follows the
      stated share (summary.max_no_terrain_share).
@@ -132,17 +133,18 @@ def main() -> int:
         server.terminate()
         server.wait(timeout=10)
 
-    # 4. A damaged copy: truncate one tile and delete another that the drive needs: preferably
-    # tiles that come into view only later, so the drive has measured frames before them.
+    # 4. A damaged copy: truncate the tile the fewest frames of the stretch draw, so the others
+    # are measured.
     first = a["frames"][0]["tile_names"]
-    later = [t for f in a["frames"] for t in f["tile_names"] if t not in first]
-    victims = list(dict.fromkeys(later))[:2]
-    victims += [t for t in first if t not in victims][:2 - len(victims)]
+    wanted = {}
+    for f in a["frames"]:
+        for t in f["tile_names"]:
+            wanted[t] = wanted.get(t, 0) + 1
+    victim = min(sorted(wanted), key=lambda t: wanted[t])
     damaged = os.path.join(scratch, "damaged_tiles")
     shutil.copytree(tiles, damaged)
-    with open(os.path.join(damaged, "tiles", victims[0] + ".glb"), "r+b") as f:
+    with open(os.path.join(damaged, "tiles", victim + ".glb"), "r+b") as f:
         f.truncate(1000)
-    os.remove(os.path.join(damaged, "tiles", victims[1] + ".glb"))
     out = os.path.join(scratch, "damaged")
     d, _, code = drive(exe, damaged, out, route, *part, "--no-frames", expect=(EXIT_UNTRUSTED_DRIVE,))
     ds = d["summary"]
@@ -153,9 +155,11 @@ def main() -> int:
         problems.append("no frame reports missing tiles")
     if ds["frames"] != a["summary"]["frames"]:
         problems.append("the damaged drive did not complete")
-    print(f"damaged tiles {victims}: {ds['frames_with_missing_tiles']} of {ds['frames']} frames with tiles missing, "
-          f"{ds['perspective']['frames_measured']} measured; exit {code}")
-    checks["damaged tiles reported, left out, exit 13"] = problems
+    if not 0 < ds["frames_measured"] < ds["frames"]:
+        problems.append(f"{ds['frames_measured']} of {ds['frames']} frames measured: expected those without {victim}")
+    print(f"truncated tile {victim}: {ds['frames_with_missing_tiles']} of {ds['frames']} frames with tiles missing, "
+          f"{ds['frames_measured']} measured; exit {code}")
+    checks["damaged tile reported, its frames left out, exit 13"] = problems
 
     # 5. No terrain at all where the drive starts: every tile the first frame draws deleted.
     bare = os.path.join(scratch, "bare_tiles")
@@ -166,6 +170,8 @@ def main() -> int:
     e, _, code = drive(exe, bare, out, route, "--end-m", "300", "--fps", "2", expect=(EXIT_UNTRUSTED_DRIVE,))
     es, f0 = e["summary"], e["frames"][0]
     problems = summary_problems(e, code) + report_problems(os.path.join(out, "report.html"), e, stills=True)
+    if es["tile_errors"] == 0 or not any(t in es["problems"][-1] for t in first):
+        problems.append(f"the deleted tiles are not reported: {es['problems']}")
     if f0["route_visible_fraction"] is not None or f0["perspective"]["terrain_drawn"] or f0["tiles_drawn"] != 0:
         problems.append(f"frame 0 drew no tile but reports {f0['route_visible_fraction']}")
     if es["frames_without_terrain"] == 0 or not any("drew no terrain" in p for p in es["problems"]):
@@ -173,7 +179,7 @@ def main() -> int:
     problems += frame_image_problems(os.path.join(out, "frames", "00000.png"), f0, ["perspective"])
     print(f"no terrain: {es['frames_without_terrain']} of {es['frames']} frames drew no terrain; mean "
           f"{es['route_visible_fraction_mean']}; exit {code}")
-    checks["no terrain: visibility unknown, exit 13"] = problems
+    checks["deleted tiles, no terrain: visibility unknown, exit 13"] = problems
 
     # 6. An asynchronous start on a cold cache: the first frames may draw nothing while tiles load.
     out = os.path.join(scratch, "async")

@@ -49,10 +49,15 @@ TEST(DriveReport, WorstFramesAreOnePerStretch) {
   frames[100].perspective = 0.1;
   frames[100].tilesComplete = false;
   frames[150].perspective.reset();
-  EXPECT_EQ(worstFrames(frames, false, 2, 500), (std::vector<int>{50, 200}));
-  // The third is the earliest of the 0.9 frames at least 500 m from both: frame 0.
-  EXPECT_EQ(worstFrames(frames, false, 3, 500), (std::vector<int>{50, 200, 0}));
-  // Without a spacing the neighbours come next; with one longer than the drive, one frame.
+  EXPECT_EQ(worstFrames(frames, false, 1, 500), (std::vector<int>{50}));
+  // Two dips, two frames: the flat 0.9 between them is no stretch's worst (each 0.9 frame has an
+  // equal one just before it, or a dip within 500 m).
+  EXPECT_EQ(worstFrames(frames, false, 5, 500), (std::vector<int>{50, 200}));
+  // With 200 m the drive's first frame is a stretch's worst too: the earliest of its plateau, the
+  // dip more than 200 m away (later plateau frames each have an equal one just before them).
+  EXPECT_EQ(worstFrames(frames, false, 5, 200), (std::vector<int>{50, 200, 0}));
+  // Without a spacing every frame is its own stretch: the neighbours come next; with a spacing
+  // longer than the drive, one frame.
   EXPECT_EQ(worstFrames(frames, false, 3, 0), (std::vector<int>{50, 49, 51}));
   EXPECT_EQ(worstFrames(frames, false, 5, 5000), (std::vector<int>{50}));
   EXPECT_TRUE(worstFrames({}, false, 5, 500).empty());
@@ -120,7 +125,9 @@ TEST(DriveReport, PageHasTheAxesTheToggleTheListsAndTheStills) {
   EXPECT_EQ(count(html, "\">50 %</text>"), 1);  // 50 to 100 % every 10 %, 0 to 100 % every 20 %
   EXPECT_EQ(count(html, "\">60 %</text>"), 2);
   EXPECT_EQ(count(html, "\">0 %</text>"), 1);
-  EXPECT_EQ(count(html, "\">2.5</text>"), 2);   // km ticks every 0.5 km over 3 km
+  EXPECT_EQ(count(html, "\">2.5</text>"), 2);  // km ticks every 0.5 km over 3 km, from 0 (not -0)
+  EXPECT_EQ(count(html, "\">0.0</text>"), 2);
+  EXPECT_EQ(count(html, "\">-0.0</text>"), 0);
   EXPECT_EQ(count(html, "\">5:00</text>"), 2);  // time ticks every minute over 5 minutes
   // Both views in their own colours, in the legend and the series.
   EXPECT_EQ(count(html, "<polyline class=\"perspective\" fill=\"none\" stroke=\"#d55e00\""), 2);
