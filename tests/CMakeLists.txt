@@ -226,6 +226,9 @@ clearroute_add_gtest(test_drive_variational runtime/test_drive_variational.cpp L
 clearroute_add_gtest(test_drive_report runtime/test_drive_report.cpp LIBS clearroute_drive_core)
 clearroute_add_gtest(test_drive_labels runtime/test_drive_labels.cpp LIBS clearroute_drive_core)
 clearroute_add_gtest(test_drive_tool runtime/test_drive_tool.cpp LIBS clearroute_drive_core)
+add_executable(bench_drive_labels bench/bench_drive_labels.cpp)
+target_link_libraries(bench_drive_labels PRIVATE clearroute_drive_core benchmark::benchmark)
+clearroute_set_warnings(bench_drive_labels)
 # clearroute-drive --mode both on Andorra: per-view metrics, GLB snapshots, and the acceptance of the
 # occlusion-free view on routes 1, 3 and 4 (tests/cli/deform_test.py).
 add_test(NAME andorra_occlusion_free

@@ -146,52 +146,50 @@ GhostPoint between(const GhostPoint& a, const GhostPoint& b, double t) {
           a.y + t * (b.y - a.y)};
 }
 
-// Cuts one hidden run's polyline into dashes of the style's projected length, dash first.
+// Cuts one hidden run's polyline into dashes of the style's projected length, dash first: dash k
+// covers the screen arc lengths [k * period, k * period + dashPx] of the run, with the run's own
+// points inside it. A run of one point, or one that does not move on the screen, is a dot.
 void cutDashes(std::span<const GhostPoint> run, const GhostStyle& style, std::vector<std::vector<Enu>>& dashes) {
-  if (run.size() == 1 || !(style.dashPx > 0) || !(style.gapPx >= 0)) {  // a dot, or a solid ghost
+  std::vector<double> at(run.size(), 0.0);  // screen arc length at each point
+  for (std::size_t k = 1; k < run.size(); ++k) {
+    const double length = std::hypot(run[k].x - run[k - 1].x, run[k].y - run[k - 1].y);
+    at[k] = at[k - 1] + (std::isfinite(length) ? length : 0.0);
+  }
+  const double total = at.back(), period = style.dashPx + style.gapPx;
+  if (!(total > 0) || !(style.dashPx > 0) || !(style.gapPx >= 0) || total / period > 1e5) {  // a dot, or solid
     std::vector<Enu> all;
     for (const GhostPoint& p : run) all.push_back(p.world);
     dashes.push_back(std::move(all));
     return;
   }
-  const double period = style.dashPx + style.gapPx;
-  double phase = 0;  // position in the pattern, [0, period)
-  std::vector<Enu> dash;
-  for (std::size_t k = 0; k + 1 < run.size(); ++k) {
-    const GhostPoint &a = run[k], &b = run[k + 1];
-    const double length = std::hypot(b.x - a.x, b.y - a.y);
-    if (!(length > 0) || !std::isfinite(length)) continue;
-    double done = 0;
-    while (done < length) {
-      const bool inDash = phase < style.dashPx;
-      const double step = std::min(length - done, (inDash ? style.dashPx : period) - phase);
-      if (inDash) {
-        if (dash.empty()) dash.push_back(between(a, b, done / length).world);
-        dash.push_back(between(a, b, (done + step) / length).world);
-      }
-      done += step;
-      phase += step;
-      if (inDash && phase >= style.dashPx) {
-        dashes.push_back(std::move(dash));
-        dash.clear();
-      }
-      if (phase >= period) phase = 0;
-    }
+  std::size_t segment = 0;  // the segment holding arc length s; s only grows
+  auto pointAt = [&](double s) {
+    while (segment + 2 < run.size() && at[segment + 1] < s) ++segment;
+    const double span = at[segment + 1] - at[segment];
+    return between(run[segment], run[segment + 1], span > 0 ? std::clamp((s - at[segment]) / span, 0.0, 1.0) : 0.0)
+        .world;
+  };
+  for (double start = 0; start < total; start += period) {
+    const double end = std::min(start + style.dashPx, total);
+    std::vector<Enu> dash{pointAt(start)};
+    for (std::size_t k = segment + 1; k < run.size() && at[k] < end; ++k)
+      if (at[k] > start) dash.push_back(run[k].world);
+    dash.push_back(pointAt(end));
+    dashes.push_back(std::move(dash));
   }
-  if (!dash.empty()) dashes.push_back(std::move(dash));
 }
 
 }  // namespace
 
 int textWidth(std::string_view text, int scale) {
   if (text.empty()) return 0;
-  const int s = std::max(1, scale);
+  const int s = std::clamp(scale, 1, kMaxTextScale);
   return (static_cast<int>(text.size()) * kGlyphAdvance - (kGlyphAdvance - kGlyphWidth)) * s;
 }
 
 void drawText(Image& image, int x, int y, std::string_view text, Rgb8 colour, int scale) {
   if (!validImage(image)) return;
-  const int s = std::max(1, scale);
+  const int s = std::clamp(scale, 1, kMaxTextScale);
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char* const* glyph = glyphOf(text[i]);
     const int cellX = x + static_cast<int>(i) * kGlyphAdvance * s;
@@ -222,7 +220,7 @@ int labelScale(int imageHeight) {
 
 void drawViewLabel(Image& image, const ViewLabel& label, int scale) {
   if (!validImage(image)) return;
-  const int s = std::max(1, scale), pad = 4 * s, line = kLineHeight * s;
+  const int s = std::clamp(scale, 1, kMaxTextScale), pad = 4 * s, line = kLineHeight * s;
   const std::string visible =
       label.visibleFraction
           ? "route visible " + percentText(label.visibleFraction)
@@ -254,7 +252,7 @@ void drawViewLabel(Image& image, const ViewLabel& label, int scale) {
 
 void drawFramePosition(Image& image, int frame, double distanceM, int scale) {
   if (!validImage(image)) return;
-  const int s = std::max(1, scale), pad = 4 * s;
+  const int s = std::clamp(scale, 1, kMaxTextScale), pad = 4 * s;
   char text[64];
   std::snprintf(text, sizeof text, "frame %d, %.2f km", frame, distanceM / 1000);
   const int width = textWidth(text, s);

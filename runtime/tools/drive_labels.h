@@ -25,9 +25,11 @@ namespace clearroute::tools {
 /// below it for descenders; characters advance 6 pixels, lines 11. At scale s every font pixel is
 /// an s x s block. Characters outside printable ASCII (32..126) draw as '?'.
 inline constexpr int kGlyphWidth = 5, kGlyphHeight = 9, kGlyphAdvance = 6, kLineHeight = 11;
+/// Scales are clamped to 1..kMaxTextScale (labelScale gives 2 for the default frames).
+inline constexpr int kMaxTextScale = 16;
 
-/// Width in pixels of `text` in one line at `scale` (>= 1): its characters' advance, less the
-/// blank column after the last one.
+/// Width in pixels of `text` in one line at `scale`: its characters' advance, less the blank
+/// column after the last one.
 int textWidth(std::string_view text, int scale);
 
 /// Draws one line of text with the top-left corner of its first cell at (x, y), pixels.
