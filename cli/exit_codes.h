@@ -21,6 +21,8 @@ enum class ExitCode : int {
   RoadsUnreadable = 10,   ///< the road file is not a readable or usable OSM or vector file
   RoadsNoCrs = 11,        ///< a vector road layer has no coordinate reference system
   RoadsEmpty = 12,        ///< the road file is empty or holds no drivable road
+  UntrustedDrive = 13,    ///< the drive wrote its outputs, but its measurements cannot be trusted
+                          ///< (too many frames without terrain, tiles rejected)
 };
 
 /// The code as the int main() returns.
