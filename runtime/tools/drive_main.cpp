@@ -1,12 +1,17 @@
 // clearroute-drive command line (the only file of the tool that includes CLI11).
+#include "drive_gl.h"
 #include "drive_tool.h"
 
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cstdio>
+#include <memory>
 
 namespace {
+
+// --renderer gl where no GL renderer can be had (no EGL display or OpenGL ES 3.0 context).
+constexpr int kExitNoGl = 13;
 
 bool parseLatLon(const std::string& text, clearroute::Geodetic& out) {
   double lat = 0, lon = 0;
@@ -108,6 +113,15 @@ int main(int argc, char** argv) {
   bool allTerrainLandmarks = false;
   app.add_flag("--all-terrain-landmarks", allTerrainLandmarks,
                "use every terrain landmark in the area, not only those on a silhouette seen from the eye");
+  std::string renderer = "cpu", exportWeb;
+  app.add_option("--renderer", renderer,
+                 "cpu (the reference renderer, the deformation applied on the host) or gl (OpenGL ES 3.0 through "
+                 "headless EGL, the deformation applied by the reference vertex shader)")
+      ->check(CLI::IsMember({"cpu", "gl"}))
+      ->capture_default_str();
+  app.add_option("--export-web", exportWeb,
+                 "also write the drive as a static page there: tiles, every frame's camera and field, the metrics "
+                 "and a WebGL2 player (serve the directory over HTTP, e.g. python3 -m http.server)");
   app.add_flag("--no-frames", noFrames, "do not write frame PNGs (metrics only)");
   app.add_flag("--no-video", noVideo, "do not encode drive.mp4");
   try {
@@ -141,8 +155,20 @@ int main(int argc, char** argv) {
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
   o.writeFrames = !noFrames;
   o.writeVideo = !noVideo;
+  o.renderer = renderer == "gl" ? DriveRenderer::Gl : DriveRenderer::Cpu;
+  o.exportWebDir = exportWeb;
 
-  const auto r = runDrive(o);
+  std::unique_ptr<DriveGl> gl;
+  if (o.renderer == DriveRenderer::Gl) {
+    auto opened = DriveGl::open();
+    if (!opened.ok()) {
+      std::fprintf(stderr, "clearroute-drive: error: --renderer gl: no GL renderer: %s\n",
+                   opened.errors.joinedErrors().c_str());
+      return kExitNoGl;
+    }
+    gl = std::move(*opened.value);
+  }
+  const auto r = runDrive(o, gl.get());
   if (!r.ok()) {
     std::fprintf(stderr, "clearroute-drive: error: %s\n", r.errors.joinedErrors().c_str());
     return 1;
@@ -167,8 +193,13 @@ int main(int argc, char** argv) {
                 o.variationalEvery, s.variational.frames, 100 * s.variational.visibleMean,
                 100 * s.variational.visibleMin, s.variational.solveMsMedian,
                 s.variational.failed > 0 ? " (some frames failed: see metrics.json)" : "");
+  if (!s.glDevice.empty()) std::printf(" Drawn on the GL renderer: %s.", s.glDevice.c_str());
   std::printf(" %d frames had tiles missing and %d tile errors were reported. Metrics: %s; report: %s%s%s.\n",
               s.framesWithMissingTiles, s.errors, s.metrics.c_str(), s.report.c_str(),
               s.video.empty() ? "" : "; video: ", s.video.c_str());
+  if (!s.web.empty())
+    std::printf("clearroute-drive: web player: %s/index.html (serve it: python3 -m http.server -d %s 8000, then open "
+                "http://127.0.0.1:8000/)\n",
+                s.web.c_str(), s.web.c_str());
   return 0;
 }

@@ -26,10 +26,11 @@ std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMes
         const Enu e{p[0], p[1], p[2]};
         pts.push_back(map ? map(e, (road.flags & kEdgeTunnel) != 0) : e);
       }
-      lines.push_back({std::move(pts), {150, 150, 150}, 1.5, true, depthBiasM, slope});
+      lines.push_back({std::move(pts), kRoadLine.rgb, kRoadLine.widthPx, true, depthBiasM, slope});
     }
-  lines.push_back({routeSlice(route, 0, carDistanceM), {150, 200, 255}, 4.0, true, depthBiasM, slope});
-  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), {220, 0, 0}, 6.0, true, depthBiasM, slope});
+  lines.push_back({routeSlice(route, 0, carDistanceM), kPastRouteLine.rgb, kPastRouteLine.widthPx, true, depthBiasM, slope});
+  lines.push_back(
+      {routeSlice(route, carDistanceM, route.lengthM), kRouteAheadLine.rgb, kRouteAheadLine.widthPx, true, depthBiasM, slope});
   return lines;
 }
 

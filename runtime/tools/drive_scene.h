@@ -22,8 +22,17 @@ std::vector<Enu> routeSlice(const Route& route, double from, double to);
 /// for road points in tunnels. Empty: the identity.
 using PointMap = std::function<Enu(const Enu& point, bool tunnel)>;
 
-/// The lines of a view: the tiles' roads grey (1.5 px), the route behind the car light blue
-/// (4 px), the route ahead red (6 px), all depth-tested as the visibility metric tests (its
+/// How a kind of line is drawn: its colour and width (pixels).
+struct DriveLineStyle {
+  Rgb8 rgb;
+  double widthPx = 1;
+};
+inline constexpr DriveLineStyle kRoadLine{{150, 150, 150}, 1.5};       ///< the tiles' other roads
+inline constexpr DriveLineStyle kPastRouteLine{{150, 200, 255}, 4.0};  ///< the route behind the car
+inline constexpr DriveLineStyle kRouteAheadLine{{220, 0, 0}, 6.0};     ///< the route ahead
+
+/// The lines of a view: the tiles' roads (kRoadLine), the route behind the car (kPastRouteLine),
+/// the route ahead (kRouteAheadLine), all depth-tested as the visibility metric tests (its
 /// depthBiasM and depthSlopeBiasPx, visibility.h). The route is drawn as
 /// given (map it before); the roads' points go through `map`.
 std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMesh>> tiles, const Route& route,

@@ -1,8 +1,10 @@
 #include "drive_tool.h"
 
+#include "drive_gl.h"
 #include "drive_report.h"
 #include "drive_scene.h"
 #include "drive_variational.h"
+#include "drive_web.h"
 
 #include <clearroute/fetch.h>
 #include <clearroute/glb_write.h>
@@ -43,6 +45,7 @@ struct ViewFrame {
   VisibilityResult vis;
   double renderMs = 0, metricsMs = 0;
   double jitterPx = std::numeric_limits<double>::quiet_NaN();
+  ErrorList errors;  // the GL renderer's
 };
 
 json visibilityJson(const ViewFrame& v) {
@@ -54,20 +57,32 @@ json visibilityJson(const ViewFrame& v) {
           {"jitter_px", nullable(v.jitterPx)}};
 }
 
-// The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not).
+// The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not;
+// for the GL renderer undeformed, with the field it applies: drive_gl.h).
 struct ViewScene {
   std::vector<RenderMesh> meshes;
   std::vector<RenderLine> lines;
   Enu car;
+  std::span<const std::shared_ptr<const TileMesh>> tiles;  // meshes[k] is tiles[k]'s (the GL cache keys)
+  const ViewDeformation* field = nullptr;                  // GL: applied by the vertex shader
 };
 
 // Renders a view and measures the route in it (the depth buffer holds the terrain only when the
-// metric runs: lines and the car do not write depth).
+// metric runs: lines and the car do not write depth). `gl` non-null: on the GL renderer.
 ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route& route, double carDistanceM,
                      double headingRad, const VisibilityOptions& visibility, const ShadingOptions& shading,
-                     FrameBuffers& buffers) {
+                     FrameBuffers& buffers, DriveGl* gl) {
   ViewFrame out;
   auto t = Clock::now();
+  if (gl != nullptr) {
+    out.errors = gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field,
+                          buffers);
+    out.renderMs = msSince(t);
+    t = Clock::now();
+    out.vis = measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
+    out.metricsMs = msSince(t);
+    return out;
+  }
   renderTerrain(view, scene.meshes, buffers, shading);
   out.renderMs = msSince(t);
   t = Clock::now();
@@ -171,7 +186,7 @@ json summaryJson(const ModeSummary& s, const ViewTotals& t, bool deformed) {
 
 }  // namespace
 
-Result<DriveSummary> runDrive(const DriveToolOptions& o) {
+Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
   Result<DriveSummary> result;
   auto fail = [&](const std::string& message) {
     result.errors.addError(message);
@@ -182,6 +197,16 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   if (wantDeformed) {
     const ErrorList e = validate(o.deform);
     if (e.hasErrors()) return fail(e.joinedErrors());
+  }
+  // The GL renderer (--renderer gl): the caller's, or one opened here.
+  std::unique_ptr<DriveGl> ownGl;
+  if (o.renderer != DriveRenderer::Gl) {
+    gl = nullptr;
+  } else if (gl == nullptr) {
+    auto opened = DriveGl::open();
+    if (!opened.ok()) return fail("--renderer gl: " + opened.errors.joinedErrors());
+    ownGl = std::move(*opened.value);
+    gl = ownGl.get();
   }
 
   // Tileset, cache and routing graph through the same fetcher a head unit would use.
@@ -257,6 +282,26 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
   // and leaves shaded slopes nearly black).
   ShadingOptions shading;
   shading.ambient = 0.65;
+  // --export-web: the page plays what this loop draws.
+  std::unique_ptr<WebExport> web;
+  if (!o.exportWebDir.empty()) {
+    WebExportSettings ws;
+    ws.dir = o.exportWebDir;
+    ws.assets = defaultWebAssets();
+    ws.tiles = o.tiles;
+    ws.tileset = &tileset;
+    ws.route = &route;
+    ws.width = o.camera.width;
+    ws.height = o.camera.height;
+    ws.framesPerSecond = o.drive.framesPerSecond;
+    ws.perspective = wantPerspective;
+    ws.occlusionFree = wantDeformed;
+    ws.shading = shading;
+    ws.visibility = o.visibility;
+    auto made = WebExport::create(ws);
+    if (!made.ok()) return fail(made.errors.joinedErrors());
+    web = std::move(*made.value);
+  }
   // Per-frame metrics go to a side file as they are made, so memory stays flat over a long drive;
   // metrics.json is assembled from it at the end.
   const std::filesystem::path framesPath = o.outDir / "metrics.frames.partial";
@@ -308,28 +353,27 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     }
 
     // Textures and triangle clusters (render.h) of the drawn tiles, made once while they stay in
-    // view. Clusters depend on the indices only, so they serve the deformed positions too.
-    std::map<std::string, Image> keep;
-    std::map<std::string, MeshClusters> keepClusters;
+    // view, and kept in place meanwhile (the GL renderer's cache knows a mesh's texture by its
+    // address). Clusters depend on the indices only, so they serve the deformed positions too; the
+    // GL renderer makes its own.
+    std::set<std::string> inView;
     for (const auto& tile : visible) {
       const std::string key = tileName(tile->address);
-      auto it = textures.find(key);
-      if (it == textures.end()) {
+      inView.insert(key);
+      if (!textures.contains(key)) {
         auto image = decodePng(tile->texturePng);
-        it = textures.emplace(key, image.ok() ? std::move(*image.value) : Image{}).first;
+        textures.emplace(key, image.ok() ? std::move(*image.value) : Image{});
       }
-      keep.emplace(key, std::move(it->second));
-      auto c = clusters.find(key);
-      if (c == clusters.end()) c = clusters.emplace(key, buildMeshClusters(tile->indices)).first;
-      keepClusters.emplace(key, std::move(c->second));
+      if (gl == nullptr && !clusters.contains(key)) clusters.emplace(key, buildMeshClusters(tile->indices));
     }
-    textures = std::move(keep);
-    clusters = std::move(keepClusters);
+    std::erase_if(textures, [&](const auto& entry) { return !inView.contains(entry.first); });
+    std::erase_if(clusters, [&](const auto& entry) { return !inView.contains(entry.first); });
     auto meshOf = [&](const TileMesh& tile, std::span<const float> positions) {
       const std::string key = tileName(tile.address);
       const Image& texture = textures.at(key);
+      const auto c = clusters.find(key);
       return RenderMesh{positions,    tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
-                        &clusters.at(key)};
+                        c != clusters.end() ? &c->second : nullptr};
     };
 
     // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
@@ -395,8 +439,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
       scene.lines = driveLines(visible, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
+      scene.tiles = visible;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
-                               perspectiveBuffers);
+                               perspectiveBuffers, gl);
+      if (perspective.errors.hasErrors()) return fail("frame " + std::to_string(fi) + ": " + perspective.errors.joinedErrors());
       if (pastPerspective.size() == 2)
         perspective.jitterPx = jitterPx(tracked, pastPerspective[0], pastPerspective[1], {view, std::nullopt});
       pastPerspective.push_back({view, std::nullopt});
@@ -431,35 +477,47 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
       const int every = std::max(1, static_cast<int>(std::lround(o.drive.framesPerSecond / o.deform.keyframeRateHz)));
       const int latestKey = update.newestKeyframe * every;
 
-      // Apply: the drawn tiles' vertices, the route, the roads and the car.
+      // Apply: the drawn tiles' vertices, the route, the roads and the car. On the GL path the
+      // vertex shader moves the vertices, the roads and the car; the host drapes the route (and
+      // deforms the vertices only for a GLB snapshot).
       t = Clock::now();
       ViewScene scene;
+      const bool glbDue = o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0;
       std::map<std::string, std::vector<float>> keepXyz;
-      for (const auto& tile : visible) {
-        const std::string key = tileName(tile->address);
-        const auto box = boxes.find({tile->address.x, tile->address.y});
-        if (!field || box == boxes.end() || !boxTouchesField(*box->second, field->flattening)) {
-          scene.meshes.push_back(meshOf(*tile, tile->positions));
-          continue;
+      if (gl == nullptr || glbDue) {
+        for (const auto& tile : visible) {
+          const std::string key = tileName(tile->address);
+          const auto box = boxes.find({tile->address.x, tile->address.y});
+          if (!field || box == boxes.end() || !boxTouchesField(*box->second, field->flattening)) {
+            scene.meshes.push_back(meshOf(*tile, tile->positions));
+            continue;
+          }
+          std::vector<float> xyz = std::move(deformedXyz[key]);
+          xyz.resize(tile->positions.size());
+          deformPositions(*field, tile->positions, xyz);
+          auto& stored = keepXyz[key] = std::move(xyz);
+          scene.meshes.push_back(meshOf(*tile, stored));
         }
-        std::vector<float> xyz = std::move(deformedXyz[key]);
-        xyz.resize(tile->positions.size());
-        deformPositions(*field, tile->positions, xyz);
-        auto& stored = keepXyz[key] = std::move(xyz);
-        scene.meshes.push_back(meshOf(*tile, stored));
       }
       deformedXyz = std::move(keepXyz);
+      if (gl != nullptr) {
+        scene.meshes.clear();
+        for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
+        scene.tiles = visible;
+        scene.field = field ? &*field : nullptr;
+      }
       deformedRoute = route;
       if (field)
         for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
       PointMap map;
-      if (field) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
+      if (field && gl == nullptr) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
       scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility, map);
-      scene.car = field ? deformPoint(*field, frame.car) : frame.car;
+      scene.car = field && gl == nullptr ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);
 
       deformed = renderView(view, scene, deformedRoute, frame.distanceM, frame.headingRad, o.visibility, shading,
-                            deformedBuffers);
+                            deformedBuffers, gl);
+      if (deformed.errors.hasErrors()) return fail("frame " + std::to_string(fi) + ": " + deformed.errors.joinedErrors());
       if (pastDeformed.size() == 2) deformed.jitterPx = jitterPx(tracked, pastDeformed[0], pastDeformed[1], {view, field});
       pastDeformed.push_back({view, field});
       if (pastDeformed.size() > 2) pastDeformed.pop_front();
@@ -496,6 +554,12 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
         deformJson["floor_samples"] = latest.floorSamples;
         deformJson["floor_max"] = latest.floorMax;
       }
+    }
+
+    if (web != nullptr) {
+      const WebFrame wf{fi, frame.timeS, frame.distanceM, frame.car, frame.headingRad, view, visible,
+                        field ? &*field : nullptr, wantDeformed ? &deformedRoute : nullptr};
+      if (const ErrorList e = web->addFrame(wf); e.hasErrors()) return fail(e.joinedErrors());
     }
 
     // The frame image: one view, or both side by side (perspective left).
@@ -602,7 +666,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
                   {"frames_with_missing_tiles", framesWithMissing},
                   {"tile_errors", errorCount},
                   {"deform_errors", deformErrors},
-                  {"glb_written", glbWritten}};
+                  {"glb_written", glbWritten},
+                  {"renderer", gl != nullptr ? "gl" : "cpu"}};
+  if (gl != nullptr) summary["gl_device"] = s.glDevice = gl->deviceLine();
   if (wantPerspective) summary["perspective"] = summaryJson(s.perspective, perspectiveTotals, false);
   if (wantDeformed) summary["nonperspective"] = summaryJson(s.nonperspective, deformedTotals, true);
   if (o.solver == DriveSolver::Variational) {
@@ -646,6 +712,13 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o) {
     out << "\n ]\n}\n";
   }
   std::filesystem::remove(framesPath, ec);
+  if (web != nullptr) {
+    if (const ErrorList e = web->finish(s.metrics); e.hasErrors()) {
+      result.value.reset();  // no summary: the drive failed
+      return fail(e.joinedErrors());
+    }
+    s.web = o.exportWebDir;
+  }
 
   // The worst frames of the main view.
   std::vector<int> order(static_cast<std::size_t>(frameCount));

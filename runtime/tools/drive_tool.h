@@ -41,6 +41,14 @@ enum class DriveMode { Perspective, NonPerspective, Both };
 /// so only a few frames.
 enum class DriveSolver { Landmarks, Variational };
 
+/// Which renderer draws and measures the views. Cpu: the reference renderer (render.h), the
+/// deformation applied to the vertices on the host (deformPositions). Gl: the OpenGL ES 3.0
+/// renderer (gl_renderer.h, drive_gl.h), the deformation applied by the reference vertex shader;
+/// the same scene, the same metric on its depth buffer.
+enum class DriveRenderer { Cpu, Gl };
+
+class DriveGl;
+
 struct DriveToolOptions {
   std::string tiles;                 ///< a tileset directory, or an http(s) URL of one
   RouteEnds ends;
@@ -62,6 +70,10 @@ struct DriveToolOptions {
   /// ahead as a LINES primitive and the frame's camera go to glb/NNNNN.glb. 0: never.
   int exportGlbEvery = 0;
   DriveSolver solver = DriveSolver::Landmarks;
+  DriveRenderer renderer = DriveRenderer::Cpu;
+  /// Non-empty: also write the drive as a static web page there (drive_web.h): the tiles, every
+  /// frame's camera and field, the metrics and a WebGL2 player running the same shader.
+  std::filesystem::path exportWebDir;
   int variationalEvery = 100;        ///< with DriveSolver::Variational: every K-th frame (K > 0)
   /// Terrain vertices tracked for the temporal jitter metric: every jitterStride-th vertex of each
   /// drawn tile within the deformation radius and on screen (a prime, so it does not alias the grid).
@@ -94,11 +106,13 @@ struct DriveSummary {
   int framesWithMissingTiles = 0;
   int errors = 0;
   std::vector<std::string> warnings;  ///< e.g. stretches of a route file with no baked road
-  std::filesystem::path metrics, report, video;
+  std::string glDevice;  ///< DriveRenderer::Gl: what it ran on (DriveGl::deviceLine)
+  std::filesystem::path metrics, report, video, web;
 };
 
-/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/). Never
-/// throws for bad data: a route or tileset that cannot be used comes back as errors.
-Result<DriveSummary> runDrive(const DriveToolOptions& options);
+/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/, the web
+/// page). Never throws for bad data: a route or tileset that cannot be used comes back as errors.
+/// With DriveRenderer::Gl it draws on `gl` (opened here when null: DriveGl::open's errors).
+Result<DriveSummary> runDrive(const DriveToolOptions& options, DriveGl* gl = nullptr);
 
 }  // namespace clearroute::tools

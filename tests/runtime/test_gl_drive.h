@@ -19,6 +19,7 @@
 #include <clearroute/tile_cache.h>
 #include <clearroute/visibility.h>
 
+#include "drive_gl.h"
 #include "drive_scene.h"
 
 #include <nlohmann/json.hpp>
@@ -213,13 +214,8 @@ inline ErrorList renderGlView(GlRenderer& gl, const GlDrive& d, const GlDriveFra
     meshes.push_back({glMeshKey(tile->address),
                       RenderMesh{tile->positions, tile->normals, tile->texcoords, tile->indices, textureOf(d, *tile)}});
   const std::vector<RenderLine>& lines = field != nullptr ? f.deformedLines : f.lines;
-  GlScene scene;
-  scene.meshes = meshes;
-  scene.lines = std::span(lines).first(lines.size() - 2);
-  scene.placedLines = std::span(lines).last(2);
-  scene.car = f.drive.car;
-  scene.carHeadingRad = f.drive.headingRad;
-  return gl.draw(f.camera, scene, d.shading, field, out, readback);
+  return gl.draw(f.camera, tools::driveGlScene(meshes, lines, f.drive.car, f.drive.headingRad), d.shading, field, out,
+                 readback);
 }
 
 }  // namespace clearroute::test
