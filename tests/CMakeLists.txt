@@ -273,3 +273,32 @@ if(CLEARROUTE_BUILD_GL)
                                               CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}")
   clearroute_set_warnings(bench_gl)
 endif()
+
+# --- clearroute-drive on the GL path and its web page ---
+# --renderer gl (drive_gl.h): no EGL display is exit 13; a stretch of route 1 on both renderers
+# agrees; the whole of route 1 at 1 fps passes the occlusion-free acceptance (tests/cli/drive_gl_test.py).
+if(CLEARROUTE_BUILD_GL)
+  add_test(NAME andorra_drive_gl
+           COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_gl_test.py $<TARGET_FILE:clearroute-drive>
+                   ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive_gl)
+  set_tests_properties(andorra_drive_gl PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                       TIMEOUT 2400)
+endif()
+# --export-web (drive_web.h): the page's files, and its player in headless chromium against the
+# CPU reference frames (tests/cli/drive_web_test.py, tests/js/web_player_test.mjs).
+add_test(NAME andorra_drive_web
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_web_test.py $<TARGET_FILE:clearroute-drive>
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive_web ${PROJECT_SOURCE_DIR}/runtime/shaders
+                 ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/web_player_test.mjs)
+set_tests_properties(andorra_drive_web PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 900)
+# The web page's 16-bit field (drive_web.h): exact analytic cases one by one; on Andorra what it
+# does to the drawn vertices, as one test on the bake fixture.
+add_executable(test_drive_web runtime/test_drive_web.cpp)
+target_link_libraries(test_drive_web PRIVATE clearroute_test_support GTest::gtest_main clearroute_drive_core
+                                             nlohmann_json::nlohmann_json)
+clearroute_set_warnings(test_drive_web)
+gtest_discover_tests(test_drive_web TEST_FILTER "-WebAndorra.*" DISCOVERY_TIMEOUT 60)
+add_test(NAME andorra_web_quantisation COMMAND ${_needs_andorra} $<TARGET_FILE:test_drive_web> --gtest_filter=WebAndorra.*)
+set_tests_properties(andorra_web_quantisation PROPERTIES FIXTURES_REQUIRED andorra
+                     ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}" LABELS realdata SKIP_RETURN_CODE 77)

@@ -1,6 +1,7 @@
 // web_player_test.mjs: the page clearroute-drive --export-web writes, in headless chromium.
 //
 //   node web_player_test.mjs WEB_DIR CPU_FRAMES_DIR OUT_DIR --frames I,J,K [--mean-max L] [--edge-mean-max E]
+//        [--differing-max F]
 //
 // WEB_DIR is the export of a `--mode both` drive whose CPU reference frames (perspective left,
 // occlusion-free right) are in CPU_FRAMES_DIR. The page is served from WEB_DIR on loopback by this
@@ -9,7 +10,8 @@
 //   1. it loads and plays with no console error, page error or failed request;
 //   2. at each given frame, in both views, the canvas read back against the CPU reference frame:
 //      the mean absolute difference per channel (0..255) at most --mean-max over the pixels away
-//      from edges, and at most --edge-mean-max over all pixels. A pixel is an edge when its 3 x 3
+//      from edges, at most --edge-mean-max over all pixels, and at most a fraction --differing-max
+//      of the pixels differing at all (a missing car or a shifted line moves few pixels). A pixel is an edge when its 3 x 3
 //      neighbourhood in the CPU frame holds two 4-neighbours more than 48 apart (summed over the
 //      channels): silhouettes against the sky or a farther slope, and the borders of lines and the
 //      car, where a rasteriser's rounding moves a boundary by a pixel;
@@ -31,7 +33,8 @@ const EDGE_JUMP = 48;      // summed over RGB, between 4-neighbours of the CPU f
 
 function usage(message) {
   if (message) console.error(message);
-  console.error('usage: node web_player_test.mjs WEB_DIR CPU_FRAMES_DIR OUT_DIR --frames I,J,K [--mean-max L] [--edge-mean-max E]');
+  console.error('usage: node web_player_test.mjs WEB_DIR CPU_FRAMES_DIR OUT_DIR --frames I,J,K [--mean-max L] ' +
+                '[--edge-mean-max E] [--differing-max F]');
   process.exit(2);
 }
 
@@ -77,21 +80,23 @@ function half(image, right) {
 
 function compare(cpu, page) {
   const mask = edgeMask(cpu), n = cpu.width * cpu.height, diff = new Uint8Array(3 * n);
-  let all = 0, away = 0, awayCount = 0, differing = 0;
+  let all = 0, away = 0, awayCount = 0, differing = 0, awayMax = 0, byOne = 0;
   for (let i = 0; i < n; i++) {
-    let d = 0;
+    let d = 0, largest = 0;
     for (let c = 0; c < 3; c++) {
       const e = Math.abs(cpu.rgb[3 * i + c] - page.rgb[3 * i + c]);
       d += e;
+      largest = Math.max(largest, e);
       diff[3 * i + c] = Math.min(255, 8 * e);
     }
     all += d;
     differing += d > 0 ? 1 : 0;
+    byOne += largest === 1 ? 1 : 0;
     if (mask[i]) diff.set([0, 0, Math.max(96, diff[3 * i + 2])], 3 * i);
-    else away += d, awayCount++;
+    else away += d, awayCount++, awayMax = Math.max(awayMax, largest);
   }
   return { meanAll: all / (3 * n), meanAway: away / (3 * Math.max(1, awayCount)), masked: 1 - awayCount / n,
-           differing: differing / n, diff };
+           differing: differing / n, byOne: differing > 0 ? byOne / differing : 1, awayMax, diff };
 }
 
 // Panels side by side and rows stacked: rows of equally sized RGB images.
@@ -109,6 +114,7 @@ async function main() {
   const frames = (option(args, '--frames', '') || '').split(',').filter(Boolean).map(Number);
   const meanMax = Number(option(args, '--mean-max', '1'));
   const edgeMeanMax = Number(option(args, '--edge-mean-max', '4'));
+  const differingMax = Number(option(args, '--differing-max', '0.05'));
   if (args.length !== 3 || !frames.length || frames.some((f) => !Number.isInteger(f) || f < 0)) usage();
   const [webDir, cpuDir, outDir] = args.map((a) => path.resolve(a));
   if (!fs.existsSync(path.join(webDir, 'index.html'))) usage(`${webDir}: no index.html`);
@@ -147,10 +153,12 @@ async function main() {
         console.log(`web_player: frame ${f} ${name}: visible ${(100 * v.visibleFraction).toFixed(2)} % of ${v.samples} ` +
                     `samples (metrics.json ${(100 * expected).toFixed(2)} %, ${pp.toFixed(2)} pp); mean |difference| ` +
                     `${c.meanAway.toFixed(4)} / 255 away from edges (${(100 * c.masked).toFixed(1)} % masked), ` +
-                    `${c.meanAll.toFixed(4)} / 255 over all pixels, ${(100 * c.differing).toFixed(2)} % of pixels differ`);
+                    `${c.meanAll.toFixed(4)} / 255 over all pixels; ${(100 * c.differing).toFixed(2)} % of pixels differ, ` +
+                    `${(100 * c.byOne).toFixed(1)} % of those by one level; largest away from edges ${c.awayMax}`);
         if (!(pp <= VISIBLE_PP_MAX)) failures.push(`frame ${f} ${name}: visible fraction ${pp.toFixed(2)} pp from metrics.json`);
         if (!(c.meanAway <= meanMax)) failures.push(`frame ${f} ${name}: mean difference ${c.meanAway.toFixed(3)} > ${meanMax} away from edges`);
         if (!(c.meanAll <= edgeMeanMax)) failures.push(`frame ${f} ${name}: mean difference ${c.meanAll.toFixed(3)} > ${edgeMeanMax} over all pixels`);
+        if (!(c.differing <= differingMax)) failures.push(`frame ${f} ${name}: ${(100 * c.differing).toFixed(2)} % of the pixels differ`);
         rows.push([reference, shown, { width: drive.width, height: drive.height, rgb: c.diff }]);
       }
       fs.writeFileSync(path.join(outDir, `frame_${String(f).padStart(5, '0')}.png`), writePng(panels(rows)));
