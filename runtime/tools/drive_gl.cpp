@@ -64,14 +64,17 @@ DriveGl::DriveGl(std::unique_ptr<State> state) : state_(std::move(state)) {}
 DriveGl::~DriveGl() = default;
 
 Result<std::unique_ptr<DriveGl>> DriveGl::open() {
-  return Result<std::unique_ptr<DriveGl>>::failure("this build has no GL renderer (configured with CLEARROUTE_BUILD_GL=OFF)");
+  return Result<std::unique_ptr<DriveGl>>::failure(
+      "this build has no GL renderer (configured with CLEARROUTE_BUILD_GL=OFF)");
 }
 
-std::string DriveGl::deviceLine() const { return {}; }
+std::string DriveGl::deviceLine() const {
+  return {};
+}
 
-ErrorList DriveGl::draw(const CameraView&, std::span<const std::shared_ptr<const TileMesh>>, std::span<const RenderMesh>,
-                        std::span<const RenderLine>, const Enu&, double, const ShadingOptions&, const ViewDeformation*,
-                        FrameBuffers&) {
+ErrorList DriveGl::draw(const CameraView&, std::span<const std::shared_ptr<const TileMesh>>,
+                        std::span<const RenderMesh>, std::span<const RenderLine>, const Enu&, double,
+                        const ShadingOptions&, const ViewDeformation*, FrameBuffers&) {
   ErrorList e;
   e.addError("this build has no GL renderer");
   return e;

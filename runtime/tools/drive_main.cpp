@@ -198,8 +198,9 @@ int main(int argc, char** argv) {
               s.framesWithMissingTiles, s.errors, s.metrics.c_str(), s.report.c_str(),
               s.video.empty() ? "" : "; video: ", s.video.c_str());
   if (!s.web.empty())
-    std::printf("clearroute-drive: web player: %s/index.html (serve it: python3 -m http.server -d %s 8000, then open "
-                "http://127.0.0.1:8000/)\n",
-                s.web.c_str(), s.web.c_str());
+    std::printf(
+        "clearroute-drive: web player: %s/index.html (serve it: python3 -m http.server -d %s 8000, then open "
+        "http://127.0.0.1:8000/)\n",
+        s.web.c_str(), s.web.c_str());
   return 0;
 }

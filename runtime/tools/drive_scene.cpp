@@ -28,9 +28,10 @@ std::vector<RenderLine> driveLines(std::span<const std::shared_ptr<const TileMes
       }
       lines.push_back({std::move(pts), kRoadLine.rgb, kRoadLine.widthPx, true, depthBiasM, slope});
     }
-  lines.push_back({routeSlice(route, 0, carDistanceM), kPastRouteLine.rgb, kPastRouteLine.widthPx, true, depthBiasM, slope});
   lines.push_back(
-      {routeSlice(route, carDistanceM, route.lengthM), kRouteAheadLine.rgb, kRouteAheadLine.widthPx, true, depthBiasM, slope});
+      {routeSlice(route, 0, carDistanceM), kPastRouteLine.rgb, kPastRouteLine.widthPx, true, depthBiasM, slope});
+  lines.push_back({routeSlice(route, carDistanceM, route.lengthM), kRouteAheadLine.rgb, kRouteAheadLine.widthPx, true,
+                   depthBiasM, slope});
   return lines;
 }
 

@@ -75,8 +75,8 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
   ViewFrame out;
   auto t = Clock::now();
   if (gl != nullptr) {
-    out.errors = gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field,
-                          buffers);
+    out.errors =
+        gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
     out.renderMs = msSince(t);
     t = Clock::now();
     out.vis = measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
@@ -372,8 +372,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       const std::string key = tileName(tile.address);
       const Image& texture = textures.at(key);
       const auto c = clusters.find(key);
-      return RenderMesh{positions,    tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
-                        c != clusters.end() ? &c->second : nullptr};
+      const MeshClusters* meshClusters = c != clusters.end() ? &c->second : nullptr;  // none on the GL path
+      return RenderMesh{positions,   tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
+                        meshClusters};
     };
 
     // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
@@ -442,7 +443,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       scene.tiles = visible;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
                                perspectiveBuffers, gl);
-      if (perspective.errors.hasErrors()) return fail("frame " + std::to_string(fi) + ": " + perspective.errors.joinedErrors());
+      if (perspective.errors.hasErrors())
+        return fail("frame " + std::to_string(fi) + ": " + perspective.errors.joinedErrors());
       if (pastPerspective.size() == 2)
         perspective.jitterPx = jitterPx(tracked, pastPerspective[0], pastPerspective[1], {view, std::nullopt});
       pastPerspective.push_back({view, std::nullopt});
@@ -484,23 +486,22 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       ViewScene scene;
       const bool glbDue = o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0;
       std::map<std::string, std::vector<float>> keepXyz;
-      if (gl == nullptr || glbDue) {
-        for (const auto& tile : visible) {
-          const std::string key = tileName(tile->address);
-          const auto box = boxes.find({tile->address.x, tile->address.y});
-          if (!field || box == boxes.end() || !boxTouchesField(*box->second, field->flattening)) {
-            scene.meshes.push_back(meshOf(*tile, tile->positions));
-            continue;
-          }
-          std::vector<float> xyz = std::move(deformedXyz[key]);
-          xyz.resize(tile->positions.size());
-          deformPositions(*field, tile->positions, xyz);
-          auto& stored = keepXyz[key] = std::move(xyz);
-          scene.meshes.push_back(meshOf(*tile, stored));
+      for (const auto& tile : visible) {
+        const std::string key = tileName(tile->address);
+        const auto box = boxes.find({tile->address.x, tile->address.y});
+        if (!field || (gl != nullptr && !glbDue) || box == boxes.end() ||
+            !boxTouchesField(*box->second, field->flattening)) {
+          scene.meshes.push_back(meshOf(*tile, tile->positions));
+          continue;
         }
+        std::vector<float> xyz = std::move(deformedXyz[key]);
+        xyz.resize(tile->positions.size());
+        deformPositions(*field, tile->positions, xyz);
+        auto& stored = keepXyz[key] = std::move(xyz);
+        scene.meshes.push_back(meshOf(*tile, stored));
       }
       deformedXyz = std::move(keepXyz);
-      if (gl != nullptr) {
+      if (gl != nullptr) {  // the original meshes, the field for the shader
         scene.meshes.clear();
         for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
         scene.tiles = visible;
@@ -517,7 +518,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
 
       deformed = renderView(view, scene, deformedRoute, frame.distanceM, frame.headingRad, o.visibility, shading,
                             deformedBuffers, gl);
-      if (deformed.errors.hasErrors()) return fail("frame " + std::to_string(fi) + ": " + deformed.errors.joinedErrors());
+      if (deformed.errors.hasErrors())
+        return fail("frame " + std::to_string(fi) + ": " + deformed.errors.joinedErrors());
       if (pastDeformed.size() == 2) deformed.jitterPx = jitterPx(tracked, pastDeformed[0], pastDeformed[1], {view, field});
       pastDeformed.push_back({view, field});
       if (pastDeformed.size() > 2) pastDeformed.pop_front();
@@ -557,8 +559,15 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     }
 
     if (web != nullptr) {
-      const WebFrame wf{fi, frame.timeS, frame.distanceM, frame.car, frame.headingRad, view, visible,
-                        field ? &*field : nullptr, wantDeformed ? &deformedRoute : nullptr};
+      const WebFrame wf{.index = fi,
+                        .timeS = frame.timeS,
+                        .distanceM = frame.distanceM,
+                        .car = frame.car,
+                        .headingRad = frame.headingRad,
+                        .camera = view,
+                        .tiles = visible,
+                        .field = field ? &*field : nullptr,
+                        .placedRoute = wantDeformed ? &deformedRoute : nullptr};
       if (const ErrorList e = web->addFrame(wf); e.hasErrors()) return fail(e.joinedErrors());
     }
 
@@ -666,8 +675,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                   {"frames_with_missing_tiles", framesWithMissing},
                   {"tile_errors", errorCount},
                   {"deform_errors", deformErrors},
-                  {"glb_written", glbWritten},
-                  {"renderer", gl != nullptr ? "gl" : "cpu"}};
+                  {"glb_written", glbWritten}};
+  summary["renderer"] = gl != nullptr ? "gl" : "cpu";
   if (gl != nullptr) summary["gl_device"] = s.glDevice = gl->deviceLine();
   if (wantPerspective) summary["perspective"] = summaryJson(s.perspective, perspectiveTotals, false);
   if (wantDeformed) summary["nonperspective"] = summaryJson(s.nonperspective, deformedTotals, true);

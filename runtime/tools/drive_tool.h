@@ -106,7 +106,7 @@ struct DriveSummary {
   int framesWithMissingTiles = 0;
   int errors = 0;
   std::vector<std::string> warnings;  ///< e.g. stretches of a route file with no baked road
-  std::string glDevice;  ///< DriveRenderer::Gl: what it ran on (DriveGl::deviceLine)
+  std::string glDevice;               ///< DriveRenderer::Gl: what it ran on (DriveGl::deviceLine)
   std::filesystem::path metrics, report, video, web;
 };
 

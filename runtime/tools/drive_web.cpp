@@ -7,8 +7,8 @@
 #include <clearroute/deform_shader.h>
 #include <clearroute/fetch.h>
 
-#include <nlohmann/json.hpp>
 #include <zlib.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <bit>
@@ -88,9 +88,13 @@ bool packField(const QuantisedField& f, int nx, std::vector<std::uint8_t>& plane
   return true;
 }
 
-json rgbJson(const Rgb8& c) { return json::array({c[0], c[1], c[2]}); }
+json rgbJson(const Rgb8& c) {
+  return json::array({c[0], c[1], c[2]});
+}
 
-json lineJson(const DriveLineStyle& s) { return {{"rgb", rgbJson(s.rgb)}, {"width_px", s.widthPx}}; }
+json lineJson(const DriveLineStyle& s) {
+  return {{"rgb", rgbJson(s.rgb)}, {"width_px", s.widthPx}};
+}
 
 }  // namespace
 

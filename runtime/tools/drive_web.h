@@ -82,8 +82,8 @@ struct WebFrame {
   double headingRad = 0;
   CameraView camera;
   std::span<const std::shared_ptr<const TileMesh>> tiles;  ///< drawn, in drawing order
-  const ViewDeformation* field = nullptr;  ///< the occlusion-free view's; null: no field this frame
-  const Route* placedRoute = nullptr;      ///< the route as the occlusion-free view draws it (null: the route)
+  const ViewDeformation* field = nullptr;                  ///< the occlusion-free view's; null: no field this frame
+  const Route* placedRoute = nullptr;  ///< the route as the occlusion-free view draws it (null: the route)
 };
 
 /// The player and three.js laid out by the build (runtime/tools/CMakeLists.txt), or the directory

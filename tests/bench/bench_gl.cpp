@@ -270,8 +270,7 @@ HostPass hostPass(test::GlDrive& d, GlRenderer& gl, std::size_t first, int frame
     if (fi == start) pass.firstUpdate = c1 - c0;
     // The field's upload: an empty scene, the field packed and uploaded, nothing read back.
     const double c2 = threadCpuMs();
-    if (const ErrorList e = gl.draw(camera, empty, d.shading, u.deformation, none, {false, false});
-        e.hasErrors())
+    if (const ErrorList e = gl.draw(camera, empty, d.shading, u.deformation, none, {false, false}); e.hasErrors())
       ++pass.errors;
     const double c3 = threadCpuMs();
     gl.finish();  // the GPU's work is not the host's
@@ -297,8 +296,9 @@ struct HostFigures {
 };
 
 HostFigures figuresOf(const HostPass& p) {
-  HostFigures f{mean(p.update), median(p.update), p90(p.update), mean(p.upload), median(p.upload), mean(p.drape),
-                p.firstUpdate, p.keyframes, static_cast<int>(p.update.size())};
+  HostFigures f{mean(p.update), median(p.update), p90(p.update),
+                mean(p.upload), median(p.upload), mean(p.drape),
+                p.firstUpdate,  p.keyframes,      static_cast<int>(p.update.size())};
   f.totalMean = f.updateMean + f.uploadMean;
   return f;
 }
@@ -347,14 +347,16 @@ int benchHost(const Options& o, const char* self) {
                 f.uploadMean, f.uploadMedian, f.drapeMean, f.firstUpdate, f.keyframes, f.frames, pass.errors);
     return pass.errors == 0 ? 0 : 1;
   }
-  std::printf("bench_gl --host: route 1, %d frames from %.0f m at 10 fps after %d warm-up frames; GL: %s, %s; "
-              "this thread's CPU time\n",
-              o.frames, o.startM, kHostWarmFrames, gl.device().renderer.c_str(), gl.device().version.c_str());
+  std::printf(
+      "bench_gl --host: route 1, %d frames from %.0f m at 10 fps after %d warm-up frames; GL: %s, %s; "
+      "this thread's CPU time\n",
+      o.frames, o.startM, kHostWarmFrames, gl.device().renderer.c_str(), gl.device().version.c_str());
   std::vector<HostFigures> fresh, warm;
   for (int r = 0; r < o.runs; ++r) {
     const std::string frames = std::to_string(o.frames), start = std::to_string(o.startM);
-    const char* argv[] = {self, "--host", "--child", "--tiles", o.tiles.c_str(), "--routes", o.routes.c_str(),
-                          "--frames", frames.c_str(), "--start-m", start.c_str(), nullptr};
+    const char* argv[] = {self,          "--host",         "--child",  "--tiles",      o.tiles.c_str(),
+                          "--routes",    o.routes.c_str(), "--frames", frames.c_str(), "--start-m",
+                          start.c_str(), nullptr};
     int pipeFd[2];
     if (pipe(pipeFd) != 0) return 1;
     posix_spawn_file_actions_t actions;
@@ -367,7 +369,8 @@ int benchHost(const Options& o, const char* self) {
     close(pipeFd[1]);
     std::string text;
     char buffer[512];
-    for (ssize_t n; spawned == 0 && (n = read(pipeFd[0], buffer, sizeof buffer)) > 0;) text.append(buffer, static_cast<std::size_t>(n));
+    for (ssize_t n; spawned == 0 && (n = read(pipeFd[0], buffer, sizeof buffer)) > 0;)
+      text.append(buffer, static_cast<std::size_t>(n));
     close(pipeFd[0]);
     int status = 1;
     if (spawned == 0) waitpid(pid, &status, 0);
@@ -415,7 +418,8 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--runs") == 0)
       o.runs = std::max(1, std::atoi(argv[i + 1]));
     else {
-      std::printf("usage: bench_gl [--tiles DIR] [--routes routes.json] [--start-m M] [--frames N] [--runs R] [--host]\n");
+      std::printf(
+          "usage: bench_gl [--tiles DIR] [--routes routes.json] [--start-m M] [--frames N] [--runs R] [--host]\n");
       return 2;
     }
   }

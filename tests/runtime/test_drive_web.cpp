@@ -92,7 +92,9 @@ TEST(WebAndorra, TheQuantisedFieldMovesDrawnVerticesByLessThanAHundredthOfAPixel
       b.resize(tile->positions.size());
       deformPositions(*f.field, tile->positions, a);
       deformPositions(quantised, tile->positions, b);
-      auto at = [](const std::vector<float>& xyz, std::size_t v) { return Enu{xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]}; };
+      auto at = [](const std::vector<float>& xyz, std::size_t v) {
+        return Enu{xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]};
+      };
       for (std::size_t v = 0; v < tile->vertexCount(); ++v) {
         const ScreenPoint pa = projectToScreen(f.camera, at(a, v));
         const ScreenPoint pb = projectToScreen(f.camera, at(b, v));
@@ -104,9 +106,10 @@ TEST(WebAndorra, TheQuantisedFieldMovesDrawnVerticesByLessThanAHundredthOfAPixel
       }
     }
   }
-  std::printf("quantised field: %zu vertices on screen in 4 keyframes, moved up to %.1f px by the field; "
-              "the 16-bit field draws them at most %.5f px from the float field's\n",
-              vertices, worstMove, worst);
+  std::printf(
+      "quantised field: %zu vertices on screen in 4 keyframes, moved up to %.1f px by the field; "
+      "the 16-bit field draws them at most %.5f px from the float field's\n",
+      vertices, worstMove, worst);
   EXPECT_GT(vertices, 1000u);
   EXPECT_LT(worst, 0.01);
 }
