@@ -1,4 +1,8 @@
-"""The CLI tests' one way of reporting: named checks, each with the problems it found."""
+"""The CLI tests' one way of reporting: named checks, each with the problems it found; and their
+scratch directory and routes."""
+import json
+import os
+import shutil
 
 
 def report(checks: dict) -> int:
@@ -11,6 +15,19 @@ def report(checks: dict) -> int:
         failed += bool(problems)
     print(f"{len(checks) - failed} passed, {failed} failed")
     return 1 if failed else 0
+
+
+def fresh_directory(path: str) -> str:
+    """Empties (or makes) a test's scratch directory; returns it."""
+    shutil.rmtree(path, ignore_errors=True)
+    os.makedirs(path)
+    return path
+
+
+def andorra_route(routes_json: str, index: int) -> dict:
+    """Route `index` (0-based) of routes.json: name, start and end nodes."""
+    with open(routes_json) as f:
+        return json.load(f)["routes"][index]
 
 
 # Issue 5's acceptance of the occlusion-free view, per drive (metrics.json "summary"): the route

@@ -19,11 +19,10 @@ Checks:
 import filecmp
 import json
 import os
-import shutil
 import subprocess
 import sys
 
-from checks import occlusion_free_problems, report
+from checks import andorra_route, fresh_directory, occlusion_free_problems, report
 
 EXIT_NO_GL = 13
 VISIBLE_PP_MAX = 1.0
@@ -42,9 +41,8 @@ def metrics(out):
 
 def main() -> int:
     exe, tiles, routes_json, scratch = sys.argv[1:5]
-    shutil.rmtree(scratch, ignore_errors=True)
-    os.makedirs(scratch)
-    route = json.load(open(routes_json))["routes"][0]
+    fresh_directory(scratch)
+    route = andorra_route(routes_json, 0)
     checks = {}
 
     # 1. No EGL display: glvnd finds no vendor library.

@@ -22,11 +22,10 @@ Checks:
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 
-from checks import report
+from checks import andorra_route, fresh_directory, report
 
 STRETCH = ("--start-m", "8000", "--end-m", "8300", "--fps", "1", "--width", "320", "--height", "240")
 CHECKED_FRAMES = "0,10,21"
@@ -48,9 +47,8 @@ def program(shader_dir, stage, main):
 
 def main() -> int:
     exe, tiles, routes_json, scratch, shader_dir, node, player_test = sys.argv[1:8]
-    shutil.rmtree(scratch, ignore_errors=True)
-    os.makedirs(scratch)
-    route = json.load(open(routes_json))["routes"][0]
+    fresh_directory(scratch)
+    route = andorra_route(routes_json, 0)
     checks = {}
 
     # 1. A directory that is not an export is not overwritten.

@@ -506,7 +506,7 @@ async function start() {
   for (const option of [...select.options])
     if (option.value !== 'both' ? !views.includes(option.value) : views.length < 2) option.remove();
   scrub.max = drive.frames - 1;
-  const moveCursor = chart($('chart'), metrics, (i) => show(i));
+  const moveCursor = chart($('chart'), metrics, (i) => request(i));
   let current = 0, shown = null, busy = null;
 
   // Draws frame i in the selected views; resolves to what each view measured.
@@ -564,9 +564,22 @@ async function start() {
     play.textContent = on ? 'Pause' : 'Play';
     if (on) loop();
   }
+  // The scrub bar and the chart ask for frames faster than software WebGL draws them: draw the
+  // latest asked for once the one in hand is done.
+  let wanted = null;
+  async function request(i) {
+    const drawing = wanted !== null;
+    wanted = i;
+    if (drawing) return;
+    while (wanted !== null) {
+      const next = wanted;
+      await show(next);
+      if (wanted === next) wanted = null;
+    }
+  }
   play.addEventListener('click', () => setPlaying(!playing));
-  scrub.addEventListener('input', () => show(Number(scrub.value)));
-  select.addEventListener('change', () => show(current));
+  scrub.addEventListener('input', () => request(Number(scrub.value)));
+  select.addEventListener('change', () => request(current));
   for (const e of [play, scrub, select]) e.disabled = false;
   await show(0);
   $('status').textContent = `${drive.frames} frames at ${drive.fps} fps, ${drive.tiles.length} tiles`;
