@@ -23,6 +23,7 @@ enum class ExitCode : int {
   RoadsEmpty = 12,        ///< the road file is empty or holds no drivable road
   UntrustedDrive = 13,    ///< the drive wrote its outputs, but its measurements cannot be trusted
                           ///< (too many frames without terrain, tiles rejected)
+  NoGlDisplay = 14,       ///< --renderer gl: no EGL display or OpenGL ES 3.0 context can be had
 };
 
 /// The code as the int main() returns.

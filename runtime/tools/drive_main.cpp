@@ -1,13 +1,16 @@
 // clearroute-drive command line: the conventions every tool shares (cli/command_line.h), then one
 // call of runDrive. Exit codes (cli/exit_codes.h): 2 for a bad command line, 3 when the tileset
-// cannot be found or read, 9 when it can but the drive cannot use it (no routing graph, no route).
+// cannot be found or read, 9 when it can but the drive cannot use it (no routing graph, no route),
+// 13 when the drive ran but could not measure, 14 when --renderer gl finds no GL renderer.
 #include "command_line.h"
+#include "drive_gl.h"
 #include "drive_tool.h"
 
 #include <clearroute/fetch.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <memory>
 
 namespace {
 
@@ -113,7 +116,18 @@ int main(int argc, char** argv) {
   bool allTerrainLandmarks = false;
   app.add_flag("--all-terrain-landmarks", allTerrainLandmarks,
                "use every terrain landmark in the area, not only those on a silhouette seen from the eye");
+  std::string renderer = "cpu", exportWeb;
+  app.add_option("--renderer", renderer,
+                 "cpu (the reference renderer, the deformation applied on the host) or gl (OpenGL ES 3.0 through "
+                 "headless EGL, the deformation applied by the reference vertex shader)")
+      ->check(CLI::IsMember({"cpu", "gl"}))
+      ->capture_default_str();
+  app.add_option("--export-web", exportWeb,
+                 "also write the drive as a static page there: tiles, every frame's camera and field, the metrics "
+                 "and a WebGL2 player (serve the directory over HTTP, e.g. python3 -m http.server)");
   app.add_flag("--no-frames", noFrames, "do not write frame PNGs (metrics only)");
+  bool noLabels = false;
+  app.add_flag("--no-labels", noLabels, "frames without their labels and the hidden route's dashed ghost");
   app.add_flag("--no-video", noVideo, "do not encode drive.mp4");
   const auto exit = cli::parse(app, argc, argv, [&] {
     const bool byPoint = cli::given(app, "--from") || cli::given(app, "--to");
@@ -160,14 +174,27 @@ int main(int argc, char** argv) {
   o.deform.selection.region.radialFadeM = std::min(o.deform.selection.region.radialFadeM, o.deform.selection.region.radiusM);
   o.cache.budgetBytes = static_cast<std::size_t>(cacheMb * (1 << 20));
   o.writeFrames = !noFrames;
+  o.annotateFrames = !noLabels;
   o.writeVideo = !noVideo;
+  o.renderer = renderer == "gl" ? DriveRenderer::Gl : DriveRenderer::Cpu;
+  o.exportWebDir = exportWeb;
 
   // A tileset that is not there (or not readable) is "input missing", whatever else is wrong.
   if (const auto probe = makeFetcher(o.tiles)->fetch("tileset.json"); !probe.ok()) {
     std::fprintf(stderr, "clearroute-drive: error: %s: no tileset: %s\n", o.tiles.c_str(), probe.errors.joinedErrors().c_str());
     return cli::exitStatus(cli::ExitCode::InputMissing);
   }
-  const auto r = runDrive(o);
+  std::unique_ptr<DriveGl> gl;
+  if (o.renderer == DriveRenderer::Gl) {
+    auto opened = DriveGl::open();
+    if (!opened.ok()) {
+      std::fprintf(stderr, "clearroute-drive: error: --renderer gl: no GL renderer: %s\n",
+                   opened.errors.joinedErrors().c_str());
+      return cli::exitStatus(cli::ExitCode::NoGlDisplay);
+    }
+    gl = std::move(*opened.value);
+  }
+  const auto r = runDrive(o, gl.get());
   if (!r.ok()) {
     std::fprintf(stderr, "clearroute-drive: error: %s\n", r.errors.joinedErrors().c_str());
     return cli::exitStatus(cli::ExitCode::BadData);
@@ -176,6 +203,12 @@ int main(int argc, char** argv) {
   for (const std::string& w : s.warnings) std::fprintf(stderr, "clearroute-drive: warning: %s\n", w.c_str());
   std::printf("clearroute-drive: %s Metrics: %s; report: %s%s%s.\n", summaryParagraph(s).c_str(), s.metrics.c_str(),
               s.report.c_str(), s.video.empty() ? "" : "; video: ", s.video.c_str());
+  if (!s.glDevice.empty()) std::printf("clearroute-drive: drawn on the GL renderer: %s.\n", s.glDevice.c_str());
+  if (!s.web.empty())
+    std::printf(
+        "clearroute-drive: web player: %s/index.html (serve it: python3 -m http.server -d %s 8000, then open "
+        "http://127.0.0.1:8000/)\n",
+        s.web.c_str(), s.web.c_str());
   // Every output is written; a drive that could not measure says why and fails.
   for (const std::string& p : s.problems) std::fprintf(stderr, "clearroute-drive: error: %s\n", p.c_str());
   return cli::exitStatus(s.problems.empty() ? cli::ExitCode::Ok : cli::ExitCode::UntrustedDrive);

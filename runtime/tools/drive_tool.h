@@ -48,6 +48,14 @@ enum class DriveMode { Perspective, NonPerspective, Both };
 /// so only a few frames.
 enum class DriveSolver { Landmarks, Variational };
 
+/// Which renderer draws and measures the views. Cpu: the reference renderer (render.h), the
+/// deformation applied to the vertices on the host (deformPositions). Gl: the OpenGL ES 3.0
+/// renderer (gl_renderer.h, drive_gl.h), the deformation applied by the reference vertex shader;
+/// the same scene, the same metric on its depth buffer.
+enum class DriveRenderer { Cpu, Gl };
+
+class DriveGl;
+
 struct DriveToolOptions {
   std::string tiles;                 ///< a tileset directory, or an http(s) URL of one
   RouteEnds ends;
@@ -64,11 +72,18 @@ struct DriveToolOptions {
   double prefetchAheadM = 3000, prefetchRadiusM = 2000;
   int maxFrames = -1;                ///< stop after this many frames (-1: the whole route)
   bool writeFrames = true;           ///< frames/NNNNN.png
+  /// Labels (view, visible fraction, frame, km) and the hidden route's dashed ghost in the frames;
+  /// false: the bare rendering (--no-labels; the web player's test compares pixels with it).
+  bool annotateFrames = true;
   bool writeVideo = true;            ///< drive.mp4 when ffmpeg is installed
   /// Every K-th frame (K > 0) the drawn terrain (deformed in the occlusion-free modes), the route
   /// ahead as a LINES primitive and the frame's camera go to glb/NNNNN.glb. 0: never.
   int exportGlbEvery = 0;
   DriveSolver solver = DriveSolver::Landmarks;
+  DriveRenderer renderer = DriveRenderer::Cpu;
+  /// Non-empty: also write the drive as a static web page there (drive_web.h): the tiles, every
+  /// frame's camera and field, the metrics and a WebGL2 player running the same shader.
+  std::filesystem::path exportWebDir;
   int variationalEvery = 100;        ///< with DriveSolver::Variational: every K-th frame (K > 0)
   /// Terrain vertices tracked for the temporal jitter metric: every jitterStride-th vertex of each
   /// drawn tile within the deformation radius and on screen (a prime, so it does not alias the grid).
@@ -118,7 +133,8 @@ struct DriveSummary {
   std::vector<std::string> warnings;  ///< e.g. stretches of a route file with no baked road
   /// Why the measurements cannot be trusted (untrustedDriveProblems); empty when they can.
   std::vector<std::string> problems;
-  std::filesystem::path metrics, report, video;
+  std::string glDevice;  ///< DriveRenderer::Gl: what it ran on (DriveGl::deviceLine)
+  std::filesystem::path metrics, report, video, web;
 };
 
 /// The drive's problems: more than maxNoTerrainShare of its frames drew no terrain, or any tile
@@ -130,9 +146,11 @@ std::vector<std::string> untrustedDriveProblems(int frames, int framesWithoutTer
 /// mean and worst route visibility, what was left out and why.
 std::string summaryParagraph(const DriveSummary& summary);
 
-/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/). Never
+/// Runs the drive and writes frames/, metrics.json, report.html (and drive.mp4, glb/, the web
+/// page). Never
 /// throws for bad data: a route or tileset that cannot be used comes back as errors; a drive that
-/// ran but could not measure comes back with DriveSummary::problems.
-Result<DriveSummary> runDrive(const DriveToolOptions& options);
+/// ran but could not measure comes back with DriveSummary::problems. With DriveRenderer::Gl it draws on `gl` (opened here
+/// when null: DriveGl::open's errors).
+Result<DriveSummary> runDrive(const DriveToolOptions& options, DriveGl* gl = nullptr);
 
 }  // namespace clearroute::tools
