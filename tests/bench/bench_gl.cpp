@@ -247,13 +247,8 @@ HostPass hostPass(test::GlDrive& d, GlRenderer& gl, std::size_t first, int frame
   for (std::size_t fi = start; fi < first + static_cast<std::size_t>(frames) && fi < d.frames.size(); ++fi) {
     const DriveFrame& f = d.frames[fi];
     const CameraView camera = *navigationCamera(NavCameraOptions{}, f.car, f.headingRad).value;
-    std::vector<TileAddress> wanted;
-    std::set<std::pair<int, int>> drawn;
-    for (const TileAddress& a : tilesAround(tileset, f.car, test::kGlDriveViewRadiusM))
-      if (boxInView(camera, d.boxes.at({a.x, a.y}))) wanted.push_back(a), drawn.insert({a.x, a.y});
-    for (const TileAddress& a : tilesAround(tileset, f.car, view.wantedRadiusM()))
-      if (drawn.count({a.x, a.y}) == 0) wanted.push_back(a);
-    const TileRequestResult got = d.stream->acquire(wanted);
+    const FrameTiles wanted = frameTiles(tileset, camera, f.car, test::kGlDriveViewRadiusM, view.wantedRadiusM());
+    const TileRequestResult got = d.stream->acquire(wanted.tiles);
     ViewFrameInput in;
     in.timeS = f.timeS;
     in.carDistanceM = f.distanceM;
