@@ -19,7 +19,9 @@
 #include "write_tileset.h"
 
 #include <clearroute/glb.h>
+#include <clearroute/sha256.h>
 #include <clearroute/tile.h>
+#include <clearroute/tile_cache.h>
 
 #include <gdal_priv.h>
 #include <nlohmann/json.hpp>
@@ -29,6 +31,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <mutex>
 #include <thread>
 
@@ -50,6 +53,8 @@ std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddre
   TileRecord record;
   record.address = address;
   record.bytes = bytes.size();
+  record.sha256 = sha256Hex(bytes);
+  record.decodedBytes = tileByteSize(*tile.value);
   try {
     record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
   record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
@@ -143,6 +148,18 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
   record.minEnu = encoded.minEnu;
   record.maxEnu = encoded.maxEnu;
   record.bytes = encoded.glb.size();
+  record.sha256 = sha256Hex(encoded.glb);
+  TileSizeCounts size;
+  size.vertices = encoded.vertices;
+  size.indices = encoded.triangles * 3;
+  size.textureBytes = png.size();
+  size.bakeIdBytes = bakeId.size();
+  size.terrainLandmarks = overlay.terrainLandmarks.size();
+  size.roadLandmarks = overlay.roadLandmarks.size();
+  size.landmarkLinks = overlay.landmarkLinks.size();
+  size.roadPieces = overlay.roads.size();
+  for (const TileRoad& r : overlay.roads) size.roadPoints += r.points.size();
+  record.decodedBytes = tileByteSize(size);
   return record;
 }
 
@@ -267,6 +284,13 @@ BakeReport runBake(const BakeSettings& settings) {
   }
   report.tilesTotal = static_cast<int>(addresses.size());
   for (std::size_t k = 0; k < records.size(); ++k) {
+    if (static_cast<double>(records[k].decodedBytes) > settings.tileBudgetMb * 1048576.0) {
+      char line[200];
+      std::snprintf(line, sizeof line, "tile %s decodes to %.1f MB, more than --tile-budget-mb %g: a runtime with that cache budget cannot draw it",
+                    tileName(records[k].address).c_str(), static_cast<double>(records[k].decodedBytes) / 1048576.0,
+                    settings.tileBudgetMb);
+      report.warnings.push_back(line);
+    }
     report.filledVertices += records[k].filledVertices;
     report.terrainLandmarks += records[k].terrainLandmarks;
     report.bytesWritten += resumed[k] ? 0 : records[k].bytes;

@@ -43,6 +43,9 @@ struct BakeSettings {
   RoadLandmarkOptions roadLandmarks;  ///< curvature landmarks (Takahashi et al. 2006, Sec. 4.3)
   /// Terrain silhouette landmarks (Takahashi et al. 2006, Sec. 4.2); see SilhouetteOptions.
   SilhouetteOptions silhouettes;
+  /// A tile whose decoded size (the runtime's tileByteSize) exceeds this many MiB gets a warning:
+  /// a head unit with that tile cache budget cannot draw it. 64: clearroute-drive's default budget.
+  double tileBudgetMb = 64;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal

@@ -1,4 +1,4 @@
-// SHA-256 of files and strings (OpenSSL), for the tileset's input checksums and the bake id.
+// SHA-256 of files and strings (the runtime's sha256.h), for the tileset's input checksums and the bake id.
 #pragma once
 
 #include <filesystem>

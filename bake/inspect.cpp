@@ -4,6 +4,7 @@
 #include "write_file.h"
 #include "write_routing_graph.h"
 
+#include <clearroute/fetch.h>
 #include <clearroute/routing_graph.h>
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
@@ -33,20 +34,25 @@ InspectReport inspectTileset(const std::filesystem::path& dir) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(tilesetPath, ec))
     throw BakeError(ExitCode::InputMissing, "inspect", tilesetPath.string(), "no such file (not a baked tileset)");
-  const auto text = readFileBytes(tilesetPath);
-  const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.data()), text.size()));
+  // The runtime's own file reader and checks: paths confined to DIR, sizes bounded, every tile
+  // verified against the tileset's record (size, SHA-256, bake_id) as a head unit would.
+  FileFetcher files(dir);
+  const auto text = files.fetch("tileset.json", TilesetLimits{}.maxBytes);
+  if (!text.ok()) throw BakeError(ExitCode::BadData, "inspect", tilesetPath.string(), text.errors.joinedErrors());
+  const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.value->data()), text.value->size()));
   if (!tileset.ok()) throw BakeError(ExitCode::BadData, "inspect", tilesetPath.string(), tileset.errors.joinedErrors());
+  const std::size_t maxTileBytes = maxTileFileBytes(*tileset.value);
 
   InspectReport report;
   report.total.name = "total";
   for (const TilesetTile& entry : tileset.value->tiles) {
     TileCounts t;
     t.name = tileName(entry.address);
-    const auto bytes = readFileBytes(dir / entry.uri);
-    t.bytes = bytes.size();
-    const auto tile = decodeTile(bytes);
+    const auto bytes = files.fetch(entry.uri, maxTileBytes);
+    const auto tile = bytes.ok() ? decodeTilesetTile(*bytes.value, entry, tileset.value->bakeId) : Result<TileMesh>{};
+    t.bytes = bytes.ok() ? bytes.value->size() : 0;
     if (!tile.ok()) {
-      t.error = bytes.empty() ? "missing or empty file" : tile.errors.joinedErrors();
+      t.error = bytes.ok() ? tile.errors.joinedErrors() : bytes.errors.joinedErrors();
       ++report.unreadableTiles;
     } else {
       const TileMesh& m = *tile.value;

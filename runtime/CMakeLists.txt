@@ -1,5 +1,5 @@
 # The runtime library. Public headers: include/clearroute/. It never depends on bake/.
-# libcurl for HTTP(S) tile fetching; threads for the prefetch loader.
+# libcurl for HTTP(S) tile fetching; OpenSSL for the tiles' SHA-256; threads for the prefetch loader.
 find_package(CURL REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
@@ -7,6 +7,8 @@ add_library(clearroute_runtime
   src/format/tile_reader.cpp
   src/format/tileset_reader.cpp
   src/format/routing_graph_reader.cpp
+  src/format/sha256.cpp
+  src/format/tile_index.cpp
   src/geo/geodesy.cpp
   src/nav/route.cpp
   src/nav/camera.cpp
@@ -18,7 +20,8 @@ add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(clearroute_runtime
-  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl Threads::Threads)
+  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl OpenSSL::Crypto
+          Threads::Threads)
 set_target_properties(clearroute_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_runtime)
 

@@ -7,12 +7,12 @@ set(CLEARROUTE_TEST_SCRATCH "${CMAKE_BINARY_DIR}/test-scratch")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 find_program(NODE_EXECUTABLE node REQUIRED)
 
-add_library(clearroute_test_support STATIC support/test_support.cpp)
+add_library(clearroute_test_support STATIC support/test_support.cpp support/processes.cpp)
 target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(clearroute_test_support PUBLIC
   CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}" CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
-  CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>")
-target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL)
+  CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>" CLEARROUTE_TEST_SUPPORT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/support")
+target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL PRIVATE nlohmann_json::nlohmann_json)
 clearroute_set_warnings(clearroute_test_support)
 
 # clearroute_add_gtest(name source... LIBS lib...): one test executable, its tests discovered.
@@ -33,10 +33,19 @@ target_compile_definitions(clearroute_tinygltf PUBLIC TINYGLTF_ENABLE_DRACO TINY
 target_link_libraries(clearroute_tinygltf PUBLIC draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json)
 set_target_properties(clearroute_tinygltf PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
+# Crafted tiles (tile_builder.h): raw-float Draco positions, for the reader's tests and fuzz seeds.
+add_library(clearroute_test_tiles STATIC support/tile_builder.cpp)
+target_include_directories(clearroute_test_tiles PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(clearroute_test_tiles PUBLIC clearroute::runtime PRIVATE draco::draco nlohmann_json::nlohmann_json)
+clearroute_set_warnings(clearroute_test_tiles)
+
 # --- unit tests (exact answers) ---
 clearroute_add_gtest(test_glb runtime/test_glb.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runtime)
-clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core
+                     clearroute_test_tiles)
+clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_bake_core
+                     nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)

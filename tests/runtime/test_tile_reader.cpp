@@ -1,7 +1,10 @@
 // The tile reader on good and bad bytes: a baked tile decodes with the counts the bake wrote;
-// truncated, bit-flipped and JSON-damaged tiles give errors, never a crash or an exception.
+// truncated, bit-flipped and JSON-damaged tiles give errors, never a crash or an exception; crafted
+// tiles with non-finite, huge or out-of-box positions, normals, texture coordinates and landmarks
+// are refused (tile.h's guarantee that decoded positions are finite and bounded).
 #include "bake.h"
 #include "test_support.h"
+#include "tile_builder.h"
 
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
@@ -95,7 +98,14 @@ TEST(TileReader, DamagedJsonIsAnError) {
            {"\"bufferView\":0", "\"bufferView\":9"},
            {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":99"},
            {"KHR_draco_mesh_compression\":{", "KHR_draco_mesh_compressionX\":{"},
-           {"{", "["}}) {
+           {"{", "["},
+           // Numbers of the wrong type or range: checked before any cast (no undefined behaviour).
+           {"\"componentType\":5123,\"count\":529", "\"componentType\":5123,\"count\":1e300"},
+           {"\"componentType\":5123,\"count\":529", "\"componentType\":5123,\"count\":-529"},
+           {"\"componentType\":5123,\"count\":529", "\"componentType\":5123.0,\"count\":529"},
+           {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":2.5"},
+           {"\"bufferView\":0", "\"bufferView\":1e30"},
+           {"\"tile\":[0,0]", "\"tile\":[1e99,0]"}}) {
     std::string bad = json;
     const auto at = bad.find(from);
     ASSERT_NE(at, std::string::npos) << from;
@@ -145,4 +155,112 @@ TEST(TileReader, TexcoordsArePlainAndOnTheTexelCentres) {
         EXPECT_GT(tile.value->positions[a * 3 + 1], tile.value->positions[b * 3 + 1]);  // north against v
       }
     }
+}
+
+namespace {
+
+// A box around a crafted tile's positions: centre and half-axes along ENU (metres).
+TileBox boxAround(const test::CraftedTile& t) {
+  std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (std::size_t v = 0; v + 2 < t.positions.size(); v += 3)
+    for (std::size_t k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], static_cast<double>(t.positions[v + k]));
+      hi[k] = std::max(hi[k], static_cast<double>(t.positions[v + k]));
+    }
+  return {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0, 0,
+          (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+}
+
+std::string decodeError(const test::CraftedTile& t, const std::optional<TileBox>& box = std::nullopt) {
+  const auto r = decodeTile(test::craftTileGlb(t), box);
+  return r.ok() ? std::string() : r.errors.joinedErrors();
+}
+
+}  // namespace
+
+TEST(TileReader, CraftedTileDecodesExactly) {
+  const auto t = test::flatGridTile(5, 10.0, 1000.0, -2000.0, 850.0);
+  const auto r = decodeTile(test::craftTileGlb(t), boxAround(t));
+  ASSERT_TRUE(r.ok()) << r.errors.joinedErrors();
+  EXPECT_EQ(r.value->positions, t.positions);  // raw floats: bit-exact
+  EXPECT_EQ(r.value->normals, t.normals);
+  EXPECT_EQ(r.value->indices, t.indices);
+}
+
+TEST(TileReader, NonFiniteAndHugePositionsAreRefused) {
+  // One vertex with NaN, +-inf or +-1e30 in one coordinate: each is an error naming the vertex,
+  // with or without the tile's box (the drive's rasteriser would otherwise cast ceil(inf) to int).
+  const auto good = test::flatGridTile(5, 10.0, 0.0, 0.0, 1000.0);
+  const TileBox box = boxAround(good);
+  for (const float bad : {std::nanf(""), INFINITY, -INFINITY, 1e30f, -1e30f, 2e7f})
+    for (std::size_t k = 0; k < 3; ++k) {
+      auto t = good;
+      t.positions[7 * 3 + k] = bad;
+      for (const bool withBox : {false, true}) {
+        const std::string e = decodeError(t, withBox ? std::optional<TileBox>(box) : std::nullopt);
+        EXPECT_NE(e.find("vertex 7"), std::string::npos) << bad << " axis " << k << " box " << withBox << ": " << e;
+        if (!std::isfinite(bad)) {
+          EXPECT_NE(e.find("not finite"), std::string::npos) << e;
+        }
+      }
+    }
+}
+
+TEST(TileReader, PositionsOutsideTheTileBoxAreRefused) {
+  const auto good = test::flatGridTile(5, 10.0, 500.0, 700.0, 1200.0);
+  const TileBox box = boxAround(good);
+  EXPECT_EQ(decodeError(good, box), "");
+  auto t = good;
+  t.positions[12 * 3 + 2] += 0.5f;  // within the 1 m margin (the box's rounding)
+  EXPECT_EQ(decodeError(t, box), "");
+  t.positions[12 * 3 + 2] += 5.0f;  // 5.5 m above the box
+  EXPECT_NE(decodeError(t, box).find("outside the tile's bounding box"), std::string::npos) << decodeError(t, box);
+  EXPECT_EQ(decodeError(t), "") << "without a box only plausibility is checked";
+  t = good;
+  t.positions[0] -= 100.0f;  // 100 m west of the box
+  EXPECT_NE(decodeError(t, box).find("vertex 0"), std::string::npos);
+}
+
+TEST(TileReader, NonFiniteNormalsTexcoordsAndLandmarksAreRefused) {
+  const auto good = test::flatGridTile(4, 10.0, 0.0, 0.0, 100.0);
+  const TileBox box = boxAround(good);
+  auto t = good;
+  t.normals[5] = std::nanf("");
+  EXPECT_NE(decodeError(t, box).find("NORMAL"), std::string::npos) << decodeError(t, box);
+  t = good;
+  t.formatVersion = 1;  // TEXCOORD_0 inside the Draco data, as raw floats
+  EXPECT_EQ(decodeError(t, box), "");
+  t.texcoords[3] = INFINITY;
+  EXPECT_NE(decodeError(t, box).find("TEXCOORD_0"), std::string::npos) << decodeError(t, box);
+
+  t = good;
+  t.terrainLandmarks = {{5.0f, 5.0f, 100.0f}};
+  EXPECT_EQ(decodeError(t, box), "");
+  t.terrainLandmarks = {{5.0f, 5.0f, std::nanf("")}};
+  EXPECT_NE(decodeError(t).find("terrain landmark"), std::string::npos) << decodeError(t);
+  t.terrainLandmarks = {{5.0f, 500.0f, 100.0f}};  // inside the 1 km overlay margin
+  EXPECT_EQ(decodeError(t, box), "");
+  t.terrainLandmarks = {{5.0f, 2500.0f, 100.0f}};  // 2.5 km away from a 30 m tile
+  EXPECT_NE(decodeError(t, box).find("outside the tile's bounding box"), std::string::npos) << decodeError(t, box);
+  t.terrainLandmarks = {{1e30f, 0.0f, 0.0f}};
+  EXPECT_NE(decodeError(t).find("terrain landmark"), std::string::npos);
+}
+
+TEST(TileReader, BakedTilesDecodeWithinTheirBoxes) {
+  // The bake's boxes are the decoded positions' boxes: every baked tile passes with its box.
+  const auto bytes = bakeOneTile();
+  const auto tile = decodeTile(bytes);
+  ASSERT_TRUE(tile.ok());
+  std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (std::size_t v = 0; v < tile.value->vertexCount(); ++v)
+    for (std::size_t k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], static_cast<double>(tile.value->positions[v * 3 + k]));
+      hi[k] = std::max(hi[k], static_cast<double>(tile.value->positions[v * 3 + k]));
+    }
+  const TileBox box = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0, 0,
+                       (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+  EXPECT_TRUE(decodeTile(bytes, box).ok());
+  TileBox shifted = box;
+  shifted[2] += 10;  // the box 10 m too high: the lowest vertices lie 10 m below it
+  EXPECT_FALSE(decodeTile(bytes, shifted).ok());
 }

@@ -93,11 +93,13 @@ bool contains(const std::vector<TileAddress>& v, TileAddress a) { return std::fi
 class SlowFetcher final : public Fetcher {
  public:
   SlowFetcher(fs::path root, std::chrono::milliseconds delay) : inner_(std::move(root)), delay_(delay) {}
-  Result<std::vector<std::uint8_t>> fetch(const std::string& path) override {
-    if (path != "tileset.json") std::this_thread::sleep_for(delay_);
-    return inner_.fetch(path);
-  }
   [[nodiscard]] std::string location() const override { return "slow " + inner_.location(); }
+
+ protected:
+  Result<std::vector<std::uint8_t>> fetchChecked(const std::string& path, std::size_t maxBytes) override {
+    if (path != "tileset.json") std::this_thread::sleep_for(delay_);
+    return inner_.fetch(path, maxBytes);
+  }
 
  private:
   FileFetcher inner_;

@@ -8,6 +8,10 @@
 // POINTS, their connectivity and the roads as LINES. glTF positions are in the tileset's ENU
 // frame (see geodesy.h) in glTF's y-up convention: glTF (x, y, z) = (east, up, -north).
 // decodeTile converts them back to ENU (z up), which is what the runtime works in.
+//
+// Tiles are untrusted data: decodeTile guarantees that every position it returns is finite and
+// bounded (inside the tile's bounding box from the tileset plus a margin, see kTileBoxMarginM),
+// so code downstream (rasterisation, size arithmetic) never sees NaN, infinity or 1e30.
 #pragma once
 
 #include <clearroute/result.h>
@@ -15,6 +19,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -35,6 +40,21 @@ struct TileAddress {
 
 /// "x_y", the file stem used for a tile ("tiles/3_4.glb").
 std::string tileName(TileAddress a);
+
+/// A 3D Tiles oriented bounding box in the tileset's ENU frame: the centre, then three half-axis
+/// vectors (metres), 12 numbers as in tileset.json's boundingVolume.box.
+using TileBox = std::array<double, 12>;
+
+/// How far a terrain vertex may lie outside its tile's box (metres): the bake writes the box of
+/// the decoded positions themselves, so this only covers the box's decimal rounding.
+inline constexpr double kTileBoxMarginM = 1.0;
+/// How far road points and the tile's own landmarks may lie outside its box (metres): the box
+/// bounds the terrain, and tunnels and bridges run below or above it (Andorra: 0.07 m at most).
+inline constexpr double kOverlayBoxMarginM = 1000.0;
+/// Without a box (and for a neighbour's landmark repeated as a link's far end, which may lie
+/// several tiles away), a coordinate larger than this (metres) is refused: no point of a region
+/// lies that far from its tangent frame's origin.
+inline constexpr double kMaxTileCoordinateM = 1.0e7;
 
 /// Sampled view directions per terrain landmark mask: bit k of word k / 32 is direction k of
 /// the bake's direction set (schemas/tile-format.md lists how directions are numbered).
@@ -94,6 +114,11 @@ struct TileMesh {
 };
 
 /// Decodes a tile GLB. Never throws; bad bytes give errors. Thread-safe (no shared state).
-Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
+/// `box`, the tile's bounding box from the tileset (TileStream passes it), bounds every position:
+/// terrain vertices within kTileBoxMarginM of it, roads and owned landmarks within
+/// kOverlayBoxMarginM; anything outside, or not finite, is an error. Without a box every
+/// coordinate must still be finite and within kMaxTileCoordinateM. Normals and texture
+/// coordinates must be finite.
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, const std::optional<TileBox>& box = std::nullopt);
 
 }  // namespace clearroute

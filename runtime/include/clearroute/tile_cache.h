@@ -8,16 +8,28 @@
 // Tile load states (per tile address, internal):
 //   absent  -> queued   (prefetch(), or acquire() of a tile not in the cache)
 //   queued  -> loading  (a loader thread took it)
-//   loading -> ready    (decoded and inserted in the LRU; evictable)
-//   loading -> failed   (fetch or decode error; the errors are kept until the next acquire()
-//                        that asks for the tile reports them, which also drops the entry, so a
-//                        later request fetches it again: failures are never cached as good)
+//   loading -> ready    (fetched, checked against the tileset, decoded and inserted in the LRU;
+//                        evictable)
+//   loading -> failed   (fetch, size, hash, bake_id or decode error; the errors are reported
+//                        once, by the next acquire() that asks for the tile. The failure is
+//                        remembered: requests for the tile return it missing, without a new
+//                        fetch, until its retry time (exponential backoff per tile, capped), and
+//                        a tile that decodes to more than the whole budget is never retried)
+//   failed  -> queued   (asked for again after its retry time)
 //   ready   -> absent   (evicted, least recently used first)
 //
+// Checks on every tile, whatever the fetcher (tileset.h): its byte size and SHA-256 against the
+// tileset's record, its bake_id against the tileset's, its positions against its bounding box
+// (tile.h), its decoded size against the budget. A tile file larger than TileCacheOptions::
+// maxTileBytes is not even read.
+//
 // Threads: every public member function may be called from any thread; they are serialised by one
-// internal mutex, which is never held during I/O or decoding. acquire() waits at most
+// internal mutex, which is never held during I/O, hashing or decoding. acquire() waits at most
 // TileCacheOptions::waitBudgetMs (in total, per call) for tiles that are already loading; it
-// never starts blocking I/O itself unless TileCacheOptions::synchronous is set.
+// never starts blocking I/O itself unless TileCacheOptions::synchronous is set. The destructor
+// aborts fetches in flight (Fetcher::shutdown), so it does not wait for a slow server.
+// Cost per call: acquire() is linear in the tiles asked (at most maxTilesPerAcquire), never in
+// the tiles of the tileset; tilesAround() and tilesAlong() use the tileset's index (tile_index.h).
 // Errors: never throws on bad data (result.h); a corrupt, truncated or missing tile file comes
 // back in TileRequestResult::errors and the tile in `missing`.
 #pragma once
@@ -46,8 +58,19 @@ struct TileCacheOptions {
   /// Longest time one acquire() call waits, in total, for tiles already being loaded, milliseconds.
   double waitBudgetMs = 2.0;
   /// Deterministic mode for tests and measurements: no threads; acquire() and prefetch() load and
-  /// decode missing tiles inline, in request order, so a drive is reproducible.
+  /// decode missing tiles inline, in request order, so a drive is reproducible (as long as no tile
+  /// fails: retry times are wall-clock times).
   bool synchronous = false;
+  /// Most tiles one acquire() handles: the rest come back in `missing`, with one error. A drive's
+  /// frame asks for 2 to 9 tiles of 256 cells; a 16 km view of 16-cell tiles (800 m) about 400.
+  std::size_t maxTilesPerAcquire = 1024;
+  /// A tile that failed is not fetched again before retryBackoffMs, doubled after each further
+  /// failure, at most retryBackoffMaxMs (milliseconds). 0.5 s to 30 s: a tile a server answers 404
+  /// for costs about 10 requests over a minute of driving, not one per frame.
+  double retryBackoffMs = 500;
+  double retryBackoffMaxMs = 30000;
+  /// Largest tile file fetched, bytes; 0: maxTileFileBytes(tileset) (tileset.h).
+  std::size_t maxTileBytes = 0;
 };
 
 /// Counters since open(). Plain value (a snapshot).
@@ -55,7 +78,7 @@ struct CacheStats {
   std::uint64_t hits = 0;       ///< requested tiles that were already decoded in the cache
   std::uint64_t misses = 0;     ///< requested tiles that were not (returned after a wait, inline, or missing)
   std::uint64_t evictions = 0;  ///< tiles dropped from the cache to stay within the budget
-  std::uint64_t failed = 0;     ///< tile loads that failed (fetch or decode), retries included
+  std::uint64_t failed = 0;     ///< tile loads that failed (fetch, checks or decode), retries included
   std::size_t bytes = 0;        ///< decoded bytes held by the cache now (<= budgetBytes, always)
   std::size_t peakBytes = 0;    ///< highest `bytes` seen
 };
@@ -78,13 +101,24 @@ struct TileRequestResult {
 /// landmarks, landmark links, roads and the bake id, in bytes (element sizes, not capacities).
 std::size_t tileByteSize(const TileMesh& tile);
 
+/// The counts tileByteSize() is made of, for code that knows them before a tile is decoded (the
+/// bake's budget warning).
+struct TileSizeCounts {
+  std::size_t vertices = 0, indices = 0, textureBytes = 0, bakeIdBytes = 0;
+  std::size_t terrainLandmarks = 0, roadLandmarks = 0, landmarkLinks = 0;
+  std::size_t roadPieces = 0, roadPoints = 0;
+};
+std::size_t tileByteSize(const TileSizeCounts& counts);
+
 class TileStream {
  public:
-  /// Fetches and parses "tileset.json" through `fetcher`. Errors: the fetch failed, the tileset is
-  /// malformed, or the options are invalid (budget 0, no threads while not synchronous).
+  /// Fetches and parses "tileset.json" through `fetcher` (at most TilesetLimits::maxBytes).
+  /// Errors: the fetch failed, the tileset is malformed or implausible (tileset.h), or the options
+  /// are invalid (budget 0, no threads while not synchronous, no tiles per acquire).
   static Result<std::unique_ptr<TileStream>> open(std::unique_ptr<Fetcher> fetcher, TileCacheOptions options = {});
 
-  /// Stops the loader threads: waits for loads in progress (at most a fetch's timeout), drops the queue.
+  /// Stops the loader threads: aborts their fetches (Fetcher::shutdown), waits for a decode in
+  /// progress (milliseconds), drops the queue. Does not wait for a slow server.
   ~TileStream();
   TileStream(const TileStream&) = delete;
   TileStream& operator=(const TileStream&) = delete;
@@ -100,7 +134,8 @@ class TileStream {
 
   /// The wanted tiles from the cache. Tiles already loading are waited for, at most waitBudgetMs
   /// in total; others are queued (ahead of prefetches) and reported missing, or loaded inline when
-  /// synchronous. Never throws.
+  /// synchronous. Failed tiles are reported once and missing until their retry time. Tiles past
+  /// the first maxTilesPerAcquire are missing, with one error. Never throws.
   TileRequestResult acquire(std::span<const TileAddress> wanted);
 
   /// True when the tile is decoded in the cache now. Does not change the LRU order.
@@ -115,12 +150,14 @@ class TileStream {
 };
 
 /// Tiles whose box (TilesetTile::box, ENU metres) comes within `radiusM` of `centre` in plan
-/// (east, north), nearest first (ties by address). Pure.
+/// (east, north), nearest first (ties by address). Pure; uses tileset.index, so its cost grows
+/// with the tiles near the circle, not with the tileset.
 std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
 
 /// Tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that
-/// reaches the tile, then by distance from that segment's start. For prefetching along a route. Pure.
+/// reaches the tile, then by distance from that segment's start. For prefetching along a route.
+/// Pure; uses tileset.index like tilesAround().
 std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const Enu> points, double radiusM);
 
 }  // namespace clearroute

@@ -1,6 +1,9 @@
 // The one reader of clearroute tiles (schemas/tile-format.md). The bake's tests and the runtime
-// both decode through here. Safe on untrusted bytes: every index and length is checked, and no
-// exception escapes.
+// both decode through here. Safe on untrusted bytes: every index and length is checked, every
+// number read from the JSON is type- and range-checked (json_read.h), every decoded position is
+// finite and bounded (tile.h), and no exception escapes.
+#include "format/json_read.h"
+
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
 
@@ -12,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <map>
@@ -20,6 +25,10 @@ namespace clearroute {
 namespace {
 
 using nlohmann::json;
+namespace jr = json_read;
+
+// Largest index or length a glTF JSON field may give (the GLB container is at most 4 GB).
+constexpr std::size_t kMaxJsonIndex = std::size_t{1} << 32;
 
 // glTF y-up (x, y, z) = (east, up, -north) back to ENU, in place.
 void yUpToEnu(std::vector<float>& xyz) {
@@ -134,12 +143,12 @@ std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
     return {};
   }
   const auto& v = views[view];
-  if (v.value("buffer", 0) != 0) {
+  if (v.contains("buffer") && jr::count(v["buffer"], kMaxJsonIndex, "bufferView buffer") != 0) {
     errors.addError("tile: bufferView refers to an external buffer");
     return {};
   }
-  const std::size_t offset = v.value("byteOffset", std::size_t{0});
-  const std::size_t length = v.at("byteLength").get<std::size_t>();
+  const std::size_t offset = v.contains("byteOffset") ? jr::count(v["byteOffset"], kMaxJsonIndex, "byteOffset") : 0;
+  const std::size_t length = jr::count(v.at("byteLength"), kMaxJsonIndex, "byteLength");
   if (offset > bin.size() || length > bin.size() - offset) {
     errors.addError("tile: bufferView runs past the binary chunk");
     return {};
@@ -160,14 +169,14 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
   const auto& a = accessors[index];
   static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
   const auto type = kComponents.find(a.at("type").get<std::string>());
-  if (a.at("componentType").get<int>() != componentType || type == kComponents.end() || type->second != components ||
-      !a.contains("bufferView")) {
+  if (jr::small(a.at("componentType"), 0, 1 << 30, "componentType") != componentType || type == kComponents.end() ||
+      type->second != components || !a.contains("bufferView")) {
     errors.addError("tile: accessor " + std::to_string(index) + " has an unexpected type");
     return false;
   }
-  const std::size_t count = a.at("count").get<std::size_t>();
-  const auto bytes = bufferViewBytes(doc, a.at("bufferView").get<std::size_t>(), bin, errors);
-  const std::size_t offset = a.value("byteOffset", std::size_t{0});
+  const std::size_t count = jr::count(a.at("count"), kMaxJsonIndex, "accessor count");
+  const auto bytes = bufferViewBytes(doc, jr::count(a.at("bufferView"), kMaxJsonIndex, "bufferView"), bin, errors);
+  const std::size_t offset = a.contains("byteOffset") ? jr::count(a["byteOffset"], kMaxJsonIndex, "byteOffset") : 0;
   const std::size_t element = sizeof(T) * static_cast<std::size_t>(components);
   if (errors.hasErrors() || count > (bytes.size() - std::min(offset, bytes.size())) / element) {
     errors.addError("tile: accessor " + std::to_string(index) + " runs past its bufferView");
@@ -198,7 +207,8 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
     const std::string name = mesh.value("name", std::string{});
     const auto& prim = mesh.at("primitives").at(0);
     const auto& attrs = prim.at("attributes");
-    auto attr = [&](const char* semantic) { return attrs.at(semantic).get<std::size_t>(); };
+    auto attr = [&](const char* semantic) { return jr::count(attrs.at(semantic), kMaxJsonIndex, semantic); };
+    auto indices = [&] { return jr::count(prim.at("indices"), kMaxJsonIndex, "indices"); };
     std::vector<float> pos;
     std::vector<std::uint16_t> a, b, c;
     std::vector<std::uint8_t> info;
@@ -244,13 +254,13 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
                                       static_cast<std::int64_t>(fromLimbs(c, k)), info[k * 4 + 2] != 0});
       }
     } else if (name == "landmark_links") {
-      if (!readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors)) return;
+      if (!readAccessor(doc, bin, indices(), kUint32, 1, idx, errors)) return;
       for (std::size_t k = 0; k + 1 < idx.size(); k += 2) tile.landmarkLinks.push_back({idx[k], idx[k + 1]});
     } else if (name.rfind("roads_", 0) == 0) {
       if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
           !readAccessor(doc, bin, attr("_OSM_WAY"), kUint16, 4, b, errors) ||
           !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
-          !readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors))
+          !readAccessor(doc, bin, indices(), kUint32, 1, idx, errors))
         return;
       const auto points = toEnuPoints(pos);
       if (b.size() != points.size() * 4 || info.size() != b.size()) {
@@ -280,7 +290,80 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
     }
 }
 
-void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
+// Per-axis intervals (ENU metres) a set of points must lie in: the axis-aligned box enclosing
+// the tile's oriented box, grown by a margin, or +-kMaxTileCoordinateM without a box.
+struct Bounds {
+  std::array<double, 3> lo{}, hi{};
+  [[nodiscard]] bool contains(const float* p) const {
+    for (int k = 0; k < 3; ++k)
+      if (!(p[k] >= lo[k] && p[k] <= hi[k])) return false;  // NaN fails too
+    return true;
+  }
+};
+
+Bounds boundsOf(const std::optional<TileBox>& box, double marginM) {
+  Bounds b;
+  for (std::size_t k = 0; k < 3; ++k) {
+    b.lo[k] = -kMaxTileCoordinateM;
+    b.hi[k] = kMaxTileCoordinateM;
+    if (!box) continue;
+    const TileBox& x = *box;
+    const double extent = std::abs(x[3 + k]) + std::abs(x[6 + k]) + std::abs(x[9 + k]) + marginM;
+    if (std::isfinite(x[k]) && std::isfinite(extent)) {  // else the coordinate bound alone
+      b.lo[k] = std::max(b.lo[k], x[k] - extent);
+      b.hi[k] = std::min(b.hi[k], x[k] + extent);
+    }
+  }
+  return b;
+}
+
+std::string pointText(const float* p) {
+  char text[96];
+  std::snprintf(text, sizeof text, "(%g, %g, %g)", static_cast<double>(p[0]), static_cast<double>(p[1]),
+                static_cast<double>(p[2]));
+  return text;
+}
+
+// Names the first point outside `bounds`. `where` says which bounds they are, for the message.
+bool checkPoint(const float* p, const Bounds& bounds, const std::string& what, const char* where, ErrorList& errors) {
+  if (bounds.contains(p)) return true;
+  const bool finite = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+  errors.addError("tile: " + what + " at " + pointText(p) + (finite ? std::string(" lies outside ") + where : " is not finite"));
+  return false;
+}
+
+bool checkFinite(std::span<const float> values, const char* what, ErrorList& errors) {
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (!std::isfinite(values[i])) {
+      errors.addError(std::string("tile: ") + what + " value " + std::to_string(i) + " is not finite");
+      return false;
+    }
+  return true;
+}
+
+// The guarantees of tile.h: every position finite and bounded, normals and uvs finite.
+bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBox>& box, ErrorList& errors) {
+  const char* terrainWhere = box ? "the tile's bounding box (plus 1 m)" : "the plausible coordinate range";
+  const char* overlayWhere = box ? "the tile's bounding box (plus 1 km)" : "the plausible coordinate range";
+  const Bounds terrain = boundsOf(box, kTileBoxMarginM), overlay = boundsOf(box, kOverlayBoxMarginM),
+               anywhere = boundsOf(std::nullopt, 0);
+  for (std::size_t v = 0; v < tile.vertexCount(); ++v)
+    if (!checkPoint(&tile.positions[v * 3], terrain, "vertex " + std::to_string(v), terrainWhere, errors)) return false;
+  if (!checkFinite(tile.normals, "NORMAL", errors) || !checkFinite(tile.texcoords, "TEXCOORD_0", errors)) return false;
+  for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
+    if (!checkPoint(l.position.data(), overlay, "terrain landmark " + std::to_string(l.id), overlayWhere, errors))
+      return false;
+  for (const RoadLandmarkPoint& l : tile.roadLandmarks)
+    if (!checkPoint(l.position.data(), l.owned ? overlay : anywhere, "road landmark " + std::to_string(l.id),
+                    l.owned ? overlayWhere : "the plausible coordinate range", errors))
+      return false;
+  for (const TileRoad& r : tile.roads)
+    for (const auto& p : r.points)
+      if (!checkPoint(p.data(), overlay, "road point of way " + std::to_string(r.wayId), overlayWhere, errors)) return false;
+  return true;
+}
+
+void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox>& box, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
     result.errors.merge(glb.errors);
@@ -290,19 +373,19 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   TileMesh tile;
 
   const auto& meta = doc.at("asset").at("extras").at("clearroute");
-  tile.formatVersion = meta.at("format_version").get<int>();
+  tile.formatVersion = jr::small(meta.at("format_version"), 0, 1 << 30, "format_version");
   if (tile.formatVersion < 1 || tile.formatVersion > kTileFormatVersion) {
     result.errors.addError("tile: format version " + std::to_string(tile.formatVersion) +
                            " is newer than this reader (" + std::to_string(kTileFormatVersion) + ")");
     return;
   }
-  tile.address = {meta.at("tile").at(0).get<int>(), meta.at("tile").at(1).get<int>()};
+  tile.address = {jr::small(meta.at("tile").at(0), 0, 1 << 30, "tile x"), jr::small(meta.at("tile").at(1), 0, 1 << 30, "tile y")};
   tile.bakeId = meta.value("bake_id", std::string{});
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
   const auto compressed =
-      bufferViewBytes(doc, draco.at("bufferView").get<std::size_t>(), glb.value->bin, result.errors);
+      bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), glb.value->bin, result.errors);
   if (result.errors.hasErrors()) return;
 
   draco::DecoderBuffer buffer;
@@ -318,18 +401,19 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
   const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
   const auto& ids = draco.at("attributes");
-  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, true, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, true, tile.normals, result.errors, "NORMAL"))
+  auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
+  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, true, tile.positions, result.errors, "POSITION") ||
+      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, true, tile.normals, result.errors, "NORMAL"))
     return;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
+    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
   } else {
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
     std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, glb.value->bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv,
-                      result.errors))
+    if (!readAccessor(doc, glb.value->bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"),
+                      kUint16, 2, uv, result.errors))
       return;
     if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
       result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
@@ -355,13 +439,13 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
 
   if (doc.contains("images") && !doc["images"].empty()) {
-    const auto png = bufferViewBytes(doc, doc["images"][0].at("bufferView").get<std::size_t>(),
+    const auto png = bufferViewBytes(doc, jr::count(doc["images"][0].at("bufferView"), kMaxJsonIndex, "image bufferView"),
                                      glb.value->bin, result.errors);
     if (result.errors.hasErrors()) return;
     tile.texturePng.assign(png.begin(), png.end());
   }
   decodeOverlay(doc, glb.value->bin, tile, result.errors);
-  if (result.errors.hasErrors()) return;
+  if (result.errors.hasErrors() || !checkDecodedTile(tile, box, result.errors)) return;
   result.value = std::move(tile);
 }
 
@@ -369,10 +453,10 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
 
 std::string tileName(TileAddress a) { return std::to_string(a.x) + "_" + std::to_string(a.y); }
 
-Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb) {
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, const std::optional<TileBox>& box) {
   Result<TileMesh> result;
   try {
-    decodeInto(glb, result);
+    decodeInto(glb, box, result);
   } catch (const std::exception& e) {
     // nlohmann::json reports missing keys and wrong types by throwing; we turn that into data.
     result.value.reset();

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <exception>
 #include <list>
@@ -27,46 +28,46 @@ double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+Clock::duration milliseconds(double ms) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+}
+
+std::string megabytes(std::size_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f MB", static_cast<double>(bytes) / 1048576.0);  // MiB, as --cache-mb
+  return text;
+}
+
 enum class LoadState { Queued, Loading, Ready, Failed };
 
 struct Entry {
   LoadState state = LoadState::Queued;
+  const TilesetTile* tile = nullptr;          // its entry in the tileset
   std::shared_ptr<const TileMesh> mesh;       // Ready
   std::size_t bytes = 0;                      // Ready
   std::list<std::uint64_t>::iterator lru;     // Ready: position in State::lru
-  ErrorList errors;                           // Failed
+  ErrorList errors;                           // Failed: not yet reported
+  int failures = 0;                           // consecutive failed loads
+  Clock::time_point retryAt{};                // Failed: not fetched again before
+  bool permanent = false;                     // Failed: never retried (larger than the budget)
 };
 
-// Fetch + decode one tile, no lock held. Never throws.
-Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile) {
-  const std::string name = tileName(tile.address);
+// Fetch, check and decode one tile, no lock held. Never throws.
+Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile, const std::string& tilesetBakeId,
+                          std::size_t maxBytes) {
+  const std::string name = "tile " + tileName(tile.address) + " (" + tile.uri + ")";
   try {
-    auto bytes = fetcher.fetch(tile.uri);
-    if (!bytes.ok()) return Result<TileMesh>::failure("tile " + name + ": " + bytes.errors.joinedErrors());
-    auto mesh = decodeTile(*bytes.value);
-    if (!mesh.ok()) return Result<TileMesh>::failure("tile " + name + " (" + tile.uri + "): " + mesh.errors.joinedErrors());
-    if (!(mesh.value->address == tile.address)) {
-      return Result<TileMesh>::failure("tile " + name + " (" + tile.uri + "): holds tile " +
-                                       tileName(mesh.value->address));
-    }
+    auto bytes = fetcher.fetch(tile.uri, maxBytes);
+    if (!bytes.ok()) return Result<TileMesh>::failure(name + ": " + bytes.errors.joinedErrors());
+    auto mesh = decodeTilesetTile(*bytes.value, tile, tilesetBakeId);
+    if (!mesh.ok()) return Result<TileMesh>::failure(name + ": " + mesh.errors.joinedErrors());
     return mesh;
   } catch (const std::exception& e) {  // bad_alloc on absurd sizes: reported, not thrown
-    return Result<TileMesh>::failure("tile " + name + ": " + e.what());
+    return Result<TileMesh>::failure(name + ": " + e.what());
   }
 }
 
-// Plan (east, north) extent of a 3D Tiles oriented box.
-struct Rect {
-  double e0, n0, e1, n1;
-};
-
-Rect planRect(const std::array<double, 12>& b) {
-  const double he = std::abs(b[3]) + std::abs(b[6]) + std::abs(b[9]);
-  const double hn = std::abs(b[4]) + std::abs(b[7]) + std::abs(b[10]);
-  return {b[0] - he, b[1] - hn, b[0] + he, b[1] + hn};
-}
-
-double pointRectDistance(double e, double n, const Rect& r) {
+double pointRectDistance(double e, double n, const PlanRect& r) {
   const double de = std::max({r.e0 - e, 0.0, e - r.e1});
   const double dn = std::max({r.n0 - n, 0.0, n - r.n1});
   return std::hypot(de, dn);
@@ -90,7 +91,7 @@ bool segmentsCross(double ax, double ay, double bx, double by, double cx, double
 }
 
 // Plan distance between a segment and a rectangle (0 when they touch).
-double segmentRectDistance(const Enu& a, const Enu& b, const Rect& r) {
+double segmentRectDistance(const Enu& a, const Enu& b, const PlanRect& r) {
   double d = std::min(pointRectDistance(a.e, a.n, r), pointRectDistance(b.e, b.n, r));
   if (d == 0) return 0;
   const double cornerE[4] = {r.e0, r.e1, r.e1, r.e0}, cornerN[4] = {r.n0, r.n0, r.n1, r.n1};
@@ -104,25 +105,45 @@ double segmentRectDistance(const Enu& a, const Enu& b, const Rect& r) {
 
 bool addressLess(TileAddress a, TileAddress b) { return a.x != b.x ? a.x < b.x : a.y < b.y; }
 
+// Sorted, each once: the index's candidates hold a tile once per cell it overlaps.
+void sortUnique(std::vector<std::uint32_t>& v) {
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+}
+
 }  // namespace
 
-std::size_t tileByteSize(const TileMesh& t) {
+std::size_t tileByteSize(const TileSizeCounts& c) {
   std::size_t n = sizeof(TileMesh);
-  n += (t.positions.size() + t.normals.size() + t.texcoords.size()) * sizeof(float);
-  n += t.indices.size() * sizeof(std::uint32_t);
-  n += t.texturePng.size() + t.bakeId.size();
-  n += t.terrainLandmarks.size() * sizeof(TerrainLandmarkPoint);
-  n += t.roadLandmarks.size() * sizeof(RoadLandmarkPoint);
-  n += t.landmarkLinks.size() * sizeof(t.landmarkLinks[0]);
-  for (const auto& r : t.roads) n += sizeof(TileRoad) + r.points.size() * sizeof(r.points[0]);
+  n += c.vertices * 8 * sizeof(float);  // positions, normals, uvs
+  n += c.indices * sizeof(std::uint32_t);
+  n += c.textureBytes + c.bakeIdBytes;
+  n += c.terrainLandmarks * sizeof(TerrainLandmarkPoint);
+  n += c.roadLandmarks * sizeof(RoadLandmarkPoint);
+  n += c.landmarkLinks * sizeof(std::array<std::uint32_t, 2>);
+  n += c.roadPieces * sizeof(TileRoad) + c.roadPoints * sizeof(std::array<float, 3>);
   return n;
+}
+
+std::size_t tileByteSize(const TileMesh& t) {
+  TileSizeCounts c;
+  c.vertices = t.vertexCount();
+  c.indices = t.indices.size();
+  c.textureBytes = t.texturePng.size();
+  c.bakeIdBytes = t.bakeId.size();
+  c.terrainLandmarks = t.terrainLandmarks.size();
+  c.roadLandmarks = t.roadLandmarks.size();
+  c.landmarkLinks = t.landmarkLinks.size();
+  c.roadPieces = t.roads.size();
+  for (const auto& r : t.roads) c.roadPoints += r.points.size();
+  return tileByteSize(c);
 }
 
 struct TileStream::State {
   std::unique_ptr<Fetcher> fetcher;
   TileCacheOptions options;
   TilesetInfo tileset;
-  std::unordered_map<std::uint64_t, std::size_t> tileIndex;  // address -> index in tileset.tiles
+  std::size_t maxTileBytes = 0;  // largest tile file fetched
 
   // Guarded by `mutex`.
   mutable std::mutex mutex;
@@ -137,27 +158,48 @@ struct TileStream::State {
   std::vector<std::thread> threads;
 
   const TilesetTile* find(TileAddress a) const {
-    const auto it = tileIndex.find(key(a));
-    return it == tileIndex.end() ? nullptr : &tileset.tiles[it->second];
+    const std::int32_t i = tileset.index.find(a);
+    return i < 0 ? nullptr : &tileset.tiles[static_cast<std::size_t>(i)];
   }
 
   void touch(Entry& e) { lru.splice(lru.begin(), lru, e.lru); }
 
+  Result<TileMesh> load(const TilesetTile& tile) { return loadTile(*fetcher, tile, tileset.bakeId, maxTileBytes); }
+
+  void fail(Entry& e, ErrorList errors, bool permanent) {
+    e.state = LoadState::Failed;
+    e.mesh.reset();
+    e.errors = std::move(errors);
+    e.permanent = permanent;
+    ++e.failures;
+    const double backoff = std::min(options.retryBackoffMaxMs, options.retryBackoffMs * std::ldexp(1.0, std::min(e.failures - 1, 30)));
+    e.retryAt = Clock::now() + milliseconds(backoff);
+    ++stats.failed;
+  }
+
   // Stores a finished load (lock held) and wakes waiters. Ready tiles go to the LRU front, then
-  // the least recently used are evicted until the budget holds; a tile larger than the whole
-  // budget is evicted at once. Returns the mesh (even if evicted) so the caller can hand it out.
-  std::shared_ptr<const TileMesh> finish(std::uint64_t k, Result<TileMesh>&& loaded) {
+  // the least recently used are evicted until the budget holds. A tile larger than the whole
+  // budget fails for good (decoding it again would give the same size). Returns the mesh, or null.
+  std::shared_ptr<const TileMesh> finish(std::uint64_t k, TileAddress a, Result<TileMesh>&& loaded) {
     changed.notify_all();
     Entry& e = entries[k];
     if (!loaded.ok()) {
-      e.state = LoadState::Failed;
-      e.errors = std::move(loaded.errors);
-      ++stats.failed;
+      fail(e, std::move(loaded.errors), false);
+      return nullptr;
+    }
+    const std::size_t bytes = tileByteSize(*loaded.value);
+    if (bytes > options.budgetBytes) {
+      ErrorList errors;
+      errors.addError("tile " + tileName(a) + " decodes to " + megabytes(bytes) + ", more than the cache budget of " +
+                      megabytes(options.budgetBytes) + "; it is not drawn");
+      fail(e, std::move(errors), true);
       return nullptr;
     }
     auto mesh = std::make_shared<const TileMesh>(std::move(*loaded.value));
+    e = Entry{};
+    e.tile = find(a);
     e.mesh = mesh;
-    e.bytes = tileByteSize(*mesh);
+    e.bytes = bytes;
     e.state = LoadState::Ready;
     lru.push_front(k);
     e.lru = lru.begin();
@@ -174,12 +216,17 @@ struct TileStream::State {
     return mesh;
   }
 
-  void enqueue(std::uint64_t k, bool front) {
+  void enqueue(const TilesetTile& tile, bool front) {
+    const std::uint64_t k = key(tile.address);
     entries[k].state = LoadState::Queued;
+    entries[k].tile = &tile;
     if (front) queue.push_front(k);
     else queue.push_back(k);
     work.notify_one();
   }
+
+  // A failed entry may be loaded again: not for good, and its retry time has come.
+  static bool retryDue(const Entry& e) { return !e.permanent && Clock::now() >= e.retryAt; }
 
   void loaderLoop() {
     std::unique_lock lock(mutex);
@@ -191,26 +238,28 @@ struct TileStream::State {
       const auto it = entries.find(k);
       if (it == entries.end() || it->second.state != LoadState::Queued) continue;
       it->second.state = LoadState::Loading;
-      const TilesetTile& tile = tileset.tiles[tileIndex.at(k)];
+      const TilesetTile& tile = *it->second.tile;
       lock.unlock();
-      Result<TileMesh> loaded = loadTile(*fetcher, tile);
+      Result<TileMesh> loaded = load(tile);
       lock.lock();
-      finish(k, std::move(loaded));
+      finish(k, tile.address, std::move(loaded));
     }
   }
 
-  // Synchronous mode: load inline, the lock released during I/O and decoding. With `errors`, a
-  // failure is reported there and forgotten (the next request retries); without, it is kept as
-  // Failed for the next acquire() to report.
-  std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, std::uint64_t k, ErrorList* errors) {
+  // Synchronous mode: load inline, the lock released during I/O and decoding. A failure is kept
+  // as Failed; with `errors`, it is reported there at once.
+  std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, const TilesetTile& tile, ErrorList* errors) {
+    const std::uint64_t k = key(tile.address);
     entries[k].state = LoadState::Loading;
-    const TilesetTile& tile = tileset.tiles[tileIndex.at(k)];
     lock.unlock();
-    Result<TileMesh> loaded = loadTile(*fetcher, tile);
+    Result<TileMesh> loaded = load(tile);
     lock.lock();
-    if (!loaded.ok() && errors != nullptr) errors->merge(loaded.errors);
-    auto mesh = finish(k, std::move(loaded));
-    if (!mesh && errors != nullptr) entries.erase(k);
+    auto mesh = finish(k, tile.address, std::move(loaded));
+    if (!mesh && errors != nullptr) {
+      Entry& e = entries[k];
+      errors->merge(e.errors);
+      e.errors = {};
+    }
     return mesh;
   }
 };
@@ -222,6 +271,7 @@ TileStream::~TileStream() {
     std::lock_guard lock(state_->mutex);
     state_->stop = true;
   }
+  state_->fetcher->shutdown();  // fetches in flight return within about 50 ms
   state_->work.notify_all();
   state_->changed.notify_all();
   for (auto& t : state_->threads) t.join();
@@ -234,25 +284,24 @@ Result<std::unique_ptr<TileStream>> TileStream::open(std::unique_ptr<Fetcher> fe
   if (!options.synchronous && options.prefetchThreads < 1)
     return R::failure("prefetchThreads must be >= 1 unless synchronous");
   if (!(options.waitBudgetMs >= 0)) return R::failure("waitBudgetMs must be >= 0");
+  if (options.maxTilesPerAcquire == 0) return R::failure("maxTilesPerAcquire must be >= 1");
+  if (!(options.retryBackoffMs >= 0) || !(options.retryBackoffMaxMs >= options.retryBackoffMs))
+    return R::failure("retryBackoffMs must be >= 0 and at most retryBackoffMaxMs");
   try {
-    auto bytes = fetcher->fetch("tileset.json");
+    const TilesetLimits limits;
+    auto bytes = fetcher->fetch("tileset.json", limits.maxBytes);
     if (!bytes.ok()) return R::failure("tileset.json at " + fetcher->location() + ": " + bytes.errors.joinedErrors());
     const std::string_view text(reinterpret_cast<const char*>(bytes.value->data()), bytes.value->size());
-    auto info = parseTileset(text);
+    auto info = parseTileset(text, limits);
     if (!info.ok()) return R::failure("tileset.json at " + fetcher->location() + ": " + info.errors.joinedErrors());
 
     auto state = std::make_unique<State>();
     state->fetcher = std::move(fetcher);
     state->options = options;
     state->tileset = std::move(*info.value);
+    state->maxTileBytes = options.maxTileBytes > 0 ? options.maxTileBytes : maxTileFileBytes(state->tileset);
     R result;
     result.errors = info.errors;  // warnings
-    for (std::size_t i = 0; i < state->tileset.tiles.size(); ++i) {
-      const auto [it, inserted] = state->tileIndex.emplace(key(state->tileset.tiles[i].address), i);
-      if (!inserted)
-        result.errors.addWarning("tileset.json: tile " + tileName(state->tileset.tiles[i].address) +
-                                 " listed twice; the first entry is used");
-    }
     std::unique_ptr<TileStream> stream(new TileStream(std::move(state)));
     if (!options.synchronous) {
       State* s = stream->state_.get();
@@ -271,17 +320,19 @@ void TileStream::prefetch(std::span<const TileAddress> tiles) {
   State& s = *state_;
   std::unique_lock lock(s.mutex);
   for (const TileAddress a : tiles) {
-    if (s.find(a) == nullptr) continue;
+    const TilesetTile* tile = s.find(a);
+    if (tile == nullptr) continue;
     const std::uint64_t k = key(a);
     const auto it = s.entries.find(k);
     if (it != s.entries.end()) {
-      // Ready: keep it longer. Queued/Loading: already on its way. Failed: the failure waits for
-      // the next acquire() to report it, which then allows a retry.
-      if (it->second.state == LoadState::Ready) s.touch(it->second);
-      continue;
+      // Ready: keep it longer. Queued/Loading: already on its way. Failed: again once its retry
+      // time has come (its errors wait for the next acquire() to report them).
+      Entry& e = it->second;
+      if (e.state == LoadState::Ready) s.touch(e);
+      if (e.state != LoadState::Failed || !State::retryDue(e)) continue;
     }
-    if (s.options.synchronous) s.loadInline(lock, k, nullptr);
-    else s.enqueue(k, false);
+    if (s.options.synchronous) s.loadInline(lock, *tile, nullptr);
+    else s.enqueue(*tile, false);
   }
 }
 
@@ -289,18 +340,23 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
   State& s = *state_;
   TileRequestResult out;
   const auto t0 = Clock::now();
-  const auto deadline = t0 + std::chrono::duration_cast<Clock::duration>(
-                                 std::chrono::duration<double, std::milli>(s.options.waitBudgetMs));
-  std::vector<std::shared_ptr<const TileMesh>> got(wanted.size());
-  std::vector<std::uint8_t> wait(wanted.size(), 0);
+  const auto deadline = t0 + milliseconds(s.options.waitBudgetMs);
+  const std::size_t handled = std::min(wanted.size(), s.options.maxTilesPerAcquire);
+  if (handled < wanted.size())
+    out.errors.addError("acquire: " + std::to_string(wanted.size()) + " tiles asked, more than the " +
+                        std::to_string(s.options.maxTilesPerAcquire) + " one call may hold; the last " +
+                        std::to_string(wanted.size() - handled) + " are missing");
+  std::vector<std::shared_ptr<const TileMesh>> got(handled);
+  std::vector<std::uint8_t> wait(handled, 0);
   std::unique_lock lock(s.mutex);
   bool anyWait = false;
   double waitedMs = 0;
 
   // Pass 1: hits, failures to report, and tiles to queue or load.
-  for (std::size_t i = 0; i < wanted.size(); ++i) {
+  for (std::size_t i = 0; i < handled; ++i) {
     const TileAddress a = wanted[i];
-    if (s.find(a) == nullptr) {
+    const TilesetTile* tile = s.find(a);
+    if (tile == nullptr) {
       out.errors.addError("tile " + tileName(a) + " is not in the tileset");
       continue;
     }
@@ -314,11 +370,11 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
     }
     ++s.stats.misses;
     if (it != s.entries.end() && it->second.state == LoadState::Failed) {
-      out.errors.merge(it->second.errors);
-      s.entries.erase(it);  // reported: a later request retries
-      continue;
-    }
-    if (it != s.entries.end()) {  // Queued or Loading
+      Entry& e = it->second;
+      out.errors.merge(e.errors);  // reported once
+      e.errors = {};
+      if (!State::retryDue(e)) continue;
+    } else if (it != s.entries.end()) {  // Queued or Loading
       if (it->second.state == LoadState::Queued) {  // needed now: move ahead of prefetches
         const auto q = std::find(s.queue.begin(), s.queue.end(), k);
         if (q != s.queue.end()) {
@@ -332,17 +388,17 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
     }
     if (s.options.synchronous) {
       const auto t1 = Clock::now();
-      got[i] = s.loadInline(lock, k, &out.errors);
+      got[i] = s.loadInline(lock, *tile, &out.errors);
       waitedMs += msSince(t1);
     } else {
-      s.enqueue(k, true);
+      s.enqueue(*tile, true);
     }
   }
 
   // Pass 2: wait, within the budget, for tiles that were already in flight.
   if (anyWait) {
     const auto pending = [&] {
-      for (std::size_t i = 0; i < wanted.size(); ++i) {
+      for (std::size_t i = 0; i < handled; ++i) {
         if (!wait[i]) continue;
         const auto it = s.entries.find(key(wanted[i]));
         if (it != s.entries.end() && (it->second.state == LoadState::Queued || it->second.state == LoadState::Loading))
@@ -353,23 +409,24 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
     const auto t1 = Clock::now();
     s.changed.wait_until(lock, deadline, [&] { return s.stop || !pending(); });
     waitedMs += msSince(t1);
-    for (std::size_t i = 0; i < wanted.size(); ++i) {
+    for (std::size_t i = 0; i < handled; ++i) {
       if (!wait[i]) continue;
       const auto it = s.entries.find(key(wanted[i]));
-      if (it == s.entries.end()) continue;  // loaded and evicted at once (bigger than the budget)
-      if (it->second.state == LoadState::Ready) {
-        s.touch(it->second);
-        got[i] = it->second.mesh;
-      } else if (it->second.state == LoadState::Failed) {
-        out.errors.merge(it->second.errors);
-        s.entries.erase(it);
+      if (it == s.entries.end()) continue;  // loaded and evicted by a later load already
+      Entry& e = it->second;
+      if (e.state == LoadState::Ready) {
+        s.touch(e);
+        got[i] = e.mesh;
+      } else if (e.state == LoadState::Failed) {
+        out.errors.merge(e.errors);
+        e.errors = {};
       }
     }
   }
   lock.unlock();
 
   for (std::size_t i = 0; i < wanted.size(); ++i) {
-    if (got[i]) out.tiles.push_back(std::move(got[i]));
+    if (i < handled && got[i]) out.tiles.push_back(std::move(got[i]));
     else out.missing.push_back(wanted[i]);
   }
   out.waitMs = waitedMs;
@@ -388,10 +445,15 @@ CacheStats TileStream::stats() const {
 }
 
 std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM) {
+  const TileIndex& index = tileset.index;
+  std::vector<std::uint32_t> candidates;
+  index.appendCandidates({centre.e - radiusM, centre.n - radiusM, centre.e + radiusM, centre.n + radiusM}, candidates);
+  sortUnique(candidates);
   std::vector<std::pair<double, TileAddress>> found;
-  for (const auto& t : tileset.tiles) {
-    const double d = pointRectDistance(centre.e, centre.n, planRect(t.box));
-    if (d <= radiusM) found.emplace_back(d, t.address);
+  for (const std::uint32_t t : candidates) {
+    if (t >= tileset.tiles.size() || t >= index.rects.size()) continue;  // an index of other tiles
+    const double d = pointRectDistance(centre.e, centre.n, index.rects[t]);
+    if (d <= radiusM) found.emplace_back(d, tileset.tiles[t].address);
   }
   std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
     return a.first != b.first ? a.first < b.first : addressLess(a.second, b.second);
@@ -405,29 +467,42 @@ std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& cent
 std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const Enu> points, double radiusM) {
   if (points.empty()) return {};
   if (points.size() == 1) return tilesAround(tileset, points[0], radiusM);
+  const TileIndex& index = tileset.index;
   struct Hit {
     std::size_t segment;
     double distance;
-    TileAddress address;
+    std::uint32_t tile;
   };
   std::vector<Hit> hits;
-  for (const auto& t : tileset.tiles) {
-    const Rect r = planRect(t.box);
-    for (std::size_t s = 0; s + 1 < points.size(); ++s) {
-      if (segmentRectDistance(points[s], points[s + 1], r) <= radiusM) {
-        hits.push_back({s, pointRectDistance(points[s].e, points[s].n, r), t.address});
-        break;
-      }
+  std::vector<std::uint32_t> candidates;
+  for (std::size_t s = 0; s + 1 < points.size(); ++s) {
+    const Enu& a = points[s];
+    const Enu& b = points[s + 1];
+    candidates.clear();
+    index.appendCandidates({std::min(a.e, b.e) - radiusM, std::min(a.n, b.n) - radiusM, std::max(a.e, b.e) + radiusM,
+                            std::max(a.n, b.n) + radiusM},
+                           candidates);
+    sortUnique(candidates);
+    for (const std::uint32_t t : candidates) {
+      if (t >= tileset.tiles.size() || t >= index.rects.size()) continue;
+      const PlanRect& r = index.rects[t];
+      if (segmentRectDistance(a, b, r) <= radiusM) hits.push_back({s, pointRectDistance(a.e, a.n, r), t});
     }
   }
-  std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
-    if (a.segment != b.segment) return a.segment < b.segment;
-    if (a.distance != b.distance) return a.distance < b.distance;
-    return addressLess(a.address, b.address);
+  // Each tile once, at the first segment that reaches it.
+  std::sort(hits.begin(), hits.end(), [](const Hit& p, const Hit& q) {
+    return p.tile != q.tile ? p.tile < q.tile : p.segment < q.segment;
+  });
+  hits.erase(std::unique(hits.begin(), hits.end(), [](const Hit& p, const Hit& q) { return p.tile == q.tile; }),
+             hits.end());
+  std::sort(hits.begin(), hits.end(), [&](const Hit& p, const Hit& q) {
+    if (p.segment != q.segment) return p.segment < q.segment;
+    if (p.distance != q.distance) return p.distance < q.distance;
+    return addressLess(tileset.tiles[p.tile].address, tileset.tiles[q.tile].address);
   });
   std::vector<TileAddress> out;
   out.reserve(hits.size());
-  for (const auto& h : hits) out.push_back(h.address);
+  for (const auto& h : hits) out.push_back(tileset.tiles[h.tile].address);
   return out;
 }
 

@@ -1,0 +1,32 @@
+// Crafted tiles for the reader's tests and the fuzzers' seeds: a GLB in the tile format
+// (schemas/tile-format.md) whose Draco positions and normals are raw floats (no quantisation), so
+// any value, NaN, infinities and 1e30 included, reaches decodeTile exactly as written.
+#pragma once
+
+#include <clearroute/tile.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace clearroute::test {
+
+struct CraftedTile {
+  TileAddress address;
+  int formatVersion = kTileFormatVersion;  ///< 1: TEXCOORD_0 inside the Draco data (raw floats too)
+  std::string bakeId = std::string(64, 'a');
+  std::vector<float> positions;            ///< ENU metres, 3 per vertex
+  std::vector<float> normals;              ///< 3 per vertex
+  std::vector<float> texcoords;            ///< 2 per vertex, in [0, 1] for format 2
+  std::vector<std::uint32_t> indices;      ///< 3 per triangle
+  std::vector<std::array<float, 3>> terrainLandmarks;  ///< ENU positions; a terrain_landmarks node when not empty
+};
+
+/// An n x n grid of vertices `spacingM` apart around (e, n) at height `heightM`, normals up.
+CraftedTile flatGridTile(int n, double spacingM, double e, double north, double heightM);
+
+/// The tile as GLB bytes.
+std::vector<std::uint8_t> craftTileGlb(const CraftedTile& tile);
+
+}  // namespace clearroute::test
