@@ -45,7 +45,7 @@ clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runt
 clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core
                      clearroute_test_tiles)
 clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_bake_core
-                     nlohmann_json::nlohmann_json)
+                     clearroute_test_tiles nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
@@ -200,3 +200,6 @@ add_test(NAME synthetic_nonperspective
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/synthetic_test.py $<TARGET_FILE:clearroute-synth>
                  $<TARGET_FILE:clearroute-bake> $<TARGET_FILE:clearroute-drive> ${CLEARROUTE_TEST_SCRATCH}/synthetic)
 set_tests_properties(synthetic_nonperspective PROPERTIES TIMEOUT 1200)
+
+# --- fuzz harnesses replayed on their seeds and regressions (tests/fuzz; libFuzzer runs: scripts/fuzz) ---
+add_subdirectory(fuzz)

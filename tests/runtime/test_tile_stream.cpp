@@ -1,8 +1,12 @@
 // Tile streaming (fetch.h, tile_cache.h) on a small analytic bake: the LRU budget and order,
-// corrupt/missing tiles (reported, retried, never a crash), a malformed tileset, HTTP against
-// python3's http.server (same data as disk, 404 as an error), the loader thread, the frame wait
-// budget, the tile selection helpers, and a decode-time measurement on a 257 x 257 tile.
+// corrupt/missing tiles (reported once, retried after a backoff, never a crash), tampered,
+// mixed-up and foreign tiles (the tileset's size, SHA-256 and bake_id), a tile larger than the
+// budget, the cap on tiles per acquire, a malformed tileset, HTTP from the loopback test server
+// (same data as disk, 404 as an error), the loader thread, the frame wait budget, the tile
+// selection helpers, and a decode-time measurement on a 257 x 257 tile. The HTTP client's faults
+// are in test_fetch.cpp.
 #include "bake.h"
+#include "processes.h"
 #include "test_support.h"
 
 #include <clearroute/fetch.h>
@@ -10,24 +14,16 @@
 
 #include <gtest/gtest.h>
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
 #include <thread>
-
-extern char** environ;
 
 using namespace clearroute;
 namespace fs = std::filesystem;
@@ -106,71 +102,30 @@ class SlowFetcher final : public Fetcher {
   std::chrono::milliseconds delay_;
 };
 
-// python3 -m http.server on a free loopback port, stopped (bounded) on destruction.
-class HttpServer {
+// Counts fetches per path (a tile fetched again is a retry).
+class CountingFetcher final : public Fetcher {
  public:
-  explicit HttpServer(const fs::path& dir) {
-    port_ = freePort();
-    const std::string portText = std::to_string(port_), dirText = dir.string();
-    std::vector<std::string> args = {"python3", "-m", "http.server", "--bind", "127.0.0.1", portText,
-                                     "--directory", dirText};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-    if (posix_spawnp(&pid_, "python3", &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&actions);
+  explicit CountingFetcher(fs::path root) : inner_(std::move(root)) {}
+  [[nodiscard]] std::string location() const override { return inner_.location(); }
+  [[nodiscard]] int count(const std::string& path) const {
+    std::lock_guard lock(mutex_);
+    const auto it = counts_.find(path);
+    return it == counts_.end() ? 0 : it->second;
   }
-  ~HttpServer() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGTERM);
-    for (int i = 0; i < 50; ++i) {  // at most 5 s, then SIGKILL
-      if (waitpid(pid_, nullptr, WNOHANG) == pid_) return;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
-  HttpServer(const HttpServer&) = delete;
-  HttpServer& operator=(const HttpServer&) = delete;
 
-  [[nodiscard]] bool started() const { return pid_ > 0; }
-  [[nodiscard]] std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
-
-  /// Polls until the server answers (at most `timeout`).
-  [[nodiscard]] bool waitUntilUp(std::chrono::seconds timeout) const {
-    HttpOptions o;
-    o.connectTimeoutMs = 500;
-    o.totalTimeoutMs = 1000;
-    HttpFetcher f(url(), o);
-    const auto end = Clock::now() + timeout;
-    while (Clock::now() < end) {
-      if (f.fetch("tileset.json").ok()) return true;
-      if (waitpid(pid_, nullptr, WNOHANG) == pid_) return false;  // exited: port taken?
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+ protected:
+  Result<std::vector<std::uint8_t>> fetchChecked(const std::string& path, std::size_t maxBytes) override {
+    {
+      std::lock_guard lock(mutex_);
+      ++counts_[path];
     }
-    return false;
+    return inner_.fetch(path, maxBytes);
   }
 
  private:
-  static int freePort() {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = 0;
-    bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    socklen_t len = sizeof addr;
-    getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-    close(fd);
-    return ntohs(addr.sin_port);
-  }
-
-  pid_t pid_ = -1;
-  int port_ = 0;
+  FileFetcher inner_;
+  mutable std::mutex mutex_;
+  std::map<std::string, int> counts_;
 };
 
 }  // namespace
@@ -263,6 +218,7 @@ TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
     TileCacheOptions o;
     o.synchronous = synchronous;
     o.waitBudgetMs = 50;
+    o.retryBackoffMs = 100;
     auto stream = openStream(dir, o);
     ASSERT_TRUE(stream);
     // With the loader thread: prefetch, then wait (bounded) until every load has finished; the
@@ -282,15 +238,25 @@ TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
       EXPECT_NE(r.errors.joinedErrors().find("tile " + name), std::string::npos) << name;
     EXPECT_EQ(stream->stats().failed, 4u);
     EXPECT_FALSE(stream->cached({0, 0}));
-    // Still broken: asked again, they fail again (retried, not remembered as good or bad).
-    if (synchronous) {
-      r = stream->acquire(good5);
-      EXPECT_EQ(r.errors.errors.size(), 4u);
-      EXPECT_EQ(stream->stats().failed, 8u);
-    }
+    // Remembered: asked again at once, they are missing, without a new load or a repeated error.
+    r = stream->acquire(good5);
+    EXPECT_TRUE(r.errors.errors.empty()) << r.errors.joinedErrors();
+    EXPECT_EQ(r.missing.size(), 4u);
+    EXPECT_EQ(stream->stats().failed, 4u);
+    // After their backoff (100 ms) they are tried again: still broken, failed and reported again.
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    r = stream->acquire(good5);
+    end = Clock::now() + std::chrono::seconds(20);
+    while (!synchronous && stream->stats().failed < 8 && Clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (!synchronous) r = stream->acquire(good5);
+    EXPECT_EQ(r.errors.errors.size(), 4u) << r.errors.joinedErrors();
+    EXPECT_EQ(stream->stats().failed, 8u);
 
-    // Repaired on disk: a later request loads them, and the good tile stayed cached.
+    // Repaired on disk: once the (doubled, 200 ms) backoff is over, a request loads them, and the
+    // good tile stayed cached.
     repair(dir, good);
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
     end = Clock::now() + std::chrono::seconds(20);
     do {
       r = stream->acquire(good5);
@@ -300,6 +266,160 @@ TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
     EXPECT_TRUE(r.errors.errors.empty()) << r.errors.joinedErrors();
     EXPECT_TRUE(stream->cached({0, 0}));
   }
+}
+
+TEST(TileStream, FailedTilesBackOffExponentially) {
+  // A missing tile asked for by every frame: fetched at 0, 0.1, 0.3, 0.7, 1.1, 1.5, 1.9 s (backoff
+  // 100 ms doubling to 400 ms), not 200 times as before the backoff.
+  const fs::path dir = bakeSmall("backoff");
+  fs::remove(dir / "tiles" / "1_1.glb");
+  for (const bool synchronous : {true, false}) {
+    SCOPED_TRACE(synchronous ? "synchronous" : "loader thread");
+    TileCacheOptions o;
+    o.synchronous = synchronous;
+    o.retryBackoffMs = 100;
+    o.retryBackoffMaxMs = 400;
+    auto counting = std::make_unique<CountingFetcher>(dir);
+    CountingFetcher& fetches = *counting;
+    auto opened = TileStream::open(std::move(counting), o);
+    ASSERT_TRUE(opened.ok()) << opened.errors.joinedErrors();
+    auto& stream = *opened.value;
+    const TileAddress a{1, 1};
+    int errors = 0, frames = 0;
+    const auto end = Clock::now() + std::chrono::milliseconds(2000);
+    while (Clock::now() < end) {
+      const auto r = stream->acquire(std::span(&a, 1));
+      errors += static_cast<int>(r.errors.errors.size());
+      EXPECT_EQ(r.missing.size(), 1u);
+      ++frames;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    const int n = fetches.count("tiles/1_1.glb");
+    EXPECT_GT(frames, 100);
+    EXPECT_GE(n, 4);   // it is retried...
+    EXPECT_LE(n, 9);   // ...but not every frame
+    EXPECT_LE(errors, n);  // each failure reported at most once
+    EXPECT_GE(errors, n - 1);
+  }
+}
+
+TEST(TileStream, ATileLargerThanTheBudgetIsOneErrorAndNeverDecodedAgain) {
+  const fs::path dir = bakeSmall("overbudget");
+  const auto one = decodeTile(test::readBytes(dir / "tiles" / "1_1.glb"));
+  ASSERT_TRUE(one.ok());
+  for (const bool synchronous : {true, false}) {
+    SCOPED_TRACE(synchronous ? "synchronous" : "loader thread");
+    TileCacheOptions o;
+    o.synchronous = synchronous;
+    o.budgetBytes = tileByteSize(*one.value) / 2;  // no tile fits
+    o.retryBackoffMs = 1;
+    auto counting = std::make_unique<CountingFetcher>(dir);
+    CountingFetcher& fetches = *counting;
+    auto opened = TileStream::open(std::move(counting), o);
+    ASSERT_TRUE(opened.ok());
+    auto& stream = *opened.value;
+    const TileAddress a{1, 1};
+    ErrorList all;
+    for (int frame = 0; frame < 100; ++frame) {
+      const auto r = stream->acquire(std::span(&a, 1));
+      all.merge(r.errors);
+      EXPECT_TRUE(r.tiles.empty());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_EQ(all.errors.size(), 1u) << all.joinedErrors();
+    EXPECT_NE(all.errors[0].find("tile 1_1 decodes to"), std::string::npos) << all.errors[0];
+    EXPECT_NE(all.errors[0].find("more than the cache budget of"), std::string::npos) << all.errors[0];
+    EXPECT_EQ(fetches.count("tiles/1_1.glb"), 1);  // remembered, not re-decoded in a loop
+    EXPECT_EQ(stream->stats().failed, 1u);
+    EXPECT_EQ(stream->stats().bytes, 0u);
+  }
+}
+
+TEST(TileStream, AcquireHandlesAtMostItsCap) {
+  const fs::path dir = bakeSmall("cap");
+  TileCacheOptions o;
+  o.synchronous = true;
+  o.maxTilesPerAcquire = 4;
+  auto stream = openStream(dir, o);
+  ASSERT_TRUE(stream);
+  const std::vector<TileAddress> six = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {4, 0}, {0, 1}};
+  const auto r = stream->acquire(six);
+  ASSERT_EQ(r.tiles.size(), 4u);
+  EXPECT_EQ(r.missing, (std::vector<TileAddress>{{4, 0}, {0, 1}}));
+  ASSERT_EQ(r.errors.errors.size(), 1u) << r.errors.joinedErrors();
+  EXPECT_NE(r.errors.errors[0].find("6 tiles asked, more than the 4"), std::string::npos) << r.errors.errors[0];
+  EXPECT_FALSE(stream->cached({4, 0}));  // not even loaded
+}
+
+TEST(TileStream, TamperedMixedUpAndForeignTilesAreRejected) {
+  const fs::path dir = bakeSmall("integrity");
+  // 0_0: one byte of its texture changed (it still decodes); 1_0: a copy of 2_0 (mixed up);
+  // 3_0: carries another bake's id (the tileset's hash updated to match, so only bake_id differs).
+  auto bytes = test::readBytes(dir / "tiles" / "0_0.glb");
+  bytes[bytes.size() - 40] ^= 0x20;
+  std::ofstream(dir / "tiles" / "0_0.glb", std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  EXPECT_TRUE(decodeTile(bytes).ok()) << "the tampering must be invisible to the decoder";
+  fs::copy_file(dir / "tiles" / "2_0.glb", dir / "tiles" / "1_0.glb", fs::copy_options::overwrite_existing);
+  nlohmann::json doc = nlohmann::json::parse(test::readText(dir / "tileset.json"));
+  for (auto& child : doc["root"]["children"])
+    if (child["extras"]["clearroute"]["tile"] == nlohmann::json::array({3, 0}))
+      child["content"]["extras"]["clearroute"]["bake_id"] = std::string(64, 'e');
+  std::ofstream(dir / "tileset.json", std::ios::trunc) << doc.dump(1);
+
+  TileCacheOptions o;
+  o.synchronous = true;
+  auto stream = openStream(dir, o);
+  ASSERT_TRUE(stream);
+  const std::vector<TileAddress> row = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {4, 0}};
+  const auto r = stream->acquire(row);
+  EXPECT_EQ(r.tiles.size(), 2u);
+  ASSERT_EQ(r.errors.errors.size(), 3u) << r.errors.joinedErrors();
+  EXPECT_NE(r.errors.errors[0].find("tile 0_0 (tiles/0_0.glb): SHA-256 differs"), std::string::npos) << r.errors.errors[0];
+  EXPECT_NE(r.errors.errors[1].find("tile 1_0"), std::string::npos) << r.errors.errors[1];
+  EXPECT_NE(r.errors.errors[2].find("tile 3_0 (tiles/3_0.glb): bake_id"), std::string::npos) << r.errors.errors[2];
+
+  // clearroute-bake inspect verifies the same records: exit 9, the three tiles named.
+  const auto inspect = test::runProcess({CLEARROUTE_BAKE_EXE, "inspect", dir.string()});
+  EXPECT_EQ(inspect.exitCode, 9) << inspect.output;
+  EXPECT_NE(inspect.output.find("SHA-256 differs"), std::string::npos) << inspect.output;
+  EXPECT_NE(inspect.output.find("bake_id"), std::string::npos) << inspect.output;
+  EXPECT_NE(inspect.output.find("3 tiles could not be read"), std::string::npos) << inspect.output;
+}
+
+TEST(TileStream, BakeWarnsAboutTilesOverItsBudget) {
+  // --tile-budget-mb between the smallest and largest tile: exactly the tiles whose decoded size
+  // (the runtime's tileByteSize) is over it get a warning.
+  const fs::path dir = test::scratchDir("tile_stream_budget_warning");
+  test::writeRaster(dir / "dem.tif", 60, 50, {380000, 30, 0, 4703000, 0, -30}, 32631,
+                    [](int c, int r) { return 900.0 + 2.0 * c + 3.0 * r; });
+  bake::BakeSettings s;
+  s.demPaths = {dir / "dem.tif"};
+  s.outDir = dir / "out";
+  s.tileCells = 16;
+  s.progressBar = false;
+  s.tileBudgetMb = 1e9;
+  EXPECT_TRUE(bake::runBake(s).warnings.empty());
+  std::vector<std::pair<std::size_t, std::string>> sizes;
+  for (const auto& e : fs::directory_iterator(s.outDir / "tiles")) {
+    const auto t = decodeTile(test::readBytes(e.path()));
+    ASSERT_TRUE(t.ok());
+    sizes.emplace_back(tileByteSize(*t.value), tileName(t.value->address));
+  }
+  std::sort(sizes.begin(), sizes.end());
+  ASSERT_LT(sizes.front().first, sizes.back().first);
+  s.tileBudgetMb = static_cast<double>(sizes.front().first + sizes.back().first) / 2 / 1048576.0;
+  const auto report = bake::runBake(s);
+  std::size_t over = 0;
+  for (const auto& [bytes, name] : sizes) {
+    const bool warned = std::any_of(report.warnings.begin(), report.warnings.end(), [&](const std::string& w) {
+      return w.find("tile " + name + " decodes to") != std::string::npos;
+    });
+    EXPECT_EQ(warned, static_cast<double>(bytes) > s.tileBudgetMb * 1048576.0) << name << " " << bytes;
+    over += warned ? 1 : 0;
+  }
+  EXPECT_EQ(report.warnings.size(), over);
+  EXPECT_GT(over, 0u);
 }
 
 TEST(TileStream, MalformedOrMissingTilesetFailsToOpen) {
@@ -336,9 +456,8 @@ TEST(TileStream, FileFetcherRefusesPathsOutsideTheRoot) {
 
 TEST(TileStream, HttpGivesTheSameTilesAsDiskAnd404IsAnError) {
   const fs::path dir = bakeSmall("http");
-  HttpServer server(dir);
-  ASSERT_TRUE(server.started()) << "could not start python3 -m http.server";
-  ASSERT_TRUE(server.waitUntilUp(std::chrono::seconds(15))) << "http.server did not answer at " << server.url();
+  test::FaultHttpServer server(dir);
+  ASSERT_TRUE(server.waitUntilUp()) << "the test HTTP server did not answer at " << server.url();
 
   TileCacheOptions o;
   o.synchronous = true;
@@ -379,17 +498,8 @@ TEST(TileStream, HttpGivesTheSameTilesAsDiskAnd404IsAnError) {
 TEST(TileStream, UnreachableServerIsAnError) {
   HttpOptions o;
   o.connectTimeoutMs = 1000;
-  o.totalTimeoutMs = 2000;
   // Nothing listens on the port just released.
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  close(fd);
-  HttpFetcher f("http://127.0.0.1:" + std::to_string(ntohs(addr.sin_port)), o);
+  HttpFetcher f("http://127.0.0.1:" + std::to_string(test::freeLoopbackPort()), o);
   const auto t0 = Clock::now();
   const auto r = f.fetch("tileset.json");
   EXPECT_FALSE(r.ok());

@@ -6,6 +6,7 @@
 #include "bake.h"
 #include "processes.h"
 #include "test_support.h"
+#include "tile_builder.h"
 
 #include <clearroute/sha256.h>
 #include <clearroute/tile_cache.h>
@@ -25,57 +26,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The smallest tileset parseTileset accepts: a tilesX x tilesY grid of 100 m tiles around the
-// frame origin, every tile a child of the root.
-json minimalTileset(int tilesX, int tilesY) {
-  json children = json::array();
-  for (int y = 0; y < tilesY; ++y)
-    for (int x = 0; x < tilesX; ++x) {
-      const double e = (x - tilesX / 2.0 + 0.5) * 100, n = (y - tilesY / 2.0 + 0.5) * 100;
-      children.push_back({{"boundingVolume", {{"box", {e, n, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}}}},
-                          {"geometricError", 0},
-                          {"content", {{"uri", "tiles/" + std::to_string(x) + "_" + std::to_string(y) + ".glb"}}},
-                          {"extras", {{"clearroute", {{"tile", {x, y}}}}}}});
-    }
-  json transform = json::array();
-  for (int k = 0; k < 16; ++k) transform.push_back(k % 5 == 0 ? 1.0 : 0.0);
-  return {{"asset", {{"version", "1.1"}}},
-          {"geometricError", 100},
-          {"root", {{"transform", transform}, {"geometricError", 100}, {"refine", "ADD"}, {"children", children}}},
-          {"extras",
-           {{"clearroute",
-             {{"format_version", kTileFormatVersion},
-              {"bake_id", std::string(64, 'b')},
-              {"frame", {{"origin", {{"lat_deg", 42.5}, {"lon_deg", 1.5}, {"height_m", 0}}}}},
-              {"crs", {{"name", "EPSG:32631"}, {"wkt", "x"}}},
-              {"grid",
-               {{"spacing_m", 50.0},
-                {"tile_cells", 2},
-                {"origin_m", {0, 0}},
-                {"vertices", {2 * tilesX + 1, 2 * tilesY + 1}},
-                {"tiles", {tilesX, tilesY}}}}}}}}};
-}
+json minimalTileset(int tilesX, int tilesY) { return json::parse(test::minimalTilesetJson(tilesX, tilesY)); }
 
 std::string parseError(const std::string& text, const TilesetLimits& limits = {}) {
   const auto r = parseTileset(text, limits);
   return r.ok() ? std::string() : r.errors.joinedErrors();
 }
 
-// A tileset whose root has `levels` nested single children, the innermost holding tile 0_0.
-std::string nestedTileset(int levels) {
-  json t = minimalTileset(1, 1);
-  json tile = t["root"]["children"][0];
-  t["root"]["children"] = json::array();
-  std::string text = t.dump();
-  const std::string marker = "\"children\":[]";
-  const auto at = text.find(marker);
-  std::string open, close;
-  for (int k = 1; k < levels; ++k) {
-    open += "{\"geometricError\":0,\"children\":[";
-    close += "]}";
-  }
-  return text.substr(0, at) + "\"children\":[" + open + tile.dump() + close + "]" + text.substr(at + marker.size());
-}
+std::string nestedTileset(int levels) { return test::nestedTilesetJson(levels); }
 
 fs::path bakeSmall(const std::string& name) {
   const fs::path dir = test::scratchDir("tileset_reader_" + name);

@@ -147,4 +147,50 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
   return composeGlb(doc.dump(), bin);
 }
 
+std::string minimalTilesetJson(int tilesX, int tilesY) {
+  json children = json::array();
+  for (int y = 0; y < tilesY; ++y)
+    for (int x = 0; x < tilesX; ++x) {
+      const double e = (x - tilesX / 2.0 + 0.5) * 100, n = (y - tilesY / 2.0 + 0.5) * 100;
+      children.push_back({{"boundingVolume", {{"box", {e, n, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}}}},
+                          {"geometricError", 0},
+                          {"content", {{"uri", "tiles/" + std::to_string(x) + "_" + std::to_string(y) + ".glb"}}},
+                          {"extras", {{"clearroute", {{"tile", {x, y}}}}}}});
+    }
+  json transform = json::array();
+  for (int k = 0; k < 16; ++k) transform.push_back(k % 5 == 0 ? 1.0 : 0.0);
+  const json doc = {
+      {"asset", {{"version", "1.1"}}},
+      {"geometricError", 100},
+      {"root", {{"transform", transform}, {"geometricError", 100}, {"refine", "ADD"}, {"children", children}}},
+      {"extras",
+       {{"clearroute",
+         {{"format_version", kTileFormatVersion},
+          {"bake_id", std::string(64, 'b')},
+          {"frame", {{"origin", {{"lat_deg", 42.5}, {"lon_deg", 1.5}, {"height_m", 0}}}}},
+          {"crs", {{"name", "EPSG:32631"}, {"wkt", "x"}}},
+          {"grid",
+           {{"spacing_m", 50.0},
+            {"tile_cells", 2},
+            {"origin_m", {0, 0}},
+            {"vertices", {2 * tilesX + 1, 2 * tilesY + 1}},
+            {"tiles", {tilesX, tilesY}}}}}}}}};
+  return doc.dump();
+}
+
+std::string nestedTilesetJson(int levels) {
+  json t = json::parse(minimalTilesetJson(1, 1));
+  const json tile = t["root"]["children"][0];
+  t["root"]["children"] = json::array();
+  const std::string text = t.dump();
+  const std::string marker = "\"children\":[]";
+  const auto at = text.find(marker);
+  std::string open, close;
+  for (int k = 1; k < levels; ++k) {
+    open += "{\"geometricError\":0,\"children\":[";
+    close += "]}";
+  }
+  return text.substr(0, at) + "\"children\":[" + open + tile.dump() + close + "]" + text.substr(at + marker.size());
+}
+
 }  // namespace clearroute::test

@@ -1,6 +1,7 @@
-// Crafted tiles for the reader's tests and the fuzzers' seeds: a GLB in the tile format
-// (schemas/tile-format.md) whose Draco positions and normals are raw floats (no quantisation), so
-// any value, NaN, infinities and 1e30 included, reaches decodeTile exactly as written.
+// Crafted tiles and tilesets for the readers' tests and the fuzzers' seeds. Tiles: a GLB in the
+// tile format (schemas/tile-format.md) whose Draco positions and normals are raw floats (no
+// quantisation), so any value, NaN, infinities and 1e30 included, reaches decodeTile exactly as
+// written.
 #pragma once
 
 #include <clearroute/tile.h>
@@ -28,5 +29,12 @@ CraftedTile flatGridTile(int n, double spacingM, double e, double north, double 
 
 /// The tile as GLB bytes.
 std::vector<std::uint8_t> craftTileGlb(const CraftedTile& tile);
+
+/// The smallest tileset.json parseTileset accepts: a tilesX x tilesY grid of 100 m tiles around the
+/// frame origin, every tile a child of the root (uris tiles/X_Y.glb, no integrity records).
+std::string minimalTilesetJson(int tilesX, int tilesY);
+
+/// minimalTilesetJson(1, 1) with tile 0_0 nested `levels` deep below the root (one child each).
+std::string nestedTilesetJson(int levels);
 
 }  // namespace clearroute::test

@@ -1,0 +1,88 @@
+// libFuzzer harness: the tile reader (decodeTile, tile.h) on arbitrary bytes, without and with a
+// bounding box, and the checks against a tileset entry (decodeTilesetTile).
+//
+// The custom mutator keeps the GLB container and its JSON valid most of the time, so that
+// mutations reach Draco and the accessors instead of dying at the GLB header: it mutates, in
+// place, the bytes of one bufferView (the Draco bitstream half of the time), or the JSON text, and
+// re-frames the GLB. Inputs that are not a GLB get libFuzzer's own mutations.
+#include <clearroute/glb.h>
+#include <clearroute/tile.h>
+#include <clearroute/tile_cache.h>
+#include <clearroute/tileset.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace {
+
+// A box around the frame origin as large as the tileset reader allows: decoding with a box
+// exercises the bounds checks without refusing every real tile.
+constexpr clearroute::TileBox kLargeBox = {0, 0, 0, 1e5, 0, 0, 0, 1e5, 0, 0, 0, 1e4};
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  // One decode per input (the decoder dominates the time): odd sizes without a box, even sizes
+  // through the tileset entry's checks (size, SHA-256, box, address, bake_id).
+  const std::span<const std::uint8_t> bytes(data, size);
+  clearroute::Result<clearroute::TileMesh> tile;
+  if (size % 2 == 1) {
+    tile = clearroute::decodeTile(bytes);
+  } else {
+    clearroute::TilesetTile entry;
+    entry.box = kLargeBox;
+    entry.bytes = size;
+    tile = clearroute::decodeTilesetTile(bytes, entry, "");
+  }
+  if (tile.ok()) {
+    (void)clearroute::tileByteSize(*tile.value);
+    for (const std::uint32_t i : tile.value->indices)
+      if (i >= tile.value->vertexCount()) __builtin_trap();  // the reader's guarantee
+  }
+  return 0;
+}
+
+#ifdef CLEARROUTE_LIBFUZZER
+extern "C" std::size_t LLVMFuzzerMutate(std::uint8_t* data, std::size_t size, std::size_t maxSize);
+
+extern "C" std::size_t LLVMFuzzerCustomMutator(std::uint8_t* data, std::size_t size, std::size_t maxSize,
+                                               unsigned int seed) {
+  using nlohmann::json;
+  const auto glb = clearroute::parseGlb(std::span<const std::uint8_t>(data, size));
+  std::minstd_rand rng(seed);
+  if (!glb.ok() || rng() % 16 == 0) return LLVMFuzzerMutate(data, size, maxSize);
+  std::string text(glb.value->json);
+  std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
+  const json doc = json::parse(text, nullptr, false);
+  const unsigned choice = rng() % 8;
+  if (choice < 2 || doc.is_discarded() || !doc.contains("bufferViews") || !doc["bufferViews"].is_array() ||
+      doc["bufferViews"].empty()) {
+    // The JSON text (numbers, keys, structure), within a little room to grow.
+    const std::size_t room = text.size() + 64;
+    text.resize(room);
+    const std::size_t n = LLVMFuzzerMutate(reinterpret_cast<std::uint8_t*>(text.data()), room - 64, room);
+    text.resize(n);
+  } else {
+    // One bufferView's bytes, in place: the Draco bitstream (view 0) half of the time.
+    const json& views = doc["bufferViews"];
+    const std::size_t pick = choice < 5 ? 0 : rng() % views.size();
+    const json& v = views[pick];
+    const auto offset = v.value("byteOffset", std::uint64_t{0});
+    const auto length = v.value("byteLength", std::uint64_t{0});
+    if (offset > bin.size() || length > bin.size() - offset || length == 0) return LLVMFuzzerMutate(data, size, maxSize);
+    std::uint8_t* region = bin.data() + offset;
+    std::vector<std::uint8_t> scratch(region, region + length);
+    const std::size_t n = LLVMFuzzerMutate(scratch.data(), scratch.size(), scratch.size());
+    std::memcpy(region, scratch.data(), n);  // a shrink leaves the old tail: same layout
+  }
+  const auto out = clearroute::composeGlb(text, bin);
+  if (out.size() > maxSize) return LLVMFuzzerMutate(data, size, maxSize);
+  std::memcpy(data, out.data(), out.size());
+  return out.size();
+}
+#endif

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Sorts what a libFuzzer run found into our bugs and third-party reports (scripts/fuzz).
+
+    triage.py --harness EXE --log LOG --artifacts DIR --source REPO
+
+Prints the run's numbers (executions, coverage, corpus) from LOG, then re-runs the harness on
+every artifact libFuzzer left in DIR (crash-*, leak-*, timeout-*, oom-*, slow-unit-* are
+ignored) and reads the sanitizer's report: the first stack frame that is not the sanitizer
+runtime, libFuzzer, the C or C++ runtime decides whose it is. A frame in a file under REPO is
+ours; anything else (libdraco.so, /usr/include/draco) is third-party. Exits 1 when any
+reproduced report is ours, 0 otherwise (third-party and unreproduced reports are listed).
+"""
+import argparse
+import os
+import re
+import subprocess
+import sys
+
+FRAME = re.compile(r"^\s*#(\d+) 0x[0-9a-f]+ in (.*?) (\S+)$")
+FRAME_MODULE = re.compile(r"^\s*#(\d+) 0x[0-9a-f]+ +\((\S+)\)$")
+UBSAN = re.compile(r"^(\S+?):\d+:\d+: runtime error: (.*)$")
+RUNTIME_FUNCTIONS = ("__asan", "__ubsan", "__sanitizer", "__interceptor", "__lsan", "fuzzer::", "operator new",
+                     "operator delete", "malloc", "calloc", "realloc", "free", "__libc", "_start", "main",
+                     "LLVMFuzzerTestOneInput")
+RUNTIME_PATHS = ("compiler-rt", "/usr/include/c++/", "libstdc++", "libc.so", "libc++", "/libclang_rt",
+                 "llvm-14/lib/clang", "ld-linux")
+
+
+def kind_of(report):
+    for key, name in (("LeakSanitizer", "leak"), ("AddressSanitizer", "memory error"), ("runtime error:", "UBSan"),
+                      ("libFuzzer: timeout", "timeout"), ("libFuzzer: out-of-memory", "out of memory"),
+                      ("deadly signal", "crash")):
+        if key in report:
+            return name
+    return None
+
+
+def owner(report, source):
+    """(ours?, 'where') from the first frame that is neither runtime nor the harness driver."""
+    source = os.path.realpath(source) + os.sep
+    for line in report.splitlines():
+        m = UBSAN.match(line)
+        if m:
+            path = os.path.realpath(m.group(1)) if not m.group(1).startswith("/usr/") else m.group(1)
+            return path.startswith(source), f"{m.group(1)}: {m.group(2)}"
+    for line in report.splitlines():
+        m = FRAME.match(line)
+        if m:
+            function, where = m.group(2), m.group(3)
+        else:
+            m = FRAME_MODULE.match(line)
+            if not m:
+                continue
+            function, where = "", m.group(2)
+        if function.startswith(RUNTIME_FUNCTIONS) or any(p in where for p in RUNTIME_PATHS):
+            continue
+        path = where.split(":")[0].split("+")[0].lstrip("(")
+        ours = os.path.realpath(path).startswith(source) if path.startswith("/") else False
+        return ours, f"{function} {where}".strip()
+    return False, "no stack frame"
+
+
+def numbers(log):
+    """The last status line of the run ('#N ... exec/s ...') and libFuzzer's final stats."""
+    status, stats = "", []
+    for line in log.splitlines():
+        if re.match(r"^#\d+", line):
+            status = line.strip()
+        if line.startswith("stat::") or line.startswith("Done "):
+            stats.append(line.strip())
+    return status, stats
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--harness", required=True)
+    ap.add_argument("--log", required=True)
+    ap.add_argument("--artifacts", required=True)
+    ap.add_argument("--source", required=True)
+    args = ap.parse_args()
+    name = os.path.basename(args.harness)
+    with open(args.log, errors="replace") as f:
+        log = f.read()
+    status, stats = numbers(log)
+    print(f"  {name}: {status or 'no status line (see ' + args.log + ')'}")
+    for s in stats:
+        print(f"    {s}")
+
+    ours, theirs, unreproduced = [], [], []
+    artifacts = sorted(a for a in os.listdir(args.artifacts) if a.split("-")[0] in ("crash", "leak", "timeout", "oom"))
+    for a in artifacts:
+        path = os.path.join(args.artifacts, a)
+        env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1",
+                   UBSAN_OPTIONS="print_stacktrace=1")
+        try:
+            run = subprocess.run([args.harness, path, "-timeout=20", "-rss_limit_mb=2048"], capture_output=True,
+                                 text=True, errors="replace", env=env, timeout=120)
+            report = run.stdout + run.stderr
+            failed = run.returncode != 0
+        except subprocess.TimeoutExpired:
+            report, failed = "libFuzzer: timeout (harness ran over 120 s)", True
+        kind = kind_of(report) if failed else None
+        if kind is None:
+            unreproduced.append(a)
+            continue
+        mine, where = owner(report, args.source)
+        (ours if mine else theirs).append(f"{a}: {kind} at {where}")
+    for title, items in (("OURS (fails the run)", ours), ("third-party (listed, not failed)", theirs),
+                         ("did not reproduce (listed)", unreproduced)):
+        if items:
+            print(f"    {title}:")
+            for i in items:
+                print(f"      {i}")
+    if not artifacts:
+        print("    no crash, leak, timeout or out-of-memory")
+    if ours:
+        print(f"  {name}: FAILED: {len(ours)} report(s) in our code; keep each input in tests/fuzz/regressions/")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
