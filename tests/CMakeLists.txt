@@ -111,7 +111,10 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
-clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core
+                     nlohmann_json::nlohmann_json)
+# The HTTP client against the fault-injecting loopback server (support/fault_http_server.py).
+clearroute_add_gtest(test_fetch runtime/test_fetch.cpp LIBS clearroute::runtime clearroute_bake_core)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
 

@@ -19,6 +19,7 @@ tileset under a faulty prefix):
     length-plus-N     announce a Content-Length N bytes larger than the body, send the body, close
     length-minus-N    announce a Content-Length N bytes smaller than the body (and send only that)
     huge              announce 1 GiB and send zeros until the client hangs up
+    huge-unannounced  the same without a Content-Length (the body ends when the connection does)
     redirect-port-P   302 to the same path (faults removed) on 127.0.0.1:P
     redirect-same     302 to the same path (faults removed) on this server
     redirect-scheme-S 302 to S://127.0.0.1:<this port>/<path> (ftp, https, file...)
@@ -38,7 +39,7 @@ import threading
 import time
 
 FAULT = re.compile(r"^(status-\d+|delay-\d+|trickle-\d+|stall|truncate-once|truncate-always|norange|"
-                   r"length-plus-\d+|length-minus-\d+|huge|redirect-port-\d+|redirect-same|redirect-scheme-[a-z]+)$")
+                   r"length-plus-\d+|length-minus-\d+|huge|huge-unannounced|redirect-port-\d+|redirect-same|redirect-scheme-[a-z]+)$")
 
 stats_lock = threading.Lock()
 stats = {}          # path -> {"requests": n, "ranges": m}
@@ -97,9 +98,10 @@ class Handler(http.server.BaseHTTPRequestHandler):
         with open(full, "rb") as fh:
             data = fh.read()
         total = len(data)
-        if "huge" in faults:
+        if "huge" in faults or "huge-unannounced" in faults:
             self.send_response(200)
-            self.send_header("Content-Length", str(1 << 30))
+            if "huge" in faults:
+                self.send_header("Content-Length", str(1 << 30))
             self.end_headers()
             zeros = b"\0" * (1 << 16)
             try:

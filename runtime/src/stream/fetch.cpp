@@ -83,6 +83,7 @@ struct Transfer {
   bool keep = false;            // status 200 or 206: the body bytes are the file's
   bool tooLarge = false;
   bool badRange = false;        // a 206 that does not start where we asked
+  std::size_t received = 0;     // bytes of the file received by this request
   std::size_t discarded = 0;    // bytes of an error page
 };
 
@@ -134,6 +135,7 @@ std::size_t onBody(char* data, std::size_t size, std::size_t count, void* user) 
   const auto* p = reinterpret_cast<const std::uint8_t*>(data);
   try {
     t->body->insert(t->body->end(), p, p + n);
+    t->received += n;
   } catch (const std::bad_alloc&) {
     t->tooLarge = true;
     return 0;  // no exception may cross libcurl's C frames
@@ -150,6 +152,7 @@ struct Attempt {
   bool aborted = false;  // shut down while in flight
   bool tooLarge = false;
   bool badRange = false;
+  std::size_t received = 0;  // bytes of the file this request brought
 };
 
 Attempt perform(const std::string& url, std::size_t resumeFrom, Bytes& body, std::size_t maxBytes,
@@ -208,8 +211,9 @@ Attempt perform(const std::string& url, std::size_t resumeFrom, Bytes& body, std
   if (a.code == CURLE_OK && a.status == 200 && !t.decided) body.clear();  // an empty file
   if (a.code != CURLE_OK && a.error.empty())
     a.error = errorBuffer[0] != '\0' ? std::string(errorBuffer) : curl_easy_strerror(a.code);
-  a.tooLarge = t.tooLarge;
+  a.tooLarge = t.tooLarge || a.code == CURLE_FILESIZE_EXCEEDED;  // Content-Length over the limit
   a.badRange = t.badRange;
+  a.received = t.received;
   curl_multi_remove_handle(multi, curl);
   curl_easy_cleanup(curl);
   curl_multi_cleanup(multi);
@@ -275,7 +279,7 @@ Result<std::vector<std::uint8_t>> HttpFetcher::fetchChecked(const std::string& r
   Bytes body;
   int redirects = 0, resumes = 0;
   while (true) {
-    const std::size_t from = body.size();
+    const std::size_t from = body.size();  // resume from here (0: the whole file)
     const Attempt a = perform(url, from, body, maxBytes, options_, *this);
     if (a.aborted) return R::failure(url + ": aborted (fetcher shut down)");
     if (a.tooLarge) return R::failure(url + ": response larger than " + std::to_string(maxBytes) + " bytes");
@@ -304,7 +308,7 @@ Result<std::vector<std::uint8_t>> HttpFetcher::fetchChecked(const std::string& r
     if (a.badRange) {  // a 206 that does not continue what we have: start again from byte 0
       body.clear();
       if (resumes++ < options_.maxResumes) continue;
-    } else if (body.size() > from && resumable(a.code) && resumes < options_.maxResumes) {
+    } else if (a.received > 0 && resumable(a.code) && resumes < options_.maxResumes) {
       ++resumes;  // broke off after bringing bytes: ask for the rest
       continue;
     }
