@@ -39,12 +39,18 @@ target_include_directories(clearroute_test_tiles PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(clearroute_test_tiles PUBLIC clearroute::runtime PRIVATE draco::draco nlohmann_json::nlohmann_json)
 clearroute_set_warnings(clearroute_test_tiles)
 
+# The small analytic bake of the tile stream, tileset reader and HTTP tests (small_bake.h).
+add_library(clearroute_test_bake STATIC support/small_bake.cpp)
+target_include_directories(clearroute_test_bake PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(clearroute_test_bake PUBLIC clearroute_bake_core clearroute_test_support)
+clearroute_set_warnings(clearroute_test_bake)
+
 # --- unit tests (exact answers) ---
 clearroute_add_gtest(test_glb runtime/test_glb.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core
                      clearroute_test_tiles)
-clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_bake_core
+clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_test_bake
                      clearroute_test_tiles nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
@@ -111,10 +117,10 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
-clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core
+clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_test_bake
                      nlohmann_json::nlohmann_json)
 # The HTTP client against the fault-injecting loopback server (support/fault_http_server.py).
-clearroute_add_gtest(test_fetch runtime/test_fetch.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_fetch runtime/test_fetch.cpp LIBS clearroute::runtime clearroute_test_bake)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
 
@@ -131,6 +137,10 @@ add_test(NAME andorra_drive
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
                  ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# Culling cost per frame against the tileset's size (tile_index.h): 63, 3,519 and 200,000 tiles.
+add_executable(bench_cull bench/bench_cull.cpp)
+target_link_libraries(bench_cull PRIVATE clearroute::runtime clearroute_test_tiles)
+clearroute_set_warnings(bench_cull)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")

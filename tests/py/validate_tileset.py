@@ -11,8 +11,10 @@ Checks, in order:
   2. tileset["extras"]["clearroute"] against our extras schema, and each
      content tile's extras.clearroute against its $defs/tileExtras;
   3. a few facts no schema can express: every content uri names an existing
-     file relative to the tileset, tile indices are unique and inside
-     grid.tiles, and the statistics are self-consistent.
+     file relative to the tileset, whose size and SHA-256 are the ones its
+     content.extras.clearroute records (checked against $defs/contentExtras),
+     tile indices are unique and inside grid.tiles, and the statistics are
+     self-consistent.
 
 It does not look inside the tiles: validate_gltf.mjs and render_tile.mjs do.
 Prints each error as "JSON-path: message" and exits 1 on any error; prints
@@ -21,6 +23,7 @@ on success.
 """
 
 import argparse
+import hashlib
 import json
 import pathlib
 import sys
@@ -103,13 +106,30 @@ def content_uris(tile, path):
         yield f"{path}.contents[{i}].uri", get(c, "uri")
 
 
+def sub_schema(schema, name):
+    """$defs[name] of schema as a schema of its own (its $refs still resolve)."""
+    sub = dict(schema["$defs"][name])
+    sub["$defs"] = schema["$defs"]
+    sub["$schema"] = schema.get("$schema")
+    return sub
+
+
+def valid_record(schema, record, path, errors):
+    """Appends why `record` (one of a content tile's extras objects) is missing or invalid."""
+    if record is None:
+        errors.append(f"{path}: missing on a content tile")
+        return False
+    errs = schema_errors(schema, record, prefix=path)
+    errors += errs
+    return not errs
+
+
 def check_semantics(tileset, tileset_path, extras_schema):
     errors = []
     base = pathlib.Path(tileset_path).resolve().parent
     grid_tiles = get(tileset, "extras", "clearroute", "grid", "tiles")
-    tile_schema = dict(extras_schema["$defs"]["tileExtras"])
-    tile_schema["$defs"] = extras_schema["$defs"]
-    tile_schema["$schema"] = extras_schema.get("$schema")
+    tile_schema = sub_schema(extras_schema, "tileExtras")
+    content_schema = sub_schema(extras_schema, "contentExtras")
     seen = {}
     count = 0
     if isinstance(tileset["root"], dict) and "refine" not in tileset["root"]:
@@ -133,17 +153,22 @@ def check_semantics(tileset, tileset_path, extras_schema):
             if parsed.scheme or parsed.netloc:
                 errors.append(f"{upath}: {uri!r} is not a relative file uri")
                 continue
-            if not (base / urllib.parse.unquote(parsed.path)).is_file():
+            file = base / urllib.parse.unquote(parsed.path)
+            if not file.is_file():
                 errors.append(f"{upath}: {uri!r} does not exist (relative to {base})")
+                continue
+            record = get(tile, "content", "extras", "clearroute")
+            if not valid_record(content_schema, record, f"{path}.content.extras.clearroute", errors):
+                continue
+            data = file.read_bytes()
+            if len(data) != record["bytes"]:
+                errors.append(f"{path}.content.extras.clearroute.bytes: {record['bytes']}, but {uri} has {len(data)}")
+            if hashlib.sha256(data).hexdigest() != record["sha256"]:
+                errors.append(f"{path}.content.extras.clearroute.sha256: not the SHA-256 of {uri}")
         if not has_content:
             continue
         extras = get(tile, "extras", "clearroute")
-        if extras is None:
-            errors.append(f"{path}.extras.clearroute: missing on a content tile")
-            continue
-        errs = schema_errors(tile_schema, extras, prefix=f"{path}.extras.clearroute")
-        errors += errs
-        if errs:
+        if not valid_record(tile_schema, extras, f"{path}.extras.clearroute", errors):
             continue
         xy = tuple(extras["tile"])
         if xy in seen:

@@ -4,8 +4,8 @@
 // (resumed with Range requests), redirects to another port or scheme, a body far larger than any
 // tile, a server that dies and comes back, per-tile backoff against a 404 server, shutdown with
 // transfers in flight, and tampered tiles. Every test is bounded in time and stops its servers.
-#include "bake.h"
 #include "processes.h"
+#include "small_bake.h"
 #include "test_support.h"
 
 #include <clearroute/fetch.h>
@@ -27,29 +27,14 @@ using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-// A small bake (5 x 4 tiles of 16 cells) plus blob.glb: `blobBytes` random bytes for the
+// The small bake (5 x 4 tiles of 16 cells, small_bake.h) plus blob.glb: `blobBytes` random bytes for the
 // transfer tests (the server applies its faults to .glb files only).
 fs::path servedDir(std::size_t blobBytes = 100000) {
-  const fs::path dir = test::scratchDirForThisTest("fetch");
-  test::writeRaster(dir / "dem.tif", 120, 100, {380000, 30, 0, 4703000, 0, -30}, 32631,
-                    [](int c, int r) { return 900.0 + 2.0 * c + 3.0 * r + 50.0 * std::sin(c * 0.2); });
-  bake::BakeSettings s;
-  s.demPaths = {dir / "dem.tif"};
-  s.outDir = dir / "out";
-  s.tileCells = 16;
-  s.progressBar = false;
-  s.threads = 1;
-  bake::runBake(s);
+  const fs::path out = test::bakeSmallRegion(test::scratchDirForThisTest("fetch"));
   std::vector<char> blob(blobBytes);
   std::mt19937 rng(1);
   for (char& c : blob) c = static_cast<char>(rng() & 0xff);
-  std::ofstream(s.outDir / "blob.glb", std::ios::binary).write(blob.data(), static_cast<std::streamsize>(blob.size()));
-  return s.outDir;
-}
-
-std::vector<TileAddress> allTiles(const TilesetInfo& ts) {
-  std::vector<TileAddress> out;
-  for (const auto& t : ts.tiles) out.push_back(t.address);
+  std::ofstream(out / "blob.glb", std::ios::binary).write(blob.data(), static_cast<std::streamsize>(blob.size()));
   return out;
 }
 
@@ -157,7 +142,7 @@ TEST(HttpFetch, WrongContentLengthsAreCaught) {
   o.synchronous = true;
   auto stream = TileStream::open(std::make_unique<HttpFetcher>(server.url() + "/length-minus-100", quick()), o);
   ASSERT_TRUE(stream.ok()) << stream.errors.joinedErrors();
-  const auto tiles = allTiles((*stream.value)->tileset());
+  const auto tiles = test::tileAddresses((*stream.value)->tileset());
   const auto r = (*stream.value)->acquire(tiles);
   EXPECT_TRUE(r.tiles.empty());
   ASSERT_EQ(r.errors.errors.size(), tiles.size());
@@ -229,7 +214,7 @@ TEST(HttpFetch, ShutdownAbortsTransfersInFlight) {
   o.prefetchThreads = 2;
   auto stream = TileStream::open(std::make_unique<HttpFetcher>(server.url() + "/trickle-100", quick()), o);
   ASSERT_TRUE(stream.ok()) << stream.errors.joinedErrors();
-  (*stream.value)->prefetch(allTiles((*stream.value)->tileset()));
+  (*stream.value)->prefetch(test::tileAddresses((*stream.value)->tileset()));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto t0 = Clock::now();
   stream.value->reset();
@@ -250,7 +235,7 @@ TEST(HttpFetch, AServerThatDiesAndComesBack) {
   auto opened = TileStream::open(std::make_unique<HttpFetcher>(server.url(), quick()), o);
   ASSERT_TRUE(opened.ok()) << opened.errors.joinedErrors();
   auto& stream = *opened.value;
-  const auto tiles = allTiles(stream->tileset());
+  const auto tiles = test::tileAddresses(stream->tileset());
   server.stop();  // the tileset was read; now the server is gone
   ErrorList seen;
   auto end = Clock::now() + std::chrono::seconds(10);

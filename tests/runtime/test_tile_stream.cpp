@@ -7,6 +7,7 @@
 // are in test_fetch.cpp.
 #include "bake.h"
 #include "processes.h"
+#include "small_bake.h"
 #include "test_support.h"
 
 #include <clearroute/fetch.h>
@@ -32,35 +33,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// A tilted plane with a hill, in UTM 31N; 3.6 x 3.0 km at 50 m with 16-cell tiles: 5 x 4 tiles.
 fs::path bakeSmall(const std::string& name, int tileCells = 16, int widthPx = 120, int heightPx = 100) {
-  const fs::path dir = test::scratchDir("tile_stream_" + name);
-  test::writeRaster(dir / "dem.tif", widthPx, heightPx, {380000, 30, 0, 4703000, 0, -30}, 32631, [](int c, int r) {
-    const double e = 380000 + 30 * (c + 0.5), n = 4703000 - 30 * (r + 0.5);
-    const double de = e - 381500, dn = n - 4701200;
-    return 900.0 + 0.05 * (e - 380000) + 600.0 * std::exp(-(de * de + dn * dn) / (2 * 600.0 * 600.0));
-  });
-  bake::BakeSettings s;
-  s.demPaths = {dir / "dem.tif"};
-  s.outDir = dir / "out";
-  s.tileCells = tileCells;
-  s.progressBar = false;
-  s.threads = 1;
-  const auto report = bake::runBake(s);
-  EXPECT_EQ(report.tilesWritten, report.tilesTotal);
-  return dir / "out";
+  return test::bakeSmallRegion(test::scratchDir("tile_stream_" + name), tileCells, widthPx, heightPx);
 }
 
 std::unique_ptr<TileStream> openStream(const fs::path& dir, TileCacheOptions o) {
   auto r = TileStream::open(std::make_unique<FileFetcher>(dir), o);
   EXPECT_TRUE(r.ok()) << r.errors.joinedErrors();
   return r.ok() ? std::move(*r.value) : nullptr;
-}
-
-std::vector<TileAddress> allTiles(const TilesetInfo& ts) {
-  std::vector<TileAddress> out;
-  for (const auto& t : ts.tiles) out.push_back(t.address);
-  return out;
 }
 
 void expectSameTile(const TileMesh& a, const TileMesh& b) {
@@ -140,7 +120,7 @@ TEST(TileStream, CacheStaysWithinATinyBudget) {
   o.budgetBytes = 2 * tileByteSize(*first.value) + 100;
   auto stream = openStream(dir, o);
   ASSERT_TRUE(stream);
-  const auto tiles = allTiles(stream->tileset());
+  const auto tiles = test::tileAddresses(stream->tileset());
   ASSERT_EQ(tiles.size(), 20u);
   for (int round = 0; round < 3; ++round) {
     for (const TileAddress a : tiles) {
@@ -390,14 +370,7 @@ TEST(TileStream, TamperedMixedUpAndForeignTilesAreRejected) {
 TEST(TileStream, BakeWarnsAboutTilesOverItsBudget) {
   // --tile-budget-mb between the smallest and largest tile: exactly the tiles whose decoded size
   // (the runtime's tileByteSize) is over it get a warning.
-  const fs::path dir = test::scratchDir("tile_stream_budget_warning");
-  test::writeRaster(dir / "dem.tif", 60, 50, {380000, 30, 0, 4703000, 0, -30}, 32631,
-                    [](int c, int r) { return 900.0 + 2.0 * c + 3.0 * r; });
-  bake::BakeSettings s;
-  s.demPaths = {dir / "dem.tif"};
-  s.outDir = dir / "out";
-  s.tileCells = 16;
-  s.progressBar = false;
+  bake::BakeSettings s = test::smallRegionSettings(test::scratchDir("tile_stream_budget_warning"));
   s.tileBudgetMb = 1e9;
   EXPECT_TRUE(bake::runBake(s).warnings.empty());
   std::vector<std::pair<std::size_t, std::string>> sizes;
@@ -465,7 +438,7 @@ TEST(TileStream, HttpGivesTheSameTilesAsDiskAnd404IsAnError) {
   ASSERT_TRUE(overHttp.ok()) << overHttp.errors.joinedErrors();
   auto fromDisk = TileStream::open(makeFetcher(dir.string()), o);
   ASSERT_TRUE(fromDisk.ok()) << fromDisk.errors.joinedErrors();
-  const auto tiles = allTiles((*fromDisk.value)->tileset());
+  const auto tiles = test::tileAddresses((*fromDisk.value)->tileset());
   EXPECT_EQ((*overHttp.value)->tileset().tiles.size(), tiles.size());
   const auto a = (*overHttp.value)->acquire(tiles);
   const auto b = (*fromDisk.value)->acquire(tiles);
@@ -513,7 +486,7 @@ TEST(TileStream, PrefetchThreadLoadsTiles) {
   o.prefetchThreads = 2;
   auto stream = openStream(dir, o);
   ASSERT_TRUE(stream);
-  const auto tiles = allTiles(stream->tileset());
+  const auto tiles = test::tileAddresses(stream->tileset());
   stream->prefetch(tiles);
   const auto end = Clock::now() + std::chrono::seconds(20);
   while (Clock::now() < end && !std::all_of(tiles.begin(), tiles.end(), [&](TileAddress a) { return stream->cached(a); }))

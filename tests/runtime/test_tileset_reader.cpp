@@ -3,8 +3,8 @@
 // nesting (20,000 levels: an error, not a stack overflow, in-process and through
 // `clearroute-bake inspect`), implausible bounding boxes and addresses; and the tile index
 // (tile_index.h) against a brute-force scan of the same tiles.
-#include "bake.h"
 #include "processes.h"
+#include "small_bake.h"
 #include "test_support.h"
 #include "tile_builder.h"
 
@@ -35,19 +35,7 @@ std::string parseError(const std::string& text, const TilesetLimits& limits = {}
 
 std::string nestedTileset(int levels) { return test::nestedTilesetJson(levels); }
 
-fs::path bakeSmall(const std::string& name) {
-  const fs::path dir = test::scratchDir("tileset_reader_" + name);
-  test::writeRaster(dir / "dem.tif", 60, 50, {380000, 30, 0, 4703000, 0, -30}, 32631,
-                    [](int c, int r) { return 900.0 + 2.0 * c + 3.0 * r; });
-  bake::BakeSettings s;
-  s.demPaths = {dir / "dem.tif"};
-  s.outDir = dir / "out";
-  s.tileCells = 16;
-  s.progressBar = false;
-  s.threads = 1;
-  bake::runBake(s);
-  return dir / "out";
-}
+fs::path bakeSmall(const std::string& name) { return test::bakeSmallRegion(test::scratchDir("tileset_reader_" + name)); }
 
 }  // namespace
 
@@ -55,7 +43,7 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
   const fs::path dir = bakeSmall("integrity");
   const auto ts = parseTileset(test::readText(dir / "tileset.json"));
   ASSERT_TRUE(ts.ok()) << ts.errors.joinedErrors();
-  ASSERT_EQ(ts.value->tiles.size(), 6u);  // 1.8 x 1.5 km at 50 m, 16-cell tiles: 3 x 2
+  ASSERT_EQ(ts.value->tiles.size(), 20u);  // 3.6 x 3.0 km at 50 m, 16-cell tiles: 5 x 4
   EXPECT_EQ(ts.value->bakeId.size(), 64u);
   for (const TilesetTile& t : ts.value->tiles) {
     const auto bytes = test::readBytes(dir / t.uri);
@@ -66,7 +54,7 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
     EXPECT_TRUE(tile.ok()) << t.uri << ": " << tile.errors.joinedErrors();
     EXPECT_EQ(ts.value->index.find(t.address), static_cast<std::int32_t>(&t - ts.value->tiles.data()));
   }
-  EXPECT_EQ(ts.value->index.find({3, 0}), -1);
+  EXPECT_EQ(ts.value->index.find({5, 0}), -1);
   EXPECT_EQ(maxTileFileBytes(*ts.value),
             2 * std::max_element(ts.value->tiles.begin(), ts.value->tiles.end(),
                                  [](const auto& a, const auto& b) { return a.bytes < b.bytes; })->bytes);
@@ -87,8 +75,7 @@ TEST(TilesetReader, TilesetsWithoutIntegrityRecordsStillLoad) {
   o.synchronous = true;
   auto stream = TileStream::open(std::make_unique<FileFetcher>(dir), o);
   ASSERT_TRUE(stream.ok()) << stream.errors.joinedErrors();
-  std::vector<TileAddress> all;
-  for (const auto& t : ts.value->tiles) all.push_back(t.address);
+  const auto all = test::tileAddresses(*ts.value);
   const auto got = (*stream.value)->acquire(all);
   EXPECT_EQ(got.tiles.size(), all.size()) << got.errors.joinedErrors();
 }

@@ -6,6 +6,8 @@
 #include <draco/mesh/mesh.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -147,18 +149,19 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
   return composeGlb(doc.dump(), bin);
 }
 
-std::string minimalTilesetJson(int tilesX, int tilesY) {
+std::string minimalTilesetJson(int tilesX, int tilesY, double tileEastM, double tileNorthM) {
   json children = json::array();
   for (int y = 0; y < tilesY; ++y)
     for (int x = 0; x < tilesX; ++x) {
-      const double e = (x - tilesX / 2.0 + 0.5) * 100, n = (y - tilesY / 2.0 + 0.5) * 100;
-      children.push_back({{"boundingVolume", {{"box", {e, n, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}}}},
+      const double e = (x - tilesX / 2.0 + 0.5) * tileEastM, n = (y - tilesY / 2.0 + 0.5) * tileNorthM;
+      children.push_back({{"boundingVolume", {{"box", {e, n, 500, tileEastM / 2, 0, 0, 0, tileNorthM / 2, 0, 0, 0, 10}}}},
                           {"geometricError", 0},
                           {"content", {{"uri", "tiles/" + std::to_string(x) + "_" + std::to_string(y) + ".glb"}}},
                           {"extras", {{"clearroute", {{"tile", {x, y}}}}}}});
     }
   json transform = json::array();
   for (int k = 0; k < 16; ++k) transform.push_back(k % 5 == 0 ? 1.0 : 0.0);
+  const int cells = std::max(1, static_cast<int>(std::lround(tileEastM / 50.0)));  // at 50 m spacing
   const json doc = {
       {"asset", {{"version", "1.1"}}},
       {"geometricError", 100},
@@ -171,9 +174,9 @@ std::string minimalTilesetJson(int tilesX, int tilesY) {
           {"crs", {{"name", "EPSG:32631"}, {"wkt", "x"}}},
           {"grid",
            {{"spacing_m", 50.0},
-            {"tile_cells", 2},
+            {"tile_cells", cells},
             {"origin_m", {0, 0}},
-            {"vertices", {2 * tilesX + 1, 2 * tilesY + 1}},
+            {"vertices", {cells * tilesX + 1, cells * tilesY + 1}},
             {"tiles", {tilesX, tilesY}}}}}}}}};
   return doc.dump();
 }

@@ -30,9 +30,10 @@ CraftedTile flatGridTile(int n, double spacingM, double e, double north, double 
 /// The tile as GLB bytes.
 std::vector<std::uint8_t> craftTileGlb(const CraftedTile& tile);
 
-/// The smallest tileset.json parseTileset accepts: a tilesX x tilesY grid of 100 m tiles around the
-/// frame origin, every tile a child of the root (uris tiles/X_Y.glb, no integrity records).
-std::string minimalTilesetJson(int tilesX, int tilesY);
+/// The smallest tileset.json parseTileset accepts: a tilesX x tilesY grid of tiles (100 m x 100 m
+/// unless given) around the frame origin, every tile a child of the root (uris tiles/X_Y.glb, no
+/// integrity records).
+std::string minimalTilesetJson(int tilesX, int tilesY, double tileEastM = 100, double tileNorthM = 100);
 
 /// minimalTilesetJson(1, 1) with tile 0_0 nested `levels` deep below the root (one child each).
 std::string nestedTilesetJson(int levels);
