@@ -141,6 +141,11 @@ set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS r
 add_executable(bench_cull bench/bench_cull.cpp)
 target_link_libraries(bench_cull PRIVATE clearroute::runtime clearroute_test_tiles)
 clearroute_set_warnings(bench_cull)
+# How far a bake's positions lie outside their tile boxes (the reader's margins, tile.h).
+add_executable(measure_tile_bounds bench/measure_tile_bounds.cpp)
+target_link_libraries(measure_tile_bounds PRIVATE clearroute::runtime)
+target_compile_definitions(measure_tile_bounds PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(measure_tile_bounds)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
