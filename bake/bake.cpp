@@ -286,9 +286,11 @@ BakeReport runBake(const BakeSettings& settings) {
   for (std::size_t k = 0; k < records.size(); ++k) {
     if (static_cast<double>(records[k].decodedBytes) > settings.tileBudgetMb * 1048576.0) {
       char line[200];
-      std::snprintf(line, sizeof line, "tile %s decodes to %.1f MB, more than --tile-budget-mb %g: a runtime with that cache budget cannot draw it",
-                    tileName(records[k].address).c_str(), static_cast<double>(records[k].decodedBytes) / 1048576.0,
-                    settings.tileBudgetMb);
+      std::snprintf(
+          line, sizeof line,
+          "tile %s decodes to %.1f MB, more than --tile-budget-mb %g: a runtime with that cache budget cannot draw it",
+          tileName(records[k].address).c_str(), static_cast<double>(records[k].decodedBytes) / 1048576.0,
+          settings.tileBudgetMb);
       report.warnings.push_back(line);
     }
     report.filledVertices += records[k].filledVertices;

@@ -20,6 +20,8 @@ std::string sha256File(const std::filesystem::path& path) {
   return hash.hexDigest();
 }
 
-std::string sha256Text(std::string_view text) { return sha256Hex(text); }
+std::string sha256Text(std::string_view text) {
+  return sha256Hex(text);
+}
 
 }  // namespace clearroute::bake

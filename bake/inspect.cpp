@@ -39,7 +39,8 @@ InspectReport inspectTileset(const std::filesystem::path& dir) {
   FileFetcher files(dir);
   const auto text = files.fetch("tileset.json", TilesetLimits{}.maxBytes);
   if (!text.ok()) throw BakeError(ExitCode::BadData, "inspect", tilesetPath.string(), text.errors.joinedErrors());
-  const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.value->data()), text.value->size()));
+  const auto tileset =
+      parseTileset(std::string_view(reinterpret_cast<const char*>(text.value->data()), text.value->size()));
   if (!tileset.ok()) throw BakeError(ExitCode::BadData, "inspect", tilesetPath.string(), tileset.errors.joinedErrors());
   const std::size_t maxTileBytes = maxTileFileBytes(*tileset.value);
 

@@ -36,7 +36,8 @@ int main(int argc, char** argv) {
   app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray")
       ->capture_default_str();
   app.add_option("--threads", s.threads, "worker threads (0: all cores)")->capture_default_str();
-  app.add_option("--tile-budget-mb", s.tileBudgetMb, "warn about tiles that decode to more than this many MB (a runtime tile cache budget)")
+  app.add_option("--tile-budget-mb", s.tileBudgetMb,
+                 "warn about tiles that decode to more than this many MB (a runtime tile cache budget)")
       ->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool quiet = false;

@@ -75,10 +75,11 @@ std::string makeTilesetJson(const TilesetContent& content) {
     }
     // The tile's integrity record: the runtime and `inspect` check the file against it.
     const json integrity = {{"bake_id", content.bakeId}, {"sha256", t.sha256}, {"bytes", t.bytes}};
-    children.push_back({{"boundingVolume", {{"box", box(t.minEnu, t.maxEnu)}}},
-                        {"geometricError", 0.0},
-                        {"content", {{"uri", "tiles/" + tileName(t.address) + ".glb"}, {"extras", {{"clearroute", integrity}}}}},
-                        {"extras", {{"clearroute", {{"tile", {t.address.x, t.address.y}}}}}}});
+    children.push_back(
+        {{"boundingVolume", {{"box", box(t.minEnu, t.maxEnu)}}},
+         {"geometricError", 0.0},
+         {"content", {{"uri", "tiles/" + tileName(t.address) + ".glb"}, {"extras", {{"clearroute", integrity}}}}},
+         {"extras", {{"clearroute", {{"tile", {t.address.x, t.address.y}}}}}}});
   }
 
   json inputs = json::array();

@@ -23,9 +23,9 @@ struct TileRecord {
   std::array<double, 3> minEnu{}, maxEnu{};  ///< decoded bounds, ENU metres
   std::int64_t filledVertices = 0;           ///< owned vertices that were filled
   std::int64_t terrainLandmarks = 0;
-  std::uint64_t bytes = 0;             ///< size of the GLB file
-  std::string sha256;                  ///< of the GLB file's bytes, lower-case hex
-  std::uint64_t decodedBytes = 0;      ///< what the runtime's cache counts for it (tileByteSize)
+  std::uint64_t bytes = 0;         ///< size of the GLB file
+  std::string sha256;              ///< of the GLB file's bytes, lower-case hex
+  std::uint64_t decodedBytes = 0;  ///< what the runtime's cache counts for it (tileByteSize)
 };
 
 struct InputRecord {

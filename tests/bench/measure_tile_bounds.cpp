@@ -46,12 +46,14 @@ int main(int argc, char** argv) {
     const TileMesh& m = *tile.value;
     for (std::size_t v = 0; v < m.vertexCount(); ++v) terrain = std::max(terrain, excess(&m.positions[v * 3]));
     for (const auto& l : m.terrainLandmarks) own = std::max(own, excess(l.position.data()));
-    for (const auto& l : m.roadLandmarks) (l.owned ? own : linkEnds) = std::max(l.owned ? own : linkEnds, excess(l.position.data()));
+    for (const auto& l : m.roadLandmarks)
+      (l.owned ? own : linkEnds) = std::max(l.owned ? own : linkEnds, excess(l.position.data()));
     for (const auto& r : m.roads)
       for (const auto& p : r.points) roads = std::max(roads, excess(p.data()));
   }
   std::printf("%zu tiles; largest distance outside the tile's box, metres:\n", ts.value->tiles.size());
-  std::printf("  terrain vertices %.3f\n  own landmarks %.3f\n  neighbours' landmarks (link ends) %.3f\n  road points %.3f\n",
-              terrain, own, linkEnds, roads);
+  std::printf(
+      "  terrain vertices %.3f\n  own landmarks %.3f\n  neighbours' landmarks (link ends) %.3f\n  road points %.3f\n",
+      terrain, own, linkEnds, roads);
   return 0;
 }

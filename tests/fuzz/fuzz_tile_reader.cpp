@@ -74,7 +74,8 @@ extern "C" std::size_t LLVMFuzzerCustomMutator(std::uint8_t* data, std::size_t s
     const json& v = views[pick];
     const auto offset = v.value("byteOffset", std::uint64_t{0});
     const auto length = v.value("byteLength", std::uint64_t{0});
-    if (offset > bin.size() || length > bin.size() - offset || length == 0) return LLVMFuzzerMutate(data, size, maxSize);
+    if (offset > bin.size() || length > bin.size() - offset || length == 0)
+      return LLVMFuzzerMutate(data, size, maxSize);
     std::uint8_t* region = bin.data() + offset;
     std::vector<std::uint8_t> scratch(region, region + length);
     const std::size_t n = LLVMFuzzerMutate(scratch.data(), scratch.size(), scratch.size());

@@ -24,8 +24,12 @@ void write(const fs::path& path, const void* data, std::size_t size) {
   std::ofstream(path, std::ios::binary).write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
   std::printf("%s: %zu bytes\n", path.c_str(), size);
 }
-void write(const fs::path& path, const std::vector<std::uint8_t>& bytes) { write(path, bytes.data(), bytes.size()); }
-void write(const fs::path& path, const std::string& text) { write(path, text.data(), text.size()); }
+void write(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
+  write(path, bytes.data(), bytes.size());
+}
+void write(const fs::path& path, const std::string& text) {
+  write(path, text.data(), text.size());
+}
 
 // A little road graph: a square with a diagonal, a oneway and a tunnel, and a separate road.
 std::vector<std::uint8_t> squareGraph() {
@@ -40,7 +44,12 @@ std::vector<std::uint8_t> squareGraph() {
   b.way(104, {3, 1});
   b.way(105, {5, 6});
   bake::RoadNetwork net = bake::buildRoadNetwork(b.set, test::identityProjection, bake::ClipRect{-1e5, -1e5, 1e5, 1e5});
-  return bake::encodeRoutingGraph(net, [](double e, double n, double h) { return Enu{e, n, h}; }, Geodetic{42.5, 1.5, 0});
+  return bake::encodeRoutingGraph(
+      net,
+      [](double e, double n, double h) {
+        return Enu{e, n, h};
+      },
+      Geodetic{42.5, 1.5, 0});
 }
 
 }  // namespace
@@ -80,7 +89,8 @@ int main(int argc, char** argv) {
   write(tilesets / "box_1e308.json", implausible.dump());
 
   const auto graph = squareGraph();
-  for (const std::uint8_t mode : {std::uint8_t{0}, std::uint8_t{1}}) {  // the harness's first byte: 1 fixes the checksum
+  for (const std::uint8_t mode :
+       {std::uint8_t{0}, std::uint8_t{1}}) {  // the harness's first byte: 1 fixes the checksum
     std::vector<std::uint8_t> seed = {mode};
     seed.insert(seed.end(), graph.begin(), graph.end());
     write(graphs / ("square_mode" + std::to_string(mode) + ".bin"), seed);

@@ -25,7 +25,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // The small bake (5 x 4 tiles of 16 cells, small_bake.h) plus blob.glb: `blobBytes` random bytes for the
 // transfer tests (the server applies its faults to .glb files only).
@@ -47,7 +49,9 @@ HttpOptions quick() {
   return o;
 }
 
-std::string errorsOf(const Result<std::vector<std::uint8_t>>& r) { return r.ok() ? std::string() : r.errors.joinedErrors(); }
+std::string errorsOf(const Result<std::vector<std::uint8_t>>& r) {
+  return r.ok() ? std::string() : r.errors.joinedErrors();
+}
 
 }  // namespace
 
@@ -300,5 +304,6 @@ TEST(HttpFetch, TamperedTilesAreRejectedOverHttp) {
   const auto r = (*stream.value)->acquire(two);
   EXPECT_EQ(r.tiles.size(), 1u);
   ASSERT_EQ(r.errors.errors.size(), 1u);
-  EXPECT_NE(r.errors.errors[0].find("tile 1_1 (tiles/1_1.glb): SHA-256 differs"), std::string::npos) << r.errors.errors[0];
+  EXPECT_NE(r.errors.errors[0].find("tile 1_1 (tiles/1_1.glb): SHA-256 differs"), std::string::npos)
+      << r.errors.errors[0];
 }

@@ -167,8 +167,18 @@ TileBox boxAround(const test::CraftedTile& t) {
       lo[k] = std::min(lo[k], static_cast<double>(t.positions[v + k]));
       hi[k] = std::max(hi[k], static_cast<double>(t.positions[v + k]));
     }
-  return {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0, 0,
-          (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+  return {(lo[0] + hi[0]) / 2,
+          (lo[1] + hi[1]) / 2,
+          (lo[2] + hi[2]) / 2,
+          (hi[0] - lo[0]) / 2,
+          0,
+          0,
+          0,
+          (hi[1] - lo[1]) / 2,
+          0,
+          0,
+          0,
+          (hi[2] - lo[2]) / 2};
 }
 
 std::string decodeError(const test::CraftedTile& t, const std::optional<TileBox>& box = std::nullopt) {
@@ -257,8 +267,18 @@ TEST(TileReader, BakedTilesDecodeWithinTheirBoxes) {
       lo[k] = std::min(lo[k], static_cast<double>(tile.value->positions[v * 3 + k]));
       hi[k] = std::max(hi[k], static_cast<double>(tile.value->positions[v * 3 + k]));
     }
-  const TileBox box = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0, 0,
-                       (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+  const TileBox box = {(lo[0] + hi[0]) / 2,
+                       (lo[1] + hi[1]) / 2,
+                       (lo[2] + hi[2]) / 2,
+                       (hi[0] - lo[0]) / 2,
+                       0,
+                       0,
+                       0,
+                       (hi[1] - lo[1]) / 2,
+                       0,
+                       0,
+                       0,
+                       (hi[2] - lo[2]) / 2};
   EXPECT_TRUE(decodeTile(bytes, box).ok());
   TileBox shifted = box;
   shifted[2] += 10;  // the box 10 m too high: the lowest vertices lie 10 m below it

@@ -276,8 +276,8 @@ TEST(TileStream, FailedTilesBackOffExponentially) {
     }
     const int n = fetches.count("tiles/1_1.glb");
     EXPECT_GT(frames, 100);
-    EXPECT_GE(n, 4);   // it is retried...
-    EXPECT_LE(n, 9);   // ...but not every frame
+    EXPECT_GE(n, 4);       // it is retried...
+    EXPECT_LE(n, 9);       // ...but not every frame
     EXPECT_LE(errors, n);  // each failure reported at most once
     EXPECT_GE(errors, n - 1);
   }
@@ -355,7 +355,8 @@ TEST(TileStream, TamperedMixedUpAndForeignTilesAreRejected) {
   const auto r = stream->acquire(row);
   EXPECT_EQ(r.tiles.size(), 2u);
   ASSERT_EQ(r.errors.errors.size(), 3u) << r.errors.joinedErrors();
-  EXPECT_NE(r.errors.errors[0].find("tile 0_0 (tiles/0_0.glb): SHA-256 differs"), std::string::npos) << r.errors.errors[0];
+  EXPECT_NE(r.errors.errors[0].find("tile 0_0 (tiles/0_0.glb): SHA-256 differs"), std::string::npos)
+      << r.errors.errors[0];
   EXPECT_NE(r.errors.errors[1].find("tile 1_0"), std::string::npos) << r.errors.errors[1];
   EXPECT_NE(r.errors.errors[2].find("tile 3_0 (tiles/3_0.glb): bake_id"), std::string::npos) << r.errors.errors[2];
 

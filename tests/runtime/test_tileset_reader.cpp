@@ -26,16 +26,22 @@ namespace fs = std::filesystem;
 
 namespace {
 
-json minimalTileset(int tilesX, int tilesY) { return json::parse(test::minimalTilesetJson(tilesX, tilesY)); }
+json minimalTileset(int tilesX, int tilesY) {
+  return json::parse(test::minimalTilesetJson(tilesX, tilesY));
+}
 
 std::string parseError(const std::string& text, const TilesetLimits& limits = {}) {
   const auto r = parseTileset(text, limits);
   return r.ok() ? std::string() : r.errors.joinedErrors();
 }
 
-std::string nestedTileset(int levels) { return test::nestedTilesetJson(levels); }
+std::string nestedTileset(int levels) {
+  return test::nestedTilesetJson(levels);
+}
 
-fs::path bakeSmall(const std::string& name) { return test::bakeSmallRegion(test::scratchDir("tileset_reader_" + name)); }
+fs::path bakeSmall(const std::string& name) {
+  return test::bakeSmallRegion(test::scratchDir("tileset_reader_" + name));
+}
 
 }  // namespace
 
@@ -56,8 +62,9 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
   }
   EXPECT_EQ(ts.value->index.find({5, 0}), -1);
   EXPECT_EQ(maxTileFileBytes(*ts.value),
-            2 * std::max_element(ts.value->tiles.begin(), ts.value->tiles.end(),
-                                 [](const auto& a, const auto& b) { return a.bytes < b.bytes; })->bytes);
+            2 * std::max_element(ts.value->tiles.begin(), ts.value->tiles.end(), [](const auto& a, const auto& b) {
+                  return a.bytes < b.bytes;
+                })->bytes);
 }
 
 TEST(TilesetReader, TilesetsWithoutIntegrityRecordsStillLoad) {
@@ -89,7 +96,8 @@ TEST(TilesetReader, IntegrityRecordsMustBeWellFormed) {
   EXPECT_NE(parseError(t.dump()).find("bytes"), std::string::npos);
   content["extras"] = {{"clearroute", {{"bake_id", std::string(64, 'G')}}}};
   EXPECT_NE(parseError(t.dump()).find("bake_id"), std::string::npos);
-  content["extras"] = {{"clearroute", {{"bake_id", std::string(64, 'c')}, {"bytes", 10}, {"sha256", std::string(64, 'd')}}}};
+  content["extras"] = {
+      {"clearroute", {{"bake_id", std::string(64, 'c')}, {"bytes", 10}, {"sha256", std::string(64, 'd')}}}};
   EXPECT_EQ(parseError(t.dump()), "");
 }
 
@@ -126,7 +134,8 @@ TEST(TilesetReader, CapsOnNodesGridAndBytes) {
   const std::string text = minimalTileset(4, 3).dump();
   TilesetLimits limits;
   limits.maxTiles = 12;
-  EXPECT_NE(parseError(text, limits).find("more than 12 tiles"), std::string::npos) << parseError(text, limits);  // 13 nodes
+  EXPECT_NE(parseError(text, limits).find("more than 12 tiles"), std::string::npos)
+      << parseError(text, limits);  // 13 nodes
   limits.maxTiles = 13;
   EXPECT_EQ(parseError(text, limits), "");
   limits.maxBytes = text.size() - 1;
@@ -145,7 +154,8 @@ TEST(TilesetReader, ImplausibleBoxesAndNumbersAreErrors) {
   };
   EXPECT_EQ(withBox({50, 0, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}), "");
   // Half-axes of 1e308 m would make the tile wanted by every frame.
-  EXPECT_NE(withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10}).find("tile 1_0: bounding box half-axis"), std::string::npos)
+  EXPECT_NE(withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10}).find("tile 1_0: bounding box half-axis"),
+            std::string::npos)
       << withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10});
   EXPECT_NE(withBox({50, 0, 500, 0, 2e6, 0, 0, 50, 0, 0, 0, 10}).find("half-axis"), std::string::npos);
   EXPECT_NE(withBox({5e6, 0, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}).find("centre"), std::string::npos);
@@ -234,7 +244,13 @@ TEST(TileIndex, TilesAroundAndAlongEqualAScanOfEveryTile) {
       if (unit(rng) < 0.01) h = 6000;  // spanning
       if (unit(rng) < 0.05) h = 5;     // tiny
       const double r = 0.3 * unit(rng);
-      ts.tiles.push_back({{x, y}, "t", {e, n, 0, h * std::cos(r), h * std::sin(r), 0, -h * std::sin(r), h * std::cos(r), 0, 0, 0, 10}, "", "", 0});
+      ts.tiles.push_back(
+          {{x, y},
+           "t",
+           {e, n, 0, h * std::cos(r), h * std::sin(r), 0, -h * std::sin(r), h * std::cos(r), 0, 0, 0, 10},
+           "",
+           "",
+           0});
     }
   indexTiles(ts);
   EXPECT_FALSE(ts.index.spanning.empty());
@@ -270,16 +286,20 @@ TEST(TileIndex, TilesAroundAndAlongEqualAScanOfEveryTile) {
         // The segment's bounding box is no farther than the segment: a cheap exact pre-filter.
         const PlanRect bbox{std::min(line[s].e, line[s + 1].e), std::min(line[s].n, line[s + 1].n),
                             std::max(line[s].e, line[s + 1].e), std::max(line[s].n, line[s + 1].n)};
-        const double gapE = std::max({bbox.e0 - r.e1, 0.0, r.e0 - bbox.e1}), gapN = std::max({bbox.n0 - r.n1, 0.0, r.n0 - bbox.n1});
+        const double gapE = std::max({bbox.e0 - r.e1, 0.0, r.e0 - bbox.e1}),
+                     gapN = std::max({bbox.n0 - r.n1, 0.0, r.n0 - bbox.n1});
         if (std::hypot(gapE, gapN) > radius + 1e-6) continue;
         auto at = [&](double f) {
-          return rectDistance(line[s].e + f * (line[s + 1].e - line[s].e), line[s].n + f * (line[s + 1].n - line[s].n), r);
+          return rectDistance(line[s].e + f * (line[s + 1].e - line[s].e), line[s].n + f * (line[s + 1].n - line[s].n),
+                              r);
         };
         double lo = 0, hi = 1;
         for (int it = 0; it < 100; ++it) {
           const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
-          if (at(m1) < at(m2)) hi = m2;
-          else lo = m1;
+          if (at(m1) < at(m2))
+            hi = m2;
+          else
+            lo = m1;
         }
         const double d = std::min({at(0), at(1), at((lo + hi) / 2)});
         if (std::abs(d - radius) < 1e-6) ambiguous.push_back(t.address);

@@ -98,15 +98,17 @@ FaultHttpServer::FaultHttpServer(std::filesystem::path root, int port, double li
   start();
 }
 
-FaultHttpServer::~FaultHttpServer() { stop(); }
+FaultHttpServer::~FaultHttpServer() {
+  stop();
+}
 
 void FaultHttpServer::start() {
   if (pid_ > 0) return;
-  std::vector<std::string> args = {"python3",          CLEARROUTE_TEST_SUPPORT_DIR "/fault_http_server.py",
-                                   "--root",           root_.string(),
-                                   "--port",           std::to_string(port_),
-                                   "--lifetime",       std::to_string(lifetimeS_),
-                                   "--parent-pid",     std::to_string(getpid())};
+  std::vector<std::string> args = {"python3",      CLEARROUTE_TEST_SUPPORT_DIR "/fault_http_server.py",
+                                   "--root",       root_.string(),
+                                   "--port",       std::to_string(port_),
+                                   "--lifetime",   std::to_string(lifetimeS_),
+                                   "--parent-pid", std::to_string(getpid())};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -137,8 +139,12 @@ bool FaultHttpServer::waitUntilUp(std::chrono::milliseconds timeout) const {
   return false;
 }
 
-int FaultHttpServer::requests(const std::string& path) const { return statOf(port_, path, "requests"); }
-int FaultHttpServer::rangeRequests(const std::string& path) const { return statOf(port_, path, "ranges"); }
+int FaultHttpServer::requests(const std::string& path) const {
+  return statOf(port_, path, "requests");
+}
+int FaultHttpServer::rangeRequests(const std::string& path) const {
+  return statOf(port_, path, "ranges");
+}
 
 ProcessResult runProcess(const std::vector<std::string>& args, std::chrono::seconds timeout) {
   ProcessResult result;

@@ -49,6 +49,7 @@ struct ProcessResult {
   int exitCode = -1;
   std::string output;  ///< stdout and stderr together
 };
-ProcessResult runProcess(const std::vector<std::string>& args, std::chrono::seconds timeout = std::chrono::seconds(120));
+ProcessResult runProcess(const std::vector<std::string>& args,
+                         std::chrono::seconds timeout = std::chrono::seconds(120));
 
 }  // namespace clearroute::test

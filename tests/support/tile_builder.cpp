@@ -17,7 +17,9 @@ namespace {
 using nlohmann::json;
 
 // ENU (e, n, u) to glTF y-up (e, u, -n).
-std::array<float, 3> toGltf(const float* p) { return {p[0], p[2], -p[1]}; }
+std::array<float, 3> toGltf(const float* p) {
+  return {p[0], p[2], -p[1]};
+}
 
 int addFloatAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, const std::vector<float>& values,
                       int components, bool toYUp) {
@@ -31,7 +33,8 @@ int addFloatAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, co
     if (toYUp) {
       x = toGltf(&values[v * 3]);
     } else {
-      for (int c = 0; c < components; ++c) x[static_cast<std::size_t>(c)] = values[v * static_cast<std::size_t>(components) + static_cast<std::size_t>(c)];
+      for (int c = 0; c < components; ++c)
+        x[static_cast<std::size_t>(c)] = values[v * static_cast<std::size_t>(components) + static_cast<std::size_t>(c)];
     }
     mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(v)), x.data());
   }
@@ -51,8 +54,9 @@ CraftedTile flatGridTile(int n, double spacingM, double e, double north, double 
   const double half = (n - 1) * spacingM / 2;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
-      t.positions.insert(t.positions.end(), {static_cast<float>(e - half + i * spacingM),
-                                             static_cast<float>(north - half + j * spacingM), static_cast<float>(heightM)});
+      t.positions.insert(t.positions.end(),
+                         {static_cast<float>(e - half + i * spacingM), static_cast<float>(north - half + j * spacingM),
+                          static_cast<float>(heightM)});
       t.normals.insert(t.normals.end(), {0.0f, 0.0f, 1.0f});
       t.texcoords.insert(t.texcoords.end(),
                          {static_cast<float>((i + 0.5) / n), static_cast<float>((n - 1 - j + 0.5) / n)});
@@ -74,7 +78,8 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
   int uvId = -1;
   if (t.formatVersion == 1) uvId = addFloatAttribute(mesh, draco::GeometryAttribute::TEX_COORD, t.texcoords, 2, false);
   for (std::size_t k = 0; k + 2 < t.indices.size(); k += 3)
-    mesh.AddFace({draco::PointIndex(t.indices[k]), draco::PointIndex(t.indices[k + 1]), draco::PointIndex(t.indices[k + 2])});
+    mesh.AddFace(
+        {draco::PointIndex(t.indices[k]), draco::PointIndex(t.indices[k + 1]), draco::PointIndex(t.indices[k + 2])});
   draco::Encoder encoder;
   encoder.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);
   draco::EncoderBuffer buffer;
@@ -94,11 +99,13 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
     accessors.push_back({{"componentType", 5126}, {"count", n}, {"type", "VEC2"}});
   } else {
     std::vector<std::uint16_t> uv(t.texcoords.size());
-    for (std::size_t k = 0; k < uv.size(); ++k) uv[k] = static_cast<std::uint16_t>(std::lround(t.texcoords[k] * 65535.0f));
+    for (std::size_t k = 0; k < uv.size(); ++k)
+      uv[k] = static_cast<std::uint16_t>(std::lround(t.texcoords[k] * 65535.0f));
     const std::size_t at = (bin.size() + 3) & ~std::size_t{3};
     append(bin, uv.data(), uv.size() * 2);
     views.push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", uv.size() * 2}});
-    accessors.push_back({{"bufferView", 1}, {"componentType", 5123}, {"normalized", true}, {"count", n}, {"type", "VEC2"}});
+    accessors.push_back(
+        {{"bufferView", 1}, {"componentType", 5123}, {"normalized", true}, {"count", n}, {"type", "VEC2"}});
   }
   attributes["TEXCOORD_0"] = 3;
   json meshes = json::array();
@@ -118,24 +125,31 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
     const std::size_t first = accessors.size();
     for (int a = 0; a < 4; ++a) {
       const std::size_t at = (bin.size() + 3) & ~std::size_t{3};
-      if (a == 0) append(bin, xyz.data(), xyz.size() * sizeof(float));
-      else append(bin, limbs.data(), limbs.size() * 2);
+      if (a == 0)
+        append(bin, xyz.data(), xyz.size() * sizeof(float));
+      else
+        append(bin, limbs.data(), limbs.size() * 2);
       views.push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", a == 0 ? xyz.size() * 4 : limbs.size() * 2}});
-      accessors.push_back({{"bufferView", views.size() - 1}, {"componentType", a == 0 ? 5126 : 5123}, {"count", m},
+      accessors.push_back({{"bufferView", views.size() - 1},
+                           {"componentType", a == 0 ? 5126 : 5123},
+                           {"count", m},
                            {"type", a == 0 ? "VEC3" : "VEC4"}});
     }
     meshes.push_back({{"name", "terrain_landmarks"},
                       {"primitives", json::array({{{"mode", 0},
-                                                   {"attributes", {{"POSITION", first},
-                                                                   {"_LANDMARK_ID", first + 1},
-                                                                   {"_VIEW_MASK_LO", first + 2},
-                                                                   {"_VIEW_MASK_HI", first + 3}}}}})}});
+                                                   {"attributes",
+                                                    {{"POSITION", first},
+                                                     {"_LANDMARK_ID", first + 1},
+                                                     {"_VIEW_MASK_LO", first + 2},
+                                                     {"_VIEW_MASK_HI", first + 3}}}}})}});
   }
   while (bin.size() % 4 != 0) bin.push_back(0);
   const json doc = {
       {"asset",
        {{"version", "2.0"},
-        {"extras", {{"clearroute", {{"format_version", t.formatVersion}, {"tile", {t.address.x, t.address.y}}, {"bake_id", t.bakeId}}}}}}},
+        {"extras",
+         {{"clearroute",
+           {{"format_version", t.formatVersion}, {"tile", {t.address.x, t.address.y}}, {"bake_id", t.bakeId}}}}}}},
       {"extensionsUsed", {"KHR_draco_mesh_compression"}},
       {"extensionsRequired", {"KHR_draco_mesh_compression"}},
       {"buffers", json::array({{{"byteLength", bin.size()}}})},
@@ -154,10 +168,11 @@ std::string minimalTilesetJson(int tilesX, int tilesY, double tileEastM, double 
   for (int y = 0; y < tilesY; ++y)
     for (int x = 0; x < tilesX; ++x) {
       const double e = (x - tilesX / 2.0 + 0.5) * tileEastM, n = (y - tilesY / 2.0 + 0.5) * tileNorthM;
-      children.push_back({{"boundingVolume", {{"box", {e, n, 500, tileEastM / 2, 0, 0, 0, tileNorthM / 2, 0, 0, 0, 10}}}},
-                          {"geometricError", 0},
-                          {"content", {{"uri", "tiles/" + std::to_string(x) + "_" + std::to_string(y) + ".glb"}}},
-                          {"extras", {{"clearroute", {{"tile", {x, y}}}}}}});
+      children.push_back(
+          {{"boundingVolume", {{"box", {e, n, 500, tileEastM / 2, 0, 0, 0, tileNorthM / 2, 0, 0, 0, 10}}}},
+           {"geometricError", 0},
+           {"content", {{"uri", "tiles/" + std::to_string(x) + "_" + std::to_string(y) + ".glb"}}},
+           {"extras", {{"clearroute", {{"tile", {x, y}}}}}}});
     }
   json transform = json::array();
   for (int k = 0; k < 16; ++k) transform.push_back(k % 5 == 0 ? 1.0 : 0.0);

@@ -36,7 +36,7 @@ struct TilesetTile {
 /// bake (Andorra: depth 1, 64 nodes, 60 KB; a 10,000 x 10,000-cell DEM: 1,522 nodes).
 struct TilesetLimits {
   std::size_t maxBytes = std::size_t{256} << 20;  ///< tileset.json size, bytes (also TileStream's fetch limit)
-  int maxDepth = 64;                ///< levels of the tile tree below the root (the root is level 0)
+  int maxDepth = 64;                              ///< levels of the tile tree below the root (the root is level 0)
   std::size_t maxTiles = 1'000'000;  ///< nodes of the tile tree, and tiles of the grid (tiles[0] * tiles[1])
   /// A bounding box half-axis longer than this (metres) is implausible: 1,000 km, several times
   /// the largest region a bake in one projected CRS covers.

@@ -15,7 +15,9 @@ Sha256::Sha256() : context_(std::make_unique<Context>()) {
   context_->ok = context_->md != nullptr && EVP_DigestInit_ex(context_->md, EVP_sha256(), nullptr) == 1;
 }
 
-Sha256::~Sha256() { EVP_MD_CTX_free(context_->md); }
+Sha256::~Sha256() {
+  EVP_MD_CTX_free(context_->md);
+}
 
 void Sha256::update(std::span<const std::uint8_t> bytes) {
   if (context_->ok && !bytes.empty()) context_->ok = EVP_DigestUpdate(context_->md, bytes.data(), bytes.size()) == 1;

@@ -31,8 +31,8 @@ PlanRect planRectOfBox(const TileBox& b) {
 
 std::int32_t TileIndex::find(TileAddress a) const {
   if (a.x < 0 || a.y < 0 || a.x >= tileCount[0] || a.y >= tileCount[1]) return -1;
-  const std::size_t slot = static_cast<std::size_t>(a.y) * static_cast<std::size_t>(tileCount[0]) +
-                           static_cast<std::size_t>(a.x);
+  const std::size_t slot =
+      static_cast<std::size_t>(a.y) * static_cast<std::size_t>(tileCount[0]) + static_cast<std::size_t>(a.x);
   return slot < byAddress.size() ? byAddress[slot] : -1;
 }
 
@@ -41,13 +41,15 @@ void TileIndex::appendCandidates(const PlanRect& area, std::vector<std::uint32_t
   out.insert(out.end(), spanning.begin(), spanning.end());
   if (cellsE == 0 || cellsN == 0) return;
   // Entirely outside the grid: no cell can hold a tile there.
-  if (area.e1 < originE || area.n1 < originN || area.e0 > originE + cellsE * cellM || area.n0 > originN + cellsN * cellM)
+  if (area.e1 < originE || area.n1 < originN || area.e0 > originE + cellsE * cellM ||
+      area.n0 > originN + cellsN * cellM)
     return;
   const int i0 = cellOf(area.e0, originE, cellM, cellsE), i1 = cellOf(area.e1, originE, cellM, cellsE);
   const int j0 = cellOf(area.n0, originN, cellM, cellsN), j1 = cellOf(area.n1, originN, cellM, cellsN);
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i) {
-      const std::size_t c = static_cast<std::size_t>(j) * static_cast<std::size_t>(cellsE) + static_cast<std::size_t>(i);
+      const std::size_t c =
+          static_cast<std::size_t>(j) * static_cast<std::size_t>(cellsE) + static_cast<std::size_t>(i);
       out.insert(out.end(), cellTiles.begin() + cellStart[c], cellTiles.begin() + cellStart[c + 1]);
     }
 }
@@ -103,8 +105,10 @@ TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const
   const std::size_t cells = static_cast<std::size_t>(index.cellsE) * static_cast<std::size_t>(index.cellsN);
   index.cellStart.assign(cells + 1, 0);
   auto forEachCell = [&](const PlanRect& r, auto&& visit) {
-    const int i0 = cellOf(r.e0, index.originE, cell, index.cellsE), i1 = cellOf(r.e1, index.originE, cell, index.cellsE);
-    const int j0 = cellOf(r.n0, index.originN, cell, index.cellsN), j1 = cellOf(r.n1, index.originN, cell, index.cellsN);
+    const int i0 = cellOf(r.e0, index.originE, cell, index.cellsE),
+              i1 = cellOf(r.e1, index.originE, cell, index.cellsE);
+    const int j0 = cellOf(r.n0, index.originN, cell, index.cellsN),
+              j1 = cellOf(r.n1, index.originN, cell, index.cellsN);
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i)
         visit(static_cast<std::size_t>(j) * static_cast<std::size_t>(index.cellsE) + static_cast<std::size_t>(i));
@@ -129,7 +133,8 @@ TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const
   index.cellTiles.resize(index.cellStart[cells]);
   std::vector<std::uint32_t> fill(index.cellStart.begin(), index.cellStart.end() - 1);
   for (std::size_t t = 0; t < n; ++t)
-    if (inGrid[t]) forEachCell(index.rects[t], [&](std::size_t c) { index.cellTiles[fill[c]++] = static_cast<std::uint32_t>(t); });
+    if (inGrid[t])
+      forEachCell(index.rects[t], [&](std::size_t c) { index.cellTiles[fill[c]++] = static_cast<std::uint32_t>(t); });
   return index;
 }
 

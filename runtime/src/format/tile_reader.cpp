@@ -328,7 +328,8 @@ std::string pointText(const float* p) {
 bool checkPoint(const float* p, const Bounds& bounds, const std::string& what, const char* where, ErrorList& errors) {
   if (bounds.contains(p)) return true;
   const bool finite = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
-  errors.addError("tile: " + what + " at " + pointText(p) + (finite ? std::string(" lies outside ") + where : " is not finite"));
+  errors.addError("tile: " + what + " at " + pointText(p) +
+                  (finite ? std::string(" lies outside ") + where : " is not finite"));
   return false;
 }
 
@@ -359,7 +360,8 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBox>& box, E
       return false;
   for (const TileRoad& r : tile.roads)
     for (const auto& p : r.points)
-      if (!checkPoint(p.data(), overlay, "road point of way " + std::to_string(r.wayId), overlayWhere, errors)) return false;
+      if (!checkPoint(p.data(), overlay, "road point of way " + std::to_string(r.wayId), overlayWhere, errors))
+        return false;
   return true;
 }
 
@@ -379,13 +381,14 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
                            " is newer than this reader (" + std::to_string(kTileFormatVersion) + ")");
     return;
   }
-  tile.address = {jr::small(meta.at("tile").at(0), 0, 1 << 30, "tile x"), jr::small(meta.at("tile").at(1), 0, 1 << 30, "tile y")};
+  tile.address = {jr::small(meta.at("tile").at(0), 0, 1 << 30, "tile x"),
+                  jr::small(meta.at("tile").at(1), 0, 1 << 30, "tile y")};
   tile.bakeId = meta.value("bake_id", std::string{});
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed =
-      bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), glb.value->bin, result.errors);
+  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"),
+                                          glb.value->bin, result.errors);
   if (result.errors.hasErrors()) return;
 
   draco::DecoderBuffer buffer;
@@ -412,8 +415,9 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
     std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, glb.value->bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"),
-                      kUint16, 2, uv, result.errors))
+    if (!readAccessor(doc, glb.value->bin,
+                      jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, uv,
+                      result.errors))
       return;
     if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
       result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
@@ -439,8 +443,9 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   }
 
   if (doc.contains("images") && !doc["images"].empty()) {
-    const auto png = bufferViewBytes(doc, jr::count(doc["images"][0].at("bufferView"), kMaxJsonIndex, "image bufferView"),
-                                     glb.value->bin, result.errors);
+    const auto png =
+        bufferViewBytes(doc, jr::count(doc["images"][0].at("bufferView"), kMaxJsonIndex, "image bufferView"),
+                        glb.value->bin, result.errors);
     if (result.errors.hasErrors()) return;
     tile.texturePng.assign(png.begin(), png.end());
   }

@@ -103,7 +103,8 @@ void readTree(const json& root, TilesetInfo& info, const TilesetLimits& limits) 
       throw TilesetError("the tile tree is deeper than " + std::to_string(limits.maxDepth) + " levels");
     for (auto it = children.rbegin(); it != children.rend(); ++it) stack.push_back({&*it, p.depth + 1});
   }
-  std::vector<std::uint8_t> seen(static_cast<std::size_t>(info.tileCount[0]) * static_cast<std::size_t>(info.tileCount[1]), 0);
+  std::vector<std::uint8_t> seen(
+      static_cast<std::size_t>(info.tileCount[0]) * static_cast<std::size_t>(info.tileCount[1]), 0);
   for (const TilesetTile& t : info.tiles) {
     auto& s = seen[static_cast<std::size_t>(t.address.y) * static_cast<std::size_t>(info.tileCount[0]) +
                    static_cast<std::size_t>(t.address.x)];
@@ -114,7 +115,8 @@ void readTree(const json& root, TilesetInfo& info, const TilesetLimits& limits) 
 
 void parseInto(std::string_view text, const TilesetLimits& limits, Result<TilesetInfo>& result) {
   if (text.size() > limits.maxBytes)
-    throw TilesetError(std::to_string(text.size()) + " bytes, more than the limit of " + std::to_string(limits.maxBytes));
+    throw TilesetError(std::to_string(text.size()) + " bytes, more than the limit of " +
+                       std::to_string(limits.maxBytes));
   const json doc = json::parse(text);  // iterative parser; the DOM frees itself iteratively too
   if (doc.at("asset").at("version").get<std::string>() != "1.1")
     result.errors.addWarning("tileset: asset.version is not 1.1");
@@ -185,8 +187,8 @@ Result<TileMesh> decodeTilesetTile(std::span<const std::uint8_t> bytes, const Ti
   if (!(tile.value->address == entry.address)) return R::failure("holds tile " + tileName(tile.value->address));
   const std::string& expected = entry.bakeId.empty() ? tilesetBakeId : entry.bakeId;
   if (!expected.empty() && tile.value->bakeId != expected)
-    return R::failure("bake_id " + tile.value->bakeId.substr(0, 12) + "... is not the tileset's " + expected.substr(0, 12) +
-                      "... (a tile from another bake)");
+    return R::failure("bake_id " + tile.value->bakeId.substr(0, 12) + "... is not the tileset's " +
+                      expected.substr(0, 12) + "... (a tile from another bake)");
   return tile;
 }
 

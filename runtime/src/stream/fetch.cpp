@@ -75,16 +75,16 @@ constexpr std::size_t kMaxErrorBodyBytes = 64 * 1024;
 // One HTTP request and its response, as the curl callbacks see them.
 struct Transfer {
   CURL* curl = nullptr;
-  Bytes* body = nullptr;        // the file so far, kept across resumed transfers
+  Bytes* body = nullptr;  // the file so far, kept across resumed transfers
   std::size_t maxBytes = 0;
-  std::size_t resumeFrom = 0;   // offset asked for with a Range header; 0: none
+  std::size_t resumeFrom = 0;               // offset asked for with a Range header; 0: none
   std::optional<std::uint64_t> rangeStart;  // from the response's Content-Range
-  bool decided = false;         // the first body bytes arrived: status known
-  bool keep = false;            // status 200 or 206: the body bytes are the file's
+  bool decided = false;                     // the first body bytes arrived: status known
+  bool keep = false;                        // status 200 or 206: the body bytes are the file's
   bool tooLarge = false;
-  bool badRange = false;        // a 206 that does not start where we asked
-  std::size_t received = 0;     // bytes of the file received by this request
-  std::size_t discarded = 0;    // bytes of an error page
+  bool badRange = false;      // a 206 that does not start where we asked
+  std::size_t received = 0;   // bytes of the file received by this request
+  std::size_t discarded = 0;  // bytes of an error page
 };
 
 std::size_t onHeader(char* data, std::size_t size, std::size_t count, void* user) {
@@ -155,8 +155,8 @@ struct Attempt {
   std::size_t received = 0;  // bytes of the file this request brought
 };
 
-Attempt perform(const std::string& url, std::size_t resumeFrom, Bytes& body, std::size_t maxBytes,
-                const HttpOptions& o, const Fetcher& owner) {
+Attempt perform(const std::string& url, std::size_t resumeFrom, Bytes& body, std::size_t maxBytes, const HttpOptions& o,
+                const Fetcher& owner) {
   Attempt a;
   CURL* curl = curl_easy_init();
   CURLM* multi = curl_multi_init();
@@ -207,7 +207,8 @@ Attempt perform(const std::string& url, std::size_t resumeFrom, Bytes& body, std
   if (running > 0 && !a.aborted) a.error = "curl multi interface failed";
   curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &a.status);
   char* location = nullptr;
-  if (curl_easy_getinfo(curl, CURLINFO_REDIRECT_URL, &location) == CURLE_OK && location != nullptr) a.redirect = location;
+  if (curl_easy_getinfo(curl, CURLINFO_REDIRECT_URL, &location) == CURLE_OK && location != nullptr)
+    a.redirect = location;
   if (a.code == CURLE_OK && a.status == 200 && !t.decided) body.clear();  // an empty file
   if (a.code != CURLE_OK && a.error.empty())
     a.error = errorBuffer[0] != '\0' ? std::string(errorBuffer) : curl_easy_strerror(a.code);
@@ -284,7 +285,8 @@ Result<std::vector<std::uint8_t>> HttpFetcher::fetchChecked(const std::string& r
     if (a.aborted) return R::failure(url + ": aborted (fetcher shut down)");
     if (a.tooLarge) return R::failure(url + ": response larger than " + std::to_string(maxBytes) + " bytes");
     if (a.code == CURLE_OK && a.status >= 300 && a.status < 400) {
-      if (a.redirect.empty()) return R::failure(url + ": HTTP status " + std::to_string(a.status) + " without a Location");
+      if (a.redirect.empty())
+        return R::failure(url + ": HTTP status " + std::to_string(a.status) + " without a Location");
       if (++redirects > options_.maxRedirects)
         return R::failure(url + ": more than " + std::to_string(options_.maxRedirects) + " redirects");
       const auto target = originOf(a.redirect);
@@ -312,7 +314,8 @@ Result<std::vector<std::uint8_t>> HttpFetcher::fetchChecked(const std::string& r
       ++resumes;  // broke off after bringing bytes: ask for the rest
       continue;
     }
-    return R::failure(url + ": " + a.error + (resumes > 0 ? " (after " + std::to_string(resumes) + " resumed transfers)" : ""));
+    return R::failure(url + ": " + a.error +
+                      (resumes > 0 ? " (after " + std::to_string(resumes) + " resumed transfers)" : ""));
   }
 }
 

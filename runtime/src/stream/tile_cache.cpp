@@ -172,7 +172,8 @@ struct TileStream::State {
     e.errors = std::move(errors);
     e.permanent = permanent;
     ++e.failures;
-    const double backoff = std::min(options.retryBackoffMaxMs, options.retryBackoffMs * std::ldexp(1.0, std::min(e.failures - 1, 30)));
+    const double backoff =
+        std::min(options.retryBackoffMaxMs, options.retryBackoffMs * std::ldexp(1.0, std::min(e.failures - 1, 30)));
     e.retryAt = Clock::now() + milliseconds(backoff);
     ++stats.failed;
   }
@@ -248,7 +249,8 @@ struct TileStream::State {
 
   // Synchronous mode: load inline, the lock released during I/O and decoding. A failure is kept
   // as Failed; with `errors`, it is reported there at once.
-  std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, const TilesetTile& tile, ErrorList* errors) {
+  std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, const TilesetTile& tile,
+                                             ErrorList* errors) {
     const std::uint64_t k = key(tile.address);
     entries[k].state = LoadState::Loading;
     lock.unlock();
@@ -331,8 +333,10 @@ void TileStream::prefetch(std::span<const TileAddress> tiles) {
       if (e.state == LoadState::Ready) s.touch(e);
       if (e.state != LoadState::Failed || !State::retryDue(e)) continue;
     }
-    if (s.options.synchronous) s.loadInline(lock, *tile, nullptr);
-    else s.enqueue(*tile, false);
+    if (s.options.synchronous)
+      s.loadInline(lock, *tile, nullptr);
+    else
+      s.enqueue(*tile, false);
   }
 }
 
@@ -374,7 +378,7 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
       out.errors.merge(e.errors);  // reported once
       e.errors = {};
       if (!State::retryDue(e)) continue;
-    } else if (it != s.entries.end()) {  // Queued or Loading
+    } else if (it != s.entries.end()) {             // Queued or Loading
       if (it->second.state == LoadState::Queued) {  // needed now: move ahead of prefetches
         const auto q = std::find(s.queue.begin(), s.queue.end(), k);
         if (q != s.queue.end()) {
@@ -426,7 +430,8 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
   lock.unlock();
 
   for (std::size_t i = 0; i < wanted.size(); ++i) {
-    if (i < handled && got[i]) out.tiles.push_back(std::move(got[i]));
+    if (i < handled && got[i])
+      out.tiles.push_back(std::move(got[i]));
     else out.missing.push_back(wanted[i]);
   }
   out.waitMs = waitedMs;
@@ -490,9 +495,8 @@ std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const 
     }
   }
   // Each tile once, at the first segment that reaches it.
-  std::sort(hits.begin(), hits.end(), [](const Hit& p, const Hit& q) {
-    return p.tile != q.tile ? p.tile < q.tile : p.segment < q.segment;
-  });
+  std::sort(hits.begin(), hits.end(),
+            [](const Hit& p, const Hit& q) { return p.tile != q.tile ? p.tile < q.tile : p.segment < q.segment; });
   hits.erase(std::unique(hits.begin(), hits.end(), [](const Hit& p, const Hit& q) { return p.tile == q.tile; }),
              hits.end());
   std::sort(hits.begin(), hits.end(), [&](const Hit& p, const Hit& q) {
