@@ -61,14 +61,18 @@ def owner(report, source):
 
 
 def numbers(log):
-    """The last status line of the run ('#N ... exec/s ...') and libFuzzer's final stats."""
-    status, stats = "", []
+    """The last status line of the run ('#N ... exec/s ...'), libFuzzer's final stats, and the
+    executions summed over every job whose log is in LOG."""
+    status, stats, executed = "", [], 0
     for line in log.splitlines():
         if re.match(r"^#\d+", line):
             status = line.strip()
         if line.startswith("stat::") or line.startswith("Done "):
             stats.append(line.strip())
-    return status, stats
+        m = re.match(r"^stat::number_of_executed_units:\s+(\d+)", line)
+        if m:
+            executed += int(m.group(1))
+    return status, stats, executed
 
 
 def main():
@@ -81,13 +85,16 @@ def main():
     name = os.path.basename(args.harness)
     with open(args.log, errors="replace") as f:
         log = f.read()
-    status, stats = numbers(log)
+    status, stats, executed = numbers(log)
     print(f"  {name}: {status or 'no status line (see ' + args.log + ')'}")
     for s in stats:
         print(f"    {s}")
+    if executed:
+        print(f"    executions, all jobs: {executed}")
 
     ours, theirs, unreproduced = [], [], []
-    artifacts = sorted(a for a in os.listdir(args.artifacts) if a.split("-")[0] in ("crash", "leak", "timeout", "oom"))
+    artifacts = sorted(a for a in os.listdir(args.artifacts)
+                       if a.split("-")[0] in ("crash", "leak", "timeout", "oom") and not a.endswith(".log"))
     for a in artifacts:
         path = os.path.join(args.artifacts, a)
         env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1",
