@@ -9,7 +9,7 @@
 // Deployment: the supported way to serve tiles to a head unit is https, with the per-tile SHA-256
 // the tileset records (tileset.h), which TileStream checks for every tile whatever the fetcher.
 // http works the same way (loopback tests, a trusted network); its hashes still catch tampered or
-// mixed-up tiles, but not a tampered tileset.json.
+// mixed-up tiles, but not a tampered tileset.json. Rationale: docs/design/untrusted-input.md.
 #pragma once
 
 #include <clearroute/result.h>

@@ -11,7 +11,8 @@
 //
 // Tiles are untrusted data: decodeTile guarantees that every position it returns is finite and
 // bounded (inside the tile's bounding box from the tileset plus a margin, see kTileBoxMarginM),
-// so code downstream (rasterisation, size arithmetic) never sees NaN, infinity or 1e30.
+// so code downstream (rasterisation, size arithmetic) never sees NaN, infinity or 1e30
+// (margins measured in docs/design/untrusted-input.md).
 #pragma once
 
 #include <clearroute/result.h>

@@ -28,8 +28,9 @@
 // TileCacheOptions::waitBudgetMs (in total, per call) for tiles that are already loading; it
 // never starts blocking I/O itself unless TileCacheOptions::synchronous is set. The destructor
 // aborts fetches in flight (Fetcher::shutdown), so it does not wait for a slow server.
-// Cost per call: acquire() is linear in the tiles asked (at most maxTilesPerAcquire), never in
-// the tiles of the tileset; tilesAround() and tilesAlong() use the tileset's index (tile_index.h).
+// Cost per call: acquire() grows with the tiles asked (at most maxTilesPerAcquire) and the load
+// queue, never with the tiles of the tileset; tilesAround() and tilesAlong() use the tileset's
+// index (tile_index.h). Why each limit: docs/design/untrusted-input.md.
 // Errors: never throws on bad data (result.h); a corrupt, truncated or missing tile file comes
 // back in TileRequestResult::errors and the tile in `missing`.
 #pragma once

@@ -3,7 +3,8 @@
 //
 // tileset.json is untrusted data: parseTileset walks the tile tree iteratively (no recursion),
 // caps its depth, node count and size (TilesetLimits), and refuses implausible numbers (a
-// non-finite or absurdly large bounding box would make every tile wanted every frame).
+// non-finite or absurdly large bounding box would make every tile wanted every frame). The limits
+// and their reasons: docs/design/untrusted-input.md.
 #pragma once
 
 #include <clearroute/geodesy.h>
