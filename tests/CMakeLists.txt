@@ -50,6 +50,7 @@ clearroute_add_gtest(test_glb runtime/test_glb.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core
                      clearroute_test_tiles)
+target_compile_definitions(test_tile_reader PRIVATE CLEARROUTE_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
 clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_test_bake
                      clearroute_test_tiles nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)

@@ -4,11 +4,13 @@
     triage.py --harness EXE --log LOG --artifacts DIR --source REPO
 
 Prints the run's numbers (executions, coverage, corpus) from LOG, then re-runs the harness on
-every artifact libFuzzer left in DIR (crash-*, leak-*, timeout-*, oom-*, slow-unit-* are
+every artifact libFuzzer left in DIR (crash-*, leak-*, timeout-*, oom-*; slow-unit-* are
 ignored) and reads the sanitizer's report: the first stack frame that is not the sanitizer
-runtime, libFuzzer, the C or C++ runtime decides whose it is. A frame in a file under REPO is
-ours; anything else (libdraco.so, /usr/include/draco) is third-party. Exits 1 when any
-reproduced report is ours, 0 otherwise (third-party and unreproduced reports are listed).
+runtime, libFuzzer, the C or C++ runtime decides whose it is. Code compiled into the harness is
+ours: our sources and the header code they instantiate (a frame with a source line; Debian's
+libraries carry none), and every UBSan report, since only our objects are instrumented. A frame
+inside a shared library (libdraco.so) is third-party. Exits 1 when any reproduced report is ours,
+0 otherwise (third-party and unreproduced reports are listed).
 """
 import argparse
 import os
@@ -35,14 +37,12 @@ def kind_of(report):
     return None
 
 
-def owner(report, source):
+def owner(report):
     """(ours?, 'where') from the first frame that is neither runtime nor the harness driver."""
-    source = os.path.realpath(source) + os.sep
     for line in report.splitlines():
         m = UBSAN.match(line)
         if m:
-            path = os.path.realpath(m.group(1)) if not m.group(1).startswith("/usr/") else m.group(1)
-            return path.startswith(source), f"{m.group(1)}: {m.group(2)}"
+            return True, f"{m.group(1)}: {m.group(2)}"
     for line in report.splitlines():
         m = FRAME.match(line)
         if m:
@@ -54,9 +54,9 @@ def owner(report, source):
             function, where = "", m.group(2)
         if function.startswith(RUNTIME_FUNCTIONS) or any(p in where for p in RUNTIME_PATHS):
             continue
-        path = where.split(":")[0].split("+")[0].lstrip("(")
-        ours = os.path.realpath(path).startswith(source) if path.startswith("/") else False
-        return ours, f"{function} {where}".strip()
+        compiled_in = re.search(r":\d+(:\d+)?$", where) is not None  # a source line: built by us
+        in_library = re.search(r"\.so(\.\d+)*\+0x", where) is not None
+        return compiled_in or not in_library, f"{function} {where}".strip()
     return False, "no stack frame"
 
 
@@ -80,7 +80,7 @@ def main():
     ap.add_argument("--harness", required=True)
     ap.add_argument("--log", required=True)
     ap.add_argument("--artifacts", required=True)
-    ap.add_argument("--source", required=True)
+    ap.add_argument("--source", required=True, help="the checkout (for messages)")
     args = ap.parse_args()
     name = os.path.basename(args.harness)
     with open(args.log, errors="replace") as f:
@@ -110,7 +110,7 @@ def main():
         if kind is None:
             unreproduced.append(a)
             continue
-        mine, where = owner(report, args.source)
+        mine, where = owner(report)
         (ours if mine else theirs).append(f"{a}: {kind} at {where}")
     for title, items in (("OURS (fails the run)", ours), ("third-party (listed, not failed)", theirs),
                          ("did not reproduce (listed)", unreproduced)):

@@ -256,6 +256,22 @@ TEST(TileReader, NonFiniteNormalsTexcoordsAndLandmarksAreRefused) {
   EXPECT_NE(decodeError(t).find("terrain landmark"), std::string::npos);
 }
 
+TEST(TileReader, UnquantisedAttributesMustBeFloats) {
+  // Found by the tile reader's fuzzer: a POSITION attribute of another Draco type (there DT_BOOL,
+  // whose conversion to float is undefined behaviour for bytes other than 0 and 1).
+  auto t = test::flatGridTile(4, 10.0, 0.0, 0.0, 100.0);
+  t.positionsAsBytes = true;
+  EXPECT_NE(decodeError(t).find("POSITION values are neither quantised nor 32-bit floats"), std::string::npos)
+      << decodeError(t);
+  const auto found = test::readBytes(std::filesystem::path(CLEARROUTE_FUZZ_DIR) / "regressions" / "tile_reader" /
+                                     "draco_bool_position.glb");
+  ASSERT_FALSE(found.empty());
+  const auto r = decodeTile(found);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.errors.joinedErrors().find("neither quantised nor 32-bit floats"), std::string::npos)
+      << r.errors.joinedErrors();
+}
+
 TEST(TileReader, BakedTilesDecodeWithinTheirBoxes) {
   // The bake's boxes are the decoded positions' boxes: every baked tile passes with its box.
   const auto bytes = bakeOneTile();

@@ -22,11 +22,11 @@ std::array<float, 3> toGltf(const float* p) {
 }
 
 int addFloatAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, const std::vector<float>& values,
-                      int components, bool toYUp) {
+                      int components, bool toYUp, bool asBytes = false) {
   const std::size_t n = mesh.num_points();
   draco::GeometryAttribute ga;
-  ga.Init(type, nullptr, static_cast<std::uint8_t>(components), draco::DT_FLOAT32, false,
-          static_cast<std::int64_t>(sizeof(float)) * components, 0);
+  ga.Init(type, nullptr, static_cast<std::uint8_t>(components), asBytes ? draco::DT_UINT8 : draco::DT_FLOAT32, false,
+          static_cast<std::int64_t>(asBytes ? 1 : sizeof(float)) * components, 0);
   const int id = mesh.AddAttribute(ga, true, static_cast<std::uint32_t>(n));
   for (std::size_t v = 0; v < n; ++v) {
     std::array<float, 3> x{};
@@ -36,7 +36,10 @@ int addFloatAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, co
       for (int c = 0; c < components; ++c)
         x[static_cast<std::size_t>(c)] = values[v * static_cast<std::size_t>(components) + static_cast<std::size_t>(c)];
     }
-    mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(v)), x.data());
+    std::array<std::uint8_t, 3> bytes{};
+    for (std::size_t c = 0; c < 3; ++c) bytes[c] = static_cast<std::uint8_t>(static_cast<int>(x[c]) & 0xff);
+    mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(v)),
+                                          asBytes ? static_cast<const void*>(bytes.data()) : x.data());
   }
   return static_cast<int>(mesh.attribute(id)->unique_id());
 }
@@ -73,7 +76,8 @@ std::vector<std::uint8_t> craftTileGlb(const CraftedTile& t) {
   const std::size_t n = t.positions.size() / 3;
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<std::uint32_t>(n));
-  const int positionId = addFloatAttribute(mesh, draco::GeometryAttribute::POSITION, t.positions, 3, true);
+  const int positionId =
+      addFloatAttribute(mesh, draco::GeometryAttribute::POSITION, t.positions, 3, true, t.positionsAsBytes);
   const int normalId = addFloatAttribute(mesh, draco::GeometryAttribute::NORMAL, t.normals, 3, true);
   int uvId = -1;
   if (t.formatVersion == 1) uvId = addFloatAttribute(mesh, draco::GeometryAttribute::TEX_COORD, t.texcoords, 2, false);

@@ -121,6 +121,13 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, 
   }
   if (transform != nullptr && attr->data_type() == draco::DT_INT32) return fail();  // an unknown transform
   if (components != dims) return fail();
+  // Unquantised data must be 32-bit floats, as glTF has them: Draco's generic conversion from
+  // other types reads e.g. a DT_BOOL byte of 128 as a bool (undefined behaviour; found by
+  // tests/fuzz/fuzz_tile_reader, kept in tests/fuzz/regressions/tile_reader).
+  if (attr->data_type() != draco::DT_FLOAT32) {
+    errors.addError(std::string("tile: ") + name + " values are neither quantised nor 32-bit floats");
+    return false;
+  }
   for (std::size_t p = 0; p < n; ++p) {
     const auto index = attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p)));
     bool converted = false;
