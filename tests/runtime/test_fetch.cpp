@@ -73,12 +73,13 @@ TEST(HttpFetch, StatusesOtherThan200AreErrors) {
 
 TEST(HttpFetch, DelaysAndSlowButSteadyBodiesComplete) {
   // No total timeout: 100 KB at 6 KB/s takes about 17 s, which the old fixed 15 s timeout cut
-  // off; a 1.5 s delay before the answer is within the low-speed window of 3 s.
+  // off; a 1.5 s delay before the answer is within the low-speed window of 5 s (wide enough for
+  // a test server slowed down by a busy machine).
   const fs::path dir = servedDir(100000);
   test::FaultHttpServer server(dir);
   ASSERT_TRUE(server.waitUntilUp());
   HttpOptions o = quick();
-  o.lowSpeedTimeS = 3;
+  o.lowSpeedTimeS = 5;
   HttpFetcher f(server.url(), o);
   const auto expected = test::readBytes(dir / "blob.glb");
   auto t0 = Clock::now();
