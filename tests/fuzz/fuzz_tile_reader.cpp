@@ -72,8 +72,12 @@ extern "C" std::size_t LLVMFuzzerCustomMutator(std::uint8_t* data, std::size_t s
     const json& views = doc["bufferViews"];
     const std::size_t pick = choice < 5 ? 0 : rng() % views.size();
     const json& v = views[pick];
-    const auto offset = v.value("byteOffset", std::uint64_t{0});
-    const auto length = v.value("byteLength", std::uint64_t{0});
+    // Only unsigned integers: get<uint64_t>() of a mutated 2.9e59 is undefined behaviour (UBSan
+    // found it here in the mutator; the readers check the same way through json_read.h).
+    auto field = [&](const char* key) -> std::uint64_t {
+      return v.is_object() && v.contains(key) && v[key].is_number_unsigned() ? v[key].get<std::uint64_t>() : 0;
+    };
+    const std::uint64_t offset = field("byteOffset"), length = field("byteLength");
     if (offset > bin.size() || length > bin.size() - offset || length == 0)
       return LLVMFuzzerMutate(data, size, maxSize);
     std::uint8_t* region = bin.data() + offset;
