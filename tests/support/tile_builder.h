@@ -18,7 +18,7 @@ struct CraftedTile {
   int formatVersion = kTileFormatVersion;  ///< 1: TEXCOORD_0 inside the Draco data (raw floats too)
   std::string bakeId = std::string(64, 'a');
   std::vector<float> positions;                        ///< ENU metres, 3 per vertex
-  bool positionsAsBytes = false;  ///< POSITION as Draco UINT8 values (not a glTF position type)
+  bool positionsAsBytes = false;                       ///< POSITION as Draco UINT8 values (not a glTF position type)
   std::vector<float> normals;                          ///< 3 per vertex
   std::vector<float> texcoords;                        ///< 2 per vertex, in [0, 1] for format 2
   std::vector<std::uint32_t> indices;                  ///< 3 per triangle
