@@ -22,6 +22,10 @@ if(CLEARROUTE_BUILD_TESTS AND NOT (CLEARROUTE_BUILD_BAKE AND CLEARROUTE_BUILD_TO
   message(FATAL_ERROR "CLEARROUTE_BUILD_TESTS needs CLEARROUTE_BUILD_BAKE and CLEARROUTE_BUILD_TOOLS "
                       "(the tests bake their data and drive the tools); turn the tests off for a runtime-only build")
 endif()
+option(CLEARROUTE_BUILD_FUZZERS "Build the libFuzzer harnesses (clang; scripts/fuzz), instead of tests" OFF)
+if(CLEARROUTE_BUILD_FUZZERS AND (CLEARROUTE_BUILD_TESTS OR CLEARROUTE_BUILD_BAKE))
+  message(FATAL_ERROR "CLEARROUTE_BUILD_FUZZERS needs CLEARROUTE_BUILD_TESTS=OFF and CLEARROUTE_BUILD_BAKE=OFF (its own build directory)")
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
@@ -38,4 +42,7 @@ endif()
 if(CLEARROUTE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CLEARROUTE_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -88,6 +88,9 @@ int main(int argc, char** argv) {
   app.add_option("--config", config, "KEY VALUE: a GDAL configuration option (repeatable), as in GDAL's tools")
       ->expected(2)
       ->type_name("KEY VALUE");
+  app.add_option("--tile-budget-mb", s.tileBudgetMb,
+                 "warn about tiles that decode to more than this many MB (a runtime tile cache budget)")
+      ->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool noProgress = false;
   app.add_flag("--no-progress", noProgress, "no progress bar, even on a terminal (log lines instead)");

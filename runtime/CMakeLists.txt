@@ -7,6 +7,7 @@ include(GenerateExportHeader)
 find_package(Threads REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: the tiles' SHA-256 (sha256.h)
 find_package(CURL REQUIRED)
 find_package(EXPAT REQUIRED)
 find_package(PNG REQUIRED)
@@ -72,11 +73,13 @@ clearroute_add_library(format
   src/format/glb_write.cpp
   src/format/road_class.cpp
   src/format/routing_graph.cpp
+  src/format/sha256.cpp
   src/format/tile.cpp
+  src/format/tile_index.cpp
   src/format/tileset.cpp
 )
 target_link_libraries(clearroute_format PUBLIC clearroute_core
-                                        PRIVATE draco::draco $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+                                        PRIVATE draco::draco OpenSSL::Crypto $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 # Floor 2, stream: fetchers (a directory, HTTP through libcurl) and the tile cache with its
 # prefetch threads.

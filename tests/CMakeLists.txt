@@ -19,12 +19,12 @@ find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 # Tests may include the runtime's private headers by their path under runtime/src ("deform/mba.h").
 include_directories(${PROJECT_SOURCE_DIR}/runtime/src)
 
-add_library(clearroute_test_support STATIC support/test_support.cpp)
+add_library(clearroute_test_support STATIC support/test_support.cpp support/processes.cpp)
 target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(clearroute_test_support PUBLIC
   CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}" CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
-  CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>")
-target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL)
+  CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>" CLEARROUTE_TEST_SUPPORT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/support")
+target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL PRIVATE nlohmann_json::nlohmann_json)
 clearroute_set_warnings(clearroute_test_support)
 
 # clearroute_add_gtest(name source... LIBS lib...): one test executable, its tests discovered.
@@ -45,10 +45,26 @@ target_compile_definitions(clearroute_tinygltf PUBLIC TINYGLTF_ENABLE_DRACO TINY
 target_link_libraries(clearroute_tinygltf PUBLIC draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json)
 set_target_properties(clearroute_tinygltf PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
+# Crafted tiles (tile_builder.h): raw-float Draco positions, for the reader's tests and fuzz seeds.
+add_library(clearroute_test_tiles STATIC support/tile_builder.cpp)
+target_include_directories(clearroute_test_tiles PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(clearroute_test_tiles PUBLIC clearroute::runtime PRIVATE draco::draco nlohmann_json::nlohmann_json)
+clearroute_set_warnings(clearroute_test_tiles)
+
+# The small analytic bake of the tile stream, tileset reader and HTTP tests (small_bake.h).
+add_library(clearroute_test_bake STATIC support/small_bake.cpp)
+target_include_directories(clearroute_test_bake PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(clearroute_test_bake PUBLIC clearroute_bake_core clearroute_test_support)
+clearroute_set_warnings(clearroute_test_bake)
+
 # --- unit tests (exact answers) ---
 clearroute_add_gtest(test_glb runtime/test_glb.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_geodesy runtime/test_geodesy.cpp LIBS clearroute::runtime)
-clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_tile_reader runtime/test_tile_reader.cpp LIBS clearroute::runtime clearroute_bake_core
+                     clearroute_test_tiles)
+target_compile_definitions(test_tile_reader PRIVATE CLEARROUTE_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
+clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_test_bake
+                     clearroute_test_tiles nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
@@ -146,7 +162,10 @@ add_test(NAME andorra_bake_report
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_report_test.py $<TARGET_FILE:clearroute-bake>
                  ${ANDORRA_DEM} ${CLEARROUTE_TEST_SCRATCH}/bake_report)
 set_tests_properties(andorra_bake_report PROPERTIES LABELS realdata SKIP_RETURN_CODE 77)
-clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core)
+clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_test_bake
+                     nlohmann_json::nlohmann_json)
+# The HTTP client against the fault-injecting loopback server (support/fault_http_server.py).
+clearroute_add_gtest(test_fetch runtime/test_fetch.cpp LIBS clearroute::runtime clearroute_test_bake)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
 
@@ -163,6 +182,15 @@ add_test(NAME andorra_drive
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
                  ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# Culling cost per frame against the tileset's size (tile_index.h): 63, 3,519 and 200,000 tiles.
+add_executable(bench_cull bench/bench_cull.cpp)
+target_link_libraries(bench_cull PRIVATE clearroute::runtime clearroute_test_tiles)
+clearroute_set_warnings(bench_cull)
+# How far a bake's positions lie outside their tile boxes (the reader's margins, tile.h).
+add_executable(measure_tile_bounds bench/measure_tile_bounds.cpp)
+target_link_libraries(measure_tile_bounds PRIVATE clearroute::runtime)
+target_compile_definitions(measure_tile_bounds PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(measure_tile_bounds)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
@@ -390,3 +418,6 @@ gtest_discover_tests(test_drive_web TEST_FILTER "-WebAndorra.*" DISCOVERY_TIMEOU
 add_test(NAME andorra_web_quantisation COMMAND ${_needs_andorra} $<TARGET_FILE:test_drive_web> --gtest_filter=WebAndorra.*)
 set_tests_properties(andorra_web_quantisation PROPERTIES FIXTURES_REQUIRED andorra
                      ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT}" LABELS realdata SKIP_RETURN_CODE 77)
+
+# --- fuzz harnesses replayed on their seeds and regressions (tests/fuzz; libFuzzer runs: scripts/fuzz) ---
+add_subdirectory(fuzz)
