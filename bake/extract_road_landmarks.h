@@ -108,7 +108,7 @@ std::vector<CurvatureLandmark> findCurvatureLandmarks(std::span<const std::array
                                                       const RoadLandmarkOptions& options = {});
 
 /// Number of hairpins on a route: "heading reversals of more than 150 degrees within 150 m of
-/// road" (../shared/data/andorra/README.md, "Suggested routes"), made precise as follows. The
+/// road" (how the Andorra data set counts the hairpins of its suggested routes), made precise as follows. The
 /// heading is that of the raw polyline's segments, unwrapped along the road (repeated vertices
 /// skipped; the turn at a vertex taken in (-180, 180]). A *reversal* is a run of segments p..q
 /// whose gap (the road between the end of p and the start of q) is under 150 m and whose net

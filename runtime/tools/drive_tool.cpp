@@ -153,7 +153,7 @@ struct PastView {
   std::optional<ViewDeformation> field;
 };
 
-// Temporal jitter (issue 5's metric): the median over tracked terrain vertices of |x_f - 2 x_{f-1} +
+// Temporal jitter: the median over tracked terrain vertices of |x_f - 2 x_{f-1} +
 // x_{f-2}|, screen pixels, each x projected with its own frame's camera (and field).
 double jitterPx(std::span<const Enu> tracked, const PastView& a, const PastView& b, const PastView& c) {
   std::vector<double> d;

@@ -4,12 +4,20 @@
 //   Lattice: 128 x 128 finest cells (129 x 129 knots, 131 x 131 control points) of 20 m, the
 //     default 6 levels (coarsest 4 x 4 cells), affine trend on.
 //   Grid: 257 x 257 samples at 10 m covering the domain (the terrain vertices of one tile).
-//   FitAndGrid/C: fitMba + evaluateMbaGrid with C channels (1; 3 = dx, dy, dz), the issue's
+//   FitAndGrid/C: fitMba + evaluateMbaGrid with C channels (1; 3 = dx, dy, dz), the
 //     target is <= 1.5 ms; Fit/C and Grid/C alone. Counter median_ms over the iterations.
+//   Churn/Cells/Reuse: one channel, 2,000 points on 128 x 128 cells and 100,000 points on 512 x 512
+//     (10 m cells), fitted again and again by the allocating fitMba (Reuse 0: a new lattice and
+//     scratch every call, what glibc's default malloc trims and page-faults back in) and by the
+//     workspace overload (Reuse 1: OcclusionFreeView's way). Counters: median_ms and first_ms (the
+//     process's first call: run each case in a fresh process, e.g.
+//     --benchmark_filter='Churn/512/0$' three times, for the cold figure), minor page faults per
+//     call (minflt), glibc's default malloc (no mallopt).
 // Run: build/tests/bench_mba [--benchmark_min_time=2]
 #include "deform/mba.h"
 
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -139,6 +147,76 @@ void Grid(benchmark::State& state) {
   state.counters["median_ms"] = medianMs(ms);
 }
 BENCHMARK(Grid)->Arg(1)->Arg(3)->Unit(benchmark::kMicrosecond);
+
+// Constraints for the churn cases: the boundary held at zero, the rest a smooth bump (fixed LCG).
+struct ChurnProblem {
+  int cells = 0;
+  double spacing = 0;
+  std::vector<MbaPoint> points;
+  std::vector<double> values;
+  ChurnProblem(int cellCount, int pointCount, double cellM) : cells(cellCount), spacing(cellM) {
+    const double side = cells * spacing;
+    std::uint64_t state = 987654321;
+    auto next = [&state] {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      return static_cast<double>(state >> 11) * 0x1.0p-53;
+    };
+    const int boundary = std::max(64, pointCount / 16);
+    for (int k = 0; k < boundary; ++k) {
+      const double t = side * k / boundary;
+      points.push_back({kX0 + t, kY0});
+      values.push_back(0);
+    }
+    while (static_cast<int>(points.size()) < pointCount) {
+      const double u = 0.02 + 0.96 * next(), v = 0.02 + 0.96 * next();
+      points.push_back({kX0 + side * u, kY0 + side * v});
+      values.push_back(40 * std::sin(3.14159 * u) * std::sin(3.14159 * v) * std::cos(4 * v));
+    }
+  }
+};
+
+long minorFaults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
+void Churn(benchmark::State& state) {
+  const int cells = static_cast<int>(state.range(0));
+  const bool reuse = state.range(1) != 0;
+  static const ChurnProblem small(128, 2000, 20), large(512, 100000, 10);
+  const ChurnProblem& pr = cells == 128 ? small : large;
+  MbaWorkspace workspace;
+  MbaFit fit;
+  std::vector<double> ms;
+  const long faults0 = minorFaults();
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (reuse) {
+      const ErrorList e =
+          fitMba(pr.points, pr.values, 1, kX0, kY0, pr.spacing, pr.cells, pr.cells, MbaOptions{}, workspace, fit);
+      benchmark::DoNotOptimize(fit.lattice.control.data());
+      if (e.hasErrors()) {
+        state.SkipWithError(e.joinedErrors().c_str());
+        return;
+      }
+    } else {
+      auto made = fitMba(pr.points, pr.values, 1, kX0, kY0, pr.spacing, pr.cells, pr.cells);
+      benchmark::DoNotOptimize(made);
+      if (!made.ok()) {
+        state.SkipWithError(made.errors.joinedErrors().c_str());
+        return;
+      }
+    }
+    ms.push_back(msSince(t0));
+  }
+  state.counters["first_ms"] = ms.empty() ? 0 : ms.front();
+  state.counters["median_ms"] = medianMs(ms);
+  state.counters["minflt"] =
+      ms.empty() ? 0 : static_cast<double>(minorFaults() - faults0) / static_cast<double>(ms.size());
+}
+BENCHMARK(Churn)->ArgNames({"cells", "reuse"})->Args({128, 0})->Args({128, 1})->Args({512, 0})->Args({512, 1})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

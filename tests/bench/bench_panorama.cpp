@@ -1,4 +1,4 @@
-// The variational panorama solver (panorama.h) on the 256 x 256-vertex region.
+// The variational panorama solver (panorama.h) on a 256 x 256-vertex region.
 //   Terrain: 256 x 256 vertices at 50 m (12.75 km square), rough synthetic relief (a range of
 //     ridges 400-800 m high across the view plus smaller hills), one core.
 //   Features: a winding valley road behind the main ridge and a straight road across the far
@@ -11,7 +11,7 @@
 //     (printed to stderr).
 //   EvaluateTotal: one total energy + gradient evaluation of all terms at the identity
 //     (evaluatePanoramaTerm for each term); counter ms.
-// The budget is <= 60 s for SolveDefaults on this machine.
+// The budget is <= 60 s for SolveDefaults on this machine.
 // Run: build/tests/bench_panorama
 #include <clearroute/camera.h>
 #include <clearroute/panorama.h>

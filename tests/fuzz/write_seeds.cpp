@@ -1,7 +1,7 @@
 // Writes the crafted seeds committed under tests/fuzz/seeds/ (run it again after a format
 // change): `fuzz_write_seeds DIR` writes DIR/{tile_reader,tileset_reader,routing_graph_reader}/.
 // `fuzz_write_seeds --large DIR` writes the large crafted seeds scripts/fuzz generates at run time
-// instead of committing them (the tileset nested 20,000 deep, 313 KB). Real-data seeds
+// instead of committing them (a tileset nested 20,000 deep, 313 KB). Real-data seeds
 // (Andorra tiles, tileset and graph) are made by scripts/fuzz too.
 #include "build_road_network.h"
 #include "road_fixtures.h"

@@ -39,12 +39,12 @@ def main() -> int:
     printed = run([os.path.join(example, "occlusion_free_drive"), tiles, route, "1"])
     ours = dict(line.split() for line in printed.strip().splitlines())
     out = os.path.join(scratch, "drive")
-    run([drive, "--tiles", tiles, "--route", route, "--mode", "nonperspective", "--fps", "1", "--synchronous",
+    run([drive, "--tiles", tiles, "--route", route, "--mode", "occlusion-free", "--fps", "1", "--synchronous",
          "--no-frames", "--no-video", "--out", out])
     summary = json.load(open(os.path.join(out, "metrics.json")))["summary"]
     theirs = {"frames": summary["frames"],
-              "route_visible_fraction_mean": summary["nonperspective"]["route_visible_fraction_mean"],
-              "route_visible_fraction_min": summary["nonperspective"]["route_visible_fraction_min"]}
+              "route_visible_fraction_mean": summary["occlusion_free"]["route_visible_fraction_mean"],
+              "route_visible_fraction_min": summary["occlusion_free"]["route_visible_fraction_min"]}
     print(f"example: {ours['frames']} frames, route visible mean {float(ours['route_visible_fraction_mean']):.6f}, "
           f"worst {float(ours['route_visible_fraction_min']):.6f}; clearroute-drive: {theirs['frames']} frames, mean "
           f"{theirs['route_visible_fraction_mean']:.6f}, worst {theirs['route_visible_fraction_min']:.6f}")

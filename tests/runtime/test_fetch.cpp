@@ -263,7 +263,7 @@ TEST(HttpFetch, AServerThatDiesAndComesBack) {
 }
 
 TEST(HttpFetch, A404ServerIsAskedWithBackoffNotEveryFrame) {
-  // The drive against a server answering 404 made 639 requests in 767 frames. With a
+  // A drive against a server answering 404 once made 639 requests in 767 frames. With a
   // backoff of 100 ms doubling to 400 ms, 200 frames over 2 s ask about 7 times.
   const fs::path dir = servedDir();
   test::FaultHttpServer server(dir);

@@ -13,86 +13,8 @@
 // paper's text ends at the occlusion measure: the discretisation, the back-face term, the control
 // grid and the optimiser are ours.
 //
-// The discretisation:
-//   Border taper  (ours) a vertex's displacement is the control grid's interpolation times
-//               tau(i, j) = s(i, nx) s(j, ny), s(i, n) = smootherstep(min(i, n - 1 - i) / T) with
-//               T = borderTaperFraction * (min(nx, ny) - 1) vertices (C2, 0 on the border, 1 from
-//               T vertices inside it); the feature map f is multiplied by the same tau, so the
-//               energies do not ask the band to show features it may barely move. Every f below is
-//               this tapered f.
-//   Triangles   two per grid cell, split along the diagonal (i, j)-(i+1, j+1), counter-clockwise
-//               seen from above (z up), as the tiles' meshes (tile.h).
-//   Areas       dOmega_A is the area of the UNDEFORMED surface: a triangle's 3D area at rest,
-//               a vertex's area is a third of the areas of its triangles.
-//   E_curv      (paper Eq. 1, (h_A - h_B)^2). DEPARTURE: instead of a cotangent-Laplacian or
-//               Grinspun bending energy we use the change of the discrete mean-curvature vector
-//               measured by the grid (umbrella) Laplacian of the displacement u = x_B - x_A:
-//               h_A - h_B ~ |L u| / 2, L u_v = (sum of the 4 neighbours - 4 u_v) / spacing^2,
-//               at interior vertices. For a height field deformed by a smooth displacement this
-//               is the paper's quantity to first order; it is quadratic in u (exact gradient,
-//               exactly zero at the identity) and also penalises tangential wrinkling, which
-//               E_tang would otherwise have to catch alone.
-//               E_curv = (spacing^2 / A_tot) * sum_v a_v (|L u_v| / 2)^2  (dimensionless: the
-//               squared change of turning angle per grid cell, area-averaged).
-//   E_tang      (paper Eq. 6 as corrected in shared/docs/papers/README.md; Clarenz et al. 2004)
-//               per triangle G = g_B g_A^-1 from the Gram matrices of the triangle's two edge
-//               vectors at rest (g_A) and deformed (g_B); t = trace G, d = det G;
-//               e = a_l t + a_a d + (a_l + a_a) / d + a_c (t^2 / d - 4) - (3 a_l + 2 a_a),
-//               shifted by the constant so the identity (G = I) gives exactly 0, its minimum
-//               (t^2 / d >= 4 with equality iff G is conformal, and on conformal G = lambda I
-//               the rest has its minimum at lambda = 1). E_tang = sum_T A_T e_T / A_tot.
-//               A (nearly) degenerate deformed triangle (d <= 1e-12) makes E_tang +infinity, a
-//               barrier the line search backs off from. (d = det g_B / det g_A >= 0 always, so
-//               E_tang does not see a triangle folded over; E_curv does.)
-//   E_screen    (paper Eq. 7) per triangle the signed area element
-//               dsigma' = (signed screen area of the deformed triangle, px^2, positive when it
-//               is front-facing, i.e. counter-clockwise on screen with y up) / A_T (m^2), so
-//               px^2 per m^2 of undeformed surface. h is a smooth bounded monotonically
-//               decreasing hull: h(s) = -(1 + tanh(beta (s / s_full - 1/2))) / 2 in (-1, 0),
-//               with s_full = (screenFullPixelsPerCell / spacing)^2: a feature cell covering
-//               screenFullPixelsPerCell^2 pixels is "fully visible". Its gradient vanishes
-//               exponentially for s < 0 (silhouettes are kept, as the paper wants).
-//               E_screen = sum_T f_T A_T h(dsigma'_T) v(c_T) / F with f_T the mean f of the
-//               triangle's vertices, F = sum_T f_T A_T (the feature area at rest) and v the
-//               viewport window (screenMarginFraction) at the triangle's projected centroid c_T,
-//               so only what stays on screen is rewarded. In [-1, 0].
-//   E_back      (ours; the paper defers back faces to its missing Sec. 5) because h has no
-//               gradient for back-facing features, a separate term pulls back-facing feature
-//               triangles round towards the eye: E_back = sum_T f_T A_T b(dsigma'_T / s_full) / F
-//               with b(z) = z^2 for z < 0, 0 otherwise (C1). Only feature triangles pay, so
-//               non-feature silhouettes stay free, as with h.
-//   E_occ       (paper Sec. 3.2.2) generalised to perspective by measuring in the image:
-//               d_s = y_p - y_q (screen pixels; > 0 when q is above p on screen, y down) and
-//               d_t = depth_q - depth_p (eye-space depth along -z, metres; < 0 when q is nearer
-//               the eye). For an orthographic camera these are s^T(q - p) (scaled to pixels)
-//               and t^T(q - p) exactly as in the paper.
-//               e_occ(p) = sum_q (a_q / spacing^2) h_occ(d_s) w_t(d_t) w_x(x_q - x_p)
-//                 h_occ(d)  = Phi(d / occSigmaPx + occOffsetSigmas)   (integral of a Gaussian,
-//                             Phi the standard normal CDF: > 0 at d = 0, -> 0 quickly below)
-//                 w_t(d_t)  = smoothstep(-d_t / (occDepthRampCells * spacing)) : 0 for q behind
-//                             or level with p, 1 from one ramp in front (C1, so the gradient exists)
-//                 w_x(dx)   = (1 - (dx / hw)^2)^2 for |dx| < hw, else 0 (the screen column of p,
-//                             C1); hw = max(occColumnHalfWidthPx, occColumnMinCells * the median
-//                             on-screen cell width at the features, at rest)
-//               E_occ = sum_p f_p a_p e_occ(p) / F_v, F_v = sum_p f_p a_p: the mean number of
-//               occluding vertices per unit of feature. Not O(N^2): vertices are bucketed by
-//               screen column (bucket width = hw) and sorted by screen y, so a feature vertex
-//               visits only the vertices in its column band and not far below it. Vertices
-//               behind the eye, or off screen by more than a viewport width (x outside
-//               [-W, 2W]), take no part.
-//   E_anchor    (ours) the terrain stays where it is unless a feature needs it moved:
-//               E_anchor = sum_v a_v |x_B - x_A|^2 / (tau_v^2 A_tot L^2) over the vertices with
-//               tau_v > 0, L = anchorFraction * (min(nx, ny) - 1) * spacing: a displacement of L
-//               everywhere costs 1 (scaled with the region like every other term, so the default
-//               weight does not depend on its size), and dividing by the taper makes it the size of
-//               the untapered field, so the solver cannot make the field grow in the border band to
-//               make up for the taper (without it the band still moved by tens of metres). The shape terms are blind to rigid motions: with only the border
-//               held, the solver moved the whole interior nearly rigidly, sinking it by up to 2 km (as
-//               if it raised the camera; Grandvalira, the synthetic pass road), so the held border
-//               stood up as walls and cones at the region's edge (docs/design/panorama-edges.md).
-//   Perspective projection: vertices with clip w <= 0 (behind the eye) are skipped by E_screen,
-//               E_back and E_occ (their triangles contribute nothing), so a region reaching
-//               behind the camera is allowed; the part behind it is shaped by E_curv and E_tang only.
+// The discretisation of each term, and where and why it departs from the paper:
+// docs/design/panorama.md.
 //
 // All energies are normalised (by the total rest area or feature area) so the default weights do
 // not depend on the grid size or spacing.
@@ -231,7 +153,7 @@ struct PanoramaOptions {
   /// with 1e-6 leave 4.4 % at E_tang 0.09, in 15-20 s.
   int levels = 4;
   /// L-BFGS iterations per level (>= 1), restarts included. 100: enough for convergence on the
-  /// test cases while a 256 x 256 region stays well within the 60 s budget.
+  /// test cases while a 256 x 256 region stays well within the 60 s budget (README, Benchmarks).
   int maxIterationsPerLevel = 100;
   /// L-BFGS gradient tolerance: a level stops when |g| <= eps or |g| <= eps * |x| (LBFGSParam
   /// epsilon and epsilon_rel; x are the control values in grid spacings, the energy O(1)). > 0.

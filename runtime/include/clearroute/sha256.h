@@ -6,6 +6,8 @@
 // the library itself is broken, give an empty string).
 #pragma once
 
+#include <clearroute/format_export.h>
+
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -15,7 +17,7 @@
 namespace clearroute {
 
 /// Incremental SHA-256: update() any number of times, then hexDigest() once.
-class Sha256 {
+class CLEARROUTE_FORMAT_EXPORT Sha256 {
  public:
   Sha256();
   ~Sha256();
@@ -33,12 +35,12 @@ class Sha256 {
 };
 
 /// SHA-256 of a byte buffer, lower-case hex.
-std::string sha256Hex(std::span<const std::uint8_t> bytes);
+CLEARROUTE_FORMAT_EXPORT std::string sha256Hex(std::span<const std::uint8_t> bytes);
 
 /// SHA-256 of a string's bytes, lower-case hex.
-std::string sha256Hex(std::string_view text);
+CLEARROUTE_FORMAT_EXPORT std::string sha256Hex(std::string_view text);
 
 /// True for 64 lower-case hex characters (what sha256Hex returns).
-bool isSha256Hex(std::string_view text);
+CLEARROUTE_FORMAT_EXPORT bool isSha256Hex(std::string_view text);
 
 }  // namespace clearroute

@@ -8,6 +8,7 @@
 // finite are left out of the plan grid (they can be near nothing).
 #pragma once
 
+#include <clearroute/format_export.h>
 #include <clearroute/tile.h>
 
 #include <array>
@@ -23,7 +24,7 @@ struct PlanRect {
 };
 
 /// The plan rectangle enclosing an oriented box (its projection on east-north).
-PlanRect planRectOfBox(const TileBox& box);
+CLEARROUTE_FORMAT_EXPORT PlanRect planRectOfBox(const TileBox& box);
 
 /// A tile whose rectangle covers more grid cells than this is kept in a short list that every
 /// query visits, instead of being copied into each cell (plausible tilesets have none or few).
@@ -31,7 +32,7 @@ inline constexpr int kMaxCellsPerIndexedTile = 64;
 
 /// Tiles by address (a dense table over the tile grid) and by plan position (a uniform grid of
 /// cells about one tile wide, each listing the tiles whose rectangle overlaps it).
-struct TileIndex {
+struct CLEARROUTE_FORMAT_EXPORT TileIndex {
   std::array<int, 2> tileCount{};        ///< address table size: x in [0, tileCount[0]), y likewise
   std::vector<std::int32_t> byAddress;   ///< y * tileCount[0] + x -> tile index, -1 for none
   std::vector<PlanRect> rects;           ///< per tile, in tileset order
@@ -55,7 +56,7 @@ struct TileIndex {
 /// grid of `tileCount` tiles. Addresses outside it, and later duplicates, are left out of the
 /// address table. Cost: O(tiles) time and memory (at most kMaxCellsPerIndexedTile entries per
 /// tile, and about four cells per tile).
-TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const PlanRect> rects,
+CLEARROUTE_FORMAT_EXPORT TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const PlanRect> rects,
                          std::array<int, 2> tileCount);
 
 }  // namespace clearroute
