@@ -39,6 +39,9 @@ add_library(clearroute_bake_core STATIC
   write_routing_graph.cpp
   write_tileset.cpp
   write_file.cpp
+  lock_output.cpp
+  publish_bake.cpp
+  keep_tiles.cpp
   checksum.cpp
   progress.cpp
   inspect.cpp

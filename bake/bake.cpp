@@ -10,23 +10,24 @@
 #include "encode_tile.h"
 #include "fill_voids.h"
 #include "input_file.h"
+#include "keep_tiles.h"
+#include "lock_output.h"
 #include "open_dem.h"
 #include "paint_texture.h"
 #include "place_roads.h"
 #include "write_routing_graph.h"
 #include "plan_grid.h"
 #include "progress.h"
+#include "publish_bake.h"
 #include "sample_dem.h"
 #include "write_file.h"
 #include "write_tileset.h"
 
-#include <clearroute/glb.h>
 #include <clearroute/sha256.h>
 #include <clearroute/tile.h>
 #include <clearroute/tile_cache.h>
 
 #include <gdal_priv.h>
-#include <nlohmann/json.hpp>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -42,38 +43,6 @@ namespace {
 
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
-
-// A tile left by an earlier bake is reused only if it decodes, is the tile we want, and was made
-// from the same inputs and settings (same bake id).
-std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddress address, const std::string& bakeId) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
-  const auto bytes = readFileBytes(path);
-  const auto tile = decodeTile(bytes);
-  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
-  const auto glb = parseGlb(bytes);
-  TileRecord record;
-  record.address = address;
-  record.bytes = bytes.size();
-  record.sha256 = sha256Hex(bytes);
-  record.decodedBytes = tileByteSize(*tile.value);
-  try {
-    record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
-  record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-  // Bounds of the positions, which are ENU after decodeTile; the same floats the writer saw.
-  record.minEnu = {1e300, 1e300, 1e300};
-  record.maxEnu = {-1e300, -1e300, -1e300};
-  const auto& p = tile.value->positions;
-  for (std::size_t v = 0; v + 2 < p.size(); v += 3)
-    for (int a = 0; a < 3; ++a) {
-      record.minEnu[a] = std::min(record.minEnu[a], static_cast<double>(p[v + a]));
-      record.maxEnu[a] = std::max(record.maxEnu[a], static_cast<double>(p[v + a]));
-    }
-  return record;
-}
 
 // Terrain silhouette landmarks owned by `tile`, from the filled heights around it.
 std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EnuGrid& enu,
@@ -178,7 +147,7 @@ BakeReport runBake(const BakeSettings& settings) {
   // 1. Settings and inputs, checked before anything is written.
   checkSettings(settings);
   const DemSource dem = openDem(settings.demPaths);
-  ensureWritableDirectory(settings.outDir);
+  const OutputLock lock = lockOutput(settings.outDir);
 
   // 2. The grid, the tiles and the shared quantisation. The grid's rectangle does not depend on
   //    the heights, so it is planned first; then only the DEM posts under it are scanned (the
@@ -258,13 +227,10 @@ BakeReport runBake(const BakeSettings& settings) {
                                 " ways leave the DEM and were clipped at its edge");
   }
 
-  // 6. Tiles, in parallel. The old tileset.json goes first: until the new one is written, the
-  //    directory does not claim to hold a complete tileset.
-  const std::filesystem::path tilesDir = settings.outDir / "tiles";
-  ensureWritableDirectory(tilesDir);
-  removeTemporaryFiles(settings.outDir);
-  std::filesystem::remove(settings.outDir / "tileset.json");
-  std::filesystem::remove(settings.outDir / kRoutingGraphFileName);
+  // 6. Tiles, in parallel, into the staging directory: the previous bake stays whole and
+  //    readable until the new one is published (step 8).
+  const Staging staging = prepareStaging(settings.outDir, settings.resume);
+  KeptTiles kept(staging, content.bakeId, settings.resume);
 
   std::vector<TileAddress> addresses;
   for (int y = 0; y < plan.tilesY; ++y)
@@ -278,30 +244,29 @@ BakeReport runBake(const BakeSettings& settings) {
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, addresses.size(), [&](std::size_t k) {
       const TileAddress a = addresses[k];
-      const std::filesystem::path path = tilesDir / (tileName(a) + ".glb");
-      if (settings.resume) {
-        if (auto kept = reuseTile(path, a, content.bakeId)) {
-          records[k] = *kept;
-          resumed[k] = 1;
-          progress.tick(tileName(a) + " kept");
-          return;
-        }
+      if (auto previous = kept.keep(a)) {
+        records[k] = *previous;
+        resumed[k] = 1;
+        progress.tick(tileName(a) + " kept");
+        return;
       }
       auto& sampler = samplers.local();
       if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
+      const std::filesystem::path path = staging.tilesDir() / (tileName(a) + ".glb");
       records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]));
+      kept.record(records[k]);
       progress.tick(tileName(a));
     });
   });
   progress.finish();
 
-  // 7. The routing graph of the whole region, then the tileset, last.
+  // 7. The routing graph of the whole region, then the tileset, in the staging directory.
   if (network) {
     auto toEnu = std::make_shared<GridToEnu>(plan);
-    const RoutingGraphReport g = writeRoutingGraph(settings.outDir / kRoutingGraphFileName, *network,
+    const RoutingGraphReport g = writeRoutingGraph(staging.dir / kRoutingGraphFileName, *network,
                                                    [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); },
                                                    plan.frame.origin());
-    content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(settings.outDir / kRoutingGraphFileName)};
+    content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(staging.dir / kRoutingGraphFileName)};
     content.routingGraphEdges = g.directedEdges;
     report.bytesWritten += g.bytes;
     report.routingGraphBytes = g.bytes;
@@ -333,7 +298,9 @@ BakeReport runBake(const BakeSettings& settings) {
   report.crsName = plan.crsName;
   content.tiles = std::move(records);
   const std::string tileset = makeTilesetJson(content);
-  writeFileAtomically(settings.outDir / "tileset.json", tileset);
+  writeFileAtomically(staging.dir / "tileset.json", tileset);
+  // 8. The new bake replaces the previous one in one step (publish_bake.h).
+  publishBake(staging);
   report.bytesWritten += tileset.size();
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;

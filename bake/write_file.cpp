@@ -2,11 +2,16 @@
 
 #include "bake_error.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <string>
 #include <system_error>
 
 namespace clearroute::bake {
@@ -25,23 +30,44 @@ std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-void writeFileAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+std::filesystem::path temporaryPath(const std::filesystem::path& path) {
+  static std::atomic<std::uint64_t> counter{0};
   std::filesystem::path temp = path;
-  temp += kTempSuffix;
-  std::FILE* f = std::fopen(temp.c_str(), "wb");
-  if (f == nullptr) fail(path, std::string("cannot create: ") + std::strerror(errno));
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const int savedErrno = errno;
-  if (std::fclose(f) != 0 || !written) {
-    std::remove(temp.c_str());
-    fail(path, std::string("cannot write: ") + std::strerror(written ? errno : savedErrno));
+  temp += "." + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1)) + std::string(kTempSuffix);
+  return temp;
+}
+
+void writeFileAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+  const std::filesystem::path temp = temporaryPath(path);
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) fail(path, std::string("cannot create: ") + std::strerror(errno));
+  std::size_t done = 0;
+  int error = 0;
+  while (done < bytes.size() && error == 0) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno != EINTR) error = errno;
+    if (n > 0) done += static_cast<std::size_t>(n);
   }
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) {
-    std::remove(temp.c_str());
-    fail(path, "cannot rename into place: " + ec.message());
+  if (error == 0 && ::fsync(fd) != 0) error = errno;
+  if (::close(fd) != 0 && error == 0) error = errno;
+  if (error != 0) {
+    ::unlink(temp.c_str());
+    fail(path, std::string("cannot write: ") + std::strerror(error));
   }
+  if (::rename(temp.c_str(), path.c_str()) != 0) {
+    error = errno;
+    ::unlink(temp.c_str());
+    fail(path, std::string("cannot rename into place: ") + std::strerror(error));
+  }
+}
+
+void syncDirectory(const std::filesystem::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) fail(dir, std::string("cannot open directory to sync it: ") + std::strerror(errno));
+  const int result = ::fsync(fd);
+  const int error = errno;
+  ::close(fd);
+  if (result != 0) fail(dir, std::string("cannot sync directory: ") + std::strerror(error));
 }
 
 void writeFileAtomically(const std::filesystem::path& path, std::string_view text) {

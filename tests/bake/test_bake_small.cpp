@@ -1,7 +1,12 @@
 // The whole bake on small analytic DEMs: seams (bit-identical border vertices and normals after
 // Draco quantisation), heights and georeference against the analytic surface, mosaics and ASCII
-// grids as input, resume, and an independent reader (tinygltf with Draco) of the same tiles.
+// grids as input, resume (kept only when a tile's hash matches its record), the output lock, the
+// staged publication of a bake, unique temporary names, and an independent reader (tinygltf with
+// Draco) of the same tiles.
 #include "bake.h"
+#include "bake_error.h"
+#include "lock_output.h"
+#include "write_file.h"
 #include "test_support.h"
 
 #include <clearroute/tile.h>
@@ -15,6 +20,8 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <string>
+#include <thread>
 #include <tuple>
 
 using namespace clearroute;
@@ -197,4 +204,88 @@ TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
   EXPECT_EQ(r.tilesResumed, r.tilesTotal - 2);
   EXPECT_EQ(test::readBytes(dir / "out" / "tileset.json"), original);
   EXPECT_EQ(test::readBytes(dir / "out" / "tiles" / "1_1.glb"), tileBytes);
+}
+
+// The issue: --resume kept a tile with one texture byte changed, because it still decoded.
+TEST(BakeSmall, ResumeRebakesATileThatDecodesButDiffersFromItsRecord) {
+  const auto dir = test::scratchDir("bake_resume_flipped");
+  writeSurface(dir / "dem.tif", 0, kWidth);
+  auto s = smallSettings(dir / "dem.tif", dir / "out");
+  bake::runBake(s);
+  const auto path = dir / "out" / "tiles" / "1_1.glb";
+  const auto original = test::readBytes(path);
+  auto flipped = original;
+  const std::string idat = "IDAT";
+  const auto at = std::search(flipped.begin(), flipped.end(), idat.begin(), idat.end());
+  ASSERT_NE(at, flipped.end()) << "no PNG data in the tile";
+  at[12] ^= 0x01;  // one byte of the texture's compressed pixels
+  ASSERT_TRUE(decodeTile(flipped).ok()) << "the changed tile must still decode, or the test proves nothing";
+  bake::writeFileAtomically(path, std::span<const std::uint8_t>(flipped));
+  s.resume = true;
+  const bake::BakeReport r = bake::runBake(s);
+  EXPECT_EQ(r.tilesWritten, 1);
+  EXPECT_EQ(r.tilesResumed, r.tilesTotal - 1);
+  EXPECT_EQ(test::readBytes(path), original);
+}
+
+// The issue: two bakes into one directory at once both exited 0, one's tileset over the other's tiles.
+TEST(BakeSmall, ASecondBakeIntoALockedDirectoryFailsAtOnceAndChangesNothing) {
+  const auto dir = test::scratchDir("bake_locked");
+  writeSurface(dir / "dem.tif", 0, kWidth);
+  auto s = smallSettings(dir / "dem.tif", dir / "out");
+  bake::runBake(s);
+  const auto tileset = test::readBytes(dir / "out" / "tileset.json");
+  const bake::OutputLock held = bake::lockOutput(dir / "out");  // as another bake holds it
+  s.silhouettes.minSpacingM = 250;                               // other settings
+  try {
+    bake::runBake(s);
+    ADD_FAILURE() << "a bake into a locked directory succeeded";
+  } catch (const bake::BakeError& e) {
+    EXPECT_EQ(e.code(), bake::ExitCode::OutputUnwritable);
+    EXPECT_NE(std::string(e.what()).find("another clearroute-bake (pid "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find((dir / "out").string()), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(test::readBytes(dir / "out" / "tileset.json"), tileset);
+}
+
+// Publishing replaces the output directory whole, so one holding anything else is refused.
+TEST(BakeSmall, ABakeRefusesAnOutputDirectoryThatHoldsOtherFiles) {
+  const auto dir = test::scratchDir("bake_foreign_out");
+  writeSurface(dir / "dem.tif", 0, kWidth);
+  std::filesystem::create_directories(dir / "out");
+  bake::writeFileAtomically(dir / "out" / "notes.txt", std::string_view("mine"));
+  try {
+    bake::runBake(smallSettings(dir / "dem.tif", dir / "out"));
+    ADD_FAILURE() << "a bake replaced a directory holding notes.txt";
+  } catch (const bake::BakeError& e) {
+    EXPECT_EQ(e.code(), bake::ExitCode::OutputUnwritable);
+    EXPECT_NE(std::string(e.what()).find("'notes.txt'"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "notes.txt"));
+}
+
+// The issue: two bakes collided on a shared temporary name. Writers of one path from several
+// threads each use their own temporary file: every write succeeds and the file is always whole.
+TEST(BakeSmall, WritersOfOnePathNeverShareATemporaryFile) {
+  const auto dir = test::scratchDir("write_file_unique_temp");
+  const auto path = dir / "same.bin";
+  std::vector<std::thread> writers;
+  std::vector<int> failures(4, 0);
+  for (int t = 0; t < 4; ++t)
+    writers.emplace_back([&, t] {
+      const std::vector<std::uint8_t> bytes(static_cast<std::size_t>(1000 + t * 4096), static_cast<std::uint8_t>(t));
+      for (int k = 0; k < 100; ++k) try {
+          bake::writeFileAtomically(path, std::span<const std::uint8_t>(bytes));
+        } catch (const bake::BakeError&) {
+          ++failures[static_cast<std::size_t>(t)];
+        }
+    });
+  for (auto& w : writers) w.join();
+  EXPECT_EQ(failures, std::vector<int>(4, 0));
+  const auto final = test::readBytes(path);
+  ASSERT_FALSE(final.empty());
+  EXPECT_EQ(final.size(), static_cast<std::size_t>(1000 + final[0] * 4096));
+  EXPECT_NE(bake::temporaryPath(path), bake::temporaryPath(path));
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    EXPECT_FALSE(entry.path().string().ends_with(".partial")) << entry.path();
 }

@@ -1,0 +1,122 @@
+#include "keep_tiles.h"
+
+#include "bake_error.h"
+#include "write_file.h"
+
+#include <clearroute/glb.h>
+#include <clearroute/sha256.h>
+#include <clearroute/tile_cache.h>
+#include <clearroute/tileset.h>
+
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace clearroute::bake {
+namespace {
+
+constexpr const char* kStage = "keep_tiles";
+
+// The record of a tile that decodes, is the tile we want and carries `bakeId`.
+std::optional<TileRecord> decodedRecord(const std::vector<std::uint8_t>& bytes, TileAddress address,
+                                        const std::string& bakeId) {
+  const auto tile = decodeTile(bytes);
+  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
+  const auto glb = parseGlb(bytes);
+  if (!glb.ok()) return std::nullopt;
+  TileRecord record;
+  record.address = address;
+  record.bytes = bytes.size();
+  record.sha256 = sha256Hex(bytes);
+  record.decodedBytes = tileByteSize(*tile.value);
+  record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
+  try {
+    record.filledVertices =
+        nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  // Bounds of the positions, which are ENU after decodeTile; the same floats the writer saw.
+  record.minEnu = {1e300, 1e300, 1e300};
+  record.maxEnu = {-1e300, -1e300, -1e300};
+  const auto& p = tile.value->positions;
+  for (std::size_t v = 0; v + 2 < p.size(); v += 3)
+    for (int a = 0; a < 3; ++a) {
+      record.minEnu[a] = std::min(record.minEnu[a], static_cast<double>(p[v + a]));
+      record.maxEnu[a] = std::max(record.maxEnu[a], static_cast<double>(p[v + a]));
+    }
+  return record;
+}
+
+std::string journalLine(const std::string& bakeId, TileAddress a, std::uint64_t bytes, const std::string& sha256) {
+  return bakeId + " " + std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(bytes) + " " + sha256 + "\n";
+}
+
+}  // namespace
+
+KeptTiles::KeptTiles(const Staging& staging, const std::string& bakeId, bool resume)
+    : staging_(staging), bakeId_(bakeId) {
+  if (!resume) return;
+  // The journal: later lines win; a torn last line (a killed bake) does not parse and is skipped.
+  std::ifstream journal(staging.dir / kJournalFileName);
+  for (std::string line; std::getline(journal, line);) {
+    std::istringstream in(line);
+    std::string id, sha;
+    int x = 0, y = 0;
+    std::uint64_t bytes = 0;
+    if (in >> id >> x >> y >> bytes >> sha && id == bakeId && isSha256Hex(sha)) staged_[{x, y}] = {bytes, sha};
+  }
+  // The previous bake: only when it is this bake id's, and only the tiles it records a hash of.
+  const std::vector<std::uint8_t> text = readFileBytes(staging.outDir / "tileset.json");
+  const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.data()), text.size()));
+  if (!tileset.ok() || tileset.value->bakeId != bakeId) return;
+  for (const TilesetTile& t : tileset.value->tiles)
+    if ((t.bakeId.empty() || t.bakeId == bakeId) && !t.sha256.empty() && t.bytes > 0)
+      previous_[{t.address.x, t.address.y}] = {t.bytes, t.sha256};
+}
+
+std::optional<TileRecord> KeptTiles::verified(const std::filesystem::path& path, TileAddress address,
+                                              const FileRecord& expected) const {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) != expected.bytes) return std::nullopt;
+  const std::vector<std::uint8_t> bytes = readFileBytes(path);
+  if (bytes.size() != expected.bytes || sha256Hex(bytes) != expected.sha256) return std::nullopt;
+  return decodedRecord(bytes, address, bakeId_);
+}
+
+std::optional<TileRecord> KeptTiles::keep(TileAddress address) {
+  const Key key{address.x, address.y};
+  const std::string file = tileName(address) + ".glb";
+  const std::filesystem::path stagedPath = staging_.tilesDir() / file;
+  if (const auto it = staged_.find(key); it != staged_.end())
+    if (auto kept = verified(stagedPath, address, it->second)) return kept;
+  if (const auto it = previous_.find(key); it != previous_.end())
+    if (auto kept = verified(staging_.outDir / "tiles" / file, address, it->second)) {
+      // The previous bake's file stays as it is (a reader may be serving it); the new bake gets
+      // its own copy.
+      writeFileAtomically(stagedPath, readFileBytes(staging_.outDir / "tiles" / file));
+      record(*kept);
+      return kept;
+    }
+  return std::nullopt;
+}
+
+void KeptTiles::record(const TileRecord& tile) {
+  const std::string line = journalLine(bakeId_, tile.address, tile.bytes, tile.sha256);
+  const std::filesystem::path path = staging_.dir / kJournalFileName;
+  const std::lock_guard lock(journalMutex_);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  const bool ok = fd >= 0 && ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
+  const int error = errno;
+  if (fd >= 0) ::close(fd);
+  if (!ok) throw BakeError(ExitCode::OutputUnwritable, kStage, path.string(), std::string("cannot write: ") + std::strerror(error));
+}
+
+}  // namespace clearroute::bake

@@ -1,0 +1,58 @@
+// Stage "keep_tiles" (--resume): which tiles a bake may keep instead of baking them again. A tile
+// is kept only when its file's size and SHA-256 equal a record made when it was written, and it
+// decodes as the tile we want with this bake's bake_id. The records are the previous bake's
+// tileset.json (its tiles are copied into the staging directory) and the staging directory's
+// journal, one line per tile as it is finished (an interrupted bake's tiles). A tile that decodes
+// but differs by one byte from its record is baked again.
+#pragma once
+
+#include "publish_bake.h"
+#include "write_tileset.h"
+
+#include <clearroute/tile.h>
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <utility>
+
+namespace clearroute::bake {
+
+/// The journal of the tiles finished in a staging directory; removed when the bake is published.
+inline constexpr const char* kJournalFileName = ".tiles.journal";
+
+/// Thread-safe: keep() reads only what the constructor read; record() appends under a mutex.
+class KeptTiles {
+ public:
+  /// Reads the records for `bakeId`: the previous bake's tileset.json in staging.outDir (when it
+  /// is this bake id's) and, when `resume`, the staging journal; without `resume` keep() keeps
+  /// nothing. Unreadable records are no records.
+  KeptTiles(const Staging& staging, const std::string& bakeId, bool resume);
+
+  /// The tile's record when a previous or interrupted bake left it intact (it is then in the
+  /// staging directory); nullopt: bake it. Throws BakeError(OutputUnwritable) when a previous
+  /// tile cannot be copied into the staging directory.
+  std::optional<TileRecord> keep(TileAddress address);
+
+  /// Appends a finished tile (written to the staging directory) to the journal.
+  void record(const TileRecord& tile);
+
+ private:
+  struct FileRecord {
+    std::uint64_t bytes = 0;
+    std::string sha256;
+  };
+  using Key = std::pair<int, int>;
+  std::optional<TileRecord> verified(const std::filesystem::path& path, TileAddress address,
+                                     const FileRecord& expected) const;
+
+  Staging staging_;
+  std::string bakeId_;
+  std::map<Key, FileRecord> staged_;    ///< from the journal
+  std::map<Key, FileRecord> previous_;  ///< from the previous tileset.json
+  std::mutex journalMutex_;
+};
+
+}  // namespace clearroute::bake
