@@ -74,7 +74,8 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
 }
 
 TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay) {
+                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay,
+                    KeptTiles& journal) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
@@ -116,11 +117,14 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
   encoding.normalPrediction = settings.dracoNormalPrediction;
   const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
                                          TileMetadata{address, bakeId, record.filledVertices}, overlay);
-  writeFileAtomically(path, encoded.glb);
   record.minEnu = encoded.minEnu;
   record.maxEnu = encoded.maxEnu;
   record.bytes = encoded.glb.size();
   record.sha256 = sha256Hex(encoded.glb);
+  // Recorded before the file is in place, so every tile a killed bake left under its name has
+  // its record (a record without its file is a tile to bake again).
+  journal.record(record);
+  writeFileAtomically(path, encoded.glb);
   TileSizeCounts size;
   size.vertices = encoded.vertices;
   size.indices = encoded.triangles * 3;
@@ -253,8 +257,7 @@ BakeReport runBake(const BakeSettings& settings) {
       auto& sampler = samplers.local();
       if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
       const std::filesystem::path path = staging.tilesDir() / (tileName(a) + ".glb");
-      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]));
-      kept.record(records[k]);
+      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]), kept);
       progress.tick(tileName(a));
     });
   });

@@ -101,8 +101,8 @@ std::optional<TileRecord> KeptTiles::keep(TileAddress address) {
     if (auto kept = verified(staging_.outDir / "tiles" / file, address, it->second)) {
       // The previous bake's file stays as it is (a reader may be serving it); the new bake gets
       // its own copy.
-      writeFileAtomically(stagedPath, readFileBytes(staging_.outDir / "tiles" / file));
       record(*kept);
+      writeFileAtomically(stagedPath, readFileBytes(staging_.outDir / "tiles" / file));
       return kept;
     }
   return std::nullopt;

@@ -36,7 +36,7 @@ class KeptTiles {
   /// tile cannot be copied into the staging directory.
   std::optional<TileRecord> keep(TileAddress address);
 
-  /// Appends a finished tile (written to the staging directory) to the journal.
+  /// Appends a tile to the journal; called before its file is renamed into the staging directory.
   void record(const TileRecord& tile);
 
  private:

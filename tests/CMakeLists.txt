@@ -149,6 +149,12 @@ set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED a
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
+# One consistent bake per directory: two bakes at once, a bake killed over a previous one, --resume
+# over a flipped byte, the fsync path (strace) (tests/cli/bake_output_test.py, synthetic region).
+add_test(NAME bake_output
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_output_test.py $<TARGET_FILE:clearroute-synth>
+                 $<TARGET_FILE:clearroute-bake> ${CLEARROUTE_TEST_SCRATCH}/bake_output)
+set_tests_properties(bake_output PROPERTIES TIMEOUT 600)
 clearroute_add_gtest(test_command_line cli/test_command_line.cpp LIBS clearroute_cli)
 # The command-line conventions of every tool: --version, --help, did-you-mean, missing options,
 # valid values, the one exit-code table (tests/cli/cli_conventions_test.py).

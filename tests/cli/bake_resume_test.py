@@ -5,8 +5,9 @@ usage: bake_resume_test.py BAKE_EXE DEM REFERENCE_OUT SCRATCH [BAKE ARGS...]
 
 REFERENCE_OUT is a finished bake of DEM (the ctest fixture). This test bakes DEM again and checks
 that every output file is byte-identical; then starts a third bake, kills it (SIGKILL) once some
-tiles are written, checks that no tileset.json and no partial file is left that a reader could
-mistake for output, resumes it with --resume, and checks the result is byte-identical too."""
+tiles are written (into its staging directory, bake/publish_bake.h), checks that no output
+directory is left that a reader could mistake for output, resumes it with --resume, and checks
+the result is byte-identical too."""
 import filecmp
 import os
 import pathlib
@@ -46,30 +47,31 @@ def main() -> int:
 
     # 2. Kill a bake halfway, then resume.
     killed = scratch / "killed"
+    staged = scratch / ".killed.staging" / "tiles"  # where a bake builds its tiles before publishing them
     proc = subprocess.Popen([exe, "--dem", dem, *extra, "--out", str(killed), "--no-progress", "--threads", "1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     total = len(list((reference / "tiles").glob("*.glb")))
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        if len(list((killed / "tiles").glob("*.glb"))) >= total // 3:
+        if len(list(staged.glob("*.glb"))) >= total // 3:
             break
         time.sleep(0.02)
     if proc.poll() is not None:
         failures.append(("resume", "the bake finished before it could be killed"))
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    written = len(list((killed / "tiles").glob("*.glb")))
+    written = len(list(staged.glob("*.glb")))
     print(f"killed after {written}/{total} tiles")
-    if (killed / "tileset.json").exists():
-        failures.append(("resume", "a killed bake left a tileset.json"))
+    if killed.exists():
+        failures.append(("resume", "a killed bake left an output directory"))
     resumed = subprocess.run([exe, "--dem", dem, *extra, "--out", str(killed), "--no-progress", "--resume"],
                              check=True, capture_output=True, text=True)
     print(resumed.stdout.strip())
     if f"{written} kept" not in resumed.stdout:
         failures.append(("resume", f"--resume did not keep the {written} finished tiles: {resumed.stdout.strip()}"))
-    leftovers = [p for p in killed.rglob("*.partial")]
+    leftovers = [p for p in scratch.rglob("*.partial")] + ([staged.parent] if staged.parent.exists() else [])
     if leftovers:
-        failures.append(("resume", f"partial files left after resume: {leftovers[:3]}"))
+        failures.append(("resume", f"partial files or the staging directory left after resume: {leftovers[:3]}"))
     failures += [("resume", p) for p in same_tree(reference, killed)]
 
     for check, message in failures:
