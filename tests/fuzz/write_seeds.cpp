@@ -52,6 +52,56 @@ std::vector<std::uint8_t> squareGraph() {
       Geodetic{42.5, 1.5, 0});
 }
 
+// Calls for the C API harness, in its input's encoding (fuzz_c_api.cpp): op bytes and their
+// arguments, little-endian.
+struct CallStream {
+  std::vector<std::uint8_t> bytes = {1};  // first byte: the view's options unspoilt
+  CallStream& u8(int v) {
+    bytes.push_back(static_cast<std::uint8_t>(v));
+    return *this;
+  }
+  CallStream& u16(int v) { return u8(v & 0xff).u8((v >> 8) & 0xff); }
+  CallStream& number(int scaled) { return u8(9).u16(scaled); }  // a plain number: scaled / 32768 * scale
+  CallStream& nan() { return u8(0); }
+  // A route of `count` ENU points on a line across the tileset, 1,500 m up.
+  CallStream& routeEnu(int count, int x0, int y0, int dx, int dy) {
+    u8(0).u8(count);
+    for (int k = 0; k < count; ++k) u8(1).u16((x0 + k * dx) * 2).u16((y0 + k * dy) * 2).u8(0).number(16384);
+    return *this;
+  }
+  CallStream& update(int fraction, int spoiled = 0) {
+    u8(3).u8(fraction).u8(0).u8(100).u8(spoiled);
+    for (int k = 0; k < spoiled; ++k) u8(k * 7).nan();  // view[0], view[7], view[14] ... NaN
+    return u8(1).u8(1);
+  }
+  CallStream& deform(int count, int flags) { return u8(4).u16(count).u8(flags).number(1000).number(3000); }
+  CallStream& tiles(int index) { return u8(5).u16(index); }
+};
+
+void writeCApiSeeds(const fs::path& dir) {
+  // A drive: a route across the tileset, updates along it, the field, deformations, tiles.
+  CallStream drive;
+  drive.routeEnu(5, -6000, -5000, 3000, 2500);
+  for (int f = 0; f < 6; ++f) drive.update(40 + f * 3);
+  drive.deform(2000, 1).deform(500, 0).deform(300, 1 | 4).tiles(3).u8(2).number(2000).number(5000).u8(1).u8(1);
+  write(dir / "drive.bin", drive.bytes);
+  // Non-finite and spoilt frames, null and aliased deformation arrays, nonsense indices.
+  CallStream spoilt;
+  spoilt.routeEnu(3, -2000, 0, 2000, 100).update(10, 3).update(20, 1).deform(10, 1 | 2).deform(10, 8).tiles(65535);
+  spoilt.u8(9).u8(1).u8(3).u8(3).u8(0).u8(1);  // the null sweep, then a WGS84 route of NaN and inf
+  write(dir / "spoilt.bin", spoilt.bytes);
+  // Views with spoilt options, and a tileset.json made of the input.
+  CallStream options;
+  options.u8(7).u8(1).u8(1).nan().u8(13).u16(0);               // refused: NaN tilt, zero height
+  options.u8(7).u8(1).u8(3).number(32767).u8(12).u16(8192);     // accepted: a 180-degree fovy?
+  options.routeEnu(2, 0, 0, 500, 0).update(128);
+  const std::string tileset = test::minimalTilesetJson(3, 2);
+  options.u8(8).u16(static_cast<int>(tileset.size()));
+  options.bytes.insert(options.bytes.end(), tileset.begin(), tileset.end());
+  options.number(100).number(100).number(0).u8(6).number(100).number(200).number(0);
+  write(dir / "options_and_tileset.bin", options.bytes);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -95,5 +145,6 @@ int main(int argc, char** argv) {
     seed.insert(seed.end(), graph.begin(), graph.end());
     write(graphs / ("square_mode" + std::to_string(mode) + ".bin"), seed);
   }
+  writeCApiSeeds(dir / "c_api");
   return 0;
 }
