@@ -15,12 +15,12 @@
 #include "open_dem.h"
 #include "paint_texture.h"
 #include "place_roads.h"
-#include "write_routing_graph.h"
 #include "plan_grid.h"
 #include "progress.h"
 #include "publish_bake.h"
 #include "sample_dem.h"
 #include "write_file.h"
+#include "write_routing_graph.h"
 #include "write_tileset.h"
 
 #include <clearroute/sha256.h>
@@ -266,9 +266,9 @@ BakeReport runBake(const BakeSettings& settings) {
   // 7. The routing graph of the whole region, then the tileset, in the staging directory.
   if (network) {
     auto toEnu = std::make_shared<GridToEnu>(plan);
-    const RoutingGraphReport g = writeRoutingGraph(staging.dir / kRoutingGraphFileName, *network,
-                                                   [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); },
-                                                   plan.frame.origin());
+    const RoutingGraphReport g = writeRoutingGraph(
+        staging.dir / kRoutingGraphFileName, *network,
+        [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); }, plan.frame.origin());
     content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(staging.dir / kRoutingGraphFileName)};
     content.routingGraphEdges = g.directedEdges;
     report.bytesWritten += g.bytes;

@@ -2,8 +2,9 @@
 //
 // Error policy (bake): every stage reports a failure by throwing BakeError with its context
 // (stage, file, tile). main() catches it once, prints one line naming the file and the problem,
-// and exits with the failure class's code. Because every file is written atomically and
-// tileset.json last, a failed bake never leaves a half-written file behind.
+// and exits with the failure class's code. Because a bake is built in a staging directory and
+// published in one step at the end (publish_bake.h), a failed bake leaves the output directory
+// as it was: no half-written file, no mixture of two bakes.
 #pragma once
 
 #include "exit_codes.h"

@@ -56,7 +56,8 @@ std::optional<TileRecord> decodedRecord(const std::vector<std::uint8_t>& bytes, 
 }
 
 std::string journalLine(const std::string& bakeId, TileAddress a, std::uint64_t bytes, const std::string& sha256) {
-  return bakeId + " " + std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(bytes) + " " + sha256 + "\n";
+  return bakeId + " " + std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(bytes) + " " + sha256 +
+         "\n";
 }
 
 }  // namespace
@@ -85,7 +86,8 @@ KeptTiles::KeptTiles(const Staging& staging, const std::string& bakeId, bool res
 std::optional<TileRecord> KeptTiles::verified(const std::filesystem::path& path, TileAddress address,
                                               const FileRecord& expected) const {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) != expected.bytes) return std::nullopt;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) != expected.bytes)
+    return std::nullopt;
   const std::vector<std::uint8_t> bytes = readFileBytes(path);
   if (bytes.size() != expected.bytes || sha256Hex(bytes) != expected.sha256) return std::nullopt;
   return decodedRecord(bytes, address, bakeId_);
@@ -116,7 +118,9 @@ void KeptTiles::record(const TileRecord& tile) {
   const bool ok = fd >= 0 && ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
   const int error = errno;
   if (fd >= 0) ::close(fd);
-  if (!ok) throw BakeError(ExitCode::OutputUnwritable, kStage, path.string(), std::string("cannot write: ") + std::strerror(error));
+  if (!ok)
+    throw BakeError(ExitCode::OutputUnwritable, kStage, path.string(),
+                    std::string("cannot write: ") + std::strerror(error));
 }
 
 }  // namespace clearroute::bake

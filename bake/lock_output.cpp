@@ -23,8 +23,10 @@ OutputLock::~OutputLock() {
 }
 
 std::filesystem::path resolvedOutputDirectory(const std::filesystem::path& outDir) {
-  std::filesystem::path dir = std::filesystem::weakly_canonical(std::filesystem::absolute(outDir));
-  if (dir.filename().empty()) dir = dir.parent_path();  // "out/" -> "out"
+  std::error_code ec;
+  std::filesystem::path dir = std::filesystem::weakly_canonical(std::filesystem::absolute(outDir, ec), ec);
+  if (ec) dir = std::filesystem::absolute(outDir, ec).lexically_normal();  // a component cannot be read
+  if (dir.filename().empty()) dir = dir.parent_path();                     // "out/" -> "out"
   return dir;
 }
 

@@ -23,7 +23,9 @@ constexpr const char* kStage = "publish_bake";
   throw BakeError(ExitCode::OutputUnwritable, kStage, path.string(), what);
 }
 
-bool isTemporary(const std::string& name) { return name.ends_with(kTempSuffix); }
+bool isTemporary(const std::string& name) {
+  return name.ends_with(kTempSuffix);
+}
 
 // The first entry of `outDir` that is not part of a bake, or empty when there is none.
 std::string foreignEntry(const std::filesystem::path& outDir) {

@@ -32,8 +32,13 @@ std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path) {
 
 std::filesystem::path temporaryPath(const std::filesystem::path& path) {
   static std::atomic<std::uint64_t> counter{0};
+  std::string suffix = ".";  // built by appends: GCC 12 warns (-Wrestrict, falsely) on "." + string
+  suffix += std::to_string(::getpid());
+  suffix += "-";
+  suffix += std::to_string(counter.fetch_add(1));
+  suffix += kTempSuffix;
   std::filesystem::path temp = path;
-  temp += "." + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1)) + std::string(kTempSuffix);
+  temp += suffix;
   return temp;
 }
 

@@ -6,8 +6,8 @@
 #include "bake.h"
 #include "bake_error.h"
 #include "lock_output.h"
-#include "write_file.h"
 #include "test_support.h"
+#include "write_file.h"
 
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
@@ -184,11 +184,22 @@ TEST(BakeSmall, MosaicAndAsciiGridGiveTheSameTerrain) {
   }
 }
 
-TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
-  const auto dir = test::scratchDir("bake_resume_small");
+namespace {
+
+// The whole surface baked into scratchDir(name)/out; returns the settings of that bake.
+bake::BakeSettings bakeWholeSurface(const std::string& name) {
+  const auto dir = test::scratchDir(name);
   writeSurface(dir / "dem.tif", 0, kWidth);
   auto s = smallSettings(dir / "dem.tif", dir / "out");
   bake::runBake(s);
+  return s;
+}
+
+}  // namespace
+
+TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
+  auto s = bakeWholeSurface("bake_resume_small");
+  const auto dir = s.outDir.parent_path();
   const auto original = test::readBytes(dir / "out" / "tileset.json");
   const auto tileBytes = test::readBytes(dir / "out" / "tiles" / "1_1.glb");
   // Truncate one tile and delete another: resume must remake exactly those two.
@@ -208,10 +219,8 @@ TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
 
 // The issue: --resume kept a tile with one texture byte changed, because it still decoded.
 TEST(BakeSmall, ResumeRebakesATileThatDecodesButDiffersFromItsRecord) {
-  const auto dir = test::scratchDir("bake_resume_flipped");
-  writeSurface(dir / "dem.tif", 0, kWidth);
-  auto s = smallSettings(dir / "dem.tif", dir / "out");
-  bake::runBake(s);
+  auto s = bakeWholeSurface("bake_resume_flipped");
+  const auto dir = s.outDir.parent_path();
   const auto path = dir / "out" / "tiles" / "1_1.glb";
   const auto original = test::readBytes(path);
   auto flipped = original;
@@ -230,13 +239,11 @@ TEST(BakeSmall, ResumeRebakesATileThatDecodesButDiffersFromItsRecord) {
 
 // The issue: two bakes into one directory at once both exited 0, one's tileset over the other's tiles.
 TEST(BakeSmall, ASecondBakeIntoALockedDirectoryFailsAtOnceAndChangesNothing) {
-  const auto dir = test::scratchDir("bake_locked");
-  writeSurface(dir / "dem.tif", 0, kWidth);
-  auto s = smallSettings(dir / "dem.tif", dir / "out");
-  bake::runBake(s);
+  auto s = bakeWholeSurface("bake_locked");
+  const auto dir = s.outDir.parent_path();
   const auto tileset = test::readBytes(dir / "out" / "tileset.json");
   const bake::OutputLock held = bake::lockOutput(dir / "out");  // as another bake holds it
-  s.silhouettes.minSpacingM = 250;                               // other settings
+  s.silhouettes.minSpacingM = 250;                              // other settings
   try {
     bake::runBake(s);
     ADD_FAILURE() << "a bake into a locked directory succeeded";

@@ -53,15 +53,24 @@ struct Input {
   double number(double scale) {
     const std::uint8_t tag = byte();
     switch (tag) {
-      case 0: return std::numeric_limits<double>::quiet_NaN();
-      case 1: return std::numeric_limits<double>::infinity();
-      case 2: return -std::numeric_limits<double>::infinity();
-      case 3: return 0.0;
-      case 4: return 1e308;
-      case 5: return -1e308;
-      case 6: return std::numeric_limits<double>::denorm_min();
-      case 7: return raw();
-      default: return static_cast<std::int16_t>(u16()) / 32768.0 * scale;
+      case 0:
+        return std::numeric_limits<double>::quiet_NaN();
+      case 1:
+        return std::numeric_limits<double>::infinity();
+      case 2:
+        return -std::numeric_limits<double>::infinity();
+      case 3:
+        return 0.0;
+      case 4:
+        return 1e308;
+      case 5:
+        return -1e308;
+      case 6:
+        return std::numeric_limits<double>::denorm_min();
+      case 7:
+        return raw();
+      default:
+        return static_cast<std::int16_t>(u16()) / 32768.0 * scale;
     }
   }
 };
@@ -76,7 +85,9 @@ const bool kVerbose = std::getenv("CLEARROUTE_FUZZ_VERBOSE") != nullptr;
 
 // Every call's status is one of the enum's, and a failure leaves a message of one line.
 cr_status checked(cr_status status) {
-  if (kVerbose) std::fprintf(stderr, "  status %d%s%s\n", static_cast<int>(status), status ? ": " : "", status ? cr_last_error() : "");
+  if (kVerbose)
+    std::fprintf(stderr, "  status %d%s%s\n", static_cast<int>(status), status ? ": " : "",
+                 status ? cr_last_error() : "");
   if (status < CR_OK || status > CR_ERROR_INTERNAL) contractBroken("a status outside cr_status");
   if (status == CR_ERROR_INTERNAL) contractBroken("CR_ERROR_INTERNAL (an exception or a bug)");
   if (status != CR_OK) {
@@ -91,7 +102,8 @@ const std::filesystem::path& tilesetDir() {
   static const std::filesystem::path dir = [] {
     const char* env = std::getenv("CLEARROUTE_FUZZ_TILESET");
     if (env == nullptr || !std::filesystem::is_regular_file(std::filesystem::path(env) / "tileset.json")) {
-      std::fprintf(stderr, "fuzz_c_api: set CLEARROUTE_FUZZ_TILESET to a baked tileset directory (scripts/fuzz does)\n");
+      std::fprintf(stderr,
+                   "fuzz_c_api: set CLEARROUTE_FUZZ_TILESET to a baked tileset directory (scripts/fuzz does)\n");
       std::abort();
     }
     return std::filesystem::path(env);
@@ -126,7 +138,8 @@ const std::filesystem::path& scratchTilesetDir() {
     std::filesystem::create_directories(d);
     std::error_code ec;
     std::filesystem::create_directory_symlink(std::filesystem::absolute(tilesetDir() / "tiles"), d / "tiles", ec);
-    std::filesystem::create_symlink(std::filesystem::absolute(tilesetDir() / "routing_graph.bin"), d / "routing_graph.bin", ec);
+    std::filesystem::create_symlink(std::filesystem::absolute(tilesetDir() / "routing_graph.bin"),
+                                    d / "routing_graph.bin", ec);
     std::atexit([] {
       std::error_code ignored;
       std::filesystem::remove_all(scratchTilesetName(), ignored);
@@ -186,10 +199,14 @@ double* frameNumber(cr_frame& f, int k) {
   if (k < 35) return &f.camera.eye[k - 32];
   if (k < 38) return &f.car_enu[k - 35];
   switch (k) {
-    case 38: return &f.camera.fovy_deg;
-    case 39: return &f.time_s;
-    case 40: return &f.car_distance_m;
-    default: return &f.speed_mps;
+    case 38:
+      return &f.camera.fovy_deg;
+    case 39:
+      return &f.time_s;
+    case 40:
+      return &f.car_distance_m;
+    default:
+      return &f.speed_mps;
   }
 }
 
@@ -215,8 +232,9 @@ void update(cr_view* view, Input& in, double& time) {
   }
   cr_frame_result result{};
   const cr_status status = checked(cr_view_update(view, &frame, (in.byte() & 7) ? &result : nullptr));
-  if (kVerbose) std::fprintf(stderr, "  update at %.0f m: field %d, %zu tiles, %d keyframes\n", frame.car_distance_m,
-                             result.has_field, result.tiles, result.keyframes_made);
+  if (kVerbose)
+    std::fprintf(stderr, "  update at %.0f m: field %d, %zu tiles, %d keyframes\n", frame.car_distance_m,
+                 result.has_field, result.tiles, result.keyframes_made);
   if (status == CR_OK || status == CR_ERROR_DATA) {
     // The field: [0, 1] everywhere, as many values as it says.
     cr_field field;
@@ -234,14 +252,16 @@ void deform(const cr_view* view, Input& in) {
   const double base = in.number(1e4), step = in.number(50);
   if (flags & 1) {
     std::vector<float> xyz(count * 3);
-    for (std::size_t k = 0; k < xyz.size(); ++k) xyz[k] = static_cast<float>(base + step * static_cast<double>(k % 97) + static_cast<double>(k % 3) * 1000.0);
+    for (std::size_t k = 0; k < xyz.size(); ++k)
+      xyz[k] = static_cast<float>(base + step * static_cast<double>(k % 97) + static_cast<double>(k % 3) * 1000.0);
     std::vector<float> out(count * 3);
     const float* src = (flags & 2) && count > 0 ? nullptr : xyz.data();
     float* dst = (flags & 4) ? xyz.data() : ((flags & 8) && count > 0 ? nullptr : out.data());
     checked(cr_view_deform_positions(view, src, dst, count));
   } else {
     std::vector<double> enu(count * 3);
-    for (std::size_t k = 0; k < enu.size(); ++k) enu[k] = base + step * static_cast<double>(k % 89) + static_cast<double>(k % 3) * 1000.0;
+    for (std::size_t k = 0; k < enu.size(); ++k)
+      enu[k] = base + step * static_cast<double>(k % 89) + static_cast<double>(k % 3) * 1000.0;
     std::vector<double> out(count * 3);
     const double* src = (flags & 2) && count > 0 ? nullptr : enu.data();
     double* dst = (flags & 4) ? enu.data() : ((flags & 8) && count > 0 ? nullptr : out.data());
@@ -273,10 +293,18 @@ cr_view* newView(cr_tileset* tileset, Input& in, bool spoil) {
   options.prefetch_ahead_m = 0;  // synchronous loads: keep each input cheap
   options.draw_radius_m = 4000;
   if (spoil) {
-    double* fields[] = {&options.frames_per_second, &options.tilt_deg,        &options.distance_m,
-                        &options.fovy_deg,          &options.car_screen_fraction, &options.heading_smoothing_m,
-                        &options.near_m,            &options.far_m,           &options.draw_radius_m,
-                        &options.deform_radius_m,   &options.prefetch_ahead_m, &options.prefetch_radius_m};
+    double* fields[] = {&options.frames_per_second,
+                        &options.tilt_deg,
+                        &options.distance_m,
+                        &options.fovy_deg,
+                        &options.car_screen_fraction,
+                        &options.heading_smoothing_m,
+                        &options.near_m,
+                        &options.far_m,
+                        &options.draw_radius_m,
+                        &options.deform_radius_m,
+                        &options.prefetch_ahead_m,
+                        &options.prefetch_radius_m};
     for (int spoiled = 1 + in.byte() % 3; spoiled > 0; --spoiled) {
       const std::uint8_t which = in.byte() % 14;
       if (which < 12)
@@ -300,8 +328,8 @@ void openFromInput(Input& in) {
   const std::size_t wanted = in.u16();
   const std::size_t size = std::min(wanted, in.size - std::min(in.at, in.size));
   const auto path = scratchTilesetDir() / "tileset.json";
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(in.data + in.at),
-                                                                static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(in.data + in.at), static_cast<std::streamsize>(size));
   in.at += size;
   cr_tileset_options options;
   cr_tileset_options_init(&options);
@@ -344,15 +372,27 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   int updates = 0;
   for (std::size_t op = 0; op < kMaxOps && !in.empty(); ++op) {
     switch (in.byte() % 10) {
-      case 0: setRouteEnu(view, in); break;
-      case 1: setRouteWgs84(view, in); break;
-      case 2: queryRoute(view, in); break;
+      case 0:
+        setRouteEnu(view, in);
+        break;
+      case 1:
+        setRouteWgs84(view, in);
+        break;
+      case 2:
+        queryRoute(view, in);
+        break;
       case 3:
         if (updates++ < kMaxUpdates) update(view, in, time);
         break;
-      case 4: deform(view, in); break;
-      case 5: tiles(view, in); break;
-      case 6: toEnu(tileset, in); break;
+      case 4:
+        deform(view, in);
+        break;
+      case 5:
+        tiles(view, in);
+        break;
+      case 6:
+        toEnu(tileset, in);
+        break;
       case 7: {
         cr_view* other = newView(tileset, in, true);
         if (other != nullptr) {
@@ -361,8 +401,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         }
         break;
       }
-      case 8: openFromInput(in); break;
-      default: nullArguments(view); break;
+      case 8:
+        openFromInput(in);
+        break;
+      default:
+        nullArguments(view);
+        break;
     }
   }
   cr_view_destroy(view);

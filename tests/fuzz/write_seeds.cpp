@@ -92,8 +92,8 @@ void writeCApiSeeds(const fs::path& dir) {
   write(dir / "spoilt.bin", spoilt.bytes);
   // Views with spoilt options, and a tileset.json made of the input.
   CallStream options;
-  options.u8(7).u8(1).u8(1).nan().u8(13).u16(0);               // refused: NaN tilt, zero height
-  options.u8(7).u8(1).u8(3).number(32767).u8(12).u16(8192);     // accepted: a 180-degree fovy?
+  options.u8(7).u8(1).u8(1).nan().u8(13).u16(0);             // refused: NaN tilt, zero height
+  options.u8(7).u8(1).u8(3).number(32767).u8(12).u16(8192);  // accepted: a 180-degree fovy?
   options.routeEnu(2, 0, 0, 500, 0).update(128);
   const std::string tileset = test::minimalTilesetJson(3, 2);
   options.u8(8).u16(static_cast<int>(tileset.size()));

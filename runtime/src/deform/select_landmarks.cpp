@@ -145,8 +145,9 @@ SelectedLandmarks selectLandmarks(const SelectionOptions& o, const CameraView& c
   }
   for (const auto& [id, c] : roads) {
     if (roadIndex.count(id) != 0) continue;
+    const Enu position = c.position;  // a lambda may not capture a structured binding in clang 14
     const bool nearJunction = std::any_of(routeJunctions.begin(), routeJunctions.end(), [&](const Enu& j) {
-      return horizontalDistance(j, c.position) <= o.junctionRadiusM;
+      return horizontalDistance(j, position) <= o.junctionRadiusM;
     });
     if (!nearJunction) continue;
     roadIndex[id] = static_cast<std::uint32_t>(out.landmarks.size());
