@@ -35,6 +35,9 @@ using nlohmann::json;
 
 constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+// The tile's two scenes (schemas/tile-format.md, "What viewers draw"): the default one, which
+// viewers show (terrain and roads), and the landmarks, data for the runtime.
+constexpr std::size_t kViewScene = 0, kDataScene = 1;
 
 // Appends plain (uncompressed) glTF data for the overlay primitives: points and lines are small,
 // and KHR_draco_mesh_compression is defined for triangles only.
@@ -101,10 +104,14 @@ class GltfAppender {
     return static_cast<int>(doc_["materials"].size()) - 1;
   }
 
-  void node(const std::string& name, json primitive) {
+  // A node with one mesh of one primitive, a root of `scene` (kViewScene or kDataScene), raised
+  // by `liftM` metres (glTF +y, up) when that is not 0.
+  void node(const std::string& name, json primitive, std::size_t scene, double liftM = 0) {
     doc_["meshes"].push_back({{"name", name}, {"primitives", {std::move(primitive)}}});
-    doc_["nodes"].push_back({{"name", name}, {"mesh", doc_["meshes"].size() - 1}});
-    doc_["scenes"][0]["nodes"].push_back(doc_["nodes"].size() - 1);
+    json node = {{"name", name}, {"mesh", doc_["meshes"].size() - 1}};
+    if (liftM != 0) node["translation"] = {0.0, liftM, 0.0};
+    doc_["nodes"].push_back(std::move(node));
+    doc_["scenes"][scene]["nodes"].push_back(doc_["nodes"].size() - 1);
   }
 
  private:
@@ -125,7 +132,7 @@ std::array<double, 3> roadColour(RoadClass c) {
   }
 }
 
-void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
+void appendOverlay(GltfAppender& out, const TileOverlay& overlay, double roadLiftM) {
   if (!overlay.terrainLandmarks.empty()) {
     std::vector<std::array<float, 3>> pos;
     std::vector<std::uint64_t> ids, lo, hi;
@@ -138,7 +145,8 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
     json attributes = {{"POSITION", out.positions(pos)}, {"_LANDMARK_ID", out.limbs64(ids)},
                        {"_VIEW_MASK_LO", out.limbs64(lo)}, {"_VIEW_MASK_HI", out.limbs64(hi)}};
     out.node("terrain_landmarks", {{"attributes", attributes}, {"mode", 0},
-                                   {"material", out.unlitMaterial("terrain_landmarks", {1.0, 0.45, 0.0})}});
+                                   {"material", out.unlitMaterial("terrain_landmarks", {1.0, 0.45, 0.0})}},
+             kDataScene);
   }
   if (!overlay.roadLandmarks.empty()) {
     std::vector<std::array<float, 3>> pos;
@@ -156,12 +164,14 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
     json attributes = {{"POSITION", position}, {"_LANDMARK_ID", out.limbs64(ids)}, {"_OSM_WAY", out.limbs64(ways)},
                        {"_OSM_NODE", out.limbs64(nodes)}, {"_LANDMARK_INFO", out.bytes4(info)}};
     out.node("road_landmarks", {{"attributes", attributes}, {"mode", 0},
-                                {"material", out.unlitMaterial("road_landmarks", {1.0, 0.0, 0.8})}});
+                                {"material", out.unlitMaterial("road_landmarks", {1.0, 0.0, 0.8})}},
+             kDataScene);
     if (!overlay.landmarkLinks.empty()) {
       std::vector<std::uint32_t> idx;
       for (const auto& link : overlay.landmarkLinks) idx.insert(idx.end(), {link[0], link[1]});
       out.node("landmark_links", {{"attributes", {{"POSITION", position}}}, {"indices", out.indices(idx)}, {"mode", 1},
-                                  {"material", out.unlitMaterial("landmark_links", {1.0, 1.0, 0.2})}});
+                                  {"material", out.unlitMaterial("landmark_links", {1.0, 1.0, 0.2})}},
+               kDataScene);
     }
   }
   // One LINES primitive per road class, so viewers can colour and toggle classes.
@@ -185,7 +195,8 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
     const std::string name = "roads_" + std::string(roadClassName(roadClass));
     json attributes = {{"POSITION", out.positions(pos)}, {"_OSM_WAY", out.limbs64(ways)}, {"_ROAD_INFO", out.bytes4(info)}};
     out.node(name, {{"attributes", attributes}, {"indices", out.indices(idx)}, {"mode", 1},
-                    {"material", out.unlitMaterial(name, roadColour(roadClass))}});
+                    {"material", out.unlitMaterial(name, roadColour(roadClass))}},
+             kViewScene, roadLiftM);
   }
 }
 
@@ -357,8 +368,8 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                       {"filled_vertices", meta.filledVertices}}}}}};
   doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
   doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  doc["scene"] = 0;
-  doc["scenes"] = {{{"nodes", {0}}}};
+  doc["scene"] = kViewScene;
+  doc["scenes"] = {{{"name", "terrain and roads"}, {"nodes", {0}}}, {{"name", "landmarks"}, {"nodes", json::array()}}};
   doc["nodes"] = {{{"name", "terrain " + tile}, {"mesh", 0}}};
   json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
   // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
@@ -390,7 +401,8 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                         {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
 
   GltfAppender appender(doc, bin);
-  appendOverlay(appender, overlay);
+  appendOverlay(appender, overlay, encoding.roadDisplayLiftM);
+  if (doc["scenes"][kDataScene]["nodes"].empty()) doc["scenes"].erase(kDataScene);  // no landmarks
   const bool unlit = doc["materials"].size() > 1;
   if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
   doc["buffers"] = {{{"byteLength", bin.size()}}};

@@ -51,6 +51,13 @@ struct TileEncoding {
   /// 9 and 10 switch off prediction schemes and grow tiles by 25 %. With sequential connectivity
   /// 7 and 10 give identical bytes.
   int dracoEncodingSpeed = 7;
+  /// Metres the road nodes are raised for display (a node translation; their points stay exact
+  /// on the terrain, which is what the runtime reads). Viewers draw a draped line at the
+  /// terrain's own depth and it z-fights; a line pixel also lies up to half a pixel off the road,
+  /// where a slope is higher. 2 m keeps 90 % of the road pixels visible from straight above at up
+  /// to about 7 m a pixel (87 % at 13.5 m) and is far below the DEM's own vertical error:
+  /// docs/design/viewer-display.md.
+  double roadDisplayLiftM = 2.0;
 };
 
 /// What a tile records about itself, so that --resume can rebuild the tileset from the tiles.

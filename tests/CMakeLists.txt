@@ -70,6 +70,8 @@ clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_bake_small bake/test_bake_small.cpp LIBS clearroute_bake_core clearroute_tinygltf)
+clearroute_add_gtest(test_encode_tile bake/test_encode_tile.cpp LIBS clearroute_bake_core clearroute::runtime
+                     nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_synth_region bake/test_synth_region.cpp LIBS clearroute_synth_core)
 clearroute_add_gtest(test_terrain_landmarks bake/test_terrain_landmarks.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_road_landmarks bake/test_road_landmarks.cpp LIBS clearroute_bake_core)
@@ -135,7 +137,13 @@ add_test(NAME andorra_tileset_schema
 add_test(NAME andorra_threejs_render
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/3_4.glb
                  ${CLEARROUTE_TEST_SCRATCH}/andorra_3_4.png)
-set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render
+# What viewers draw of a tile (three.js and CesiumJS, from straight above): roads continuous over
+# their terrain, no landmarks (tests/js/roads_continuous.mjs; docs/design/viewer-display.md).
+add_test(NAME andorra_viewers_roads
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/roads_continuous.mjs ${ANDORRA_OUT}
+                 tiles/3_4.glb --screenshots ${CLEARROUTE_TEST_SCRATCH}/andorra_viewers)
+set_tests_properties(andorra_viewers_roads PROPERTIES TIMEOUT 400)
+set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render andorra_viewers_roads
                      PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
 
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.

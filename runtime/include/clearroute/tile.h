@@ -30,8 +30,10 @@ namespace clearroute {
 
 /// Version of the tile format this code writes. Readers accept every version up to this one.
 /// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
-/// beside it (Draco's texture-coordinate decoding was a sixth of the decode time).
-inline constexpr int kTileFormatVersion = 2;
+/// beside it (Draco's texture-coordinate decoding was a sixth of the decode time). 3: what
+/// viewers draw: the landmark nodes in a second, non-default scene, the road nodes lifted for
+/// display by a node translation (their points unchanged). The reader reads all three alike.
+inline constexpr int kTileFormatVersion = 3;
 
 /// A tile's place in the tileset's tile grid: x counts eastwards, y northwards, from 0.
 struct TileAddress {
