@@ -54,8 +54,8 @@ struct TileEncoding {
   /// Metres the road nodes are raised for display (a node translation; their points stay exact
   /// on the terrain, which is what the runtime reads). Viewers draw a draped line at the
   /// terrain's own depth and it z-fights; a line pixel also lies up to half a pixel off the road,
-  /// where a slope is higher. 2 m keeps 90 % of the road pixels visible from straight above at up
-  /// to about 7 m a pixel (87 % at 13.5 m) and is far below the DEM's own vertical error:
+  /// where a slope is higher. 2 m keeps over 90 % of the road pixels visible from straight above
+  /// at up to 13.5 m a pixel (1 m: 80 %) and is far below the DEM's own vertical error:
   /// docs/design/viewer-display.md.
   double roadDisplayLiftM = 2.0;
 };

@@ -50,7 +50,8 @@ async function main() {
   try {
     // / -> this directory's render_page.html, /node_modules/ -> our node_modules, /tile/ -> the tile's directory.
     session = await openBrowser({ roots: { '/node_modules/': path.join(HERE, 'node_modules'), '/tile/': path.dirname(tile) },
-                                  files: { '/render_page.html': path.join(HERE, 'render_page.html') },
+                                  files: { '/render_page.html': path.join(HERE, 'render_page.html'),
+                                           '/three_tile.mjs': path.join(HERE, 'three_tile.mjs') },
                                   timeoutMs: WATCHDOG_MS, name: 'render_tile' });
     const { page, problems } = session;
     const url = session.url(`/render_page.html?tile=/tile/${encodeURIComponent(path.basename(tile))}`);

@@ -2,13 +2,13 @@
 // (headless Debian chromium, offline): the roads as continuous lines over their terrain, and no
 // landmark points.
 //
-//   node roads_continuous.mjs TILESET_DIR TILE_URI [--min-fraction 0.9] [--height 4500] [--lift M] [--screenshots DIR]
+//   node roads_continuous.mjs TILESET_DIR TILE_URI [--min-fraction 0.9] [--height 9000] [--lift M] [--screenshots DIR]
 //
 // Roads are draped on the very triangles they lie over, so a viewer drawing a line at the
 // terrain's own depth gets z-fighting: the terrain wins some of its pixels and the road reads as
 // a dotted line. The tile lifts its road nodes for display (schemas/tile-format.md, "Display").
 // roads_page.html looks straight down at the tile (from --height metres above its box centre,
-// 60 degrees over 768 pixels: 6.8 m a pixel at the default) and renders it whole and its roads alone; at
+// 60 degrees over 768 pixels: the whole tile at the default, 13.5 m a pixel) and renders it whole and its roads alone; at
 // least --min-fraction of the pixels the roads cover alone must show the road colour in the
 // whole render too (tunnels, under the terrain, keep it a little below 1).
 // Landmarks are data for the runtime, not for the eye: with the terrain and road nodes hidden,
@@ -80,7 +80,7 @@ const kind = (json, node) => {
 
 function parseArgs(argv) {
   const args = [...argv];
-  const options = { minFraction: 0.9, lift: null, height: 4500, screenshots: null };
+  const options = { minFraction: 0.9, lift: null, height: 9000, screenshots: null };
   for (const [flag, key, parse] of [['--min-fraction', 'minFraction', Number], ['--lift', 'lift', Number],
                                     ['--height', 'height', Number], ['--screenshots', 'screenshots', String]]) {
     const i = args.indexOf(flag);
@@ -133,7 +133,8 @@ async function main() {
     session = await openBrowser({ roots: { '/node_modules/': path.join(HERE, 'node_modules'),
                                            '/cesium/': path.join(HERE, 'node_modules', 'cesium', 'Build', 'Cesium'),
                                            '/work/': work },
-                                  files: { '/roads_page.html': path.join(HERE, 'roads_page.html') },
+                                  files: { '/roads_page.html': path.join(HERE, 'roads_page.html'),
+                                           '/three_tile.mjs': path.join(HERE, 'three_tile.mjs') },
                                   timeoutMs: TIMEOUT_MS, name: 'roads_continuous' });
     const { page, problems } = session;
     const results = {};
