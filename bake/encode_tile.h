@@ -1,6 +1,8 @@
 // Stage "encode_tile": Draco-compress the tile mesh and wrap it, with its texture, in a GLB
 // (schemas/tile-format.md). Positions are quantised on the tileset-wide grid of GridPlan, so a
-// border vertex decodes to the same floats in both of its tiles.
+// border vertex decodes to the same floats in both of its tiles. Viewers draw the default scene,
+// the terrain and the roads (lifted for display); the landmarks are a second scene, for the runtime
+// (docs/design/viewer-display.md).
 #pragma once
 
 #include "bake.h"

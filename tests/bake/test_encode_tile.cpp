@@ -45,18 +45,21 @@ bake::TileOverlay overlay(bool landmarks) {
   if (landmarks) {
     o.terrainLandmarks.push_back({7, {10.0f, 20.0f, 1200.0f}, {1, 0, 0, 0x80000000u}});
     o.roadLandmarks.push_back({8, {5.0f, 5.0f, 1200.0f}, RoadLandmarkKind::Junction, RoadClass::Primary, 11, 12, true});
-    o.roadLandmarks.push_back({9, {45.0f, 45.0f, 1200.0f}, RoadLandmarkKind::DeadEnd, RoadClass::Primary, 11, 13, true});
+    o.roadLandmarks.push_back(
+        {9, {45.0f, 45.0f, 1200.0f}, RoadLandmarkKind::DeadEnd, RoadClass::Primary, 11, 13, true});
     o.landmarkLinks.push_back({0, 1});
   }
   // Heights that a lift applied to the points themselves would not give back exactly.
-  o.roads.push_back({11, RoadClass::Primary, 0, {{5.0f, 5.0f, 1200.1234f}, {25.0f, 25.0f, 1199.9876f}, {45.0f, 45.0f, 1200.3333f}}});
+  o.roads.push_back(
+      {11, RoadClass::Primary, 0, {{5.0f, 5.0f, 1200.1234f}, {25.0f, 25.0f, 1199.9876f}, {45.0f, 45.0f, 1200.3333f}}});
   o.roads.push_back({14, RoadClass::Service, 0, {{0.0f, 40.0f, 1200.0001f}, {50.0f, 40.0f, 1200.0002f}}});
   return o;
 }
 
 std::vector<std::uint8_t> encode(const bake::TileOverlay& o) {
   const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G'};  // embedded as bytes; never decoded here
-  return bake::encodeTile(oneCell(), png, quantization(), bake::TileEncoding{}, {{0, 0}, std::string(64, 'a'), 0}, o).glb;
+  return bake::encodeTile(oneCell(), png, quantization(), bake::TileEncoding{}, {{0, 0}, std::string(64, 'a'), 0}, o)
+      .glb;
 }
 
 json tileJson(const std::vector<std::uint8_t>& glb) {
@@ -65,7 +68,9 @@ json tileJson(const std::vector<std::uint8_t>& glb) {
   return json::parse(chunks.value->json);
 }
 
-std::string meshName(const json& doc, std::size_t node) { return doc["meshes"][doc["nodes"][node]["mesh"].get<std::size_t>()]["name"]; }
+std::string meshName(const json& doc, std::size_t node) {
+  return doc["meshes"][doc["nodes"][node]["mesh"].get<std::size_t>()]["name"];
+}
 
 }  // namespace
 
@@ -104,7 +109,8 @@ TEST(EncodeTile, TheReaderGetsTheExactRoadPointsAndEveryLandmark) {
   ASSERT_EQ(tile.value->roads.size(), in.roads.size());
   for (std::size_t r = 0; r < in.roads.size(); ++r) {
     EXPECT_EQ(tile.value->roads[r].wayId, in.roads[r].wayId);
-    EXPECT_EQ(tile.value->roads[r].points, in.roads[r].points);  // bit-identical: the lift is the node's, not the data's
+    EXPECT_EQ(tile.value->roads[r].points,
+              in.roads[r].points);  // bit-identical: the lift is the node's, not the data's
   }
   ASSERT_EQ(tile.value->terrainLandmarks.size(), 1u);
   EXPECT_EQ(tile.value->terrainLandmarks[0].id, 7u);
