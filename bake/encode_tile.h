@@ -1,6 +1,8 @@
 // Stage "encode_tile": Draco-compress the tile mesh and wrap it, with its texture, in a GLB
 // (schemas/tile-format.md). Positions are quantised on the tileset-wide grid of GridPlan, so a
-// border vertex decodes to the same floats in both of its tiles.
+// border vertex decodes to the same floats in both of its tiles. Viewers draw the default scene,
+// the terrain and the roads (lifted for display); the landmarks are a second scene, for the runtime
+// (docs/design/viewer-display.md).
 #pragma once
 
 #include "bake.h"
@@ -51,6 +53,13 @@ struct TileEncoding {
   /// 9 and 10 switch off prediction schemes and grow tiles by 25 %. With sequential connectivity
   /// 7 and 10 give identical bytes.
   int dracoEncodingSpeed = 7;
+  /// Metres the road nodes are raised for display (a node translation; their points stay exact
+  /// on the terrain, which is what the runtime reads). Viewers draw a draped line at the
+  /// terrain's own depth and it z-fights; a line pixel also lies up to half a pixel off the road,
+  /// where a slope is higher. 2 m keeps over 90 % of the road pixels visible from straight above
+  /// at up to 13.5 m a pixel (1 m: 80 %) and is far below the DEM's own vertical error:
+  /// docs/design/viewer-display.md.
+  double roadDisplayLiftM = 2.0;
 };
 
 /// What a tile records about itself, so that --resume can rebuild the tileset from the tiles.
