@@ -206,8 +206,13 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
   walk.sampleSpacingM = r.sampleSpacingM;
   walk.marchStepM = r.marchStepM;
   for (int pass = 0; pass < 2; ++pass) {
-    ws.raise.assign(phi.v.begin(), phi.v.end());
+    // The raised field starts as a copy of phi, made at the first stamp: most frames need none.
     bool raised = false;
+    auto stampAt = [&](double e, double n, double value) {
+      if (!raised) ws.raise.assign(phi.v.begin(), phi.v.end());
+      raised = true;
+      stamp(phi, ws.raise, e, n, value, r.innerRadiusM, r.outerRadiusM);
+    };
     for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + walk.lookAheadM);
          dist += r.sampleSpacingM) {
       const auto it = std::upper_bound(route.distanceM.begin(), route.distanceM.end(), dist);
@@ -242,7 +247,7 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
       const double fs = std::max(phiS, phiF);
       bool any = false;
       if (phiF > phiS) {
-        stamp(phi, ws.raise, s.e, s.n, phiF, r.innerRadiusM, r.outerRadiusM);
+        stampAt(s.e, s.n, phiF);
         any = true;
       }
       // The kernel is flat within innerRadiusM, so a failing point whose four field samples all lie
@@ -254,12 +259,11 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
         if ((x.aX + phiX * (x.bX - x.aX)) - fs * ws.line.bS + x.margin <= 0) continue;
         any = true;
         if (last != nullptr && std::hypot(x.x.e - last->e, x.x.n - last->n) < skip) continue;
-        stamp(phi, ws.raise, x.x.e, x.x.n, phiF, r.innerRadiusM, r.outerRadiusM);
+        stampAt(x.x.e, x.x.n, phiF);
         last = &x.x;
       }
       if (!any) continue;
       ++result.samplesRepaired;
-      raised = true;
     }
     if (!raised) break;
     for (std::size_t k = 0; k < phi.v.size(); ++k) {
