@@ -94,19 +94,11 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
                      FrameBuffers& buffers, std::vector<RouteSample>* ghost, DriveGl* gl) {
   ViewFrame out;
   auto t = Clock::now();
-  if (gl != nullptr) {
+  if (gl != nullptr)  // the GL renderer draws the lines and the car too, without depth writes
     out.errors =
         gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
-    out.renderMs = msSince(t);
-    t = Clock::now();
-    out.terrainDrawn = drewTerrain(buffers);
-    out.vis = ghost != nullptr ? measureRouteVisibility(view, buffers, route, carDistanceM, visibility, *ghost)
-                               : measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
-    out.metricsMs = msSince(t);
-    if (ghost != nullptr) drawLines(view, hiddenRouteGhost(*ghost), buffers);
-    return out;
-  }
-  renderTerrain(view, scene.meshes, buffers, shading);
+  else
+    renderTerrain(view, scene.meshes, buffers, shading);
   out.renderMs = msSince(t);
   t = Clock::now();
   out.terrainDrawn = drewTerrain(buffers);
@@ -114,9 +106,9 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
                              : measureRouteVisibility(view, buffers, route, carDistanceM, visibility);
   out.metricsMs = msSince(t);
   t = Clock::now();
-  drawLines(view, scene.lines, buffers);
+  if (gl == nullptr) drawLines(view, scene.lines, buffers);
   if (ghost != nullptr) drawLines(view, hiddenRouteGhost(*ghost), buffers);
-  drawCar(view, scene.car, headingRad, buffers);
+  if (gl == nullptr) drawCar(view, scene.car, headingRad, buffers);
   out.renderMs += msSince(t);
   return out;
 }

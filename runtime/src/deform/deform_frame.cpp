@@ -189,11 +189,9 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
     };
     for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + fo.lookAheadM);
          dist += fo.sampleSpacingM) {
-      const auto it = std::upper_bound(route.distanceM.begin(), route.distanceM.end(), dist);
-      const std::size_t seg = std::min<std::size_t>(
-          static_cast<std::size_t>(std::max<std::ptrdiff_t>(it - route.distanceM.begin() - 1, 0)), route.points.size() - 2);
-      if (route.tunnel.size() == route.points.size() && route.tunnel[seg] != 0 && route.tunnel[seg + 1] != 0) continue;
-      const Enu s = pointAtDistance(route, dist);
+      const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
+      if (!sample) continue;
+      const Enu s = *sample;
       const double w = regionWeight(o.selection.region, camera, car, s);
       if (w <= 0) continue;
       if (!walkSightLine(fo, fo.marginPx, camera, car.u, s, heights, line)) continue;

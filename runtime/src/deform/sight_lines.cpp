@@ -40,6 +40,16 @@ double heightOn(const HeightRaster& r, double e, double n) {
 
 }  // namespace
 
+std::optional<Enu> routeSampleOutsideTunnel(const Route& route, double distanceM) {
+  if (route.points.size() < 2 || route.distanceM.size() != route.points.size()) return std::nullopt;
+  const auto it = std::upper_bound(route.distanceM.begin(), route.distanceM.end(), distanceM);
+  const std::size_t seg = std::min<std::size_t>(
+      static_cast<std::size_t>(std::max<std::ptrdiff_t>(it - route.distanceM.begin() - 1, 0)), route.points.size() - 2);
+  if (route.tunnel.size() == route.points.size() && route.tunnel[seg] != 0 && route.tunnel[seg + 1] != 0)
+    return std::nullopt;
+  return pointAtDistance(route, distanceM);
+}
+
 HeightRaster mergeHeightRasters(std::span<const HeightRaster* const> rasters) {
   HeightRaster out;
   double step = 0, x0 = 0, y0 = 0, x1 = 0, y1 = 0;
@@ -215,11 +225,9 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
     };
     for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + walk.lookAheadM);
          dist += r.sampleSpacingM) {
-      const auto it = std::upper_bound(route.distanceM.begin(), route.distanceM.end(), dist);
-      const std::size_t seg = std::min<std::size_t>(
-          static_cast<std::size_t>(std::max<std::ptrdiff_t>(it - route.distanceM.begin() - 1, 0)), route.points.size() - 2);
-      if (route.tunnel.size() == route.points.size() && route.tunnel[seg] != 0 && route.tunnel[seg + 1] != 0) continue;
-      const Enu s = pointAtDistance(route, dist);
+      const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
+      if (!sample) continue;
+      const Enu s = *sample;
       const ScreenPoint ps = projectToScreen(camera, s);
       if (!ps.inFront || ps.x < 0 || ps.y < 0 || ps.x >= camera.width || ps.y >= camera.height) continue;
       if (!walkSightLine(walk, r.marginPx, camera, frame.planeHeightM, s, heights, ws.line)) continue;

@@ -19,10 +19,16 @@
 #include <clearroute/route.h>
 
 #include <array>
+#include <optional>
 #include <span>
 #include <vector>
 
 namespace clearroute::detail {
+
+/// The route's point `distanceM` metres along it (clamped to the route), or nothing when it lies
+/// in a tunnel (both ends of its segment flagged): the samples of the route ahead that the floor
+/// and the repair walk sight lines to. Pure.
+CLEARROUTE_DEFORM_EXPORT std::optional<Enu> routeSampleOutsideTunnel(const Route& route, double distanceM);
 
 /// Height rasters of several tiles (rasterizeHeights, all with the same step and origins on one
 /// grid of that step) merged into one over their union; NaN where none has terrain. Rasters on
