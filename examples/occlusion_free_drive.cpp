@@ -37,9 +37,7 @@ int main(int argc, char** argv) {
   auto stream = TileStream::open(makeFetcher(tiles), cache);
   if (!stream.ok()) return fail(tiles + ": " + stream.errors.joinedErrors());
   const TilesetInfo& tileset = (*stream.value)->tileset();
-  const auto bytes = makeFetcher(tiles)->fetch("routing_graph.bin");
-  if (!bytes.ok()) return fail(bytes.errors.joinedErrors());
-  const auto graph = parseRoutingGraph(*bytes.value);
+  const auto graph = fetchRoutingGraph(tiles);
   if (!graph.ok()) return fail(graph.errors.joinedErrors());
 
   // The head unit's route: a polyline in WGS84, matched to the baked roads and their landmarks.

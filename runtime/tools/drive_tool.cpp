@@ -336,10 +336,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
   if (!opened.ok()) return fail(o.tiles + ": " + opened.errors.joinedErrors());
   TileStream& stream = **opened.value;
   const TilesetInfo& tileset = stream.tileset();
-  auto graphBytes = makeFetcher(o.tiles)->fetch("routing_graph.bin");
-  if (!graphBytes.ok()) return fail(o.tiles + ": no routing graph (bake with --roads): " + graphBytes.errors.joinedErrors());
-  const auto graph = parseRoutingGraph(*graphBytes.value);
-  if (!graph.ok()) return fail(o.tiles + "/routing_graph.bin: " + graph.errors.joinedErrors());
+  const auto graph = fetchRoutingGraph(o.tiles);
+  if (!graph.ok()) return fail(graph.errors.joinedErrors());
 
   // The route: a route file matched to the roads, or node ids (WGS84 points snapped to the nearest
   // road node within the limit).

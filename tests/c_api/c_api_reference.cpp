@@ -54,9 +54,7 @@ int main(int argc, char** argv) {
   if (!stream.ok()) return fail(stream.errors.joinedErrors());
   TileStream& s = **stream.value;
   const TilesetInfo& tileset = s.tileset();
-  const auto bytes = makeFetcher(tiles)->fetch("routing_graph.bin");
-  if (!bytes.ok()) return fail(bytes.errors.joinedErrors());
-  const auto graph = parseRoutingGraph(*bytes.value);
+  const auto graph = fetchRoutingGraph(tiles);
   if (!graph.ok()) return fail(graph.errors.joinedErrors());
   const auto polyline = readRouteFile(argv[2]);
   if (!polyline.ok()) return fail(polyline.errors.joinedErrors());

@@ -49,9 +49,7 @@ std::string forEachRouteKeyframe(const std::filesystem::path& tiles, const std::
   if (!opened.ok()) return tiles.string() + ": " + opened.errors.joinedErrors();
   TileStream& stream = **opened.value;
   const TilesetInfo& tileset = stream.tileset();
-  auto graphBytes = makeFetcher(tiles.string())->fetch("routing_graph.bin");
-  if (!graphBytes.ok()) return graphBytes.errors.joinedErrors();
-  const auto graph = parseRoutingGraph(*graphBytes.value);
+  const auto graph = fetchRoutingGraph(tiles.string());
   if (!graph.ok()) return graph.errors.joinedErrors();
   const auto route = findRoute(*graph.value, fromNode, toNode);
   if (!route.ok()) return route.errors.joinedErrors();

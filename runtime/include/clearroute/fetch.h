@@ -14,6 +14,7 @@
 
 #include <clearroute/stream_export.h>
 #include <clearroute/result.h>
+#include <clearroute/routing_graph.h>
 
 #include <atomic>
 #include <cstdint>
@@ -107,5 +108,10 @@ class CLEARROUTE_STREAM_EXPORT HttpFetcher final : public Fetcher {
 
 /// "http://..." or "https://..." gives an HttpFetcher, anything else a FileFetcher of that directory.
 CLEARROUTE_STREAM_EXPORT std::unique_ptr<Fetcher> makeFetcher(const std::string& location);
+
+/// The routing graph beside the tileset at `location` (routing_graph.bin, through makeFetcher),
+/// decoded and validated. Errors name the location: "LOCATION: no routing graph (bake with
+/// --roads): ..." when it cannot be fetched, "LOCATION/routing_graph.bin: ..." when it is malformed.
+CLEARROUTE_STREAM_EXPORT Result<RoutingGraph> fetchRoutingGraph(const std::string& location);
 
 }  // namespace clearroute

@@ -152,11 +152,8 @@ cr_status cr_tileset_open(const char* location, const cr_tileset_options* option
       return fail(badOptions ? CR_ERROR_ARGUMENT : CR_ERROR_TILESET, t->location + ": " + opened.errors.joinedErrors());
     }
     t->stream = std::move(*opened.value);
-    auto bytes = makeFetcher(t->location)->fetch("routing_graph.bin");
-    if (!bytes.ok())
-      return fail(CR_ERROR_TILESET, t->location + ": no routing graph (bake with --roads): " + bytes.errors.joinedErrors());
-    auto graph = parseRoutingGraph(*bytes.value);
-    if (!graph.ok()) return fail(CR_ERROR_TILESET, t->location + "/routing_graph.bin: " + graph.errors.joinedErrors());
+    auto graph = fetchRoutingGraph(t->location);
+    if (!graph.ok()) return fail(CR_ERROR_TILESET, graph.errors.joinedErrors());
     t->graph = std::move(*graph.value);
     t->matcher = std::make_unique<RouteMatcher>(t->graph, tilesetExtent(t->stream->tileset()));
     *out = t.release();

@@ -325,4 +325,19 @@ std::unique_ptr<Fetcher> makeFetcher(const std::string& location) {
   return std::make_unique<FileFetcher>(location);
 }
 
+Result<RoutingGraph> fetchRoutingGraph(const std::string& location) {
+  Result<RoutingGraph> out;
+  const auto bytes = makeFetcher(location)->fetch("routing_graph.bin");
+  if (!bytes.ok()) {
+    out.errors.addError(location + ": no routing graph (bake with --roads): " + bytes.errors.joinedErrors());
+    return out;
+  }
+  auto graph = parseRoutingGraph(*bytes.value);
+  if (!graph.ok()) {
+    out.errors.addError(location + "/routing_graph.bin: " + graph.errors.joinedErrors());
+    return out;
+  }
+  return graph;
+}
+
 }  // namespace clearroute
