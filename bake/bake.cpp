@@ -38,6 +38,22 @@ namespace {
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
 
+// What one worker thread keeps between tiles: its DEM reader and its PROJ transformation.
+struct Worker {
+  DemSampler sampler;
+  GridProjection projection;
+  Worker(const DemSource& dem, const GridPlan& plan) : sampler(dem, plan), projection(plan) {}
+};
+
+// The margin a level-0 tile reads around itself, in vertices: one ring for the normals, the
+// landmark margin for the silhouettes, and the void search on top (a filled height is final once
+// all its search rays fit in the window).
+int lookMargin(const BakeSettings& settings, const GridPlan& plan) {
+  const bool silhouettes = settings.silhouettes.directionCount > 0;
+  return silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
+}
+int readMargin(const BakeSettings& settings, const GridPlan& plan) { return settings.voidSearchCells + lookMargin(settings, plan); }
+
 // A tile left by an earlier bake is reused only if it decodes, is the tile we want, and was made
 // from the same inputs and settings (same bake id).
 std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddress address, const std::string& bakeId) {
@@ -45,41 +61,39 @@ std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddre
   if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
   const auto bytes = readFileBytes(path);
   const auto tile = decodeTile(bytes);
-  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
+  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId ||
+      tile.value->frame.kind != TileFrame::Kind::EcefOffset)
+    return std::nullopt;
   const auto glb = parseGlb(bytes);
   TileRecord record;
   record.address = address;
   record.bytes = bytes.size();
   try {
     record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
-  record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+    record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
   } catch (const std::exception&) {
     return std::nullopt;
   }
-  // Bounds of the positions, which are ENU after decodeTile; the same floats the writer saw.
-  record.minEnu = {1e300, 1e300, 1e300};
-  record.maxEnu = {-1e300, -1e300, -1e300};
-  const auto& p = tile.value->positions;
-  for (std::size_t v = 0; v + 2 < p.size(); v += 3)
-    for (int a = 0; a < 3; ++a) {
-      record.minEnu[a] = std::min(record.minEnu[a], static_cast<double>(p[v + a]));
-      record.maxEnu[a] = std::max(record.maxEnu[a], static_cast<double>(p[v + a]));
-    }
+  // The same floats and the same frame the writer measured its bounds on.
+  record.origin = tile.value->frame.ecefOrigin;
+  record.bounds = tileBounds(tile.value->positions, LocalFrame(ecefToGeodetic(record.origin)));
+  record.triangles = static_cast<std::int64_t>(tile.value->triangleCount());
   return record;
 }
 
-// Terrain silhouette landmarks owned by `tile`, from the filled heights around it.
-std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EnuGrid& enu,
+// Terrain silhouette landmarks owned by `tile`, from the filled heights around it, computed in the
+// tile's ENU frame and stored on its lattice.
+std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EcefGrid& ecef,
                                                        const OwnedRange& own, const GridPlan& plan,
-                                                       const SilhouetteOptions& options) {
-  const VertexRange& r = enu.range;
+                                                       const SilhouetteOptions& options, const TileLattice& lattice) {
+  const VertexRange& r = ecef.range;
   std::vector<double> heights, xyz;
-  heights.reserve(enu.points.size());
-  xyz.reserve(enu.points.size() * 3);
+  heights.reserve(ecef.points.size());
+  xyz.reserve(ecef.points.size() * 3);
   for (int j = r.j0; j <= r.j1; ++j)
     for (int i = r.i0; i <= r.i1; ++i) {
       heights.push_back(window.heightM[window.index(i, j)]);
-      const Enu& p = enu.at(i, j);
+      const Enu p = lattice.enu.fromEcef(ecef.at(i, j));
       xyz.insert(xyz.end(), {p.e, p.n, p.u});
     }
   TerrainWindow w;
@@ -92,27 +106,25 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   w.enu = xyz;
   std::vector<TerrainLandmarkPoint> out;
   for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options))
-    out.push_back({l.id, {static_cast<float>(l.enu[0]), static_cast<float>(l.enu[1]), static_cast<float>(l.enu[2])},
-                   l.viewMask});
+    out.push_back({l.id, latticeOffset(lattice, lattice.enu.toEcef({l.enu[0], l.enu[1], l.enu[2]})), l.viewMask});
   return out;
 }
 
-TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+TileRecord bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
                     const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
   const OwnedRange own = ownedRange(plan, address);
-  // Heights must be final (window-independent) wherever a later stage looks: one ring for the
-  // normals, the landmark margin for the silhouettes. A filled height is final once all its
-  // search rays fit in the window, hence the void search on top.
+  const TileLattice lattice = tileLattice(plan, address, worker.projection);
   const bool silhouettes = settings.silhouettes.directionCount > 0;
-  const int lookMargin = silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
-  VertexWindow window = sampler.sample(grownRange(plan, tile, settings.voidSearchCells + lookMargin));
+  const int look = lookMargin(settings, plan);
+  VertexWindow window = worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look));
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
   TileRecord record;
   record.address = address;
+  record.partial = isPartial(plan, address, readMargin(settings, plan));
   for (int j = around.j0; j <= around.j1; ++j)
     for (int i = around.i0; i <= around.i1; ++i) {
       const std::uint8_t s = window.state[window.index(i, j)];
@@ -126,9 +138,9 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
       if (s == kFilledCell && own.contains(i, j)) ++record.filledVertices;
     }
 
-  const EnuGrid enu = toEnuGrid(window, grownRange(plan, tile, lookMargin), plan);
-  const TileGeometry geometry = buildMesh(window, enu, tile, plan);
-  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, enu, own, plan, settings.silhouettes);
+  const EcefGrid ecef = toEcefGrid(window, grownRange(plan, tile, look));
+  const TileGeometry geometry = buildMesh(window, ecef, tile, plan, lattice);
+  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
   const auto png = encodePng(rgb, tile.width(), tile.height());
@@ -137,11 +149,12 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
   encoding.texcoordBits = settings.texcoordBits;
   encoding.connectivity = settings.dracoConnectivity;
   encoding.normalPrediction = settings.dracoNormalPrediction;
-  const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
+  const EncodedTile encoded = encodeTile(geometry, png, lattice, encoding,
                                          TileMetadata{address, bakeId, record.filledVertices}, overlay);
   writeFileAtomically(path, encoded.glb);
-  record.minEnu = encoded.minEnu;
-  record.maxEnu = encoded.maxEnu;
+  record.origin = lattice.origin;
+  record.bounds = encoded.bounds;
+  record.triangles = static_cast<std::int64_t>(encoded.triangles);
   record.bytes = encoded.glb.size();
   return record;
 }
@@ -199,7 +212,8 @@ BakeReport runBake(const BakeSettings& settings) {
 
   // 5. Roads on the terrain: draped from the same filled grid as the tiles, their landmarks,
   //    and each tile's share.
-  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tilesX) * static_cast<std::size_t>(plan.tilesY));
+  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tileRange.width()) *
+                                    static_cast<std::size_t>(plan.tileRange.height()));
   if (network) {
     drapeRoads(*network, dem, plan, settings);
     const RoadLandmarks landmarks = findRoadLandmarks(*network, plan, settings.roadLandmarks);
@@ -226,15 +240,14 @@ BakeReport runBake(const BakeSettings& settings) {
   std::filesystem::remove(settings.outDir / "tileset.json");
   std::filesystem::remove(settings.outDir / kRoutingGraphFileName);
 
-  std::vector<TileAddress> addresses;
-  for (int y = 0; y < plan.tilesY; ++y)
-    for (int x = 0; x < plan.tilesX; ++x) addresses.push_back({x, y});
+  const std::vector<TileAddress>& addresses = plan.tiles;
   std::vector<TileRecord> records(addresses.size());
   std::vector<char> resumed(addresses.size(), 0);
   Progress progress(static_cast<int>(addresses.size()), settings.progressBar);
   const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::task_arena arena(threads);
-  tbb::enumerable_thread_specific<std::unique_ptr<DemSampler>> samplers;
+  tbb::enumerable_thread_specific<std::unique_ptr<Worker>> workers;
+  ensureWritableDirectory(tilesDir / "0");
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, addresses.size(), [&](std::size_t k) {
       const TileAddress a = addresses[k];
@@ -242,14 +255,15 @@ BakeReport runBake(const BakeSettings& settings) {
       if (settings.resume) {
         if (auto kept = reuseTile(path, a, content.bakeId)) {
           records[k] = *kept;
+          records[k].partial = isPartial(plan, a, readMargin(settings, plan));
           resumed[k] = 1;
           progress.tick(tileName(a) + " kept");
           return;
         }
       }
-      auto& sampler = samplers.local();
-      if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
-      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]));
+      auto& worker = workers.local();
+      if (!worker) worker = std::make_unique<Worker>(dem, plan);
+      records[k] = bakeTile(*worker, plan, settings, a, content.bakeId, path, std::move(overlays[tileSlot(plan, a)]));
       progress.tick(tileName(a));
     });
   });
@@ -257,9 +271,9 @@ BakeReport runBake(const BakeSettings& settings) {
 
   // 7. The routing graph of the whole region, then the tileset, last.
   if (network) {
-    auto toEnu = std::make_shared<GridToEnu>(plan);
+    auto projection = std::make_shared<GridProjection>(plan);
     const RoutingGraphReport g = writeRoutingGraph(settings.outDir / kRoutingGraphFileName, *network,
-                                                   [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); },
+                                                   [projection](double e, double n, double h) { return projection->enu(e, n, h); },
                                                    plan.frame.origin());
     content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(settings.outDir / kRoutingGraphFileName)};
     content.routingGraphEdges = g.directedEdges;
@@ -272,7 +286,11 @@ BakeReport runBake(const BakeSettings& settings) {
     report.bytesWritten += resumed[k] ? 0 : records[k].bytes;
     (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
   }
-  report.gridVertices = static_cast<std::int64_t>(plan.verticesX) * plan.verticesY;
+  for (const TileAddress& a : addresses) {
+    const OwnedRange own = ownedRange(plan, a);
+    report.gridVertices += static_cast<std::int64_t>(own.i1 - own.i0) * (own.j1 - own.j0);
+  }
+  for (const TileRecord& r : records) report.tilesPartial += r.partial;
   report.sourcePosts = stats.posts;
   report.sourceVoidPosts = stats.voidPosts;
   report.heightMinM = stats.minM;

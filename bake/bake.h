@@ -28,8 +28,12 @@ struct BakeSettings {
   double gridSpacingM = 50.0;     ///< grid step in the bake CRS, metres (the paper's 50 m DEMs)
   std::string crs;                ///< "EPSG:n" of a projected metric CRS; empty: UTM zone of the DEM centre
   int tileCells = 256;            ///< cells per tile side
-  std::optional<std::array<double, 4>> bboxDeg;  ///< west, south, east, north (WGS84 degrees)
-  double positionStepM = 0.25;    ///< Draco position quantisation step, metres (must be <= 0.5)
+  /// West, south, east, north (WGS84 degrees): bake only the tiles that meet it. It selects
+  /// whole tiles and changes nothing inside them (plan_grid.h).
+  std::optional<std::array<double, 4>> bboxDeg;
+  /// Level-0 position lattice step, metres: a power of two <= 0.5. 2^-7 (7.8 mm) keeps every
+  /// decoded vertex within 6.8 mm of its exact point (half a step along each axis).
+  double positionStepM = 0.0078125;
   int normalBits = 12;            ///< Draco octahedral normal quantisation bits
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
   DracoConnectivity dracoConnectivity = DracoConnectivity::Sequential;  ///< see TileEncoding
@@ -53,7 +57,8 @@ struct BakeReport {
   int tilesTotal = 0;
   int tilesWritten = 0;
   int tilesResumed = 0;
-  std::int64_t gridVertices = 0;     ///< vertices of the bake grid (each counted once)
+  int tilesPartial = 0;              ///< level-0 tiles on the DEM's edge (plan_grid.h): not all of their margin has data
+  std::int64_t gridVertices = 0;     ///< level-0 grid vertices of the baked tiles (each counted once)
   std::int64_t sourcePosts = 0;      ///< posts (pixels) of the input DEM
   std::int64_t sourceVoidPosts = 0;  ///< of which nodata
   std::int64_t filledVertices = 0;   ///< grid vertices whose height was filled by interpolation

@@ -56,20 +56,19 @@ class GltfAppender {
     return static_cast<int>(doc_["accessors"].size()) - 1;
   }
 
-  // ENU points as glTF (e, u, -n) floats, with the min/max POSITION requires.
-  int positions(const std::vector<std::array<float, 3>>& enu) {
+  // Points in the tile's frame (ECEF offsets), with the min/max POSITION requires.
+  int positions(const std::vector<std::array<float, 3>>& points) {
     std::vector<float> xyz;
-    xyz.reserve(enu.size() * 3);
+    xyz.reserve(points.size() * 3);
     std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
-    for (const auto& p : enu) {
-      const float v[3] = {p[0], p[2], -p[1]};
+    for (const auto& v : points) {
       for (int a = 0; a < 3; ++a) {
         xyz.push_back(v[a]);
         lo[a] = std::min(lo[a], v[a]);
         hi[a] = std::max(hi[a], v[a]);
       }
     }
-    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, enu.size(), "VEC3");
+    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, points.size(), "VEC3");
     doc_["accessors"][static_cast<std::size_t>(a)]["min"] = lo;
     doc_["accessors"][static_cast<std::size_t>(a)]["max"] = hi;
     return a;
@@ -101,10 +100,12 @@ class GltfAppender {
     return static_cast<int>(doc_["materials"].size()) - 1;
   }
 
+  // A node with one mesh of one primitive, a child of the tile's root node 0 (whose matrix
+  // turns the tile's frame upright).
   void node(const std::string& name, json primitive) {
     doc_["meshes"].push_back({{"name", name}, {"primitives", {std::move(primitive)}}});
     doc_["nodes"].push_back({{"name", name}, {"mesh", doc_["meshes"].size() - 1}});
-    doc_["scenes"][0]["nodes"].push_back(doc_["nodes"].size() - 1);
+    doc_["nodes"][0]["children"].push_back(doc_["nodes"].size() - 1);
   }
 
  private:
@@ -191,73 +192,64 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
 
 // The tile's texture coordinates as a plain glTF accessor must follow Draco's decoded point order,
 // which Draco chooses (edgebreaker reorders vertices; sequential coding keeps them). Each decoded
-// point is matched to its source grid vertex by position: quantisation moves a vertex by at most
-// half a step (<= 0.25 m), the grid spacing is tens of metres, so the nearest source vertex in plan
-// is unambiguous, and a source vertex within 1 m is that match. Values are UNSIGNED_SHORT
-// normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
-std::vector<std::uint16_t> texcoordsInDecodedOrder(const draco::Mesh& decoded, const draco::PointAttribute& pos,
-                                                   const TileGeometry& geometry, const std::string& tile) {
-  const std::size_t sources = geometry.positionsGltf.size() / 3;
-  // Buckets of kCellM x kCellM in plan (glTF x, z); a point's match lies in its bucket or a neighbour.
-  // Built on first need only: with sequential coding every point is its own source vertex (the
-  // bucket search took 30 % of the bake's CPU time).
-  constexpr double kCellM = 4;
-  constexpr double kMatchM2 = 1.0;  // metres squared: far more than any quantisation error
-  auto cellOf = [](double x, double z) {
-    return std::pair<std::int64_t, std::int64_t>{static_cast<std::int64_t>(std::floor(x / kCellM)),
-                                                 static_cast<std::int64_t>(std::floor(z / kCellM))};
+// point is matched to its source grid vertex by position, exactly: positions are lattice points,
+// which Draco's quantisation on the same lattice reproduces to the bit (encodeTile checks). Values
+// are UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
+std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& decoded, const TileGeometry& geometry,
+                                                   const std::string& tile) {
+  const std::size_t sources = geometry.positions.size() / 3;
+  auto same = [&](std::size_t s, const float* v) {
+    return geometry.positions[s * 3] == v[0] && geometry.positions[s * 3 + 1] == v[1] && geometry.positions[s * 3 + 2] == v[2];
   };
-  std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint32_t>> buckets;
-  auto planDistance2 = [&](std::size_t s, const float* v) {
-    const double ex = geometry.positionsGltf[s * 3] - v[0], ez = geometry.positionsGltf[s * 3 + 2] - v[2];
-    return ex * ex + ez * ez;
-  };
+  // Built on first need only: with sequential coding every point is its own source vertex.
+  std::map<std::array<float, 3>, std::uint32_t> bySource;
   auto toU16 = [](float t) {
     const double q = std::round(static_cast<double>(t) * 65535.0);
     return static_cast<std::uint16_t>(std::clamp(q, 0.0, 65535.0));
   };
-  std::vector<std::uint16_t> out(static_cast<std::size_t>(decoded.num_points()) * 2);
-  for (draco::PointIndex p(0); p < decoded.num_points(); ++p) {
-    float v[3];
-    pos.ConvertValue<float, 3>(pos.mapped_index(p), v);
-    std::int64_t match = -1;
-    if (p.value() < sources && planDistance2(p.value(), v) < kMatchM2) {
-      match = p.value();
-    } else {
-      if (buckets.empty())
-        for (std::size_t s = 0; s < sources; ++s)
-          buckets[cellOf(geometry.positionsGltf[s * 3], geometry.positionsGltf[s * 3 + 2])].push_back(
-              static_cast<std::uint32_t>(s));
-      const auto [cx, cz] = cellOf(v[0], v[2]);
-      double best = kMatchM2;
-      for (std::int64_t dx = -1; dx <= 1; ++dx)
-        for (std::int64_t dz = -1; dz <= 1; ++dz) {
-          const auto it = buckets.find({cx + dx, cz + dz});
-          if (it == buckets.end()) continue;
-          for (std::uint32_t s : it->second) {
-            const double d2 = planDistance2(s, v);
-            if (d2 < best) best = d2, match = s;
-          }
-        }
+  const std::size_t points = decoded.size() / 3;
+  std::vector<std::uint16_t> out(points * 2);
+  for (std::size_t p = 0; p < points; ++p) {
+    const float* v = &decoded[p * 3];
+    std::size_t match = p;
+    if (p >= sources || !same(p, v)) {
+      if (bySource.empty())
+        for (std::size_t k = 0; k < sources; ++k)
+          bySource[{geometry.positions[k * 3], geometry.positions[k * 3 + 1], geometry.positions[k * 3 + 2]}] =
+              static_cast<std::uint32_t>(k);
+      const auto it = bySource.find({v[0], v[1], v[2]});
+      if (it == bySource.end()) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
+      match = it->second;
     }
-    if (match < 0) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
-    const auto m = static_cast<std::size_t>(match);
-    out[p.value() * 2] = toU16(geometry.texcoords[m * 2]);
-    out[p.value() * 2 + 1] = toU16(geometry.texcoords[m * 2 + 1]);
+    out[p * 2] = toU16(geometry.texcoords[match * 2]);
+    out[p * 2 + 1] = toU16(geometry.texcoords[match * 2 + 1]);
   }
   return out;
 }
 
+// The tile root node's matrix (glTF, column-major): the tile's frame (ECEF-axis offsets) to its
+// ENU frame in glTF's y-up convention, (east, up, -north). A rotation, so standalone viewers show
+// the tile upright; 3D Tiles viewers undo it with the tile's transform.
+json uprightMatrix(const LocalFrame& enu) {
+  const Ecef e = enu.rotateToEcef({1, 0, 0}), n = enu.rotateToEcef({0, 1, 0}), u = enu.rotateToEcef({0, 0, 1});
+  // Row r of the 3x3 part: east, up, -north; column c is ECEF axis c.
+  const double rows[3][3] = {{e.x, e.y, e.z}, {u.x, u.y, u.z}, {-n.x, -n.y, -n.z}};
+  json m = json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) m.push_back(c < 3 && r < 3 ? rows[r][c] : (c == 3 && r == 3 ? 1.0 : 0.0));
+  return m;
+}
+
 }  // namespace
 
-EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
   const std::string tile = tileName(meta.address);
-  const std::size_t n = geometry.positionsGltf.size() / 3;
+  const std::size_t n = geometry.positions.size() / 3;
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<std::uint32_t>(n));
-  const int posId = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, geometry.positionsGltf);
-  const int norId = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, geometry.normalsGltf);
+  const int posId = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, geometry.positions);
+  const int norId = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, geometry.normals);
   const std::size_t faces = geometry.indices.size() / 3;
   mesh.SetNumFaces(faces);
   for (std::size_t f = 0; f < faces; ++f) {
@@ -266,11 +258,21 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     mesh.SetFace(draco::FaceIndex(static_cast<std::uint32_t>(f)), face);
   }
 
+  // Positions quantised on the tile's own lattice: origin at the lattice point of the smallest
+  // coordinates, step = the lattice step, so Draco's integers are the lattice indices and its
+  // decoder gives the lattice floats back exactly (checked below).
+  float origin[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                     std::numeric_limits<float>::max()};
+  float extent = 0;
+  for (std::size_t v = 0; v < n; ++v)
+    for (int a = 0; a < 3; ++a) origin[a] = std::min(origin[a], geometry.positions[v * 3 + a]);
+  for (std::size_t v = 0; v < n; ++v)
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, geometry.positions[v * 3 + a] - origin[a]);
+  const int bits = quantizationBits(extent, lattice.stepM);
+  if (bits > 24) throw BakeError(ExitCode::Internal, kStage, "", "the tile spans more than 2^24 lattice steps", tile);
   draco::Encoder encoder;
-  const float origin[3] = {static_cast<float>(q.origin[0]), static_cast<float>(q.origin[1]),
-                           static_cast<float>(q.origin[2])};
-  encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, q.bits, 3, origin,
-                                           static_cast<float>(q.rangeM));
+  encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, bits, 3, origin,
+                                           static_cast<float>(lattice.stepM * (std::ldexp(1.0, bits) - 1.0)));
   encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normalBits);
   encoder.SetSpeedOptions(encoding.dracoEncodingSpeed, encoding.dracoEncodingSpeed);
   const bool sequential = encoding.connectivity == DracoConnectivity::Sequential;
@@ -319,19 +321,21 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco round trip: ") + decoded.status().error_msg(), tile);
   const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
   const draco::PointAttribute* pos = back->GetAttributeByUniqueId(mesh.attribute(posId)->unique_id());
+  const std::size_t points = back->num_points();
+  std::vector<float> decodedPositions(points * 3);
   std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
                            std::numeric_limits<double>::max()};
   std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
   for (draco::PointIndex p(0); p < back->num_points(); ++p) {
-    float v[3];
+    float* v = &decodedPositions[p.value() * 3];
     pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
     for (int a = 0; a < 3; ++a) {
       lo[a] = std::min(lo[a], static_cast<double>(v[a]));
       hi[a] = std::max(hi[a], static_cast<double>(v[a]));
     }
   }
-  const std::size_t points = back->num_points();
-  const std::vector<std::uint16_t> texcoords = texcoordsInDecodedOrder(*back, *pos, geometry, tile);
+  // Raises if a decoded position is not exactly a source lattice point.
+  const std::vector<std::uint16_t> texcoords = texcoordsInDecodedOrder(decodedPositions, geometry, tile);
 
   // Binary chunk: the Draco bitstream, the texture coordinates, then the PNG, each 4-byte aligned.
   std::vector<std::uint8_t> bin(buffer.data(), buffer.data() + buffer.size());
@@ -352,14 +356,20 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                    {{"clearroute",
                      {{"format_version", kTileFormatVersion},
                       {"tile", {meta.address.x, meta.address.y}},
+                      {"level", meta.address.level},
                       {"bake_id", meta.bakeId},
                       {"grid_range", {geometry.range.i0, geometry.range.j0, geometry.range.i1, geometry.range.j1}},
-                      {"filled_vertices", meta.filledVertices}}}}}};
+                      {"filled_vertices", meta.filledVertices},
+                      {"frame",
+                       {{"kind", "ecef-offset"},
+                        {"ecef_origin_m", {lattice.origin.x, lattice.origin.y, lattice.origin.z}},
+                        {"lattice_step_m", lattice.stepM}}}}}}}};
   doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
   doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   doc["scene"] = 0;
   doc["scenes"] = {{{"nodes", {0}}}};
-  doc["nodes"] = {{{"name", "terrain " + tile}, {"mesh", 0}}};
+  doc["nodes"] = {{{"name", "tile " + tile}, {"matrix", uprightMatrix(lattice.enu)}, {"children", {1}}},
+                  {{"name", "terrain"}, {"mesh", 0}}};
   json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
   // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
   // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
@@ -399,10 +409,23 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   out.glb = composeGlb(doc.dump(), bin);
   out.vertices = points;
   out.triangles = back->num_faces();
-  // glTF (x, y, z) = (e, u, -n).
-  out.minEnu = {lo[0], -hi[2], lo[1]};
-  out.maxEnu = {hi[0], -lo[2], hi[1]};
+  out.bounds = tileBounds(decodedPositions, lattice.enu);
   return out;
+}
+
+TileBounds tileBounds(std::span<const float> positions, const LocalFrame& enu) {
+  TileBounds b;
+  b.min = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  b.max = {-b.min[0], -b.min[1], -b.min[2]};
+  for (std::size_t v = 0; v + 2 < positions.size(); v += 3) {
+    const Enu e = enu.rotateFromEcef({positions[v], positions[v + 1], positions[v + 2]});
+    const double p[3] = {e.e, e.n, e.u};
+    for (int a = 0; a < 3; ++a) {
+      b.min[a] = std::min(b.min[a], p[a]);
+      b.max[a] = std::max(b.max[a], p[a]);
+    }
+  }
+  return b;
 }
 
 }  // namespace clearroute::bake

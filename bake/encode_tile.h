@@ -60,8 +60,9 @@ struct TileMetadata {
   std::int64_t filledVertices = 0;  ///< vertices of this tile whose height was interpolated into a void
 };
 
-/// Everything a tile carries besides its terrain mesh, positions in ENU metres (runtime tile.h
-/// types, so the writer and the reader share one definition).
+/// Everything a tile carries besides its terrain mesh, positions in the tile's frame (ECEF-axis
+/// offsets from its lattice origin, metres; runtime tile.h types, so the writer and the reader
+/// share one definition).
 struct TileOverlay {
   std::vector<TerrainLandmarkPoint> terrainLandmarks;
   std::vector<RoadLandmarkPoint> roadLandmarks;
@@ -69,14 +70,24 @@ struct TileOverlay {
   std::vector<TileRoad> roads;
 };
 
+/// Bounds of a tile's decoded positions in its own ENU frame (TileLattice::enu, metres, relative
+/// to the lattice origin): what its 3D Tiles box is made from.
+struct TileBounds {
+  std::array<double, 3> min{}, max{};  ///< east, north, up
+};
+
+/// The bounds of positions given as ECEF-axis offsets, in `enu`'s axes. Pure.
+TileBounds tileBounds(std::span<const float> positions, const LocalFrame& enu);
+
 struct EncodedTile {
   std::vector<std::uint8_t> glb;
-  std::array<double, 3> minEnu{}, maxEnu{};  ///< bounds of the decoded positions, ENU metres
+  TileBounds bounds;  ///< of the decoded positions
   std::size_t vertices = 0, triangles = 0;
 };
 
-/// Builds the tile's GLB. Throws BakeError(Internal) if Draco fails.
-EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
+/// Builds the tile's GLB, positions on `lattice`. Throws BakeError(Internal) if Draco fails or
+/// does not give the lattice points back exactly.
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay = {});
 
 }  // namespace clearroute::bake

@@ -30,8 +30,8 @@ int main(int argc, char** argv) {
   app.add_option("--grid", s.gridSpacingM, "grid spacing in metres")->capture_default_str();
   app.add_option("--crs", s.crs, "projected metric CRS, e.g. EPSG:32631 (default: UTM zone of the DEM centre)");
   app.add_option("--tile-cells", s.tileCells, "cells per tile side")->capture_default_str();
-  app.add_option("--bbox", bbox, "bake only west,south,east,north (WGS84 degrees)")->delimiter(',')->expected(4);
-  app.add_option("--position-step", s.positionStepM, "Draco position quantisation step in metres (<= 0.5)")
+  app.add_option("--bbox", bbox, "bake only the tiles that meet west,south,east,north (WGS84 degrees)")->delimiter(',')->expected(4);
+  app.add_option("--position-step", s.positionStepM, "position lattice step in metres, a power of two <= 0.5")
       ->capture_default_str();
   app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray")
       ->capture_default_str();
@@ -84,10 +84,10 @@ int main(int argc, char** argv) {
     const BakeReport r = runBake(s);
     for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
     std::printf(
-        "clearroute-bake: %d tiles (%d written, %d kept) in %s, CRS %s, %lld grid vertices\n"
+        "clearroute-bake: %d tiles (%d written, %d kept, %d partial) in %s, CRS %s, %lld grid vertices\n"
         "  DEM: %lld posts, %lld voids; %lld grid vertices filled by interpolation; heights %.1f .. %.1f m\n"
         "  %.2f s, %.2f M grid vertices/s, %.1f MB written to %s\n",
-        r.tilesTotal, r.tilesWritten, r.tilesResumed, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
+        r.tilesTotal, r.tilesWritten, r.tilesResumed, r.tilesPartial, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
         static_cast<long long>(r.gridVertices), static_cast<long long>(r.sourcePosts),
         static_cast<long long>(r.sourceVoidPosts), static_cast<long long>(r.filledVertices), r.heightMinM,
         r.heightMaxM, r.seconds, static_cast<double>(r.gridVertices) / r.seconds / 1e6,

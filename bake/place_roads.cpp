@@ -18,40 +18,18 @@
 
 namespace clearroute::bake {
 
-struct GridToEnu::Impl {
-  TransformPtr toGeo;
-};
-
-GridToEnu::GridToEnu(const GridPlan& plan) : impl_(std::make_unique<Impl>()), plan_(plan) {
-  OGRSpatialReference target, geo;
-  target.importFromWkt(plan.crsWkt.c_str());
-  geo.importFromEPSG(4326);
-  target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  impl_->toGeo.reset(OGRCreateCoordinateTransformation(&target, &geo));
-  if (!impl_->toGeo) throw BakeError(ExitCode::Internal, "place_roads", "", "cannot transform the bake CRS to WGS84");
-}
-
-GridToEnu::~GridToEnu() = default;
-
-Enu GridToEnu::operator()(double easting, double northing, double heightM) const {
-  double x = easting, y = northing;
-  impl_->toGeo->Transform(1, &x, &y);
-  return plan_.frame.toEnu(Geodetic{y, x, heightM});
-}
-
 namespace {
 
 // Fractional grid coordinates of a bake-CRS point.
 std::array<double, 2> gridCoordinates(const GridPlan& plan, double e, double n) {
-  return {(e - plan.originE) / plan.spacingM, (n - plan.originN) / plan.spacingM};
+  return {e / plan.spacingM, n / plan.spacingM};
 }
 
 // Height on the terrain mesh: linear on the cell's triangle (the bake splits cell (c, r) into
 // (v00, v10, v01) and (v10, v11, v01)), from heights that are final in `window`.
 double meshHeight(const VertexWindow& window, const GridPlan& plan, double fi, double fj) {
-  const int c = std::clamp(static_cast<int>(std::floor(fi)), 0, plan.verticesX - 2);
-  const int r = std::clamp(static_cast<int>(std::floor(fj)), 0, plan.verticesY - 2);
+  const int c = std::clamp(static_cast<int>(std::floor(fi)), plan.data.i0, plan.data.i1 - 1);
+  const int r = std::clamp(static_cast<int>(std::floor(fj)), plan.data.j0, plan.data.j1 - 1);
   const double tx = std::clamp(fi - c, 0.0, 1.0), ty = std::clamp(fj - r, 0.0, 1.0);
   const double h00 = window.heightM[window.index(c, r)], h10 = window.heightM[window.index(c + 1, r)];
   const double h01 = window.heightM[window.index(c, r + 1)], h11 = window.heightM[window.index(c + 1, r + 1)];
@@ -70,9 +48,6 @@ std::uint64_t splitmix64(std::uint64_t x) {
 // combined, so nearby inputs (consecutive node ids) do not collide.
 std::uint64_t mix(std::uint64_t h, std::uint64_t v) { return splitmix64(splitmix64(h) ^ splitmix64(v + 0x632be59bd9b4e019ULL)); }
 
-std::size_t tileIndex(const GridPlan& plan, TileAddress a) {
-  return static_cast<std::size_t>(a.y) * static_cast<std::size_t>(plan.tilesX) + static_cast<std::size_t>(a.x);
-}
 
 }  // namespace
 
@@ -124,7 +99,7 @@ void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan
   std::map<std::size_t, std::vector<double*>> heights;
   std::map<std::size_t, std::vector<std::array<double, 2>>> where;
   auto add = [&](double e, double n, double& h) {
-    const std::size_t t = tileIndex(plan, owningTile(plan, e, n));
+    const std::size_t t = tileSlot(plan, owningTile(plan, e, n));
     heights[t].push_back(&h);
     where[t].push_back(gridCoordinates(plan, e, n));
   };
@@ -140,8 +115,8 @@ void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
       const std::size_t t = tiles[k];
-      const TileAddress address{static_cast<int>(t % static_cast<std::size_t>(plan.tilesX)),
-                                static_cast<int>(t / static_cast<std::size_t>(plan.tilesX))};
+      const auto columns = static_cast<std::size_t>(plan.tileRange.width());
+      const TileAddress address{plan.tileRange.x0 + static_cast<int>(t % columns), plan.tileRange.y0 + static_cast<int>(t / columns)};
       auto& sampler = samplers.local();
       if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
       // The same window and fill as the terrain tile, so heights agree with its mesh.
@@ -164,15 +139,13 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
     incident[network.edges[e].to].push_back(e);
   }
   RoadLandmarks out;
-  GridToEnu toEnu(plan);
   std::map<std::int64_t, std::uint32_t> nodeLandmark;  // node id -> landmark index (one per place)
 
   auto addLandmark = [&](RoadLandmarkKind kind, double e, double n, double h, std::uint64_t id, const NetworkEdge& road,
                          std::int64_t osmNode) {
-    const Enu p = toEnu(e, n, h);
     PlacedLandmark l;
-    l.point = {id, {static_cast<float>(p.e), static_cast<float>(p.n), static_cast<float>(p.u)}, kind, road.roadClass,
-               road.wayId, osmNode, true};
+    l.point = {id, {0, 0, 0}, kind, road.roadClass, road.wayId, osmNode, true};
+    l.crs = {e, n, h};
     l.tile = owningTile(plan, e, n);
     out.landmarks.push_back(l);
     ++out.countByKind[static_cast<int>(kind)];
@@ -307,8 +280,17 @@ RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan
 }
 
 std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmarks& landmarks, const GridPlan& plan) {
-  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tilesX) * static_cast<std::size_t>(plan.tilesY));
-  GridToEnu toEnu(plan);
+  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tileRange.width()) *
+                                    static_cast<std::size_t>(plan.tileRange.height()));
+  const GridProjection projection(plan);
+  std::map<std::size_t, TileLattice> lattices;
+  // A bake-CRS point in tile `a`'s frame, on its lattice.
+  auto inTile = [&](TileAddress a, const std::array<double, 3>& p) {
+    const std::size_t slot = tileSlot(plan, a);
+    auto it = lattices.find(slot);
+    if (it == lattices.end()) it = lattices.emplace(slot, tileLattice(plan, a, projection)).first;
+    return latticeOffset(it->second, projection.ecef(p[0], p[1], p[2]));
+  };
 
   // Road pieces: every segment clipped (Liang-Barsky) to each tile rectangle it crosses.
   for (const NetworkEdge& edge : network.edges) {
@@ -322,8 +304,8 @@ std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmark
       for (int ty = std::min(ta.y, tb.y); ty <= std::max(ta.y, tb.y); ++ty)
         for (int tx = std::min(ta.x, tb.x); tx <= std::max(ta.x, tb.x); ++tx) {
           const VertexRange r = tileVertices(plan, {tx, ty});
-          const double x0 = plan.originE + r.i0 * plan.spacingM, x1 = plan.originE + r.i1 * plan.spacingM;
-          const double y0 = plan.originN + r.j0 * plan.spacingM, y1 = plan.originN + r.j1 * plan.spacingM;
+          const double x0 = r.i0 * plan.spacingM, x1 = r.i1 * plan.spacingM;
+          const double y0 = r.j0 * plan.spacingM, y1 = r.j1 * plan.spacingM;
           double t0 = 0, t1 = 1;
           const double dx = b.easting - a.easting, dy = b.northing - a.northing;
           const double p[4] = {-dx, dx, -dy, dy};
@@ -343,17 +325,15 @@ std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmark
             return {a.easting + t * dx, a.northing + t * dy, a.heightM + t * (b.heightM - a.heightM)};
           };
           const auto start = lerp(t0), end = lerp(t1);
-          const std::size_t ti = tileIndex(plan, {tx, ty});
+          const std::size_t ti = tileSlot(plan, {tx, ty});
           auto& tile = overlays[ti];
           const auto it = open.find(ti);
           if (it == open.end() || lastEnd[ti] != start) {
             tile.roads.push_back({edge.wayId, edge.roadClass, flags, {}});
             open[ti] = tile.roads.size() - 1;
-            const Enu s = toEnu(start[0], start[1], start[2]);
-            tile.roads.back().points.push_back({static_cast<float>(s.e), static_cast<float>(s.n), static_cast<float>(s.u)});
+            tile.roads.back().points.push_back(inTile({tx, ty}, start));
           }
-          const Enu e = toEnu(end[0], end[1], end[2]);
-          tile.roads[open[ti]].points.push_back({static_cast<float>(e.e), static_cast<float>(e.n), static_cast<float>(e.u)});
+          tile.roads[open[ti]].points.push_back(inTile({tx, ty}, end));
           lastEnd[ti] = end;
         }
     }
@@ -367,15 +347,19 @@ std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmark
     if (const auto it = m.find(global); it != m.end()) return it->second;
     RoadLandmarkPoint p = landmarks.landmarks[global].point;
     p.owned = owned;
+    const auto columns = static_cast<std::size_t>(plan.tileRange.width());
+    const TileAddress address{plan.tileRange.x0 + static_cast<int>(tile % columns),
+                              plan.tileRange.y0 + static_cast<int>(tile / columns)};
+    p.position = inTile(address, landmarks.landmarks[global].crs);
     overlays[tile].roadLandmarks.push_back(p);
     const auto index = static_cast<std::uint32_t>(overlays[tile].roadLandmarks.size() - 1);
     m[global] = index;
     return index;
   };
-  for (std::uint32_t g = 0; g < landmarks.landmarks.size(); ++g) place(tileIndex(plan, landmarks.landmarks[g].tile), g, true);
+  for (std::uint32_t g = 0; g < landmarks.landmarks.size(); ++g) place(tileSlot(plan, landmarks.landmarks[g].tile), g, true);
   for (const auto& [a, b] : landmarks.links) {
-    const std::size_t tile = tileIndex(plan, landmarks.landmarks[a].tile);
-    const bool sameTile = tileIndex(plan, landmarks.landmarks[b].tile) == tile;
+    const std::size_t tile = tileSlot(plan, landmarks.landmarks[a].tile);
+    const bool sameTile = tileSlot(plan, landmarks.landmarks[b].tile) == tile;
     overlays[tile].landmarkLinks.push_back({place(tile, a, true), place(tile, b, sameTile)});
   }
   return overlays;

@@ -21,22 +21,6 @@
 
 namespace clearroute::bake {
 
-/// Bake-CRS metres and a height to the tileset ENU frame. Owns a PROJ transformation, so one
-/// instance per thread.
-class GridToEnu {
- public:
-  explicit GridToEnu(const GridPlan& plan);
-  ~GridToEnu();
-  GridToEnu(const GridToEnu&) = delete;
-  GridToEnu& operator=(const GridToEnu&) = delete;
-  [[nodiscard]] Enu operator()(double easting, double northing, double heightM) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-  const GridPlan& plan_;
-};
-
 /// Inserts a point (NetworkPoint::meshCrossing) wherever a segment of `edge` crosses an edge of
 /// the terrain mesh: a grid line of either axis or a cell's diagonal (build_mesh splits cell
 /// (c, r) along the line from vertex (c + 1, r) to (c, r + 1)). Draped, such a polyline lies on the
@@ -55,7 +39,8 @@ void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan
 
 /// A road landmark of the whole network, with the tile that owns it.
 struct PlacedLandmark {
-  RoadLandmarkPoint point;  ///< position in ENU
+  RoadLandmarkPoint point;        ///< position: set per tile, in the tile's frame, by cutRoads
+  std::array<double, 3> crs{};    ///< bake-CRS easting, northing (metres) and height
   TileAddress tile;
 };
 
@@ -70,9 +55,11 @@ struct RoadLandmarks {
 /// clip points, continued through degree-2 joints), linked consecutively along each road.
 RoadLandmarks findRoadLandmarks(const RoadNetwork& network, const GridPlan& plan, const RoadLandmarkOptions& options);
 
-/// The overlay of every tile, indexed y * tilesX + x: the road pieces clipped to the tile (ends on
-/// the tile border are interpolated, so both tiles share them), and the road landmarks it owns
-/// with the links that start at them (a link's far end is repeated here, not owned).
+/// The overlay of every tile of plan.tileRange, indexed by tileSlot: the road pieces clipped to
+/// the tile (ends on the tile border are interpolated, so both tiles share them), and the road
+/// landmarks it owns with the links that start at them (a link's far end is repeated here, not
+/// owned). Points are in each tile's frame, on its lattice (plan_grid.h), so a piece end on a
+/// border is the same ECEF point in both tiles.
 std::vector<TileOverlay> cutRoads(const RoadNetwork& network, const RoadLandmarks& landmarks, const GridPlan& plan);
 
 }  // namespace clearroute::bake

@@ -1,4 +1,3 @@
-#include "coordinate_transform.h"
 #include "plan_grid.h"
 
 #include "bake_error.h"
@@ -10,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 
 namespace clearroute::bake {
 namespace {
@@ -45,37 +45,106 @@ int quantizationBits(double extentM, double stepM) {
   return bits;
 }
 
+int floorDiv(int a, int b) { return a / b - ((a % b != 0) && ((a < 0) != (b < 0))); }
+
+std::size_t tileSlot(const GridPlan& plan, TileAddress t) {
+  return static_cast<std::size_t>(t.y - plan.tileRange.y0) * static_cast<std::size_t>(plan.tileRange.width()) +
+         static_cast<std::size_t>(t.x - plan.tileRange.x0);
+}
+
+VertexRange levelData(const GridPlan& plan, int level) {
+  // Level-L vertex i is level-0 vertex i * 2^L: the smallest and largest multiples inside.
+  const int s = 1 << level;
+  return {-floorDiv(-plan.data.i0, s), -floorDiv(-plan.data.j0, s), floorDiv(plan.data.i1, s), floorDiv(plan.data.j1, s)};
+}
+
 VertexRange tileVertices(const GridPlan& plan, TileAddress tile) {
-  VertexRange r;
-  r.i0 = tile.x * plan.tileCells;
-  r.j0 = tile.y * plan.tileCells;
-  r.i1 = std::min(r.i0 + plan.tileCells, plan.verticesX - 1);
-  r.j1 = std::min(r.j0 + plan.tileCells, plan.verticesY - 1);
-  return r;
+  const VertexRange d = levelData(plan, tile.level);
+  const int c = plan.tileCells;
+  return {std::max(tile.x * c, d.i0), std::max(tile.y * c, d.j0), std::min(tile.x * c + c, d.i1),
+          std::min(tile.y * c + c, d.j1)};
 }
 
 OwnedRange ownedRange(const GridPlan& plan, TileAddress tile) {
   const VertexRange r = tileVertices(plan, tile);
-  return {r.i0, r.j0, r.i1 == plan.verticesX - 1 ? plan.verticesX : r.i1,
-          r.j1 == plan.verticesY - 1 ? plan.verticesY : r.j1};
+  return {r.i0, r.j0, r.i1 == plan.data.i1 ? r.i1 + 1 : r.i1, r.j1 == plan.data.j1 ? r.j1 + 1 : r.j1};
 }
 
 TileAddress owningTile(const GridPlan& plan, double easting, double northing) {
-  const double fi = (easting - plan.originE) / plan.spacingM, fj = (northing - plan.originN) / plan.spacingM;
-  return {std::clamp(static_cast<int>(std::floor(fi / plan.tileCells)), 0, plan.tilesX - 1),
-          std::clamp(static_cast<int>(std::floor(fj / plan.tileCells)), 0, plan.tilesY - 1)};
+  // tileRange ends with the last tile holding a cell, so a point on the data's east (north)
+  // edge clamps back into the tile that is closed there (ownedRange).
+  const double size = plan.tileCells * plan.spacingM;
+  const auto clampTile = [](double f, int lo, int hi) {
+    return static_cast<int>(std::clamp(std::floor(f), static_cast<double>(lo), static_cast<double>(hi)));
+  };
+  return {clampTile(easting / size, plan.tileRange.x0, plan.tileRange.x1),
+          clampTile(northing / size, plan.tileRange.y0, plan.tileRange.y1)};
 }
 
-VertexRange grownRange(const GridPlan& plan, const VertexRange& range, int margin) {
-  return {std::max(0, range.i0 - margin), std::max(0, range.j0 - margin),
-          std::min(plan.verticesX - 1, range.i1 + margin), std::min(plan.verticesY - 1, range.j1 + margin)};
+VertexRange grownRange(const GridPlan& plan, const VertexRange& range, int margin, int level) {
+  const VertexRange d = levelData(plan, level);
+  return {std::max(d.i0, range.i0 - margin), std::max(d.j0, range.j0 - margin), std::min(d.i1, range.i1 + margin),
+          std::min(d.j1, range.j1 + margin)};
+}
+
+bool isPartial(const GridPlan& plan, TileAddress tile, int margin) {
+  const int s = 1 << tile.level, c = plan.tileCells;
+  const VertexRange nominal{tile.x * c * s - margin, tile.y * c * s - margin, (tile.x + 1) * c * s + margin,
+                            (tile.y + 1) * c * s + margin};
+  return !plan.data.contains(nominal);
+}
+
+GridProjection::GridProjection(const GridPlan& plan) : plan_(plan) {
+  OGRSpatialReference target, geo;
+  target.importFromWkt(plan.crsWkt.c_str());
+  geo.importFromEPSG(4326);
+  target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  toGeo_.reset(OGRCreateCoordinateTransformation(&target, &geo));
+  if (!toGeo_) throw BakeError(ExitCode::Internal, kStage, "", "cannot transform the bake CRS to WGS84");
+}
+
+Geodetic GridProjection::geodetic(double easting, double northing, double heightM) const {
+  double x = easting, y = northing;
+  toGeo_->Transform(1, &x, &y);
+  return Geodetic{y, x, heightM};
+}
+
+Ecef GridProjection::ecef(double easting, double northing, double heightM) const {
+  return geodeticToEcef(geodetic(easting, northing, heightM));
+}
+
+Enu GridProjection::enu(double easting, double northing, double heightM) const {
+  return plan_.frame.toEnu(geodetic(easting, northing, heightM));
+}
+
+TileLattice tileLattice(const GridPlan& plan, TileAddress tile, const GridProjection& projection) {
+  TileLattice t;
+  t.stepM = std::ldexp(plan.positionStepM, tile.level);
+  const double size = std::ldexp(plan.tileCells * plan.spacingM, tile.level);
+  const Ecef c = projection.ecef((tile.x + 0.5) * size, (tile.y + 0.5) * size, 0.0);
+  const double unit = std::max(1.0, t.stepM);
+  t.origin = {std::round(c.x / unit) * unit, std::round(c.y / unit) * unit, std::round(c.z / unit) * unit};
+  t.enu = LocalFrame(ecefToGeodetic(t.origin));
+  return t;
+}
+
+std::array<float, 3> latticeOffset(const TileLattice& lattice, const Ecef& p) {
+  // p - origin is exact in double (both under 2^23 m, the origin a whole multiple of the step),
+  // so floor(. / step + 0.5) is the global lattice index minus the origin's.
+  const double s = lattice.stepM;
+  return {static_cast<float>(std::floor((p.x - lattice.origin.x) / s + 0.5) * s),
+          static_cast<float>(std::floor((p.y - lattice.origin.y) / s + 0.5) * s),
+          static_cast<float>(std::floor((p.z - lattice.origin.z) / s + 0.5) * s)};
 }
 
 GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSettings& settings) {
   if (!(settings.gridSpacingM > 0)) throw BakeError(ExitCode::Usage, kStage, "", "--grid must be positive");
   if (settings.tileCells < 1) throw BakeError(ExitCode::Usage, kStage, "", "--tile-cells must be at least 1");
-  if (!(settings.positionStepM > 0 && settings.positionStepM <= 0.5))
-    throw BakeError(ExitCode::Usage, kStage, "", "--position-step must be in (0, 0.5] metres");
+  int stepExponent = 0;
+  if (!(settings.positionStepM > 0 && settings.positionStepM <= 0.5) ||
+      std::frexp(settings.positionStepM, &stepExponent) != 0.5 || stepExponent < -19)
+    throw BakeError(ExitCode::Usage, kStage, "", "--position-step must be a power of two from 2^-20 to 0.5 metres");
 
   OGRSpatialReference source;
   source.importFromWkt(dem.srsWkt.c_str());
@@ -131,11 +200,12 @@ GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSetting
     ymin = std::max(ymin, ys[2]);
     ymax = std::min(ymax, ys[3]);
   }
+  // The bbox's projected bounding rectangle, from its densified boundary: it selects tiles only.
+  std::optional<std::array<double, 4>> bboxRect;
   if (settings.bboxDeg) {
     const auto& b = *settings.bboxDeg;
     if (!(b[0] < b[2] && b[1] < b[3]))
       throw BakeError(ExitCode::Usage, kStage, "", "--bbox must be west,south,east,north with west < east, south < north");
-    // The bbox's projected bounding rectangle, from its densified boundary.
     const auto geoToTarget = makeTransform(geo, target);
     double bx0 = std::numeric_limits<double>::infinity(), bx1 = -bx0, by0 = bx0, by1 = -bx0;
     for (int k = 0; k <= kSteps; ++k) {
@@ -150,72 +220,48 @@ GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSetting
         by1 = std::max(by1, ys[m]);
       }
     }
-    xmin = std::max(xmin, bx0);
-    xmax = std::min(xmax, bx1);
-    ymin = std::max(ymin, by0);
-    ymax = std::min(ymax, by1);
+    if (!(bx0 <= xmax && bx1 >= xmin && by0 <= ymax && by1 >= ymin))
+      throw BakeError(ExitCode::EmptyIntersection, kStage, dem.displayName, "the --bbox and the DEM do not overlap");
+    bboxRect = std::array<double, 4>{bx0, by0, bx1, by1};
   }
 
+  // Grid-aligned data range: vertices at whole multiples of the spacing from the CRS origin.
   const double g = settings.gridSpacingM;
-  const double e0 = std::ceil(xmin / g) * g, e1 = std::floor(xmax / g) * g;
-  const double n0 = std::ceil(ymin / g) * g, n1 = std::floor(ymax / g) * g;
-  if (!(e1 > e0) || !(n1 > n0))
-    throw BakeError(ExitCode::EmptyIntersection, kStage, dem.displayName,
-                    settings.bboxDeg ? "the --bbox and the DEM do not overlap" : "the DEM covers less than one grid cell");
+  const double fi0 = std::ceil(xmin / g), fi1 = std::floor(xmax / g), fj0 = std::ceil(ymin / g), fj1 = std::floor(ymax / g);
+  constexpr double kMaxIndex = 1 << 30;  // vertex indices must fit an int, with room for margins
+  if (!(std::abs(fi0) < kMaxIndex && std::abs(fi1) < kMaxIndex && std::abs(fj0) < kMaxIndex && std::abs(fj1) < kMaxIndex))
+    throw BakeError(ExitCode::Usage, kStage, "", "the DEM lies too far from the origin of " + plan.crsName + " for --grid " +
+                                                     std::to_string(g));
+  if (!(fi1 > fi0) || !(fj1 > fj0))
+    throw BakeError(ExitCode::EmptyIntersection, kStage, dem.displayName, "the DEM covers less than one grid cell");
   plan.spacingM = g;
-  plan.originE = e0;
-  plan.originN = n0;
-  plan.verticesX = static_cast<int>(std::llround((e1 - e0) / g)) + 1;
-  plan.verticesY = static_cast<int>(std::llround((n1 - n0) / g)) + 1;
   plan.tileCells = settings.tileCells;
-  plan.tilesX = (plan.verticesX - 2) / plan.tileCells + 1;
-  plan.tilesY = (plan.verticesY - 2) / plan.tileCells + 1;
+  plan.data = {static_cast<int>(fi0), static_cast<int>(fj0), static_cast<int>(fi1), static_cast<int>(fj1)};
+  plan.originE = plan.data.i0 * g;
+  plan.originN = plan.data.j0 * g;
+  plan.verticesX = plan.data.width();
+  plan.verticesY = plan.data.height();
+  const int c = plan.tileCells;
+  plan.tileRange = {floorDiv(plan.data.i0, c), floorDiv(plan.data.j0, c), floorDiv(plan.data.i1 - 1, c),
+                    floorDiv(plan.data.j1 - 1, c)};
 
-  // The ENU frame sits on the ellipsoid below the grid centre.
+  // The tiles to bake: every tile of the data range, or those whose square meets the bbox.
+  for (int y = plan.tileRange.y0; y <= plan.tileRange.y1; ++y)
+    for (int x = plan.tileRange.x0; x <= plan.tileRange.x1; ++x) {
+      const double size = c * g;
+      const bool meets = !bboxRect || (x * size <= (*bboxRect)[2] && (x + 1) * size >= (*bboxRect)[0] &&
+                                       y * size <= (*bboxRect)[3] && (y + 1) * size >= (*bboxRect)[1]);
+      if (meets) plan.tiles.push_back({x, y});
+    }
+  if (plan.tiles.empty())
+    throw BakeError(ExitCode::EmptyIntersection, kStage, dem.displayName, "the --bbox and the DEM do not overlap");
+
+  // The tileset ENU frame sits on the ellipsoid below the data range's centre.
   const auto targetToGeo = makeTransform(target, geo);
-  double cx = 0.5 * (e0 + e1), cy = 0.5 * (n0 + n1);
+  double cx = 0.5 * (plan.data.i0 + plan.data.i1) * g, cy = 0.5 * (plan.data.j0 + plan.data.j1) * g;
   targetToGeo->Transform(1, &cx, &cy);
   plan.frame = LocalFrame(Geodetic{cy, cx, 0.0});
-
-  // Bounds of every vertex in glTF coordinates (x = e, y = u, z = -n). East and north extremes
-  // lie on the grid boundary; the lowest up value is on the boundary at the lowest height (the
-  // ellipsoid falls away from the origin) and the highest is at most the highest height.
-  double lo[3] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
-                  std::numeric_limits<double>::infinity()};
-  double hi[3] = {-lo[0], -lo[1], -lo[2]};
-  auto include = [&](double e, double n, double h) {
-    double x = e, y = n;
-    targetToGeo->Transform(1, &x, &y);
-    const Enu p = plan.frame.toEnu(Geodetic{y, x, h});
-    const double v[3] = {p.e, p.u, -p.n};
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], v[a]);
-      hi[a] = std::max(hi[a], v[a]);
-    }
-  };
-  for (int i = 0; i < plan.verticesX; ++i)
-    for (double n : {n0, n1}) {
-      include(e0 + i * g, n, stats.minM);
-      include(e0 + i * g, n, stats.maxM);
-    }
-  for (int j = 0; j < plan.verticesY; ++j)
-    for (double e : {e0, e1}) {
-      include(e, n0 + j * g, stats.minM);
-      include(e, n0 + j * g, stats.maxM);
-    }
-  hi[1] = std::max(hi[1], stats.maxM);
-  constexpr double kPadM = 16.0;  // keeps rounding at the extremes inside the range
-  Quantization& q = plan.quantization;
-  q.stepM = settings.positionStepM;
-  double extent = 0;
-  for (int a = 0; a < 3; ++a) {
-    q.origin[a] = std::floor((lo[a] - kPadM) / q.stepM) * q.stepM;
-    extent = std::max(extent, hi[a] + kPadM - q.origin[a]);
-  }
-  q.bits = quantizationBits(extent, q.stepM);
-  q.rangeM = q.stepM * (std::ldexp(1.0, q.bits) - 1.0);
-  if (q.rangeM < extent)
-    throw BakeError(ExitCode::Usage, kStage, "", "the region is too large for 30-bit positions at --position-step");
+  plan.positionStepM = settings.positionStepM;
   return plan;
 }
 

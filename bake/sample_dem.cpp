@@ -71,8 +71,8 @@ struct DemSampler::Impl {
     for (int j = range.j0; j <= range.j1; ++j)
       for (int i = range.i0; i <= range.i1; ++i) {
         const std::size_t k = w.index(i, j);
-        w.lonDeg[k] = sx[k] = plan.originE + i * plan.spacingM;
-        w.latDeg[k] = sy[k] = plan.originN + j * plan.spacingM;
+        w.lonDeg[k] = sx[k] = i * plan.spacingM;  // the grid is anchored to the CRS origin
+        w.latDeg[k] = sy[k] = j * plan.spacingM;
       }
     std::vector<int> ok(n, 0);
     toGeo->Transform(static_cast<int>(n), w.lonDeg.data(), w.latDeg.data(), nullptr, ok.data());

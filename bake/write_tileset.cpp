@@ -2,17 +2,105 @@
 
 #include "paint_texture.h"
 
+#include "bake_error.h"
+
 #include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <map>
 
 namespace clearroute::bake {
 namespace {
 
 using nlohmann::json;
+using Matrix = std::array<double, 16>;  // column-major 4x4, as 3D Tiles stores transforms
 
 json box(const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
   const double c[3] = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
   const double h[3] = {(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2};
   return {c[0], c[1], c[2], h[0], 0.0, 0.0, 0.0, h[1], 0.0, 0.0, 0.0, h[2]};
+}
+
+// A tile's frame to ECEF: its ENU axes, and the exact lattice origin as the translation.
+Matrix tileTransform(const TileRecord& t) {
+  Matrix m = LocalFrame(ecefToGeodetic(t.origin)).enuToEcefColumnMajor();
+  m[12] = t.origin.x;
+  m[13] = t.origin.y;
+  m[14] = t.origin.z;
+  return m;
+}
+
+// inverse(a) * b for rigid transforms (a's 3x3 part a rotation).
+Matrix relative(const Matrix& a, const Matrix& b) {
+  auto r = [&](int row, int col) { return a[col * 4 + row]; };
+  Matrix inv{};
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) inv[col * 4 + row] = r(col, row);
+    inv[12 + row] = -(r(0, row) * a[12] + r(1, row) * a[13] + r(2, row) * a[14]);
+  }
+  inv[15] = 1;
+  Matrix c{};
+  for (int col = 0; col < 4; ++col)
+    for (int row = 0; row < 4; ++row) {
+      double sum = 0;
+      for (int k = 0; k < 4; ++k) sum += inv[k * 4 + row] * b[col * 4 + k];
+      c[col * 4 + row] = sum;
+    }
+  return c;
+}
+
+// Point p of frame `from` in frame `to` (both to ECEF).
+std::array<double, 3> transformPoint(const Matrix& from, const Matrix& to, const std::array<double, 3>& p) {
+  const Matrix m = relative(to, from);
+  return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
+          m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
+}
+
+std::uint64_t addressKey(TileAddress a) {
+  return (static_cast<std::uint64_t>(a.level) << 56) ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 28) ^
+         static_cast<std::uint32_t>(a.y);
+}
+
+// The tree of the pyramid: each tile with its children (the tiles of the level below inside it).
+struct Node {
+  const TileRecord* record = nullptr;  // null: the content-less root
+  Matrix transform{};                  // to ECEF
+  std::vector<Node> children;
+  std::array<double, 3> lo{}, hi{};    // bounds in this node's frame, children's boxes included
+};
+
+void growBox(Node& parent, const Node& child) {
+  // The child's box corners in the parent's frame: a parent's box must hold its children's.
+  for (int corner = 0; corner < 8; ++corner) {
+    const std::array<double, 3> p = {(corner & 1) ? child.hi[0] : child.lo[0], (corner & 2) ? child.hi[1] : child.lo[1],
+                                     (corner & 4) ? child.hi[2] : child.lo[2]};
+    const auto q = transformPoint(child.transform, parent.transform, p);
+    for (int a = 0; a < 3; ++a) {
+      parent.lo[a] = std::min(parent.lo[a], q[a]);
+      parent.hi[a] = std::max(parent.hi[a], q[a]);
+    }
+  }
+}
+
+json nodeJson(const Node& node, const Matrix& parentTransform, double rootError) {
+  json j;
+  j["transform"] = relative(parentTransform, node.transform);
+  j["boundingVolume"] = {{"box", box(node.lo, node.hi)}};
+  if (node.record) {
+    const TileRecord& t = *node.record;
+    j["geometricError"] = t.geometricErrorM;
+    j["content"] = {{"uri", "tiles/" + tileName(t.address) + ".glb"}};
+    json meta = {{"tile", {t.address.x, t.address.y}}, {"level", t.address.level}, {"triangles", t.triangles}};
+    if (t.partial) meta["partial"] = true;
+    j["extras"] = {{"clearroute", meta}};
+  } else {
+    j["geometricError"] = rootError;
+  }
+  if (!node.children.empty()) {
+    j["children"] = json::array();
+    for (const Node& c : node.children) j["children"].push_back(nodeJson(c, node.transform, rootError));
+  }
+  return j;
 }
 
 }  // namespace
@@ -22,7 +110,6 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
   json bake = {
       {"grid_spacing_m", settings.gridSpacingM},
       {"tile_cells", settings.tileCells},
-      {"crs_requested", settings.crs},
       {"crs", plan.crsName},
       {"position_step_m", settings.positionStepM},
       {"normal_bits", settings.normalBits},
@@ -37,7 +124,6 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
         {"sun_elevation_deg", style.sunElevationDeg},
         {"ambient", style.ambient}}},
   };
-  bake["bbox_deg"] = settings.bboxDeg ? json(*settings.bboxDeg) : json(nullptr);
   if (!settings.roadsPath.empty()) {
     const RoadLandmarkOptions& ro = settings.roadLandmarks;
     // "drape" names the rule that puts road polylines on the mesh (place_roads.h); it is part of
@@ -62,22 +148,69 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
   return bake.dump();
 }
 
+namespace {
+
+// The extras' "bake" object: the identity's parameters plus what selected the tiles.
+json bakeExtras(const TilesetContent& content) {
+  json bake = json::parse(content.bakeParametersJson);
+  const BakeSettings& s = *content.settings;
+  bake["crs_requested"] = s.crs.empty() ? "auto" : s.crs;
+  bake["bbox_deg"] = s.bboxDeg ? json(*s.bboxDeg) : json(nullptr);
+  return bake;
+}
+
+}  // namespace
+
 std::string makeTilesetJson(const TilesetContent& content) {
   const GridPlan& plan = *content.plan;
   const double tileSizeM = plan.tileCells * plan.spacingM;
 
-  std::array<double, 3> lo = content.tiles.front().minEnu, hi = content.tiles.front().maxEnu;
-  json children = json::array();
-  for (const TileRecord& t : content.tiles) {
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], t.minEnu[a]);
-      hi[a] = std::max(hi[a], t.maxEnu[a]);
+  // The pyramid, bottom-up: every tile under its parent (the tile of the level above holding it).
+  std::map<std::uint64_t, Node> byAddress;
+  int top = 0;
+  for (const TileRecord& t : content.tiles) top = std::max(top, t.address.level);
+  std::vector<std::vector<const TileRecord*>> levels(static_cast<std::size_t>(top) + 1);
+  for (const TileRecord& t : content.tiles) levels[static_cast<std::size_t>(t.address.level)].push_back(&t);
+  std::vector<Node> pending;  // the finished nodes of the level below
+  for (int level = 0; level <= top; ++level) {
+    std::map<std::uint64_t, Node> nodes;
+    std::vector<std::uint64_t> order;
+    for (const TileRecord* t : levels[static_cast<std::size_t>(level)]) {
+      Node n;
+      n.record = t;
+      n.transform = tileTransform(*t);
+      n.lo = t->bounds.min;
+      n.hi = t->bounds.max;
+      nodes.emplace(addressKey(t->address), std::move(n));
+      order.push_back(addressKey(t->address));
     }
-    children.push_back({{"boundingVolume", {{"box", box(t.minEnu, t.maxEnu)}}},
-                        {"geometricError", 0.0},
-                        {"content", {{"uri", "tiles/" + tileName(t.address) + ".glb"}}},
-                        {"extras", {{"clearroute", {{"tile", {t.address.x, t.address.y}}}}}}});
+    for (Node& child : pending) {
+      const TileAddress a = child.record->address;
+      const auto it = nodes.find(addressKey({a.x >> 1, a.y >> 1, level}));
+      if (it == nodes.end()) throw BakeError(ExitCode::Internal, "write_tileset", "", "a tile has no parent", tileName(a));
+      growBox(it->second, child);
+      it->second.children.push_back(std::move(child));
+    }
+    pending.clear();
+    for (const std::uint64_t k : order) pending.push_back(std::move(nodes.at(k)));
   }
+  // One tile on top: the root. Otherwise (no pyramid) a content-less root in the tileset's frame.
+  Node root;
+  if (pending.size() == 1) {
+    root = std::move(pending.front());
+  } else {
+    root.transform = plan.frame.enuToEcefColumnMajor();
+    root.lo = {1e300, 1e300, 1e300};
+    root.hi = {-1e300, -1e300, -1e300};
+    for (Node& n : pending) {
+      growBox(root, n);
+      root.children.push_back(std::move(n));
+    }
+  }
+  constexpr Matrix kIdentity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const double rootError = root.record ? root.record->geometricErrorM : tileSizeM;
+  json rootJson = nodeJson(root, kIdentity, rootError);
+  rootJson["refine"] = "REPLACE";
 
   json inputs = json::array();
   for (const InputRecord& in : content.inputs)
@@ -94,24 +227,21 @@ std::string makeTilesetJson(const TilesetContent& content) {
         {"origin", {{"lat_deg", o.latDeg}, {"lon_deg", o.lonDeg}, {"height_m", o.heightM}}},
         {"gltf_up_axis", "Y"},
         {"description",
-         "Tile positions are metres in a local east-north-up frame tangent to the WGS84 ellipsoid at "
-         "origin; glTF (x, y, z) = (east, up, -north). root.transform maps ENU to ECEF."}}},
+         "The tileset's own east-north-up frame, tangent to the WGS84 ellipsoid at origin: the frame of "
+         "routing_graph.bin and the runtime's default. Tiles carry their own frames (schemas/tile-format.md)."}}},
       {"crs", {{"name", plan.crsName}, {"wkt", plan.crsWkt}}},
       {"vertical_datum", content.dem->verticalDatum + "; heights are stored unchanged as heights above the ellipsoid"},
       {"grid",
        {{"spacing_m", plan.spacingM},
-        {"origin_m", {plan.originE, plan.originN}},
-        {"vertices", {plan.verticesX, plan.verticesY}},
+        {"origin_m", {0.0, 0.0}},
         {"tile_cells", plan.tileCells},
-        {"tiles", {plan.tilesX, plan.tilesY}}}},
+        {"vertex_range", {plan.data.i0, plan.data.j0, plan.data.i1, plan.data.j1}},
+        {"levels", top + 1}}},
       {"quantization",
-       {{"position_step_m", plan.quantization.stepM},
-        {"position_bits", plan.quantization.bits},
-        {"position_origin", plan.quantization.origin},
-        {"position_range_m", plan.quantization.rangeM},
+       {{"position_step_m", plan.positionStepM},
         {"normal_bits", content.settings->normalBits},
         {"texcoord_bits", content.settings->texcoordBits}}},
-      {"bake", json::parse(content.bakeParametersJson)},
+      {"bake", bakeExtras(content)},
       // Bit k of a terrain landmark's view mask is direction k: unit ENU vectors along which
       // the camera looks (downwards), Takahashi et al. 2006, Sec. 4.2.
       {"view_directions", content.settings->silhouettes.directionCount > 0
@@ -146,16 +276,10 @@ std::string makeTilesetJson(const TilesetContent& content) {
                        {"directed_edges", content.routingGraphEdges},
                        {"format", "schemas/routing-graph.md"}}}};
   }
-  const auto transform = plan.frame.enuToEcefColumnMajor();
   json tileset = {
       {"asset", {{"version", "1.1"}, {"generator", "clearroute-bake 0.1.0"}}},
-      {"geometricError", tileSizeM},
-      {"root",
-       {{"transform", transform},
-        {"boundingVolume", {{"box", box(lo, hi)}}},
-        {"geometricError", tileSizeM},
-        {"refine", "ADD"},
-        {"children", children}}},
+      {"geometricError", rootError},
+      {"root", rootJson},
       {"extras", {{"clearroute", meta}}},
   };
   return tileset.dump(1) + "\n";

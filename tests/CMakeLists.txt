@@ -11,6 +11,7 @@ add_library(clearroute_test_support STATIC support/test_support.cpp)
 target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(clearroute_test_support PUBLIC
   CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}" CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
+  CLEARROUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>")
 target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL)
 clearroute_set_warnings(clearroute_test_support)
@@ -64,10 +65,14 @@ set(ANDORRA_ROUTES "${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json")
 # Prefix of every real-data test: skips (exit 77) without the data, fails under CI=true.
 set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
                    --require ${ANDORRA_PBF} --require ${ANDORRA_ROUTES} --)
+# The bake writes into a fresh directory: the checks below compare whole trees.
+add_test(NAME andorra_bake_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${ANDORRA_OUT})
+set_tests_properties(andorra_bake_clean PROPERTIES FIXTURES_SETUP andorra_clean LABELS realdata)
 add_test(NAME andorra_bake
          COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF} --out ${ANDORRA_OUT}
                  --no-progress)
-set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra SKIP_RETURN_CODE 77 LABELS realdata)
+set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra FIXTURES_REQUIRED andorra_clean SKIP_RETURN_CODE 77
+                     LABELS realdata)
 
 # Built as a plain executable: its checks need the fixture's bake, so ctest runs it as one test.
 add_executable(test_bake_andorra bake/test_bake_andorra.cpp)
@@ -86,8 +91,8 @@ add_test(NAME andorra_tileset_schema
                  --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1
                  --extras-schema ${PROJECT_SOURCE_DIR}/schemas/tileset-extras.schema.json)
 add_test(NAME andorra_threejs_render
-         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/3_4.glb
-                 ${CLEARROUTE_TEST_SCRATCH}/andorra_3_4.png)
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/0/29_367.glb
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_0_29_367.png --min-coverage 0.15)
 set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render
                      PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
 

@@ -87,11 +87,16 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   auto georef = GridGeoref::make(ts.frame, ts.crsWkt, ts.gridOriginM[0], ts.gridOriginM[1], ts.gridSpacingM);
   if (!georef.ok()) return R::failure(dir.string() + "/tileset.json: " + georef.errors.joinedErrors());
 
+  // In level-0 vertex indices of the tileset's grid.
   const auto centre = georef.value->geodeticToGrid(request.centreLatDeg, request.centreLonDeg);
-  const int gx = ts.gridVertices[0], gy = ts.gridVertices[1];
-  if (!(centre[0] >= 0 && centre[0] <= gx - 1 && centre[1] >= 0 && centre[1] <= gy - 1))
+  const int level = 0;
+  const auto range = levelGridRange(ts, level);
+  const double scale = std::ldexp(1.0, -level);
+  const double ci = centre[0] * scale, cj = centre[1] * scale;
+  if (!(ci >= range[0] && ci <= range[2] && cj >= range[1] && cj <= range[3]))
     return R::failure(dir.string() + ": the region centre (the look-at point unless --region-centre) " + latLonText(request.centreLatDeg, request.centreLonDeg) +
                       " is outside the tileset's terrain");
+  const int gx = range[2] - range[0] + 1, gy = range[3] - range[1] + 1;
   ExtractedRegion out;
   Region& region = out.region;
   region.nx = std::min(request.nx, gx);
@@ -99,16 +104,20 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   if (region.nx < request.nx || region.ny < request.ny)
     out.warnings.push_back("the tileset is smaller than the requested region: using " + std::to_string(region.nx) +
                            " x " + std::to_string(region.ny) + " vertices");
-  region.spacingM = ts.gridSpacingM;
-  const GridWindow window = centredWindow(centre[0], centre[1], region.nx, region.ny, {gx, gy});
-  region.i0 = window.i0;
-  region.j0 = window.j0;
+  region.spacingM = std::ldexp(ts.gridSpacingM, level);
+  const GridWindow window = centredWindow(ci, cj, region.nx, region.ny, range, level);
+  // The region's indices count from the level's first vertex with terrain (ExtractedRegion).
+  region.i0 = window.i0 - range[0];
+  region.j0 = window.j0 - range[1];
 
+  // Tile x holds vertices [x, x + 1] * cells, so vertex i lies in tile floor((i - 1) / cells) for
+  // the east end and floor(i / cells) for the west end of the window.
   std::vector<TileAddress> wanted;
   const int cells = ts.tileCells;
-  for (int ty = region.j0 / cells; ty <= std::min(ts.tileCount[1] - 1, (region.j0 + region.ny - 1) / cells); ++ty)
-    for (int tx = region.i0 / cells; tx <= std::min(ts.tileCount[0] - 1, (region.i0 + region.nx - 1) / cells); ++tx)
-      wanted.push_back({tx, ty});
+  auto floorDiv = [](int a, int b) { return a / b - ((a % b != 0) && ((a < 0) != (b < 0))); };
+  for (int ty = floorDiv(window.j0, cells); ty <= floorDiv(window.j0 + window.ny - 2, cells); ++ty)
+    for (int tx = floorDiv(window.i0, cells); tx <= floorDiv(window.i0 + window.nx - 2, cells); ++tx)
+      wanted.push_back({tx, ty, level});
   const TileRequestResult got = stream.acquire(wanted);
   if (!got.missing.empty() || got.errors.hasErrors())
     return R::failure(dir.string() + ": tiles of the region cannot be read: " + got.errors.joinedErrors());
@@ -134,8 +143,8 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   out.gridVertices = {gx, gy};
   out.frame = ts.frame;
   out.crsWkt = ts.crsWkt;
-  out.originE = ts.gridOriginM[0];
-  out.originN = ts.gridOriginM[1];
+  out.originE = ts.gridOriginM[0] + range[0] * region.spacingM;
+  out.originN = ts.gridOriginM[1] + range[1] * region.spacingM;
   R r;
   r.value = std::move(out);
   return r;
@@ -163,10 +172,13 @@ Result<ExtractedRegion> extractRegionFromDem(const std::filesystem::path& demPat
     region.nx = std::min(request.nx, plan.verticesX);
     region.ny = std::min(request.ny, plan.verticesY);
     region.spacingM = plan.spacingM;
-    const GridWindow placed = centredWindow(centre[0], centre[1], region.nx, region.ny, {plan.verticesX, plan.verticesY});
+    const GridWindow placed =
+        centredWindow(centre[0], centre[1], region.nx, region.ny, {0, 0, plan.verticesX - 1, plan.verticesY - 1});
     region.i0 = placed.i0;
     region.j0 = placed.j0;
-    const bake::VertexRange range{region.i0, region.j0, region.i0 + region.nx - 1, region.j0 + region.ny - 1};
+    // Region indices count from the data range's first vertex; the bake's are global.
+    const bake::VertexRange range{plan.data.i0 + region.i0, plan.data.j0 + region.j0, plan.data.i0 + region.i0 + region.nx - 1,
+                                  plan.data.j0 + region.j0 + region.ny - 1};
 
     // As the bake does per tile: a window with the void-search margin, filled, then the mesh
     // with normals from one vertex beyond the region, and the painted texture.
@@ -176,19 +188,25 @@ Result<ExtractedRegion> extractRegionFromDem(const std::filesystem::path& demPat
         bake::fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
     if (fill.unfilled > 0)
       out.warnings.push_back(std::to_string(fill.unfilled) + " DEM voids near the region could not be filled");
-    const bake::EnuGrid enu = bake::toEnuGrid(window, bake::grownRange(plan, range, 1), plan);
-    const bake::TileGeometry geometry = bake::buildMesh(window, enu, range, plan);
+    const bake::EcefGrid ecef = bake::toEcefGrid(window, bake::grownRange(plan, range, 1));
+    // The mesh's normals and shading; positions and normals then in the tileset's ENU frame.
+    const bake::TileLattice lattice{plan.frame.toEcef({0, 0, 0}), plan.positionStepM, plan.frame};
+    const bake::TileGeometry geometry = bake::buildMesh(window, ecef, range, plan, lattice);
     const std::size_t n = static_cast<std::size_t>(region.nx) * static_cast<std::size_t>(region.ny);
     region.positions.resize(3 * n);
     region.normals.resize(3 * n);
-    for (std::size_t v = 0; v < n; ++v) {  // glTF (e, u, -n) back to ENU
-      region.positions[3 * v] = geometry.positionsGltf[3 * v];
-      region.positions[3 * v + 1] = -geometry.positionsGltf[3 * v + 2];
-      region.positions[3 * v + 2] = geometry.positionsGltf[3 * v + 1];
-      region.normals[3 * v] = geometry.normalsGltf[3 * v];
-      region.normals[3 * v + 1] = -geometry.normalsGltf[3 * v + 2];
-      region.normals[3 * v + 2] = geometry.normalsGltf[3 * v + 1];
-    }
+    for (int j = range.j0; j <= range.j1; ++j)
+      for (int i = range.i0; i <= range.i1; ++i) {
+        const std::size_t v = static_cast<std::size_t>(j - range.j0) * static_cast<std::size_t>(region.nx) +
+                              static_cast<std::size_t>(i - range.i0);
+        const Enu p = plan.frame.fromEcef(ecef.at(i, j));
+        const Enu nrm = plan.frame.rotateFromEcef({geometry.normals[3 * v], geometry.normals[3 * v + 1], geometry.normals[3 * v + 2]});
+        const double xyz[6] = {p.e, p.n, p.u, nrm.e, nrm.n, nrm.u};
+        for (int k = 0; k < 3; ++k) {
+          region.positions[3 * v + k] = static_cast<float>(xyz[k]);
+          region.normals[3 * v + k] = static_cast<float>(xyz[3 + k]);
+        }
+      }
     region.texture = {region.nx, region.ny, bake::paintTexture(geometry.heightM, geometry.normalEnu, region.nx, region.ny)};
     region.texcoords = gridTexcoords(region.nx, region.ny);
     region.indices = gridIndices(region.nx, region.ny);

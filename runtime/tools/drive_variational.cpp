@@ -125,7 +125,7 @@ Result<GridWindow> chooseWindow(const VariationalFrameInput& in, std::vector<std
   if (!c) return Result<GridWindow>::failure("no drawn tile has grid vertices (texture coordinates)");
   for (int n = in.frame.regionVertices; n >= in.frame.minRegionVertices;
        n = static_cast<int>(std::floor(n * in.frame.shrinkFactor))) {
-    const GridWindow wanted = centredWindow((*c)[0], (*c)[1], n, n, in.tileset->gridVertices);
+    const GridWindow wanted = centredWindow((*c)[0], (*c)[1], n, n, levelGridRange(*in.tileset, 0));
     const auto got = coveredWindow(in.tiles, *in.tileset, wanted);
     if (!got) continue;
     if (n != in.frame.regionVertices)
@@ -204,7 +204,7 @@ Result<VariationalFrame> solveVariationalFrame(const VariationalFrameInput& in) 
     before.push_back({tile.positions, tile.normals, tile.texcoords, tile.indices, texture});
     // A triangle with all three vertices in the window is one of the region's own (same grid,
     // same diagonal), so the deformed region replaces it.
-    const auto ij = tileVertexGridIndices(tile, *in.tileset);
+    const auto ij = tileVertexGridIndices(tile);
     auto& kept = outsideIndices[t];
     kept.reserve(tile.indices.size());
     for (std::size_t k = 0; k + 2 < tile.indices.size(); k += 3) {

@@ -1,11 +1,15 @@
 // Real data: checks on the Andorra bake made by the ctest fixture `andorra_bake`
 // (../shared/data/andorra/N42E001.hgt, SRTM3 with 7,652 voids).
 //  - every tile is present and decodes; the extras count the DEM's voids;
-//  - border vertices of every pair of neighbouring tiles decode to identical floats, normals too;
-//  - the georeference: a vertex taken through the tileset transform to ECEF and WGS84 lies within
-//    1 m of its grid node, and within 1 m vertically of GDAL's own bilinear sample there.
+//  - border vertices of every pair of neighbouring tiles are the same ECEF points and normals, to
+//    the bit, in the tiles' own frames and again after the move into one ENU frame;
+//  - the georeference: a vertex's exact ECEF point lies within 1 cm of the point computed here from
+//    the grid node and the DEM posts (1 m of GDAL's own bilinear warp), and the tileset's
+//    transforms put it within 1 mm of that;
+//  - a bake of a --bbox gives the same bytes for every tile it shares with the whole bake.
 #include "test_support.h"
 
+#include "bake.h"
 #include "extract_road_landmarks.h"
 
 #include <clearroute/geodesy.h>
@@ -38,7 +42,8 @@ std::filesystem::path demPath() { return test::sharedDir() / "data/andorra/N42E0
 struct Fixture {
   TilesetInfo tileset;
   nlohmann::json extras;
-  std::map<std::pair<int, int>, TileMesh> tiles;
+  std::map<std::pair<int, int>, TileMesh> raw;    ///< as decoded: ECEF offsets in each tile's frame
+  std::map<std::pair<int, int>, TileMesh> tiles;  ///< in the tileset's ENU frame
 };
 
 const Fixture& fixture() {
@@ -52,6 +57,8 @@ const Fixture& fixture() {
     for (const auto& t : x.tileset.tiles) {
       auto tile = decodeTile(test::readBytes(outDir() / t.uri));
       if (!tile.ok()) throw std::runtime_error(t.uri + ": " + tile.errors.joinedErrors());
+      x.raw.emplace(std::make_pair(t.address.x, t.address.y), *tile.value);
+      toLocalFrame(*tile.value, x.tileset.frame, x.tileset.frame);
       x.tiles.emplace(std::make_pair(t.address.x, t.address.y), std::move(*tile.value));
     }
     return x;
@@ -59,10 +66,16 @@ const Fixture& fixture() {
   return f;
 }
 
-// ENU -> ECEF through the tileset's own root transform (column-major), not through our frame code.
-Ecef throughRootTransform(const std::array<double, 16>& m, const float* p) {
-  return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
-          m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
+// The exact ECEF point of vertex v: the tile's lattice origin plus the stored offset.
+Ecef exactEcef(const TileMesh& raw, std::size_t v) {
+  const Ecef& o = raw.frame.ecefOrigin;
+  return {o.x + raw.positions[v * 3], o.y + raw.positions[v * 3 + 1], o.z + raw.positions[v * 3 + 2]};
+}
+
+// A point through a column-major 4x4 transform (TilesetTile::transform: the tile's frame to ECEF).
+Ecef throughTransform(const std::array<double, 16>& m, const Enu& p) {
+  return {m[0] * p.e + m[4] * p.n + m[8] * p.u + m[12], m[1] * p.e + m[5] * p.n + m[9] * p.u + m[13],
+          m[2] * p.e + m[6] * p.n + m[10] * p.u + m[14]};
 }
 
 }  // namespace
@@ -71,45 +84,79 @@ TEST(BakeAndorra, AllTilesAndStatistics) {
   CLEARROUTE_REQUIRE_DATA(demPath());
   const Fixture& f = fixture();
   EXPECT_EQ(f.tileset.crsName, "EPSG:32631");  // UTM zone of 1.5 E
-  EXPECT_EQ(f.tileset.tiles.size(), static_cast<std::size_t>(f.tileset.tileCount[0] * f.tileset.tileCount[1]));
+  EXPECT_EQ(f.tileset.formatVersion, kTileFormatVersion);
   EXPECT_EQ(f.tiles.size(), f.tileset.tiles.size());
+  EXPECT_EQ(f.tiles.size(), 63u);  // 7 x 9 tiles of 12.8 km at multiples of 12.8 km from the CRS origin
   EXPECT_EQ(f.extras["statistics"]["source_void_posts"].get<int>(), 7652);
   EXPECT_EQ(f.extras["statistics"]["source_posts"].get<int>(), 1201 * 1201);
   EXPECT_GT(f.extras["statistics"]["filled_vertices"].get<int>(), 7652);
   EXPECT_DOUBLE_EQ(f.extras["statistics"]["height_max_m"].get<double>(), 3100.0);
-  EXPECT_LE(f.extras["quantization"]["position_step_m"].get<double>(), 0.5);
+  EXPECT_LE(f.extras["quantization"]["position_step_m"].get<double>(), 1.0 / 128);
+  // Names are their place in the grid anchored to the CRS origin.
+  for (const auto& t : f.tileset.tiles) {
+    EXPECT_EQ(t.uri, "tiles/" + tileName(t.address) + ".glb");
+    const auto r = tileGridRange(f.tileset, t.address);
+    EXPECT_EQ(f.raw.at({t.address.x, t.address.y}).gridRange, r) << t.uri;
+    EXPECT_GE(r[0], t.address.x * 256);
+    EXPECT_LE(r[2], t.address.x * 256 + 256);
+  }
+  // Tiles on the DEM's edge are partial, the inner ones are not.
+  int partial = 0;
+  for (const auto& t : f.tileset.tiles) partial += t.partial;
+  EXPECT_GT(partial, 0);
+  EXPECT_LT(partial, 63);
 }
 
 TEST(BakeAndorra, NeighbourBordersAreIdentical) {
   CLEARROUTE_REQUIRE_DATA(demPath());
   const Fixture& f = fixture();
   int pairs = 0;
-  for (const auto& [key, tile] : f.tiles)
+  for (const auto& [key, raw] : f.raw)
     for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
-      const auto other = f.tiles.find({key.first + dx, key.second + dy});
-      if (other == f.tiles.end()) continue;
-      std::map<std::pair<float, float>, std::array<float, 4>> theirs;
+      const auto other = f.raw.find({key.first + dx, key.second + dy});
+      if (other == f.raw.end()) continue;
+      // In the tiles' own frames: the exact ECEF points (origin + offset) and the normals.
+      std::map<std::array<double, 3>, std::array<float, 3>> theirs;
       const TileMesh& o = other->second;
-      for (std::size_t v = 0; v < o.vertexCount(); ++v)
-        theirs[{o.positions[v * 3], o.positions[v * 3 + 1]}] = {o.positions[v * 3 + 2], o.normals[v * 3],
-                                                                 o.normals[v * 3 + 1], o.normals[v * 3 + 2]};
+      for (std::size_t v = 0; v < o.vertexCount(); ++v) {
+        const Ecef p = exactEcef(o, v);
+        theirs[{p.x, p.y, p.z}] = {o.normals[v * 3], o.normals[v * 3 + 1], o.normals[v * 3 + 2]};
+      }
       int common = 0, mismatched = 0;
-      for (std::size_t v = 0; v < tile.vertexCount(); ++v) {
-        const auto it = theirs.find({tile.positions[v * 3], tile.positions[v * 3 + 1]});
+      for (std::size_t v = 0; v < raw.vertexCount(); ++v) {
+        const Ecef p = exactEcef(raw, v);
+        const auto it = theirs.find({p.x, p.y, p.z});
         if (it == theirs.end()) continue;
         ++common;
-        const std::array<float, 4> mine = {tile.positions[v * 3 + 2], tile.normals[v * 3], tile.normals[v * 3 + 1],
-                                           tile.normals[v * 3 + 2]};
-        mismatched += mine != it->second;
+        mismatched += it->second != std::array<float, 3>{raw.normals[v * 3], raw.normals[v * 3 + 1], raw.normals[v * 3 + 2]};
       }
-      EXPECT_GE(common, 2) << "tiles " << key.first << "," << key.second << " share no border";
+      const auto& g = raw.gridRange;
+      EXPECT_EQ(common, dx == 1 ? g[3] - g[1] + 1 : g[2] - g[0] + 1) << "tiles " << key.first << "," << key.second;
       EXPECT_EQ(mismatched, 0) << "tiles " << key.first << "," << key.second << " +(" << dx << "," << dy << ")";
+
+      // Moved into the tileset's ENU frame: the same floats.
+      const TileMesh& a = f.tiles.at(key);
+      const TileMesh& b = f.tiles.at({key.first + dx, key.second + dy});
+      std::map<std::pair<float, float>, std::array<float, 4>> moved;
+      for (std::size_t v = 0; v < b.vertexCount(); ++v)
+        moved[{b.positions[v * 3], b.positions[v * 3 + 1]}] = {b.positions[v * 3 + 2], b.normals[v * 3],
+                                                               b.normals[v * 3 + 1], b.normals[v * 3 + 2]};
+      int movedCommon = 0, movedMismatched = 0;
+      for (std::size_t v = 0; v < a.vertexCount(); ++v) {
+        const auto it = moved.find({a.positions[v * 3], a.positions[v * 3 + 1]});
+        if (it == moved.end()) continue;
+        ++movedCommon;
+        movedMismatched += it->second != std::array<float, 4>{a.positions[v * 3 + 2], a.normals[v * 3],
+                                                              a.normals[v * 3 + 1], a.normals[v * 3 + 2]};
+      }
+      EXPECT_EQ(movedCommon, common);
+      EXPECT_EQ(movedMismatched, 0);
       ++pairs;
     }
   EXPECT_GT(pairs, 100);
 }
 
-TEST(BakeAndorra, GeoreferenceWithinOneMetre) {
+TEST(BakeAndorra, GeoreferenceWithinOneCentimetre) {
   CLEARROUTE_REQUIRE_DATA(demPath());
   const Fixture& f = fixture();
   GDALAllRegister();
@@ -123,20 +170,28 @@ TEST(BakeAndorra, GeoreferenceWithinOneMetre) {
   geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   auto* toUtm = OGRCreateCoordinateTransformation(&geo, &utm);
+  auto* toGeo = OGRCreateCoordinateTransformation(&utm, &geo);
   const double g = f.tileset.gridSpacingM;
   int checked = 0;
-  double worstHorizontal = 0, worstVertical = 0;
-  for (const auto& key : {std::pair{0, 0}, std::pair{3, 4}, std::pair{6, 8}, std::pair{1, 7}, std::pair{5, 1}}) {
-    const TileMesh& tile = f.tiles.at(key);
+  double worstHorizontal = 0, worstVertical = 0, worstTransform = 0, worstPrecision = 0;
+  for (std::size_t k = 0; k < f.tileset.tiles.size(); k += 13) {
+    const TilesetTile& entry = f.tileset.tiles[k];
+    const TileMesh& tile = f.raw.at({entry.address.x, entry.address.y});
+    const LocalFrame own(ecefToGeodetic(tile.frame.ecefOrigin));
     for (std::size_t v = 0; v < tile.vertexCount(); v += 613) {
-      const Geodetic p = ecefToGeodetic(throughRootTransform(f.tileset.rootTransform, &tile.positions[v * 3]));
+      const Ecef exact = exactEcef(tile, v);
+      // The tileset's transforms (nested, as 3D Tiles composes them) take the tile's upright ENU
+      // point (what its glTF root node makes of the offsets) to the same ECEF point.
+      const Enu local = own.rotateFromEcef({tile.positions[v * 3], tile.positions[v * 3 + 1], tile.positions[v * 3 + 2]});
+      const Ecef viaTileset = throughTransform(entry.transform, local);
+      worstTransform = std::max(worstTransform, std::hypot(viaTileset.x - exact.x, viaTileset.y - exact.y, viaTileset.z - exact.z));
+      const Geodetic p = ecefToGeodetic(exact);
       double x = p.lonDeg, y = p.latDeg;
       toUtm->Transform(1, &x, &y);
-      const double nodeE = f.tileset.gridOriginM[0] + std::round((x - f.tileset.gridOriginM[0]) / g) * g;
-      const double nodeN = f.tileset.gridOriginM[1] + std::round((y - f.tileset.gridOriginM[1]) / g) * g;
+      const double nodeE = std::round(x / g) * g, nodeN = std::round(y / g) * g;  // the grid is anchored at 0
       const double horizontal = std::hypot(x - nodeE, y - nodeN);
       worstHorizontal = std::max(worstHorizontal, horizontal);
-      EXPECT_LT(horizontal, 1.0);
+      EXPECT_LT(horizontal, 0.01);
 
       // Skip nodes near a void: there GDAL renormalises its weights while we fill.
       const double px = (p.lonDeg - gt[0]) / gt[1] - 0.5, py = (p.latDeg - gt[3]) / gt[5] - 0.5;
@@ -164,15 +219,34 @@ TEST(BakeAndorra, GeoreferenceWithinOneMetre) {
       GDALClose(out);
       const double vertical = std::abs(p.heightM - reference);
       worstVertical = std::max(worstVertical, vertical);
-      EXPECT_LT(vertical, 1.0) << "at node " << nodeE << ", " << nodeN;
+      EXPECT_LT(vertical, 1.0) << "at node " << nodeE << ", " << nodeN;  // GDAL's kernel is not quite ours
+
+      // Our own bilinear interpolation of the posts around the node, done here: the exact point
+      // is within 1 cm of the decoded one (the lattice rounds by half a step, 7 mm at most).
+      double nodeX = nodeE, nodeY = nodeN;
+      toGeo->Transform(1, &nodeX, &nodeY);
+      const double fx = (nodeX - gt[0]) / gt[1] - 0.5 - c0, fy = (nodeY - gt[3]) / gt[5] - 0.5 - r0;
+      const int cx = static_cast<int>(std::floor(fx)), cy = static_cast<int>(std::floor(fy));
+      const double tx = fx - cx, ty = fy - cy;
+      auto post = [&](int c, int r) { return posts[r * 4 + c]; };
+      const double h = (post(cx, cy) * (1 - tx) + post(cx + 1, cy) * tx) * (1 - ty) +
+                       (post(cx, cy + 1) * (1 - tx) + post(cx + 1, cy + 1) * tx) * ty;
+      const Ecef truth = geodeticToEcef({nodeY, nodeX, h});
+      const double off = std::hypot(truth.x - exact.x, truth.y - exact.y, truth.z - exact.z);
+      worstPrecision = std::max(worstPrecision, off);
+      EXPECT_LT(off, 0.01) << "at node " << nodeE << ", " << nodeN;
       ++checked;
     }
   }
   OGRCoordinateTransformation::DestroyCT(toUtm);
+  OGRCoordinateTransformation::DestroyCT(toGeo);
   GDALClose(dem);
   EXPECT_GT(checked, 300);
-  std::printf("georeference: %d vertices checked, worst horizontal %.3f m, worst vertical %.3f m\n", checked,
-              worstHorizontal, worstVertical);
+  EXPECT_LT(worstTransform, 1e-3);
+  std::printf(
+      "georeference: %d vertices checked, worst horizontal %.4f m from the grid node, %.4f m from the exact point, "
+      "%.3f m from GDAL's bilinear height, tileset transforms %.2g m\n",
+      checked, worstHorizontal, worstPrecision, worstVertical, worstTransform);
 }
 
 // --- Roads and landmarks (Takahashi et al. 2006, Sec. 4.2 and 4.3), baked with --roads andorra.osm.pbf.
@@ -358,4 +432,30 @@ TEST(BakeAndorra, RoadPolylinesLieOnTheMeshBetweenTheirPoints) {
       checked, worst, step);
   EXPECT_GT(checked, 30000);
   EXPECT_LT(worst, step);
+}
+
+TEST(BakeAndorra, BakeOfABboxGivesTheSameTiles) {
+  // A second bake of a small box around Encamp, with the roads: every tile it makes is a tile of
+  // the whole bake, byte for byte (heights, fills, normals, landmarks and roads do not depend on
+  // the box), including the ones on the box's edge.
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const auto dir = test::scratchDir("andorra_bbox");
+  bake::BakeSettings s;
+  s.demPaths = {demPath()};
+  s.roadsPath = test::sharedDir() / "data/andorra/andorra.osm.pbf";
+  s.outDir = dir;
+  s.bboxDeg = std::array<double, 4>{1.55, 42.50, 1.60, 42.55};
+  s.progressBar = false;
+  const bake::BakeReport report = bake::runBake(s);
+  EXPECT_GE(report.tilesTotal, 2);
+  EXPECT_LT(report.tilesTotal, 10);
+  const auto ts = parseTileset(test::readText(dir / "tileset.json"));
+  ASSERT_TRUE(ts.ok()) << ts.errors.joinedErrors();
+  int roads = 0;
+  for (const auto& t : ts.value->tiles) {
+    EXPECT_TRUE(fixture().tiles.count({t.address.x, t.address.y})) << t.uri;
+    EXPECT_EQ(test::readBytes(dir / t.uri), test::readBytes(outDir() / t.uri)) << t.uri << " differs from the whole bake's";
+    roads += static_cast<int>(fixture().tiles.at({t.address.x, t.address.y}).roads.size());
+  }
+  EXPECT_GT(roads, 0);
 }

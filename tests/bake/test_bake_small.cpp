@@ -1,6 +1,7 @@
-// The whole bake on small analytic DEMs: seams (bit-identical border vertices and normals after
-// Draco quantisation), heights and georeference against the analytic surface, mosaics and ASCII
-// grids as input, resume, and an independent reader (tinygltf with Draco) of the same tiles.
+// The whole bake on small analytic DEMs: seams (border vertices the same ECEF points and normals,
+// to the bit, in both tiles), heights and georeference against the analytic surface, bakes with
+// different --bbox giving byte-identical tiles, mosaics and ASCII grids as input, resume, and an
+// independent reader (tinygltf with Draco) of the same tiles.
 #include "bake.h"
 #include "test_support.h"
 
@@ -41,7 +42,8 @@ void writeSurface(const std::filesystem::path& path, int c0, int c1, const char*
 
 struct Baked {
   TilesetInfo tileset;
-  std::map<std::pair<int, int>, TileMesh> tiles;
+  std::map<std::pair<int, int>, TileMesh> raw;    ///< as decoded: ECEF offsets in each tile's frame
+  std::map<std::pair<int, int>, TileMesh> tiles;  ///< moved into the tileset's ENU frame
 };
 
 Baked load(const std::filesystem::path& dir) {
@@ -52,6 +54,8 @@ Baked load(const std::filesystem::path& dir) {
   for (const auto& t : b.tileset.tiles) {
     auto tile = decodeTile(test::readBytes(dir / t.uri));
     EXPECT_TRUE(tile.ok()) << t.uri << ": " << tile.errors.joinedErrors();
+    b.raw.emplace(std::make_pair(t.address.x, t.address.y), *tile.value);
+    toLocalFrame(*tile.value, b.tileset.frame, b.tileset.frame);
     b.tiles.emplace(std::make_pair(t.address.x, t.address.y), std::move(*tile.value));
   }
   return b;
@@ -74,6 +78,16 @@ std::map<std::pair<float, float>, std::array<float, 4>> byPlanPosition(const Til
   return m;
 }
 
+// Exact ECEF point (the tile's lattice origin plus the stored offset) -> the stored normal.
+std::map<std::array<double, 3>, std::array<float, 3>> byEcefPoint(const TileMesh& t) {
+  std::map<std::array<double, 3>, std::array<float, 3>> m;
+  const Ecef& o = t.frame.ecefOrigin;
+  for (std::size_t v = 0; v < t.vertexCount(); ++v)
+    m[{o.x + t.positions[v * 3], o.y + t.positions[v * 3 + 1], o.z + t.positions[v * 3 + 2]}] = {
+        t.normals[v * 3], t.normals[v * 3 + 1], t.normals[v * 3 + 2]};
+  return m;
+}
+
 }  // namespace
 
 TEST(BakeSmall, SeamsAreBitIdenticalAndHeightsMatchTheSurface) {
@@ -82,37 +96,36 @@ TEST(BakeSmall, SeamsAreBitIdenticalAndHeightsMatchTheSurface) {
   const bake::BakeReport report = bake::runBake(smallSettings(dir / "dem.tif", dir / "out"));
   EXPECT_EQ(report.tilesWritten, report.tilesTotal);
   const Baked b = load(dir / "out");
-  ASSERT_EQ(b.tiles.size(), static_cast<std::size_t>(b.tileset.tileCount[0] * b.tileset.tileCount[1]));
+  ASSERT_EQ(b.tiles.size(), b.tileset.tiles.size());
+  ASSERT_EQ(static_cast<int>(b.tiles.size()), report.tilesTotal);
 
-  // Every vertex shared by two tiles decodes to the same floats, normal included.
+  // Every vertex shared by two tiles decodes to the same ECEF point and normal, to the bit.
   int shared = 0;
-  for (const auto& [key, tile] : b.tiles) {
-    const auto mine = byPlanPosition(tile);
+  for (const auto& [key, tile] : b.raw) {
+    ASSERT_EQ(tile.frame.kind, TileFrame::Kind::EcefOffset);
+    const auto mine = byEcefPoint(tile);
     for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
-      const auto other = b.tiles.find({key.first + dx, key.second + dy});
-      if (other == b.tiles.end()) continue;
-      const auto theirs = byPlanPosition(other->second);
-      // The border's length in vertices follows from the grid (the last tiles are clipped).
-      const int cells = b.tileset.tileCells;
-      const int rows = std::min(cells, b.tileset.gridVertices[1] - 1 - key.second * cells) + 1;
-      const int columns = std::min(cells, b.tileset.gridVertices[0] - 1 - key.first * cells) + 1;
+      const auto other = b.raw.find({key.first + dx, key.second + dy});
+      if (other == b.raw.end()) continue;
+      const auto theirs = byEcefPoint(other->second);
       int common = 0;
-      for (const auto& [pos, value] : mine) {
+      for (const auto& [pos, normal] : mine) {
         const auto it = theirs.find(pos);
         if (it == theirs.end()) continue;
         ++common;
-        EXPECT_EQ(value, it->second) << "seam mismatch at e=" << pos.first << " n=" << pos.second;
+        EXPECT_EQ(normal, it->second) << "normal mismatch at a shared vertex";
       }
-      // Neighbours share exactly one border: a column of `rows` vertices or a row of `columns`.
-      EXPECT_EQ(common, dx == 1 ? rows : columns)
-          << "tiles " << key.first << "," << key.second << " and their neighbour";
+      // Neighbours share exactly one border: the column (row) their grid ranges have in common.
+      const auto& r = tile.gridRange;
+      const int rows = r[3] - r[1] + 1, columns = r[2] - r[0] + 1;
+      EXPECT_EQ(common, dx == 1 ? rows : columns) << "tiles " << key.first << "," << key.second << " and their neighbour";
       shared += common;
     }
   }
   EXPECT_GT(shared, 0);
 
   // Georeference and height: each vertex maps back to a grid node of the CRS, with the surface's
-  // height there (quantisation step 0.25 m: error at most 0.125 m, plus float rounding).
+  // height there (lattice step 1/128 m: within 7 mm, plus float rounding in the ENU frame).
   OGRSpatialReference geo, utm;
   geo.importFromEPSG(4326);
   utm.importFromEPSG(32631);
@@ -125,14 +138,14 @@ TEST(BakeSmall, SeamsAreBitIdenticalAndHeightsMatchTheSurface) {
       double x = g.lonDeg, y = g.latDeg;
       toUtm->Transform(1, &x, &y);
       const double nodeE = std::round(x / 50) * 50, nodeN = std::round(y / 50) * 50;
-      EXPECT_LT(std::hypot(x - nodeE, y - nodeN), 0.2);
+      EXPECT_LT(std::hypot(x - nodeE, y - nodeN), 0.01);
       // Reference: bilinear interpolation of the pixel-centre values around the node.
       const double fx = (nodeE - kTransform[0]) / kPixel - 0.5, fy = (kTransform[3] - nodeN) / kPixel - 0.5;
       const double c = std::floor(fx), r = std::floor(fy), tx = fx - c, ty = fy - r;
       auto post = [&](double cc, double rr) { return surface(kTransform[0] + kPixel * (cc + 0.5), kTransform[3] - kPixel * (rr + 0.5)); };
       const double reference = (post(c, r) * (1 - tx) + post(c + 1, r) * tx) * (1 - ty) +
                                (post(c, r + 1) * (1 - tx) + post(c + 1, r + 1) * tx) * ty;
-      EXPECT_NEAR(g.heightM, reference, 0.13);
+      EXPECT_NEAR(g.heightM, reference, 0.01);
     }
   OGRCoordinateTransformation::DestroyCT(toUtm);
 
@@ -168,12 +181,42 @@ TEST(BakeSmall, MosaicAndAsciiGridGiveTheSameTerrain) {
   ASSERT_EQ(a.tiles.size(), g.tiles.size());
   for (const auto& [key, tile] : a.tiles) {
     EXPECT_EQ(byPlanPosition(tile), byPlanPosition(m.tiles.at(key))) << "mosaic differs in tile " << key.first << "," << key.second;
-    // The ASCII grid stores values as text, so heights may differ by a float's last digits.
-    const auto fromAscii = byPlanPosition(g.tiles.at(key));
-    for (const auto& [pos, value] : byPlanPosition(tile)) {
-      ASSERT_TRUE(fromAscii.count(pos));
-      EXPECT_NEAR(fromAscii.at(pos)[0], value[0], 0.26f);
-    }
+    // The ASCII grid stores values as text, so heights may differ by a float's last digits, and
+    // so may the vertex's place on the lattice: vertices match to a centimetre.
+    const TileMesh& ascii = g.tiles.at(key);
+    ASSERT_EQ(ascii.vertexCount(), tile.vertexCount());
+    for (std::size_t v = 0; v < tile.vertexCount(); ++v)
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(ascii.positions[v * 3 + c], tile.positions[v * 3 + c], 0.02f);
+  }
+}
+
+TEST(BakeSmall, BakesOfDifferentBboxesGiveByteIdenticalTiles) {
+  // --bbox selects whole tiles of the grid anchored to the CRS origin; what is inside a tile does
+  // not depend on it, so every tile two bakes share has the same bytes (and name).
+  const auto dir = test::scratchDir("bake_bbox");
+  writeSurface(dir / "dem.tif", 0, kWidth);
+  bake::runBake(smallSettings(dir / "dem.tif", dir / "whole"));
+  const Baked whole = load(dir / "whole");
+  auto boxed = smallSettings(dir / "dem.tif", dir / "boxed");
+  // Around CRS (381500, 4701000), the hill: tiles 476..477 x 5875..5876 of 800 m.
+  OGRSpatialReference geo, utm;
+  geo.importFromEPSG(4326);
+  utm.importFromEPSG(32631);
+  geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  auto* toGeo = OGRCreateCoordinateTransformation(&utm, &geo);
+  double xs[2] = {381300, 381700}, ys[2] = {4700500, 4701500};
+  toGeo->Transform(2, xs, ys);
+  OGRCoordinateTransformation::DestroyCT(toGeo);
+  boxed.bboxDeg = std::array<double, 4>{xs[0], ys[0], xs[1], ys[1]};
+  const bake::BakeReport report = bake::runBake(boxed);
+  EXPECT_EQ(report.tilesTotal, 4);
+  const Baked part = load(dir / "boxed");
+  ASSERT_EQ(part.tileset.tiles.size(), 4u);
+  EXPECT_LT(part.tileset.tiles.size(), whole.tileset.tiles.size());
+  for (const auto& t : part.tileset.tiles) {
+    EXPECT_TRUE(whole.tiles.count({t.address.x, t.address.y})) << t.uri;
+    EXPECT_EQ(test::readBytes(dir / "boxed" / t.uri), test::readBytes(dir / "whole" / t.uri)) << t.uri;
   }
 }
 
@@ -183,18 +226,21 @@ TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
   auto s = smallSettings(dir / "dem.tif", dir / "out");
   bake::runBake(s);
   const auto original = test::readBytes(dir / "out" / "tileset.json");
-  const auto tileBytes = test::readBytes(dir / "out" / "tiles" / "1_1.glb");
+  const Baked b = load(dir / "out");
+  ASSERT_GE(b.tileset.tiles.size(), 2u);
+  const auto broken = dir / "out" / b.tileset.tiles[1].uri, deleted = dir / "out" / b.tileset.tiles[0].uri;
+  const auto tileBytes = test::readBytes(broken);
   // Truncate one tile and delete another: resume must remake exactly those two.
   {
-    std::FILE* f = std::fopen((dir / "out" / "tiles" / "1_1.glb").c_str(), "wb");
+    std::FILE* f = std::fopen(broken.c_str(), "wb");
     std::fwrite(tileBytes.data(), 1, tileBytes.size() / 2, f);
     std::fclose(f);
   }
-  std::filesystem::remove(dir / "out" / "tiles" / "0_0.glb");
+  std::filesystem::remove(deleted);
   s.resume = true;
   const bake::BakeReport r = bake::runBake(s);
   EXPECT_EQ(r.tilesWritten, 2);
   EXPECT_EQ(r.tilesResumed, r.tilesTotal - 2);
   EXPECT_EQ(test::readBytes(dir / "out" / "tileset.json"), original);
-  EXPECT_EQ(test::readBytes(dir / "out" / "tiles" / "1_1.glb"), tileBytes);
+  EXPECT_EQ(test::readBytes(broken), tileBytes);
 }

@@ -1,5 +1,6 @@
 // Mesh kernel: normals of analytic surfaces (central differences are exact for quadratics),
-// grid topology and winding, texture coordinates on texel centres.
+// grid topology and winding in the tile's frame, positions on its lattice, texture coordinates
+// on texel centres.
 #include "build_mesh.h"
 
 #include <gtest/gtest.h>
@@ -12,7 +13,7 @@ using namespace clearroute::bake;
 TEST(BuildMesh, NormalOfPlaneIsExact) {
   auto z = [](double x, double y) { return 3.0 + 0.5 * x - 0.25 * y; };
   const double h = 50;
-  const auto n = vertexNormal({-h, 0, z(-h, 0)}, {h, 0, z(h, 0)}, {0, -h, z(0, -h)}, {0, h, z(0, h)});
+  const auto n = vertexNormal(Enu{-h, 0, z(-h, 0)}, Enu{h, 0, z(h, 0)}, Enu{0, -h, z(0, -h)}, Enu{0, h, z(0, h)});
   const double len = std::sqrt(0.25 + 0.0625 + 1);
   EXPECT_NEAR(n[0], -0.5 / len, 1e-15);
   EXPECT_NEAR(n[1], 0.25 / len, 1e-15);
@@ -25,8 +26,8 @@ TEST(BuildMesh, NormalOfParaboloidIsExact) {
   auto z = [&](double x, double y) { return a * (x * x + y * y); };
   for (double x : {-300.0, 0.0, 125.0})
     for (double y : {-50.0, 200.0}) {
-      const auto n = vertexNormal({x - h, y, z(x - h, y)}, {x + h, y, z(x + h, y)}, {x, y - h, z(x, y - h)},
-                                  {x, y + h, z(x, y + h)});
+      const auto n = vertexNormal(Enu{x - h, y, z(x - h, y)}, Enu{x + h, y, z(x + h, y)}, Enu{x, y - h, z(x, y - h)},
+                                  Enu{x, y + h, z(x, y + h)});
       const double gx = -2 * a * x, gy = -2 * a * y, len = std::sqrt(gx * gx + gy * gy + 1);
       EXPECT_NEAR(n[0], gx / len, 1e-12);
       EXPECT_NEAR(n[1], gy / len, 1e-12);
@@ -35,11 +36,12 @@ TEST(BuildMesh, NormalOfParaboloidIsExact) {
 }
 
 TEST(BuildMesh, TopologyWindingAndTexcoords) {
-  // A 3 x 2 vertex tile of a flat grid, with geodetic positions near the frame origin.
+  // A 3 x 2 vertex tile of a flat grid (geodetic positions given directly), on a lattice at the
+  // frame's origin.
   GridPlan plan;
-  plan.verticesX = 3;
-  plan.verticesY = 2;
+  plan.data = {0, 0, 2, 1};
   plan.frame = LocalFrame({42.5, 1.5, 0});
+  plan.positionStepM = 1.0 / 128;
   VertexWindow w;
   w.range = {0, 0, 2, 1};
   for (int j = 0; j <= 1; ++j)
@@ -49,18 +51,33 @@ TEST(BuildMesh, TopologyWindingAndTexcoords) {
       w.heightM.push_back(1000.0);
       w.state.push_back(1);
     }
-  const TileGeometry g = buildMesh(w, toEnuGrid(w, w.range, plan), {0, 0, 2, 1}, plan);
-  ASSERT_EQ(g.positionsGltf.size(), 18u);
+  const Ecef o = plan.frame.toEcef({0, 0, 0});
+  const TileLattice lattice{{std::round(o.x), std::round(o.y), std::round(o.z)}, plan.positionStepM, plan.frame};
+  const EcefGrid ecef = toEcefGrid(w, w.range);
+  const TileGeometry g = buildMesh(w, ecef, {0, 0, 2, 1}, plan, lattice);
+  ASSERT_EQ(g.positions.size(), 18u);
   ASSERT_EQ(g.indices.size(), 2u * 2 * 3);  // 2 cells, 2 triangles each
+  auto enu = [&](std::uint32_t v) {
+    return plan.frame.rotateFromEcef({g.positions[v * 3], g.positions[v * 3 + 1], g.positions[v * 3 + 2]});
+  };
   for (std::size_t t = 0; t < g.indices.size(); t += 3) {
-    const float* a = &g.positionsGltf[g.indices[t] * 3];
-    const float* b = &g.positionsGltf[g.indices[t + 1] * 3];
-    const float* c = &g.positionsGltf[g.indices[t + 2] * 3];
-    // glTF y-up: the face normal (b - a) x (c - a) must point up (+y).
-    const double ux = b[0] - a[0], uz = b[2] - a[2], vx = c[0] - a[0], vz = c[2] - a[2];
-    EXPECT_GT(uz * vx - ux * vz, 0.0) << "triangle " << t / 3 << " faces down";
+    const Enu a = enu(g.indices[t]), b = enu(g.indices[t + 1]), c = enu(g.indices[t + 2]);
+    // Counter-clockwise seen from above: the face normal (b - a) x (c - a) points up.
+    EXPECT_GT((b.e - a.e) * (c.n - a.n) - (b.n - a.n) * (c.e - a.e), 0.0) << "triangle " << t / 3 << " faces down";
   }
-  for (std::size_t v = 0; v < 6; ++v) EXPECT_NEAR(g.normalsGltf[v * 3 + 1], 1.0, 1e-6);  // flat: up
+  for (std::size_t v = 0; v < 6; ++v) {
+    // On the lattice, within half a step of the exact point along each axis.
+    const double exact[3] = {ecef.points[v].x - lattice.origin.x, ecef.points[v].y - lattice.origin.y,
+                             ecef.points[v].z - lattice.origin.z};
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(std::fmod(static_cast<double>(g.positions[v * 3 + a]), lattice.stepM), 0.0);
+      EXPECT_LE(std::abs(g.positions[v * 3 + a] - exact[a]), lattice.stepM / 2);
+    }
+    // Flat ground: the normal is the vertex's own up, in ECEF and in its ENU frame.
+    const Enu up = LocalFrame({w.latDeg[v], w.lonDeg[v], 0}).rotateFromEcef({g.normals[v * 3], g.normals[v * 3 + 1], g.normals[v * 3 + 2]});
+    EXPECT_NEAR(up.u, 1.0, 1e-6);
+    EXPECT_NEAR(g.normalEnu[v * 3 + 2], 1.0, 1e-9);
+  }
   EXPECT_FLOAT_EQ(g.texcoords[0], 0.5f / 3);  // vertex (0, 0): west column, bottom (south) row
   EXPECT_FLOAT_EQ(g.texcoords[1], 1.5f / 2);
   EXPECT_FLOAT_EQ(g.texcoords[5 * 2 + 0], 2.5f / 3);  // vertex (2, 1): east, top (north) row

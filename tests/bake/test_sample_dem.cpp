@@ -26,17 +26,18 @@ TEST(SampleDem, PlaneInSameCrsIsExact) {
   s.tileCells = 16;
   const GridPlan plan = planGrid(dem, scanDem(dem), s);
   DemSampler sampler(dem, plan);
-  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
-  for (int j = 0; j < plan.verticesY; ++j)
-    for (int i = 0; i < plan.verticesX; ++i) {
+  const VertexWindow w = sampler.sample(plan.data);
+  for (int j = plan.data.j0; j <= plan.data.j1; ++j)
+    for (int i = plan.data.i0; i <= plan.data.i1; ++i) {
       const std::size_t k = w.index(i, j);
       ASSERT_EQ(w.state[k], kValidCell);
-      EXPECT_NEAR(w.heightM[k], planeAt(plan.originE + i * 50.0, plan.originN + j * 50.0), 1e-9);
+      EXPECT_NEAR(w.heightM[k], planeAt(i * 50.0, j * 50.0), 1e-9);  // vertex (i, j) at CRS (i, j) * 50 m
     }
   // A sub-window gives bit-identical values: heights do not depend on the tile asking.
-  const VertexWindow sub = sampler.sample({7, 5, 20, 30});
-  for (int j = 5; j <= 30; ++j)
-    for (int i = 7; i <= 20; ++i) EXPECT_EQ(sub.heightM[sub.index(i, j)], w.heightM[w.index(i, j)]);
+  const int i0 = plan.data.i0, j0 = plan.data.j0;
+  const VertexWindow sub = sampler.sample({i0 + 7, j0 + 5, i0 + 20, j0 + 30});
+  for (int j = j0 + 5; j <= j0 + 30; ++j)
+    for (int i = i0 + 7; i <= i0 + 20; ++i) EXPECT_EQ(sub.heightM[sub.index(i, j)], w.heightM[w.index(i, j)]);
 }
 
 TEST(SampleDem, PlaneInGeographicDemIsExactAtProjectedVertices) {
@@ -52,7 +53,7 @@ TEST(SampleDem, PlaneInGeographicDemIsExactAtProjectedVertices) {
   const GridPlan plan = planGrid(dem, scanDem(dem), s);
   EXPECT_EQ(plan.crsName, "EPSG:32631");
   DemSampler sampler(dem, plan);
-  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
+  const VertexWindow w = sampler.sample(plan.data);
   for (std::size_t k = 0; k < w.heightM.size(); ++k) {
     ASSERT_EQ(w.state[k], kValidCell);
     EXPECT_NEAR(w.heightM[k], planeAt(w.lonDeg[k], w.latDeg[k]), 1e-7);
@@ -72,7 +73,7 @@ TEST(SampleDem, VoidInvalidatesItsNeighbourhoodOnly) {
   BakeSettings s;
   const GridPlan plan = planGrid(dem, stats, s);
   DemSampler sampler(dem, plan);
-  const VertexWindow w = sampler.sample({0, 0, plan.verticesX - 1, plan.verticesY - 1});
+  const VertexWindow w = sampler.sample(plan.data);
   int invalid = 0;
   for (std::size_t k = 0; k < w.state.size(); ++k) invalid += w.state[k] == kVoidCell;
   EXPECT_EQ(invalid, 4);  // the four vertices whose bilinear cell touches the void post

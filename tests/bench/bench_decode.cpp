@@ -26,7 +26,8 @@ void loadTiles() {
   namespace fs = std::filesystem;
   std::vector<fs::path> files;
   fs::path dir = g_path;
-  if (fs::is_directory(dir / "tiles")) dir /= "tiles";
+  if (fs::is_directory(dir / "tiles" / "0")) dir /= "tiles/0";  // format 3: level 0, full detail
+  else if (fs::is_directory(dir / "tiles")) dir /= "tiles";
   if (fs::is_regular_file(dir)) {
     files.push_back(dir);
   } else if (fs::is_directory(dir)) {

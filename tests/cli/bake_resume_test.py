@@ -48,17 +48,17 @@ def main() -> int:
     killed = scratch / "killed"
     proc = subprocess.Popen([exe, "--dem", dem, *extra, "--out", str(killed), "--no-progress", "--threads", "1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    total = len(list((reference / "tiles").glob("*.glb")))
+    total = len(list((reference / "tiles").rglob("*.glb")))
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        if len(list((killed / "tiles").glob("*.glb"))) >= total // 3:
+        if len(list((killed / "tiles").rglob("*.glb"))) >= total // 3:
             break
         time.sleep(0.02)
     if proc.poll() is not None:
         failures.append(("resume", "the bake finished before it could be killed"))
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    written = len(list((killed / "tiles").glob("*.glb")))
+    written = len(list((killed / "tiles").rglob("*.glb")))
     print(f"killed after {written}/{total} tiles")
     if (killed / "tileset.json").exists():
         failures.append(("resume", "a killed bake left a tileset.json"))

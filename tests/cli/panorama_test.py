@@ -65,7 +65,9 @@ def main() -> int:
         for term in TERMS:
             if term not in m["energies"][when]:
                 problems.append(f"energies.{when}.{term} missing")
-    if m["energies"]["before"]["tangential"] != 0 or m["energies"]["before"]["curvature"] != 0:
+    # Zero at the identity up to rounding (the rest shape and the current one are the same
+    # positions through different expressions).
+    if abs(m["energies"]["before"]["tangential"]) > 1e-12 or abs(m["energies"]["before"]["curvature"]) > 1e-12:
         problems.append("the shape energies are not zero for the undeformed terrain")
     if m["solver"]["iterations"] <= 0 or m["time_s"] <= 0:
         problems.append("iterations or time not reported")

@@ -11,8 +11,10 @@ Checks, in order:
   2. tileset["extras"]["clearroute"] against our extras schema, and each
      content tile's extras.clearroute against its $defs/tileExtras;
   3. a few facts no schema can express: every content uri names an existing
-     file relative to the tileset, tile indices are unique and inside
-     grid.tiles, and the statistics are self-consistent.
+     file relative to the tileset, tile addresses are unique, every child is
+     one of the four tiles of the level below inside its parent, level-0
+     tiles lie in grid.vertex_range, geometric errors do not grow towards the
+     leaves, and the statistics are self-consistent.
 
 It does not look inside the tiles: validate_gltf.mjs and render_tile.mjs do.
 Prints each error as "JSON-path: message" and exits 1 on any error; prints
@@ -106,7 +108,8 @@ def content_uris(tile, path):
 def check_semantics(tileset, tileset_path, extras_schema):
     errors = []
     base = pathlib.Path(tileset_path).resolve().parent
-    grid_tiles = get(tileset, "extras", "clearroute", "grid", "tiles")
+    grid = get(tileset, "extras", "clearroute", "grid") or {}
+    vertex_range, cells, levels = grid.get("vertex_range"), grid.get("tile_cells"), grid.get("levels")
     tile_schema = dict(extras_schema["$defs"]["tileExtras"])
     tile_schema["$defs"] = extras_schema["$defs"]
     tile_schema["$schema"] = extras_schema.get("$schema")
@@ -116,7 +119,6 @@ def check_semantics(tileset, tileset_path, extras_schema):
         errors.append("$.root.refine: required on the root tile")
     for path, tile, parent in walk(tileset["root"]):
         count += 1
-        # The schema allows any string here (extensible enum); clients know two.
         if "refine" in tile and tile["refine"] not in ("ADD", "REPLACE"):
             errors.append(f"{path}.refine: {tile['refine']!r} is not ADD or REPLACE")
         ge, parent_ge = tile.get("geometricError"), get(parent, "geometricError")
@@ -145,13 +147,23 @@ def check_semantics(tileset, tileset_path, extras_schema):
         errors += errs
         if errs:
             continue
-        xy = tuple(extras["tile"])
-        if xy in seen:
-            errors.append(f"{path}.extras.clearroute.tile: {list(xy)} already used by {seen[xy]}")
-        seen[xy] = path
-        if isinstance(grid_tiles, list) and len(grid_tiles) == 2 and not (
-                xy[0] < grid_tiles[0] and xy[1] < grid_tiles[1]):
-            errors.append(f"{path}.extras.clearroute.tile: {list(xy)} outside grid.tiles {grid_tiles}")
+        key = (extras["level"], extras["tile"][0], extras["tile"][1])
+        if key in seen:
+            errors.append(f"{path}.extras.clearroute: level {key[0]} tile {list(key[1:])} already used by {seen[key]}")
+        seen[key] = path
+        if isinstance(levels, int) and key[0] >= levels:
+            errors.append(f"{path}.extras.clearroute.level: {key[0]} but grid.levels is {levels}")
+        parent_extras = get(parent, "extras", "clearroute")
+        if isinstance(parent_extras, dict) and "level" in parent_extras:
+            expected = (parent_extras["level"] - 1, parent_extras["tile"][0] * 2, parent_extras["tile"][1] * 2)
+            if key[0] != expected[0] or key[1] >> 1 != expected[1] >> 1 or key[2] >> 1 != expected[2] >> 1:
+                errors.append(f"{path}: level {key[0]} tile {list(key[1:])} is not a child of its parent's "
+                              f"level {parent_extras['level']} tile {parent_extras['tile']}")
+        if key[0] == 0 and isinstance(vertex_range, list) and len(vertex_range) == 4 and isinstance(cells, int):
+            x, y = key[1], key[2]
+            if not (x * cells < vertex_range[2] and (x + 1) * cells > vertex_range[0] and
+                    y * cells < vertex_range[3] and (y + 1) * cells > vertex_range[1]):
+                errors.append(f"{path}.extras.clearroute.tile: {[x, y]} holds no vertex of grid.vertex_range {vertex_range}")
 
     st = get(tileset, "extras", "clearroute", "statistics")
     grid = get(tileset, "extras", "clearroute", "grid")
@@ -162,9 +174,10 @@ def check_semantics(tileset, tileset_path, extras_schema):
             errors.append("$.extras.clearroute.statistics: source_void_posts > source_posts")
         if st["filled_vertices"] > st["grid_vertices"]:
             errors.append("$.extras.clearroute.statistics: filled_vertices > grid_vertices")
-        if st["grid_vertices"] != grid["vertices"][0] * grid["vertices"][1]:
+        r = grid["vertex_range"]
+        if st["grid_vertices"] > (r[2] - r[0] + 1) * (r[3] - r[1] + 1):
             errors.append("$.extras.clearroute.statistics.grid_vertices: "
-                          f"{st['grid_vertices']} != grid.vertices product {grid['vertices'][0] * grid['vertices'][1]}")
+                          f"{st['grid_vertices']} is more than grid.vertex_range holds")
     except (KeyError, TypeError, IndexError, AttributeError):
         pass  # missing or mistyped fields: the schema check reports them
     return count, len(seen), errors

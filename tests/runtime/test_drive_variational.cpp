@@ -21,8 +21,7 @@ TilesetInfo makeTileset(int tilesX, int tilesY, int cells, double spacingM) {
   TilesetInfo ts;
   ts.gridSpacingM = spacingM;
   ts.tileCells = cells;
-  ts.gridVertices = {tilesX * cells + 1, tilesY * cells + 1};
-  ts.tileCount = {tilesX, tilesY};
+  ts.gridRange = {0, 0, tilesX * cells, tilesY * cells};
   return ts;
 }
 
@@ -44,6 +43,7 @@ std::shared_ptr<const TileMesh> makeTile(const TilesetInfo& ts, TileAddress a, c
   auto slot = [&](std::size_t local) { return (local * 7 + 3) % n; };
   TileMesh t;
   t.address = a;
+  t.gridRange = r;
   t.positions.resize(3 * n);
   t.normals.resize(3 * n);
   t.texcoords.resize(2 * n);
@@ -83,6 +83,40 @@ Image labelledTexture(const TilesetInfo& ts, TileAddress a) {
     for (int x = 0; x < img.width; ++x)
       img.rgb.insert(img.rgb.end(), {static_cast<std::uint8_t>(a.x), static_cast<std::uint8_t>(x), static_cast<std::uint8_t>(y)});
   return img;
+}
+
+TEST(TerrainGrid, GridPointsASimplifiedTileLeftOutAreInterpolatedOnItsTriangles) {
+  // A level-1 tile of 5 x 5 grid vertices simplified to its four corners (a plane needs no
+  // more): stitching its level gives all 25 points, linear on the two triangles, exactly.
+  TilesetInfo ts = makeTileset(1, 1, 4, 50.0);
+  ts.gridRange = {0, 0, 8, 8};  // level 0: 9 x 9, so level 1 is 5 x 5
+  auto plane = [](double x, double y) { return 500 + 0.03 * x - 0.01 * y; };
+  TileMesh t;
+  t.address = {0, 0, 1};
+  t.gridRange = tileGridRange(ts, t.address);
+  ASSERT_EQ(t.gridRange, (std::array<int, 4>{0, 0, 4, 4}));
+  for (const auto& [i, j] : {std::pair{0, 0}, std::pair{4, 0}, std::pair{4, 4}, std::pair{0, 4}}) {
+    const double x = i * 100.0, y = j * 100.0;  // level-1 spacing
+    t.positions.insert(t.positions.end(), {static_cast<float>(x), static_cast<float>(y), static_cast<float>(plane(x, y))});
+    t.normals.insert(t.normals.end(), {0, 0, 1});
+    t.texcoords.insert(t.texcoords.end(), {static_cast<float>((i + 0.5) / 5), static_cast<float>((4 - j + 0.5) / 5)});
+  }
+  t.indices = {0, 1, 2, 0, 2, 3};
+  const std::vector<std::shared_ptr<const TileMesh>> tiles = {std::make_shared<const TileMesh>(t)};
+  const auto g = stitchTerrainGrid(tiles, ts, GridWindow{0, 0, 5, 5, 1});
+  ASSERT_TRUE(g.ok()) << g.errors.joinedErrors();
+  EXPECT_DOUBLE_EQ(g.value->spacingM, 100.0);
+  for (int j = 0; j < 5; ++j)
+    for (int i = 0; i < 5; ++i) {
+      const std::size_t v = static_cast<std::size_t>(j * 5 + i);
+      EXPECT_NEAR(g.value->positions[3 * v], i * 100.0, 1e-3);
+      EXPECT_NEAR(g.value->positions[3 * v + 1], j * 100.0, 1e-3);
+      EXPECT_NEAR(g.value->positions[3 * v + 2], plane(i * 100.0, j * 100.0), 1e-3);
+      EXPECT_NEAR(g.value->texcoords[2 * v], (i + 0.5) / 5, 1e-6);
+      EXPECT_NEAR(g.value->normals[3 * v + 2], 1.0, 1e-6);
+    }
+  // Level-0 windows do not take level-1 tiles.
+  EXPECT_FALSE(stitchTerrainGrid(tiles, ts, GridWindow{0, 0, 5, 5, 0}).ok());
 }
 
 TEST(TerrainGrid, TwoAdjacentTilesStitchIntoOneGridWithTheSharedColumnOnce) {

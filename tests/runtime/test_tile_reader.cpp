@@ -1,15 +1,18 @@
 // The tile reader on good and bad bytes: a baked tile decodes with the counts the bake wrote;
-// truncated, bit-flipped and JSON-damaged tiles give errors, never a crash or an exception.
+// format 1 and 2 fixture tiles still decode; truncated, bit-flipped and JSON-damaged tiles give
+// errors, never a crash or an exception.
 #include "bake.h"
 #include "test_support.h"
 
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
+#include <clearroute/tileset.h>
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,11 +29,22 @@ std::vector<std::uint8_t> bakeOneTile() {
   bake::BakeSettings s;
   s.demPaths = {dir / "dem.tif"};
   s.outDir = dir / "out";
-  s.tileCells = 64;
+  s.tileCells = 256;  // the 23 x 23 vertices from CRS (380050, 4700050) lie in one tile of 12.8 km
   s.progressBar = false;
   bake::runBake(s);
-  bytes = test::readBytes(dir / "out" / "tiles" / "0_0.glb");
+  bytes = test::readBytes(dir / "out" / "tiles" / "0" / "29_367.glb");
   return bytes;
+}
+
+// The tile in its own ENU frame (at its lattice origin), where up is z.
+TileMesh upright(TileMesh tile) {
+  const LocalFrame own(ecefToGeodetic(tile.frame.ecefOrigin));
+  toLocalFrame(tile, own, own);
+  return tile;
+}
+
+std::filesystem::path legacyDir(int version) {
+  return std::filesystem::path(CLEARROUTE_SOURCE_DIR) / "tests" / "data" / ("legacy_v" + std::to_string(version));
 }
 
 }  // namespace
@@ -42,14 +56,80 @@ TEST(TileReader, DecodesABakedTile) {
   // 40 pixels of 30 m: the 50 m grid has 23 x 23 vertices in one tile.
   EXPECT_EQ(tile.value->vertexCount(), 23u * 23u);
   EXPECT_EQ(tile.value->triangleCount(), 22u * 22u * 2u);
-  EXPECT_EQ(tile.value->address, (TileAddress{0, 0}));
+  EXPECT_EQ(tile.value->address, (TileAddress{29, 367, 0}));
   EXPECT_EQ(tile.value->formatVersion, kTileFormatVersion);
   EXPECT_EQ(tile.value->bakeId.size(), 64u);
+  EXPECT_EQ(tile.value->frame.kind, TileFrame::Kind::EcefOffset);
+  EXPECT_EQ(tile.value->gridRange, (std::array<int, 4>{7601, 94001, 7623, 94023}));
   ASSERT_GT(tile.value->texturePng.size(), 8u);
   EXPECT_EQ(tile.value->texturePng[1], 'P');  // PNG signature
-  for (std::size_t v = 0; v < tile.value->vertexCount(); ++v) {
-    const float* n = &tile.value->normals[v * 3];
+  const TileMesh enu = upright(*tile.value);
+  for (std::size_t v = 0; v < enu.vertexCount(); ++v) {
+    const float* n = &enu.normals[v * 3];
     EXPECT_GT(n[2], 0.9f);  // gentle slopes: normals point up in ENU
+  }
+}
+
+TEST(TileReader, ReadsFormatOneAndTwoTiles) {
+  // Fixture tilesets baked by the format 1 and 2 bakes from one DEM and road file
+  // (tests/data/README.md): the reader still reads them, in the tileset's ENU frame, and both
+  // give the same geometry (format 2 changed only where TEXCOORD_0 is stored).
+  std::map<int, std::vector<TileMesh>> byVersion;
+  for (const int version : {1, 2}) {
+    const auto text = test::readText(legacyDir(version) / "tileset.json");
+    const auto tileset = parseTileset(text);
+    ASSERT_TRUE(tileset.ok()) << tileset.errors.joinedErrors();
+    EXPECT_EQ(tileset.value->formatVersion, version);
+    ASSERT_EQ(tileset.value->tiles.size(), 4u);
+    EXPECT_TRUE(tileset.value->coarseTiles.empty());
+    std::size_t landmarks = 0, roads = 0;
+    for (const auto& entry : tileset.value->tiles) {
+      auto tile = decodeTile(test::readBytes(legacyDir(version) / entry.uri));
+      ASSERT_TRUE(tile.ok()) << entry.uri << ": " << tile.errors.joinedErrors();
+      EXPECT_EQ(tile.value->formatVersion, version);
+      EXPECT_EQ(tile.value->frame.kind, TileFrame::Kind::Enu);
+      EXPECT_EQ(tile.value->address, entry.address);
+      EXPECT_EQ(tile.value->texcoords.size(), tile.value->vertexCount() * 2);
+      landmarks += tile.value->terrainLandmarks.size() + tile.value->roadLandmarks.size();
+      roads += tile.value->roads.size();
+      // ENU of the tileset: within its box (which the bake measured on the same floats).
+      for (std::size_t v = 0; v < tile.value->vertexCount(); ++v)
+        for (int a = 0; a < 3; ++a)
+          EXPECT_LE(std::abs(tile.value->positions[v * 3 + a] - entry.box[a]), entry.box[3 + a * 4] + 1e-3);
+      // Moving into the frame they are in changes nothing; into another and back, a millimetre.
+      TileMesh moved = *tile.value;
+      toLocalFrame(moved, tileset.value->frame, tileset.value->frame);
+      EXPECT_EQ(moved.positions, tile.value->positions);
+      const LocalFrame elsewhere(Geodetic{42.5, 1.6, 100});
+      toLocalFrame(moved, elsewhere, tileset.value->frame);
+      EXPECT_EQ(moved.frame.enuOrigin->latDeg, 42.5);
+      EXPECT_GT(std::abs(moved.positions[0] - tile.value->positions[0]), 100.0f);
+      toLocalFrame(moved, tileset.value->frame, tileset.value->frame);
+      for (std::size_t k = 0; k < moved.positions.size(); ++k) EXPECT_NEAR(moved.positions[k], tile.value->positions[k], 1e-3);
+      for (std::size_t k = 0; k < moved.normals.size(); ++k) EXPECT_NEAR(moved.normals[k], tile.value->normals[k], 1e-6);
+      byVersion[version].push_back(std::move(*tile.value));
+    }
+    EXPECT_GT(landmarks, 0u);
+    EXPECT_GT(roads, 0u);
+  }
+  // Format 1 tiles were coded with edgebreaker, which reorders vertices: compare by position.
+  ASSERT_EQ(byVersion[1].size(), byVersion[2].size());
+  for (std::size_t t = 0; t < byVersion[1].size(); ++t) {
+    auto byPosition = [](const TileMesh& m) {
+      std::map<std::array<float, 3>, std::array<float, 2>> out;
+      for (std::size_t v = 0; v < m.vertexCount(); ++v)
+        out[{m.positions[v * 3], m.positions[v * 3 + 1], m.positions[v * 3 + 2]}] = {m.texcoords[v * 2], m.texcoords[v * 2 + 1]};
+      return out;
+    };
+    const auto a = byPosition(byVersion[1][t]), b = byPosition(byVersion[2][t]);
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(byVersion[1][t].triangleCount(), byVersion[2][t].triangleCount());
+    for (const auto& [position, uv] : a) {
+      const auto it = b.find(position);
+      ASSERT_NE(it, b.end());
+      EXPECT_NEAR(uv[0], it->second[0], 2e-4);  // 12-bit against 16-bit texture coordinates
+      EXPECT_NEAR(uv[1], it->second[1], 2e-4);
+    }
   }
 }
 
@@ -120,14 +200,15 @@ TEST(TileReader, TexcoordsArePlainAndOnTheTexelCentres) {
   EXPECT_EQ(compressed.find("TEXCOORD_0"), std::string::npos) << compressed;
   EXPECT_NE(compressed.find("POSITION"), std::string::npos) << compressed;
   EXPECT_NE(json.find("\"componentType\":5123,\"count\":529,\"normalized\":true,\"type\":\"VEC2\""), std::string::npos);
-  const auto tile = decodeTile(bytes);
-  ASSERT_TRUE(tile.ok()) << tile.errors.joinedErrors();
-  const std::size_t n = tile.value->vertexCount();
-  ASSERT_EQ(tile.value->texcoords.size(), n * 2);
+  const auto decoded = decodeTile(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.errors.joinedErrors();
+  const TileMesh tile = upright(*decoded.value);
+  const std::size_t n = tile.vertexCount();
+  ASSERT_EQ(tile.texcoords.size(), n * 2);
   std::vector<int> seen(23 * 23, 0);
   std::vector<std::array<int, 2>> texel(n);
   for (std::size_t v = 0; v < n; ++v) {
-    const double tx = tile.value->texcoords[v * 2] * 23 - 0.5, ty = tile.value->texcoords[v * 2 + 1] * 23 - 0.5;
+    const double tx = tile.texcoords[v * 2] * 23 - 0.5, ty = tile.texcoords[v * 2 + 1] * 23 - 0.5;
     const long ix = std::lround(tx), iy = std::lround(ty);
     EXPECT_NEAR(tx, static_cast<double>(ix), 1e-3);
     EXPECT_NEAR(ty, static_cast<double>(iy), 1e-3);
@@ -139,10 +220,10 @@ TEST(TileReader, TexcoordsArePlainAndOnTheTexelCentres) {
   for (std::size_t a = 0; a < n; ++a)
     for (std::size_t b = 0; b < n; ++b) {
       if (texel[a][1] == texel[b][1] && texel[a][0] < texel[b][0]) {
-        EXPECT_LT(tile.value->positions[a * 3], tile.value->positions[b * 3]);  // east with u
+        EXPECT_LT(tile.positions[a * 3], tile.positions[b * 3]);  // east with u
       }
       if (texel[a][0] == texel[b][0] && texel[a][1] < texel[b][1]) {
-        EXPECT_GT(tile.value->positions[a * 3 + 1], tile.value->positions[b * 3 + 1]);  // north against v
+        EXPECT_GT(tile.positions[a * 3 + 1], tile.positions[b * 3 + 1]);  // north against v
       }
     }
 }

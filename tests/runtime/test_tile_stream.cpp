@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <thread>
 
 extern char** environ;
@@ -36,11 +37,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// A tilted plane with a hill, in UTM 31N; 3.6 x 3.0 km at 50 m with 16-cell tiles: 5 x 4 tiles.
-fs::path bakeSmall(const std::string& name, int tileCells = 16, int widthPx = 120, int heightPx = 100) {
+// A tilted plane with a hill, in UTM 31N; 3.6 x 3.0 km at 50 m with 16-cell tiles: 5 x 4 tiles,
+// tiles 475..479 x 5875..5878 of the grid anchored to the CRS origin (at(0, 0) is the south-west one).
+fs::path bakeSmall(const std::string& name, int tileCells = 16, int widthPx = 120, int heightPx = 100,
+                   double west = 380000, double north = 4703000) {
   const fs::path dir = test::scratchDir("tile_stream_" + name);
-  test::writeRaster(dir / "dem.tif", widthPx, heightPx, {380000, 30, 0, 4703000, 0, -30}, 32631, [](int c, int r) {
-    const double e = 380000 + 30 * (c + 0.5), n = 4703000 - 30 * (r + 0.5);
+  test::writeRaster(dir / "dem.tif", widthPx, heightPx, {west, 30, 0, north, 0, -30}, 32631, [=](int c, int r) {
+    const double e = west + 30 * (c + 0.5), n = north - 30 * (r + 0.5);
     const double de = e - 381500, dn = n - 4701200;
     return 900.0 + 0.05 * (e - 380000) + 600.0 * std::exp(-(de * de + dn * dn) / (2 * 600.0 * 600.0));
   });
@@ -54,6 +57,11 @@ fs::path bakeSmall(const std::string& name, int tileCells = 16, int widthPx = 12
   EXPECT_EQ(report.tilesWritten, report.tilesTotal);
   return dir / "out";
 }
+
+// The tile dx east and dy north of bakeSmall's south-west tile.
+TileAddress at(int dx, int dy) { return {475 + dx, 5875 + dy}; }
+
+fs::path tilePath(const fs::path& dir, TileAddress a) { return dir / "tiles" / (tileName(a) + ".glb"); }
 
 std::unique_ptr<TileStream> openStream(const fs::path& dir, TileCacheOptions o) {
   auto r = TileStream::open(std::make_unique<FileFetcher>(dir), o);
@@ -178,7 +186,7 @@ TEST(TileStream, CacheStaysWithinATinyBudget) {
   TileCacheOptions o;
   o.synchronous = true;
   // Room for about two tiles.
-  const auto first = decodeTile(test::readBytes(dir / "tiles" / "1_1.glb"));
+  const auto first = decodeTile(test::readBytes(tilePath(dir, at(1, 1))));
   ASSERT_TRUE(first.ok());
   o.budgetBytes = 2 * tileByteSize(*first.value) + 100;
   auto stream = openStream(dir, o);
@@ -210,8 +218,8 @@ TEST(TileStream, LruEvictsTheLeastRecentlyUsed) {
   const fs::path dir = bakeSmall("lru");
   // Four tiles; B is the largest, so inserting D after touching A evicts exactly B.
   std::vector<std::pair<std::size_t, TileAddress>> sized;
-  for (const TileAddress a : {TileAddress{0, 0}, TileAddress{1, 0}, TileAddress{2, 0}, TileAddress{1, 1}}) {
-    const auto t = decodeTile(test::readBytes(dir / "tiles" / (tileName(a) + ".glb")));
+  for (const TileAddress a : {at(0, 0), at(1, 0), at(2, 0), at(1, 1)}) {
+    const auto t = decodeTile(test::readBytes(tilePath(dir, a)));
     ASSERT_TRUE(t.ok());
     sized.emplace_back(tileByteSize(*t.value), a);
   }
@@ -234,25 +242,24 @@ TEST(TileStream, LruEvictsTheLeastRecentlyUsed) {
   EXPECT_EQ(stream->stats().bytes, sized[0].first + sized[1].first + sized[2].first);
 }
 
-// 0_0 truncated to half, 1_0 deleted, 2_0 empty, 3_0 garbage; 4_0 stays good.
+// at(0, 0) truncated to half, at(1, 0) deleted, at(2, 0) empty, at(3, 0) garbage; at(4, 0) stays good.
 static void damageRow(const fs::path& dir) {
-  fs::resize_file(dir / "tiles" / "0_0.glb", fs::file_size(dir / "tiles" / "0_0.glb") / 2);
-  fs::remove(dir / "tiles" / "1_0.glb");
-  fs::resize_file(dir / "tiles" / "2_0.glb", 0);
-  std::ofstream f(dir / "tiles" / "3_0.glb", std::ios::binary | std::ios::trunc);
+  fs::resize_file(tilePath(dir, at(0, 0)), fs::file_size(tilePath(dir, at(0, 0))) / 2);
+  fs::remove(tilePath(dir, at(1, 0)));
+  fs::resize_file(tilePath(dir, at(2, 0)), 0);
+  std::ofstream f(tilePath(dir, at(3, 0)), std::ios::binary | std::ios::trunc);
   for (int i = 0; i < 5000; ++i) f.put(static_cast<char>((i * 7919) & 0xff));
 }
 
 static void repair(const fs::path& dir, const fs::path& good) {
-  for (const auto& p : fs::directory_iterator(good / "tiles"))
-    fs::copy_file(p.path(), dir / "tiles" / p.path().filename(), fs::copy_options::overwrite_existing);
+  fs::copy(good / "tiles", dir / "tiles", fs::copy_options::recursive | fs::copy_options::overwrite_existing);
 }
 
 TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
   const fs::path dir = bakeSmall("corrupt");
   const fs::path good = dir.parent_path() / "good";
   fs::copy(dir, good, fs::copy_options::recursive);
-  const std::vector<TileAddress> row = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {4, 0}, {9, 9}};
+  const std::vector<TileAddress> row = {at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(9, 9)};
   const std::vector<TileAddress> good5(row.begin(), row.begin() + 5);
 
   for (const bool synchronous : {true, false}) {
@@ -268,18 +275,20 @@ TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
     auto end = Clock::now() + std::chrono::seconds(20);
     if (!synchronous) {
       stream->prefetch(row);
-      while ((stream->stats().failed < 4 || !stream->cached({4, 0})) && Clock::now() < end)
+      while ((stream->stats().failed < 4 || !stream->cached(at(4, 0))) && Clock::now() < end)
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     TileRequestResult r = stream->acquire(row);
     ASSERT_EQ(r.tiles.size(), 1u) << r.errors.joinedErrors();
-    EXPECT_EQ(r.tiles[0]->address, (TileAddress{4, 0}));
+    EXPECT_EQ(r.tiles[0]->address, at(4, 0));
     EXPECT_EQ(r.missing.size(), 5u);
     ASSERT_EQ(r.errors.errors.size(), 5u) << r.errors.joinedErrors();  // four bad tiles + one unknown
-    for (const std::string name : {"0_0", "1_0", "2_0", "3_0", "9_9"})
-      EXPECT_NE(r.errors.joinedErrors().find("tile " + name), std::string::npos) << name;
+    for (const TileAddress a : row)
+      if (a != at(4, 0)) {
+        EXPECT_NE(r.errors.joinedErrors().find("tile " + tileName(a)), std::string::npos) << tileName(a);
+      }
     EXPECT_EQ(stream->stats().failed, 4u);
-    EXPECT_FALSE(stream->cached({0, 0}));
+    EXPECT_FALSE(stream->cached(at(0, 0)));
     // Still broken: asked again, they fail again (retried, not remembered as good or bad).
     if (synchronous) {
       r = stream->acquire(good5);
@@ -296,7 +305,7 @@ TEST(TileStream, CorruptAndMissingTilesAreReportedAndRetried) {
     EXPECT_EQ(r.tiles.size(), 5u) << r.errors.joinedErrors();
     EXPECT_TRUE(r.missing.empty());
     EXPECT_TRUE(r.errors.errors.empty()) << r.errors.joinedErrors();
-    EXPECT_TRUE(stream->cached({0, 0}));
+    EXPECT_TRUE(stream->cached(at(0, 0)));
   }
 }
 
@@ -366,7 +375,7 @@ TEST(TileStream, HttpGivesTheSameTilesAsDiskAnd404IsAnError) {
   for (auto& t : threads) t.join();
   EXPECT_EQ(std::count(same.begin(), same.end(), 1), static_cast<long>(tiles.size()));
 
-  const auto missing = http.fetch("tiles/99_99.glb");
+  const auto missing = http.fetch("tiles/0/99_99.glb");
   EXPECT_FALSE(missing.ok());
   EXPECT_NE(missing.errors.joinedErrors().find("404"), std::string::npos) << missing.errors.joinedErrors();
   auto noTileset = TileStream::open(makeFetcher(server.url() + "/tiles"), o);
@@ -412,10 +421,11 @@ TEST(TileStream, PrefetchThreadLoadsTiles) {
   EXPECT_EQ(stream->stats().hits, tiles.size());
   EXPECT_EQ(stream->stats().misses, 0u);
   // Same data as a direct decode.
-  const auto direct = decodeTile(test::readBytes(dir / "tiles" / "2_1.glb"));
+  auto direct = decodeTile(test::readBytes(tilePath(dir, at(2, 1))));
   ASSERT_TRUE(direct.ok());
+  toLocalFrame(*direct.value, stream->tileset().frame, stream->tileset().frame);  // what the stream does on load
   for (const auto& t : r.tiles)
-    if (t->address == TileAddress{2, 1}) expectSameTile(*t, *direct.value);
+    if (t->address == at(2, 1)) expectSameTile(*t, *direct.value);
 }
 
 TEST(TileStream, AcquireWaitsNoLongerThanItsBudget) {
@@ -427,7 +437,7 @@ TEST(TileStream, AcquireWaitsNoLongerThanItsBudget) {
   auto opened = TileStream::open(std::make_unique<SlowFetcher>(dir, std::chrono::milliseconds(1500)), o);
   ASSERT_TRUE(opened.ok()) << opened.errors.joinedErrors();
   auto& stream = *opened.value;
-  const std::vector<TileAddress> want = {{0, 0}, {1, 0}};
+  const std::vector<TileAddress> want = {at(0, 0), at(1, 0)};
   // Not in flight yet: queued and missing at once.
   auto t0 = Clock::now();
   auto r = stream->acquire(want);
@@ -457,44 +467,104 @@ TEST(TileStream, TilesAroundAndAlong) {
   const TilesetInfo& info = *ts.value;
   const TilesetTile* t21 = nullptr;
   for (const auto& t : info.tiles)
-    if (t.address == TileAddress{2, 1}) t21 = &t;
+    if (t.address == at(2, 1)) t21 = &t;
   ASSERT_NE(t21, nullptr);
   const Enu centre{t21->box[0], t21->box[1], 0};
   const auto one = tilesAround(info, centre, 1.0);
   ASSERT_EQ(one.size(), 1u);
-  EXPECT_EQ(one[0], (TileAddress{2, 1}));
+  EXPECT_EQ(one[0], (at(2, 1)));
   // One tile side (16 x 50 m) reaches the 8 neighbours' boxes (and no further): 9 tiles.
   const auto ring = tilesAround(info, centre, 16 * 50.0 * 0.75);
   EXPECT_EQ(ring.size(), 9u);
-  EXPECT_EQ(ring[0], (TileAddress{2, 1}));
+  EXPECT_EQ(ring[0], (at(2, 1)));
   EXPECT_EQ(tilesAround(info, centre, 1e6).size(), info.tiles.size());
 
   // A route along the southern row from west to east, then north: row y=0 in order, then x=4 up.
   const TilesetTile *t00 = nullptr, *t40 = nullptr, *t43 = nullptr;
   for (const auto& t : info.tiles) {
-    if (t.address == TileAddress{0, 0}) t00 = &t;
-    if (t.address == TileAddress{4, 0}) t40 = &t;
-    if (t.address == TileAddress{4, 3}) t43 = &t;
+    if (t.address == at(0, 0)) t00 = &t;
+    if (t.address == at(4, 0)) t40 = &t;
+    if (t.address == at(4, 3)) t43 = &t;
   }
   ASSERT_TRUE(t00 && t40 && t43);
   const std::vector<Enu> route = {{t00->box[0], t00->box[1], 0}, {t40->box[0], t40->box[1], 0}, {t43->box[0], t43->box[1], 0}};
   const auto along = tilesAlong(info, route, 1.0);
-  const std::vector<TileAddress> expected = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
+  const std::vector<TileAddress> expected = {at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(4, 1), at(4, 2), at(4, 3)};
   EXPECT_EQ(along, expected);
   // A segment crossing a tile without a point inside it still selects it.
   const std::vector<Enu> diagonal = {{t00->box[0], t00->box[1], 0}, {t43->box[0], t43->box[1], 0}};
   const auto diag = tilesAlong(info, diagonal, 0.0);
-  EXPECT_TRUE(contains(diag, {0, 0}));
-  EXPECT_TRUE(contains(diag, {4, 3}));
-  EXPECT_TRUE(contains(diag, {2, 1}) || contains(diag, {2, 2}));
+  EXPECT_TRUE(contains(diag, at(0, 0)));
+  EXPECT_TRUE(contains(diag, at(4, 3)));
+  EXPECT_TRUE(contains(diag, at(2, 1)) || contains(diag, at(2, 2)));
   EXPECT_TRUE(tilesAlong(info, {}, 100.0).empty());
+}
+
+TEST(TileStream, TilesMovedIntoTheStreamsFrameKeepBordersBitIdentical) {
+  // Format 3 tiles come in their own frames; the stream moves them into one ENU frame of its
+  // choosing through their exact ECEF points, so a vertex two tiles share gets the same floats in
+  // both, whichever frame. Boxes are restated in that frame.
+  const fs::path dir = bakeSmall("frame");
+  for (const bool own : {false, true}) {
+    SCOPED_TRACE(own ? "a frame 7 km away" : "the tileset's frame");
+    TileCacheOptions o;
+    o.synchronous = true;
+    if (own) o.frameOrigin = Geodetic{42.40, 1.60, 300.0};
+    auto stream = openStream(dir, o);
+    ASSERT_TRUE(stream);
+    const TilesetInfo& ts = stream->tileset();
+    if (own) {
+      EXPECT_EQ(ts.frame.origin().latDeg, 42.40);
+    }
+    const auto r = stream->acquire(allTiles(ts));
+    ASSERT_EQ(r.tiles.size(), 20u) << r.errors.joinedErrors();
+    std::map<std::pair<int, int>, const TileMesh*> byAddress;
+    for (const auto& t : r.tiles) {
+      EXPECT_EQ(t->frame.kind, TileFrame::Kind::Enu);
+      byAddress[{t->address.x, t->address.y}] = t.get();
+    }
+    int shared = 0;
+    for (const auto& [key, tile] : byAddress) {
+      std::map<std::pair<float, float>, std::array<float, 4>> mine;
+      for (std::size_t v = 0; v < tile->vertexCount(); ++v)
+        mine[{tile->positions[v * 3], tile->positions[v * 3 + 1]}] = {tile->positions[v * 3 + 2], tile->normals[v * 3],
+                                                                      tile->normals[v * 3 + 1], tile->normals[v * 3 + 2]};
+      for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+        const auto other = byAddress.find({key.first + dx, key.second + dy});
+        if (other == byAddress.end()) continue;
+        int common = 0;
+        for (std::size_t v = 0; v < other->second->vertexCount(); ++v) {
+          const float* p = &other->second->positions[v * 3];
+          const auto it = mine.find({p[0], p[1]});
+          if (it == mine.end()) continue;
+          ++common;
+          const float* n = &other->second->normals[v * 3];
+          EXPECT_EQ(it->second, (std::array<float, 4>{p[2], n[0], n[1], n[2]}));
+        }
+        // The whole shared column (row) matched by its plan floats.
+        const auto& g = tile->gridRange;
+        EXPECT_EQ(common, dx == 1 ? g[3] - g[1] + 1 : g[2] - g[0] + 1);
+        shared += common;
+      }
+      // The tile lies inside its box, in the stream's frame.
+      const TilesetTile* entry = nullptr;
+      for (const auto& t : ts.tiles)
+        if (t.address == tile->address) entry = &t;
+      ASSERT_NE(entry, nullptr);
+      for (std::size_t v = 0; v < tile->vertexCount(); ++v)
+        for (int a = 0; a < 3; ++a)
+          EXPECT_LE(std::abs(tile->positions[v * 3 + a] - entry->box[a]), entry->box[3 + a * 4] + 0.01);
+    }
+    EXPECT_GT(shared, 100);
+  }
 }
 
 // Measurement, not a check: decode time of a full 257 x 257-vertex tile.
 TEST(TileStream, DecodeTimeOfA257Tile) {
-  // 14.4 x 14.4 km at 30 m: one full 256-cell tile at 50 m (tile 0_0).
-  const fs::path dir = bakeSmall("decode257", 256, 480, 480);
-  const auto bytes = test::readBytes(dir / "tiles" / "0_0.glb");
+  // 13.2 x 13.2 km at 30 m around tile 30_367 (384 .. 396.8 km east, 4697.6 .. 4710.4 km north):
+  // one full 256-cell tile at 50 m.
+  const fs::path dir = bakeSmall("decode257", 256, 440, 440, 383980, 4710420);
+  const auto bytes = test::readBytes(tilePath(dir, {30, 367}));
   auto first = decodeTile(bytes);
   ASSERT_TRUE(first.ok()) << first.errors.joinedErrors();
   ASSERT_EQ(first.value->vertexCount(), 257u * 257u);

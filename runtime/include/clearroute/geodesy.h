@@ -41,6 +41,9 @@ class LocalFrame {
   [[nodiscard]] Geodetic toGeodetic(const Enu& p) const;
   [[nodiscard]] Ecef toEcef(const Enu& p) const;
   [[nodiscard]] Enu fromEcef(const Ecef& p) const;
+  /// A direction (no translation): ECEF axes to this frame's east, north, up, and back.
+  [[nodiscard]] Enu rotateFromEcef(const Ecef& v) const;
+  [[nodiscard]] Ecef rotateToEcef(const Enu& v) const;
   /// The 4x4 matrix taking ENU (metres) to ECEF (metres), column-major as in 3D Tiles.
   [[nodiscard]] std::array<double, 16> enuToEcefColumnMajor() const;
 

@@ -1,22 +1,24 @@
 // clearroute runtime: decoded tiles stitched back into one regular grid of terrain vertices, the
 // region the variational panorama solver (panorama.h) deforms, and the feature map on it.
 //
-// Grid facts (schemas/tile-format.md, "Tile addressing"): the bake grid has
-// TilesetInfo::gridVertices vertices; tile (x, y) holds bake-grid vertices I in
-// [x * tileCells, min((x + 1) * tileCells, nx - 1)] and J likewise, so neighbouring tiles share
-// their border row or column. Draco reorders a tile's vertices, so a vertex's grid index is not
-// its position in the arrays. We recover it from its TEXCOORD_0, which the bake writes as the
-// texel centre of the vertex in the tile's one-texel-per-vertex texture,
-// ((I - i0 + 0.5) / w, (j1 - J + 0.5) / h): exact up to the texcoord quantisation (format 2:
-// 0.002 texel; format 1, 12 bits: 0.03 texel), and it needs no map projection, which the runtime
-// does not have (the grid is regular in the bake's CRS, not in ENU).
+// Grid facts (schemas/tile-format.md, "Tile addressing"): level-L vertex (i, j) is level-0
+// vertex (i * 2^L, j * 2^L), level 0 vertex (i, j) at TilesetInfo::gridOriginM + (i, j) *
+// gridSpacingM in the bake's CRS; a tile holds the vertices of tileGridRange (tileset.h), and
+// neighbouring tiles share their border row or column. Codecs may reorder a tile's vertices, so
+// a vertex's grid index is not its position in the arrays. We recover it from its TEXCOORD_0,
+// which the bake writes as the texel centre of the vertex in the tile's one-texel-per-vertex
+// texture, ((i - i0 + 0.5) / w, (j1 - j + 0.5) / h): exact up to the texcoord quantisation
+// (0.002 texel; format 1, 12 bits: 0.03 texel), and it needs no map projection, which the
+// runtime does not have (the grid is regular in the bake's CRS, not in ENU). Tiles of levels 1
+// and up are simplified: they keep a subset of their grid's vertices, and the grid points in
+// between are interpolated on the tile's triangles.
 //
-// Region coordinates: a region is a window of the bake grid; its vertex (i, j) (i east, j north)
-// is bake-grid vertex (i0 + i, j0 + j), stored row-major at index j * nx + i, as panorama.h's
-// PanoramaRegion wants. Fractional region coordinates (fi, fj) are in vertex units.
+// Region coordinates: a region is a window of one level's grid; its vertex (i, j) (i east, j
+// north) is grid vertex (i0 + i, j0 + j) of that level, stored row-major at index j * nx + i, as
+// panorama.h's PanoramaRegion wants. Fractional region coordinates (fi, fj) are in vertex units.
 //
-// Frames and units: positions and normals in the tileset ENU frame (geodesy.h), metres, z up;
-// texcoords in the glTF convention (u right, v DOWN the image).
+// Frames and units: positions and normals in the ENU frame of the tiles (TileStream's frame,
+// geodesy.h), metres, z up; texcoords in the glTF convention (u right, v DOWN the image).
 //
 // Thread-safety: every function is pure (no hidden state, no I/O); call from any thread.
 #pragma once
@@ -36,36 +38,37 @@
 
 namespace clearroute {
 
-/// A window of the bake grid: bake-grid vertex (i0, j0) is its vertex (0, 0); nx x ny vertices.
+/// A window of one level's grid: grid vertex (i0, j0) of `level` is its vertex (0, 0); nx x ny
+/// vertices.
 struct GridWindow {
   int i0 = 0, j0 = 0;
   int nx = 0, ny = 0;
+  int level = 0;
   friend bool operator==(const GridWindow&, const GridWindow&) = default;
 };
 
-/// The bake-grid vertex range a tile holds, inclusive: {i0, j0, i1, j1}.
-std::array<int, 4> tileGridRange(const TilesetInfo& tileset, TileAddress address);
-
-/// Bake-grid index (I, J) of every vertex of `tile`, from its texcoord (see the header comment);
-/// {-1, -1} for a vertex whose texcoord is not within 0.1 texel of a grid vertex of the tile (or
-/// a tile without texcoords).
-std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile, const TilesetInfo& tileset);
+/// Grid index (i, j) of every vertex of `tile` in its level's indices, from its texcoord and
+/// TileMesh::gridRange (see the header comment); {-1, -1} for a vertex whose texcoord is not
+/// within 0.1 texel of a grid vertex of the tile (or a tile without texcoords).
+std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile);
 
 /// The stitched region. Plain value.
 struct TerrainGrid {
   GridWindow window;
-  double spacingM = 0;               ///< bake-grid spacing, metres (TilesetInfo::gridSpacingM)
+  double spacingM = 0;               ///< the level's grid spacing, metres (gridSpacingM * 2^level)
   std::vector<float> positions;      ///< xyz per vertex, row-major (j * nx + i), ENU metres
   std::vector<float> normals;        ///< unit, ENU, of the undeformed terrain (the tile's normals)
   std::vector<float> texcoords;      ///< uv per vertex in its source tile's texture (glTF, v down)
   std::vector<std::uint32_t> sourceTile;  ///< per vertex: index into the `tiles` it was stitched from
 };
 
-/// Stitches the decoded tiles into the window's regular grid. A border vertex two tiles share
-/// is taken once, from the first of them in `tiles` (their decoded positions are bit-identical,
-/// tile-format.md). Errors: an empty or inverted window, a window outside the bake grid, tiles
-/// whose vertices are not on the grid, or window vertices that are in none of the tiles (the
-/// message says how many).
+/// Stitches the decoded tiles of the window's level into its regular grid: a grid point that is
+/// a tile vertex takes that vertex (a border vertex two tiles share is taken once, from the
+/// first of them in `tiles`: their decoded positions are bit-identical, tile-format.md); one
+/// that a simplified tile left out is interpolated on the tile triangle over it (position,
+/// normal renormalised, texcoord). Tiles of other levels are ignored. Errors: an empty or
+/// inverted window, a window outside the level's grid range, or window vertices that are in
+/// none of the tiles (the message says how many).
 Result<TerrainGrid> stitchTerrainGrid(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                       const TilesetInfo& tileset, const GridWindow& window);
 
@@ -83,19 +86,19 @@ std::vector<float> gridTexcoords(int nx, int ny);
 /// from above, as panorama.h discretises them and as the tiles are meshed.
 std::vector<std::uint32_t> gridIndices(int nx, int ny);
 
-/// The window of nx x ny vertices whose centre vertex is nearest the bake-grid coordinate
-/// (ci, cj), shifted to lie inside a bake grid of gridVertices vertices (and shrunk to it when
-/// the grid is smaller).
-GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 2> gridVertices);
+/// The window of nx x ny vertices of `level` whose centre vertex is nearest the grid coordinate
+/// (ci, cj) of that level, shifted to lie inside `range` (inclusive {i0, j0, i1, j1}, that
+/// level's indices, levelGridRange of tileset.h) and shrunk to it when the range is smaller.
+GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 4> range, int level = 0);
 
-/// Of the windows of `wanted`'s size whose every vertex is in one of the tiles (by
-/// tileGridRange), the one nearest `wanted` (smallest |di| + |dj|; ties: smaller dj, then di);
-/// empty when there is none. O(area of the tiles' bounding range).
+/// Of the windows of `wanted`'s size and level whose every vertex is in one of the tiles of
+/// that level (by TileMesh::gridRange), the one nearest `wanted` (smallest |di| + |dj|; ties:
+/// smaller dj, then di); empty when there is none. O(area of the tiles' bounding range).
 std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                         const TilesetInfo& tileset, const GridWindow& wanted);
 
-/// Bake-grid index of the tile vertex nearest `p` in plan (east, north); empty when the tiles
-/// have no grid vertex. O(vertices of the tiles).
+/// Grid index (in its level's indices) of the tile vertex nearest `p` in plan (east, north);
+/// empty when the tiles have no grid vertex. O(vertices of the tiles).
 std::optional<std::array<int, 2>> nearestGridVertex(std::span<const std::shared_ptr<const TileMesh>> tiles,
                                                     const TilesetInfo& tileset, const Enu& p);
 

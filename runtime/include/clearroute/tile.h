@@ -5,16 +5,22 @@
 // NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) with an embedded PNG
 // base-colour texture. Further nodes hold the
 // landmarks of Takahashi et al. 2006 (Sec. 4.2 terrain silhouettes, Sec. 4.3 road landmarks) as
-// POINTS, their connectivity and the roads as LINES. glTF positions are in the tileset's ENU
-// frame (see geodesy.h) in glTF's y-up convention: glTF (x, y, z) = (east, up, -north).
-// decodeTile converts them back to ENU (z up), which is what the runtime works in.
+// POINTS, their connectivity and the roads as LINES.
+//
+// Frames (TileFrame): a format 3 tile stores its positions as metres along the ECEF axes, offsets
+// from a lattice point of the tile (exact: a border vertex is the same ECEF point, to the bit, in
+// both of its tiles); decodeTile returns them as stored, and toLocalFrame() moves a tile into the
+// ENU frame the runtime works in (z up). Format 1 and 2 tiles hold glTF y-up positions in the
+// tileset's ENU frame; decodeTile returns them as ENU (z up) of that frame.
 #pragma once
 
+#include <clearroute/geodesy.h>
 #include <clearroute/result.h>
 #include <clearroute/routing_graph.h>
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -23,18 +29,43 @@ namespace clearroute {
 
 /// Version of the tile format this code writes. Readers accept every version up to this one.
 /// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
-/// beside it (Draco's texture-coordinate decoding was a sixth of the decode time).
-inline constexpr int kTileFormatVersion = 2;
+/// beside it (Draco's texture-coordinate decoding was a sixth of the decode time). 3: global tile
+/// addresses anchored to the CRS origin, per-tile frames (ECEF offsets on an exact lattice), a
+/// level-of-detail pyramid (schemas/tile-format.md, "Versions").
+inline constexpr int kTileFormatVersion = 3;
 
-/// A tile's place in the tileset's tile grid: x counts eastwards, y northwards, from 0.
+/// A tile's place in the tile grid. Format 3: x counts eastwards and y northwards from the CRS
+/// origin, so tile (x, y) of level L covers CRS metres [x, x + 1) * tileCells * spacing * 2^L
+/// (and y likewise); level 0 is full detail, level L + 1 covers 2 x 2 tiles of level L at half
+/// the resolution. Format 1 and 2: counted from the bake's south-west tile, level 0 only.
 struct TileAddress {
   int x = 0;
   int y = 0;
+  int level = 0;
   friend bool operator==(const TileAddress&, const TileAddress&) = default;
 };
 
-/// "x_y", the file stem used for a tile ("tiles/3_4.glb").
+/// Highest level a reader accepts: far beyond any region (level 24 of 256 cells of 1 m is
+/// 4 billion metres across).
+inline constexpr int kMaxTileLevel = 24;
+
+/// "L/x_y", the path of a tile below tiles/ without its extension ("tiles/0/3_4.glb").
 std::string tileName(TileAddress a);
+
+/// Where a tile's positions (and its landmark and road points and normals) are.
+struct TileFrame {
+  enum class Kind {
+    /// ENU (z up) of a LocalFrame at `enuOrigin` (format 1 and 2 tiles: the tileset's frame,
+    /// which the tile itself does not name; `enuOrigin` is then unset until toLocalFrame()).
+    Enu,
+    /// Metres along the ECEF axes, offsets from `ecefOrigin`: ECEF = ecefOrigin + position,
+    /// exactly (format 3; see schemas/tile-format.md, "Frames").
+    EcefOffset,
+  };
+  Kind kind = Kind::Enu;
+  Ecef ecefOrigin;                  ///< EcefOffset: a lattice point, metres
+  std::optional<Geodetic> enuOrigin;  ///< Enu: the frame's origin when known
+};
 
 /// Sampled view directions per terrain landmark mask: bit k of word k / 32 is direction k of
 /// the bake's direction set (schemas/tile-format.md lists how directions are numbered).
@@ -44,7 +75,7 @@ inline constexpr int kViewMaskWords = 4;
 /// for at least one sampled view direction.
 struct TerrainLandmarkPoint {
   std::uint64_t id = 0;                          ///< stable across tiles and bakes of the same grid
-  std::array<float, 3> position{};               ///< ENU metres, on the terrain surface
+  std::array<float, 3> position{};               ///< metres in the tile's frame, on the terrain surface
   std::array<std::uint32_t, kViewMaskWords> viewMask{};  ///< directions it is a silhouette for
 };
 
@@ -55,7 +86,7 @@ enum class RoadLandmarkKind : std::uint8_t { CurvatureExtremum = 1, Inflection =
 /// this tile's links ends at it; the runtime keeps the owned copy.
 struct RoadLandmarkPoint {
   std::uint64_t id = 0;             ///< stable: derived from OSM ids, see schemas/tile-format.md
-  std::array<float, 3> position{};  ///< ENU metres, on the draped road
+  std::array<float, 3> position{};  ///< metres in the tile's frame, on the draped road
   RoadLandmarkKind kind = RoadLandmarkKind::CurvatureExtremum;
   RoadClass roadClass = RoadClass::Other;
   std::int64_t wayId = 0;           ///< OSM way (or OGR feature) of the road
@@ -69,15 +100,19 @@ struct TileRoad {
   std::int64_t wayId = 0;
   RoadClass roadClass = RoadClass::Other;
   std::uint8_t flags = 0;  ///< kEdgeTunnel, kEdgeBridge (routing_graph.h)
-  std::vector<std::array<float, 3>> points;  ///< ENU metres
+  std::vector<std::array<float, 3>> points;  ///< metres in the tile's frame
 };
 
 /// A decoded terrain tile. Plain value; not synchronised.
 struct TileMesh {
   TileAddress address;
   int formatVersion = 0;
-  std::vector<float> positions;      ///< xyz per vertex, ENU metres (z up)
-  std::vector<float> normals;        ///< xyz per vertex, unit, ENU
+  TileFrame frame;                   ///< the frame of every position and normal below
+  /// The grid vertices the tile covers, inclusive {i0, j0, i1, j1}, in its level's vertex
+  /// indices (tile-format.md, "Tile addressing"); format 1 and 2: relative to the bake's grid.
+  std::array<int, 4> gridRange{};
+  std::vector<float> positions;      ///< xyz per vertex, metres in `frame`
+  std::vector<float> normals;        ///< xyz per vertex, unit, in `frame`'s axes
   std::vector<float> texcoords;      ///< uv per vertex, glTF convention (v down the image)
   std::vector<std::uint32_t> indices;  ///< three per triangle, counter-clockwise seen from above
   std::vector<std::uint8_t> texturePng;  ///< the embedded base-colour image, PNG bytes
@@ -93,7 +128,16 @@ struct TileMesh {
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }
 };
 
-/// Decodes a tile GLB. Never throws; bad bytes give errors. Thread-safe (no shared state).
+/// Decodes a tile GLB, positions in the tile's own frame (TileMesh::frame). Never throws; bad
+/// bytes give errors. Thread-safe (no shared state).
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
+
+/// Moves every position, normal, landmark and road point of `tile` into the ENU frame `to`
+/// (z up). A format 3 tile goes through its exact ECEF points, so a border vertex two tiles
+/// share lands on the same floats in both. `tilesetFrame` is the frame format 1 and 2 tiles are
+/// stored in (TilesetInfo::frame); a tile already in `to` is left as it is. Terrain landmark
+/// view masks are not changed: their directions are ENU vectors of the tile's own region
+/// (schemas/tile-format.md). Pure, thread-safe.
+void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilesetFrame);
 
 }  // namespace clearroute

@@ -31,6 +31,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -48,6 +49,10 @@ struct TileCacheOptions {
   /// Deterministic mode for tests and measurements: no threads; acquire() and prefetch() load and
   /// decode missing tiles inline, in request order, so a drive is reproducible.
   bool synchronous = false;
+  /// Origin of the ENU frame every tile is moved into on load (toLocalFrame, tile.h), for
+  /// example near the car; empty: the tileset's own frame (TilesetInfo::frame), in which the
+  /// routing graph is stored too. tileset() then describes the tiles in this frame.
+  std::optional<Geodetic> frameOrigin;
 };
 
 /// Counters since open(). Plain value (a snapshot).
@@ -89,7 +94,9 @@ class TileStream {
   TileStream(const TileStream&) = delete;
   TileStream& operator=(const TileStream&) = delete;
 
-  /// The parsed tileset. Immutable, so safe to read from any thread without locking.
+  /// The parsed tileset, in the stream's frame (TileCacheOptions::frameOrigin): its `frame` is
+  /// the frame of every tile the stream hands out, and its boxes are in it. Immutable, so safe
+  /// to read from any thread without locking.
   [[nodiscard]] const TilesetInfo& tileset() const;
 
   /// Queues tiles not in the cache for loading, behind tiles acquire() queued; tiles already in the
@@ -114,11 +121,11 @@ class TileStream {
   std::unique_ptr<State> state_;
 };
 
-/// Tiles whose box (TilesetTile::box, ENU metres) comes within `radiusM` of `centre` in plan
-/// (east, north), nearest first (ties by address). Pure.
+/// Level-0 tiles (TilesetInfo::tiles) whose box (TilesetTile::box, ENU metres) comes within
+/// `radiusM` of `centre` in plan (east, north), nearest first (ties by address). Pure.
 std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
 
-/// Tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
+/// Level-0 tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that
 /// reaches the tile, then by distance from that segment's start. For prefetching along a route. Pure.
 std::vector<TileAddress> tilesAlong(const TilesetInfo& tileset, std::span<const Enu> points, double radiusM);

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <map>
@@ -178,9 +179,13 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
   return true;
 }
 
-std::vector<std::array<float, 3>> toEnuPoints(const std::vector<float>& gltf) {
+// Overlay points as the tile's frame holds them: format 3 stores them as they are (ECEF
+// offsets), formats 1 and 2 as glTF y-up ENU, turned back to z up here.
+std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
   std::vector<std::array<float, 3>> points(gltf.size() / 3);
-  for (std::size_t k = 0; k < points.size(); ++k) points[k] = {gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]};
+  for (std::size_t k = 0; k < points.size(); ++k)
+    points[k] = yUp ? std::array<float, 3>{gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]}
+                    : std::array<float, 3>{gltf[k * 3], gltf[k * 3 + 1], gltf[k * 3 + 2]};
   return points;
 }
 
@@ -193,6 +198,7 @@ std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) 
 // The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
 void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
   constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
+  const bool yUp = tile.formatVersion < 3;
   if (!doc.contains("meshes")) return;
   for (const auto& mesh : doc["meshes"]) {
     const std::string name = mesh.value("name", std::string{});
@@ -209,7 +215,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
           !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
         errors.addError("tile: terrain landmark attributes disagree in count");
         return;
@@ -227,7 +233,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
         errors.addError("tile: road landmark attributes disagree in count");
         return;
@@ -252,7 +258,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
           !readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (b.size() != points.size() * 4 || info.size() != b.size()) {
         errors.addError("tile: road attributes disagree in count");
         return;
@@ -280,6 +286,27 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
     }
 }
 
+// Format 3: the tile's level, grid range and frame (schemas/tile-format.md, "Frames"). The ECEF
+// origin must be a finite point within 10,000 km of the earth's centre, whole metres.
+bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
+  tile.address.level = meta.at("level").get<int>();
+  if (tile.address.level < 0 || tile.address.level > kMaxTileLevel) {
+    errors.addError("tile: level " + std::to_string(tile.address.level) + " is out of range");
+    return false;
+  }
+  const auto& g = meta.at("grid_range");
+  tile.gridRange = {g.at(0).get<int>(), g.at(1).get<int>(), g.at(2).get<int>(), g.at(3).get<int>()};
+  const auto& o = meta.at("frame").at("ecef_origin_m");
+  tile.frame.kind = TileFrame::Kind::EcefOffset;
+  tile.frame.ecefOrigin = {o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>()};
+  const double r = std::hypot(tile.frame.ecefOrigin.x, tile.frame.ecefOrigin.y, tile.frame.ecefOrigin.z);
+  if (!(r < 1e7) || tile.gridRange[2] < tile.gridRange[0] || tile.gridRange[3] < tile.gridRange[1]) {
+    errors.addError("tile: the frame origin or grid range is not plausible");
+    return false;
+  }
+  return true;
+}
+
 void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
@@ -298,6 +325,11 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
   tile.address = {meta.at("tile").at(0).get<int>(), meta.at("tile").at(1).get<int>()};
   tile.bakeId = meta.value("bake_id", std::string{});
+  if (tile.formatVersion >= 3 && !readTileFrame(meta, tile, result.errors)) return;
+  if (tile.formatVersion < 3) {
+    const auto& g = meta.at("grid_range");
+    tile.gridRange = {g.at(0).get<int>(), g.at(1).get<int>(), g.at(2).get<int>(), g.at(3).get<int>()};
+  }
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
@@ -318,8 +350,9 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
   const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
   const auto& ids = draco.at("attributes");
-  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, true, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, true, tile.normals, result.errors, "NORMAL"))
+  const bool yUp = tile.formatVersion < 3;  // format 3 positions are ECEF offsets, kept as stored
+  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, yUp, tile.positions, result.errors, "POSITION") ||
+      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, yUp, tile.normals, result.errors, "NORMAL"))
     return;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
@@ -365,9 +398,49 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   result.value = std::move(tile);
 }
 
+// Applies `point` to every position of the tile (terrain, landmarks, roads) and `vector` to
+// every normal, in place.
+template <typename Point, typename Vector>
+void forEachPoint(TileMesh& t, const Point& point, const Vector& vector) {
+  for (std::size_t k = 0; k + 2 < t.positions.size(); k += 3) point(&t.positions[k]);
+  for (std::size_t k = 0; k + 2 < t.normals.size(); k += 3) vector(&t.normals[k]);
+  for (auto& l : t.terrainLandmarks) point(l.position.data());
+  for (auto& l : t.roadLandmarks) point(l.position.data());
+  for (auto& r : t.roads)
+    for (auto& p : r.points) point(p.data());
+}
+
 }  // namespace
 
-std::string tileName(TileAddress a) { return std::to_string(a.x) + "_" + std::to_string(a.y); }
+std::string tileName(TileAddress a) {
+  return std::to_string(a.level) + "/" + std::to_string(a.x) + "_" + std::to_string(a.y);
+}
+
+void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilesetFrame) {
+  auto store = [](float* p, const Enu& e) {
+    p[0] = static_cast<float>(e.e);
+    p[1] = static_cast<float>(e.n);
+    p[2] = static_cast<float>(e.u);
+  };
+  if (tile.frame.kind == TileFrame::Kind::EcefOffset) {
+    // Exact ECEF (a lattice origin plus a lattice offset: no rounding), then the target frame.
+    const Ecef o = tile.frame.ecefOrigin;
+    forEachPoint(
+        tile, [&](float* p) { store(p, to.fromEcef({o.x + p[0], o.y + p[1], o.z + p[2]})); },
+        [&](float* n) { store(n, to.rotateFromEcef({n[0], n[1], n[2]})); });
+  } else {
+    const LocalFrame from(tile.frame.enuOrigin.value_or(tilesetFrame.origin()));
+    const Geodetic& a = from.origin();
+    const Geodetic& b = to.origin();
+    if (a.latDeg != b.latDeg || a.lonDeg != b.lonDeg || a.heightM != b.heightM) {
+      forEachPoint(
+          tile, [&](float* p) { store(p, to.fromEcef(from.toEcef({p[0], p[1], p[2]}))); },
+          [&](float* n) { store(n, to.rotateFromEcef(from.rotateToEcef({n[0], n[1], n[2]}))); });
+    }
+  }
+  tile.frame.kind = TileFrame::Kind::Enu;
+  tile.frame.enuOrigin = to.origin();
+}
 
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb) {
   Result<TileMesh> result;

@@ -38,6 +38,18 @@ Enu LocalFrame::fromEcef(const Ecef& p) const {
   return out;
 }
 
+Enu LocalFrame::rotateFromEcef(const Ecef& v) const {
+  return {axes_[0][0] * v.x + axes_[0][1] * v.y + axes_[0][2] * v.z,
+          axes_[1][0] * v.x + axes_[1][1] * v.y + axes_[1][2] * v.z,
+          axes_[2][0] * v.x + axes_[2][1] * v.y + axes_[2][2] * v.z};
+}
+
+Ecef LocalFrame::rotateToEcef(const Enu& v) const {
+  return {axes_[0][0] * v.e + axes_[1][0] * v.n + axes_[2][0] * v.u,
+          axes_[0][1] * v.e + axes_[1][1] * v.n + axes_[2][1] * v.u,
+          axes_[0][2] * v.e + axes_[1][2] * v.n + axes_[2][2] * v.u};
+}
+
 Ecef LocalFrame::toEcef(const Enu& p) const {
   Ecef out = originEcef_;
   out.x += axes_[0][0] * p.e + axes_[1][0] * p.n + axes_[2][0] * p.u;

@@ -29,20 +29,14 @@ double segmentDistance(const P& p, const P& a, const P& b) {
 
 }  // namespace
 
-std::array<int, 4> tileGridRange(const TilesetInfo& tileset, TileAddress a) {
-  const int cells = tileset.tileCells;
-  const int i0 = a.x * cells, j0 = a.y * cells;
-  return {i0, j0, std::min(i0 + cells, tileset.gridVertices[0] - 1), std::min(j0 + cells, tileset.gridVertices[1] - 1)};
-}
-
-std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile, const TilesetInfo& tileset) {
+std::vector<std::array<int, 2>> tileVertexGridIndices(const TileMesh& tile) {
   std::vector<std::array<int, 2>> ij(tile.vertexCount(), {-1, -1});
-  if (tile.texcoords.size() != 2 * tile.vertexCount() || tileset.tileCells <= 0) return ij;
-  const auto r = tileGridRange(tileset, tile.address);
+  if (tile.texcoords.size() != 2 * tile.vertexCount()) return ij;
+  const auto& r = tile.gridRange;
   const double w = r[2] - r[0] + 1, h = r[3] - r[1] + 1;
   if (w < 1 || h < 1) return ij;
   for (std::size_t v = 0; v < ij.size(); ++v) {
-    // u = (I - i0 + 0.5) / w, v = (j1 - J + 0.5) / h (tile-format.md).
+    // u = (i - i0 + 0.5) / w, v = (j1 - j + 0.5) / h (tile-format.md).
     const double fi = r[0] + double(tile.texcoords[2 * v]) * w - 0.5;
     const double fj = r[3] + 0.5 - double(tile.texcoords[2 * v + 1]) * h;
     const double gi = std::round(fi), gj = std::round(fj);
@@ -57,38 +51,83 @@ Result<TerrainGrid> stitchTerrainGrid(std::span<const std::shared_ptr<const Tile
                                       const TilesetInfo& tileset, const GridWindow& window) {
   using R = Result<TerrainGrid>;
   if (window.nx < 2 || window.ny < 2) return R::failure("the region must have at least 2 x 2 vertices");
-  if (window.i0 < 0 || window.j0 < 0 || window.i0 + window.nx > tileset.gridVertices[0] ||
-      window.j0 + window.ny > tileset.gridVertices[1])
+  const auto range = levelGridRange(tileset, window.level);
+  if (window.i0 < range[0] || window.j0 < range[1] || window.i0 + window.nx - 1 > range[2] ||
+      window.j0 + window.ny - 1 > range[3])
     return R::failure("the region [" + std::to_string(window.i0) + ", " + std::to_string(window.j0) + "] + " +
-                      std::to_string(window.nx) + " x " + std::to_string(window.ny) +
-                      " vertices is not inside the bake grid of " + std::to_string(tileset.gridVertices[0]) + " x " +
-                      std::to_string(tileset.gridVertices[1]));
+                      std::to_string(window.nx) + " x " + std::to_string(window.ny) + " vertices of level " +
+                      std::to_string(window.level) + " is not inside the grid range [" + std::to_string(range[0]) +
+                      ", " + std::to_string(range[1]) + "] .. [" + std::to_string(range[2]) + ", " +
+                      std::to_string(range[3]) + "]");
   TerrainGrid g;
   g.window = window;
-  g.spacingM = tileset.gridSpacingM;
+  g.spacingM = std::ldexp(tileset.gridSpacingM, window.level);
   const std::size_t n = static_cast<std::size_t>(window.nx) * static_cast<std::size_t>(window.ny);
   g.positions.assign(3 * n, 0.0f);
   g.normals.assign(3 * n, 0.0f);
   g.texcoords.assign(2 * n, 0.0f);
   constexpr auto kNone = std::numeric_limits<std::uint32_t>::max();
   g.sourceTile.assign(n, kNone);
+  auto inWindow = [&](int i, int j) {
+    return i >= window.i0 && j >= window.j0 && i < window.i0 + window.nx && j < window.j0 + window.ny;
+  };
   for (std::size_t t = 0; t < tiles.size(); ++t) {
-    if (!tiles[t]) continue;
+    if (!tiles[t] || tiles[t]->address.level != window.level) continue;
     const TileMesh& tile = *tiles[t];
-    const auto ij = tileVertexGridIndices(tile, tileset);
+    const auto ij = tileVertexGridIndices(tile);
     const bool hasNormals = tile.normals.size() == tile.positions.size();
+    auto normal = [&](std::size_t v, int k) { return hasNormals ? tile.normals[3 * v + k] : (k == 2 ? 1.0f : 0.0f); };
+    // The tile's own vertices first.
     for (std::size_t v = 0; v < ij.size(); ++v) {
-      const int ri = ij[v][0] - window.i0, rj = ij[v][1] - window.j0;
-      if (ij[v][0] < 0 || ri < 0 || rj < 0 || ri >= window.nx || rj >= window.ny) continue;
-      const std::size_t r = at(ri, rj, window.nx);
+      if (ij[v][0] < 0 && ij[v][1] < 0) continue;
+      if (!inWindow(ij[v][0], ij[v][1])) continue;
+      const std::size_t r = at(ij[v][0] - window.i0, ij[v][1] - window.j0, window.nx);
       if (g.sourceTile[r] != kNone) continue;  // a shared border vertex: the first tile's copy
       g.sourceTile[r] = static_cast<std::uint32_t>(t);
       for (int k = 0; k < 3; ++k) {
         g.positions[3 * r + k] = tile.positions[3 * v + k];
-        g.normals[3 * r + k] = hasNormals ? tile.normals[3 * v + k] : (k == 2 ? 1.0f : 0.0f);
+        g.normals[3 * r + k] = normal(v, k);
       }
       g.texcoords[2 * r] = tile.texcoords[2 * v];
       g.texcoords[2 * r + 1] = tile.texcoords[2 * v + 1];
+    }
+    // Grid points a simplified tile left out: linear on the triangle over them, barycentric in
+    // grid coordinates (the tile's triangles are triangles of grid points).
+    for (std::size_t f = 0; f + 2 < tile.indices.size(); f += 3) {
+      const std::uint32_t a = tile.indices[f], b = tile.indices[f + 1], c = tile.indices[f + 2];
+      if (a >= ij.size() || b >= ij.size() || c >= ij.size()) continue;
+      const std::array<int, 2> pa = ij[a], pb = ij[b], pc = ij[c];
+      if (pa[0] < 0 || pb[0] < 0 || pc[0] < 0) continue;
+      const long det = long(pb[0] - pa[0]) * (pc[1] - pa[1]) - long(pc[0] - pa[0]) * (pb[1] - pa[1]);
+      if (det == 0) continue;
+      const int lo0 = std::max({std::min({pa[0], pb[0], pc[0]}), window.i0});
+      const int hi0 = std::min({std::max({pa[0], pb[0], pc[0]}), window.i0 + window.nx - 1});
+      const int lo1 = std::max({std::min({pa[1], pb[1], pc[1]}), window.j0});
+      const int hi1 = std::min({std::max({pa[1], pb[1], pc[1]}), window.j0 + window.ny - 1});
+      for (int j = lo1; j <= hi1; ++j)
+        for (int i = lo0; i <= hi0; ++i) {
+          const std::size_t r = at(i - window.i0, j - window.j0, window.nx);
+          if (g.sourceTile[r] != kNone) continue;
+          const long wb = long(i - pa[0]) * (pc[1] - pa[1]) - long(pc[0] - pa[0]) * (j - pa[1]);
+          const long wc = long(pb[0] - pa[0]) * (j - pa[1]) - long(i - pa[0]) * (pb[1] - pa[1]);
+          // Inside or on the triangle, for either orientation.
+          const bool inside = det > 0 ? (wb >= 0 && wc >= 0 && wb + wc <= det) : (wb <= 0 && wc <= 0 && wb + wc >= det);
+          if (!inside) continue;
+          const double lb = double(wb) / double(det), lc = double(wc) / double(det), la = 1 - lb - lc;
+          g.sourceTile[r] = static_cast<std::uint32_t>(t);
+          double nrm[3], len = 0;
+          for (int k = 0; k < 3; ++k) {
+            g.positions[3 * r + k] = static_cast<float>(la * tile.positions[3 * a + k] + lb * tile.positions[3 * b + k] +
+                                                        lc * tile.positions[3 * c + k]);
+            nrm[k] = la * normal(a, k) + lb * normal(b, k) + lc * normal(c, k);
+            len += nrm[k] * nrm[k];
+          }
+          len = len > 0 ? std::sqrt(len) : 1;
+          for (int k = 0; k < 3; ++k) g.normals[3 * r + k] = static_cast<float>(nrm[k] / len);
+          for (int k = 0; k < 2; ++k)
+            g.texcoords[2 * r + k] = static_cast<float>(la * tile.texcoords[2 * a + k] + lb * tile.texcoords[2 * b + k] +
+                                                        lc * tile.texcoords[2 * c + k]);
+        }
     }
   }
   const auto missing = std::count(g.sourceTile.begin(), g.sourceTile.end(), kNone);
@@ -141,24 +180,26 @@ std::vector<std::uint32_t> gridIndices(int nx, int ny) {
   return idx;
 }
 
-GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 2> gridVertices) {
+GridWindow centredWindow(double ci, double cj, int nx, int ny, std::array<int, 4> range, int level) {
   GridWindow w;
-  w.nx = std::clamp(nx, 0, gridVertices[0]);
-  w.ny = std::clamp(ny, 0, gridVertices[1]);
-  w.i0 = std::clamp(static_cast<int>(std::lround(ci)) - w.nx / 2, 0, gridVertices[0] - w.nx);
-  w.j0 = std::clamp(static_cast<int>(std::lround(cj)) - w.ny / 2, 0, gridVertices[1] - w.ny);
+  w.level = level;
+  const int width = std::max(0, range[2] - range[0] + 1), height = std::max(0, range[3] - range[1] + 1);
+  w.nx = std::clamp(nx, 0, width);
+  w.ny = std::clamp(ny, 0, height);
+  w.i0 = std::clamp(static_cast<int>(std::lround(ci)) - w.nx / 2, range[0], range[0] + width - w.nx);
+  w.j0 = std::clamp(static_cast<int>(std::lround(cj)) - w.ny / 2, range[1], range[1] + height - w.ny);
   return w;
 }
 
 std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const TileMesh>> tiles,
-                                        const TilesetInfo& tileset, const GridWindow& wanted) {
+                                        [[maybe_unused]] const TilesetInfo& tileset, const GridWindow& wanted) {
   if (wanted.nx < 1 || wanted.ny < 1) return std::nullopt;
   // The tiles' bounding range, and a coverage mask over it with a 2D prefix sum, so each
   // candidate window is checked in O(1).
-  int bi0 = std::numeric_limits<int>::max(), bj0 = bi0, bi1 = -1, bj1 = -1;
+  int bi0 = std::numeric_limits<int>::max(), bj0 = bi0, bi1 = std::numeric_limits<int>::min(), bj1 = bi1;
   for (const auto& t : tiles) {
-    if (!t) continue;
-    const auto r = tileGridRange(tileset, t->address);
+    if (!t || t->address.level != wanted.level) continue;
+    const auto& r = t->gridRange;
     bi0 = std::min(bi0, r[0]);
     bj0 = std::min(bj0, r[1]);
     bi1 = std::max(bi1, r[2]);
@@ -169,8 +210,8 @@ std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const Ti
   if (wanted.nx > w || wanted.ny > h) return std::nullopt;
   std::vector<std::uint8_t> covered(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
   for (const auto& t : tiles) {
-    if (!t) continue;
-    const auto r = tileGridRange(tileset, t->address);
+    if (!t || t->address.level != wanted.level) continue;
+    const auto& r = t->gridRange;
     for (int j = r[1]; j <= r[3]; ++j)
       for (int i = r[0]; i <= r[2]; ++i) covered[at(i - bi0, j - bj0, w)] = 1;
   }
@@ -191,19 +232,19 @@ std::optional<GridWindow> coveredWindow(std::span<const std::shared_ptr<const Ti
       const long cost = std::labs(long(i0 + bi0) - wanted.i0) + std::labs(long(j0 + bj0) - wanted.j0);
       if (cost < bestCost) {  // scanning j then i, so ties keep the smaller dj, then di
         bestCost = cost;
-        best = GridWindow{i0 + bi0, j0 + bj0, wanted.nx, wanted.ny};
+        best = GridWindow{i0 + bi0, j0 + bj0, wanted.nx, wanted.ny, wanted.level};
       }
     }
   return best;
 }
 
 std::optional<std::array<int, 2>> nearestGridVertex(std::span<const std::shared_ptr<const TileMesh>> tiles,
-                                                    const TilesetInfo& tileset, const Enu& p) {
+                                                    [[maybe_unused]] const TilesetInfo& tileset, const Enu& p) {
   std::optional<std::array<int, 2>> best;
   double bestD2 = std::numeric_limits<double>::infinity();
   for (const auto& t : tiles) {
     if (!t) continue;
-    const auto ij = tileVertexGridIndices(*t, tileset);
+    const auto ij = tileVertexGridIndices(*t);
     for (std::size_t v = 0; v < ij.size(); ++v) {
       if (ij[v][0] < 0) continue;
       const double de = t->positions[3 * v] - p.e, dn = t->positions[3 * v + 1] - p.n;

@@ -19,8 +19,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Level (5 bits: kMaxTileLevel is 24), then x and y, 29 bits each with their sign: far beyond any
+// address a tileset can hold (2^28 tiles of 256 cells of 1 m along an axis).
 std::uint64_t key(TileAddress a) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 32) | static_cast<std::uint32_t>(a.y);
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
+         (static_cast<std::uint64_t>(a.y) & kMask);
 }
 
 double msSince(Clock::time_point t0) {
@@ -37,8 +41,9 @@ struct Entry {
   ErrorList errors;                           // Failed
 };
 
-// Fetch + decode one tile, no lock held. Never throws.
-Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile) {
+// Fetch + decode one tile and move it into the stream's frame, no lock held. Never throws.
+Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile, const LocalFrame& frame,
+                          const LocalFrame& tilesetFrame) {
   const std::string name = tileName(tile.address);
   try {
     auto bytes = fetcher.fetch(tile.uri);
@@ -49,6 +54,7 @@ Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile) {
       return Result<TileMesh>::failure("tile " + name + " (" + tile.uri + "): holds tile " +
                                        tileName(mesh.value->address));
     }
+    toLocalFrame(*mesh.value, frame, tilesetFrame);
     return mesh;
   } catch (const std::exception& e) {  // bad_alloc on absurd sizes: reported, not thrown
     return Result<TileMesh>::failure("tile " + name + ": " + e.what());
@@ -121,8 +127,9 @@ std::size_t tileByteSize(const TileMesh& t) {
 struct TileStream::State {
   std::unique_ptr<Fetcher> fetcher;
   TileCacheOptions options;
-  TilesetInfo tileset;
-  std::unordered_map<std::uint64_t, std::size_t> tileIndex;  // address -> index in tileset.tiles
+  TilesetInfo tileset;          // in the stream's frame
+  LocalFrame tilesetFrame;      // the frame tileset.json states (format 1 and 2 tiles are in it)
+  std::unordered_map<std::uint64_t, const TilesetTile*> tileIndex;  // every level
 
   // Guarded by `mutex`.
   mutable std::mutex mutex;
@@ -138,7 +145,7 @@ struct TileStream::State {
 
   const TilesetTile* find(TileAddress a) const {
     const auto it = tileIndex.find(key(a));
-    return it == tileIndex.end() ? nullptr : &tileset.tiles[it->second];
+    return it == tileIndex.end() ? nullptr : it->second;
   }
 
   void touch(Entry& e) { lru.splice(lru.begin(), lru, e.lru); }
@@ -191,9 +198,9 @@ struct TileStream::State {
       const auto it = entries.find(k);
       if (it == entries.end() || it->second.state != LoadState::Queued) continue;
       it->second.state = LoadState::Loading;
-      const TilesetTile& tile = tileset.tiles[tileIndex.at(k)];
+      const TilesetTile& tile = *tileIndex.at(k);
       lock.unlock();
-      Result<TileMesh> loaded = loadTile(*fetcher, tile);
+      Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame);
       lock.lock();
       finish(k, std::move(loaded));
     }
@@ -204,9 +211,9 @@ struct TileStream::State {
   // Failed for the next acquire() to report.
   std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, std::uint64_t k, ErrorList* errors) {
     entries[k].state = LoadState::Loading;
-    const TilesetTile& tile = tileset.tiles[tileIndex.at(k)];
+    const TilesetTile& tile = *tileIndex.at(k);
     lock.unlock();
-    Result<TileMesh> loaded = loadTile(*fetcher, tile);
+    Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame);
     lock.lock();
     if (!loaded.ok() && errors != nullptr) errors->merge(loaded.errors);
     auto mesh = finish(k, std::move(loaded));
@@ -244,15 +251,15 @@ Result<std::unique_ptr<TileStream>> TileStream::open(std::unique_ptr<Fetcher> fe
     auto state = std::make_unique<State>();
     state->fetcher = std::move(fetcher);
     state->options = options;
-    state->tileset = std::move(*info.value);
+    state->tilesetFrame = info.value->frame;
+    state->tileset = options.frameOrigin ? inFrame(*info.value, LocalFrame(*options.frameOrigin)) : std::move(*info.value);
     R result;
     result.errors = info.errors;  // warnings
-    for (std::size_t i = 0; i < state->tileset.tiles.size(); ++i) {
-      const auto [it, inserted] = state->tileIndex.emplace(key(state->tileset.tiles[i].address), i);
-      if (!inserted)
-        result.errors.addWarning("tileset.json: tile " + tileName(state->tileset.tiles[i].address) +
-                                 " listed twice; the first entry is used");
-    }
+    for (const auto* list : {&state->tileset.tiles, &state->tileset.coarseTiles})
+      for (const TilesetTile& t : *list) {
+        const auto [it, inserted] = state->tileIndex.emplace(key(t.address), &t);
+        if (!inserted) result.errors.addWarning("tileset.json: tile " + tileName(t.address) + " listed twice; the first entry is used");
+      }
     std::unique_ptr<TileStream> stream(new TileStream(std::move(state)));
     if (!options.synchronous) {
       State* s = stream->state_.get();
