@@ -138,7 +138,7 @@ std::array<float, 3> latticeOffset(const TileLattice& lattice, const Ecef& p) {
           static_cast<float>(std::floor((p.z - lattice.origin.z) / s + 0.5) * s)};
 }
 
-GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSettings& settings) {
+GridPlan planGrid(const DemSource& dem, [[maybe_unused]] const DemStats& stats, const BakeSettings& settings) {
   if (!(settings.gridSpacingM > 0)) throw BakeError(ExitCode::Usage, kStage, "", "--grid must be positive");
   if (settings.tileCells < 1) throw BakeError(ExitCode::Usage, kStage, "", "--tile-cells must be at least 1");
   int stepExponent = 0;

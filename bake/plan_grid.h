@@ -66,7 +66,9 @@ struct GridPlan {
   double positionStepM = 0;  ///< the level-0 position lattice, metres (a power of two)
 };
 
-/// Plans the grid. Throws BakeError (Usage for a bad --crs or --position-step, EmptyIntersection).
+/// Plans the grid (the DEM's statistics are not needed since tiles quantise on their own
+/// lattices; the parameter stays for the callers). Throws BakeError (Usage for a bad --crs or
+/// --position-step, EmptyIntersection).
 GridPlan planGrid(const DemSource& dem, const DemStats& stats, const BakeSettings& settings);
 
 /// floor(a / b) and the index of the slot of a tile in tileRange-sized arrays (row-major).

@@ -13,7 +13,7 @@ namespace clearroute::bake {
 namespace {
 
 using nlohmann::json;
-using Matrix = std::array<double, 16>;  // column-major 4x4, as 3D Tiles stores transforms
+using Matrix = ColumnMajor4;
 
 json box(const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
   const double c[3] = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
@@ -31,30 +31,7 @@ Matrix tileTransform(const TileRecord& t) {
 }
 
 // inverse(a) * b for rigid transforms (a's 3x3 part a rotation).
-Matrix relative(const Matrix& a, const Matrix& b) {
-  auto r = [&](int row, int col) { return a[col * 4 + row]; };
-  Matrix inv{};
-  for (int row = 0; row < 3; ++row) {
-    for (int col = 0; col < 3; ++col) inv[col * 4 + row] = r(col, row);
-    inv[12 + row] = -(r(0, row) * a[12] + r(1, row) * a[13] + r(2, row) * a[14]);
-  }
-  inv[15] = 1;
-  Matrix c{};
-  for (int col = 0; col < 4; ++col)
-    for (int row = 0; row < 4; ++row) {
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) sum += inv[k * 4 + row] * b[col * 4 + k];
-      c[col * 4 + row] = sum;
-    }
-  return c;
-}
-
-// Point p of frame `from` in frame `to` (both to ECEF).
-std::array<double, 3> transformPoint(const Matrix& from, const Matrix& to, const std::array<double, 3>& p) {
-  const Matrix m = relative(to, from);
-  return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
-          m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
-}
+Matrix relative(const Matrix& a, const Matrix& b) { return multiply(rigidInverse(a), b); }
 
 std::uint64_t addressKey(TileAddress a) {
   return (static_cast<std::uint64_t>(a.level) << 56) ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 28) ^
@@ -74,7 +51,7 @@ void growBox(Node& parent, const Node& child) {
   for (int corner = 0; corner < 8; ++corner) {
     const std::array<double, 3> p = {(corner & 1) ? child.hi[0] : child.lo[0], (corner & 2) ? child.hi[1] : child.lo[1],
                                      (corner & 4) ? child.hi[2] : child.lo[2]};
-    const auto q = transformPoint(child.transform, parent.transform, p);
+    const auto q = transformPoint(relative(parent.transform, child.transform), p);
     for (int a = 0; a < 3; ++a) {
       parent.lo[a] = std::min(parent.lo[a], q[a]);
       parent.hi[a] = std::max(parent.hi[a], q[a]);

@@ -72,10 +72,10 @@ Ecef exactEcef(const TileMesh& raw, std::size_t v) {
   return {o.x + raw.positions[v * 3], o.y + raw.positions[v * 3 + 1], o.z + raw.positions[v * 3 + 2]};
 }
 
-// A point through a column-major 4x4 transform (TilesetTile::transform: the tile's frame to ECEF).
-Ecef throughTransform(const std::array<double, 16>& m, const Enu& p) {
-  return {m[0] * p.e + m[4] * p.n + m[8] * p.u + m[12], m[1] * p.e + m[5] * p.n + m[9] * p.u + m[13],
-          m[2] * p.e + m[6] * p.n + m[10] * p.u + m[14]};
+// A point through TilesetTile::transform (the tile's ENU frame to ECEF).
+Ecef throughTransform(const ColumnMajor4& m, const Enu& p) {
+  const auto x = transformPoint(m, {p.e, p.n, p.u});
+  return {x[0], x[1], x[2]};
 }
 
 }  // namespace

@@ -54,6 +54,19 @@ class LocalFrame {
   std::array<std::array<double, 3>, 3> axes_{};
 };
 
+/// A 4x4 matrix, column-major as 3D Tiles and glTF store them: element (row r, column c) is
+/// m[c * 4 + r].
+using ColumnMajor4 = std::array<double, 16>;
+
+/// a * b. Pure.
+ColumnMajor4 multiply(const ColumnMajor4& a, const ColumnMajor4& b);
+
+/// The inverse of a rigid transform (a rotation and a translation). Pure.
+ColumnMajor4 rigidInverse(const ColumnMajor4& m);
+
+/// m * (x, y, z, 1), the first three components. Pure.
+std::array<double, 3> transformPoint(const ColumnMajor4& m, const std::array<double, 3>& p);
+
 /// WGS84 geodetic to ECEF and back (GeographicLib). Thread-safe.
 Ecef geodeticToEcef(const Geodetic& g);
 Geodetic ecefToGeodetic(const Ecef& p);

@@ -46,8 +46,7 @@ struct Image {
   std::vector<std::uint8_t> rgb;
 };
 
-/// a * b (apply b first), column-major.
-Mat4 multiply(const Mat4& a, const Mat4& b);
+// a * b (apply b first), column-major: multiply() of geodesy.h (Mat4 is ColumnMajor4).
 
 /// Depth-buffer value ([0, 1], as stored in FrameBuffers::depth) of the world point `p` moved
 /// `biasM` metres towards the eye along its line of sight (a bias in metres, whatever the

@@ -20,18 +20,7 @@ std::array<double, N> readArray(const json& j) {
   return out;
 }
 
-using Matrix = std::array<double, 16>;  // column-major 4x4, as 3D Tiles stores transforms
-
-Matrix multiply(const Matrix& a, const Matrix& b) {
-  Matrix c{};
-  for (int col = 0; col < 4; ++col)
-    for (int row = 0; row < 4; ++row) {
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) sum += a[k * 4 + row] * b[col * 4 + k];
-      c[col * 4 + row] = sum;
-    }
-  return c;
-}
+using Matrix = ColumnMajor4;
 
 constexpr Matrix kIdentity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 
@@ -43,10 +32,8 @@ std::array<double, 12> boxInFrame(const std::array<double, 12>& b, const Matrix&
     for (int a = 0; a < 3; ++a)
       p[a] = b[a] + ((corner & 1) ? 1 : -1) * b[3 + a] + ((corner & 2) ? 1 : -1) * b[6 + a] +
              ((corner & 4) ? 1 : -1) * b[9 + a];
-    const Ecef x{transform[0] * p[0] + transform[4] * p[1] + transform[8] * p[2] + transform[12],
-                 transform[1] * p[0] + transform[5] * p[1] + transform[9] * p[2] + transform[13],
-                 transform[2] * p[0] + transform[6] * p[1] + transform[10] * p[2] + transform[14]};
-    const Enu e = frame.fromEcef(x);
+    const auto x = transformPoint(transform, {p[0], p[1], p[2]});
+    const Enu e = frame.fromEcef({x[0], x[1], x[2]});
     const double v[3] = {e.e, e.n, e.u};
     for (int a = 0; a < 3; ++a) {
       lo[a] = std::min(lo[a], v[a]);

@@ -70,4 +70,31 @@ std::array<double, 16> LocalFrame::enuToEcefColumnMajor() const {
           originEcef_.x, originEcef_.y, originEcef_.z, 1.0};
 }
 
+ColumnMajor4 multiply(const ColumnMajor4& a, const ColumnMajor4& b) {
+  ColumnMajor4 c{};
+  for (int col = 0; col < 4; ++col)
+    for (int row = 0; row < 4; ++row) {
+      double sum = 0;
+      for (int k = 0; k < 4; ++k) sum += a[k * 4 + row] * b[col * 4 + k];
+      c[col * 4 + row] = sum;
+    }
+  return c;
+}
+
+ColumnMajor4 rigidInverse(const ColumnMajor4& m) {
+  // [R t]^-1 = [R^T -R^T t].
+  ColumnMajor4 inv{};
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) inv[col * 4 + row] = m[row * 4 + col];
+    inv[12 + row] = -(m[row * 4] * m[12] + m[row * 4 + 1] * m[13] + m[row * 4 + 2] * m[14]);
+  }
+  inv[15] = 1;
+  return inv;
+}
+
+std::array<double, 3> transformPoint(const ColumnMajor4& m, const std::array<double, 3>& p) {
+  return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
+          m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
+}
+
 }  // namespace clearroute

@@ -513,17 +513,6 @@ void drawMesh(const CameraView& camera, const Mat4& viewProj, const RenderMesh& 
 
 }  // namespace
 
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-  Mat4 m{};
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[static_cast<std::size_t>(k * 4 + r)] * b[static_cast<std::size_t>(c * 4 + k)];
-      m[static_cast<std::size_t>(c * 4 + r)] = s;
-    }
-  return m;
-}
-
 MeshClusters buildMeshClusters(std::span<const std::uint32_t> indices) {
   MeshClusters out;
   out.indexCount = indices.size();
