@@ -17,6 +17,8 @@ add_library(clearroute_bake_core STATIC
   extract_road_landmarks.cpp
   place_roads.cpp
   encode_tile.cpp
+  simplify_mesh.cpp
+  build_pyramid.cpp
   write_routing_graph.cpp
   write_tileset.cpp
   write_file.cpp
@@ -28,7 +30,8 @@ add_library(clearroute_bake_core STATIC
 target_include_directories(clearroute_bake_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(clearroute_bake_core
   PUBLIC clearroute::runtime GDAL::GDAL
-  PRIVATE draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json GeographicLib::GeographicLib
+  PRIVATE draco::draco meshoptimizer::meshoptimizer OpenMeshTools OpenMeshCore Eigen3::Eigen nlohmann_json::nlohmann_json
+          GeographicLib::GeographicLib
           OpenImageIO::OpenImageIO TBB::tbb OpenSSL::Crypto ZLIB::ZLIB BZip2::BZip2 EXPAT::EXPAT Threads::Threads)
 clearroute_set_warnings(clearroute_bake_core)
 

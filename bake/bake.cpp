@@ -5,6 +5,7 @@
 
 #include "bake_error.h"
 #include "build_mesh.h"
+#include "build_pyramid.h"
 #include "checksum.h"
 #include "encode_tile.h"
 #include "fill_voids.h"
@@ -29,8 +30,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <mutex>
+#include <numeric>
+#include <set>
 #include <thread>
+#include <tuple>
 
 namespace clearroute::bake {
 namespace {
@@ -70,7 +75,10 @@ std::optional<TileRecord> reuseTile(const std::filesystem::path& path, TileAddre
   record.bytes = bytes.size();
   try {
     record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
-    record.filledVertices = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+    const auto meta = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"];
+    record.filledVertices = meta["filled_vertices"].get<std::int64_t>();
+    record.geometricErrorM = meta["geometric_error_m"].get<double>();
+    record.partial = meta.value("partial", false);
   } catch (const std::exception&) {
     return std::nullopt;
   }
@@ -110,8 +118,27 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   return out;
 }
 
-TileRecord bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay) {
+// What a tile job leaves: its record, whether the file was kept from an earlier bake, and its
+// share of its parent's grid (empty at the top level).
+struct TileResult {
+  TileRecord record;
+  bool kept = false;
+  std::optional<LevelGrid> patch;
+};
+
+// The tile's encoding settings: Draco's, and the skirt of its level (BakeSettings::skirtCells).
+TileEncoding tileEncoding(const BakeSettings& settings, const GridPlan& plan, int level) {
+  TileEncoding encoding;
+  encoding.normalBits = settings.normalBits;
+  encoding.texcoordBits = settings.texcoordBits;
+  encoding.connectivity = settings.dracoConnectivity;
+  encoding.normalPrediction = settings.dracoNormalPrediction;
+  encoding.skirtDepthM = settings.skirtCells * std::ldexp(plan.spacingM, level);
+  return encoding;
+}
+
+TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay, int topLevel) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
@@ -122,7 +149,8 @@ TileRecord bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
   VertexWindow window = worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look));
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
-  TileRecord record;
+  TileResult result;
+  TileRecord& record = result.record;
   record.address = address;
   record.partial = isPartial(plan, address, readMargin(settings, plan));
   for (int j = around.j0; j <= around.j1; ++j)
@@ -140,23 +168,82 @@ TileRecord bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
 
   const EcefGrid ecef = toEcefGrid(window, grownRange(plan, tile, look));
   const TileGeometry geometry = buildMesh(window, ecef, tile, plan, lattice);
+  const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
+  if (address.level < topLevel) {
+    const TileAddress parent = ancestor(address, 1);
+    result.patch = makePatch(levelZeroGrid(geometry, rgb, lattice, address, record.partial, topLevel), parent,
+                             tileLattice(plan, parent, worker.projection));
+  }
+  // An earlier bake's tile that decodes and has this bake's id is kept (its share of the parent
+  // was made above all the same: the pyramid needs it).
+  if (settings.resume) {
+    if (auto kept = reuseTile(path, address, bakeId)) {
+      result.record = *kept;
+      result.record.partial = record.partial;
+      result.kept = true;
+      return result;
+    }
+  }
   if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
-  const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
   const auto png = encodePng(rgb, tile.width(), tile.height());
-  TileEncoding encoding;
-  encoding.normalBits = settings.normalBits;
-  encoding.texcoordBits = settings.texcoordBits;
-  encoding.connectivity = settings.dracoConnectivity;
-  encoding.normalPrediction = settings.dracoNormalPrediction;
-  const EncodedTile encoded = encodeTile(geometry, png, lattice, encoding,
-                                         TileMetadata{address, bakeId, record.filledVertices}, overlay);
+  TileMetadata meta{address, bakeId, record.filledVertices, 0.0, record.partial};
+  const EncodedTile encoded = encodeTile(geometry, png, lattice, tileEncoding(settings, plan, 0), meta, overlay);
   writeFileAtomically(path, encoded.glb);
   record.origin = lattice.origin;
   record.bounds = encoded.bounds;
   record.triangles = static_cast<std::int64_t>(encoded.triangles);
   record.bytes = encoded.glb.size();
-  return record;
+  return result;
+}
+
+// A tile of level 1 and up, from its children's shares (build_pyramid.h).
+TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+                          const std::string& bakeId, const std::filesystem::path& path,
+                          std::span<const LevelGrid> patches, int topLevel) {
+  const TileLattice lattice = tileLattice(plan, address, worker.projection);
+  const LevelGrid grid = assembleGrid(plan, address, lattice, patches);
+  TileResult result;
+  if (address.level < topLevel) {
+    const TileAddress parent = ancestor(address, address.level + 1);
+    result.patch = makePatch(grid, parent, tileLattice(plan, parent, worker.projection));
+  }
+  if (settings.resume) {
+    if (auto kept = reuseTile(path, address, bakeId)) {
+      result.record = *kept;
+      result.kept = true;
+      return result;
+    }
+  }
+  const double maxErrorM = settings.lodMaxErrorCells * std::ldexp(plan.spacingM, address.level);
+  const CoarseTile coarse = simplifyLevel(grid, lattice.enu, settings.simplify, maxErrorM);
+  const auto png = encodePng(grid.rgb, grid.range.width(), grid.range.height());
+  const TileMetadata meta{address, bakeId, 0, coarse.geometricErrorM, grid.partial};
+  const EncodedTile encoded =
+      encodeTile(coarse.geometry, png, lattice, tileEncoding(settings, plan, address.level), meta);
+  writeFileAtomically(path, encoded.glb);
+  TileRecord& record = result.record;
+  record.address = address;
+  record.origin = lattice.origin;
+  record.bounds = encoded.bounds;
+  record.geometricErrorM = coarse.geometricErrorM;
+  record.triangles = static_cast<std::int64_t>(encoded.triangles);
+  record.partial = grid.partial;
+  record.bytes = encoded.glb.size();
+  return result;
+}
+
+// The level whose one tile holds every tile given: the smallest L with one ancestor (x >> L,
+// y >> L) for them all, capped by BakeSettings::levels.
+int topLevelOf(const std::vector<TileAddress>& tiles, int levels) {
+  int top = 0;
+  auto single = [&](int level) {
+    for (const TileAddress& t : tiles)
+      if (ancestor(t, level) != ancestor(tiles.front(), level)) return false;
+    return true;
+  };
+  while (top < kMaxTileLevel && !single(top)) ++top;
+  return levels > 0 ? std::min(top, levels - 1) : top;
 }
 
 }  // namespace
@@ -240,34 +327,95 @@ BakeReport runBake(const BakeSettings& settings) {
   std::filesystem::remove(settings.outDir / "tileset.json");
   std::filesystem::remove(settings.outDir / kRoutingGraphFileName);
 
-  const std::vector<TileAddress>& addresses = plan.tiles;
-  std::vector<TileRecord> records(addresses.size());
-  std::vector<char> resumed(addresses.size(), 0);
-  Progress progress(static_cast<int>(addresses.size()), settings.progressBar);
+  // Level 0 in blocks of 2^K x 2^K tiles (the tiles of one level-K tile), each block's levels 1
+  // to K right after it, so only one block's shares of coarser grids are held at a time; then
+  // the levels above K from the blocks' shares. Every tile is a pure function of its inputs, so
+  // the order changes no byte.
+  const int top = topLevelOf(plan.tiles, settings.levels);
+  constexpr int kBlockLevel = 3;
+  const int blockLevel = std::min(top, kBlockLevel);
+  std::map<std::pair<int, int>, std::vector<TileAddress>> blocks;
+  for (const TileAddress& a : plan.tiles) {
+    const TileAddress b = ancestor(a, blockLevel);
+    blocks[top > 0 ? std::pair{b.y, b.x} : std::pair{0, 0}].push_back(a);  // level 0 only: one block
+  }
+  std::size_t total = 0;
+  for (int level = 0; level <= top; ++level) {
+    std::set<std::pair<int, int>> at;
+    for (const TileAddress& a : plan.tiles) at.insert({ancestor(a, level).y, ancestor(a, level).x});
+    total += at.size();
+    ensureWritableDirectory(tilesDir / std::to_string(level));
+  }
+  std::vector<TileRecord> records;
+  std::vector<char> resumed;
+  Progress progress(static_cast<int>(total), settings.progressBar);
   const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::task_arena arena(threads);
   tbb::enumerable_thread_specific<std::unique_ptr<Worker>> workers;
-  ensureWritableDirectory(tilesDir / "0");
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, addresses.size(), [&](std::size_t k) {
-      const TileAddress a = addresses[k];
-      const std::filesystem::path path = tilesDir / (tileName(a) + ".glb");
-      if (settings.resume) {
-        if (auto kept = reuseTile(path, a, content.bakeId)) {
-          records[k] = *kept;
-          records[k].partial = isPartial(plan, a, readMargin(settings, plan));
-          resumed[k] = 1;
-          progress.tick(tileName(a) + " kept");
-          return;
-        }
-      }
-      auto& worker = workers.local();
-      if (!worker) worker = std::make_unique<Worker>(dem, plan);
-      records[k] = bakeTile(*worker, plan, settings, a, content.bakeId, path, std::move(overlays[tileSlot(plan, a)]));
-      progress.tick(tileName(a));
+  auto worker = [&]() -> Worker& {
+    auto& w = workers.local();
+    if (!w) w = std::make_unique<Worker>(dem, plan);
+    return *w;
+  };
+  auto keep = [&](std::vector<TileResult>& results, std::map<std::pair<int, int>, std::vector<LevelGrid>>& up) {
+    for (TileResult& r : results) {
+      records.push_back(r.record);
+      resumed.push_back(r.kept ? 1 : 0);
+      if (r.patch) up[{r.patch->address.y, r.patch->address.x}].push_back(std::move(*r.patch));
+    }
+  };
+  // One level's coarse tiles from the shares of the level below, in parallel.
+  auto buildLevel = [&](int level, std::map<std::pair<int, int>, std::vector<LevelGrid>>& shares) {
+    std::vector<std::pair<TileAddress, std::vector<LevelGrid>>> jobs;
+    for (auto& [yx, patches] : shares) jobs.push_back({{yx.second, yx.first, level}, std::move(patches)});
+    shares.clear();
+    std::vector<TileResult> results(jobs.size());
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
+        const TileAddress a = jobs[k].first;
+        results[k] = bakeCoarseTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+                                    jobs[k].second, top);
+        progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
+      });
     });
-  });
+    keep(results, shares);
+  };
+  std::map<std::pair<int, int>, std::vector<LevelGrid>> aboveBlocks;  // shares for level blockLevel + 1
+  std::vector<std::vector<TileRecord>> coarseRecords;
+  for (auto& [key, tiles] : blocks) {
+    std::vector<TileResult> results(tiles.size());
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
+        const TileAddress a = tiles[k];
+        results[k] = bakeTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+                              std::move(overlays[tileSlot(plan, a)]), top);
+        progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
+      });
+    });
+    std::map<std::pair<int, int>, std::vector<LevelGrid>> shares;
+    keep(results, shares);
+    for (int level = 1; level <= blockLevel; ++level) buildLevel(level, shares);
+    for (auto& [yx, patches] : shares)
+      for (LevelGrid& p : patches) aboveBlocks[yx].push_back(std::move(p));
+  }
+  for (int level = blockLevel + 1; level <= top; ++level) buildLevel(level, aboveBlocks);
   progress.finish();
+
+  // Records by level, each level by address (y, then x): the order tileset.json lists them in.
+  std::vector<std::size_t> order(records.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const TileAddress p = records[a].address, q = records[b].address;
+    return std::tuple(p.level, p.y, p.x) < std::tuple(q.level, q.y, q.x);
+  });
+  std::vector<TileRecord> sorted;
+  std::vector<char> sortedResumed;
+  for (const std::size_t k : order) {
+    sorted.push_back(records[k]);
+    sortedResumed.push_back(resumed[k]);
+  }
+  records = std::move(sorted);
+  resumed = std::move(sortedResumed);
 
   // 7. The routing graph of the whole region, then the tileset, last.
   if (network) {
@@ -279,18 +427,22 @@ BakeReport runBake(const BakeSettings& settings) {
     content.routingGraphEdges = g.directedEdges;
     report.bytesWritten += g.bytes;
   }
-  report.tilesTotal = static_cast<int>(addresses.size());
+  report.tilesTotal = static_cast<int>(records.size());
+  report.levels = top + 1;
   for (std::size_t k = 0; k < records.size(); ++k) {
+    const bool levelZero = records[k].address.level == 0;
     report.filledVertices += records[k].filledVertices;
     report.terrainLandmarks += records[k].terrainLandmarks;
     report.bytesWritten += resumed[k] ? 0 : records[k].bytes;
+    (levelZero ? report.levelZeroBytes : report.coarseBytes) += records[k].bytes;
+    report.levelZeroTiles += levelZero;
     (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
+    report.tilesPartial += levelZero && records[k].partial;
   }
-  for (const TileAddress& a : addresses) {
+  for (const TileAddress& a : plan.tiles) {
     const OwnedRange own = ownedRange(plan, a);
     report.gridVertices += static_cast<std::int64_t>(own.i1 - own.i0) * (own.j1 - own.j0);
   }
-  for (const TileRecord& r : records) report.tilesPartial += r.partial;
   report.sourcePosts = stats.posts;
   report.sourceVoidPosts = stats.voidPosts;
   report.heightMinM = stats.minM;

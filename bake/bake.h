@@ -4,6 +4,7 @@
 #include "extract_road_landmarks.h"
 #include "extract_terrain_landmarks.h"
 #include "read_roads.h"
+#include "simplify_mesh.h"
 
 #include <array>
 #include <cstdint>
@@ -49,6 +50,17 @@ struct BakeSettings {
   SilhouetteOptions silhouettes;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
+  /// Levels of the pyramid (build_pyramid.h): 0 up to the level whose one tile holds every baked
+  /// tile; 1 level 0 only; N at most N levels.
+  int levels = 0;
+  /// How coarse levels are simplified (simplify_mesh.h; docs/design/lod.md measures why).
+  SimplifyMethod simplify = SimplifyMethod::Meshopt;
+  /// The stated maximum vertical error simplification may add to a coarse level, in cells of that
+  /// level's grid (0.5: 50 m at level 1 of a 50 m grid, doubling with each level).
+  double lodMaxErrorCells = 0.5;
+  /// Depth of every tile's skirt below its edges (hiding cracks between neighbours of different
+  /// levels), in cells of the tile's level: 4 (200 m at level 0 of a 50 m grid).
+  double skirtCells = 4;
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
 };
 
@@ -58,6 +70,9 @@ struct BakeReport {
   int tilesWritten = 0;
   int tilesResumed = 0;
   int tilesPartial = 0;              ///< level-0 tiles on the DEM's edge (plan_grid.h): not all of their margin has data
+  int levels = 1;                    ///< levels of the pyramid
+  int levelZeroTiles = 0;
+  std::uint64_t levelZeroBytes = 0, coarseBytes = 0;  ///< tile bytes of level 0 and of levels 1 and up
   std::int64_t gridVertices = 0;     ///< level-0 grid vertices of the baked tiles (each counted once)
   std::int64_t sourcePosts = 0;      ///< posts (pixels) of the input DEM
   std::int64_t sourceVoidPosts = 0;  ///< of which nodata

@@ -85,6 +85,14 @@ TileGeometry buildMesh(const VertexWindow& window, const EcefGrid& ecef, const V
       g.texcoords[v * 2 + 1] = static_cast<float>((tile.j1 - j + 0.5) / h);
     }
 
+  for (int r = 0; r < h; ++r) {
+    g.edges[0].push_back(static_cast<std::uint32_t>(r * w));
+    g.edges[2].push_back(static_cast<std::uint32_t>(r * w + w - 1));
+  }
+  for (int c = 0; c < w; ++c) {
+    g.edges[1].push_back(static_cast<std::uint32_t>(c));
+    g.edges[3].push_back(static_cast<std::uint32_t>((h - 1) * w + c));
+  }
   g.indices.reserve(static_cast<std::size_t>(w - 1) * static_cast<std::size_t>(h - 1) * 6);
   for (int r = 0; r + 1 < h; ++r)
     for (int c = 0; c + 1 < w; ++c) {

@@ -28,6 +28,9 @@ struct TileGeometry {
   std::vector<std::uint32_t> indices;  ///< two triangles per cell, counter-clockwise seen from above
   std::vector<double> heightM;       ///< per vertex, for the texture
   std::vector<double> normalEnu;     ///< per vertex unit normal in the ENU frame at the vertex itself, for the texture
+  /// Vertices on the west, south, east and north edge of `range` (CESIUM_tile_edges, skirts):
+  /// west and east by increasing j, south and north by increasing i.
+  std::array<std::vector<std::uint32_t>, 4> edges;
 };
 
 /// ECEF points of a rectangle of grid vertices, row-major from its south-west corner.

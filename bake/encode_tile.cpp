@@ -51,6 +51,16 @@ class GltfAppender {
     return static_cast<int>(doc_["bufferViews"].size()) - 1;
   }
 
+  // A bufferView without a target (a Draco bitstream, CESIUM_tile_edges' indices).
+  int rawView(const void* data, std::size_t bytes) {
+    bin_.resize((bin_.size() + 7) & ~std::size_t{7}, 0);
+    const std::size_t offset = bin_.size();
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    bin_.insert(bin_.end(), p, p + bytes);
+    doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
+    return static_cast<int>(doc_["bufferViews"].size()) - 1;
+  }
+
   int accessor(int viewIndex, int componentType, std::size_t count, const char* type) {
     doc_["accessors"].push_back({{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
     return static_cast<int>(doc_["accessors"].size()) - 1;
@@ -196,7 +206,7 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
 // which Draco's quantisation on the same lattice reproduces to the bit (encodeTile checks). Values
 // are UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
 std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& decoded, const TileGeometry& geometry,
-                                                   const std::string& tile) {
+                                                   const std::string& tile, std::vector<std::uint32_t>* sourceOf) {
   const std::size_t sources = geometry.positions.size() / 3;
   auto same = [&](std::size_t s, const float* v) {
     return geometry.positions[s * 3] == v[0] && geometry.positions[s * 3 + 1] == v[1] && geometry.positions[s * 3 + 2] == v[2];
@@ -209,6 +219,7 @@ std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& dec
   };
   const std::size_t points = decoded.size() / 3;
   std::vector<std::uint16_t> out(points * 2);
+  sourceOf->assign(points, 0);
   for (std::size_t p = 0; p < points; ++p) {
     const float* v = &decoded[p * 3];
     std::size_t match = p;
@@ -223,6 +234,7 @@ std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& dec
     }
     out[p * 2] = toU16(geometry.texcoords[match * 2]);
     out[p * 2 + 1] = toU16(geometry.texcoords[match * 2 + 1]);
+    (*sourceOf)[p] = static_cast<std::uint32_t>(match);
   }
   return out;
 }
@@ -242,9 +254,20 @@ json uprightMatrix(const LocalFrame& enu) {
 
 }  // namespace
 
-EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
-                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
-  const std::string tile = tileName(meta.address);
+namespace {
+
+// One Draco-coded triangle primitive and what its accessors must state.
+struct DracoPrimitive {
+  std::vector<std::uint8_t> bitstream;
+  std::vector<float> positions;         // decoded, in Draco's point order
+  std::vector<std::uint16_t> texcoords;  // the source's, in that order
+  std::vector<std::uint32_t> decodedIndexOfSource;
+  std::size_t faces = 0;
+  std::array<double, 3> lo{}, hi{};
+  std::uint32_t positionId = 0, normalId = 0;
+};
+
+DracoPrimitive encodeDraco(const TileGeometry& geometry, double stepM, const TileEncoding& encoding, const std::string& tile) {
   const std::size_t n = geometry.positions.size() / 3;
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<std::uint32_t>(n));
@@ -268,11 +291,11 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     for (int a = 0; a < 3; ++a) origin[a] = std::min(origin[a], geometry.positions[v * 3 + a]);
   for (std::size_t v = 0; v < n; ++v)
     for (int a = 0; a < 3; ++a) extent = std::max(extent, geometry.positions[v * 3 + a] - origin[a]);
-  const int bits = quantizationBits(extent, lattice.stepM);
+  const int bits = quantizationBits(extent, stepM);
   if (bits > 24) throw BakeError(ExitCode::Internal, kStage, "", "the tile spans more than 2^24 lattice steps", tile);
   draco::Encoder encoder;
   encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, bits, 3, origin,
-                                           static_cast<float>(lattice.stepM * (std::ldexp(1.0, bits) - 1.0)));
+                                           static_cast<float>(stepM * (std::ldexp(1.0, bits) - 1.0)));
   encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normalBits);
   encoder.SetSpeedOptions(encoding.dracoEncodingSpeed, encoding.dracoEncodingSpeed);
   const bool sequential = encoding.connectivity == DracoConnectivity::Sequential;
@@ -321,72 +344,129 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco round trip: ") + decoded.status().error_msg(), tile);
   const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
   const draco::PointAttribute* pos = back->GetAttributeByUniqueId(mesh.attribute(posId)->unique_id());
-  const std::size_t points = back->num_points();
-  std::vector<float> decodedPositions(points * 3);
-  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
-                           std::numeric_limits<double>::max()};
-  std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
+  DracoPrimitive out;
+  out.bitstream.assign(buffer.data(), buffer.data() + buffer.size());
+  out.positions.resize(static_cast<std::size_t>(back->num_points()) * 3);
+  out.lo = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  out.hi = {-out.lo[0], -out.lo[1], -out.lo[2]};
   for (draco::PointIndex p(0); p < back->num_points(); ++p) {
-    float* v = &decodedPositions[p.value() * 3];
+    float* v = &out.positions[p.value() * 3];
     pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
     for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], static_cast<double>(v[a]));
-      hi[a] = std::max(hi[a], static_cast<double>(v[a]));
+      out.lo[a] = std::min(out.lo[a], static_cast<double>(v[a]));
+      out.hi[a] = std::max(out.hi[a], static_cast<double>(v[a]));
     }
   }
   // Raises if a decoded position is not exactly a source lattice point.
-  const std::vector<std::uint16_t> texcoords = texcoordsInDecodedOrder(decodedPositions, geometry, tile);
+  std::vector<std::uint32_t> sourceOf;
+  out.texcoords = texcoordsInDecodedOrder(out.positions, geometry, tile, &sourceOf);
+  out.decodedIndexOfSource.assign(n, 0);
+  for (std::uint32_t d = 0; d < sourceOf.size(); ++d) out.decodedIndexOfSource[sourceOf[d]] = d;
+  out.faces = back->num_faces();
+  out.positionId = mesh.attribute(posId)->unique_id();
+  out.normalId = mesh.attribute(norId)->unique_id();
+  return out;
+}
 
-  // Binary chunk: the Draco bitstream, the texture coordinates, then the PNG, each 4-byte aligned.
-  std::vector<std::uint8_t> bin(buffer.data(), buffer.data() + buffer.size());
+// The skirt of a tile (schemas/tile-format.md, "Skirts"): below each edge of the surface a wall
+// `depthM` deep along the tile's up, its top the edge vertices, its bottom their copies lowered
+// (on the lattice), the border normals and texture coordinates copied. Two triangles per edge
+// segment; the skirt's material is double-sided, so the winding does not matter.
+TileGeometry makeSkirt(const TileGeometry& g, const TileLattice& lattice, double depthM) {
+  TileGeometry skirt;
+  skirt.range = g.range;
+  const Ecef up = lattice.enu.rotateToEcef({0, 0, 1});
+  for (const auto& edge : g.edges) {
+    if (edge.size() < 2) continue;
+    const auto first = static_cast<std::uint32_t>(skirt.positions.size() / 3);
+    for (const std::uint32_t v : edge) {
+      const float* p = &g.positions[static_cast<std::size_t>(v) * 3];
+      const Ecef low{lattice.origin.x + p[0] - depthM * up.x, lattice.origin.y + p[1] - depthM * up.y,
+                     lattice.origin.z + p[2] - depthM * up.z};
+      const auto q = latticeOffset(lattice, low);
+      skirt.positions.insert(skirt.positions.end(), {p[0], p[1], p[2], q[0], q[1], q[2]});
+      for (int copy = 0; copy < 2; ++copy) {
+        skirt.normals.insert(skirt.normals.end(), {g.normals[v * 3], g.normals[v * 3 + 1], g.normals[v * 3 + 2]});
+        skirt.texcoords.insert(skirt.texcoords.end(), {g.texcoords[v * 2], g.texcoords[v * 2 + 1]});
+      }
+    }
+    for (std::uint32_t k = 0; k + 1 < edge.size(); ++k) {
+      const std::uint32_t top = first + 2 * k, bottom = top + 1, nextTop = top + 2, nextBottom = top + 3;
+      skirt.indices.insert(skirt.indices.end(), {top, bottom, nextTop, nextTop, bottom, nextBottom});
+    }
+  }
+  return skirt;
+}
+
+// A Draco primitive's accessors (POSITION, NORMAL, TEXCOORD_0, indices) and its JSON, the
+// texture coordinates in a plain bufferView appended through `out`.
+json dracoPrimitiveJson(GltfAppender& out, json& doc, const DracoPrimitive& d, int material) {
+  const int bitstream = out.rawView(d.bitstream.data(), d.bitstream.size());
+  const int uvView = out.view(d.texcoords.data(), d.texcoords.size() * sizeof(std::uint16_t), kArrayBuffer);
+  const std::size_t points = d.positions.size() / 3;
+  auto& accessors = doc["accessors"];
+  const auto position = accessors.size();
+  accessors.push_back({{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", d.lo}, {"max", d.hi}});
+  accessors.push_back({{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}});
+  accessors.push_back({{"bufferView", uvView}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}});
+  accessors.push_back({{"componentType", kUint32}, {"count", d.faces * 3}, {"type", "SCALAR"}});
+  // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
+  // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
+  return {{"attributes", {{"POSITION", position}, {"NORMAL", position + 1}, {"TEXCOORD_0", position + 2}}},
+          {"indices", position + 3},
+          {"material", material},
+          {"mode", 4},
+          {"extensions",
+           {{"KHR_draco_mesh_compression",
+             {{"bufferView", bitstream}, {"attributes", {{"POSITION", d.positionId}, {"NORMAL", d.normalId}}}}}}}};
+}
+
+}  // namespace
+
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
+                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
+  const std::string tile = tileName(meta.address);
+  const DracoPrimitive surface = encodeDraco(geometry, lattice.stepM, encoding, tile);
+
+  // Binary chunk: the surface's Draco bitstream, its texture coordinates, the PNG, then the
+  // skirt, the tile edges, the landmarks and the roads, each aligned.
+  std::vector<std::uint8_t> bin(surface.bitstream.begin(), surface.bitstream.end());
   const std::size_t dracoLength = bin.size();
   bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
   const std::size_t uvOffset = bin.size();
-  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(texcoords.data());
-  bin.insert(bin.end(), uvBytes, uvBytes + texcoords.size() * sizeof(std::uint16_t));
+  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(surface.texcoords.data());
+  bin.insert(bin.end(), uvBytes, uvBytes + surface.texcoords.size() * sizeof(std::uint16_t));
   const std::size_t uvLength = bin.size() - uvOffset;
   bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
   const std::size_t pngOffset = bin.size();
   bin.insert(bin.end(), png.begin(), png.end());
+  const std::size_t points = surface.positions.size() / 3;
 
   json doc;
-  doc["asset"] = {{"version", "2.0"},
-                  {"generator", "clearroute-bake"},
-                  {"extras",
-                   {{"clearroute",
-                     {{"format_version", kTileFormatVersion},
-                      {"tile", {meta.address.x, meta.address.y}},
-                      {"level", meta.address.level},
-                      {"bake_id", meta.bakeId},
-                      {"grid_range", {geometry.range.i0, geometry.range.j0, geometry.range.i1, geometry.range.j1}},
-                      {"filled_vertices", meta.filledVertices},
-                      {"frame",
-                       {{"kind", "ecef-offset"},
-                        {"ecef_origin_m", {lattice.origin.x, lattice.origin.y, lattice.origin.z}},
-                        {"lattice_step_m", lattice.stepM}}}}}}}};
-  doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  json meta3 = {{"format_version", kTileFormatVersion},
+                {"tile", {meta.address.x, meta.address.y}},
+                {"level", meta.address.level},
+                {"bake_id", meta.bakeId},
+                {"grid_range", {geometry.range.i0, geometry.range.j0, geometry.range.i1, geometry.range.j1}},
+                {"filled_vertices", meta.filledVertices},
+                {"geometric_error_m", meta.geometricErrorM},
+                {"frame",
+                 {{"kind", "ecef-offset"},
+                  {"ecef_origin_m", {lattice.origin.x, lattice.origin.y, lattice.origin.z}},
+                  {"lattice_step_m", lattice.stepM}}}};
+  if (meta.partial) meta3["partial"] = true;
+  doc["asset"] = {{"version", "2.0"}, {"generator", "clearroute-bake"}, {"extras", {{"clearroute", meta3}}}};
+  doc["extensionsUsed"] = {"KHR_draco_mesh_compression", "CESIUM_tile_edges"};
   doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   doc["scene"] = 0;
   doc["scenes"] = {{{"nodes", {0}}}};
   doc["nodes"] = {{{"name", "tile " + tile}, {"matrix", uprightMatrix(lattice.enu)}, {"children", {1}}},
                   {{"name", "terrain"}, {"mesh", 0}}};
-  json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
-  // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
-  // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
-  json dracoAttributes = {{"POSITION", mesh.attribute(posId)->unique_id()},
-                          {"NORMAL", mesh.attribute(norId)->unique_id()}};
-  doc["meshes"] = {{{"name", "terrain"},
-                    {"primitives",
-                     {{{"attributes", attributes},
-                       {"indices", 3},
-                       {"material", 0},
-                       {"mode", 4},
-                       {"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", dracoAttributes}}}}}}}}}};
   doc["accessors"] = {
-      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
+      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", surface.lo}, {"max", surface.hi}},
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}},
       {{"bufferView", 1}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}},
-      {{"componentType", kUint32}, {"count", back->num_faces() * 3}, {"type", "SCALAR"}},
+      {{"componentType", kUint32}, {"count", surface.faces * 3}, {"type", "SCALAR"}},
   };
   doc["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", dracoLength}},
                         {{"buffer", 0}, {"byteOffset", uvOffset}, {"byteLength", uvLength}, {"target", kArrayBuffer}},
@@ -395,21 +475,45 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   constexpr int kLinear = 9729, kClampToEdge = 33071;
   doc["samplers"] = {{{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", kClampToEdge}, {"wrapT", kClampToEdge}}};
   doc["textures"] = {{{"sampler", 0}, {"source", 0}}};
-  doc["materials"] = {{{"name", "terrain"},
-                       {"pbrMetallicRoughness",
-                        {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
+  const json pbr = {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
+  doc["materials"] = {{{"name", "terrain"}, {"pbrMetallicRoughness", pbr}},
+                      {{"name", "skirt"}, {"pbrMetallicRoughness", pbr}, {"doubleSided", true}}};
 
   GltfAppender appender(doc, bin);
+  // The tile's edges (CESIUM_tile_edges): indices of the surface's vertices along its west,
+  // south, east and north edges, in decoded order.
+  json edges = json::object();
+  const char* sides[4] = {"left", "bottom", "right", "top"};
+  for (std::size_t side = 0; side < 4; ++side) {
+    std::vector<std::uint32_t> idx;
+    for (const std::uint32_t v : geometry.edges[side]) idx.push_back(surface.decodedIndexOfSource[v]);
+    edges[sides[side]] = appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR");
+  }
+  json primitive = {{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}},
+                    {"indices", 3},
+                    {"material", 0},
+                    {"mode", 4},
+                    {"extensions",
+                     {{"KHR_draco_mesh_compression",
+                       {{"bufferView", 0}, {"attributes", {{"POSITION", surface.positionId}, {"NORMAL", surface.normalId}}}}},
+                      {"CESIUM_tile_edges", edges}}}};
+  json primitives = json::array({primitive});
+  if (encoding.skirtDepthM > 0) {
+    const TileGeometry skirt = makeSkirt(geometry, lattice, encoding.skirtDepthM);
+    if (!skirt.indices.empty())
+      primitives.push_back(dracoPrimitiveJson(appender, doc, encodeDraco(skirt, lattice.stepM, encoding, tile), 1));
+  }
+  doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
   appendOverlay(appender, overlay);
-  const bool unlit = doc["materials"].size() > 1;
+  const bool unlit = doc["materials"].size() > 2;
   if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
   doc["buffers"] = {{{"byteLength", bin.size()}}};
 
   EncodedTile out;
   out.glb = composeGlb(doc.dump(), bin);
   out.vertices = points;
-  out.triangles = back->num_faces();
-  out.bounds = tileBounds(decodedPositions, lattice.enu);
+  out.triangles = surface.faces;
+  out.bounds = tileBounds(surface.positions, lattice.enu);
   return out;
 }
 

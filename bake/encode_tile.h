@@ -47,6 +47,9 @@ struct TileEncoding {
   /// Draco's delta prediction of octahedral normals. Off (PREDICTION_NONE, a standard bitstream
   /// option that every decoder reads) saves 8 % of decoding for +10 % Draco bytes.
   bool normalPrediction = false;
+  /// Depth of the skirt below the tile's edges, metres along its up (0: none); see
+  /// BakeSettings::skirtCells.
+  double skirtDepthM = 0;
   /// 0 (smallest) .. 10 (fastest). Measured on Andorra: 7 is 25 % faster than 5 at the same size;
   /// 9 and 10 switch off prediction schemes and grow tiles by 25 %. With sequential connectivity
   /// 7 and 10 give identical bytes.
@@ -58,6 +61,8 @@ struct TileMetadata {
   TileAddress address;
   std::string bakeId;
   std::int64_t filledVertices = 0;  ///< vertices of this tile whose height was interpolated into a void
+  double geometricErrorM = 0;       ///< measured vertical distance from level 0 (build_pyramid.h)
+  bool partial = false;             ///< plan_grid.h, build_pyramid.h
 };
 
 /// Everything a tile carries besides its terrain mesh, positions in the tile's frame (ECEF-axis

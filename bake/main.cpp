@@ -35,6 +35,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray")
       ->capture_default_str();
+  app.add_option("--levels", s.levels, "levels of the pyramid (0: up to one tile; 1: level 0 only)")->capture_default_str();
+  std::string simplify = "meshopt";
+  app.add_option("--simplify", simplify, "how coarse levels are simplified: meshopt, openmesh or grid")
+      ->check(CLI::IsMember({"meshopt", "openmesh", "grid"}))
+      ->capture_default_str();
   app.add_option("--threads", s.threads, "worker threads (0: all cores)")->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool quiet = false;
@@ -70,6 +75,7 @@ int main(int argc, char** argv) {
   s.outDir = out;
   if (!bbox.empty()) s.bboxDeg = std::array<double, 4>{bbox[0], bbox[1], bbox[2], bbox[3]};
   s.progressBar = !quiet;
+  s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
   s.roadsPath = roads;
   if (!classes.empty()) {
     s.roadOptions.highwayClasses.clear();
@@ -84,14 +90,16 @@ int main(int argc, char** argv) {
     const BakeReport r = runBake(s);
     for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
     std::printf(
-        "clearroute-bake: %d tiles (%d written, %d kept, %d partial) in %s, CRS %s, %lld grid vertices\n"
+        "clearroute-bake: %d tiles (%d written, %d kept; %d of level 0, %d partial; %d levels) in %s, CRS %s, %lld grid vertices\n"
         "  DEM: %lld posts, %lld voids; %lld grid vertices filled by interpolation; heights %.1f .. %.1f m\n"
-        "  %.2f s, %.2f M grid vertices/s, %.1f MB written to %s\n",
-        r.tilesTotal, r.tilesWritten, r.tilesResumed, r.tilesPartial, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
+        "  %.2f s, %.2f M grid vertices/s, %.1f MB written to %s (tiles: %.1f MB level 0, %.1f MB levels 1 and up)\n",
+        r.tilesTotal, r.tilesWritten, r.tilesResumed, r.levelZeroTiles, r.tilesPartial, r.levels, (s.outDir / "tiles").c_str(),
+        r.crsName.c_str(),
         static_cast<long long>(r.gridVertices), static_cast<long long>(r.sourcePosts),
         static_cast<long long>(r.sourceVoidPosts), static_cast<long long>(r.filledVertices), r.heightMinM,
         r.heightMaxM, r.seconds, static_cast<double>(r.gridVertices) / r.seconds / 1e6,
-        static_cast<double>(r.bytesWritten) / 1e6, (s.outDir / "tileset.json").c_str());
+        static_cast<double>(r.bytesWritten) / 1e6, (s.outDir / "tileset.json").c_str(), static_cast<double>(r.levelZeroBytes) / 1e6,
+        static_cast<double>(r.coarseBytes) / 1e6);
     std::printf("  %lld terrain landmarks\n", static_cast<long long>(r.terrainLandmarks));
     if (r.roadWays > 0)
       std::printf(

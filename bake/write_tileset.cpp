@@ -116,6 +116,12 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
                      {"min_bend_turn_deg", ro.minBendTurnDeg},
                      {"end_margin_m", ro.endMarginM}};
   }
+  bake["pyramid"] = {{"levels", settings.levels},
+                     {"simplify", settings.simplify == SimplifyMethod::Meshopt    ? "meshoptimizer"
+                                  : settings.simplify == SimplifyMethod::OpenMesh ? "openmesh"
+                                                                                   : "grid"},
+                     {"max_error_cells", settings.lodMaxErrorCells},
+                     {"skirt_cells", settings.skirtCells}};
   const SilhouetteOptions& so = settings.silhouettes;
   bake["terrain_landmarks"] = {{"direction_count", so.directionCount},
                                {"min_elevation_deg", so.minElevationDeg},

@@ -8,6 +8,11 @@ find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)
+# meshoptimizer (libmeshoptimizer-dev): the pyramid's simplifier and the meshopt tile codec.
+find_package(meshoptimizer CONFIG REQUIRED)
+# OpenMesh (libopenmesh-dev; no version file, so no version asked): its decimater is measured
+# against meshoptimizer's simplifier (docs/design/lod.md). Targets OpenMeshCore, OpenMeshTools.
+find_package(OpenMesh CONFIG REQUIRED)
 
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)

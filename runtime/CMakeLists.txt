@@ -13,6 +13,7 @@ add_library(clearroute_runtime
   src/nav/drive.cpp
   src/stream/fetch.cpp
   src/stream/tile_cache.cpp
+  src/stream/level_selection.cpp
 )
 add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -109,6 +109,7 @@ add_test(NAME bake_bad_input
                  ${CLEARROUTE_TEST_SCRATCH}/bad_input)
 clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearroute::runtime clearroute_bake_core)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
+clearroute_add_gtest(test_level_selection runtime/test_level_selection.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
 
 # --- reference renderer and route visibility (render.h, visibility.h) ---
@@ -124,6 +125,11 @@ add_test(NAME andorra_drive
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
                  ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# Pyramid simplification compared by measured error per byte (docs/design/lod.md).
+add_executable(bench_lod bench/bench_lod.cpp)
+target_link_libraries(bench_lod PRIVATE clearroute_bake_core)
+target_compile_definitions(bench_lod PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_lod)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")

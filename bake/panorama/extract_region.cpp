@@ -75,6 +75,12 @@ std::vector<GridFeature> toRegionGrid(std::span<const GeoFeature> features, cons
   return clipToGrid(grid, region.nx, region.ny);
 }
 
+int regionLevel(int nx, int ny, int maxVertices, int levels) {
+  int level = 0;
+  while (level + 1 < levels && (std::max(nx, ny) >> (level + 1)) >= maxVertices) ++level;
+  return level;
+}
+
 Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir, const RegionRequest& request) {
   using R = Result<ExtractedRegion>;
   TileCacheOptions cache;
@@ -87,9 +93,9 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   auto georef = GridGeoref::make(ts.frame, ts.crsWkt, ts.gridOriginM[0], ts.gridOriginM[1], ts.gridSpacingM);
   if (!georef.ok()) return R::failure(dir.string() + "/tileset.json: " + georef.errors.joinedErrors());
 
-  // In level-0 vertex indices of the tileset's grid.
+  // In level-0 vertex indices of the tileset's grid, then the level's.
   const auto centre = georef.value->geodeticToGrid(request.centreLatDeg, request.centreLonDeg);
-  const int level = 0;
+  const int level = regionLevel(request.nx, request.ny, request.maxVertices, ts.levels);
   const auto range = levelGridRange(ts, level);
   const double scale = std::ldexp(1.0, -level);
   const double ci = centre[0] * scale, cj = centre[1] * scale;
@@ -99,9 +105,15 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   const int gx = range[2] - range[0] + 1, gy = range[3] - range[1] + 1;
   ExtractedRegion out;
   Region& region = out.region;
-  region.nx = std::min(request.nx, gx);
-  region.ny = std::min(request.ny, gy);
-  if (region.nx < request.nx || region.ny < request.ny)
+  const int wantX = (request.nx + (1 << level) - 1) >> level, wantY = (request.ny + (1 << level) - 1) >> level;
+  region.nx = std::min(wantX, gx);
+  region.ny = std::min(wantY, gy);
+  if (level > 0)
+    out.warnings.push_back("a region of " + std::to_string(request.nx) + " x " + std::to_string(request.ny) +
+                           " vertices is taken from level " + std::to_string(level) + " of the pyramid: " +
+                           std::to_string(wantX) + " x " + std::to_string(wantY) + " vertices of " +
+                           std::to_string(std::ldexp(ts.gridSpacingM, level)) + " m");
+  if (region.nx < wantX || region.ny < wantY)
     out.warnings.push_back("the tileset is smaller than the requested region: using " + std::to_string(region.nx) +
                            " x " + std::to_string(region.ny) + " vertices");
   region.spacingM = std::ldexp(ts.gridSpacingM, level);
@@ -139,7 +151,13 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   region.texture = stitchTexture(*grid.value, texturePointers);
   region.texcoords = gridTexcoords(region.nx, region.ny);
   region.indices = gridIndices(region.nx, region.ny);
-  for (const auto& tile : got.tiles) out.tileRoads.insert(out.tileRoads.end(), tile->roads.begin(), tile->roads.end());
+  // Roads are stored at level 0 only: from the level-0 tiles under the region.
+  std::vector<TileAddress> detail;
+  for (const TileAddress& a : wanted)
+    for (int dy = 0; dy < (1 << level); ++dy)
+      for (int dx = 0; dx < (1 << level); ++dx) detail.push_back({(a.x << level) + dx, (a.y << level) + dy, 0});
+  const TileRequestResult roads = level == 0 ? got : stream.acquire(detail);
+  for (const auto& tile : roads.tiles) out.tileRoads.insert(out.tileRoads.end(), tile->roads.begin(), tile->roads.end());
   out.gridVertices = {gx, gy};
   out.frame = ts.frame;
   out.crsWkt = ts.crsWkt;

@@ -56,11 +56,20 @@ struct Region {
   Image texture;                 ///< one texel per vertex, row 0 north
 };
 
-/// Region of nx x ny vertices around a centre point (the look-at point by default), placed so it stays inside the source grid.
+/// Region of nx x ny vertices of the full-detail grid around a centre point (the look-at point by
+/// default), placed so it stays inside the source grid. From a tileset with a pyramid, a region
+/// larger than maxVertices on a side is taken from the coarsest level that still gives it
+/// maxVertices or more (level L has a 2^L times coarser grid), so a region 4 x 4 times larger
+/// costs the solver about the same.
 struct RegionRequest {
   double centreLatDeg = 0, centreLonDeg = 0;
   int nx = 256, ny = 256;
+  int maxVertices = 256;  ///< per side, before a coarser level is used (tiles only)
 };
+
+/// The pyramid level a region of nx x ny full-detail vertices is taken from: the largest L <
+/// levels with max(nx, ny) / 2^L >= maxVertices (0 when the region is that small already). Pure.
+int regionLevel(int nx, int ny, int maxVertices, int levels);
 
 /// What extraction returns: the region and how to place features on it.
 struct ExtractedRegion {
@@ -74,7 +83,9 @@ struct ExtractedRegion {
 };
 
 /// Stitches the decoded tiles (TileStream over a FileFetcher, decodeTile) of a baked tileset
-/// into the region; the region texture takes each vertex's texel of its tile's baked texture.
+/// into the region, from the level regionLevel picks (the region's indices and spacing are that
+/// level's; the roads come from the level-0 tiles under it); the region texture takes each
+/// vertex's texel of its tile's baked texture.
 /// Errors (naming the tileset): unreadable tileset, look-at point outside its terrain, tiles
 /// missing or failing to decode.
 Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& tilesetDir, const RegionRequest& request);

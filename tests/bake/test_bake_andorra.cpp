@@ -24,7 +24,10 @@
 #include <nlohmann/json.hpp>
 #include <ogr_spatialref.h>
 
+#include <clearroute/glb.h>
+
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <set>
 
@@ -368,7 +371,7 @@ namespace {
 // Triangles are bucketed by bounding box on a 50 m grid, once.
 class MeshHeights {
  public:
-  explicit MeshHeights(const std::map<std::pair<int, int>, TileMesh>& tiles) {
+  explicit MeshHeights(const std::map<std::pair<int, int>, TileMesh>& tiles, double cellM = 50) : cellM_(cellM) {
     for (const auto& [key, tile] : tiles)
       for (std::size_t t = 0; t + 2 < tile.indices.size(); t += 3) {
         double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
@@ -398,7 +401,8 @@ class MeshHeights {
   }
 
  private:
-  static std::int64_t cell(double x) { return static_cast<std::int64_t>(std::floor(x / 50)); }
+  [[nodiscard]] std::int64_t cell(double x) const { return static_cast<std::int64_t>(std::floor(x / cellM_)); }
+  double cellM_;
   std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::pair<const TileMesh*, std::size_t>>> buckets_;
 };
 
@@ -435,9 +439,9 @@ TEST(BakeAndorra, RoadPolylinesLieOnTheMeshBetweenTheirPoints) {
 }
 
 TEST(BakeAndorra, BakeOfABboxGivesTheSameTiles) {
-  // A second bake of a small box around Encamp, with the roads: every tile it makes is a tile of
-  // the whole bake, byte for byte (heights, fills, normals, landmarks and roads do not depend on
-  // the box), including the ones on the box's edge.
+  // A second bake of a small box around Encamp, with the roads: every level-0 tile it makes is a
+  // tile of the whole bake, byte for byte (heights, fills, normals, landmarks and roads do not
+  // depend on the box), including the ones on the box's edge.
   CLEARROUTE_REQUIRE_DATA(demPath());
   const auto dir = test::scratchDir("andorra_bbox");
   bake::BakeSettings s;
@@ -447,8 +451,8 @@ TEST(BakeAndorra, BakeOfABboxGivesTheSameTiles) {
   s.bboxDeg = std::array<double, 4>{1.55, 42.50, 1.60, 42.55};
   s.progressBar = false;
   const bake::BakeReport report = bake::runBake(s);
-  EXPECT_GE(report.tilesTotal, 2);
-  EXPECT_LT(report.tilesTotal, 10);
+  EXPECT_GE(report.levelZeroTiles, 2);
+  EXPECT_LT(report.levelZeroTiles, 10);
   const auto ts = parseTileset(test::readText(dir / "tileset.json"));
   ASSERT_TRUE(ts.ok()) << ts.errors.joinedErrors();
   int roads = 0;
@@ -458,4 +462,102 @@ TEST(BakeAndorra, BakeOfABboxGivesTheSameTiles) {
     roads += static_cast<int>(fixture().tiles.at({t.address.x, t.address.y}).roads.size());
   }
   EXPECT_GT(roads, 0);
+  // Its coarse tiles miss the children outside the box: partial, as reported.
+  for (const auto& t : ts.value->coarseTiles) EXPECT_TRUE(t.partial) << t.uri;
+}
+
+TEST(BakeAndorra, PyramidErrorsHoldAgainstLevelZero) {
+  // Every coarse tile's surface lies within its geometricError (vertically) of the level-0
+  // vertices under it: checked on every 5th level-0 vertex, through the decoded tiles alone.
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const Fixture& f = fixture();
+  ASSERT_GE(f.tileset.levels, 3);
+  ASSERT_FALSE(f.tileset.coarseTiles.empty());
+  std::map<int, int> perLevel;
+  for (const auto& t : f.tileset.coarseTiles) ++perLevel[t.address.level];
+  EXPECT_EQ(perLevel[f.tileset.levels - 1], 1) << "one tile on top";
+  std::map<int, double> worstRatio, worstError;
+  for (const TilesetTile& entry : f.tileset.coarseTiles) {
+    if (entry.address.level > 4) continue;
+    auto tile = decodeTile(test::readBytes(outDir() / entry.uri));
+    ASSERT_TRUE(tile.ok()) << entry.uri << ": " << tile.errors.joinedErrors();
+    EXPECT_EQ(tile.value->address, entry.address);
+    EXPECT_TRUE(tile.value->terrainLandmarks.empty() && tile.value->roads.empty()) << "landmarks and roads stay at level 0";
+    EXPECT_GT(entry.geometricError, 0);
+    toLocalFrame(*tile.value, f.tileset.frame, f.tileset.frame);
+    std::map<std::pair<int, int>, TileMesh> one;
+    one.emplace(std::make_pair(0, 0), std::move(*tile.value));
+    const MeshHeights surface(one, 100.0 * (1 << entry.address.level));
+    const int span = 1 << entry.address.level;
+    double worst = 0;
+    int checked = 0;
+    for (int dy = 0; dy < span; ++dy)
+      for (int dx = 0; dx < span; ++dx) {
+        const auto it = f.tiles.find({entry.address.x * span + dx, entry.address.y * span + dy});
+        if (it == f.tiles.end()) continue;
+        const TileMesh& fine = it->second;
+        for (std::size_t v = 0; v < fine.vertexCount(); v += 5) {
+          const double h = surface.at(fine.positions[v * 3], fine.positions[v * 3 + 1]);
+          if (std::isnan(h)) continue;  // beyond the coarse tile's own edge (partial tiles)
+          worst = std::max(worst, std::abs(h - fine.positions[v * 3 + 2]));
+          ++checked;
+        }
+      }
+    EXPECT_GT(checked, 1000) << entry.uri;
+    // Vertical in the tileset's frame and in the tile's own differ by under 0.5 degrees here.
+    EXPECT_LE(worst, entry.geometricError * 1.01 + 1.0) << entry.uri;
+    const int level = entry.address.level;
+    worstRatio[level] = std::max(worstRatio[level], worst / entry.geometricError);
+    worstError[level] = std::max(worstError[level], worst);
+  }
+  for (const auto& [level, ratio] : worstRatio)
+    std::printf("level %d: worst distance from level 0 %.1f m, at most %.2f of the tile's geometricError\n", level,
+                worstError[level], ratio);
+}
+
+TEST(BakeAndorra, TilesCarrySkirtsAndTheirEdges) {
+  // Every tile's terrain mesh has a second, double-sided primitive (the skirt), and
+  // CESIUM_tile_edges lists exactly the vertices on its four edges, in order along each.
+  CLEARROUTE_REQUIRE_DATA(demPath());
+  const Fixture& f = fixture();
+  std::vector<const TilesetTile*> sample = {&f.tileset.tiles[10], &f.tileset.tiles[30]};
+  for (const auto& t : f.tileset.coarseTiles)
+    if (t.address.level <= 2 && sample.size() < 5) sample.push_back(&t);
+  for (const TilesetTile* entry : sample) {
+    const auto bytes = test::readBytes(outDir() / entry->uri);
+    const auto glb = parseGlb(bytes);
+    ASSERT_TRUE(glb.ok());
+    const auto doc = nlohmann::json::parse(glb.value->json);
+    const auto& primitives = doc["meshes"][0]["primitives"];
+    ASSERT_EQ(primitives.size(), 2u) << entry->uri;
+    EXPECT_TRUE(doc["materials"][primitives[1]["material"].get<std::size_t>()].value("doubleSided", false));
+    auto tile = decodeTile(bytes);
+    ASSERT_TRUE(tile.ok());
+    const auto& r = tile.value->gridRange;
+    const int w = r[2] - r[0] + 1, h = r[3] - r[1] + 1;
+    // The grid index of each vertex, from its texel-centre texture coordinate.
+    auto gridOf = [&](std::uint32_t v) {
+      return std::pair<int, int>{r[0] + static_cast<int>(std::lround(double(tile.value->texcoords[v * 2]) * w - 0.5)),
+                                 r[3] - static_cast<int>(std::lround(double(tile.value->texcoords[v * 2 + 1]) * h - 0.5))};
+    };
+    const auto& edges = primitives[0]["extensions"]["CESIUM_tile_edges"];
+    const char* sides[4] = {"left", "bottom", "right", "top"};
+    for (int side = 0; side < 4; ++side) {
+      const auto& accessor = doc["accessors"][edges[sides[side]].get<std::size_t>()];
+      const auto& view = doc["bufferViews"][accessor["bufferView"].get<std::size_t>()];
+      std::vector<std::uint32_t> idx(accessor["count"].get<std::size_t>());
+      std::memcpy(idx.data(), glb.value->bin.data() + view["byteOffset"].get<std::size_t>(), idx.size() * 4);
+      std::set<std::uint32_t> listed(idx.begin(), idx.end());
+      std::set<std::uint32_t> onEdge;
+      for (std::uint32_t v = 0; v < tile.value->vertexCount(); ++v) {
+        const auto [i, j] = gridOf(v);
+        if ((side == 0 && i == r[0]) || (side == 1 && j == r[1]) || (side == 2 && i == r[2]) || (side == 3 && j == r[3])) onEdge.insert(v);
+      }
+      EXPECT_EQ(listed, onEdge) << entry->uri << " " << sides[side];
+      for (std::size_t k = 1; k < idx.size(); ++k) {
+        const auto a = gridOf(idx[k - 1]), b = gridOf(idx[k]);
+        EXPECT_TRUE(side % 2 == 0 ? a.second < b.second : a.first < b.first) << entry->uri << " " << sides[side];
+      }
+    }
+  }
 }

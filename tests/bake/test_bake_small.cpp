@@ -13,6 +13,7 @@
 #include <ogr_spatialref.h>
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
@@ -97,7 +98,7 @@ TEST(BakeSmall, SeamsAreBitIdenticalAndHeightsMatchTheSurface) {
   EXPECT_EQ(report.tilesWritten, report.tilesTotal);
   const Baked b = load(dir / "out");
   ASSERT_EQ(b.tiles.size(), b.tileset.tiles.size());
-  ASSERT_EQ(static_cast<int>(b.tiles.size()), report.tilesTotal);
+  ASSERT_EQ(static_cast<int>(b.tiles.size()), report.levelZeroTiles);
 
   // Every vertex shared by two tiles decodes to the same ECEF point and normal, to the bit.
   int shared = 0;
@@ -210,7 +211,7 @@ TEST(BakeSmall, BakesOfDifferentBboxesGiveByteIdenticalTiles) {
   OGRCoordinateTransformation::DestroyCT(toGeo);
   boxed.bboxDeg = std::array<double, 4>{xs[0], ys[0], xs[1], ys[1]};
   const bake::BakeReport report = bake::runBake(boxed);
-  EXPECT_EQ(report.tilesTotal, 4);
+  EXPECT_EQ(report.levelZeroTiles, 4);
   const Baked part = load(dir / "boxed");
   ASSERT_EQ(part.tileset.tiles.size(), 4u);
   EXPECT_LT(part.tileset.tiles.size(), whole.tileset.tiles.size());
@@ -218,6 +219,39 @@ TEST(BakeSmall, BakesOfDifferentBboxesGiveByteIdenticalTiles) {
     EXPECT_TRUE(whole.tiles.count({t.address.x, t.address.y})) << t.uri;
     EXPECT_EQ(test::readBytes(dir / "boxed" / t.uri), test::readBytes(dir / "whole" / t.uri)) << t.uri;
   }
+}
+
+TEST(BakeSmall, PyramidNestsUpToOneTile) {
+  // Levels of 2 x 2 parents at half resolution up to one tile on top; --levels 1 makes level 0
+  // only, with the same level-0 tiles but for the bake id the setting changes.
+  const auto dir = test::scratchDir("bake_pyramid_small");
+  writeSurface(dir / "dem.tif", 0, kWidth);
+  const bake::BakeReport report = bake::runBake(smallSettings(dir / "dem.tif", dir / "out"));
+  const Baked b = load(dir / "out");
+  EXPECT_EQ(report.levels, b.tileset.levels);
+  ASSERT_GE(b.tileset.levels, 2);
+  std::map<int, std::vector<TileAddress>> byLevel;
+  for (const auto& t : b.tileset.coarseTiles) byLevel[t.address.level].push_back(t.address);
+  ASSERT_EQ(byLevel[b.tileset.levels - 1].size(), 1u);
+  for (const auto& t : b.tileset.coarseTiles) {
+    auto tile = decodeTile(test::readBytes(dir / "out" / t.uri));
+    ASSERT_TRUE(tile.ok()) << t.uri << ": " << tile.errors.joinedErrors();
+    // Half the resolution: its grid range is its level's.
+    EXPECT_EQ(tile.value->gridRange, tileGridRange(b.tileset, t.address)) << t.uri;
+    EXPECT_GE(t.geometricError, 0.0);
+    // Each level-L tile lies inside its parent's square.
+    if (t.address.level + 1 < b.tileset.levels) {
+      const TileAddress parent{t.address.x >> 1, t.address.y >> 1, t.address.level + 1};
+      EXPECT_NE(std::find(byLevel[parent.level].begin(), byLevel[parent.level].end(), parent), byLevel[parent.level].end());
+    }
+  }
+  auto flat = smallSettings(dir / "dem.tif", dir / "flat");
+  flat.levels = 1;
+  const bake::BakeReport one = bake::runBake(flat);
+  EXPECT_EQ(one.levels, 1);
+  const Baked f = load(dir / "flat");
+  EXPECT_TRUE(f.tileset.coarseTiles.empty());
+  EXPECT_EQ(f.tileset.tiles.size(), b.tileset.tiles.size());
 }
 
 TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
@@ -240,7 +274,7 @@ TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
   s.resume = true;
   const bake::BakeReport r = bake::runBake(s);
   EXPECT_EQ(r.tilesWritten, 2);
-  EXPECT_EQ(r.tilesResumed, r.tilesTotal - 2);
+  EXPECT_EQ(r.tilesResumed, r.tilesTotal - 2);  // the coarse tiles too: their inputs are the same
   EXPECT_EQ(test::readBytes(dir / "out" / "tileset.json"), original);
   EXPECT_EQ(test::readBytes(broken), tileBytes);
 }

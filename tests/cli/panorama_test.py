@@ -9,6 +9,9 @@ Checks:
      least 20 % of the pistes and lifts, the panorama shows at least 95 % of them; before.png,
      after.png, panorama.glb (0 errors in the Khronos validator) and metrics.json with every energy
      term before and after, the iterations, the time and the visible fractions.
+  1b. A region 4 x 4 times larger (--region 1024) from the tiles: taken from level 2 of the
+     pyramid (256 x 256 vertices at 200 m), so it costs about the same; the solver runs on it and
+     lowers its energy.
   2. The same view from the DEM and the OSM file directly (the bake's stages): it runs and improves.
   3. Bad input: a camera looking away from the region, an empty feature set, features outside the
      DEM, a missing tileset and malformed arguments each fail with a non-zero exit, one line naming
@@ -76,6 +79,27 @@ def main() -> int:
         problems.append(f"Khronos validator: {v.stdout.strip()} {v.stderr.strip()}")
     print(f"tiles: visible {before:.3f} -> {after:.3f}; E_curv {m['energies']['after']['curvature']:.4g}, "
           f"E_tang {m['energies']['after']['tangential']:.4g}; solver {m['solver']['seconds']:.2f} s")
+
+    # 1b. A region 4 x 4 times larger, from the tiles: taken from level 2 of the pyramid, so the
+    #     solver gets the same 256 x 256 vertices (at 200 m) and costs about the same.
+    out_big = os.path.join(scratch, "grandvalira_1024")
+    r = run(exe, "--tiles", tiles, "--osm", osm, "--eye", EYE, "--look-at", LOOK_AT, "--features", "pistes,lifts",
+            "--region", "1024", "--out", out_big)
+    if r.returncode != 0:
+        problems.append(f"the 1024-vertex region failed ({r.returncode}): {r.stderr.strip()}")
+    else:
+        mb = json.load(open(os.path.join(out_big, "metrics.json")))
+        if mb["region"]["vertices"] != [256, 256] or abs(mb["region"]["spacing_m"] - 200) > 1e-9:
+            problems.append(f"the 1024-vertex region is not level 2's 256 x 256 at 200 m: {mb['region']}")
+        if not any("level 2" in w for w in mb["warnings"]):
+            problems.append(f"the 1024-vertex region does not say it used level 2: {mb['warnings']}")
+        # The solver runs on it and lowers its energy; how well its weights suit 200 m cells with
+        # the eye inside the region is the solver's matter, so visibility is printed, not checked.
+        if not mb["energies"]["after"]["total"] < mb["energies"]["before"]["total"]:
+            problems.append(f"the 1024-vertex region: the energy did not fall: {mb['energies']}")
+        b, a = mb["visible_fraction"]["before"]["fraction"], mb["visible_fraction"]["after"]["fraction"]
+        print(f"tiles, region 1024 from level 2: visible {b:.3f} -> {a:.3f}; solver {mb['solver']['seconds']:.2f} s "
+              f"(256 x 256 at level 0: {m['solver']['seconds']:.2f} s)")
 
     # 2. The same view straight from the DEM and the OSM file.
     out_dem = os.path.join(scratch, "from_dem")

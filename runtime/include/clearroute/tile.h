@@ -64,6 +64,7 @@ struct TileFrame {
   };
   Kind kind = Kind::Enu;
   Ecef ecefOrigin;                  ///< EcefOffset: a lattice point, metres
+  double latticeStepM = 0;          ///< EcefOffset: the lattice step, metres
   std::optional<Geodetic> enuOrigin;  ///< Enu: the frame's origin when known
 };
 

@@ -299,6 +299,7 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
   const auto& o = meta.at("frame").at("ecef_origin_m");
   tile.frame.kind = TileFrame::Kind::EcefOffset;
   tile.frame.ecefOrigin = {o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>()};
+  tile.frame.latticeStepM = meta.at("frame").at("lattice_step_m").get<double>();
   const double r = std::hypot(tile.frame.ecefOrigin.x, tile.frame.ecefOrigin.y, tile.frame.ecefOrigin.z);
   if (!(r < 1e7) || tile.gridRange[2] < tile.gridRange[0] || tile.gridRange[3] < tile.gridRange[1]) {
     errors.addError("tile: the frame origin or grid range is not plausible");

@@ -1,0 +1,130 @@
+// Level-of-detail selection by screen-space error (level_selection.h).
+#include <clearroute/level_selection.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <queue>
+#include <tuple>
+#include <unordered_map>
+
+namespace clearroute {
+namespace {
+
+std::uint64_t key(TileAddress a) {
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
+         (static_cast<std::uint64_t>(a.y) & kMask);
+}
+
+// Eye to the nearest point of an axis-aligned box (centre, half-extents as TilesetTile::box).
+double boxDistance(const std::array<double, 12>& b, const std::array<double, 3>& eye) {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double half = std::abs(b[3 + a * 4]);
+    const double off = std::max(0.0, std::abs(eye[static_cast<std::size_t>(a)] - b[static_cast<std::size_t>(a)]) - half);
+    d2 += off * off;
+  }
+  return std::sqrt(d2);
+}
+
+// False when all eight corners lie outside one clip plane.
+bool inFrustum(const std::array<double, 12>& b, const Mat4& viewProj) {
+  int outside[6] = {0, 0, 0, 0, 0, 0};
+  for (int corner = 0; corner < 8; ++corner) {
+    const double p[3] = {b[0] + ((corner & 1) ? 1 : -1) * std::abs(b[3]), b[1] + ((corner & 2) ? 1 : -1) * std::abs(b[7]),
+                         b[2] + ((corner & 4) ? 1 : -1) * std::abs(b[11])};
+    double c[4];
+    for (int r = 0; r < 4; ++r)
+      c[r] = viewProj[static_cast<std::size_t>(r)] * p[0] + viewProj[static_cast<std::size_t>(4 + r)] * p[1] +
+             viewProj[static_cast<std::size_t>(8 + r)] * p[2] + viewProj[static_cast<std::size_t>(12 + r)];
+    outside[0] += c[0] < -c[3];
+    outside[1] += c[0] > c[3];
+    outside[2] += c[1] < -c[3];
+    outside[3] += c[1] > c[3];
+    outside[4] += c[2] < -c[3];
+    outside[5] += c[2] > c[3];
+  }
+  return std::none_of(std::begin(outside), std::end(outside), [](int n) { return n == 8; });
+}
+
+// The output order: coarse levels first, then by row (y) and column (x).
+bool before(TileAddress a, TileAddress b) { return std::tuple(-a.level, a.y, a.x) < std::tuple(-b.level, b.y, b.x); }
+
+}  // namespace
+
+double screenSpaceError(const CameraView& camera, double errorM, double distanceM) {
+  if (!(errorM > 0)) return 0;
+  if (!(distanceM > 0)) return std::numeric_limits<double>::infinity();
+  const double halfFov = camera.fovyDeg * std::numbers::pi / 360.0;
+  return errorM * camera.height / (2 * distanceM * std::tan(halfFov));
+}
+
+LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera, const LevelSelectionOptions& options) {
+  std::unordered_map<std::uint64_t, const TilesetTile*> byAddress;
+  for (const auto* list : {&tileset.tiles, &tileset.coarseTiles})
+    for (const TilesetTile& t : *list) byAddress.emplace(key(t.address), &t);
+  const Mat4 viewProj = multiply(camera.projection, camera.view);
+
+  struct Candidate {
+    double pixelError;
+    const TilesetTile* tile;
+  };
+  // Largest error first; ties by address, so the order never depends on hashing.
+  const auto lower = [](const Candidate& a, const Candidate& b) {
+    if (a.pixelError != b.pixelError) return a.pixelError < b.pixelError;
+    return before(a.tile->address, b.tile->address);
+  };
+  std::priority_queue<Candidate, std::vector<Candidate>, decltype(lower)> open(lower);
+  LevelSelection out;
+  auto visit = [&](const TilesetTile& t) {
+    if (!inFrustum(t.box, viewProj)) {
+      ++out.culled;
+      return;
+    }
+    open.push({screenSpaceError(camera, t.geometricError, boxDistance(t.box, camera.eye)), &t});
+    out.triangles += static_cast<std::size_t>(t.triangles);
+  };
+  // Roots: tiles whose parent is not in the tileset.
+  for (const auto& [k, t] : byAddress) {
+    const TileAddress a = t->address;
+    if (!byAddress.count(key({a.x >> 1, a.y >> 1, a.level + 1}))) visit(*t);
+  }
+  std::vector<const TilesetTile*> kept;
+  while (!open.empty()) {
+    const Candidate c = open.top();
+    open.pop();
+    const TileAddress a = c.tile->address;
+    std::vector<const TilesetTile*> children;
+    bool complete = a.level > 0;
+    for (int dy = 0; dy < 2 && complete; ++dy)
+      for (int dx = 0; dx < 2; ++dx) {
+        const TileAddress child{2 * a.x + dx, 2 * a.y + dy, a.level - 1};
+        const auto range = tileGridRange(tileset, child);
+        if (range[2] < range[0] || range[3] < range[1]) continue;  // no terrain there
+        const auto it = byAddress.find(key(child));
+        if (it == byAddress.end()) {
+          complete = false;  // refining would leave a hole
+          break;
+        }
+        children.push_back(it->second);
+      }
+    std::size_t added = 0;
+    for (const TilesetTile* ch : children) added += static_cast<std::size_t>(ch->triangles);
+    const std::size_t after = out.triangles - static_cast<std::size_t>(c.tile->triangles) + added;
+    if (!(c.pixelError > options.maxPixelError) || !complete || children.empty() ||
+        (after > options.maxTriangles && added > static_cast<std::size_t>(c.tile->triangles))) {
+      kept.push_back(c.tile);
+      out.largestPixelError = std::max(out.largestPixelError, c.pixelError);
+      continue;
+    }
+    out.triangles -= static_cast<std::size_t>(c.tile->triangles);
+    for (const TilesetTile* ch : children) visit(*ch);
+  }
+  std::sort(kept.begin(), kept.end(), [](const TilesetTile* a, const TilesetTile* b) { return before(a->address, b->address); });
+  for (const TilesetTile* t : kept) out.tiles.push_back(t->address);
+  return out;
+}
+
+}  // namespace clearroute
