@@ -95,6 +95,15 @@ add_test(NAME andorra_threejs_render
                  ${CLEARROUTE_TEST_SCRATCH}/andorra_0_29_367.png --min-coverage 0.15)
 set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render
                      PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# The whole Andorra tileset in CesiumJS, offline, headless (tests/js/cesium_tileset.mjs): at the
+# default zoomTo view it settles, loads at most 1/4 of the level-0 bytes and shows no crack; the
+# same crack check at a near view over Andorra la Vella where levels 0 to 3 meet. 2-4 minutes
+# on software WebGL.
+add_test(NAME andorra_cesium_tileset
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/cesium_tileset.mjs ${ANDORRA_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_cesium.png --max-fraction 0.25 --near 1.53,42.50)
+set_tests_properties(andorra_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 700)
 
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
