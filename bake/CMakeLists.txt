@@ -13,6 +13,11 @@ find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+# meshoptimizer (libmeshoptimizer-dev): the pyramid's simplifier.
+find_package(meshoptimizer CONFIG REQUIRED)
+# OpenMesh (libopenmesh-dev; no version file, so no version asked): its decimater is measured
+# against meshoptimizer's simplifier (docs/design/lod.md). Targets OpenMeshCore, OpenMeshTools.
+find_package(OpenMesh CONFIG REQUIRED)
 include(GeographicLibTarget)
 # Debian's OpenImageIOConfig.cmake lists /usr/include/opencv4, which exists only with OpenCV's
 # headers installed: the include path is dropped (we use no OpenCV).
@@ -36,6 +41,8 @@ add_library(clearroute_bake_core STATIC
   extract_road_landmarks.cpp
   place_roads.cpp
   encode_tile.cpp
+  simplify_mesh.cpp
+  build_pyramid.cpp
   write_routing_graph.cpp
   write_tileset.cpp
   write_file.cpp
@@ -51,7 +58,8 @@ add_library(clearroute_bake_core STATIC
 target_include_directories(clearroute_bake_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(clearroute_bake_core
   PUBLIC clearroute::runtime clearroute_cli_headers GDAL::GDAL
-  PRIVATE draco::draco Eigen3::Eigen nlohmann_json::nlohmann_json GeographicLib::GeographicLib
+  PRIVATE draco::draco meshoptimizer::meshoptimizer OpenMeshTools OpenMeshCore Eigen3::Eigen nlohmann_json::nlohmann_json
+          GeographicLib::GeographicLib
           OpenImageIO::OpenImageIO TBB::tbb OpenSSL::Crypto ZLIB::ZLIB BZip2::BZip2 EXPAT::EXPAT Threads::Threads)
 clearroute_set_warnings(clearroute_bake_core)
 

@@ -5,6 +5,7 @@
 
 #include "bake_error.h"
 #include "build_mesh.h"
+#include "build_pyramid.h"
 #include "check_settings.h"
 #include "checksum.h"
 #include "encode_tile.h"
@@ -35,8 +36,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <mutex>
+#include <numeric>
+#include <set>
 #include <thread>
+#include <tuple>
 
 namespace clearroute::bake {
 namespace {
@@ -44,18 +49,35 @@ namespace {
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
 
-// Terrain silhouette landmarks owned by `tile`, from the filled heights around it.
-std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EnuGrid& enu,
+// What one worker thread keeps between tiles: its DEM reader and its PROJ transformation.
+struct Worker {
+  DemSampler sampler;
+  GridProjection projection;
+  Worker(const DemSource& dem, const GridPlan& plan) : sampler(dem, plan), projection(plan) {}
+};
+
+// The margin a level-0 tile reads around itself, in vertices: one ring for the normals, the
+// landmark margin for the silhouettes, and the void search on top (a filled height is final once
+// all its search rays fit in the window).
+int lookMargin(const BakeSettings& settings, const GridPlan& plan) {
+  const bool silhouettes = settings.silhouettes.directionCount > 0;
+  return silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
+}
+int readMargin(const BakeSettings& settings, const GridPlan& plan) { return settings.voidSearchCells + lookMargin(settings, plan); }
+
+// Terrain silhouette landmarks owned by `tile`, from the filled heights around it, computed in the
+// tile's ENU frame and stored on its lattice.
+std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EcefGrid& ecef,
                                                        const OwnedRange& own, const GridPlan& plan,
-                                                       const SilhouetteOptions& options) {
-  const VertexRange& r = enu.range;
+                                                       const SilhouetteOptions& options, const TileLattice& lattice) {
+  const VertexRange& r = ecef.range;
   std::vector<double> heights, xyz;
-  heights.reserve(enu.points.size());
-  xyz.reserve(enu.points.size() * 3);
+  heights.reserve(ecef.points.size());
+  xyz.reserve(ecef.points.size() * 3);
   for (int j = r.j0; j <= r.j1; ++j)
     for (int i = r.i0; i <= r.i1; ++i) {
       heights.push_back(window.heightM[window.index(i, j)]);
-      const Enu& p = enu.at(i, j);
+      const Enu p = lattice.enu.fromEcef(ecef.at(i, j));
       xyz.insert(xyz.end(), {p.e, p.n, p.u});
     }
   TerrainWindow w;
@@ -68,28 +90,75 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   w.enu = xyz;
   std::vector<TerrainLandmarkPoint> out;
   for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options))
-    out.push_back({l.id, {static_cast<float>(l.enu[0]), static_cast<float>(l.enu[1]), static_cast<float>(l.enu[2])},
-                   l.viewMask});
+    out.push_back({l.id, latticeOffset(lattice, lattice.enu.toEcef({l.enu[0], l.enu[1], l.enu[2]})), l.viewMask});
   return out;
 }
 
-TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay,
+// What a tile job leaves: its record, whether the file was kept from an earlier bake, and its
+// share of its parent's grid (empty at the top level).
+struct TileResult {
+  TileRecord record;
+  bool kept = false;
+  std::optional<LevelGrid> patch;
+};
+
+// The tile's encoding settings: Draco's, and the skirt of its level (BakeSettings::skirtCells).
+TileEncoding tileEncoding(const BakeSettings& settings, const GridPlan& plan, int level) {
+  TileEncoding encoding;
+  encoding.normalBits = settings.normalBits;
+  encoding.texcoordBits = settings.texcoordBits;
+  encoding.connectivity = settings.dracoConnectivity;
+  encoding.normalPrediction = settings.dracoNormalPrediction;
+  encoding.skirtDepthM = settings.skirtCells * std::ldexp(plan.spacingM, level);
+  return encoding;
+}
+
+// What the runtime's cache will count for the tile once decoded (tileByteSize, tile_cache.h).
+std::uint64_t decodedBytes(const EncodedTile& encoded, const std::vector<std::uint8_t>& png, const std::string& bakeId,
+                           const TileOverlay* overlay) {
+  TileSizeCounts size;
+  size.vertices = encoded.vertices;
+  size.indices = encoded.triangles * 3;
+  size.textureBytes = png.size();
+  size.bakeIdBytes = bakeId.size();
+  if (overlay) {
+    size.terrainLandmarks = overlay->terrainLandmarks.size();
+    size.roadLandmarks = overlay->roadLandmarks.size();
+    size.landmarkLinks = overlay->landmarkLinks.size();
+    size.roadPieces = overlay->roads.size();
+    for (const TileRoad& r : overlay->roads) size.roadPoints += r.points.size();
+  }
+  return tileByteSize(size);
+}
+
+// Records the tile (size and SHA-256) in the journal, then puts its file in place: every tile a
+// killed bake left under its name has its record (a record without its file is a tile to bake
+// again).
+void writeTile(const std::filesystem::path& path, const std::vector<std::uint8_t>& glb, TileRecord& record,
+               KeptTiles& journal) {
+  record.bytes = glb.size();
+  record.sha256 = sha256Hex(glb);
+  journal.record(record);
+  writeFileAtomically(path, glb);
+}
+
+TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay, int topLevel,
                     KeptTiles& journal) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
   const VertexRange around = grownRange(plan, tile, 1);
   const OwnedRange own = ownedRange(plan, address);
-  // Heights must be final (window-independent) wherever a later stage looks: one ring for the
-  // normals, the landmark margin for the silhouettes. A filled height is final once all its
-  // search rays fit in the window, hence the void search on top.
+  const TileLattice lattice = tileLattice(plan, address, worker.projection);
   const bool silhouettes = settings.silhouettes.directionCount > 0;
-  const int lookMargin = silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
-  VertexWindow window = sampler.sample(grownRange(plan, tile, settings.voidSearchCells + lookMargin));
+  const int look = lookMargin(settings, plan);
+  VertexWindow window = worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look));
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
-  TileRecord record;
+  TileResult result;
+  TileRecord& record = result.record;
   record.address = address;
+  record.partial = isPartial(plan, address, readMargin(settings, plan));
   for (int j = around.j0; j <= around.j1; ++j)
     for (int i = around.i0; i <= around.i1; ++i) {
       const std::uint8_t s = window.state[window.index(i, j)];
@@ -104,39 +173,80 @@ TileRecord bakeTile(DemSampler& sampler, const GridPlan& plan, const BakeSetting
       if (s == kFilledCell && own.contains(i, j)) ++record.filledVertices;
     }
 
-  const EnuGrid enu = toEnuGrid(window, grownRange(plan, tile, lookMargin), plan);
-  const TileGeometry geometry = buildMesh(window, enu, tile, plan);
-  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, enu, own, plan, settings.silhouettes);
-  record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
+  const EcefGrid ecef = toEcefGrid(window, grownRange(plan, tile, look));
+  const TileGeometry geometry = buildMesh(window, ecef, tile, plan, lattice);
   const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
+  if (address.level < topLevel) {
+    const TileAddress parent = ancestor(address, 1);
+    result.patch = makePatch(levelZeroGrid(geometry, rgb, lattice, address, record.partial, topLevel), parent,
+                             tileLattice(plan, parent, worker.projection));
+  }
+  // An earlier bake's intact tile is kept (keep_tiles.h); its share of the parent was made above
+  // all the same: the pyramid needs it.
+  if (auto kept = journal.keep(address)) {
+    result.record = *kept;
+    result.record.partial = record.partial;
+    result.kept = true;
+    return result;
+  }
+  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
+  record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto png = encodePng(rgb, tile.width(), tile.height());
-  TileEncoding encoding;
-  encoding.normalBits = settings.normalBits;
-  encoding.texcoordBits = settings.texcoordBits;
-  encoding.connectivity = settings.dracoConnectivity;
-  encoding.normalPrediction = settings.dracoNormalPrediction;
-  const EncodedTile encoded = encodeTile(geometry, png, plan.quantization, encoding,
-                                         TileMetadata{address, bakeId, record.filledVertices}, overlay);
-  record.minEnu = encoded.minEnu;
-  record.maxEnu = encoded.maxEnu;
-  record.bytes = encoded.glb.size();
-  record.sha256 = sha256Hex(encoded.glb);
-  // Recorded before the file is in place, so every tile a killed bake left under its name has
-  // its record (a record without its file is a tile to bake again).
-  journal.record(record);
-  writeFileAtomically(path, encoded.glb);
-  TileSizeCounts size;
-  size.vertices = encoded.vertices;
-  size.indices = encoded.triangles * 3;
-  size.textureBytes = png.size();
-  size.bakeIdBytes = bakeId.size();
-  size.terrainLandmarks = overlay.terrainLandmarks.size();
-  size.roadLandmarks = overlay.roadLandmarks.size();
-  size.landmarkLinks = overlay.landmarkLinks.size();
-  size.roadPieces = overlay.roads.size();
-  for (const TileRoad& r : overlay.roads) size.roadPoints += r.points.size();
-  record.decodedBytes = tileByteSize(size);
-  return record;
+  TileMetadata meta{address, bakeId, record.filledVertices, 0.0, record.partial};
+  const EncodedTile encoded = encodeTile(geometry, png, lattice, tileEncoding(settings, plan, 0), meta, overlay);
+  record.origin = lattice.origin;
+  record.bounds = encoded.bounds;
+  record.triangles = static_cast<std::int64_t>(encoded.triangles);
+  record.decodedBytes = decodedBytes(encoded, png, bakeId, &overlay);
+  writeTile(path, encoded.glb, record, journal);
+  return result;
+}
+
+// A tile of level 1 and up, from its children's shares (build_pyramid.h).
+TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
+                          const std::string& bakeId, const std::filesystem::path& path,
+                          std::span<const LevelGrid> patches, int topLevel, KeptTiles& journal) {
+  const TileLattice lattice = tileLattice(plan, address, worker.projection);
+  const LevelGrid grid = assembleGrid(plan, address, lattice, patches);
+  TileResult result;
+  if (address.level < topLevel) {
+    const TileAddress parent = ancestor(address, address.level + 1);
+    result.patch = makePatch(grid, parent, tileLattice(plan, parent, worker.projection));
+  }
+  if (auto kept = journal.keep(address)) {
+    result.record = *kept;
+    result.kept = true;
+    return result;
+  }
+  const double maxErrorM = settings.lodMaxErrorCells * std::ldexp(plan.spacingM, address.level);
+  const CoarseTile coarse = simplifyLevel(grid, lattice.enu, settings.simplify, maxErrorM);
+  const auto png = encodePng(grid.rgb, grid.range.width(), grid.range.height());
+  const TileMetadata meta{address, bakeId, 0, coarse.geometricErrorM, grid.partial};
+  const EncodedTile encoded =
+      encodeTile(coarse.geometry, png, lattice, tileEncoding(settings, plan, address.level), meta);
+  TileRecord& record = result.record;
+  record.address = address;
+  record.origin = lattice.origin;
+  record.bounds = encoded.bounds;
+  record.geometricErrorM = coarse.geometricErrorM;
+  record.triangles = static_cast<std::int64_t>(encoded.triangles);
+  record.partial = grid.partial;
+  record.decodedBytes = decodedBytes(encoded, png, bakeId, nullptr);
+  writeTile(path, encoded.glb, record, journal);
+  return result;
+}
+
+// The level whose one tile holds every tile given: the smallest L with one ancestor (x >> L,
+// y >> L) for them all, capped by BakeSettings::levels.
+int topLevelOf(const std::vector<TileAddress>& tiles, int levels) {
+  int top = 0;
+  auto single = [&](int level) {
+    for (const TileAddress& t : tiles)
+      if (ancestor(t, level) != ancestor(tiles.front(), level)) return false;
+    return true;
+  };
+  while (top < kMaxTileLevel && !single(top)) ++top;
+  return levels > 0 ? std::min(top, levels - 1) : top;
 }
 
 }  // namespace
@@ -212,7 +322,8 @@ BakeReport runBake(const BakeSettings& settings) {
 
   // 5. Roads on the terrain: draped from the same filled grid as the tiles, their landmarks,
   //    and each tile's share.
-  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tilesX) * static_cast<std::size_t>(plan.tilesY));
+  std::vector<TileOverlay> overlays(static_cast<std::size_t>(plan.tileRange.width()) *
+                                    static_cast<std::size_t>(plan.tileRange.height()));
   if (network) {
     drapeRoads(*network, dem, plan, settings);
     const RoadLandmarks landmarks = findRoadLandmarks(*network, plan, settings.roadLandmarks);
@@ -236,45 +347,109 @@ BakeReport runBake(const BakeSettings& settings) {
   const Staging staging = prepareStaging(settings.outDir, settings.resume);
   KeptTiles kept(staging, content.bakeId, settings.resume);
 
-  std::vector<TileAddress> addresses;
-  for (int y = 0; y < plan.tilesY; ++y)
-    for (int x = 0; x < plan.tilesX; ++x) addresses.push_back({x, y});
-  std::vector<TileRecord> records(addresses.size());
-  std::vector<char> resumed(addresses.size(), 0);
-  Progress progress(static_cast<int>(addresses.size()), settings.progressBar, settings.quiet);
+  // Level 0 in blocks of 2^K x 2^K tiles (the tiles of one level-K tile), each block's levels 1
+  // to K right after it, so only one block's shares of coarser grids are held at a time; then
+  // the levels above K from the blocks' shares. Every tile is a pure function of its inputs, so
+  // the order changes no byte.
+  const int top = topLevelOf(plan.tiles, settings.levels);
+  constexpr int kBlockLevel = 3;
+  const int blockLevel = std::min(top, kBlockLevel);
+  std::map<std::pair<int, int>, std::vector<TileAddress>> blocks;
+  for (const TileAddress& a : plan.tiles) {
+    const TileAddress b = ancestor(a, blockLevel);
+    blocks[top > 0 ? std::pair{b.y, b.x} : std::pair{0, 0}].push_back(a);  // level 0 only: one block
+  }
+  const std::filesystem::path tilesDir = staging.tilesDir();
+  std::size_t total = 0;
+  for (int level = 0; level <= top; ++level) {
+    std::set<std::pair<int, int>> at;
+    for (const TileAddress& a : plan.tiles) at.insert({ancestor(a, level).y, ancestor(a, level).x});
+    total += at.size();
+    ensureWritableDirectory(tilesDir / std::to_string(level));
+  }
+  std::vector<TileRecord> records;
+  std::vector<char> resumed;
+  Progress progress(static_cast<int>(total), settings.progressBar, settings.quiet);
   const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::task_arena arena(threads);
-  tbb::enumerable_thread_specific<std::unique_ptr<DemSampler>> samplers;
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, addresses.size(), [&](std::size_t k) {
-      const TileAddress a = addresses[k];
-      if (auto previous = kept.keep(a)) {
-        records[k] = *previous;
-        resumed[k] = 1;
-        progress.tick(tileName(a) + " kept");
-        return;
-      }
-      auto& sampler = samplers.local();
-      if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
-      const std::filesystem::path path = staging.tilesDir() / (tileName(a) + ".glb");
-      records[k] = bakeTile(*sampler, plan, settings, a, content.bakeId, path, std::move(overlays[k]), kept);
-      progress.tick(tileName(a));
+  tbb::enumerable_thread_specific<std::unique_ptr<Worker>> workers;
+  auto worker = [&]() -> Worker& {
+    auto& w = workers.local();
+    if (!w) w = std::make_unique<Worker>(dem, plan);
+    return *w;
+  };
+  auto keep = [&](std::vector<TileResult>& results, std::map<std::pair<int, int>, std::vector<LevelGrid>>& up) {
+    for (TileResult& r : results) {
+      records.push_back(r.record);
+      resumed.push_back(r.kept ? 1 : 0);
+      if (r.patch) up[{r.patch->address.y, r.patch->address.x}].push_back(std::move(*r.patch));
+    }
+  };
+  // One level's coarse tiles from the shares of the level below, in parallel.
+  auto buildLevel = [&](int level, std::map<std::pair<int, int>, std::vector<LevelGrid>>& shares) {
+    std::vector<std::pair<TileAddress, std::vector<LevelGrid>>> jobs;
+    for (auto& [yx, patches] : shares) jobs.push_back({{yx.second, yx.first, level}, std::move(patches)});
+    shares.clear();
+    std::vector<TileResult> results(jobs.size());
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
+        const TileAddress a = jobs[k].first;
+        results[k] = bakeCoarseTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+                                    jobs[k].second, top, kept);
+        progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
+      });
     });
-  });
+    keep(results, shares);
+  };
+  std::map<std::pair<int, int>, std::vector<LevelGrid>> aboveBlocks;  // shares for level blockLevel + 1
+  for (auto& [key, tiles] : blocks) {
+    std::vector<TileResult> results(tiles.size());
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
+        const TileAddress a = tiles[k];
+        results[k] = bakeTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+                              std::move(overlays[tileSlot(plan, a)]), top, kept);
+        progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
+      });
+    });
+    std::map<std::pair<int, int>, std::vector<LevelGrid>> shares;
+    keep(results, shares);
+    for (int level = 1; level <= blockLevel; ++level) buildLevel(level, shares);
+    for (auto& [yx, patches] : shares)
+      for (LevelGrid& p : patches) aboveBlocks[yx].push_back(std::move(p));
+  }
+  for (int level = blockLevel + 1; level <= top; ++level) buildLevel(level, aboveBlocks);
   progress.finish();
+
+  // Records by level, each level by address (y, then x): the order tileset.json lists them in.
+  std::vector<std::size_t> order(records.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const TileAddress p = records[a].address, q = records[b].address;
+    return std::tuple(p.level, p.y, p.x) < std::tuple(q.level, q.y, q.x);
+  });
+  std::vector<TileRecord> sorted;
+  std::vector<char> sortedResumed;
+  for (const std::size_t k : order) {
+    sorted.push_back(records[k]);
+    sortedResumed.push_back(resumed[k]);
+  }
+  records = std::move(sorted);
+  resumed = std::move(sortedResumed);
 
   // 7. The routing graph of the whole region, then the tileset, in the staging directory.
   if (network) {
-    auto toEnu = std::make_shared<GridToEnu>(plan);
+    auto projection = std::make_shared<GridProjection>(plan);
     const RoutingGraphReport g = writeRoutingGraph(
         staging.dir / kRoutingGraphFileName, *network,
-        [toEnu](double e, double n, double h) { return (*toEnu)(e, n, h); }, plan.frame.origin());
+        [projection](double e, double n, double h) { return projection->enu(e, n, h); }, plan.frame.origin());
     content.routingGraph = {kRoutingGraphFileName, g.bytes, sha256File(staging.dir / kRoutingGraphFileName)};
     content.routingGraphEdges = g.directedEdges;
     report.bytesWritten += g.bytes;
     report.routingGraphBytes = g.bytes;
   }
-  report.tilesTotal = static_cast<int>(addresses.size());
+  report.tilesTotal = static_cast<int>(records.size());
+  report.levels = top + 1;
   for (std::size_t k = 0; k < records.size(); ++k) {
     if (static_cast<double>(records[k].decodedBytes) > settings.tileBudgetMb * 1048576.0) {
       char line[200];
@@ -285,13 +460,20 @@ BakeReport runBake(const BakeSettings& settings) {
           settings.tileBudgetMb);
       report.warnings.push_back(line);
     }
+    const bool levelZero = records[k].address.level == 0;
     report.filledVertices += records[k].filledVertices;
     report.terrainLandmarks += records[k].terrainLandmarks;
     report.tileBytesWritten += resumed[k] ? 0 : records[k].bytes;
+    (levelZero ? report.levelZeroBytes : report.coarseBytes) += records[k].bytes;
+    report.levelZeroTiles += levelZero;
     (resumed[k] ? report.tilesResumed : report.tilesWritten)++;
+    report.tilesPartial += levelZero && records[k].partial;
+  }
+  for (const TileAddress& a : plan.tiles) {
+    const OwnedRange own = ownedRange(plan, a);
+    report.gridVertices += static_cast<std::int64_t>(own.i1 - own.i0) * (own.j1 - own.j0);
   }
   report.bytesWritten += report.tileBytesWritten;
-  report.gridVertices = static_cast<std::int64_t>(plan.verticesX) * plan.verticesY;
   report.sourcePosts = stats.posts;
   report.sourceVoidPosts = stats.voidPosts;
   report.sourceFilePosts = static_cast<std::int64_t>(dem.width) * dem.height;

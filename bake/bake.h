@@ -5,6 +5,7 @@
 #include "extract_terrain_landmarks.h"
 #include "open_dem.h"
 #include "read_roads.h"
+#include "simplify_mesh.h"
 
 #include <array>
 #include <cstdint>
@@ -29,8 +30,12 @@ struct BakeSettings {
   double gridSpacingM = 50.0;     ///< grid step in the bake CRS, metres (the paper's 50 m DEMs)
   std::string crs;                ///< "EPSG:n" of a projected metric CRS; empty: UTM zone of the DEM centre
   int tileCells = 256;            ///< cells per tile side
-  std::optional<std::array<double, 4>> bboxDeg;  ///< west, south, east, north (WGS84 degrees)
-  double positionStepM = 0.25;    ///< Draco position quantisation step, metres (must be <= 0.5)
+  /// West, south, east, north (WGS84 degrees): bake only the tiles that meet it. It selects
+  /// whole tiles and changes nothing inside them (plan_grid.h).
+  std::optional<std::array<double, 4>> bboxDeg;
+  /// Level-0 position lattice step, metres: a power of two <= 0.5. 2^-7 (7.8 mm) keeps every
+  /// decoded vertex within 6.8 mm of its exact point (half a step along each axis).
+  double positionStepM = 0.0078125;
   int normalBits = 12;            ///< Draco octahedral normal quantisation bits
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
   DracoConnectivity dracoConnectivity = DracoConnectivity::Sequential;  ///< see TileEncoding
@@ -49,6 +54,17 @@ struct BakeSettings {
   double tileBudgetMb = 64;
   int threads = 0;                ///< worker threads; 0: all cores
   bool resume = false;            ///< keep tiles already complete and valid for these settings
+  /// Levels of the pyramid (build_pyramid.h): 0 up to the level whose one tile holds every baked
+  /// tile; 1 level 0 only; N at most N levels.
+  int levels = 0;
+  /// How coarse levels are simplified (simplify_mesh.h; docs/design/lod.md measures why).
+  SimplifyMethod simplify = SimplifyMethod::Meshopt;
+  /// The stated maximum vertical error simplification may add to a coarse level, in cells of that
+  /// level's grid (0.5: 50 m at level 1 of a 50 m grid, doubling with each level).
+  double lodMaxErrorCells = 0.5;
+  /// Depth of every tile's skirt below its edges (hiding cracks between neighbours of different
+  /// levels), in cells of the tile's level: 4 (200 m at level 0 of a 50 m grid).
+  double skirtCells = 4;
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal (else log lines)
   bool quiet = false;             ///< no progress output at all (errors only, --quiet)
   HeightChecks heights;           ///< plausible heights: warn outside, fail when most are outside
@@ -63,7 +79,11 @@ struct BakeReport {
   int tilesTotal = 0;
   int tilesWritten = 0;
   int tilesResumed = 0;
-  std::int64_t gridVertices = 0;     ///< vertices of the bake grid (each counted once)
+  int tilesPartial = 0;              ///< level-0 tiles on the DEM's edge (plan_grid.h): not all of their margin has data
+  int levels = 1;                    ///< levels of the pyramid
+  int levelZeroTiles = 0;
+  std::uint64_t levelZeroBytes = 0, coarseBytes = 0;  ///< tile bytes of level 0 and of levels 1 and up
+  std::int64_t gridVertices = 0;     ///< level-0 grid vertices of the baked tiles (each counted once)
   std::int64_t sourcePosts = 0;      ///< DEM posts (pixels) under the baked area (the grid and --bbox)
   std::int64_t sourceVoidPosts = 0;  ///< of which nodata
   std::int64_t sourceFilePosts = 0;  ///< posts of the whole DEM (the mosaic's)

@@ -54,25 +54,34 @@ class GltfAppender {
     return static_cast<int>(doc_["bufferViews"].size()) - 1;
   }
 
+  // A bufferView without a target (a Draco bitstream, CESIUM_tile_edges' indices).
+  int rawView(const void* data, std::size_t bytes) {
+    bin_.resize((bin_.size() + 7) & ~std::size_t{7}, 0);
+    const std::size_t offset = bin_.size();
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    bin_.insert(bin_.end(), p, p + bytes);
+    doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
+    return static_cast<int>(doc_["bufferViews"].size()) - 1;
+  }
+
   int accessor(int viewIndex, int componentType, std::size_t count, const char* type) {
     doc_["accessors"].push_back({{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
     return static_cast<int>(doc_["accessors"].size()) - 1;
   }
 
-  // ENU points as glTF (e, u, -n) floats, with the min/max POSITION requires.
-  int positions(const std::vector<std::array<float, 3>>& enu) {
+  // Points in the tile's frame (ECEF offsets), with the min/max POSITION requires.
+  int positions(const std::vector<std::array<float, 3>>& points) {
     std::vector<float> xyz;
-    xyz.reserve(enu.size() * 3);
+    xyz.reserve(points.size() * 3);
     std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
-    for (const auto& p : enu) {
-      const float v[3] = {p[0], p[2], -p[1]};
+    for (const auto& v : points) {
       for (int a = 0; a < 3; ++a) {
         xyz.push_back(v[a]);
         lo[a] = std::min(lo[a], v[a]);
         hi[a] = std::max(hi[a], v[a]);
       }
     }
-    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, enu.size(), "VEC3");
+    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, points.size(), "VEC3");
     doc_["accessors"][static_cast<std::size_t>(a)]["min"] = lo;
     doc_["accessors"][static_cast<std::size_t>(a)]["max"] = hi;
     return a;
@@ -104,14 +113,29 @@ class GltfAppender {
     return static_cast<int>(doc_["materials"].size()) - 1;
   }
 
-  // A node with one mesh of one primitive, a root of `scene` (kViewScene or kDataScene), raised
-  // by `liftM` metres (glTF +y, up) when that is not 0.
+  // A node with one mesh of one primitive in `scene` (kViewScene or kDataScene), raised by
+  // `liftM` metres along the tile's up when that is not 0. Its parent is the scene's root, whose
+  // matrix turns the tile's frame upright: node 0 for the view scene, for the data scene a
+  // second root with the same matrix, made on first use.
   void node(const std::string& name, json primitive, std::size_t scene, double liftM = 0) {
     doc_["meshes"].push_back({{"name", name}, {"primitives", {std::move(primitive)}}});
     json node = {{"name", name}, {"mesh", doc_["meshes"].size() - 1}};
-    if (liftM != 0) node["translation"] = {0.0, liftM, 0.0};
+    const json& upright = doc_["nodes"][0]["matrix"];
+    if (liftM != 0) {
+      // The up axis in the tile's frame is row 1 of the upright matrix (column-major).
+      node["translation"] = {liftM * upright[1].get<double>(), liftM * upright[5].get<double>(),
+                             liftM * upright[9].get<double>()};
+    }
     doc_["nodes"].push_back(std::move(node));
-    doc_["scenes"][scene]["nodes"].push_back(doc_["nodes"].size() - 1);
+    const std::size_t child = doc_["nodes"].size() - 1;
+    json& roots = doc_["scenes"][scene]["nodes"];
+    if (roots.empty()) {
+      doc_["nodes"].push_back({{"name", doc_["nodes"][0]["name"].get<std::string>() + " landmarks"},
+                               {"matrix", upright},
+                               {"children", json::array()}});
+      roots.push_back(doc_["nodes"].size() - 1);
+    }
+    doc_["nodes"][roots[0].get<std::size_t>()]["children"].push_back(child);
   }
 
  private:
@@ -202,73 +226,77 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay, double roadLif
 
 // The tile's texture coordinates as a plain glTF accessor must follow Draco's decoded point order,
 // which Draco chooses (edgebreaker reorders vertices; sequential coding keeps them). Each decoded
-// point is matched to its source grid vertex by position: quantisation moves a vertex by at most
-// half a step (<= 0.25 m), the grid spacing is tens of metres, so the nearest source vertex in plan
-// is unambiguous, and a source vertex within 1 m is that match. Values are UNSIGNED_SHORT
-// normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
-std::vector<std::uint16_t> texcoordsInDecodedOrder(const draco::Mesh& decoded, const draco::PointAttribute& pos,
-                                                   const TileGeometry& geometry, const std::string& tile) {
-  const std::size_t sources = geometry.positionsGltf.size() / 3;
-  // Buckets of kCellM x kCellM in plan (glTF x, z); a point's match lies in its bucket or a neighbour.
-  // Built on first need only: with sequential coding every point is its own source vertex (the
-  // bucket search took 30 % of the bake's CPU time).
-  constexpr double kCellM = 4;
-  constexpr double kMatchM2 = 1.0;  // metres squared: far more than any quantisation error
-  auto cellOf = [](double x, double z) {
-    return std::pair<std::int64_t, std::int64_t>{static_cast<std::int64_t>(std::floor(x / kCellM)),
-                                                 static_cast<std::int64_t>(std::floor(z / kCellM))};
+// point is matched to its source grid vertex by position, exactly: positions are lattice points,
+// which Draco's quantisation on the same lattice reproduces to the bit (encodeTile checks). Values
+// are UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
+std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& decoded, const TileGeometry& geometry,
+                                                   const std::string& tile, std::vector<std::uint32_t>* sourceOf) {
+  const std::size_t sources = geometry.positions.size() / 3;
+  auto same = [&](std::size_t s, const float* v) {
+    return geometry.positions[s * 3] == v[0] && geometry.positions[s * 3 + 1] == v[1] && geometry.positions[s * 3 + 2] == v[2];
   };
-  std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint32_t>> buckets;
-  auto planDistance2 = [&](std::size_t s, const float* v) {
-    const double ex = geometry.positionsGltf[s * 3] - v[0], ez = geometry.positionsGltf[s * 3 + 2] - v[2];
-    return ex * ex + ez * ez;
-  };
+  // Built on first need only: with sequential coding every point is its own source vertex.
+  std::map<std::array<float, 3>, std::uint32_t> bySource;
   auto toU16 = [](float t) {
     const double q = std::round(static_cast<double>(t) * 65535.0);
     return static_cast<std::uint16_t>(std::clamp(q, 0.0, 65535.0));
   };
-  std::vector<std::uint16_t> out(static_cast<std::size_t>(decoded.num_points()) * 2);
-  for (draco::PointIndex p(0); p < decoded.num_points(); ++p) {
-    float v[3];
-    pos.ConvertValue<float, 3>(pos.mapped_index(p), v);
-    std::int64_t match = -1;
-    if (p.value() < sources && planDistance2(p.value(), v) < kMatchM2) {
-      match = p.value();
-    } else {
-      if (buckets.empty())
-        for (std::size_t s = 0; s < sources; ++s)
-          buckets[cellOf(geometry.positionsGltf[s * 3], geometry.positionsGltf[s * 3 + 2])].push_back(
-              static_cast<std::uint32_t>(s));
-      const auto [cx, cz] = cellOf(v[0], v[2]);
-      double best = kMatchM2;
-      for (std::int64_t dx = -1; dx <= 1; ++dx)
-        for (std::int64_t dz = -1; dz <= 1; ++dz) {
-          const auto it = buckets.find({cx + dx, cz + dz});
-          if (it == buckets.end()) continue;
-          for (std::uint32_t s : it->second) {
-            const double d2 = planDistance2(s, v);
-            if (d2 < best) best = d2, match = s;
-          }
-        }
+  const std::size_t points = decoded.size() / 3;
+  std::vector<std::uint16_t> out(points * 2);
+  sourceOf->assign(points, 0);
+  for (std::size_t p = 0; p < points; ++p) {
+    const float* v = &decoded[p * 3];
+    std::size_t match = p;
+    if (p >= sources || !same(p, v)) {
+      if (bySource.empty())
+        for (std::size_t k = 0; k < sources; ++k)
+          bySource[{geometry.positions[k * 3], geometry.positions[k * 3 + 1], geometry.positions[k * 3 + 2]}] =
+              static_cast<std::uint32_t>(k);
+      const auto it = bySource.find({v[0], v[1], v[2]});
+      if (it == bySource.end()) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
+      match = it->second;
     }
-    if (match < 0) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
-    const auto m = static_cast<std::size_t>(match);
-    out[p.value() * 2] = toU16(geometry.texcoords[m * 2]);
-    out[p.value() * 2 + 1] = toU16(geometry.texcoords[m * 2 + 1]);
+    out[p * 2] = toU16(geometry.texcoords[match * 2]);
+    out[p * 2 + 1] = toU16(geometry.texcoords[match * 2 + 1]);
+    (*sourceOf)[p] = static_cast<std::uint32_t>(match);
   }
   return out;
 }
 
+// The tile root node's matrix (glTF, column-major): the tile's frame (ECEF-axis offsets) to its
+// ENU frame in glTF's y-up convention, (east, up, -north). A rotation, so standalone viewers show
+// the tile upright; 3D Tiles viewers undo it with the tile's transform.
+json uprightMatrix(const LocalFrame& enu) {
+  const Ecef e = enu.rotateToEcef({1, 0, 0}), n = enu.rotateToEcef({0, 1, 0}), u = enu.rotateToEcef({0, 0, 1});
+  // Row r of the 3x3 part: east, up, -north; column c is ECEF axis c.
+  const double rows[3][3] = {{e.x, e.y, e.z}, {u.x, u.y, u.z}, {-n.x, -n.y, -n.z}};
+  json m = json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) m.push_back(c < 3 && r < 3 ? rows[r][c] : (c == 3 && r == 3 ? 1.0 : 0.0));
+  return m;
+}
+
 }  // namespace
 
-EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
-                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
-  const std::string tile = tileName(meta.address);
-  const std::size_t n = geometry.positionsGltf.size() / 3;
+namespace {
+
+// One Draco-coded triangle primitive and what its accessors must state.
+struct DracoPrimitive {
+  std::vector<std::uint8_t> bitstream;
+  std::vector<float> positions;         // decoded, in Draco's point order
+  std::vector<std::uint16_t> texcoords;  // the source's, in that order
+  std::vector<std::uint32_t> decodedIndexOfSource;
+  std::size_t faces = 0;
+  std::array<double, 3> lo{}, hi{};
+  std::uint32_t positionId = 0, normalId = 0;
+};
+
+DracoPrimitive encodeDraco(const TileGeometry& geometry, double stepM, const TileEncoding& encoding, const std::string& tile) {
+  const std::size_t n = geometry.positions.size() / 3;
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<std::uint32_t>(n));
-  const int posId = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, geometry.positionsGltf);
-  const int norId = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, geometry.normalsGltf);
+  const int posId = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, geometry.positions);
+  const int norId = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, geometry.normals);
   const std::size_t faces = geometry.indices.size() / 3;
   mesh.SetNumFaces(faces);
   for (std::size_t f = 0; f < faces; ++f) {
@@ -277,11 +305,21 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     mesh.SetFace(draco::FaceIndex(static_cast<std::uint32_t>(f)), face);
   }
 
+  // Positions quantised on the tile's own lattice: origin at the lattice point of the smallest
+  // coordinates, step = the lattice step, so Draco's integers are the lattice indices and its
+  // decoder gives the lattice floats back exactly (checked below).
+  float origin[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                     std::numeric_limits<float>::max()};
+  float extent = 0;
+  for (std::size_t v = 0; v < n; ++v)
+    for (int a = 0; a < 3; ++a) origin[a] = std::min(origin[a], geometry.positions[v * 3 + a]);
+  for (std::size_t v = 0; v < n; ++v)
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, geometry.positions[v * 3 + a] - origin[a]);
+  const int bits = quantizationBits(extent, stepM);
+  if (bits > 24) throw BakeError(ExitCode::Internal, kStage, "", "the tile spans more than 2^24 lattice steps", tile);
   draco::Encoder encoder;
-  const float origin[3] = {static_cast<float>(q.origin[0]), static_cast<float>(q.origin[1]),
-                           static_cast<float>(q.origin[2])};
-  encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, q.bits, 3, origin,
-                                           static_cast<float>(q.rangeM));
+  encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, bits, 3, origin,
+                                           static_cast<float>(stepM * (std::ldexp(1.0, bits) - 1.0)));
   encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normalBits);
   encoder.SetSpeedOptions(encoding.dracoEncodingSpeed, encoding.dracoEncodingSpeed);
   const bool sequential = encoding.connectivity == DracoConnectivity::Sequential;
@@ -330,64 +368,129 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco round trip: ") + decoded.status().error_msg(), tile);
   const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
   const draco::PointAttribute* pos = back->GetAttributeByUniqueId(mesh.attribute(posId)->unique_id());
-  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
-                           std::numeric_limits<double>::max()};
-  std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
+  DracoPrimitive out;
+  out.bitstream.assign(buffer.data(), buffer.data() + buffer.size());
+  out.positions.resize(static_cast<std::size_t>(back->num_points()) * 3);
+  out.lo = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  out.hi = {-out.lo[0], -out.lo[1], -out.lo[2]};
   for (draco::PointIndex p(0); p < back->num_points(); ++p) {
-    float v[3];
+    float* v = &out.positions[p.value() * 3];
     pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
     for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], static_cast<double>(v[a]));
-      hi[a] = std::max(hi[a], static_cast<double>(v[a]));
+      out.lo[a] = std::min(out.lo[a], static_cast<double>(v[a]));
+      out.hi[a] = std::max(out.hi[a], static_cast<double>(v[a]));
     }
   }
-  const std::size_t points = back->num_points();
-  const std::vector<std::uint16_t> texcoords = texcoordsInDecodedOrder(*back, *pos, geometry, tile);
+  // Raises if a decoded position is not exactly a source lattice point.
+  std::vector<std::uint32_t> sourceOf;
+  out.texcoords = texcoordsInDecodedOrder(out.positions, geometry, tile, &sourceOf);
+  out.decodedIndexOfSource.assign(n, 0);
+  for (std::uint32_t d = 0; d < sourceOf.size(); ++d) out.decodedIndexOfSource[sourceOf[d]] = d;
+  out.faces = back->num_faces();
+  out.positionId = mesh.attribute(posId)->unique_id();
+  out.normalId = mesh.attribute(norId)->unique_id();
+  return out;
+}
 
-  // Binary chunk: the Draco bitstream, the texture coordinates, then the PNG, each 4-byte aligned.
-  std::vector<std::uint8_t> bin(buffer.data(), buffer.data() + buffer.size());
+// The skirt of a tile (schemas/tile-format.md, "Skirts"): below each edge of the surface a wall
+// `depthM` deep along the tile's up, its top the edge vertices, its bottom their copies lowered
+// (on the lattice), the border normals and texture coordinates copied. Two triangles per edge
+// segment; the skirt's material is double-sided, so the winding does not matter.
+TileGeometry makeSkirt(const TileGeometry& g, const TileLattice& lattice, double depthM) {
+  TileGeometry skirt;
+  skirt.range = g.range;
+  const Ecef up = lattice.enu.rotateToEcef({0, 0, 1});
+  for (const auto& edge : g.edges) {
+    if (edge.size() < 2) continue;
+    const auto first = static_cast<std::uint32_t>(skirt.positions.size() / 3);
+    for (const std::uint32_t v : edge) {
+      const float* p = &g.positions[static_cast<std::size_t>(v) * 3];
+      const Ecef low{lattice.origin.x + p[0] - depthM * up.x, lattice.origin.y + p[1] - depthM * up.y,
+                     lattice.origin.z + p[2] - depthM * up.z};
+      const auto q = latticeOffset(lattice, low);
+      skirt.positions.insert(skirt.positions.end(), {p[0], p[1], p[2], q[0], q[1], q[2]});
+      for (int copy = 0; copy < 2; ++copy) {
+        skirt.normals.insert(skirt.normals.end(), {g.normals[v * 3], g.normals[v * 3 + 1], g.normals[v * 3 + 2]});
+        skirt.texcoords.insert(skirt.texcoords.end(), {g.texcoords[v * 2], g.texcoords[v * 2 + 1]});
+      }
+    }
+    for (std::uint32_t k = 0; k + 1 < edge.size(); ++k) {
+      const std::uint32_t top = first + 2 * k, bottom = top + 1, nextTop = top + 2, nextBottom = top + 3;
+      skirt.indices.insert(skirt.indices.end(), {top, bottom, nextTop, nextTop, bottom, nextBottom});
+    }
+  }
+  return skirt;
+}
+
+// A Draco primitive's accessors (POSITION, NORMAL, TEXCOORD_0, indices) and its JSON, the
+// texture coordinates in a plain bufferView appended through `out`.
+json dracoPrimitiveJson(GltfAppender& out, json& doc, const DracoPrimitive& d, int material) {
+  const int bitstream = out.rawView(d.bitstream.data(), d.bitstream.size());
+  const int uvView = out.view(d.texcoords.data(), d.texcoords.size() * sizeof(std::uint16_t), kArrayBuffer);
+  const std::size_t points = d.positions.size() / 3;
+  auto& accessors = doc["accessors"];
+  const auto position = accessors.size();
+  accessors.push_back({{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", d.lo}, {"max", d.hi}});
+  accessors.push_back({{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}});
+  accessors.push_back({{"bufferView", uvView}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}});
+  accessors.push_back({{"componentType", kUint32}, {"count", d.faces * 3}, {"type", "SCALAR"}});
+  // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
+  // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
+  return {{"attributes", {{"POSITION", position}, {"NORMAL", position + 1}, {"TEXCOORD_0", position + 2}}},
+          {"indices", position + 3},
+          {"material", material},
+          {"mode", 4},
+          {"extensions",
+           {{"KHR_draco_mesh_compression",
+             {{"bufferView", bitstream}, {"attributes", {{"POSITION", d.positionId}, {"NORMAL", d.normalId}}}}}}}};
+}
+
+}  // namespace
+
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
+                       const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
+  const std::string tile = tileName(meta.address);
+  const DracoPrimitive surface = encodeDraco(geometry, lattice.stepM, encoding, tile);
+
+  // Binary chunk: the surface's Draco bitstream, its texture coordinates, the PNG, then the
+  // skirt, the tile edges, the landmarks and the roads, each aligned.
+  std::vector<std::uint8_t> bin(surface.bitstream.begin(), surface.bitstream.end());
   const std::size_t dracoLength = bin.size();
   bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
   const std::size_t uvOffset = bin.size();
-  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(texcoords.data());
-  bin.insert(bin.end(), uvBytes, uvBytes + texcoords.size() * sizeof(std::uint16_t));
+  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(surface.texcoords.data());
+  bin.insert(bin.end(), uvBytes, uvBytes + surface.texcoords.size() * sizeof(std::uint16_t));
   const std::size_t uvLength = bin.size() - uvOffset;
   bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
   const std::size_t pngOffset = bin.size();
   bin.insert(bin.end(), png.begin(), png.end());
+  const std::size_t points = surface.positions.size() / 3;
 
   json doc;
-  doc["asset"] = {{"version", "2.0"},
-                  {"generator", "clearroute-bake"},
-                  {"extras",
-                   {{"clearroute",
-                     {{"format_version", kTileFormatVersion},
-                      {"tile", {meta.address.x, meta.address.y}},
-                      {"bake_id", meta.bakeId},
-                      {"grid_range", {geometry.range.i0, geometry.range.j0, geometry.range.i1, geometry.range.j1}},
-                      {"filled_vertices", meta.filledVertices}}}}}};
-  doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  json meta3 = {{"format_version", kTileFormatVersion},
+                {"tile", {meta.address.x, meta.address.y}},
+                {"level", meta.address.level},
+                {"bake_id", meta.bakeId},
+                {"grid_range", {geometry.range.i0, geometry.range.j0, geometry.range.i1, geometry.range.j1}},
+                {"filled_vertices", meta.filledVertices},
+                {"geometric_error_m", meta.geometricErrorM},
+                {"frame",
+                 {{"kind", "ecef-offset"},
+                  {"ecef_origin_m", {lattice.origin.x, lattice.origin.y, lattice.origin.z}},
+                  {"lattice_step_m", lattice.stepM}}}};
+  if (meta.partial) meta3["partial"] = true;
+  doc["asset"] = {{"version", "2.0"}, {"generator", "clearroute-bake"}, {"extras", {{"clearroute", meta3}}}};
+  doc["extensionsUsed"] = {"KHR_draco_mesh_compression", "CESIUM_tile_edges"};
   doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   doc["scene"] = kViewScene;
   doc["scenes"] = {{{"name", "terrain and roads"}, {"nodes", {0}}}, {{"name", "landmarks"}, {"nodes", json::array()}}};
-  doc["nodes"] = {{{"name", "terrain " + tile}, {"mesh", 0}}};
-  json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
-  // TEXCOORD_0 is a plain accessor (KHR_draco_mesh_compression leaves attributes it does not
-  // list uncompressed), so the runtime never runs Draco's texture-coordinate decoder.
-  json dracoAttributes = {{"POSITION", mesh.attribute(posId)->unique_id()},
-                          {"NORMAL", mesh.attribute(norId)->unique_id()}};
-  doc["meshes"] = {{{"name", "terrain"},
-                    {"primitives",
-                     {{{"attributes", attributes},
-                       {"indices", 3},
-                       {"material", 0},
-                       {"mode", 4},
-                       {"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", dracoAttributes}}}}}}}}}};
+  doc["nodes"] = {{{"name", "tile " + tile}, {"matrix", uprightMatrix(lattice.enu)}, {"children", {1}}},
+                  {{"name", "terrain"}, {"mesh", 0}}};
   doc["accessors"] = {
-      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
+      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", surface.lo}, {"max", surface.hi}},
       {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}},
       {{"bufferView", 1}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}},
-      {{"componentType", kUint32}, {"count", back->num_faces() * 3}, {"type", "SCALAR"}},
+      {{"componentType", kUint32}, {"count", surface.faces * 3}, {"type", "SCALAR"}},
   };
   doc["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", dracoLength}},
                         {{"buffer", 0}, {"byteOffset", uvOffset}, {"byteLength", uvLength}, {"target", kArrayBuffer}},
@@ -396,25 +499,62 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   constexpr int kLinear = 9729, kClampToEdge = 33071;
   doc["samplers"] = {{{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", kClampToEdge}, {"wrapT", kClampToEdge}}};
   doc["textures"] = {{{"sampler", 0}, {"source", 0}}};
-  doc["materials"] = {{{"name", "terrain"},
-                       {"pbrMetallicRoughness",
-                        {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
+  const json pbr = {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
+  doc["materials"] = {{{"name", "terrain"}, {"pbrMetallicRoughness", pbr}},
+                      {{"name", "skirt"}, {"pbrMetallicRoughness", pbr}, {"doubleSided", true}}};
 
   GltfAppender appender(doc, bin);
+  // The tile's edges (CESIUM_tile_edges): indices of the surface's vertices along its west,
+  // south, east and north edges, in decoded order.
+  json edges = json::object();
+  const char* sides[4] = {"left", "bottom", "right", "top"};
+  for (std::size_t side = 0; side < 4; ++side) {
+    std::vector<std::uint32_t> idx;
+    for (const std::uint32_t v : geometry.edges[side]) idx.push_back(surface.decodedIndexOfSource[v]);
+    edges[sides[side]] = appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR");
+  }
+  json primitive = {{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}},
+                    {"indices", 3},
+                    {"material", 0},
+                    {"mode", 4},
+                    {"extensions",
+                     {{"KHR_draco_mesh_compression",
+                       {{"bufferView", 0}, {"attributes", {{"POSITION", surface.positionId}, {"NORMAL", surface.normalId}}}}},
+                      {"CESIUM_tile_edges", edges}}}};
+  json primitives = json::array({primitive});
+  if (encoding.skirtDepthM > 0) {
+    const TileGeometry skirt = makeSkirt(geometry, lattice, encoding.skirtDepthM);
+    if (!skirt.indices.empty())
+      primitives.push_back(dracoPrimitiveJson(appender, doc, encodeDraco(skirt, lattice.stepM, encoding, tile), 1));
+  }
+  doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
   appendOverlay(appender, overlay, encoding.roadDisplayLiftM);
   if (doc["scenes"][kDataScene]["nodes"].empty()) doc["scenes"].erase(kDataScene);  // no landmarks
-  const bool unlit = doc["materials"].size() > 1;
+  const bool unlit = doc["materials"].size() > 2;
   if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
   doc["buffers"] = {{{"byteLength", bin.size()}}};
 
   EncodedTile out;
   out.glb = composeGlb(doc.dump(), bin);
   out.vertices = points;
-  out.triangles = back->num_faces();
-  // glTF (x, y, z) = (e, u, -n).
-  out.minEnu = {lo[0], -hi[2], lo[1]};
-  out.maxEnu = {hi[0], -lo[2], hi[1]};
+  out.triangles = surface.faces;
+  out.bounds = tileBounds(surface.positions, lattice.enu);
   return out;
+}
+
+TileBounds tileBounds(std::span<const float> positions, const LocalFrame& enu) {
+  TileBounds b;
+  b.min = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  b.max = {-b.min[0], -b.min[1], -b.min[2]};
+  for (std::size_t v = 0; v + 2 < positions.size(); v += 3) {
+    const Enu e = enu.rotateFromEcef({positions[v], positions[v + 1], positions[v + 2]});
+    const double p[3] = {e.e, e.n, e.u};
+    for (int a = 0; a < 3; ++a) {
+      b.min[a] = std::min(b.min[a], p[a]);
+      b.max[a] = std::max(b.max[a], p[a]);
+    }
+  }
+  return b;
 }
 
 }  // namespace clearroute::bake

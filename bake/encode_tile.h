@@ -49,6 +49,9 @@ struct TileEncoding {
   /// Draco's delta prediction of octahedral normals. Off (PREDICTION_NONE, a standard bitstream
   /// option that every decoder reads) saves 8 % of decoding for +10 % Draco bytes.
   bool normalPrediction = false;
+  /// Depth of the skirt below the tile's edges, metres along its up (0: none); see
+  /// BakeSettings::skirtCells.
+  double skirtDepthM = 0;
   /// 0 (smallest) .. 10 (fastest). Measured on Andorra: 7 is 25 % faster than 5 at the same size;
   /// 9 and 10 switch off prediction schemes and grow tiles by 25 %. With sequential connectivity
   /// 7 and 10 give identical bytes.
@@ -67,10 +70,13 @@ struct TileMetadata {
   TileAddress address;
   std::string bakeId;
   std::int64_t filledVertices = 0;  ///< vertices of this tile whose height was interpolated into a void
+  double geometricErrorM = 0;       ///< measured vertical distance from level 0 (build_pyramid.h)
+  bool partial = false;             ///< plan_grid.h, build_pyramid.h
 };
 
-/// Everything a tile carries besides its terrain mesh, positions in ENU metres (runtime tile.h
-/// types, so the writer and the reader share one definition).
+/// Everything a tile carries besides its terrain mesh, positions in the tile's frame (ECEF-axis
+/// offsets from its lattice origin, metres; runtime tile.h types, so the writer and the reader
+/// share one definition).
 struct TileOverlay {
   std::vector<TerrainLandmarkPoint> terrainLandmarks;
   std::vector<RoadLandmarkPoint> roadLandmarks;
@@ -78,14 +84,24 @@ struct TileOverlay {
   std::vector<TileRoad> roads;
 };
 
+/// Bounds of a tile's decoded positions in its own ENU frame (TileLattice::enu, metres, relative
+/// to the lattice origin): what its 3D Tiles box is made from.
+struct TileBounds {
+  std::array<double, 3> min{}, max{};  ///< east, north, up
+};
+
+/// The bounds of positions given as ECEF-axis offsets, in `enu`'s axes. Pure.
+TileBounds tileBounds(std::span<const float> positions, const LocalFrame& enu);
+
 struct EncodedTile {
   std::vector<std::uint8_t> glb;
-  std::array<double, 3> minEnu{}, maxEnu{};  ///< bounds of the decoded positions, ENU metres
+  TileBounds bounds;  ///< of the decoded positions
   std::size_t vertices = 0, triangles = 0;
 };
 
-/// Builds the tile's GLB. Throws BakeError(Internal) if Draco fails.
-EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const Quantization& q,
+/// Builds the tile's GLB, positions on `lattice`. Throws BakeError(Internal) if Draco fails or
+/// does not give the lattice points back exactly.
+EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay = {});
 
 }  // namespace clearroute::bake

@@ -1,6 +1,7 @@
 #include "keep_tiles.h"
 
 #include "bake_error.h"
+#include "encode_tile.h"
 #include "write_file.h"
 
 #include <clearroute/glb.h>
@@ -24,11 +25,14 @@ namespace {
 
 constexpr const char* kStage = "keep_tiles";
 
-// The record of a tile that decodes, is the tile we want and carries `bakeId`.
+// The record of a tile that decodes, is the tile we want (in its own lattice frame) and carries
+// `bakeId`.
 std::optional<TileRecord> decodedRecord(const std::vector<std::uint8_t>& bytes, TileAddress address,
                                         const std::string& bakeId) {
   const auto tile = decodeTile(bytes);
-  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId) return std::nullopt;
+  if (!tile.ok() || tile.value->address != address || tile.value->bakeId != bakeId ||
+      tile.value->frame.kind != TileFrame::Kind::EcefOffset)
+    return std::nullopt;
   const auto glb = parseGlb(bytes);
   if (!glb.ok()) return std::nullopt;
   TileRecord record;
@@ -38,26 +42,23 @@ std::optional<TileRecord> decodedRecord(const std::vector<std::uint8_t>& bytes, 
   record.decodedBytes = tileByteSize(*tile.value);
   record.terrainLandmarks = static_cast<std::int64_t>(tile.value->terrainLandmarks.size());
   try {
-    record.filledVertices =
-        nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"]["filled_vertices"].get<std::int64_t>();
+    const auto meta = nlohmann::json::parse(glb.value->json)["asset"]["extras"]["clearroute"];
+    record.filledVertices = meta["filled_vertices"].get<std::int64_t>();
+    record.geometricErrorM = meta["geometric_error_m"].get<double>();
+    record.partial = meta.value("partial", false);
   } catch (const std::exception&) {
     return std::nullopt;
   }
-  // Bounds of the positions, which are ENU after decodeTile; the same floats the writer saw.
-  record.minEnu = {1e300, 1e300, 1e300};
-  record.maxEnu = {-1e300, -1e300, -1e300};
-  const auto& p = tile.value->positions;
-  for (std::size_t v = 0; v + 2 < p.size(); v += 3)
-    for (int a = 0; a < 3; ++a) {
-      record.minEnu[a] = std::min(record.minEnu[a], static_cast<double>(p[v + a]));
-      record.maxEnu[a] = std::max(record.maxEnu[a], static_cast<double>(p[v + a]));
-    }
+  // The same floats and the same frame the writer measured its bounds on.
+  record.origin = tile.value->frame.ecefOrigin;
+  record.bounds = tileBounds(tile.value->positions, LocalFrame(ecefToGeodetic(record.origin)));
+  record.triangles = static_cast<std::int64_t>(tile.value->triangleCount());
   return record;
 }
 
 std::string journalLine(const std::string& bakeId, TileAddress a, std::uint64_t bytes, const std::string& sha256) {
-  return bakeId + " " + std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(bytes) + " " + sha256 +
-         "\n";
+  return bakeId + " " + std::to_string(a.level) + " " + std::to_string(a.x) + " " + std::to_string(a.y) + " " +
+         std::to_string(bytes) + " " + sha256 + "\n";
 }
 
 }  // namespace
@@ -70,17 +71,19 @@ KeptTiles::KeptTiles(const Staging& staging, const std::string& bakeId, bool res
   for (std::string line; std::getline(journal, line);) {
     std::istringstream in(line);
     std::string id, sha;
-    int x = 0, y = 0;
+    int level = 0, x = 0, y = 0;
     std::uint64_t bytes = 0;
-    if (in >> id >> x >> y >> bytes >> sha && id == bakeId && isSha256Hex(sha)) staged_[{x, y}] = {bytes, sha};
+    if (in >> id >> level >> x >> y >> bytes >> sha && id == bakeId && isSha256Hex(sha))
+      staged_[{level, x, y}] = {bytes, sha};
   }
   // The previous bake: only when it is this bake id's, and only the tiles it records a hash of.
   const std::vector<std::uint8_t> text = readFileBytes(staging.outDir / "tileset.json");
   const auto tileset = parseTileset(std::string_view(reinterpret_cast<const char*>(text.data()), text.size()));
   if (!tileset.ok() || tileset.value->bakeId != bakeId) return;
-  for (const TilesetTile& t : tileset.value->tiles)
-    if ((t.bakeId.empty() || t.bakeId == bakeId) && !t.sha256.empty() && t.bytes > 0)
-      previous_[{t.address.x, t.address.y}] = {t.bytes, t.sha256};
+  for (const auto* list : {&tileset.value->tiles, &tileset.value->coarseTiles})
+    for (const TilesetTile& t : *list)
+      if ((t.bakeId.empty() || t.bakeId == bakeId) && !t.sha256.empty() && t.bytes > 0)
+        previous_[{t.address.level, t.address.x, t.address.y}] = {t.bytes, t.sha256};
 }
 
 std::optional<TileRecord> KeptTiles::verified(const std::filesystem::path& path, TileAddress address,
@@ -94,7 +97,7 @@ std::optional<TileRecord> KeptTiles::verified(const std::filesystem::path& path,
 }
 
 std::optional<TileRecord> KeptTiles::keep(TileAddress address) {
-  const Key key{address.x, address.y};
+  const Key key{address.level, address.x, address.y};
   const std::string file = tileName(address) + ".glb";
   const std::filesystem::path stagedPath = staging_.tilesDir() / file;
   if (const auto it = staged_.find(key); it != staged_.end())

@@ -16,7 +16,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
-#include <utility>
+#include <tuple>
 
 namespace clearroute::bake {
 
@@ -44,7 +44,7 @@ class KeptTiles {
     std::uint64_t bytes = 0;
     std::string sha256;
   };
-  using Key = std::pair<int, int>;
+  using Key = std::tuple<int, int, int>;  // level, x, y
   std::optional<TileRecord> verified(const std::filesystem::path& path, TileAddress address,
                                      const FileRecord& expected) const;
 

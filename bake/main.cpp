@@ -17,16 +17,20 @@ namespace {
 using namespace clearroute;
 
 void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
-  std::printf("clearroute-bake: %d tiles (%d written, %d kept) in %s, CRS %s, %lld grid vertices\n",
-              r.tilesTotal, r.tilesWritten, r.tilesResumed, (s.outDir / "tiles").c_str(), r.crsName.c_str(),
-              static_cast<long long>(r.gridVertices));
+  std::printf("clearroute-bake: %d tiles (%d written, %d kept; %d of level 0, %d partial; %d levels) in %s, CRS %s, "
+              "%lld grid vertices\n",
+              r.tilesTotal, r.tilesWritten, r.tilesResumed, r.levelZeroTiles, r.tilesPartial, r.levels,
+              (s.outDir / "tiles").c_str(), r.crsName.c_str(), static_cast<long long>(r.gridVertices));
   std::printf("  DEM under the baked area: %lld posts (of %lld in the file), %lld voids; %lld grid vertices filled by "
               "interpolation; heights %.1f .. %.1f m\n",
               static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceFilePosts),
               static_cast<long long>(r.sourceVoidPosts), static_cast<long long>(r.filledVertices), r.heightMinM,
               r.heightMaxM);
-  std::printf("  %.2f s, %.2f M grid vertices/s; %.1f MB of tiles written", r.seconds,
-              static_cast<double>(r.gridVertices) / r.seconds / 1e6, static_cast<double>(r.tileBytesWritten) / 1e6);
+  std::printf("  %.2f s, %.2f M grid vertices/s; %.1f MB of tiles written (tiles: %.1f MB level 0, %.1f MB levels 1 and "
+              "up)",
+              r.seconds, static_cast<double>(r.gridVertices) / r.seconds / 1e6,
+              static_cast<double>(r.tileBytesWritten) / 1e6, static_cast<double>(r.levelZeroBytes) / 1e6,
+              static_cast<double>(r.coarseBytes) / 1e6);
   if (r.routingGraphBytes > 0) std::printf(", %.1f MB routing graph", static_cast<double>(r.routingGraphBytes) / 1e6);
   std::printf("\n  %lld terrain landmarks\n", static_cast<long long>(r.terrainLandmarks));
   if (r.roadWays > 0)
@@ -74,8 +78,8 @@ int main(int argc, char** argv) {
   app.add_option("--grid", s.gridSpacingM, "grid spacing in metres")->capture_default_str();
   app.add_option("--crs", s.crs, "projected metric CRS, e.g. EPSG:32631 (default: UTM zone of the DEM centre)");
   app.add_option("--tile-cells", s.tileCells, "cells per tile side (1 .. 1024)")->capture_default_str();
-  app.add_option("--bbox", bbox, "bake only west,south,east,north (WGS84 degrees)")->delimiter(',')->expected(4);
-  app.add_option("--position-step", s.positionStepM, "Draco position quantisation step in metres (<= 0.5)")
+  app.add_option("--bbox", bbox, "bake only the tiles that meet west,south,east,north (WGS84 degrees)")->delimiter(',')->expected(4);
+  app.add_option("--position-step", s.positionStepM, "position lattice step in metres, a power of two <= 0.5")
       ->capture_default_str();
   app.add_option("--void-search", s.voidSearchCells, "largest void gap filled, in cells along each ray (0 .. 256)")
       ->capture_default_str();
@@ -90,6 +94,11 @@ int main(int argc, char** argv) {
       ->type_name("KEY VALUE");
   app.add_option("--tile-budget-mb", s.tileBudgetMb,
                  "warn about tiles that decode to more than this many MB (a runtime tile cache budget)")
+      ->capture_default_str();
+  app.add_option("--levels", s.levels, "levels of the pyramid (0: up to one tile; 1: level 0 only)")->capture_default_str();
+  std::string simplify = "meshopt";
+  app.add_option("--simplify", simplify, "how coarse levels are simplified: meshopt, openmesh or grid")
+      ->check(CLI::IsMember({"meshopt", "openmesh", "grid"}))
       ->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool noProgress = false;
@@ -141,6 +150,7 @@ int main(int argc, char** argv) {
     s.heights.minPlausibleM = plausible[0];
     s.heights.maxPlausibleM = plausible[1];
   }
+  s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
   s.progressBar = !noProgress;
   s.roadsPath = roads;
 

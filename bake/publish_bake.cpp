@@ -85,6 +85,8 @@ Staging prepareStaging(const std::filesystem::path& outDir, bool keepStaged) {
 void publishBake(const Staging& staging) {
   std::error_code ec;
   std::filesystem::remove(staging.dir / kJournalFileName, ec);
+  for (const auto& level : std::filesystem::directory_iterator(staging.tilesDir(), ec))  // tiles/{level}/
+    if (level.is_directory(ec)) syncDirectory(level.path());
   syncDirectory(staging.tilesDir());
   syncDirectory(staging.dir);
   std::filesystem::path previous;  // where the previous bake is once the new one is in place

@@ -83,7 +83,7 @@ target_link_libraries(clearroute_format PUBLIC clearroute_core
 
 # Floor 2, stream: fetchers (a directory, HTTP through libcurl) and the tile cache with its
 # prefetch threads.
-clearroute_add_library(stream src/stream/fetch.cpp src/stream/tile_cache.cpp)
+clearroute_add_library(stream src/stream/fetch.cpp src/stream/level_selection.cpp src/stream/tile_cache.cpp)
 target_link_libraries(clearroute_stream PUBLIC clearroute_format PRIVATE CURL::libcurl Threads::Threads)
 
 # Floor 2, nav: routes on the graph and from a head unit's polyline (GeoJSON, GPX through expat),

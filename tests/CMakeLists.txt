@@ -23,6 +23,7 @@ add_library(clearroute_test_support STATIC support/test_support.cpp support/proc
 target_include_directories(clearroute_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(clearroute_test_support PUBLIC
   CLEARROUTE_SHARED_DIR="${CLEARROUTE_SHARED_DIR}" CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}"
+  CLEARROUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CLEARROUTE_BAKE_EXE="$<TARGET_FILE:clearroute-bake>" CLEARROUTE_TEST_SUPPORT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/support")
 target_link_libraries(clearroute_test_support PUBLIC GTest::gtest GDAL::GDAL PRIVATE nlohmann_json::nlohmann_json)
 clearroute_set_warnings(clearroute_test_support)
@@ -97,10 +98,14 @@ set(ANDORRA_ROUTES "${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json")
 # Prefix of every real-data test: skips (exit 77) without the data, fails under CI=true.
 set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
                    --require ${ANDORRA_PBF} --require ${ANDORRA_ROUTES} --)
+# The bake writes into a fresh directory: the checks below compare whole trees.
+add_test(NAME andorra_bake_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${ANDORRA_OUT})
+set_tests_properties(andorra_bake_clean PROPERTIES FIXTURES_SETUP andorra_clean LABELS realdata)
 add_test(NAME andorra_bake
          COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF} --out ${ANDORRA_OUT}
                  --no-progress)
-set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra SKIP_RETURN_CODE 77 LABELS realdata)
+set_tests_properties(andorra_bake PROPERTIES FIXTURES_SETUP andorra FIXTURES_REQUIRED andorra_clean SKIP_RETURN_CODE 77
+                     LABELS realdata)
 
 # Built as a plain executable: its checks need the fixture's bake, so ctest runs it as one test.
 add_executable(test_bake_andorra bake/test_bake_andorra.cpp)
@@ -135,16 +140,25 @@ add_test(NAME andorra_tileset_schema
                  --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1
                  --extras-schema ${PROJECT_SOURCE_DIR}/schemas/tileset-extras.schema.json)
 add_test(NAME andorra_threejs_render
-         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/3_4.glb
-                 ${CLEARROUTE_TEST_SCRATCH}/andorra_3_4.png)
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/0/29_367.glb
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_0_29_367.png --min-coverage 0.15)
 # What viewers draw of a tile (three.js and CesiumJS, from straight above): roads continuous over
 # their terrain, no landmarks (tests/js/roads_continuous.mjs; docs/design/viewer-display.md).
 add_test(NAME andorra_viewers_roads
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/roads_continuous.mjs ${ANDORRA_OUT}
-                 tiles/3_4.glb --screenshots ${CLEARROUTE_TEST_SCRATCH}/andorra_viewers)
+                 tiles/0/29_367.glb --screenshots ${CLEARROUTE_TEST_SCRATCH}/andorra_viewers)
 set_tests_properties(andorra_viewers_roads PROPERTIES TIMEOUT 400)
 set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render andorra_viewers_roads
                      PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# The whole Andorra tileset in CesiumJS, offline, headless (tests/js/cesium_tileset.mjs): at the
+# default zoomTo view it settles, loads at most 1/4 of the level-0 bytes and shows no crack; the
+# same crack check at a near view over Andorra la Vella where levels 0 to 3 meet. 2-4 minutes
+# on software WebGL.
+add_test(NAME andorra_cesium_tileset
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/cesium_tileset.mjs ${ANDORRA_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_cesium.png --max-fraction 0.25 --near 1.53,42.50)
+set_tests_properties(andorra_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 700)
 
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
@@ -181,6 +195,7 @@ clearroute_add_gtest(test_tile_stream runtime/test_tile_stream.cpp LIBS clearrou
 # The HTTP client against the fault-injecting loopback server (support/fault_http_server.py).
 clearroute_add_gtest(test_fetch runtime/test_fetch.cpp LIBS clearroute::runtime clearroute_test_bake)
 clearroute_add_gtest(test_camera runtime/test_camera.cpp LIBS clearroute::runtime)
+clearroute_add_gtest(test_level_selection runtime/test_level_selection.cpp LIBS clearroute::runtime)
 clearroute_add_gtest(test_drive runtime/test_drive.cpp LIBS clearroute::runtime)
 
 # --- reference renderer and route visibility (render.h, visibility.h) ---
@@ -205,6 +220,11 @@ add_executable(measure_tile_bounds bench/measure_tile_bounds.cpp)
 target_link_libraries(measure_tile_bounds PRIVATE clearroute::runtime)
 target_compile_definitions(measure_tile_bounds PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(measure_tile_bounds)
+# Pyramid simplification compared by measured error per byte (docs/design/lod.md).
+add_executable(bench_lod bench/bench_lod.cpp)
+target_link_libraries(bench_lod PRIVATE clearroute_bake_core)
+target_compile_definitions(bench_lod PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_lod)
 add_executable(bench_decode bench/bench_decode.cpp)
 target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")

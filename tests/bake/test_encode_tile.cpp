@@ -4,6 +4,7 @@
 // node is in exactly one scene; and the runtime's reader still returns the exact road points and
 // every landmark.
 #include "encode_tile.h"
+#include "plan_grid.h"
 
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
@@ -11,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <set>
 #include <string>
 #include <vector>
@@ -20,46 +22,53 @@ using nlohmann::json;
 
 namespace {
 
-// One 50 m cell at 1200 m, two triangles, counter-clockwise seen from above (glTF: x east, y up,
-// z = -north).
+// The tile's frame: a lattice at whole metres near Andorra, the step of level 0.
+bake::TileLattice lattice() {
+  const LocalFrame enu(Geodetic{42.5, 1.5, 0});
+  const Ecef o = enu.toEcef({0, 0, 0});
+  bake::TileLattice l{{std::round(o.x), std::round(o.y), std::round(o.z)}, 1.0 / 128, LocalFrame(ecefToGeodetic(o))};
+  return l;
+}
+
+// A point given in the lattice's ENU, on the lattice (the tile frame's exact floats).
+std::array<float, 3> at(double e, double n, double u) {
+  const bake::TileLattice l = lattice();
+  return bake::latticeOffset(l, l.enu.toEcef({e, n, u}));
+}
+
+// One 50 m cell at 1200 m, two triangles, counter-clockwise seen from above.
 bake::TileGeometry oneCell() {
   bake::TileGeometry g;
   g.range = {0, 0, 1, 1};
-  g.positionsGltf = {0, 1200, 0, 50, 1200, 0, 0, 1200, -50, 50, 1200, -50};
-  g.normalsGltf = {0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0};
+  const bake::TileLattice l = lattice();
+  const Ecef up = l.enu.rotateToEcef({0, 0, 1});
+  for (const auto& [e, n] : {std::pair{0.0, 0.0}, {50.0, 0.0}, {0.0, 50.0}, {50.0, 50.0}}) {
+    const auto p = at(e, n, 1200);
+    g.positions.insert(g.positions.end(), p.begin(), p.end());
+    g.normals.insert(g.normals.end(), {static_cast<float>(up.x), static_cast<float>(up.y), static_cast<float>(up.z)});
+  }
   g.texcoords = {0.25f, 0.75f, 0.75f, 0.75f, 0.25f, 0.25f, 0.75f, 0.25f};
   g.indices = {0, 1, 2, 1, 3, 2};
+  g.edges = {std::vector<std::uint32_t>{0, 2}, {0, 1}, {1, 3}, {2, 3}};
   return g;
-}
-
-bake::Quantization quantization() {
-  bake::Quantization q;
-  q.bits = 16;
-  q.origin = {-1000, 0, -1000};
-  q.rangeM = q.stepM * 65535;
-  return q;
 }
 
 bake::TileOverlay overlay(bool landmarks) {
   bake::TileOverlay o;
   if (landmarks) {
-    o.terrainLandmarks.push_back({7, {10.0f, 20.0f, 1200.0f}, {1, 0, 0, 0x80000000u}});
-    o.roadLandmarks.push_back({8, {5.0f, 5.0f, 1200.0f}, RoadLandmarkKind::Junction, RoadClass::Primary, 11, 12, true});
-    o.roadLandmarks.push_back(
-        {9, {45.0f, 45.0f, 1200.0f}, RoadLandmarkKind::DeadEnd, RoadClass::Primary, 11, 13, true});
+    o.terrainLandmarks.push_back({7, at(10, 20, 1200), {1, 0, 0, 0x80000000u}});
+    o.roadLandmarks.push_back({8, at(5, 5, 1200), RoadLandmarkKind::Junction, RoadClass::Primary, 11, 12, true});
+    o.roadLandmarks.push_back({9, at(45, 45, 1200), RoadLandmarkKind::DeadEnd, RoadClass::Primary, 11, 13, true});
     o.landmarkLinks.push_back({0, 1});
   }
-  // Heights that a lift applied to the points themselves would not give back exactly.
-  o.roads.push_back(
-      {11, RoadClass::Primary, 0, {{5.0f, 5.0f, 1200.1234f}, {25.0f, 25.0f, 1199.9876f}, {45.0f, 45.0f, 1200.3333f}}});
-  o.roads.push_back({14, RoadClass::Service, 0, {{0.0f, 40.0f, 1200.0001f}, {50.0f, 40.0f, 1200.0002f}}});
+  o.roads.push_back({11, RoadClass::Primary, 0, {at(5, 5, 1200.1234), at(25, 25, 1199.9876), at(45, 45, 1200.3333)}});
+  o.roads.push_back({14, RoadClass::Service, 0, {at(0, 40, 1200.0001), at(50, 40, 1200.0002)}});
   return o;
 }
 
 std::vector<std::uint8_t> encode(const bake::TileOverlay& o) {
   const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G'};  // embedded as bytes; never decoded here
-  return bake::encodeTile(oneCell(), png, quantization(), bake::TileEncoding{}, {{0, 0}, std::string(64, 'a'), 0}, o)
-      .glb;
+  return bake::encodeTile(oneCell(), png, lattice(), bake::TileEncoding{}, {{0, 0}, std::string(64, 'a'), 0}, o).glb;
 }
 
 json tileJson(const std::vector<std::uint8_t>& glb) {
@@ -78,26 +87,42 @@ TEST(EncodeTile, ViewersDrawTerrainAndLiftedRoadsOnly) {
   const json doc = tileJson(encode(overlay(true)));
   ASSERT_EQ(doc["scene"], 0);
   ASSERT_EQ(doc["scenes"].size(), 2u);
+  // Each scene has one root, the upright matrix of the tile's frame; the meshes are its children.
   std::set<std::string> drawn, data;
   std::set<std::size_t> seen;
-  for (std::size_t s = 0; s < 2; ++s)
-    for (const auto& n : doc["scenes"][s]["nodes"]) {
-      const auto node = n.get<std::size_t>();
+  for (std::size_t s = 0; s < 2; ++s) {
+    ASSERT_EQ(doc["scenes"][s]["nodes"].size(), 1u);
+    const auto root = doc["scenes"][s]["nodes"][0].get<std::size_t>();
+    EXPECT_TRUE(seen.insert(root).second);
+    EXPECT_EQ(doc["nodes"][root]["matrix"], doc["nodes"][0]["matrix"]);
+    for (const auto& c : doc["nodes"][root]["children"]) {
+      const auto node = c.get<std::size_t>();
       EXPECT_TRUE(seen.insert(node).second) << "node " << node << " in two scenes";
       (s == 0 ? drawn : data).insert(meshName(doc, node));
     }
+  }
   EXPECT_EQ(seen.size(), doc["nodes"].size());  // no node outside the scenes: nothing unused
   EXPECT_EQ(drawn, (std::set<std::string>{"terrain", "roads_primary", "roads_service"}));
   EXPECT_EQ(data, (std::set<std::string>{"terrain_landmarks", "road_landmarks", "landmark_links"}));
   EXPECT_EQ(doc["scenes"][1]["name"], "landmarks");
   const double lift = bake::TileEncoding{}.roadDisplayLiftM;
   EXPECT_EQ(lift, 2.0);
+  // The lift is along the tile's up: after the root's matrix, [0, lift, 0] in glTF's y-up.
+  const json& m = doc["nodes"][0]["matrix"];
   for (std::size_t k = 0; k < doc["nodes"].size(); ++k) {
     const json& node = doc["nodes"][k];
-    if (meshName(doc, k).rfind("roads_", 0) == 0)
-      EXPECT_EQ(node["translation"], json::array({0.0, lift, 0.0})) << meshName(doc, k);
-    else
+    if (!node.contains("mesh")) continue;
+    if (meshName(doc, k).rfind("roads_", 0) == 0) {
+      ASSERT_TRUE(node.contains("translation")) << meshName(doc, k);
+      const json& t = node["translation"];
+      for (int r = 0; r < 3; ++r) {
+        double y = 0;
+        for (int c = 0; c < 3; ++c) y += m[c * 4 + r].get<double>() * t[c].get<double>();
+        EXPECT_NEAR(y, r == 1 ? lift : 0.0, 1e-9) << meshName(doc, k);
+      }
+    } else {
       EXPECT_FALSE(node.contains("translation")) << meshName(doc, k);
+    }
   }
 }
 
@@ -124,5 +149,6 @@ TEST(EncodeTile, TheReaderGetsTheExactRoadPointsAndEveryLandmark) {
 TEST(EncodeTile, WithoutLandmarksThereIsOneScene) {
   const json doc = tileJson(encode(overlay(false)));
   ASSERT_EQ(doc["scenes"].size(), 1u);
-  EXPECT_EQ(doc["scenes"][0]["nodes"].size(), doc["nodes"].size());
+  ASSERT_EQ(doc["scenes"][0]["nodes"].size(), 1u);
+  EXPECT_EQ(doc["nodes"][0]["children"].size() + 1, doc["nodes"].size());
 }

@@ -34,7 +34,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "measure_tile_bounds: %s: unreadable\n", entry.uri.c_str());
       return 1;
     }
-    const TileBox& b = entry.box;
+    // In the tile's own ENU frame (its transform), where its box is.
+    TileMesh m = *tile.value;
+    toLocalFrame(m, LocalFrame(ecefToGeodetic({entry.transform[12], entry.transform[13], entry.transform[14]})),
+                 ts.value->frame);
+    const TileBox& b = entry.localBox;
     auto excess = [&](const float* p) {
       double worst = 0;
       for (std::size_t k = 0; k < 3; ++k) {
@@ -43,7 +47,6 @@ int main(int argc, char** argv) {
       }
       return worst;
     };
-    const TileMesh& m = *tile.value;
     for (std::size_t v = 0; v < m.vertexCount(); ++v) terrain = std::max(terrain, excess(&m.positions[v * 3]));
     for (const auto& l : m.terrainLandmarks) own = std::max(own, excess(l.position.data()));
     for (const auto& l : m.roadLandmarks)

@@ -35,7 +35,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     tile = clearroute::decodeTile(bytes);
   } else {
     clearroute::TilesetTile entry;
-    entry.box = kLargeBox;
+    entry.box = entry.localBox = kLargeBox;  // in ECEF: format 4 tiles of the seeds are refused by it
+    entry.transform = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
     entry.bytes = size;
     tile = clearroute::decodeTilesetTile(bytes, entry, "");
   }

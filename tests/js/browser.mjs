@@ -7,6 +7,13 @@
 //   failed requests) ...
 //   await session.close();
 //
+//   await withBrowser({ routes, viewport, timeoutMs, name }, async (page, { problems, origin, server }) => ...)
+//   does the same around one function: `routes` maps URL prefixes ending in '/' to directories
+//   and exact paths to files; server.sent counts the bytes served per path (a Map).
+//
+// Only loopback is reachable: a request anywhere else (Cesium ion, imagery servers) is aborted and
+// reported in `problems`.
+//
 // On timeout or a signal the process exits at once: playwright-core's own exit handler kills the
 // browser it launched, ours (registered after it) removes the server and the temporary profile.
 
@@ -19,15 +26,19 @@ import { chromium } from 'playwright-core';
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const MIME = { '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/javascript', '.wasm': 'application/wasm',
                '.glb': 'model/gltf-binary', '.json': 'application/json', '.png': 'image/png',
-               '.bin': 'application/octet-stream', '.vert': 'text/plain', '.frag': 'text/plain' };
+               '.bin': 'application/octet-stream', '.vert': 'text/plain', '.frag': 'text/plain', '.css': 'text/css',
+               '.subtree': 'application/octet-stream', '.xml': 'application/xml' };
 
 // Serves the files under each root directory at its URL prefix ('/node_modules/' -> dir), and
-// exact paths in `files` ('/page.html' -> file). Nothing else; no directory listings.
+// exact paths in `files` ('/page.html' -> file). Nothing else; no directory listings. Counts the
+// bytes sent per path in server.sent.
 function serve(roots, files) {
+  const sent = new Map();
   const server = http.createServer((req, res) => {
     let file = null;
+    let pathname = '';
     try {
-      const pathname = decodeURIComponent(new URL(req.url, 'http://127.0.0.1').pathname);
+      pathname = decodeURIComponent(new URL(req.url, 'http://127.0.0.1').pathname);
       if (files[pathname]) file = files[pathname];
       for (const [prefix, root] of Object.entries(roots)) {
         if (file || !pathname.startsWith(prefix)) continue;
@@ -42,9 +53,11 @@ function serve(roots, files) {
         res.writeHead(404).end('not found');
         return;
       }
+      sent.set(pathname, (sent.get(pathname) ?? 0) + data.length);
       res.writeHead(200, { 'Content-Type': MIME[path.extname(file)] || 'application/octet-stream' }).end(data);
     });
   });
+  server.sent = sent;
   return new Promise((resolve, reject) => {
     server.once('error', reject);
     server.listen(0, '127.0.0.1', () => resolve(server));
@@ -89,10 +102,16 @@ export async function openBrowser({ roots = {}, files = {}, viewport = { width: 
   page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()}`));
   page.on('response', (r) => { if (r.status() >= 400) problems.push(`HTTP ${r.status()}: ${r.url()}`); });
   const port = server.address().port;
+  const origin = `http://127.0.0.1:${port}`;
+  await page.route('**/*', (route) =>
+    route.request().url().startsWith(origin)
+      ? route.continue()
+      : (problems.push(`off-line page asked for ${route.request().url()}`), route.abort()));
   return {
     page,
     problems,
-    url: (p) => `http://127.0.0.1:${port}${p}`,
+    server,
+    url: (p) => `${origin}${p}`,
     async close() {
       clearTimeout(watchdog);
       const closing = context?.close().catch(() => {});
@@ -101,4 +120,15 @@ export async function openBrowser({ roots = {}, files = {}, viewport = { width: 
       cleanupSync();
     },
   };
+}
+
+export async function withBrowser({ routes, timeoutMs, name, viewport = { width: 1024, height: 768 } }, fn) {
+  const roots = {}, files = {};
+  for (const [prefix, target] of Object.entries(routes)) (prefix.endsWith('/') ? roots : files)[prefix] = target;
+  const session = await openBrowser({ roots, files, viewport, timeoutMs, name });
+  try {
+    return await fn(session.page, { problems: session.problems, origin: session.url(''), server: session.server });
+  } finally {
+    await session.close();
+  }
 }

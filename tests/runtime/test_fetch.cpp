@@ -196,7 +196,7 @@ TEST(HttpFetch, ResponsesAreBoundedByTheTilesetsLargestTile) {
   ASSERT_TRUE(stream.ok()) << stream.errors.joinedErrors();
   const std::size_t limit = maxTileFileBytes((*stream.value)->tileset());
   EXPECT_LT(limit, std::size_t{1} << 20);
-  const TileAddress a{0, 0};
+  const TileAddress a = test::smallRegionTile(0, 0);
   const auto t0 = Clock::now();
   const auto r = (*stream.value)->acquire(std::span(&a, 1));
   EXPECT_LT(secondsSince(t0), 5.0);
@@ -274,7 +274,7 @@ TEST(HttpFetch, A404ServerIsAskedWithBackoffNotEveryFrame) {
   auto opened = TileStream::open(std::make_unique<HttpFetcher>(server.url() + "/status-404", quick()), o);
   ASSERT_TRUE(opened.ok()) << opened.errors.joinedErrors();
   auto& stream = *opened.value;
-  const TileAddress a{2, 1};
+  const TileAddress a = test::smallRegionTile(2, 1);
   int frames = 0, errors = 0;
   const auto end = Clock::now() + std::chrono::seconds(2);
   while (Clock::now() < end) {
@@ -282,7 +282,7 @@ TEST(HttpFetch, A404ServerIsAskedWithBackoffNotEveryFrame) {
     ++frames;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  const int requests = server.requests("/status-404/tiles/2_1.glb");
+  const int requests = server.requests("/status-404/tiles/" + tileName(a) + ".glb");
   EXPECT_GT(frames, 100);
   EXPECT_GE(requests, 4);
   EXPECT_LE(requests, 9);
@@ -291,9 +291,10 @@ TEST(HttpFetch, A404ServerIsAskedWithBackoffNotEveryFrame) {
 
 TEST(HttpFetch, TamperedTilesAreRejectedOverHttp) {
   const fs::path dir = servedDir();
-  auto bytes = test::readBytes(dir / "tiles" / "1_1.glb");
+  const std::string tampered = tileName(test::smallRegionTile(1, 1));
+  auto bytes = test::readBytes(dir / "tiles" / (tampered + ".glb"));
   bytes[bytes.size() / 2] ^= 0x01;
-  std::ofstream(dir / "tiles" / "1_1.glb", std::ios::binary | std::ios::trunc)
+  std::ofstream(dir / "tiles" / (tampered + ".glb"), std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   test::FaultHttpServer server(dir);
   ASSERT_TRUE(server.waitUntilUp());
@@ -301,10 +302,10 @@ TEST(HttpFetch, TamperedTilesAreRejectedOverHttp) {
   o.synchronous = true;
   auto stream = TileStream::open(makeFetcher(server.url()), o);
   ASSERT_TRUE(stream.ok()) << stream.errors.joinedErrors();
-  const std::vector<TileAddress> two = {{0, 1}, {1, 1}};
+  const std::vector<TileAddress> two = {test::smallRegionTile(0, 1), test::smallRegionTile(1, 1)};
   const auto r = (*stream.value)->acquire(two);
   EXPECT_EQ(r.tiles.size(), 1u);
   ASSERT_EQ(r.errors.errors.size(), 1u);
-  EXPECT_NE(r.errors.errors[0].find("tile 1_1 (tiles/1_1.glb): SHA-256 differs"), std::string::npos)
+  EXPECT_NE(r.errors.errors[0].find("tile " + tampered + " (tiles/" + tampered + ".glb): SHA-256 differs"), std::string::npos)
       << r.errors.errors[0];
 }

@@ -60,7 +60,7 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
     EXPECT_TRUE(tile.ok()) << t.uri << ": " << tile.errors.joinedErrors();
     EXPECT_EQ(ts.value->index.find(t.address), static_cast<std::int32_t>(&t - ts.value->tiles.data()));
   }
-  EXPECT_EQ(ts.value->index.find({5, 0}), -1);
+  EXPECT_EQ(ts.value->index.find(test::smallRegionTile(5, 0)), -1);
   EXPECT_EQ(maxTileFileBytes(*ts.value),
             2 * std::max_element(ts.value->tiles.begin(), ts.value->tiles.end(), [](const auto& a, const auto& b) {
                   return a.bytes < b.bytes;
@@ -154,7 +154,7 @@ TEST(TilesetReader, ImplausibleBoxesAndNumbersAreErrors) {
   };
   EXPECT_EQ(withBox({50, 0, 500, 50, 0, 0, 0, 50, 0, 0, 0, 10}), "");
   // Half-axes of 1e308 m would make the tile wanted by every frame.
-  EXPECT_NE(withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10}).find("tile 1_0: bounding box half-axis"),
+  EXPECT_NE(withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10}).find("tile 0/1_0: bounding box half-axis"),
             std::string::npos)
       << withBox({50, 0, 500, 1e308, 0, 0, 0, 50, 0, 0, 0, 10});
   EXPECT_NE(withBox({50, 0, 500, 0, 2e6, 0, 0, 50, 0, 0, 0, 10}).find("half-axis"), std::string::npos);
@@ -186,7 +186,7 @@ TEST(TilesetReader, AddressesOutsideTheGridOrTwiceAreErrors) {
   t["root"]["children"][3]["extras"]["clearroute"]["tile"] = {2, 1};
   EXPECT_NE(parseError(t.dump()).find("outside 0..1"), std::string::npos) << parseError(t.dump());
   t["root"]["children"][3]["extras"]["clearroute"]["tile"] = {0, 0};
-  EXPECT_NE(parseError(t.dump()).find("tile 0_0 is listed twice"), std::string::npos) << parseError(t.dump());
+  EXPECT_NE(parseError(t.dump()).find("tile 0/0_0 is listed twice"), std::string::npos) << parseError(t.dump());
   t["root"]["children"][3]["extras"]["clearroute"]["tile"] = {-1, 0};
   EXPECT_FALSE(parseError(t.dump()).empty());
 }
@@ -244,13 +244,11 @@ TEST(TileIndex, TilesAroundAndAlongEqualAScanOfEveryTile) {
       if (unit(rng) < 0.01) h = 6000;  // spanning
       if (unit(rng) < 0.05) h = 5;     // tiny
       const double r = 0.3 * unit(rng);
-      ts.tiles.push_back(
-          {{x, y},
-           "t",
-           {e, n, 0, h * std::cos(r), h * std::sin(r), 0, -h * std::sin(r), h * std::cos(r), 0, 0, 0, 10},
-           "",
-           "",
-           0});
+      TilesetTile t;
+      t.address = {x, y};
+      t.uri = "t";
+      t.box = {e, n, 0, h * std::cos(r), h * std::sin(r), 0, -h * std::sin(r), h * std::cos(r), 0, 0, 0, 10};
+      ts.tiles.push_back(t);
     }
   indexTiles(ts);
   EXPECT_FALSE(ts.index.spanning.empty());

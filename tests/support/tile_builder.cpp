@@ -187,7 +187,7 @@ std::string minimalTilesetJson(int tilesX, int tilesY, double tileEastM, double 
       {"root", {{"transform", transform}, {"geometricError", 100}, {"refine", "ADD"}, {"children", children}}},
       {"extras",
        {{"clearroute",
-         {{"format_version", kTileFormatVersion},
+         {{"format_version", kCraftedFormatVersion},
           {"bake_id", std::string(64, 'b')},
           {"frame", {{"origin", {{"lat_deg", 42.5}, {"lon_deg", 1.5}, {"height_m", 0}}}}},
           {"crs", {{"name", "EPSG:32631"}, {"wkt", "x"}}},

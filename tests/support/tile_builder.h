@@ -13,9 +13,13 @@
 
 namespace clearroute::test {
 
+/// The format crafted tiles and tilesets are written in: 3, the last whose positions are plain
+/// ENU of the tileset's frame (format 4's ECEF offsets are tested on real bakes).
+inline constexpr int kCraftedFormatVersion = 3;
+
 struct CraftedTile {
   TileAddress address;
-  int formatVersion = kTileFormatVersion;  ///< 1: TEXCOORD_0 inside the Draco data (raw floats too)
+  int formatVersion = kCraftedFormatVersion;  ///< 1: TEXCOORD_0 inside the Draco data (raw floats too)
   std::string bakeId = std::string(64, 'a');
   std::vector<float> positions;                        ///< ENU metres, 3 per vertex
   bool positionsAsBytes = false;                       ///< POSITION as Draco UINT8 values (not a glTF position type)

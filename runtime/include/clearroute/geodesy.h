@@ -43,6 +43,9 @@ class CLEARROUTE_CORE_EXPORT LocalFrame {
   [[nodiscard]] Geodetic toGeodetic(const Enu& p) const;
   [[nodiscard]] Ecef toEcef(const Enu& p) const;
   [[nodiscard]] Enu fromEcef(const Ecef& p) const;
+  /// A direction (no translation): ECEF axes to this frame's east, north, up, and back.
+  [[nodiscard]] Enu rotateFromEcef(const Ecef& v) const;
+  [[nodiscard]] Ecef rotateToEcef(const Enu& v) const;
   /// The 4x4 matrix taking ENU (metres) to ECEF (metres), column-major as in 3D Tiles.
   [[nodiscard]] std::array<double, 16> enuToEcefColumnMajor() const;
 
@@ -52,6 +55,19 @@ class CLEARROUTE_CORE_EXPORT LocalFrame {
   // Rows are the ECEF directions of east, north and up.
   std::array<std::array<double, 3>, 3> axes_{};
 };
+
+/// A 4x4 matrix, column-major as 3D Tiles and glTF store them: element (row r, column c) is
+/// m[c * 4 + r].
+using ColumnMajor4 = std::array<double, 16>;
+
+/// a * b (apply b first). Pure.
+CLEARROUTE_CORE_EXPORT ColumnMajor4 multiply(const ColumnMajor4& a, const ColumnMajor4& b);
+
+/// The inverse of a rigid transform (a rotation and a translation). Pure.
+CLEARROUTE_CORE_EXPORT ColumnMajor4 rigidInverse(const ColumnMajor4& m);
+
+/// m * (x, y, z, 1), the first three components. Pure.
+CLEARROUTE_CORE_EXPORT std::array<double, 3> transformPoint(const ColumnMajor4& m, const std::array<double, 3>& p);
 
 /// WGS84 geodetic to ECEF and back (GeographicLib). Thread-safe.
 CLEARROUTE_CORE_EXPORT Ecef geodeticToEcef(const Geodetic& g);

@@ -69,9 +69,6 @@ struct ScreenPoint {
 CLEARROUTE_CORE_EXPORT ScreenPoint projectToScreen(const CameraView& camera, const Enu& world);
 CLEARROUTE_CORE_EXPORT ScreenPoint projectToScreen(const CameraView& camera, const std::array<double, 3>& world);
 
-/// a * b (apply b first), column-major.
-CLEARROUTE_CORE_EXPORT Mat4 multiply(const Mat4& a, const Mat4& b);
-
 /// The eye depth of a world point: its distance in front of the camera along the view axis
 /// (metres, = -z in eye space). Negative behind the eye.
 CLEARROUTE_CORE_EXPORT double eyeDepthM(const CameraView& camera, const Enu& world);

@@ -46,6 +46,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -74,6 +75,10 @@ struct TileCacheOptions {
   double retryBackoffMaxMs = 30000;
   /// Largest tile file fetched, bytes; 0: maxTileFileBytes(tileset) (tileset.h).
   std::size_t maxTileBytes = 0;
+  /// Origin of the ENU frame every tile is moved into on load (toLocalFrame, tile.h), for
+  /// example near the car; empty: the tileset's own frame (TilesetInfo::frame), in which the
+  /// routing graph is stored too. tileset() then describes the tiles in this frame.
+  std::optional<Geodetic> frameOrigin;
 };
 
 /// Counters since open(). Plain value (a snapshot).
@@ -126,7 +131,9 @@ class CLEARROUTE_STREAM_EXPORT TileStream {
   TileStream(const TileStream&) = delete;
   TileStream& operator=(const TileStream&) = delete;
 
-  /// The parsed tileset. Immutable, so safe to read from any thread without locking.
+  /// The parsed tileset, in the stream's frame (TileCacheOptions::frameOrigin): its `frame` is
+  /// the frame of every tile the stream hands out, and its boxes are in it. Immutable, so safe
+  /// to read from any thread without locking.
   [[nodiscard]] const TilesetInfo& tileset() const;
 
   /// Queues tiles not in the cache for loading, behind tiles acquire() queued; tiles already in the
@@ -152,7 +159,8 @@ class CLEARROUTE_STREAM_EXPORT TileStream {
   std::unique_ptr<State> state_;
 };
 
-/// Tiles whose box (TilesetTile::box, ENU metres) comes within `radiusM` of `centre` in plan
+/// Level-0 tiles (TilesetInfo::tiles) whose box (TilesetTile::box, ENU metres) comes within
+/// `radiusM` of `centre` in plan
 /// (east, north), nearest first (ties by address). Pure; uses tileset.index, so its cost grows
 /// with the tiles near the circle, not with the tileset.
 CLEARROUTE_STREAM_EXPORT std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
@@ -168,7 +176,7 @@ struct FrameTiles {
 CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
                       double extraRadiusM);
 
-/// Tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
+/// Level-0 tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that
 /// reaches the tile, then by distance from that segment's start. For prefetching along a route.
 /// Pure; uses tileset.index like tilesAround().

@@ -33,8 +33,9 @@ inline constexpr int kMaxCellsPerIndexedTile = 64;
 /// Tiles by address (a dense table over the tile grid) and by plan position (a uniform grid of
 /// cells about one tile wide, each listing the tiles whose rectangle overlaps it).
 struct CLEARROUTE_FORMAT_EXPORT TileIndex {
-  std::array<int, 2> tileCount{};        ///< address table size: x in [0, tileCount[0]), y likewise
-  std::vector<std::int32_t> byAddress;   ///< y * tileCount[0] + x -> tile index, -1 for none
+  std::array<int, 2> firstTile{};        ///< address table origin (level 0 addresses)
+  std::array<int, 2> tileCount{};        ///< address table size: x in [firstTile[0], firstTile[0] + tileCount[0])
+  std::vector<std::int32_t> byAddress;   ///< (y - firstTile[1]) * tileCount[0] + x - firstTile[0] -> tile index, -1 for none
   std::vector<PlanRect> rects;           ///< per tile, in tileset order
   double originE = 0, originN = 0;       ///< south-west corner of cell (0, 0), ENU metres
   double cellM = 1;                      ///< cell side, metres
@@ -43,7 +44,7 @@ struct CLEARROUTE_FORMAT_EXPORT TileIndex {
   std::vector<std::uint32_t> cellTiles;  ///< tile indices, cell by cell (row-major, north rows last)
   std::vector<std::uint32_t> spanning;   ///< tiles over kMaxCellsPerIndexedTile cells
 
-  /// The index (into the tiles it was built from) of the tile at `a`, or -1.
+  /// The index (into the tiles it was built from) of the level-0 tile at `a`, or -1.
   [[nodiscard]] std::int32_t find(TileAddress a) const;
 
   /// Appends the indices of every tile whose rectangle may overlap `area`: those of the cells
@@ -52,11 +53,11 @@ struct CLEARROUTE_FORMAT_EXPORT TileIndex {
   void appendCandidates(const PlanRect& area, std::vector<std::uint32_t>& out) const;
 };
 
-/// Builds the index of tiles with these addresses and rectangles (same length), over an address
-/// grid of `tileCount` tiles. Addresses outside it, and later duplicates, are left out of the
-/// address table. Cost: O(tiles) time and memory (at most kMaxCellsPerIndexedTile entries per
+/// Builds the index of level-0 tiles with these addresses and rectangles (same length), over an
+/// address grid of `tileCount` tiles from `firstTile`. Addresses outside it, other levels and
+/// later duplicates are left out of the address table. Cost: O(tiles) time and memory (at most kMaxCellsPerIndexedTile entries per
 /// tile, and about four cells per tile).
 CLEARROUTE_FORMAT_EXPORT TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const PlanRect> rects,
-                         std::array<int, 2> tileCount);
+                                                  std::array<int, 2> firstTile, std::array<int, 2> tileCount);
 
 }  // namespace clearroute

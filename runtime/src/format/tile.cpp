@@ -194,9 +194,13 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
   return true;
 }
 
-std::vector<std::array<float, 3>> toEnuPoints(const std::vector<float>& gltf) {
+// Overlay points as the tile's frame holds them: format 3 stores them as they are (ECEF
+// offsets), formats 1 and 2 as glTF y-up ENU, turned back to z up here.
+std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
   std::vector<std::array<float, 3>> points(gltf.size() / 3);
-  for (std::size_t k = 0; k < points.size(); ++k) points[k] = {gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]};
+  for (std::size_t k = 0; k < points.size(); ++k)
+    points[k] = yUp ? std::array<float, 3>{gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]}
+                    : std::array<float, 3>{gltf[k * 3], gltf[k * 3 + 1], gltf[k * 3 + 2]};
   return points;
 }
 
@@ -209,6 +213,7 @@ std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) 
 // The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
 void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
   constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
+  const bool yUp = tile.formatVersion < 4;  // format 4 points are ECEF offsets
   if (!doc.contains("meshes")) return;
   for (const auto& mesh : doc["meshes"]) {
     const std::string name = mesh.value("name", std::string{});
@@ -226,7 +231,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
           !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
         errors.addError("tile: terrain landmark attributes disagree in count");
         return;
@@ -244,7 +249,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
         errors.addError("tile: road landmark attributes disagree in count");
         return;
@@ -269,7 +274,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
           !readAccessor(doc, bin, indices(), kUint32, 1, idx, errors))
         return;
-      const auto points = toEnuPoints(pos);
+      const auto points = framePoints(pos, yUp);
       if (b.size() != points.size() * 4 || info.size() != b.size()) {
         errors.addError("tile: road attributes disagree in count");
         return;
@@ -307,6 +312,29 @@ struct Bounds {
     return true;
   }
 };
+
+// The box in the frame of the tile's positions: as given for format 1 to 3 tiles (the tileset's
+// ENU); for a format 4 tile the axis-aligned box, along the ECEF axes, around the given box
+// placed in ECEF by its transform, shifted to the tile's lattice origin.
+std::optional<TileBox> boxInTileFrame(const std::optional<TileBoxInFrame>& bounds, const TileFrame& frame) {
+  if (!bounds || frame.kind != TileFrame::Kind::EcefOffset) return bounds ? std::optional(bounds->box) : std::nullopt;
+  const TileBox& b = bounds->box;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (int corner = 0; corner < 8; ++corner) {
+    std::array<double, 3> p{};
+    for (std::size_t a = 0; a < 3; ++a)
+      p[a] = b[a] + ((corner & 1) ? 1 : -1) * b[3 + a] + ((corner & 2) ? 1 : -1) * b[6 + a] +
+             ((corner & 4) ? 1 : -1) * b[9 + a];
+    const auto x = transformPoint(bounds->toEcef, p);
+    const double v[3] = {x[0] - frame.ecefOrigin.x, x[1] - frame.ecefOrigin.y, x[2] - frame.ecefOrigin.z};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], v[a]);
+      hi[a] = std::max(hi[a], v[a]);
+    }
+  }
+  return TileBox{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0,
+                 0,                   (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+}
 
 Bounds boundsOf(const std::optional<TileBox>& box, double marginM) {
   Bounds b;
@@ -350,7 +378,8 @@ bool checkFinite(std::span<const float> values, const char* what, ErrorList& err
 }
 
 // The guarantees of tile.h: every position finite and bounded, normals and uvs finite.
-bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBox>& box, ErrorList& errors) {
+bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>& bounds, ErrorList& errors) {
+  const std::optional<TileBox> box = boxInTileFrame(bounds, tile.frame);
   const char* terrainWhere = box ? "the tile's bounding box (plus 1 m)" : "the plausible coordinate range";
   const char* overlayWhere = box ? "the tile's bounding box (plus 1 km)" : "the plausible coordinate range";
   const Bounds terrain = boundsOf(box, kTileBoxMarginM), overlay = boundsOf(box, kOverlayBoxMarginM),
@@ -372,7 +401,34 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBox>& box, E
   return true;
 }
 
-void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox>& box, Result<TileMesh>& result) {
+
+// The grid vertices a tile covers, {i0, j0, i1, j1} (tile.h).
+void readGridRange(const json& meta, TileMesh& tile) {
+  const auto& g = meta.at("grid_range");
+  constexpr int kRange = 1 << 29;
+  for (std::size_t k = 0; k < 4; ++k) tile.gridRange[k] = jr::small(g.at(k), -kRange, kRange, "grid_range");
+}
+
+// Format 4: the tile's level, grid range and frame (schemas/tile-format.md, "Frames"). The ECEF
+// origin must be a finite point within 10,000 km of the earth's centre, whole metres.
+bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
+  tile.address.level = jr::small(meta.at("level"), 0, kMaxTileLevel, "tile level");
+  readGridRange(meta, tile);
+  const auto& o = meta.at("frame").at("ecef_origin_m");
+  tile.frame.kind = TileFrame::Kind::EcefOffset;
+  tile.frame.ecefOrigin = {jr::finite(o.at(0), "frame origin x"), jr::finite(o.at(1), "frame origin y"),
+                           jr::finite(o.at(2), "frame origin z")};
+  tile.frame.latticeStepM = jr::finite(meta.at("frame").at("lattice_step_m"), "lattice step");
+  const double r = std::hypot(tile.frame.ecefOrigin.x, tile.frame.ecefOrigin.y, tile.frame.ecefOrigin.z);
+  if (!(r < 1e7) || !(tile.frame.latticeStepM > 0 && tile.frame.latticeStepM < 1e3) ||
+      tile.gridRange[2] < tile.gridRange[0] || tile.gridRange[3] < tile.gridRange[1]) {
+    errors.addError("tile: the frame origin or grid range is not plausible");
+    return false;
+  }
+  return true;
+}
+
+void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
     result.errors.merge(glb.errors);
@@ -391,6 +447,8 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   tile.address = {jr::small(meta.at("tile").at(0), 0, 1 << 30, "tile x"),
                   jr::small(meta.at("tile").at(1), 0, 1 << 30, "tile y")};
   tile.bakeId = meta.value("bake_id", std::string{});
+  if (tile.formatVersion >= 4 && !readTileFrame(meta, tile, result.errors)) return;
+  if (tile.formatVersion < 4) readGridRange(meta, tile);
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
@@ -412,8 +470,9 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
   const auto& ids = draco.at("attributes");
   auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
-  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, true, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, true, tile.normals, result.errors, "NORMAL"))
+  const bool yUp = tile.formatVersion < 4;  // format 4 positions are ECEF offsets, kept as stored
+  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, yUp, tile.positions, result.errors, "POSITION") ||
+      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, yUp, tile.normals, result.errors, "NORMAL"))
     return;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
@@ -457,18 +516,58 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
     tile.texturePng.assign(png.begin(), png.end());
   }
   decodeOverlay(doc, glb.value->bin, tile, result.errors);
-  if (result.errors.hasErrors() || !checkDecodedTile(tile, box, result.errors)) return;
+  if (result.errors.hasErrors() || !checkDecodedTile(tile, bounds, result.errors)) return;
   result.value = std::move(tile);
+}
+
+// Applies `point` to every position of the tile (terrain, landmarks, roads) and `vector` to
+// every normal, in place.
+template <typename Point, typename Vector>
+void forEachPoint(TileMesh& t, const Point& point, const Vector& vector) {
+  for (std::size_t k = 0; k + 2 < t.positions.size(); k += 3) point(&t.positions[k]);
+  for (std::size_t k = 0; k + 2 < t.normals.size(); k += 3) vector(&t.normals[k]);
+  for (auto& l : t.terrainLandmarks) point(l.position.data());
+  for (auto& l : t.roadLandmarks) point(l.position.data());
+  for (auto& r : t.roads)
+    for (auto& p : r.points) point(p.data());
 }
 
 }  // namespace
 
-std::string tileName(TileAddress a) { return std::to_string(a.x) + "_" + std::to_string(a.y); }
+std::string tileName(TileAddress a) {
+  return std::to_string(a.level) + "/" + std::to_string(a.x) + "_" + std::to_string(a.y);
+}
 
-Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, const std::optional<TileBox>& box) {
+void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilesetFrame) {
+  auto store = [](float* p, const Enu& e) {
+    p[0] = static_cast<float>(e.e);
+    p[1] = static_cast<float>(e.n);
+    p[2] = static_cast<float>(e.u);
+  };
+  if (tile.frame.kind == TileFrame::Kind::EcefOffset) {
+    // Exact ECEF (a lattice origin plus a lattice offset: no rounding), then the target frame.
+    const Ecef o = tile.frame.ecefOrigin;
+    forEachPoint(
+        tile, [&](float* p) { store(p, to.fromEcef({o.x + p[0], o.y + p[1], o.z + p[2]})); },
+        [&](float* n) { store(n, to.rotateFromEcef({n[0], n[1], n[2]})); });
+  } else {
+    const LocalFrame from(tile.frame.enuOrigin.value_or(tilesetFrame.origin()));
+    const Geodetic& a = from.origin();
+    const Geodetic& b = to.origin();
+    if (a.latDeg != b.latDeg || a.lonDeg != b.lonDeg || a.heightM != b.heightM) {
+      forEachPoint(
+          tile, [&](float* p) { store(p, to.fromEcef(from.toEcef({p[0], p[1], p[2]}))); },
+          [&](float* n) { store(n, to.rotateFromEcef(from.rotateToEcef({n[0], n[1], n[2]}))); });
+    }
+  }
+  tile.frame.kind = TileFrame::Kind::Enu;
+  tile.frame.enuOrigin = to.origin();
+}
+
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, const std::optional<TileBoxInFrame>& bounds) {
   Result<TileMesh> result;
   try {
-    decodeInto(glb, box, result);
+    decodeInto(glb, bounds, result);
   } catch (const std::exception& e) {
     // nlohmann::json reports missing keys and wrong types by throwing; we turn that into data.
     result.value.reset();

@@ -30,9 +30,10 @@ PlanRect planRectOfBox(const TileBox& b) {
 }
 
 std::int32_t TileIndex::find(TileAddress a) const {
-  if (a.x < 0 || a.y < 0 || a.x >= tileCount[0] || a.y >= tileCount[1]) return -1;
+  const std::int64_t x = std::int64_t{a.x} - firstTile[0], y = std::int64_t{a.y} - firstTile[1];
+  if (a.level != 0 || x < 0 || y < 0 || x >= tileCount[0] || y >= tileCount[1]) return -1;
   const std::size_t slot =
-      static_cast<std::size_t>(a.y) * static_cast<std::size_t>(tileCount[0]) + static_cast<std::size_t>(a.x);
+      static_cast<std::size_t>(y) * static_cast<std::size_t>(tileCount[0]) + static_cast<std::size_t>(x);
   return slot < byAddress.size() ? byAddress[slot] : -1;
 }
 
@@ -55,20 +56,21 @@ void TileIndex::appendCandidates(const PlanRect& area, std::vector<std::uint32_t
 }
 
 TileIndex buildTileIndex(std::span<const TileAddress> addresses, std::span<const PlanRect> rects,
-                         std::array<int, 2> tileCount) {
+                         std::array<int, 2> firstTile, std::array<int, 2> tileCount) {
   TileIndex index;
   const std::size_t n = std::min(addresses.size(), rects.size());
   index.rects.assign(rects.begin(), rects.begin() + static_cast<std::ptrdiff_t>(n));
 
   // Address table. The tileset reader has checked that tileCount is within its tile cap.
   if (tileCount[0] > 0 && tileCount[1] > 0) {
+    index.firstTile = firstTile;
     index.tileCount = tileCount;
     index.byAddress.assign(static_cast<std::size_t>(tileCount[0]) * static_cast<std::size_t>(tileCount[1]), -1);
     for (std::size_t t = 0; t < n; ++t) {
-      const TileAddress a = addresses[t];
-      if (a.x < 0 || a.y < 0 || a.x >= tileCount[0] || a.y >= tileCount[1]) continue;
-      auto& entry = index.byAddress[static_cast<std::size_t>(a.y) * static_cast<std::size_t>(tileCount[0]) +
-                                    static_cast<std::size_t>(a.x)];
+      const std::int64_t x = std::int64_t{addresses[t].x} - firstTile[0], y = std::int64_t{addresses[t].y} - firstTile[1];
+      if (addresses[t].level != 0 || x < 0 || y < 0 || x >= tileCount[0] || y >= tileCount[1]) continue;
+      auto& entry = index.byAddress[static_cast<std::size_t>(y) * static_cast<std::size_t>(tileCount[0]) +
+                                    static_cast<std::size_t>(x)];
       if (entry < 0) entry = static_cast<std::int32_t>(t);
     }
   }

@@ -118,17 +118,6 @@ ScreenPoint projectToScreen(const CameraView& camera, const Enu& world) {
   return projectToScreen(camera, V3{world.e, world.n, world.u});
 }
 
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-  Mat4 m{};
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[static_cast<std::size_t>(k * 4 + r)] * b[static_cast<std::size_t>(c * 4 + k)];
-      m[static_cast<std::size_t>(c * 4 + r)] = s;
-    }
-  return m;
-}
-
 double eyeDepthM(const CameraView& c, const Enu& p) {
   const Mat4& v = c.view;
   return -(v[2] * p.e + v[6] * p.n + v[10] * p.u + v[14]);

@@ -20,8 +20,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Level (5 bits: kMaxTileLevel is 24), then x and y, 29 bits each with their sign: far beyond any
+// address a tileset can hold (2^28 tiles of 256 cells of 1 m along an axis).
 std::uint64_t key(TileAddress a) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 32) | static_cast<std::uint32_t>(a.y);
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
+         (static_cast<std::uint64_t>(a.y) & kMask);
 }
 
 double msSince(Clock::time_point t0) {
@@ -52,15 +56,16 @@ struct Entry {
   bool permanent = false;                     // Failed: never retried (larger than the budget)
 };
 
-// Fetch, check and decode one tile, no lock held. Never throws.
+// Fetch, check and decode one tile and move it into the stream's frame, no lock held. Never throws.
 Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile, const std::string& tilesetBakeId,
-                          std::size_t maxBytes) {
+                          std::size_t maxBytes, const LocalFrame& frame, const LocalFrame& tilesetFrame) {
   const std::string name = "tile " + tileName(tile.address) + " (" + tile.uri + ")";
   try {
     auto bytes = fetcher.fetch(tile.uri, maxBytes);
     if (!bytes.ok()) return Result<TileMesh>::failure(name + ": " + bytes.errors.joinedErrors());
     auto mesh = decodeTilesetTile(*bytes.value, tile, tilesetBakeId);
     if (!mesh.ok()) return Result<TileMesh>::failure(name + ": " + mesh.errors.joinedErrors());
+    toLocalFrame(*mesh.value, frame, tilesetFrame);
     return mesh;
   } catch (const std::exception& e) {  // bad_alloc on absurd sizes: reported, not thrown
     return Result<TileMesh>::failure(name + ": " + e.what());
@@ -142,8 +147,10 @@ std::size_t tileByteSize(const TileMesh& t) {
 struct TileStream::State {
   std::unique_ptr<Fetcher> fetcher;
   TileCacheOptions options;
-  TilesetInfo tileset;
+  TilesetInfo tileset;           // in the stream's frame
+  LocalFrame tilesetFrame;       // the frame tileset.json states (format 1 to 3 tiles are in it)
   std::size_t maxTileBytes = 0;  // largest tile file fetched
+  std::unordered_map<std::uint64_t, const TilesetTile*> coarseIndex;  // levels 1 and up
 
   // Guarded by `mutex`.
   mutable std::mutex mutex;
@@ -158,13 +165,19 @@ struct TileStream::State {
   std::vector<std::thread> threads;
 
   const TilesetTile* find(TileAddress a) const {
+    if (a.level > 0) {
+      const auto it = coarseIndex.find(key(a));
+      return it == coarseIndex.end() ? nullptr : it->second;
+    }
     const std::int32_t i = tileset.index.find(a);
     return i < 0 ? nullptr : &tileset.tiles[static_cast<std::size_t>(i)];
   }
 
   void touch(Entry& e) { lru.splice(lru.begin(), lru, e.lru); }
 
-  Result<TileMesh> load(const TilesetTile& tile) { return loadTile(*fetcher, tile, tileset.bakeId, maxTileBytes); }
+  Result<TileMesh> load(const TilesetTile& tile) {
+    return loadTile(*fetcher, tile, tileset.bakeId, maxTileBytes, tileset.frame, tilesetFrame);
+  }
 
   void fail(Entry& e, ErrorList errors, bool permanent) {
     e.state = LoadState::Failed;
@@ -300,8 +313,10 @@ Result<std::unique_ptr<TileStream>> TileStream::open(std::unique_ptr<Fetcher> fe
     auto state = std::make_unique<State>();
     state->fetcher = std::move(fetcher);
     state->options = options;
-    state->tileset = std::move(*info.value);
+    state->tilesetFrame = info.value->frame;
+    state->tileset = options.frameOrigin ? inFrame(*info.value, LocalFrame(*options.frameOrigin)) : std::move(*info.value);
     state->maxTileBytes = options.maxTileBytes > 0 ? options.maxTileBytes : maxTileFileBytes(state->tileset);
+    for (const TilesetTile& t : state->tileset.coarseTiles) state->coarseIndex.emplace(key(t.address), &t);
     R result;
     result.errors = info.errors;  // warnings
     std::unique_ptr<TileStream> stream(new TileStream(std::move(state)));

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   const Ecef e = geodeticToEcef({0, 0, 0});                                  // core
   check(std::abs(e.x - 6378137.0) < 1e-6, "geodeticToEcef");
   check(perspective(45, 4.0 / 3, 10, 1000)[11] == -1, "perspective");         // core
-  check(tileName({3, 4}) == "3_4" && roadClassName(RoadClass::Primary) == "primary", "format");
+  check(tileName({3, 4, 0}) == "0/3_4" && roadClassName(RoadClass::Primary) == "primary", "format");
   check(!makeFetcher("/nonexistent")->fetch("tileset.json").ok(), "stream");  // stream
   check(!validate(NavCameraOptions{}).hasErrors(), "nav");                  // nav
   check(!validate(DeformOptions{}).hasErrors(), "deform");                  // deform
