@@ -34,9 +34,18 @@ std::string foreignEntry(const std::filesystem::path& outDir) {
     if (isTemporary(name) || name == kJournalFileName) continue;
     if ((name == "tileset.json" || name == kRoutingGraphFileName) && entry.is_regular_file()) continue;
     if (name == "tiles" && entry.is_directory()) {
-      for (const auto& tile : std::filesystem::directory_iterator(entry.path())) {
-        const std::string t = tile.path().filename().string();
-        if (!(tile.is_regular_file() && (t.ends_with(".glb") || isTemporary(t)))) return "tiles/" + t;
+      // tiles/{level}/{x}_{y}.glb (format 4), or tiles/{x}_{y}.glb of a format 1 to 3 bake.
+      for (const auto& item : std::filesystem::directory_iterator(entry.path())) {
+        const std::string t = item.path().filename().string();
+        const bool level = item.is_directory() && !t.empty() && t.find_first_not_of("0123456789") == std::string::npos;
+        if (level) {
+          for (const auto& tile : std::filesystem::directory_iterator(item.path())) {
+            const std::string f = tile.path().filename().string();
+            if (!(tile.is_regular_file() && (f.ends_with(".glb") || isTemporary(f)))) return "tiles/" + t + "/" + f;
+          }
+        } else if (!(item.is_regular_file() && (t.ends_with(".glb") || isTemporary(t)))) {
+          return "tiles/" + t;
+        }
       }
       continue;
     }

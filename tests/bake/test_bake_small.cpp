@@ -300,7 +300,9 @@ TEST(BakeSmall, ResumeKeepsCompleteTilesAndRebakesBrokenOnes) {
 TEST(BakeSmall, ResumeRebakesATileThatDecodesButDiffersFromItsRecord) {
   auto s = bakeWholeSurface("bake_resume_flipped");
   const auto dir = s.outDir.parent_path();
-  const auto path = dir / "out" / "tiles" / "1_1.glb";
+  const Baked b = load(dir / "out");
+  ASSERT_GE(b.tileset.tiles.size(), 2u);
+  const auto path = dir / "out" / b.tileset.tiles[1].uri;
   const auto original = test::readBytes(path);
   auto flipped = original;
   const std::string idat = "IDAT";

@@ -192,7 +192,7 @@ TEST(TileReader, DamagedJsonIsAnError) {
            {"\"componentType\":5123,\"count\":529", "\"componentType\":5123.0,\"count\":529"},
            {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":2.5"},
            {"\"bufferView\":0", "\"bufferView\":1e30"},
-           {"\"tile\":[0,0]", "\"tile\":[1e99,0]"}}) {
+           {"\"tile\":[29,367]", "\"tile\":[1e99,367]"}}) {
     std::string bad = json;
     const auto at = bad.find(from);
     ASSERT_NE(at, std::string::npos) << from;

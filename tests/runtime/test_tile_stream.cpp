@@ -259,7 +259,7 @@ TEST(TileStream, FailedTilesBackOffExponentially) {
   // A missing tile asked for by every frame: fetched at 0, 0.1, 0.3, 0.7, 1.1, 1.5, 1.9 s (backoff
   // 100 ms doubling to 400 ms), not 200 times as before the backoff.
   const fs::path dir = bakeSmall("backoff");
-  fs::remove(dir / "tiles" / "1_1.glb");
+  fs::remove(tilePath(dir, at(1, 1)));
   for (const bool synchronous : {true, false}) {
     SCOPED_TRACE(synchronous ? "synchronous" : "loader thread");
     TileCacheOptions o;
@@ -281,7 +281,7 @@ TEST(TileStream, FailedTilesBackOffExponentially) {
       ++frames;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    const int n = fetches.count("tiles/1_1.glb");
+    const int n = fetches.count("tiles/" + tileName(at(1, 1)) + ".glb");
     EXPECT_GT(frames, 100);
     EXPECT_GE(n, 4);       // it is retried...
     EXPECT_LE(n, 9);       // ...but not every frame
@@ -292,7 +292,7 @@ TEST(TileStream, FailedTilesBackOffExponentially) {
 
 TEST(TileStream, ATileLargerThanTheBudgetIsOneErrorAndNeverDecodedAgain) {
   const fs::path dir = bakeSmall("overbudget");
-  const auto one = decodeTile(test::readBytes(dir / "tiles" / "1_1.glb"));
+  const auto one = decodeTile(test::readBytes(tilePath(dir, at(1, 1))));
   ASSERT_TRUE(one.ok());
   for (const bool synchronous : {true, false}) {
     SCOPED_TRACE(synchronous ? "synchronous" : "loader thread");
@@ -316,7 +316,7 @@ TEST(TileStream, ATileLargerThanTheBudgetIsOneErrorAndNeverDecodedAgain) {
     ASSERT_EQ(all.errors.size(), 1u) << all.joinedErrors();
     EXPECT_NE(all.errors[0].find("tile " + tileName(at(1, 1)) + " decodes to"), std::string::npos) << all.errors[0];
     EXPECT_NE(all.errors[0].find("more than the cache budget of"), std::string::npos) << all.errors[0];
-    EXPECT_EQ(fetches.count("tiles/1_1.glb"), 1);  // remembered, not re-decoded in a loop
+    EXPECT_EQ(fetches.count("tiles/" + tileName(at(1, 1)) + ".glb"), 1);  // remembered, not re-decoded in a loop
     EXPECT_EQ(stream->stats().failed, 1u);
     EXPECT_EQ(stream->stats().bytes, 0u);
   }
@@ -342,16 +342,23 @@ TEST(TileStream, TamperedMixedUpAndForeignTilesAreRejected) {
   const fs::path dir = bakeSmall("integrity");
   // 0_0: one byte of its texture changed (it still decodes); 1_0: a copy of 2_0 (mixed up);
   // 3_0: carries another bake's id (the tileset's hash updated to match, so only bake_id differs).
-  auto bytes = test::readBytes(dir / "tiles" / "0_0.glb");
+  auto bytes = test::readBytes(tilePath(dir, at(0, 0)));
   bytes[bytes.size() - 40] ^= 0x20;
-  std::ofstream(dir / "tiles" / "0_0.glb", std::ios::binary | std::ios::trunc)
+  std::ofstream(tilePath(dir, at(0, 0)), std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   EXPECT_TRUE(decodeTile(bytes).ok()) << "the tampering must be invisible to the decoder";
-  fs::copy_file(dir / "tiles" / "2_0.glb", dir / "tiles" / "1_0.glb", fs::copy_options::overwrite_existing);
+  fs::copy_file(tilePath(dir, at(2, 0)), tilePath(dir, at(1, 0)), fs::copy_options::overwrite_existing);
   nlohmann::json doc = nlohmann::json::parse(test::readText(dir / "tileset.json"));
-  for (auto& child : doc["root"]["children"])
-    if (child["extras"]["clearroute"]["tile"] == nlohmann::json::array({at(3, 0).x, at(3, 0).y}))
-      child["content"]["extras"]["clearroute"]["bake_id"] = std::string(64, 'e');
+  std::vector<nlohmann::json*> nodes = {&doc["root"]};  // every node of the pyramid
+  while (!nodes.empty()) {
+    nlohmann::json& node = *nodes.back();
+    nodes.pop_back();
+    if (node.contains("content") && node["extras"]["clearroute"]["level"] == 0 &&
+        node["extras"]["clearroute"]["tile"] == nlohmann::json::array({at(3, 0).x, at(3, 0).y}))
+      node["content"]["extras"]["clearroute"]["bake_id"] = std::string(64, 'e');
+    if (node.contains("children"))
+      for (auto& child : node["children"]) nodes.push_back(&child);
+  }
   std::ofstream(dir / "tileset.json", std::ios::trunc) << doc.dump(1);
 
   TileCacheOptions o;
@@ -382,7 +389,8 @@ TEST(TileStream, BakeWarnsAboutTilesOverItsBudget) {
   s.tileBudgetMb = 1e9;
   EXPECT_TRUE(bake::runBake(s).warnings.empty());
   std::vector<std::pair<std::size_t, std::string>> sizes;
-  for (const auto& e : fs::directory_iterator(s.outDir / "tiles")) {
+  for (const auto& e : fs::recursive_directory_iterator(s.outDir / "tiles")) {
+    if (!e.is_regular_file()) continue;
     const auto t = decodeTile(test::readBytes(e.path()));
     ASSERT_TRUE(t.ok());
     sizes.emplace_back(tileByteSize(*t.value), tileName(t.value->address));

@@ -71,7 +71,14 @@ TEST(TilesetReader, TilesetsWithoutIntegrityRecordsStillLoad) {
   // The compatibility promise: tilesets baked before the per-tile record (no content.extras).
   const fs::path dir = bakeSmall("old");
   json doc = json::parse(test::readText(dir / "tileset.json"));
-  for (auto& child : doc["root"]["children"]) child["content"].erase("extras");
+  std::vector<json*> nodes = {&doc["root"]};  // every node of the pyramid
+  while (!nodes.empty()) {
+    json& node = *nodes.back();
+    nodes.pop_back();
+    if (node.contains("content")) node["content"].erase("extras");
+    if (node.contains("children"))
+      for (auto& child : node["children"]) nodes.push_back(&child);
+  }
   std::ofstream(dir / "tileset.json", std::ios::trunc) << doc.dump(1);
   const auto ts = parseTileset(doc.dump());
   ASSERT_TRUE(ts.ok()) << ts.errors.joinedErrors();

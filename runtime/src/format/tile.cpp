@@ -448,7 +448,7 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
                   jr::small(meta.at("tile").at(1), 0, 1 << 30, "tile y")};
   tile.bakeId = meta.value("bake_id", std::string{});
   if (tile.formatVersion >= 4 && !readTileFrame(meta, tile, result.errors)) return;
-  if (tile.formatVersion < 4) readGridRange(meta, tile);
+  if (tile.formatVersion < 4 && meta.contains("grid_range")) readGridRange(meta, tile);
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
