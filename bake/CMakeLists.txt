@@ -21,6 +21,11 @@ add_library(clearroute_bake_core STATIC
   build_pyramid.cpp
   write_routing_graph.cpp
   write_tileset.cpp
+  geographic_quadtree.cpp
+  cut_terrain.cpp
+  build_terrain_levels.cpp
+  encode_quantized_mesh.cpp
+  write_cesium_terrain.cpp
   write_file.cpp
   checksum.cpp
   progress.cpp

@@ -6,6 +6,8 @@
 #include "bake_error.h"
 #include "build_mesh.h"
 #include "build_pyramid.h"
+#include "build_terrain_levels.h"
+#include "cut_terrain.h"
 #include "checksum.h"
 #include "encode_tile.h"
 #include "fill_voids.h"
@@ -17,6 +19,7 @@
 #include "progress.h"
 #include "sample_dem.h"
 #include "write_file.h"
+#include "write_cesium_terrain.h"
 #include "write_tileset.h"
 
 #include <clearroute/glb.h>
@@ -246,9 +249,111 @@ int topLevelOf(const std::vector<TileAddress>& tiles, int levels) {
   return levels > 0 ? std::min(top, levels - 1) : top;
 }
 
+
+// --layout cesium-terrain (docs/design/cesium-terrain.md): the ordinary level-0 bake into a
+// staging directory, its surface re-cut along the geographic quadtree (cut_terrain), the coarse
+// levels up to the two roots (build_terrain_levels), the tiles, subtrees and tileset.json
+// (write_cesium_terrain), then the staging directory removed. A failed bake leaves the staging
+// directory (for --resume) and no tileset.json.
+constexpr const char* kTerrainStagingName = ".cesium-terrain-level0";
+/// Deepest finest level accepted (tiles of 1.2 m at level 24): beyond it a grid is not a DEM.
+constexpr int kMaxTerrainLevel = 24;
+
+BakeReport runCesiumTerrainBake(const BakeSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!settings.roadsPath.empty())
+    throw BakeError(ExitCode::Usage, "bake", "", "--roads is not used by --layout cesium-terrain (terrain only)");
+  if (settings.outDir.empty()) throw BakeError(ExitCode::Usage, "bake", "", "no --out given");
+  ensureWritableDirectory(settings.outDir);
+  std::filesystem::remove(settings.outDir / "tileset.json");
+
+  // 1. The level-0 tiles, staged: no pyramid, no landmarks (the terrain carries neither).
+  BakeSettings level0 = settings;
+  level0.layout = BakeLayout::Tileset;
+  level0.outDir = settings.outDir / kTerrainStagingName;
+  level0.levels = 1;
+  level0.silhouettes.directionCount = 0;
+  BakeReport report = runBake(level0);
+  std::vector<std::filesystem::path> paths;
+  for (const auto& entry : std::filesystem::directory_iterator(level0.outDir / "tiles" / "0"))
+    if (entry.path().extension() == ".glb") paths.push_back(entry.path());
+  std::sort(paths.begin(), paths.end());
+
+  // 2. The finest level: the quadtree level whose tiles are about as tall as a bake tile; its
+  //    tiles that the level-0 surface covers wholly, cut from it.
+  const std::vector<GeoMesh> surface = readLevelZeroSurface(paths);
+  const int finest = levelForTileHeight(settings.tileCells * settings.gridSpacingM);
+  if (finest > kMaxTerrainLevel)
+    throw BakeError(ExitCode::Usage, "bake", "", "--grid x --tile-cells gives terrain tiles finer than level " +
+                                                     std::to_string(kMaxTerrainLevel));
+  std::set<GeoTile> candidates;
+  for (const GeoMesh& m : surface) {
+    const GeoTile sw = tileAt(finest, m.bounds.west, m.bounds.south), ne = tileAt(finest, m.bounds.east, m.bounds.north);
+    for (int y = sw.y; y <= ne.y; ++y)
+      for (int x = sw.x; x <= ne.x; ++x) candidates.insert({sw.root, finest, x, y});
+  }
+  const std::vector<GeoTile> finestTiles(candidates.begin(), candidates.end());
+  std::vector<TerrainSurface> cuts(finestTiles.size());
+  const int threads = settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, finestTiles.size(),
+                      [&](std::size_t k) { cuts[k] = cutTerrainTile(surface, tileRectangle(finestTiles[k])); });
+  });
+  std::map<GeoTile, TerrainTile> tiles;
+  for (std::size_t k = 0; k < finestTiles.size(); ++k)
+    if (coversRectangle(cuts[k])) tiles[finestTiles[k]] = {std::move(cuts[k]), 0.0};
+  if (tiles.empty())
+    throw BakeError(ExitCode::EmptyIntersection, "cut_terrain", "",
+                    "the baked area covers no whole terrain tile of level " + std::to_string(finest));
+
+  // 3. Every ancestor up to the two roots (the provider needs the whole chain), sampled from the
+  //    level-0 surface and simplified.
+  std::set<GeoTile> coarse = {{0, 0, 0, 0}, {1, 0, 0, 0}};
+  for (const auto& [t, tile] : tiles)
+    for (GeoTile a = t; a.level > 0;) coarse.insert(a = parentTile(a));
+  const std::vector<GeoTile> coarseTiles(coarse.begin(), coarse.end());
+  std::vector<CoarseTerrainTile> built(coarseTiles.size());
+  const SurfaceSampler sampler(surface);
+  TerrainLevelOptions options;
+  options.method = settings.simplify;
+  options.maxErrorCells = settings.lodMaxErrorCells;
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, coarseTiles.size(),
+                      [&](std::size_t k) { built[k] = buildCoarseTerrainTile(sampler, coarseTiles[k], options); });
+  });
+  for (std::size_t k = 0; k < coarseTiles.size(); ++k)
+    tiles[coarseTiles[k]] = {std::move(built[k].surface), built[k].geometricErrorM};
+
+  // 4. Tiles, subtrees and tileset.json; then the staging directory goes.
+  const nlohmann::json extras = {{"layout", "cesium-terrain"},
+                                 {"finest_level", finest},
+                                 {"level0_tiles", paths.size()},
+                                 {"grid_spacing_m", settings.gridSpacingM},
+                                 {"tile_cells", settings.tileCells},
+                                 {"coarse_grid_cells", options.gridCells},
+                                 {"stated_error_cells", options.maxErrorCells}};
+  const TerrainWriteReport written = writeCesiumTerrain(settings.outDir, tiles, finest + 1, extras.dump());
+  std::filesystem::remove_all(level0.outDir);
+
+  TerrainLayoutReport terrain;
+  terrain.finestLevel = finest;
+  terrain.tiles = written.tiles;
+  terrain.subtrees = written.subtrees;
+  for (const auto& [level, n] : written.tilesByLevel) terrain.tilesByLevel.push_back({level, n});
+  terrain.finestQuantizationErrorM = written.quantizationErrorByLevel.at(finest);
+  for (const auto& [level, e] : written.geometricErrorByLevel) terrain.geometricErrorByLevel.push_back({level, e});
+  terrain.bytes = written.bytes;
+  report.terrain = terrain;
+  report.bytesWritten = written.bytes;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
 }  // namespace
 
 BakeReport runBake(const BakeSettings& settings) {
+  if (settings.layout == BakeLayout::CesiumTerrain) return runCesiumTerrainBake(settings);
   const auto start = std::chrono::steady_clock::now();
   GDALAllRegister();
   CPLSetConfigOption("GDAL_CACHEMAX", kGdalCacheMegabytes);

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace clearroute::bake {
@@ -22,8 +23,15 @@ enum class DracoConnectivity {
   Edgebreaker,  ///< Draco's edgebreaker: smallest tiles, slowest to decode
 };
 
+/// What the bake writes (README "--layout").
+enum class BakeLayout {
+  Tileset,        ///< tileset.json over tiles/L/X_Y.glb (schemas/tile-format.md), routing_graph.bin
+  CesiumTerrain,  ///< CesiumJS globe terrain (write_cesium_terrain.h, docs/design/cesium-terrain.md)
+};
+
 /// Everything that controls a bake. Defaults are the documented product defaults.
 struct BakeSettings {
+  BakeLayout layout = BakeLayout::Tileset;
   std::vector<std::filesystem::path> demPaths;  ///< one or more rasters; several form a mosaic
   std::filesystem::path outDir;                 ///< receives tileset.json and tiles/
   double gridSpacingM = 50.0;     ///< grid step in the bake CRS, metres (the paper's 50 m DEMs)
@@ -64,6 +72,16 @@ struct BakeSettings {
   bool progressBar = true;        ///< a progress bar on stderr when it is a terminal
 };
 
+/// What the cesium-terrain layout adds to the report.
+struct TerrainLayoutReport {
+  int finestLevel = 0;           ///< quadtree level of the re-cut level-0 surface
+  int tiles = 0, subtrees = 0;   ///< files written
+  std::vector<std::pair<int, int>> tilesByLevel;  ///< (level, tiles)
+  std::vector<std::pair<int, double>> geometricErrorByLevel;  ///< (level, largest measured error, metres)
+  double finestQuantizationErrorM = 0;  ///< the largest position quantisation error at the finest level, metres
+  std::uint64_t bytes = 0;
+};
+
 /// What a finished bake reports (also recorded in tileset.json extras).
 struct BakeReport {
   int tilesTotal = 0;
@@ -88,6 +106,7 @@ struct BakeReport {
   std::string crsName;
   double seconds = 0;
   std::uint64_t bytesWritten = 0;
+  std::optional<TerrainLayoutReport> terrain;  ///< --layout cesium-terrain only
 };
 
 /// Runs the whole bake. Throws BakeError (bake_error.h) on any failure.

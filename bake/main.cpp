@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <exception>
 
@@ -39,6 +40,11 @@ int main(int argc, char** argv) {
   std::string simplify = "meshopt";
   app.add_option("--simplify", simplify, "how coarse levels are simplified: meshopt, openmesh or grid")
       ->check(CLI::IsMember({"meshopt", "openmesh", "grid"}))
+      ->capture_default_str();
+  std::string layout = "tileset";
+  app.add_option("--layout", layout, "what --out receives: tileset (3D Tiles of clearroute tiles) or cesium-terrain "
+                                     "(CesiumJS globe terrain, terrain only)")
+      ->check(CLI::IsMember({"tileset", "cesium-terrain"}))
       ->capture_default_str();
   app.add_option("--threads", s.threads, "worker threads (0: all cores)")->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
@@ -77,6 +83,7 @@ int main(int argc, char** argv) {
   s.progressBar = !quiet;
   s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
   s.roadsPath = roads;
+  s.layout = layout == "cesium-terrain" ? BakeLayout::CesiumTerrain : BakeLayout::Tileset;
   if (!classes.empty()) {
     s.roadOptions.highwayClasses.clear();
     for (std::size_t at = 0; at <= classes.size();) {
@@ -89,6 +96,24 @@ int main(int argc, char** argv) {
   try {
     const BakeReport r = runBake(s);
     for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
+    if (r.terrain) {
+      const TerrainLayoutReport& t = *r.terrain;
+      std::string levels;
+      for (const auto& [level, n] : t.tilesByLevel) levels += " " + std::to_string(level) + ":" + std::to_string(n);
+      std::string errors;
+      for (const auto& [level, e] : t.geometricErrorByLevel)
+        if (level < t.finestLevel) errors += " " + std::to_string(level) + ":" + std::to_string(static_cast<int>(std::ceil(e)));
+      std::printf(
+          "clearroute-bake: CesiumJS terrain in %s: %d tiles (level:tiles%s), %d subtrees, finest level %d from %d level-0 "
+          "tiles, CRS %s\n"
+          "  DEM: %lld posts, %lld voids; heights %.1f .. %.1f m\n"
+          "  measured error of the coarse levels, m (level:error):%s; finest level's positions within %.3f m\n"
+          "  %.2f s, %.1f MB written\n",
+          (s.outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
+          r.crsName.c_str(), static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceVoidPosts), r.heightMinM,
+          r.heightMaxM, errors.c_str(), t.finestQuantizationErrorM, r.seconds, static_cast<double>(t.bytes) / 1e6);
+      return 0;
+    }
     std::printf(
         "clearroute-bake: %d tiles (%d written, %d kept; %d of level 0, %d partial; %d levels) in %s, CRS %s, %lld grid vertices\n"
         "  DEM: %lld posts, %lld voids; %lld grid vertices filled by interpolation; heights %.1f .. %.1f m\n"
