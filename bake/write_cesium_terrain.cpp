@@ -21,6 +21,13 @@ using nlohmann::json;
 constexpr const char* kStage = "write_cesium_terrain";
 constexpr double kWgs84A = 6378137.0, kWgs84B = 6356752.3142451793;
 constexpr double kEnuFrameMaxDeg = 2.8125;  // level 6 and finer
+// The horizon occlusion point of a tile too wide for EllipsoidalOccluder's construction (some
+// vertex 90 degrees or more from its centre's direction: levels 0 and 1): far out along that
+// direction, where it is hidden only from cameras in the earth's shadow cylinder about it, which
+// see nothing within 90 degrees of the direction (a quadtree tile of level >= 1 lies within it;
+// a root is that hemisphere). At 1000 radii the shadow narrows by ~12 km at the earth: a margin
+// for terrain heights above the ellipsoid.
+constexpr double kFarHorizonMagnitude = 1000.0;
 
 std::array<double, 3> ecefOf(const GeoPoint& p) {
   const Ecef e = geodeticToEcef({p.latDeg, p.lonDeg, p.heightM});
@@ -65,8 +72,7 @@ json metadataSchema() {
   json sphere = scalar("TILE_BOUNDING_SPHERE");
   sphere["array"] = true;
   sphere["count"] = 4;
-  json horizon = {{"type", "VEC3"}, {"componentType", "FLOAT64"}, {"semantic", "TILE_HORIZON_OCCLUSION_POINT"},
-                  {"noData", {0.0, 0.0, 0.0}}};
+  const json horizon = {{"type", "VEC3"}, {"componentType", "FLOAT64"}, {"semantic", "TILE_HORIZON_OCCLUSION_POINT"}};
   return {{"id", "clearroute_terrain"},
           {"classes",
            {{"tile",
@@ -102,12 +108,15 @@ TerrainTileMetadata terrainTileMetadata(const TerrainSurface& surface, double ge
   // The horizon occlusion point, in the ellipsoid's scaled space, along the centre's direction.
   const std::array<double, 3> sc{centre[0] / kWgs84A, centre[1] / kWgs84A, centre[2] / kWgs84B};
   const double len = norm(sc);
-  if (len < 0.1) return m;  // a sphere about the earth's centre: no horizon point
+  if (len < 0.1) throw BakeError(ExitCode::Internal, kStage, "", "a terrain tile's bounding sphere is centred on the earth's");
   const std::array<double, 3> direction{sc[0] / len, sc[1] / len, sc[2] / len};
   double magnitude = 0;
   for (const auto& e : ecef) {
     const double k = horizonMagnitude({e[0] / kWgs84A, e[1] / kWgs84A, e[2] / kWgs84B}, direction);
-    if (!(k > 0) || !std::isfinite(k)) return m;  // some point faces away: the tile is too wide
+    if (!(k > 0) || !std::isfinite(k)) {  // some point faces away: the tile is too wide
+      magnitude = kFarHorizonMagnitude;
+      break;
+    }
     magnitude = std::max(magnitude, k);
   }
   m.horizonOcclusionPoint = {direction[0] * magnitude, direction[1] * magnitude, direction[2] * magnitude};
@@ -171,15 +180,15 @@ std::vector<std::uint8_t> makeSubtree(GeoTile root, int levels, const std::map<G
 
   std::string text = doc.dump();
   text.resize((text.size() + 7) & ~std::size_t{7}, ' ');
-  std::vector<std::uint8_t> out(24);
   const std::uint32_t magic = 0x74627573, version = 1;  // "subt"
   const std::uint64_t jsonBytes = text.size(), binBytes = bin.size();
+  std::vector<std::uint8_t> out(24 + text.size() + bin.size());
   std::memcpy(out.data(), &magic, 4);
   std::memcpy(out.data() + 4, &version, 4);
   std::memcpy(out.data() + 8, &jsonBytes, 8);
   std::memcpy(out.data() + 16, &binBytes, 8);
-  out.insert(out.end(), text.begin(), text.end());
-  out.insert(out.end(), bin.begin(), bin.end());
+  std::memcpy(out.data() + 24, text.data(), text.size());
+  if (!bin.empty()) std::memcpy(out.data() + 24 + text.size(), bin.data(), bin.size());
   return out;
 }
 

@@ -7,8 +7,8 @@
 //                   (bitstreams) and a property table per subtree with, per available tile,
 //                   TILE_MINIMUM_HEIGHT, TILE_MAXIMUM_HEIGHT (metres above the ellipsoid),
 //                   TILE_BOUNDING_SPHERE (ECEF centre and radius, metres),
-//                   TILE_HORIZON_OCCLUSION_POINT (ellipsoid-scaled ECEF; [0, 0, 0] is its noData:
-//                   a tile too wide to have one) and TILE_GEOMETRIC_ERROR (measured, metres);
+//                   TILE_HORIZON_OCCLUSION_POINT (ellipsoid-scaled ECEF; CesiumJS cannot read a
+//                   noData VEC3, so every tile has one) and TILE_GEOMETRIC_ERROR (measured, metres);
 //   tiles/R/L/X/Y.glb   one primitive per tile (encode_quantized_mesh.h).
 // Every available tile has content, and every ancestor of an available tile is available (the
 // provider upsamples a parent for an unavailable child and never looks below it). Files are
@@ -31,7 +31,7 @@ namespace clearroute::bake {
 struct TerrainTileMetadata {
   double minimumHeightM = 0, maximumHeightM = 0;
   std::array<double, 4> boundingSphere{};         ///< ECEF centre x, y, z and radius, metres
-  std::array<double, 3> horizonOcclusionPoint{};  ///< ellipsoid-scaled ECEF; all 0: none
+  std::array<double, 3> horizonOcclusionPoint{};  ///< ellipsoid-scaled ECEF
   double geometricErrorM = 0;
 };
 
@@ -42,7 +42,8 @@ struct TerrainTile {
 };
 
 /// The tile's metadata from its surface. CesiumJS's EllipsoidalOccluder algorithm for the
-/// horizon occlusion point (directed at the bounding sphere's centre). Pure.
+/// horizon occlusion point (directed at the bounding sphere's centre; a far point along it for
+/// tiles too wide for that construction, write_cesium_terrain.cpp). Pure.
 TerrainTileMetadata terrainTileMetadata(const TerrainSurface& surface, double geometricErrorM);
 
 /// The bytes of a binary subtree (3D Tiles 1.1 implicit tiling, "subt" version 1) holding the

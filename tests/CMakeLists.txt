@@ -105,6 +105,35 @@ add_test(NAME andorra_cesium_tileset
 set_tests_properties(andorra_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
                      TIMEOUT 700)
 
+# --layout cesium-terrain (write_cesium_terrain.h): Andorra as CesiumJS globe terrain; its GLBs
+# through the Khronos validator, its tileset.json through the 3D Tiles 1.1 schema, and
+# Cesium3DTilesTerrainProvider in headless Chromium sampling 200 seeded points of Andorra against
+# the ordinary bake's level-0 heights (terrain_reference_heights), plus a screenshot.
+set(ANDORRA_TERRAIN_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra_terrain")
+add_test(NAME andorra_terrain_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${ANDORRA_TERRAIN_OUT})
+set_tests_properties(andorra_terrain_clean PROPERTIES FIXTURES_SETUP andorra_terrain_clean LABELS realdata)
+add_test(NAME andorra_terrain_bake
+         COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --layout cesium-terrain
+                 --out ${ANDORRA_TERRAIN_OUT} --no-progress)
+set_tests_properties(andorra_terrain_bake PROPERTIES FIXTURES_SETUP andorra_terrain FIXTURES_REQUIRED andorra_terrain_clean
+                     SKIP_RETURN_CODE 77 LABELS realdata)
+add_executable(terrain_reference_heights support/terrain_reference_heights.cpp)
+target_link_libraries(terrain_reference_heights PRIVATE clearroute::runtime)
+clearroute_set_warnings(terrain_reference_heights)
+add_test(NAME andorra_terrain_gltf_validator
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${ANDORRA_TERRAIN_OUT}/tiles)
+add_test(NAME andorra_terrain_tileset_schema
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/py/validate_tileset.py ${ANDORRA_TERRAIN_OUT}/tileset.json
+                 --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1 --schema-only)
+set_tests_properties(andorra_terrain_gltf_validator andorra_terrain_tileset_schema
+                     PROPERTIES FIXTURES_REQUIRED andorra_terrain LABELS realdata SKIP_RETURN_CODE 77)
+add_test(NAME andorra_cesium_terrain
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/cesium_terrain.mjs ${ANDORRA_TERRAIN_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_cesium_terrain.png --reference $<TARGET_FILE:terrain_reference_heights>
+                 ${ANDORRA_OUT}/tiles/0 --box 1.41,42.43,1.78,42.65 --count 200 --seed 2026 --max-diff-m 1)
+set_tests_properties(andorra_cesium_terrain PROPERTIES FIXTURES_REQUIRED "andorra;andorra_terrain" LABELS realdata
+                     SKIP_RETURN_CODE 77 TIMEOUT 700)
+
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>

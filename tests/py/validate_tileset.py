@@ -2,6 +2,7 @@
 """validate_tileset.py: check a baked tileset.json.
 
     python3 validate_tileset.py TILESET_JSON --schema-dir DIR --extras-schema FILE
+    python3 validate_tileset.py TILESET_JSON --schema-dir DIR --schema-only
 
 Checks, in order:
   1. tileset.json against the official 3D Tiles 1.1 JSON schema
@@ -16,6 +17,8 @@ Checks, in order:
      tiles lie in grid.vertex_range, geometric errors do not grow towards the
      leaves, and the statistics are self-consistent.
 
+With --schema-only (the cesium-terrain layout, an implicit tileset whose
+tiles are not listed in it) only check 1 runs.
 It does not look inside the tiles: validate_gltf.mjs and render_tile.mjs do.
 Prints each error as "JSON-path: message" and exits 1 on any error; prints
 "tileset.json valid: N tiles (C with content)" (N = all tiles in the tree)
@@ -187,8 +190,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("tileset")
     ap.add_argument("--schema-dir", required=True, help="directory of the 3D Tiles 1.1 *.schema.json files")
-    ap.add_argument("--extras-schema", required=True, help="schema of tileset.extras.clearroute")
+    ap.add_argument("--extras-schema", help="schema of tileset.extras.clearroute")
+    ap.add_argument("--schema-only", action="store_true", help="only the 3D Tiles 1.1 schema check")
     args = ap.parse_args()
+    if not args.schema_only and not args.extras_schema:
+        ap.error("--extras-schema is required unless --schema-only")
 
     try:
         tileset = load_json(args.tileset)
@@ -202,9 +208,17 @@ def main():
     registry = build_registry(args.schema_dir)
     root_uri = root_schema.as_uri()
     tileset_schema = registry.contents(root_uri)
-    extras_schema = load_json(args.extras_schema)
 
     errors = schema_errors(tileset_schema, tileset, registry)
+    if args.schema_only:
+        for e in errors:
+            print(e)
+        if errors:
+            print(f"{args.tileset}: {len(errors)} error(s)")
+            return 1
+        print("tileset.json valid against the 3D Tiles 1.1 schema")
+        return 0
+    extras_schema = load_json(args.extras_schema)
     if not isinstance(tileset, dict):
         errors.append("$: tileset is not a JSON object")
         tileset = {}
