@@ -43,6 +43,7 @@ clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_bake_small bake/test_bake_small.cpp LIBS clearroute_bake_core clearroute_tinygltf)
+clearroute_add_gtest(test_cesium_terrain bake/test_cesium_terrain.cpp LIBS clearroute_bake_core nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_synth_region bake/test_synth_region.cpp LIBS clearroute_synth_core)
 clearroute_add_gtest(test_terrain_landmarks bake/test_terrain_landmarks.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_road_landmarks bake/test_road_landmarks.cpp LIBS clearroute_bake_core)
