@@ -10,7 +10,8 @@ namespace {
 
 // Barycentric weights of p in the triangle (a, b, c) in longitude/latitude; nothing when p is
 // outside it (a tolerance of 1e-12 keeps points on an edge).
-std::optional<std::array<double, 3>> weights(const GeoPoint& a, const GeoPoint& b, const GeoPoint& c, double lon, double lat) {
+std::optional<std::array<double, 3>> weights(const GeoPoint& a, const GeoPoint& b, const GeoPoint& c, double lon,
+                                             double lat) {
   const double d = (b.latDeg - c.latDeg) * (a.lonDeg - c.lonDeg) + (c.lonDeg - b.lonDeg) * (a.latDeg - c.latDeg);
   if (d == 0) return std::nullopt;
   const double wa = ((b.latDeg - c.latDeg) * (lon - c.lonDeg) + (c.lonDeg - b.lonDeg) * (lat - c.latDeg)) / d;
@@ -58,13 +59,15 @@ std::optional<double> SurfaceSampler::heightAt(double lon, double lat) const {
       const GeoPoint& a = mesh.points[mesh.indices[t]];
       const GeoPoint& p = mesh.points[mesh.indices[t + 1]];
       const GeoPoint& c = mesh.points[mesh.indices[t + 2]];
-      if (const auto w = weights(a, p, c, lon, lat)) return (*w)[0] * a.heightM + (*w)[1] * p.heightM + (*w)[2] * c.heightM;
+      if (const auto w = weights(a, p, c, lon, lat))
+        return (*w)[0] * a.heightM + (*w)[1] * p.heightM + (*w)[2] * c.heightM;
     }
   }
   return std::nullopt;
 }
 
-CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile tile, const TerrainLevelOptions& options) {
+CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile tile,
+                                         const TerrainLevelOptions& options) {
   const LonLatRect r = tileRectangle(tile);
   const int n = options.gridCells, side = n + 1;
   auto lonOf = [&](int i) { return i == n ? r.east : r.west + (r.east - r.west) * i / n; };
@@ -117,8 +120,10 @@ CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile 
       const std::size_t a = static_cast<std::size_t>(j) * side + i, bb = a + 1, c = a + side, d = c + 1;
       if (!(onSurface[a] && onSurface[bb] && onSurface[c] && onSurface[d])) continue;
       const double fu = u - i, fv = v - j;
-      const double h = fu >= fv ? points[a].heightM + fu * (points[bb].heightM - points[a].heightM) + fv * (points[d].heightM - points[bb].heightM)
-                                : points[a].heightM + fv * (points[c].heightM - points[a].heightM) + fu * (points[d].heightM - points[c].heightM);
+      const double h = fu >= fv ? points[a].heightM + fu * (points[bb].heightM - points[a].heightM) +
+                                      fv * (points[d].heightM - points[bb].heightM)
+                                : points[a].heightM + fv * (points[c].heightM - points[a].heightM) +
+                                      fu * (points[d].heightM - points[c].heightM);
       samplingErrorM = std::max(samplingErrorM, std::abs(h - p.heightM));
     }
   }

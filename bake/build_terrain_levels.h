@@ -33,7 +33,7 @@ class SurfaceSampler {
 };
 
 struct TerrainLevelOptions {
-  int gridCells = 128;         ///< cells per side of a coarse tile's grid
+  int gridCells = 128;  ///< cells per side of a coarse tile's grid
   /// From this level down, tiles are simplified; above it (tiles wider than 2.8 degrees) the
   /// grid is kept as it is, since the simplifier's single vertical no longer holds over the tile.
   int simplifyFromLevel = 6;
@@ -49,6 +49,7 @@ struct CoarseTerrainTile {
 };
 
 /// One coarse tile. Pure (reads the sampler only).
-CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile tile, const TerrainLevelOptions& options);
+CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile tile,
+                                         const TerrainLevelOptions& options);
 
 }  // namespace clearroute::bake

@@ -25,7 +25,9 @@ struct Side {
   bool keepAbove;
 };
 
-double coordinate(const GeoPoint& p, int axis) { return axis == 0 ? p.lonDeg : p.latDeg; }
+double coordinate(const GeoPoint& p, int axis) {
+  return axis == 0 ? p.lonDeg : p.latDeg;
+}
 
 bool inside(const GeoPoint& p, const Side& s) {
   const double v = coordinate(p, s.axis);
@@ -100,7 +102,9 @@ std::array<std::vector<std::uint32_t>, 4> edgeVertices(std::span<const GeoPoint>
     if (p.lonDeg == rect.east) edges[2].push_back(v);
     if (p.latDeg == rect.north) edges[3].push_back(v);
   }
-  auto by = [&](auto key) { return [&, key](std::uint32_t u, std::uint32_t v) { return key(points[u]) < key(points[v]); }; };
+  auto by = [&](auto key) {
+    return [&, key](std::uint32_t u, std::uint32_t v) { return key(points[u]) < key(points[v]); };
+  };
   std::sort(edges[0].begin(), edges[0].end(), by([](const GeoPoint& p) { return p.latDeg; }));   // south to north
   std::sort(edges[1].begin(), edges[1].end(), by([](const GeoPoint& p) { return -p.lonDeg; }));  // east to west
   std::sort(edges[2].begin(), edges[2].end(), by([](const GeoPoint& p) { return -p.latDeg; }));  // north to south
@@ -125,8 +129,10 @@ TerrainSurface cutTerrainTile(std::span<const GeoMesh> meshes, const LonLatRect&
       const GeoPoint& a = mesh.points[mesh.indices[t]];
       const GeoPoint& p = mesh.points[mesh.indices[t + 1]];
       const GeoPoint& c = mesh.points[mesh.indices[t + 2]];
-      if (std::max({a.lonDeg, p.lonDeg, c.lonDeg}) < rect.west || std::min({a.lonDeg, p.lonDeg, c.lonDeg}) > rect.east ||
-          std::max({a.latDeg, p.latDeg, c.latDeg}) < rect.south || std::min({a.latDeg, p.latDeg, c.latDeg}) > rect.north)
+      if (std::max({a.lonDeg, p.lonDeg, c.lonDeg}) < rect.west ||
+          std::min({a.lonDeg, p.lonDeg, c.lonDeg}) > rect.east ||
+          std::max({a.latDeg, p.latDeg, c.latDeg}) < rect.south ||
+          std::min({a.latDeg, p.latDeg, c.latDeg}) > rect.north)
         continue;
       const int n = clipTriangleToRectangle(a, p, c, rect, polygon);
       for (int k = 1; k + 1 < n; ++k) {
@@ -142,7 +148,9 @@ TerrainSurface cutTerrainTile(std::span<const GeoMesh> meshes, const LonLatRect&
   return out;
 }
 
-bool coversRectangle(const TerrainSurface& surface) { return std::abs(surface.coveredFraction - 1.0) <= 1e-9; }
+bool coversRectangle(const TerrainSurface& surface) {
+  return std::abs(surface.coveredFraction - 1.0) <= 1e-9;
+}
 
 std::vector<GeoMesh> readLevelZeroSurface(std::span<const std::filesystem::path> paths) {
   std::vector<GeoMesh> meshes;
@@ -158,7 +166,8 @@ std::vector<GeoMesh> readLevelZeroSurface(std::span<const std::filesystem::path>
     g.points.reserve(m.vertexCount());
     g.bounds = {1e9, 1e9, -1e9, -1e9};
     for (std::size_t v = 0; v < m.vertexCount(); ++v) {
-      const Geodetic p = ecefToGeodetic({o.x + m.positions[3 * v], o.y + m.positions[3 * v + 1], o.z + m.positions[3 * v + 2]});
+      const Geodetic p =
+          ecefToGeodetic({o.x + m.positions[3 * v], o.y + m.positions[3 * v + 1], o.z + m.positions[3 * v + 2]});
       g.points.push_back({p.lonDeg, p.latDeg, p.heightM});
       g.bounds = {std::min(g.bounds.west, p.lonDeg), std::min(g.bounds.south, p.latDeg),
                   std::max(g.bounds.east, p.lonDeg), std::max(g.bounds.north, p.latDeg)};

@@ -5,7 +5,7 @@
 // (Sutherland and Hodgman 1974), heights interpolated linearly along the cut edges; the clipped
 // polygons are fanned into triangles and their vertices welded. On each 50 m triangle the
 // lon/lat-linear interpolation departs from the planar ECEF triangle by well under a millimetre
-// (docs/design/cesium-terrain.md measures it). Degrees and metres throughout.
+// (the sagitta of a 70 m chord is 0.1 mm; docs/design/cesium-terrain.md). Degrees and metres throughout.
 #pragma once
 
 #include "geographic_quadtree.h"

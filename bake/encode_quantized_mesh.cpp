@@ -42,8 +42,12 @@ struct Buffer {
     if (strideInView) v["byteStride"] = stride;
     if (target) v["target"] = target;
     v["extensions"] = {{"EXT_meshopt_compression",
-                        {{"buffer", 0}, {"byteOffset", packedOffset}, {"byteLength", compressed.size()},
-                         {"byteStride", stride}, {"count", count}, {"mode", mode}}}};
+                        {{"buffer", 0},
+                         {"byteOffset", packedOffset},
+                         {"byteLength", compressed.size()},
+                         {"byteStride", stride},
+                         {"count", count},
+                         {"mode", mode}}}};
     views.push_back(v);
     return static_cast<int>(views.size()) - 1;
   }
@@ -73,7 +77,8 @@ int indexView(Buffer& buffer, std::span<const std::uint32_t> indices, std::size_
     packed.resize(meshopt_encodeIndexSequenceBound(plain.size(), vertexCount));
     packed.resize(meshopt_encodeIndexSequence(packed.data(), packed.size(), plain.data(), plain.size()));
   }
-  if (packed.empty() && !plain.empty()) throw BakeError(ExitCode::Internal, kStage, "", "meshopt could not encode an index buffer");
+  if (packed.empty() && !plain.empty())
+    throw BakeError(ExitCode::Internal, kStage, "", "meshopt could not encode an index buffer");
   return buffer.view(bytesOf(plain), packed, plain.size(), sizeof(T), triangles ? "TRIANGLES" : "INDICES",
                      triangles ? kElementArrayBuffer : 0, false);
 }
@@ -122,13 +127,20 @@ QuantizedGlb encodeQuantizedMesh(const QuantizedMeshInput& mesh) {
   Buffer buffer;
   json accessors = json::array();
   const int positionView = buffer.view(bytesOf(q), packed, n, 8, "ATTRIBUTES", kArrayBuffer, true);
-  accessors.push_back({{"bufferView", positionView}, {"componentType", kUint16}, {"normalized", true}, {"count", n},
-                       {"type", "VEC3"}, {"min", qmin}, {"max", qmax}});  // min and max are stored values
-  const bool small = n < 65535;  // 16-bit indices (65535 itself is reserved as primitive restart)
+  accessors.push_back({{"bufferView", positionView},
+                       {"componentType", kUint16},
+                       {"normalized", true},
+                       {"count", n},
+                       {"type", "VEC3"},
+                       {"min", qmin},
+                       {"max", qmax}});  // min and max are stored values
+  const bool small = n < 65535;          // 16-bit indices (65535 itself is reserved as primitive restart)
   const int componentType = small ? kUint16 : kUint32;
   auto indexAccessor = [&](std::span<const std::uint32_t> idx, bool triangles) {
-    const int view = small ? indexView<std::uint16_t>(buffer, idx, n, triangles) : indexView<std::uint32_t>(buffer, idx, n, triangles);
-    accessors.push_back({{"bufferView", view}, {"componentType", componentType}, {"count", idx.size()}, {"type", "SCALAR"}});
+    const int view = small ? indexView<std::uint16_t>(buffer, idx, n, triangles)
+                           : indexView<std::uint32_t>(buffer, idx, n, triangles);
+    accessors.push_back(
+        {{"bufferView", view}, {"componentType", componentType}, {"count", idx.size()}, {"type", "SCALAR"}});
     return static_cast<int>(accessors.size()) - 1;
   };
   const int indices = indexAccessor(mesh.indices, true);
@@ -140,7 +152,8 @@ QuantizedGlb encodeQuantizedMesh(const QuantizedMeshInput& mesh) {
     edges[names[s]] = mesh.edges[s].empty() ? -1 : indexAccessor(mesh.edges[s], false);
   }
   for (auto& [name, value] : edges.items())
-    if (value == -1) throw BakeError(ExitCode::Internal, kStage, "", std::string("no vertex on the tile's ") + name + " edge");
+    if (value == -1)
+      throw BakeError(ExitCode::Internal, kStage, "", std::string("no vertex on the tile's ") + name + " edge");
 
   // The node: glTF y-up to 3D Tiles z-up undone (CesiumJS applies Y_UP_TO_Z_UP to it), the frame,
   // then the quantisation box. M = Z_UP_TO_Y_UP * frameToEcef * translate(lo) * scale(extent).
@@ -160,7 +173,8 @@ QuantizedGlb encodeQuantizedMesh(const QuantizedMeshInput& mesh) {
   doc["scene"] = 0;
   doc["scenes"] = {{{"nodes", {0}}}};
   doc["nodes"] = {{{"name", "terrain"}, {"mesh", 0}, {"matrix", matrix}}};
-  doc["materials"] = {{{"name", "terrain"}, {"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
+  doc["materials"] = {
+      {{"name", "terrain"}, {"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}}};
   const json primitive = {{"attributes", {{"POSITION", 0}}},
                           {"indices", indices},
                           {"material", 0},

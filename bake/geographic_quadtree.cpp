@@ -24,9 +24,13 @@ GeoTile tileAt(int level, double lonDeg, double latDeg) {
   return {root, level, x, y};
 }
 
-GeoTile parentTile(GeoTile t) { return {t.root, t.level - 1, t.x >> 1, t.y >> 1}; }
+GeoTile parentTile(GeoTile t) {
+  return {t.root, t.level - 1, t.x >> 1, t.y >> 1};
+}
 
-GeoTile childTile(GeoTile t, int k) { return {t.root, t.level + 1, 2 * t.x + (k & 1), 2 * t.y + (k >> 1)}; }
+GeoTile childTile(GeoTile t, int k) {
+  return {t.root, t.level + 1, 2 * t.x + (k & 1), 2 * t.y + (k >> 1)};
+}
 
 bool isAncestorOrSelf(GeoTile a, GeoTile t) {
   if (a.root != t.root || a.level > t.level) return false;
@@ -48,7 +52,9 @@ std::uint64_t mortonIndex(std::uint32_t x, std::uint32_t y) {
   return m;
 }
 
-std::uint64_t quadtreeTileCount(int levels) { return ((std::uint64_t{1} << (2 * levels)) - 1) / 3; }
+std::uint64_t quadtreeTileCount(int levels) {
+  return ((std::uint64_t{1} << (2 * levels)) - 1) / 3;
+}
 
 std::uint64_t subtreeTileBit(GeoTile root, GeoTile t) {
   const int local = t.level - root.level;

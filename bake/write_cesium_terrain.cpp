@@ -34,7 +34,9 @@ std::array<double, 3> ecefOf(const GeoPoint& p) {
   return {e.x, e.y, e.z};
 }
 
-double norm(const std::array<double, 3>& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+double norm(const std::array<double, 3>& v) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 // EllipsoidalOccluder.computeMagnitude: the scale along `direction` (unit, scaled space) at which
 // the horizon plane of `scaled` passes; negative when the point faces away.
@@ -68,7 +70,9 @@ std::string tilePath(GeoTile t, const char* dir, const char* ext) {
 }
 
 json metadataSchema() {
-  auto scalar = [](const char* semantic) { return json{{"type", "SCALAR"}, {"componentType", "FLOAT64"}, {"semantic", semantic}}; };
+  auto scalar = [](const char* semantic) {
+    return json{{"type", "SCALAR"}, {"componentType", "FLOAT64"}, {"semantic", semantic}};
+  };
   json sphere = scalar("TILE_BOUNDING_SPHERE");
   sphere["array"] = true;
   sphere["count"] = 4;
@@ -108,7 +112,8 @@ TerrainTileMetadata terrainTileMetadata(const TerrainSurface& surface, double ge
   // The horizon occlusion point, in the ellipsoid's scaled space, along the centre's direction.
   const std::array<double, 3> sc{centre[0] / kWgs84A, centre[1] / kWgs84A, centre[2] / kWgs84B};
   const double len = norm(sc);
-  if (len < 0.1) throw BakeError(ExitCode::Internal, kStage, "", "a terrain tile's bounding sphere is centred on the earth's");
+  if (len < 0.1)
+    throw BakeError(ExitCode::Internal, kStage, "", "a terrain tile's bounding sphere is centred on the earth's");
   const std::array<double, 3> direction{sc[0] / len, sc[1] / len, sc[2] / len};
   double magnitude = 0;
   for (const auto& e : ecef) {
@@ -123,7 +128,9 @@ TerrainTileMetadata terrainTileMetadata(const TerrainSurface& surface, double ge
   return m;
 }
 
-int subtreeLevelsFor(int availableLevels) { return std::max(1, (availableLevels + 1) / 2); }
+int subtreeLevelsFor(int availableLevels) {
+  return std::max(1, (availableLevels + 1) / 2);
+}
 
 std::vector<std::uint8_t> makeSubtree(GeoTile root, int levels, const std::map<GeoTile, TerrainTileMetadata>& tiles) {
   Bits tileBits(quadtreeTileCount(levels)), childBits(std::uint64_t{1} << (2 * levels));
@@ -160,18 +167,23 @@ std::vector<std::uint8_t> makeSubtree(GeoTile root, int levels, const std::map<G
   json doc;
   const int tileView = view(tileBits.bytes.data(), tileBits.bytes.size());
   doc["tileAvailability"] = {{"bitstream", tileView}, {"availableCount", tileBits.count}};
-  doc["contentAvailability"] = {{{"bitstream", tileView}, {"availableCount", tileBits.count}}};  // every tile has content
+  doc["contentAvailability"] = {
+      {{"bitstream", tileView}, {"availableCount", tileBits.count}}};  // every tile has content
   if (childBits.count == 0)
     doc["childSubtreeAvailability"] = {{"constant", 0}};
   else
     doc["childSubtreeAvailability"] = {{"bitstream", view(childBits.bytes.data(), childBits.bytes.size())},
                                        {"availableCount", childBits.count}};
   json properties = {
-      {"minimumHeight", {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.minimumHeightM}; }, 1)}}},
-      {"maximumHeight", {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.maximumHeightM}; }, 1)}}},
+      {"minimumHeight",
+       {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.minimumHeightM}; }, 1)}}},
+      {"maximumHeight",
+       {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.maximumHeightM}; }, 1)}}},
       {"boundingSphere", {{"values", column([](const TerrainTileMetadata& m) { return m.boundingSphere; }, 4)}}},
-      {"horizonOcclusionPoint", {{"values", column([](const TerrainTileMetadata& m) { return m.horizonOcclusionPoint; }, 3)}}},
-      {"geometricError", {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.geometricErrorM}; }, 1)}}}};
+      {"horizonOcclusionPoint",
+       {{"values", column([](const TerrainTileMetadata& m) { return m.horizonOcclusionPoint; }, 3)}}},
+      {"geometricError",
+       {{"values", column([](const TerrainTileMetadata& m) { return std::array{m.geometricErrorM}; }, 1)}}}};
   doc["propertyTables"] = {{{"class", "tile"}, {"count", rows.size()}, {"properties", properties}}};
   doc["tileMetadata"] = 0;
   bin.resize((bin.size() + 7) & ~std::size_t{7}, 0);
@@ -226,15 +238,19 @@ TerrainWriteReport writeCesiumTerrain(const std::filesystem::path& outDir, const
     input.indices = tile.surface.indices;
     for (int s = 0; s < 4; ++s) input.edges[s] = tile.surface.edges[s];
     input.uniformScale = !useEnu;
-    input.frameToEcef = useEnu ? enu.enuToEcefColumnMajor() : ColumnMajor4{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-    input.extrasJson = json{{"clearroute", {{"terrain_tile", {t.root, t.level, t.x, t.y}},
-                                            {"geometric_error_m", tile.geometricErrorM}}}}.dump();
+    input.frameToEcef =
+        useEnu ? enu.enuToEcefColumnMajor() : ColumnMajor4{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    input.extrasJson =
+        json{{"clearroute",
+              {{"terrain_tile", {t.root, t.level, t.x, t.y}}, {"geometric_error_m", tile.geometricErrorM}}}}
+            .dump();
     const QuantizedGlb glb = encodeQuantizedMesh(input);
     const std::filesystem::path path = outDir / tilePath(t, "tiles", ".glb");
     ensureWritableDirectory(path.parent_path());
     writeFileAtomically(path, glb.glb);
     report.bytes += glb.glb.size();
-    report.quantizationErrorByLevel[t.level] = std::max(report.quantizationErrorByLevel[t.level], glb.maxQuantizationErrorM);
+    report.quantizationErrorByLevel[t.level] =
+        std::max(report.quantizationErrorByLevel[t.level], glb.maxQuantizationErrorM);
     ++report.tiles;
     ++report.tilesByLevel[t.level];
     report.geometricErrorByLevel[t.level] = std::max(report.geometricErrorByLevel[t.level], tile.geometricErrorM);

@@ -50,7 +50,8 @@ TerrainTileMetadata terrainTileMetadata(const TerrainSurface& surface, double ge
 /// availability of `tiles` within `subtreeLevels` levels below `root`, child subtrees at level
 /// root.level + subtreeLevels, and each available tile's metadata row (rows in bit order).
 /// `tiles` may hold tiles outside the subtree: they are ignored. Pure.
-std::vector<std::uint8_t> makeSubtree(GeoTile root, int subtreeLevels, const std::map<GeoTile, TerrainTileMetadata>& tiles);
+std::vector<std::uint8_t> makeSubtree(GeoTile root, int subtreeLevels,
+                                      const std::map<GeoTile, TerrainTileMetadata>& tiles);
 
 /// Levels per subtree for a quadtree of `availableLevels` levels: at most two subtrees deep.
 int subtreeLevelsFor(int availableLevels);
@@ -58,7 +59,7 @@ int subtreeLevelsFor(int availableLevels);
 struct TerrainWriteReport {
   int tiles = 0, subtrees = 0;
   std::map<int, int> tilesByLevel;
-  std::map<int, double> geometricErrorByLevel;  ///< the largest measured, metres
+  std::map<int, double> geometricErrorByLevel;     ///< the largest measured, metres
   std::map<int, double> quantizationErrorByLevel;  ///< the largest position error, metres
   std::uint64_t bytes = 0;
 };

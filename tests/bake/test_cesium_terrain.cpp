@@ -32,8 +32,8 @@ TEST(GeographicQuadtree, RectanglesAndCesiumAddresses) {
   // Andorra la Vella (1.5218 E, 42.5063 N) at level 11: 180 / 2048 degrees per tile.
   const GeoTile a = tileAt(11, 1.5218, 42.5063);
   EXPECT_EQ(a.root, 1);
-  EXPECT_EQ(a.x, 17);  // floor(1.5218 / 0.087890625)
-  EXPECT_EQ(a.y, 1507);  // floor(132.5063 / 0.087890625)
+  EXPECT_EQ(a.x, 17);                          // floor(1.5218 / 0.087890625)
+  EXPECT_EQ(a.y, 1507);                        // floor(132.5063 / 0.087890625)
   EXPECT_EQ(tileAt(11, 180.0, 90.0).x, 2047);  // the world's east and north edges stay inside
   EXPECT_EQ(tileAt(3, -0.0001, 0).root, 0);
   EXPECT_EQ(parentTile(a), (GeoTile{1, 10, 8, 753}));
@@ -51,7 +51,7 @@ TEST(GeographicQuadtree, SubtreeBits) {
   EXPECT_EQ(quadtreeTileCount(3), 21u);
   const GeoTile root{1, 6, 2, 3};
   EXPECT_EQ(subtreeTileBit(root, root), 0u);
-  EXPECT_EQ(subtreeTileBit(root, {1, 7, 5, 6}), 1u + 1u);       // local (1, 0) of level 1
+  EXPECT_EQ(subtreeTileBit(root, {1, 7, 5, 6}), 1u + 1u);  // local (1, 0) of level 1
   EXPECT_EQ(subtreeTileBit(root, {1, 8, 8 + 3, 12 + 1}), 5u + mortonIndex(3, 1));
   EXPECT_EQ(childSubtreeBit(root, {1, 12, 2 * 64 + 7, 3 * 64 + 9}), mortonIndex(7, 9));
   EXPECT_EQ(subtreeLevelsFor(12), 6);
