@@ -9,6 +9,7 @@
 
 #include <cpl_conv.h>
 
+#include <cmath>
 #include <cstdio>
 #include <exception>
 
@@ -47,6 +48,25 @@ void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
                 "with an invalid location (%lld ways dropped)\n",
                 static_cast<long long>(o.nodesDuplicated), static_cast<long long>(o.waysDuplicated),
                 static_cast<long long>(o.nodesInvalid), static_cast<long long>(o.waysInvalidNode));
+}
+
+// --layout cesium-terrain: the quadtree's levels and their measured errors.
+void printTerrainReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+  const bake::TerrainLayoutReport& t = *r.terrain;
+  std::string levels;
+  for (const auto& [level, n] : t.tilesByLevel) levels += " " + std::to_string(level) + ":" + std::to_string(n);
+  std::string errors;
+  for (const auto& [level, e] : t.geometricErrorByLevel)
+    if (level < t.finestLevel) errors += " " + std::to_string(level) + ":" + std::to_string(static_cast<int>(std::ceil(e)));
+  std::printf(
+      "clearroute-bake: CesiumJS terrain in %s: %d tiles (level:tiles%s), %d subtrees, finest level %d from %d level-0 "
+      "tiles, CRS %s\n"
+      "  DEM: %lld posts, %lld voids; heights %.1f .. %.1f m\n"
+      "  measured error of the coarse levels, m (level:error):%s; finest level's positions within %.3f m\n"
+      "  %.2f s, %.1f MB written\n",
+      (s.outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
+      r.crsName.c_str(), static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceVoidPosts), r.heightMinM,
+      r.heightMaxM, errors.c_str(), t.finestQuantizationErrorM, r.seconds, static_cast<double>(t.bytes) / 1e6);
 }
 
 }  // namespace
@@ -100,6 +120,11 @@ int main(int argc, char** argv) {
   app.add_option("--simplify", simplify, "how coarse levels are simplified: meshopt, openmesh or grid")
       ->check(CLI::IsMember({"meshopt", "openmesh", "grid"}))
       ->capture_default_str();
+  std::string layout = "tileset";
+  app.add_option("--layout", layout, "what --out receives: tileset (3D Tiles of clearroute tiles) or cesium-terrain "
+                                     "(CesiumJS globe terrain, terrain only)")
+      ->check(CLI::IsMember({"tileset", "cesium-terrain"}))
+      ->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool noProgress = false;
   app.add_flag("--no-progress", noProgress, "no progress bar, even on a terminal (log lines instead)");
@@ -150,6 +175,7 @@ int main(int argc, char** argv) {
     s.heights.minPlausibleM = plausible[0];
     s.heights.maxPlausibleM = plausible[1];
   }
+  s.layout = layout == "cesium-terrain" ? BakeLayout::CesiumTerrain : BakeLayout::Tileset;
   s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
   s.progressBar = !noProgress;
   s.roadsPath = roads;
@@ -158,7 +184,8 @@ int main(int argc, char** argv) {
     const BakeReport r = runBake(s);
     if (!s.quiet) {
       for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
-      printReport(s, r);
+      if (r.terrain) printTerrainReport(s, r);
+      else printReport(s, r);
     }
     if (r.roadsError) {
       // The terrain is baked and valid; the roads are not in it.

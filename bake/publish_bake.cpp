@@ -33,19 +33,15 @@ std::string foreignEntry(const std::filesystem::path& outDir) {
     const std::string name = entry.path().filename().string();
     if (isTemporary(name) || name == kJournalFileName) continue;
     if ((name == "tileset.json" || name == kRoutingGraphFileName) && entry.is_regular_file()) continue;
-    if (name == "tiles" && entry.is_directory()) {
-      // tiles/{level}/{x}_{y}.glb (format 4), or tiles/{x}_{y}.glb of a format 1 to 3 bake.
-      for (const auto& item : std::filesystem::directory_iterator(entry.path())) {
+    // tiles/{level}/{x}_{y}.glb (format 4), tiles/{x}_{y}.glb (formats 1 to 3), and the CesiumJS
+    // terrain layout's tiles/{root}/{level}/{x}/{y}.glb and subtrees/.../{y}.subtree.
+    if ((name == "tiles" || name == "subtrees") && entry.is_directory()) {
+      for (const auto& item : std::filesystem::recursive_directory_iterator(entry.path())) {
         const std::string t = item.path().filename().string();
-        const bool level = item.is_directory() && !t.empty() && t.find_first_not_of("0123456789") == std::string::npos;
-        if (level) {
-          for (const auto& tile : std::filesystem::directory_iterator(item.path())) {
-            const std::string f = tile.path().filename().string();
-            if (!(tile.is_regular_file() && (f.ends_with(".glb") || isTemporary(f)))) return "tiles/" + t + "/" + f;
-          }
-        } else if (!(item.is_regular_file() && (t.ends_with(".glb") || isTemporary(t)))) {
-          return "tiles/" + t;
-        }
+        const bool number = !t.empty() && t.find_first_not_of("0123456789") == std::string::npos;
+        const bool file = item.is_regular_file() && (t.ends_with(".glb") || t.ends_with(".subtree") || isTemporary(t));
+        if (!(item.is_directory() ? number : file))
+          return std::filesystem::relative(item.path(), outDir).string();
       }
       continue;
     }
@@ -94,8 +90,10 @@ Staging prepareStaging(const std::filesystem::path& outDir, bool keepStaged) {
 void publishBake(const Staging& staging) {
   std::error_code ec;
   std::filesystem::remove(staging.dir / kJournalFileName, ec);
-  for (const auto& level : std::filesystem::directory_iterator(staging.tilesDir(), ec))  // tiles/{level}/
-    if (level.is_directory(ec)) syncDirectory(level.path());
+  for (const char* top : {"tiles", "subtrees"})  // their subdirectories: tiles/{level}/, terrain's deeper ones
+    for (auto it = std::filesystem::recursive_directory_iterator(staging.dir / top, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_directory(ec)) syncDirectory(it->path());
   syncDirectory(staging.tilesDir());
   syncDirectory(staging.dir);
   std::filesystem::path previous;  // where the previous bake is once the new one is in place

@@ -95,7 +95,8 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
 
   // In level-0 vertex indices of the tileset's grid, then the level's.
   const auto centre = georef.value->geodeticToGrid(request.centreLatDeg, request.centreLonDeg);
-  const int level = regionLevel(request.nx, request.ny, request.maxVertices, ts.levels);
+  const int level = request.level >= 0 ? std::min(request.level, ts.levels - 1)
+                                       : regionLevel(request.nx, request.ny, request.maxVertices, ts.levels);
   const auto range = levelGridRange(ts, level);
   const double scale = std::ldexp(1.0, -level);
   const double ci = centre[0] * scale, cj = centre[1] * scale;
@@ -159,6 +160,7 @@ Result<ExtractedRegion> extractRegionFromTiles(const std::filesystem::path& dir,
   const TileRequestResult roads = level == 0 ? got : stream.acquire(detail);
   for (const auto& tile : roads.tiles) out.tileRoads.insert(out.tileRoads.end(), tile->roads.begin(), tile->roads.end());
   out.gridVertices = {gx, gy};
+  out.level = level;
   out.frame = ts.frame;
   out.crsWkt = ts.crsWkt;
   out.originE = ts.gridOriginM[0] + range[0] * region.spacingM;

@@ -65,6 +65,9 @@ struct RegionRequest {
   double centreLatDeg = 0, centreLonDeg = 0;
   int nx = 256, ny = 256;
   int maxVertices = 256;  ///< per side, before a coarser level is used (tiles only)
+  /// The pyramid level to take it from (tiles only), nx and ny still counted in full-detail
+  /// vertices; -1: the one regionLevel picks.
+  int level = -1;
 };
 
 /// The pyramid level a region of nx x ny full-detail vertices is taken from: the largest L <
@@ -77,7 +80,8 @@ struct ExtractedRegion {
   LocalFrame frame;
   std::string crsWkt;
   double originE = 0, originN = 0;  ///< CRS metres of bake-grid vertex (0, 0)
-  std::array<int, 2> gridVertices{};  ///< the whole source grid (tileset or DEM), vertices east, north
+  std::array<int, 2> gridVertices{};  ///< the whole source grid (tileset or DEM) at the region's level, vertices east, north
+  int level = 0;                      ///< the pyramid level the region comes from (0 from a DEM)
   std::vector<TileRoad> tileRoads;    ///< with tiles: the baked roads of the region's tiles (ENU, draped)
   std::vector<std::string> warnings;
 };

@@ -424,8 +424,10 @@ Result<PanoramaToolSummary> runPanorama(const PanoramaToolOptions& o, ExitCode* 
     RegionRequest wanted;
     wanted.centreLatDeg = (*centre)[0];
     wanted.centreLonDeg = (*centre)[1];
-    wanted.nx = nx;
-    wanted.ny = ny;
+    // The same level as the region, so that their indices agree.
+    wanted.level = ex.level;
+    wanted.nx = nx << ex.level;
+    wanted.ny = ny << ex.level;
     auto got = extract(wanted);
     if (!got.ok()) return fail(ExitCode::BadData, got.errors.joinedErrors());
     context = std::move(*got.value);

@@ -19,7 +19,6 @@ from checks import report
 
 SIDE, VOID = 1201, -32768
 BBOX = (1.45, 42.45, 1.60, 42.60)  # west, south, east, north: the middle of Andorra
-GROW_DEG = 0.01                    # about 1 km: the grid of a UTM-aligned bake sticks out of the bbox this much at most
 
 
 def posts(hgt):
@@ -52,6 +51,37 @@ REPORT = re.compile(r"DEM under the baked area: (\d+) posts \(of (\d+) in the fi
 BYTES = re.compile(r"([\d.]+) MB of tiles written")
 
 
+def tiles_geographic_bbox(out):
+    """The WGS84 box around the level-0 tiles of a bake (--bbox selects whole tiles, anchored to the
+    CRS origin), from their grid squares clipped to grid.vertex_range, edges densified and
+    transformed by GDAL's gdaltransform, grown by one post."""
+    ts = json.load(open(os.path.join(out, "tileset.json")))
+    meta = ts["extras"]["clearroute"]
+    grid, crs = meta["grid"], meta["crs"]["name"]
+    cells, spacing, vr = grid["tile_cells"], grid["spacing_m"], grid["vertex_range"]
+    e0 = n0 = math.inf
+    e1 = n1 = -math.inf
+    nodes = [ts["root"]]
+    while nodes:
+        node = nodes.pop()
+        nodes += node.get("children", [])
+        x = node.get("extras", {}).get("clearroute", {})
+        if "content" in node and x.get("level") == 0:
+            tx, ty = x["tile"]
+            e0, e1 = min(e0, max(tx * cells, vr[0]) * spacing), max(e1, min((tx + 1) * cells, vr[2]) * spacing)
+            n0, n1 = min(n0, max(ty * cells, vr[1]) * spacing), max(n1, min((ty + 1) * cells, vr[3]) * spacing)
+    points = []
+    for k in range(17):
+        t = k / 16
+        points += [(e0 + t * (e1 - e0), n0), (e0 + t * (e1 - e0), n1), (e0, n0 + t * (n1 - n0)), (e1, n0 + t * (n1 - n0))]
+    r = subprocess.run(["gdaltransform", "-s_srs", crs, "-t_srs", "EPSG:4326", "-output_xy"], capture_output=True,
+                       text=True, input="".join(f"{e} {n}\n" for e, n in points), timeout=60, check=True)
+    lonlat = [tuple(map(float, line.split())) for line in r.stdout.split("\n") if line.strip()]
+    post = 1 / 1200
+    return (min(p[0] for p in lonlat) - post, min(p[1] for p in lonlat) - post, max(p[0] for p in lonlat) + post,
+            max(p[1] for p in lonlat) + post)
+
+
 def bake(exe, dem, out, *extra):
     r = subprocess.run([exe, "--dem", dem, "--out", out, "--view-directions", "0", "--no-progress", *extra],
                        capture_output=True, text=True, timeout=900)
@@ -72,7 +102,7 @@ def main() -> int:
 
     def common(out, got, mb, label):
         problems = []
-        tiles = sum(os.path.getsize(os.path.join(out, "tiles", f)) for f in os.listdir(os.path.join(out, "tiles")))
+        tiles = sum(os.path.getsize(os.path.join(d, f)) for d, _, files in os.walk(os.path.join(out, "tiles")) for f in files)
         if abs(mb - tiles / 1e6) > 0.051:
             problems.append(f"{label}: report says {mb} MB of tiles, the tiles are {tiles / 1e6:.3f} MB")
         s = json.load(open(os.path.join(out, "tileset.json")))["extras"]["clearroute"]["statistics"]
@@ -91,24 +121,26 @@ def main() -> int:
         problems.append(f"report {got}, independent count {[n, SIDE * SIDE, voids, lo, hi]}")
     checks["whole file: posts, voids and heights equal an independent count"] = problems
 
-    # --bbox: the statistics are the bbox's, not the file's.
+    # --bbox: the statistics are those of the tiles it selects (whole tiles), not the file's.
     part = os.path.join(scratch, "bbox")
     got, mb, text = bake(exe, hgt, part, "--bbox", ",".join(map(str, BBOX)))
     print(text.strip())
     inner = stats_in(a, *BBOX)
-    outer = stats_in(a, BBOX[0] - GROW_DEG, BBOX[1] - GROW_DEG, BBOX[2] + GROW_DEG, BBOX[3] + GROW_DEG)
+    outer = stats_in(a, *tiles_geographic_bbox(part))
     problems = common(part, got, mb, "--bbox")
     if got[1] != SIDE * SIDE:
         problems.append(f"file posts {got[1]}, expected {SIDE * SIDE}")
     if not inner[0] <= got[0] <= outer[0]:
-        problems.append(f"{got[0]} posts: not between the bbox's {inner[0]} and the grown bbox's {outer[0]}")
+        problems.append(f"{got[0]} posts: not between the bbox's {inner[0]} and the baked tiles' box's {outer[0]}")
     if not inner[1] <= got[2] <= outer[1]:
-        problems.append(f"{got[2]} voids: not between the bbox's {inner[1]} and the grown bbox's {outer[1]}")
+        problems.append(f"{got[2]} voids: not between the bbox's {inner[1]} and the baked tiles' box's {outer[1]}")
     if not (outer[2] <= got[3] <= inner[2] and inner[3] <= got[4] <= outer[3]):
-        problems.append(f"heights {got[3]} .. {got[4]}: not between the bbox's {inner[2]} .. {inner[3]} and the grown "
-                        f"bbox's {outer[2]} .. {outer[3]}")
+        problems.append(f"heights {got[3]} .. {got[4]}: not between the bbox's {inner[2]} .. {inner[3]} and the baked "
+                        f"tiles' box's {outer[2]} .. {outer[3]}")
+    if not got[0] < n:
+        problems.append(f"{got[0]} posts: the whole file's {n}, not the baked tiles'")
     print(f"--bbox {BBOX}: {got[0]} posts, {got[2]} voids, {got[3]} .. {got[4]} m; independent: bbox {inner}, "
-          f"grown {outer}; whole file {n} posts, {lo} .. {hi} m")
+          f"baked tiles' box {outer}; whole file {n} posts, {lo} .. {hi} m")
     checks["--bbox: posts, voids and heights are the baked area's"] = problems
     return report(checks)
 

@@ -594,6 +594,7 @@ const Andorra& andorra() {
     for (const auto& t : x.tileset.tiles) {
       auto tile = decodeTile(test::readBytes(andorraOut() / t.uri));
       if (!tile.ok()) throw std::runtime_error(t.uri + ": " + tile.errors.joinedErrors());
+      toLocalFrame(*tile.value, x.tileset.frame, x.tileset.frame);  // the graph's frame
       x.tiles.push_back(std::move(*tile.value));
     }
     const auto routes = nlohmann::json::parse(test::readText(test::sharedDir() / "data/andorra/routes.json"));
