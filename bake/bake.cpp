@@ -103,6 +103,7 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
 struct TileResult {
   TileRecord record;
   bool kept = false;
+  bool empty = false;  // a coarse tile holding one row or column of its level's vertices: no cell, no tile
   std::optional<LevelGrid> patch;
 };
 
@@ -216,6 +217,10 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
   if (address.level < topLevel) {
     const TileAddress parent = ancestor(address, address.level + 1);
     result.patch = makePatch(grid, parent, tileLattice(plan, parent, worker.projection));
+  }
+  if (grid.range.width() < 2 || grid.range.height() < 2) {  // its vertices are its neighbour's border
+    result.empty = true;
+    return result;
   }
   if (auto kept = journal.keep(address)) {
     result.record = *kept;
@@ -497,8 +502,10 @@ BakeReport runBake(const BakeSettings& settings) {
   };
   auto keep = [&](std::vector<TileResult>& results, std::map<std::pair<int, int>, std::vector<LevelGrid>>& up) {
     for (TileResult& r : results) {
-      records.push_back(r.record);
-      resumed.push_back(r.kept ? 1 : 0);
+      if (!r.empty) {
+        records.push_back(r.record);
+        resumed.push_back(r.kept ? 1 : 0);
+      }
       if (r.patch) up[{r.patch->address.y, r.patch->address.x}].push_back(std::move(*r.patch));
     }
   };

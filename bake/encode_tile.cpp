@@ -226,17 +226,25 @@ void appendOverlay(GltfAppender& out, const TileOverlay& overlay, double roadLif
 
 // The tile's texture coordinates as a plain glTF accessor must follow Draco's decoded point order,
 // which Draco chooses (edgebreaker reorders vertices; sequential coding keeps them). Each decoded
-// point is matched to its source grid vertex by position, exactly: positions are lattice points,
-// which Draco's quantisation on the same lattice reproduces to the bit (encodeTile checks). Values
-// are UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
+// point is matched to its source grid vertex by its lattice index: positions are lattice points,
+// Draco's integers are their lattice indices, and Draco's own float dequantisation (what viewers
+// decode) lands on them or, far from the quantisation origin, within a few ulps (seen on skirts of
+// 100 m grids); the runtime dequantises the integers itself, exactly (tile.cpp). Values are
+// UNSIGNED_SHORT normalised (u16 = round(u * 65535)), 0.002 texel apart from the exact centres.
 std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& decoded, const TileGeometry& geometry,
-                                                   const std::string& tile, std::vector<std::uint32_t>* sourceOf) {
+                                                   const float origin[3], double stepM, const std::string& tile,
+                                                   std::vector<std::uint32_t>* sourceOf) {
   const std::size_t sources = geometry.positions.size() / 3;
-  auto same = [&](std::size_t s, const float* v) {
-    return geometry.positions[s * 3] == v[0] && geometry.positions[s * 3 + 1] == v[1] && geometry.positions[s * 3 + 2] == v[2];
+  using Index = std::array<long long, 3>;
+  auto indexOf = [&](const float* v) {
+    Index k{};
+    for (std::size_t a = 0; a < 3; ++a)
+      k[a] = std::llround((static_cast<double>(v[a]) - static_cast<double>(origin[a])) / stepM);
+    return k;
   };
+  auto same = [&](std::size_t s, const float* v) { return indexOf(&geometry.positions[s * 3]) == indexOf(v); };
   // Built on first need only: with sequential coding every point is its own source vertex.
-  std::map<std::array<float, 3>, std::uint32_t> bySource;
+  std::map<Index, std::uint32_t> bySource;
   auto toU16 = [](float t) {
     const double q = std::round(static_cast<double>(t) * 65535.0);
     return static_cast<std::uint16_t>(std::clamp(q, 0.0, 65535.0));
@@ -249,10 +257,8 @@ std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& dec
     std::size_t match = p;
     if (p >= sources || !same(p, v)) {
       if (bySource.empty())
-        for (std::size_t k = 0; k < sources; ++k)
-          bySource[{geometry.positions[k * 3], geometry.positions[k * 3 + 1], geometry.positions[k * 3 + 2]}] =
-              static_cast<std::uint32_t>(k);
-      const auto it = bySource.find({v[0], v[1], v[2]});
+        for (std::size_t k = 0; k < sources; ++k) bySource[indexOf(&geometry.positions[k * 3])] = static_cast<std::uint32_t>(k);
+      const auto it = bySource.find(indexOf(v));
       if (it == bySource.end()) throw BakeError(ExitCode::Internal, kStage, "", "a decoded vertex matches no grid vertex", tile);
       match = it->second;
     }
@@ -381,9 +387,9 @@ DracoPrimitive encodeDraco(const TileGeometry& geometry, double stepM, const Til
       out.hi[a] = std::max(out.hi[a], static_cast<double>(v[a]));
     }
   }
-  // Raises if a decoded position is not exactly a source lattice point.
+  // Raises if a decoded position is not a source lattice point.
   std::vector<std::uint32_t> sourceOf;
-  out.texcoords = texcoordsInDecodedOrder(out.positions, geometry, tile, &sourceOf);
+  out.texcoords = texcoordsInDecodedOrder(out.positions, geometry, origin, stepM, tile, &sourceOf);
   out.decodedIndexOfSource.assign(n, 0);
   for (std::uint32_t d = 0; d < sourceOf.size(); ++d) out.decodedIndexOfSource[sourceOf[d]] = d;
   out.faces = back->num_faces();

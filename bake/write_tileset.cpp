@@ -44,6 +44,9 @@ struct Node {
   Matrix transform{};                  // to ECEF
   std::vector<Node> children;
   std::array<double, 3> lo{}, hi{};    // bounds in this node's frame, children's boxes included
+  // The record's measured error, raised to its children's where one of them measured more: 3D
+  // Tiles needs errors that never grow towards the leaves (a refinement must not get worse).
+  double geometricErrorM = 0;
 };
 
 void growBox(Node& parent, const Node& child) {
@@ -65,7 +68,7 @@ json nodeJson(const Node& node, const Matrix& parentTransform, double rootError,
   j["boundingVolume"] = {{"box", box(node.lo, node.hi)}};
   if (node.record) {
     const TileRecord& t = *node.record;
-    j["geometricError"] = t.geometricErrorM;
+    j["geometricError"] = node.geometricErrorM;
     // The tile's integrity record: the runtime and `inspect` check the file against it.
     const json integrity = {{"bake_id", bakeId}, {"sha256", t.sha256}, {"bytes", t.bytes}};
     j["content"] = {{"uri", "tiles/" + tileName(t.address) + ".glb"}, {"extras", {{"clearroute", integrity}}}};
@@ -166,20 +169,30 @@ std::string makeTilesetJson(const TilesetContent& content) {
       n.transform = tileTransform(*t);
       n.lo = t->bounds.min;
       n.hi = t->bounds.max;
+      n.geometricErrorM = t->geometricErrorM;
       nodes.emplace(addressKey(t->address), std::move(n));
       order.push_back(addressKey(t->address));
     }
+    // A tile goes under its ancestor of this level. Where the level has no tile there (its range
+    // is one row or column of the level's vertices: no cell, no tile), it waits for the next.
+    std::vector<Node> waiting;
     for (Node& child : pending) {
       const TileAddress a = child.record->address;
-      const auto it = nodes.find(addressKey({a.x >> 1, a.y >> 1, level}));
-      if (it == nodes.end()) throw BakeError(ExitCode::Internal, "write_tileset", "", "a tile has no parent", tileName(a));
+      const int up = level - a.level;
+      const auto it = nodes.find(addressKey({a.x >> up, a.y >> up, level}));
+      if (it == nodes.end()) {
+        waiting.push_back(std::move(child));
+        continue;
+      }
       growBox(it->second, child);
+      it->second.geometricErrorM = std::max(it->second.geometricErrorM, child.geometricErrorM);
       it->second.children.push_back(std::move(child));
     }
-    pending.clear();
+    pending = std::move(waiting);
     for (const std::uint64_t k : order) pending.push_back(std::move(nodes.at(k)));
   }
-  // One tile on top: the root. Otherwise (no pyramid) a content-less root in the tileset's frame.
+  // One tile on top: the root. Otherwise (no pyramid, or tiles left beside the top one) a
+  // content-less root in the tileset's frame, its error at least its children's.
   Node root;
   if (pending.size() == 1) {
     root = std::move(pending.front());
@@ -187,13 +200,15 @@ std::string makeTilesetJson(const TilesetContent& content) {
     root.transform = plan.frame.enuToEcefColumnMajor();
     root.lo = {1e300, 1e300, 1e300};
     root.hi = {-1e300, -1e300, -1e300};
+    root.geometricErrorM = tileSizeM;
     for (Node& n : pending) {
       growBox(root, n);
+      root.geometricErrorM = std::max(root.geometricErrorM, n.geometricErrorM);
       root.children.push_back(std::move(n));
     }
   }
   constexpr Matrix kIdentity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-  const double rootError = root.record ? root.record->geometricErrorM : tileSizeM;
+  const double rootError = root.geometricErrorM;
   json rootJson = nodeJson(root, kIdentity, rootError, content.bakeId);
   rootJson["refine"] = "REPLACE";
 

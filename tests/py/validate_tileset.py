@@ -183,9 +183,11 @@ def check_semantics(tileset, tileset_path, extras_schema):
             errors.append(f"{path}.extras.clearroute.level: {key[0]} but grid.levels is {levels}")
         parent_extras = get(parent, "extras", "clearroute")
         if isinstance(parent_extras, dict) and "level" in parent_extras:
-            expected = (parent_extras["level"] - 1, parent_extras["tile"][0] * 2, parent_extras["tile"][1] * 2)
-            if key[0] != expected[0] or key[1] >> 1 != expected[1] >> 1 or key[2] >> 1 != expected[2] >> 1:
-                errors.append(f"{path}: level {key[0]} tile {list(key[1:])} is not a child of its parent's "
+            # A child is inside its parent: one level below, or more where the levels between hold
+            # no tile there (one row or column of their vertices, tile-format.md).
+            up = parent_extras["level"] - key[0]
+            if up < 1 or key[1] >> up != parent_extras["tile"][0] or key[2] >> up != parent_extras["tile"][1]:
+                errors.append(f"{path}: level {key[0]} tile {list(key[1:])} is not inside its parent's "
                               f"level {parent_extras['level']} tile {parent_extras['tile']}")
         if key[0] == 0 and isinstance(vertex_range, list) and len(vertex_range) == 4 and isinstance(cells, int):
             x, y = key[1], key[2]

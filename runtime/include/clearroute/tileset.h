@@ -119,7 +119,8 @@ CLEARROUTE_FORMAT_EXPORT TilesetInfo inFrame(const TilesetInfo& tileset, const L
 
 /// The vertices tile `a` covers in its level's indices, inclusive {i0, j0, i1, j1}: its nominal
 /// square [x * tileCells, (x + 1) * tileCells] (and y likewise) clipped to the level's part of
-/// gridRange. Empty (i1 < i0 or j1 < j0) when the tile has no terrain. Pure.
+/// gridRange. Empty (i1 < i0 or j1 < j0) when the tile has no terrain, one row or
+/// column (i1 == i0 or j1 == j0) when it has no cell of it (the bake writes no such tile). Pure.
 CLEARROUTE_FORMAT_EXPORT std::array<int, 4> tileGridRange(const TilesetInfo& tileset, TileAddress a);
 
 /// gridRange in the vertex indices of `level`: the level-L vertices (multiples of 2^L of level

@@ -81,7 +81,7 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
       for (int dx = 0; dx < 2; ++dx) {
         const TileAddress child{2 * a.x + dx, 2 * a.y + dy, a.level - 1};
         const auto range = tileGridRange(tileset, child);
-        if (range[2] < range[0] || range[3] < range[1]) continue;  // no terrain there
+        if (range[2] <= range[0] || range[3] <= range[1]) continue;  // no cell of terrain there
         const auto it = byAddress.find(key(child));
         if (it == byAddress.end()) {
           complete = false;  // refining would leave a hole
