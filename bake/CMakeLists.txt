@@ -17,6 +17,8 @@ add_library(clearroute_bake_core STATIC
   extract_road_landmarks.cpp
   place_roads.cpp
   encode_tile.cpp
+  encode_meshopt.cpp
+  gltf_appender.cpp
   simplify_mesh.cpp
   build_pyramid.cpp
   write_routing_graph.cpp

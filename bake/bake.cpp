@@ -126,9 +126,10 @@ struct TileResult {
   std::optional<LevelGrid> patch;
 };
 
-// The tile's encoding settings: Draco's, and the skirt of its level (BakeSettings::skirtCells).
+// The tile's encoding settings: its codec's, and the skirt of its level (BakeSettings::skirtCells).
 TileEncoding tileEncoding(const BakeSettings& settings, const GridPlan& plan, int level) {
   TileEncoding encoding;
+  encoding.codec = settings.codec;
   encoding.normalBits = settings.normalBits;
   encoding.texcoordBits = settings.texcoordBits;
   encoding.connectivity = settings.dracoConnectivity;
@@ -293,7 +294,8 @@ BakeReport runBake(const BakeSettings& settings) {
   for (const auto& p : inputPaths)
     content.inputs.push_back({p.string(), static_cast<std::uint64_t>(std::filesystem::file_size(p)), sha256File(p)});
   content.bakeParametersJson = bakeParameters(settings, plan);
-  std::string identity = "clearroute tile format " + std::to_string(kTileFormatVersion) + "\n" + content.bakeParametersJson;
+  std::string identity =
+      "clearroute tile format " + std::to_string(tileFormatVersion(settings.codec)) + "\n" + content.bakeParametersJson;
   for (const auto& in : content.inputs) identity += "\n" + in.sha256;
   content.bakeId = sha256Text(identity);
 

@@ -22,6 +22,13 @@ enum class DracoConnectivity {
   Edgebreaker,  ///< Draco's edgebreaker: smallest tiles, slowest to decode
 };
 
+/// How a tile's terrain geometry is compressed (schemas/tile-format.md, "Codecs";
+/// docs/design/codec.md measures both).
+enum class TileCodec {
+  Draco,    ///< KHR_draco_mesh_compression (default): the smallest tiles; format 3
+  Meshopt,  ///< EXT_meshopt_compression + KHR_mesh_quantization: decodes several times faster; format 4
+};
+
 /// Everything that controls a bake. Defaults are the documented product defaults.
 struct BakeSettings {
   std::vector<std::filesystem::path> demPaths;  ///< one or more rasters; several form a mosaic
@@ -35,7 +42,8 @@ struct BakeSettings {
   /// Level-0 position lattice step, metres: a power of two <= 0.5. 2^-7 (7.8 mm) keeps every
   /// decoded vertex within 6.8 mm of its exact point (half a step along each axis).
   double positionStepM = 0.0078125;
-  int normalBits = 12;            ///< Draco octahedral normal quantisation bits
+  TileCodec codec = TileCodec::Draco;  ///< --codec draco|meshopt
+  int normalBits = 12;            ///< octahedral normal quantisation bits (Draco, and meshopt's OCTAHEDRAL filter)
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
   DracoConnectivity dracoConnectivity = DracoConnectivity::Sequential;  ///< see TileEncoding
   bool dracoNormalPrediction = false;  ///< Draco delta prediction of normals; see TileEncoding

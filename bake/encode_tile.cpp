@@ -1,6 +1,8 @@
 #include "encode_tile.h"
 
 #include "bake_error.h"
+#include "encode_meshopt.h"
+#include "gltf_appender.h"
 
 #include <clearroute/glb.h>
 
@@ -33,95 +35,8 @@ int addAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, int dim
 
 using nlohmann::json;
 
-constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
-constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-
-// Appends plain (uncompressed) glTF data for the overlay primitives: points and lines are small,
-// and KHR_draco_mesh_compression is defined for triangles only.
-class GltfAppender {
- public:
-  GltfAppender(json& doc, std::vector<std::uint8_t>& bin) : doc_(doc), bin_(bin) {}
-
-  int view(const void* data, std::size_t bytes, int target) {
-    bin_.resize((bin_.size() + 7) & ~std::size_t{7}, 0);  // 8-byte aligned: fits every component type
-    const std::size_t offset = bin_.size();
-    const auto* p = static_cast<const std::uint8_t*>(data);
-    bin_.insert(bin_.end(), p, p + bytes);
-    doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
-    return static_cast<int>(doc_["bufferViews"].size()) - 1;
-  }
-
-  // A bufferView without a target (a Draco bitstream, CESIUM_tile_edges' indices).
-  int rawView(const void* data, std::size_t bytes) {
-    bin_.resize((bin_.size() + 7) & ~std::size_t{7}, 0);
-    const std::size_t offset = bin_.size();
-    const auto* p = static_cast<const std::uint8_t*>(data);
-    bin_.insert(bin_.end(), p, p + bytes);
-    doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
-    return static_cast<int>(doc_["bufferViews"].size()) - 1;
-  }
-
-  int accessor(int viewIndex, int componentType, std::size_t count, const char* type) {
-    doc_["accessors"].push_back({{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
-    return static_cast<int>(doc_["accessors"].size()) - 1;
-  }
-
-  // Points in the tile's frame (ECEF offsets), with the min/max POSITION requires.
-  int positions(const std::vector<std::array<float, 3>>& points) {
-    std::vector<float> xyz;
-    xyz.reserve(points.size() * 3);
-    std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
-    for (const auto& v : points) {
-      for (int a = 0; a < 3; ++a) {
-        xyz.push_back(v[a]);
-        lo[a] = std::min(lo[a], v[a]);
-        hi[a] = std::max(hi[a], v[a]);
-      }
-    }
-    const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kArrayBuffer), kFloat, points.size(), "VEC3");
-    doc_["accessors"][static_cast<std::size_t>(a)]["min"] = lo;
-    doc_["accessors"][static_cast<std::size_t>(a)]["max"] = hi;
-    return a;
-  }
-
-  // 64-bit values as four little-endian 16-bit limbs (a VEC4 of UNSIGNED_SHORT), since glTF
-  // vertex attributes have no 64-bit (or 32-bit integer) component type.
-  int limbs64(const std::vector<std::uint64_t>& values) {
-    std::vector<std::uint16_t> limbs;
-    limbs.reserve(values.size() * 4);
-    for (std::uint64_t v : values)
-      for (int k = 0; k < 4; ++k) limbs.push_back(static_cast<std::uint16_t>(v >> (16 * k)));
-    return accessor(view(limbs.data(), limbs.size() * 2, kArrayBuffer), kUint16, values.size(), "VEC4");
-  }
-
-  int bytes4(const std::vector<std::array<std::uint8_t, 4>>& values) {
-    return accessor(view(values.data(), values.size() * 4, kArrayBuffer), kUint8, values.size(), "VEC4");
-  }
-
-  int indices(const std::vector<std::uint32_t>& values) {
-    return accessor(view(values.data(), values.size() * 4, kElementArrayBuffer), kUint32, values.size(), "SCALAR");
-  }
-
-  int unlitMaterial(const std::string& name, std::array<double, 3> rgb) {
-    doc_["materials"].push_back({{"name", name},
-                                 {"pbrMetallicRoughness", {{"baseColorFactor", {rgb[0], rgb[1], rgb[2], 1.0}},
-                                                           {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}},
-                                 {"extensions", {{"KHR_materials_unlit", json::object()}}}});
-    return static_cast<int>(doc_["materials"].size()) - 1;
-  }
-
-  // A node with one mesh of one primitive, a child of the tile's root node 0 (whose matrix
-  // turns the tile's frame upright).
-  void node(const std::string& name, json primitive) {
-    doc_["meshes"].push_back({{"name", name}, {"primitives", {std::move(primitive)}}});
-    doc_["nodes"].push_back({{"name", name}, {"mesh", doc_["meshes"].size() - 1}});
-    doc_["nodes"][0]["children"].push_back(doc_["nodes"].size() - 1);
-  }
-
- private:
-  json& doc_;
-  std::vector<std::uint8_t>& bin_;
-};
+constexpr int kFloat = kGltfFloat, kUint32 = kGltfUint32, kUint16 = kGltfUint16;
+constexpr int kArrayBuffer = kGltfArrayBuffer;
 
 // Colours of the overlay primitives: landmarks bright and distinct from the terrain palette,
 // roads ordered from major (dark red) to minor (grey).
@@ -421,29 +336,54 @@ json dracoPrimitiveJson(GltfAppender& out, json& doc, const DracoPrimitive& d, i
              {{"bufferView", bitstream}, {"attributes", {{"POSITION", d.positionId}, {"NORMAL", d.normalId}}}}}}}};
 }
 
+// One terrain primitive (the surface or its skirt) written through `out`, and what the tile needs
+// from it: the positions a reader decodes, in its point order, and where each source vertex went.
+struct EncodedPrimitive {
+  json primitive;
+  std::vector<float> positions;
+  std::vector<std::uint32_t> decodedIndexOfSource;
+  std::size_t faces = 0;
+};
+
+EncodedPrimitive encodePrimitive(GltfAppender& out, json& doc, const TileGeometry& g, double stepM,
+                                 const TileEncoding& encoding, int material, const std::string& tile) {
+  EncodedPrimitive p;
+  if (encoding.codec == TileCodec::Draco) {
+    DracoPrimitive d = encodeDraco(g, stepM, encoding, tile);
+    p.primitive = dracoPrimitiveJson(out, doc, d, material);
+    p.positions = std::move(d.positions);
+    p.decodedIndexOfSource = std::move(d.decodedIndexOfSource);
+    p.faces = d.faces;
+    return p;
+  }
+  // meshopt keeps the bake's vertex and triangle order and gives the lattice floats back exactly
+  // (encode_meshopt.h), so the decoded points are the source vertices, index for index.
+  std::vector<std::uint32_t> sourceOf;
+  const std::vector<std::uint16_t> uv = texcoordsInDecodedOrder(g.positions, g, tile, &sourceOf);
+  const std::size_t n = g.positions.size() / 3;
+  p.primitive = {{"attributes",
+                  {{"POSITION", appendLatticePositions(out, g.positions, stepM, tile)},
+                   {"NORMAL", appendOctahedralNormals(out, g.normals, encoding.normalBits, tile)},
+                   {"TEXCOORD_0", appendTexcoords(out, uv, tile)}}},
+                 {"indices", appendTriangles(out, g.indices, n, tile)},
+                 {"material", material},
+                 {"mode", 4}};
+  p.positions = g.positions;
+  p.decodedIndexOfSource = std::move(sourceOf);
+  p.faces = g.indices.size() / 3;
+  return p;
+}
+
 }  // namespace
+
+int tileFormatVersion(TileCodec codec) { return codec == TileCodec::Meshopt ? 4 : 3; }
 
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
   const std::string tile = tileName(meta.address);
-  const DracoPrimitive surface = encodeDraco(geometry, lattice.stepM, encoding, tile);
-
-  // Binary chunk: the surface's Draco bitstream, its texture coordinates, the PNG, then the
-  // skirt, the tile edges, the landmarks and the roads, each aligned.
-  std::vector<std::uint8_t> bin(surface.bitstream.begin(), surface.bitstream.end());
-  const std::size_t dracoLength = bin.size();
-  bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
-  const std::size_t uvOffset = bin.size();
-  const auto* uvBytes = reinterpret_cast<const std::uint8_t*>(surface.texcoords.data());
-  bin.insert(bin.end(), uvBytes, uvBytes + surface.texcoords.size() * sizeof(std::uint16_t));
-  const std::size_t uvLength = bin.size() - uvOffset;
-  bin.resize((bin.size() + 3) & ~std::size_t{3}, 0);
-  const std::size_t pngOffset = bin.size();
-  bin.insert(bin.end(), png.begin(), png.end());
-  const std::size_t points = surface.positions.size() / 3;
-
+  const bool draco = encoding.codec == TileCodec::Draco;
   json doc;
-  json meta3 = {{"format_version", kTileFormatVersion},
+  json meta3 = {{"format_version", tileFormatVersion(encoding.codec)},
                 {"tile", {meta.address.x, meta.address.y}},
                 {"level", meta.address.level},
                 {"bake_id", meta.bakeId},
@@ -456,22 +396,18 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                   {"lattice_step_m", lattice.stepM}}}};
   if (meta.partial) meta3["partial"] = true;
   doc["asset"] = {{"version", "2.0"}, {"generator", "clearroute-bake"}, {"extras", {{"clearroute", meta3}}}};
-  doc["extensionsUsed"] = {"KHR_draco_mesh_compression", "CESIUM_tile_edges"};
-  doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  doc["extensionsUsed"] = json::array({"CESIUM_tile_edges"});
+  doc["extensionsRequired"] = json::array();
+  if (draco) {
+    doc["extensionsUsed"].push_back("KHR_draco_mesh_compression");
+    doc["extensionsRequired"].push_back("KHR_draco_mesh_compression");
+  }
   doc["scene"] = 0;
   doc["scenes"] = {{{"nodes", {0}}}};
   doc["nodes"] = {{{"name", "tile " + tile}, {"matrix", uprightMatrix(lattice.enu)}, {"children", {1}}},
                   {{"name", "terrain"}, {"mesh", 0}}};
-  doc["accessors"] = {
-      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}, {"min", surface.lo}, {"max", surface.hi}},
-      {{"componentType", kFloat}, {"count", points}, {"type", "VEC3"}},
-      {{"bufferView", 1}, {"componentType", kUint16}, {"normalized", true}, {"count", points}, {"type", "VEC2"}},
-      {{"componentType", kUint32}, {"count", surface.faces * 3}, {"type", "SCALAR"}},
-  };
-  doc["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", dracoLength}},
-                        {{"buffer", 0}, {"byteOffset", uvOffset}, {"byteLength", uvLength}, {"target", kArrayBuffer}},
-                        {{"buffer", 0}, {"byteOffset", pngOffset}, {"byteLength", png.size()}}};
-  doc["images"] = {{{"bufferView", 2}, {"mimeType", "image/png"}}};
+  doc["accessors"] = json::array();
+  doc["bufferViews"] = json::array();
   constexpr int kLinear = 9729, kClampToEdge = 33071;
   doc["samplers"] = {{{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", kClampToEdge}, {"wrapT", kClampToEdge}}};
   doc["textures"] = {{{"sampler", 0}, {"source", 0}}};
@@ -479,7 +415,13 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   doc["materials"] = {{{"name", "terrain"}, {"pbrMetallicRoughness", pbr}},
                       {{"name", "skirt"}, {"pbrMetallicRoughness", pbr}, {"doubleSided", true}}};
 
+  // Binary chunk, each piece 8-byte aligned: the surface's data (Draco: its bitstream in
+  // bufferView 0 and its texture coordinates; meshopt: its four compressed streams), the PNG,
+  // then the tile edges, the skirt, the landmarks and the roads.
+  std::vector<std::uint8_t> bin;
   GltfAppender appender(doc, bin);
+  EncodedPrimitive surface = encodePrimitive(appender, doc, geometry, lattice.stepM, encoding, 0, tile);
+  doc["images"] = {{{"bufferView", appender.rawView(png.data(), png.size())}, {"mimeType", "image/png"}}};
   // The tile's edges (CESIUM_tile_edges): indices of the surface's vertices along its west,
   // south, east and north edges, in decoded order.
   json edges = json::object();
@@ -487,31 +429,27 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   for (std::size_t side = 0; side < 4; ++side) {
     std::vector<std::uint32_t> idx;
     for (const std::uint32_t v : geometry.edges[side]) idx.push_back(surface.decodedIndexOfSource[v]);
-    edges[sides[side]] = appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR");
+    edges[sides[side]] = draco ? appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR")
+                               : appendIndexSequence(appender, idx, tile);
   }
-  json primitive = {{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}},
-                    {"indices", 3},
-                    {"material", 0},
-                    {"mode", 4},
-                    {"extensions",
-                     {{"KHR_draco_mesh_compression",
-                       {{"bufferView", 0}, {"attributes", {{"POSITION", surface.positionId}, {"NORMAL", surface.normalId}}}}},
-                      {"CESIUM_tile_edges", edges}}}};
-  json primitives = json::array({primitive});
+  surface.primitive["extensions"]["CESIUM_tile_edges"] = edges;
+  json primitives = json::array({surface.primitive});
   if (encoding.skirtDepthM > 0) {
     const TileGeometry skirt = makeSkirt(geometry, lattice, encoding.skirtDepthM);
     if (!skirt.indices.empty())
-      primitives.push_back(dracoPrimitiveJson(appender, doc, encodeDraco(skirt, lattice.stepM, encoding, tile), 1));
+      primitives.push_back(encodePrimitive(appender, doc, skirt, lattice.stepM, encoding, 1, tile).primitive);
   }
   doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
   appendOverlay(appender, overlay);
   const bool unlit = doc["materials"].size() > 2;
   if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
   doc["buffers"] = {{{"byteLength", bin.size()}}};
+  if (!draco) finishMeshoptDocument(doc, appender);
+  if (doc["extensionsRequired"].empty()) doc.erase("extensionsRequired");
 
   EncodedTile out;
   out.glb = composeGlb(doc.dump(), bin);
-  out.vertices = points;
+  out.vertices = surface.positions.size() / 3;
   out.triangles = surface.faces;
   out.bounds = tileBounds(surface.positions, lattice.enu);
   return out;

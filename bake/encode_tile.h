@@ -1,6 +1,7 @@
-// Stage "encode_tile": Draco-compress the tile mesh and wrap it, with its texture, in a GLB
-// (schemas/tile-format.md). Positions are quantised on the tileset-wide grid of GridPlan, so a
-// border vertex decodes to the same floats in both of its tiles.
+// Stage "encode_tile": compress the tile mesh (Draco, or meshopt through encode_meshopt.h) and
+// wrap it, with its texture, in a GLB (schemas/tile-format.md). Positions are quantised on the
+// tileset-wide lattice of GridPlan, so a border vertex decodes to the same floats in both of its
+// tiles, whichever the codec.
 #pragma once
 
 #include "bake.h"
@@ -35,6 +36,9 @@ namespace clearroute::bake {
 // Edgebreaker decoding pays for its corner table and a point-to-value permutation; delta-coded
 // normals pay for the octahedral canonicalisation of every residual (~10 % of decoding).
 struct TileEncoding {
+  /// Draco (the settings below) or meshopt (positions exact on the lattice, normals through the
+  /// OCTAHEDRAL filter with normalBits, texture coordinates and indices as they are).
+  TileCodec codec = TileCodec::Draco;
   int normalBits = 12;
   /// Only format 1 tiles quantised TEXCOORD_0 in Draco; format 2 writes it as a 16-bit plain
   /// accessor and ignores this (the tileset still records the setting).
@@ -90,7 +94,11 @@ struct EncodedTile {
   std::size_t vertices = 0, triangles = 0;
 };
 
-/// Builds the tile's GLB, positions on `lattice`. Throws BakeError(Internal) if Draco fails or
+/// The format_version a tile of `codec` is written with: 3 for Draco (readers of version 3 read
+/// these tiles), 4 for meshopt (older readers refuse them with a clear error).
+int tileFormatVersion(TileCodec codec);
+
+/// Builds the tile's GLB, positions on `lattice`. Throws BakeError(Internal) if the codec fails or
 /// does not give the lattice points back exactly.
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay = {});

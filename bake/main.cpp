@@ -40,6 +40,10 @@ int main(int argc, char** argv) {
   app.add_option("--simplify", simplify, "how coarse levels are simplified: meshopt, openmesh or grid")
       ->check(CLI::IsMember({"meshopt", "openmesh", "grid"}))
       ->capture_default_str();
+  std::string codec = "draco";
+  app.add_option("--codec", codec, "tile geometry codec: draco (smallest) or meshopt (fastest to decode)")
+      ->check(CLI::IsMember({"draco", "meshopt"}))
+      ->capture_default_str();
   app.add_option("--threads", s.threads, "worker threads (0: all cores)")->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool quiet = false;
@@ -76,6 +80,7 @@ int main(int argc, char** argv) {
   if (!bbox.empty()) s.bboxDeg = std::array<double, 4>{bbox[0], bbox[1], bbox[2], bbox[3]};
   s.progressBar = !quiet;
   s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
+  s.codec = codec == "meshopt" ? TileCodec::Meshopt : TileCodec::Draco;
   s.roadsPath = roads;
   if (!classes.empty()) {
     s.roadOptions.highwayClasses.clear();

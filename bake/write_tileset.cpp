@@ -91,9 +91,6 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
       {"position_step_m", settings.positionStepM},
       {"normal_bits", settings.normalBits},
       {"texcoord_bits", settings.texcoordBits},
-      {"draco",
-       {{"connectivity", settings.dracoConnectivity == DracoConnectivity::Sequential ? "sequential" : "edgebreaker"},
-        {"normal_prediction", settings.dracoNormalPrediction ? "difference" : "none"}}},
       {"void_search_cells", settings.voidSearchCells},
       {"texture",
        {{"kind", "hypsometric-tint+hillshade"},
@@ -101,6 +98,14 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
         {"sun_elevation_deg", style.sunElevationDeg},
         {"ambient", style.ambient}}},
   };
+  // Draco bakes keep the parameters (and so the bake ids) they had before the codec was a choice.
+  if (settings.codec == TileCodec::Draco) {
+    bake["draco"] = {
+        {"connectivity", settings.dracoConnectivity == DracoConnectivity::Sequential ? "sequential" : "edgebreaker"},
+        {"normal_prediction", settings.dracoNormalPrediction ? "difference" : "none"}};
+  } else {
+    bake["codec"] = "meshopt";
+  }
   if (!settings.roadsPath.empty()) {
     const RoadLandmarkOptions& ro = settings.roadLandmarks;
     // "drape" names the rule that puts road polylines on the mesh (place_roads.h); it is part of
@@ -202,7 +207,7 @@ std::string makeTilesetJson(const TilesetContent& content) {
   const Geodetic& o = plan.frame.origin();
   const BakeReport& r = content.report;
   json meta = {
-      {"format_version", kTileFormatVersion},
+      {"format_version", tileFormatVersion(content.settings->codec)},
       {"generator", "clearroute-bake 0.1.0"},
       {"bake_id", content.bakeId},
       {"frame",

@@ -1,5 +1,5 @@
 # The runtime library. Public headers: include/clearroute/. It never depends on bake/.
-# libcurl for HTTP(S) tile fetching; threads for the prefetch loader.
+# Draco and meshoptimizer decode tiles; libcurl for HTTP(S) tile fetching; threads for the prefetch loader.
 find_package(CURL REQUIRED)
 add_library(clearroute_runtime
   src/format/glb.cpp
@@ -19,7 +19,7 @@ add_library(clearroute::runtime ALIAS clearroute_runtime)
 target_include_directories(clearroute_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(clearroute_runtime
-  PRIVATE draco::draco nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl Threads::Threads)
+  PRIVATE draco::draco meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json GeographicLib::GeographicLib CURL::libcurl Threads::Threads)
 set_target_properties(clearroute_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 clearroute_set_warnings(clearroute_runtime)
 

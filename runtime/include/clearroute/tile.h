@@ -2,8 +2,9 @@
 //
 // Tile format (version kTileFormatVersion; full spec in schemas/tile-format.md): one GLB per
 // tile. Its terrain is a triangle primitive compressed with KHR_draco_mesh_compression (POSITION,
-// NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) with an embedded PNG
-// base-colour texture. Further nodes hold the
+// NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) or, since version 4, with
+// EXT_meshopt_compression on KHR_mesh_quantization layouts, with an embedded PNG base-colour
+// texture. Further nodes hold the
 // landmarks of Takahashi et al. 2006 (Sec. 4.2 terrain silhouettes, Sec. 4.3 road landmarks) as
 // POINTS, their connectivity and the roads as LINES.
 //
@@ -19,6 +20,7 @@
 #include <clearroute/routing_graph.h>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -27,12 +29,18 @@
 
 namespace clearroute {
 
-/// Version of the tile format this code writes. Readers accept every version up to this one.
+/// Newest version of the tile format. Readers accept every version up to this one.
 /// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
 /// beside it (Draco's texture-coordinate decoding was a sixth of the decode time). 3: global tile
 /// addresses anchored to the CRS origin, per-tile frames (ECEF offsets on an exact lattice), a
-/// level-of-detail pyramid (schemas/tile-format.md, "Versions").
-inline constexpr int kTileFormatVersion = 3;
+/// level-of-detail pyramid. 4: the terrain may be coded with EXT_meshopt_compression instead of
+/// Draco; the bake writes 4 for meshopt tiles only, 3 for Draco tiles (schemas/tile-format.md,
+/// "Versions" and "Codecs").
+inline constexpr int kTileFormatVersion = 4;
+
+/// Largest vertex or index count the reader accepts in one primitive (a tile of 4096 x 4096
+/// cells), so a lying count cannot make it allocate without bound.
+inline constexpr std::size_t kMaxTileElements = std::size_t{1} << 25;
 
 /// A tile's place in the tile grid. Format 3: x counts eastwards and y northwards from the CRS
 /// origin, so tile (x, y) of level L covers CRS metres [x, x + 1) * tileCells * spacing * 2^L
@@ -130,8 +138,24 @@ struct TileMesh {
 };
 
 /// Decodes a tile GLB, positions in the tile's own frame (TileMesh::frame). Never throws; bad
-/// bytes give errors. Thread-safe (no shared state).
+/// bytes give errors, among them: positions that are not finite or lie outside the POSITION
+/// accessor's min/max (plus 1 cm; format 3 and up), triangle indices out of range, counts above
+/// kMaxTileElements or beyond what the compressed bytes can hold, a malformed Draco or meshopt
+/// stream. Thread-safe (no shared state); uses a workspace of its own.
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
+
+/// Scratch memory decodeTile reuses from one tile to the next: a meshopt tile's normals and
+/// texture coordinates are decoded into it before they are converted to floats, so a stream of
+/// tiles does not fault in fresh pages for them every time (a fresh process spends more time in
+/// page faults than in meshopt's decoder otherwise; docs/design/codec.md). Contents are
+/// unspecified between calls. Not thread-safe: one per thread (TileStream keeps one per loader).
+struct TileDecodeWorkspace {
+  std::vector<std::int16_t> normals;
+  std::vector<std::uint16_t> texcoords;
+};
+
+/// decodeTile with the caller's workspace. Same results, same errors.
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, TileDecodeWorkspace& workspace);
 
 /// Moves every position, normal, landmark and road point of `tile` into the ENU frame `to`
 /// (z up). A format 3 tile goes through its exact ECEF points, so a border vertex two tiles

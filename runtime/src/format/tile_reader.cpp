@@ -1,5 +1,5 @@
-// The one reader of clearroute tiles (schemas/tile-format.md). The bake's tests and the runtime
-// both decode through here. Safe on untrusted bytes: every index and length is checked, and no
+// The one reader of clearroute tiles (schemas/tile-format.md), Draco and meshopt coded. The
+// bake's tests and the runtime both decode through here. Safe on untrusted bytes: every index and length is checked, and no
 // exception escapes.
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
@@ -9,6 +9,7 @@
 #include <draco/compression/attributes/normal_compression_utils.h>
 #include <draco/compression/decode.h>
 #include <draco/core/quantization_utils.h>
+#include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -308,7 +309,249 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
   return true;
 }
 
-void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
+// One bufferView compressed with EXT_meshopt_compression: its compressed bytes and their layout.
+struct MeshoptView {
+  std::span<const std::uint8_t> bytes;
+  std::size_t count = 0, stride = 0;
+  std::string mode, filter;
+};
+
+// The view behind accessor `index` of a meshopt primitive, checked against the spec
+// (EXT_meshopt_compression: strides per mode and filter, byteLength = byteStride * count) and
+// against the accessor (`componentType`, `components`, the count, no byte offset), with a count
+// the compressed bytes can plausibly hold (the attribute codec spends at least a byte per 64
+// elements and byte of stride, the triangle codec a byte per triangle), so that a lying count
+// cannot make the reader allocate much more than the tile's own size.
+bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
+                     int components, const char* name, MeshoptView& out, ErrorList& errors) {
+  auto fail = [&](const std::string& why) {
+    errors.addError(std::string("tile: meshopt ") + name + ": " + why);
+    return false;
+  };
+  const auto& accessors = doc.at("accessors");
+  if (index >= accessors.size()) return fail("accessor index out of range");
+  const auto& a = accessors[index];
+  static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
+  const auto type = kComponents.find(a.at("type").get<std::string>());
+  if (a.at("componentType").get<int>() != componentType || type == kComponents.end() || type->second != components ||
+      !a.contains("bufferView") || a.value("byteOffset", std::size_t{0}) != 0)
+    return fail("unexpected accessor layout");
+  const auto& views = doc.at("bufferViews");
+  const std::size_t viewIndex = a.at("bufferView").get<std::size_t>();
+  if (viewIndex >= views.size()) return fail("bufferView index out of range");
+  const auto& view = views[viewIndex];
+  if (!view.contains("extensions") || !view["extensions"].contains("EXT_meshopt_compression"))
+    return fail("the bufferView is not meshopt-compressed");
+  const auto& ext = view["extensions"]["EXT_meshopt_compression"];
+  if (ext.value("buffer", -1) != 0) return fail("compressed data outside the binary chunk");
+  const std::size_t offset = ext.value("byteOffset", std::size_t{0});
+  const std::size_t length = ext.at("byteLength").get<std::size_t>();
+  if (offset > bin.size() || length > bin.size() - offset) return fail("compressed data runs past the binary chunk");
+  out.bytes = bin.subspan(offset, length);
+  out.count = ext.at("count").get<std::size_t>();
+  out.stride = ext.at("byteStride").get<std::size_t>();
+  out.mode = ext.at("mode").get<std::string>();
+  out.filter = ext.value("filter", std::string("NONE"));
+  const bool indices = out.mode == "TRIANGLES" || out.mode == "INDICES";
+  if (!indices && out.mode != "ATTRIBUTES") return fail("unknown mode " + out.mode);
+  if (indices ? ((out.stride != 2 && out.stride != 4) || out.filter != "NONE")
+              : (out.stride == 0 || out.stride % 4 != 0 || out.stride > 256))
+    return fail("byteStride or filter not allowed for mode " + out.mode);
+  if (out.filter != "NONE" && out.filter != "OCTAHEDRAL" && out.filter != "EXPONENTIAL")
+    return fail("unsupported filter " + out.filter);
+  if ((out.filter == "OCTAHEDRAL" && out.stride != 4 && out.stride != 8) ||
+      (out.mode == "TRIANGLES" && out.count % 3 != 0))
+    return fail("layout not allowed by EXT_meshopt_compression");
+  if (view.at("byteLength").get<std::size_t>() != out.stride * out.count ||
+      (view.contains("byteStride") && view["byteStride"].get<std::size_t>() != out.stride))
+    return fail("bufferView and extension disagree on the layout");
+  if (a.at("count").get<std::size_t>() != out.count) return fail("accessor and extension counts differ");
+  const std::size_t plausible = out.mode == "ATTRIBUTES" ? (length * 64 / out.stride + 64) : length * 3;
+  if (out.count > kMaxTileElements || out.count > plausible) return fail("element count is implausibly large");
+  return true;
+}
+
+// The terrain primitive coded with EXT_meshopt_compression (format 4): POSITION FLOAT VEC3
+// (filter NONE or EXPONENTIAL), NORMAL BYTE or SHORT normalised VEC3 (filter OCTAHEDRAL or NONE),
+// TEXCOORD_0 UNSIGNED_SHORT normalised VEC2, indices UNSIGNED_SHORT or UNSIGNED_INT in mode
+// TRIANGLES (schemas/tile-format.md, "Codecs"). Positions and indices decode straight into the
+// tile; normals and texture coordinates through the workspace. Positions are kept as stored
+// (format 4 is in tile frames).
+bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
+                          TileDecodeWorkspace& workspace, ErrorList& errors) {
+  constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kInt16 = 5122, kInt8 = 5120;
+  const auto& attrs = prim.at("attributes");
+  auto malformed = [&](const char* name) {
+    errors.addError(std::string("tile: meshopt ") + name + " stream is malformed");
+    return false;
+  };
+  MeshoptView v;
+  if (!meshoptAccessor(doc, bin, attrs.at("POSITION").get<std::size_t>(), kFloat, 3, "POSITION", v, errors)) return false;
+  if (v.mode != "ATTRIBUTES" || v.stride != 12 || v.filter == "OCTAHEDRAL") {
+    errors.addError("tile: meshopt POSITION: unexpected layout");
+    return false;
+  }
+  const std::size_t n = v.count;
+  tile.positions.resize(n * 3);
+  if (meshopt_decodeVertexBuffer(tile.positions.data(), n, 12, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("POSITION");
+  if (v.filter == "EXPONENTIAL") meshopt_decodeFilterExp(tile.positions.data(), n, 12);
+
+  // NORMAL: octahedral (or plain) 8- or 16-bit normalised components, converted to floats with
+  // glTF's rule for normalised integers (c / max, at least -1).
+  const std::size_t normalAccessor = attrs.at("NORMAL").get<std::size_t>();
+  const int normalType = doc.at("accessors").at(normalAccessor).at("componentType").get<int>();
+  if (!meshoptAccessor(doc, bin, normalAccessor, normalType, 3, "NORMAL", v, errors)) return false;
+  const bool shorts = normalType == kInt16 && v.stride == 8, bytes = normalType == kInt8 && v.stride == 4;
+  if (v.count != n || v.mode != "ATTRIBUTES" || (!shorts && !bytes) || v.filter == "EXPONENTIAL") {
+    errors.addError("tile: meshopt NORMAL: unexpected layout or count");
+    return false;
+  }
+  workspace.normals.resize(n * 4);  // 8 bytes per vertex: room for either stride
+  if (meshopt_decodeVertexBuffer(workspace.normals.data(), n, v.stride, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("NORMAL");
+  if (v.filter == "OCTAHEDRAL") meshopt_decodeFilterOct(workspace.normals.data(), n, v.stride);
+  tile.normals.resize(n * 3);
+  if (shorts) {
+    const std::int16_t* q = workspace.normals.data();
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t c = 0; c < 3; ++c)
+        tile.normals[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) / 32767.0f, -1.0f);
+  } else {
+    const auto* q = reinterpret_cast<const std::int8_t*>(workspace.normals.data());
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t c = 0; c < 3; ++c)
+        tile.normals[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) / 127.0f, -1.0f);
+  }
+
+  if (!meshoptAccessor(doc, bin, attrs.at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, "TEXCOORD_0", v, errors))
+    return false;
+  if (v.count != n || v.mode != "ATTRIBUTES" || v.stride != 4 || v.filter != "NONE") {
+    errors.addError("tile: meshopt TEXCOORD_0: unexpected layout or count");
+    return false;
+  }
+  workspace.texcoords.resize(n * 2);
+  if (meshopt_decodeVertexBuffer(workspace.texcoords.data(), n, 4, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("TEXCOORD_0");
+  tile.texcoords.resize(n * 2);
+  for (std::size_t k = 0; k < n * 2; ++k) tile.texcoords[k] = static_cast<float>(workspace.texcoords[k]) / 65535.0f;
+
+  const std::size_t indexAccessor = prim.at("indices").get<std::size_t>();
+  const int indexType = doc.at("accessors").at(indexAccessor).at("componentType").get<int>();
+  if (indexType != kUint16 && indexType != kUint32) {
+    errors.addError("tile: meshopt indices: unexpected component type");
+    return false;
+  }
+  if (!meshoptAccessor(doc, bin, indexAccessor, indexType, 1, "indices", v, errors)) return false;
+  if (v.mode != "TRIANGLES" || v.stride != (indexType == kUint16 ? 2u : 4u)) {
+    errors.addError("tile: meshopt indices: unexpected layout");
+    return false;
+  }
+  tile.indices.resize(v.count);  // the decoder writes 32-bit indices whatever the stored width
+  if (meshopt_decodeIndexBuffer(tile.indices.data(), v.count, 4, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("indices");
+  std::uint32_t largest = 0;
+  for (const std::uint32_t i : tile.indices) largest = std::max(largest, i);
+  if (!tile.indices.empty() && largest >= n) {
+    errors.addError("tile: triangle index out of range");
+    return false;
+  }
+  return true;
+}
+
+// Checks every codec's output the same way: finite positions and, in format 3 and up (positions
+// as stored, the accessor's frame), inside the POSITION accessor's min/max plus 1 cm.
+bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, ErrorList& errors) {
+  bool finite = true;
+  for (const float p : tile.positions) finite = finite && std::isfinite(p);
+  if (!finite) {
+    errors.addError("tile: a terrain position is not finite");
+    return false;
+  }
+  if (tile.formatVersion < 3) return true;
+  const auto& a = doc.at("accessors").at(prim.at("attributes").at("POSITION").get<std::size_t>());
+  if (!a.contains("min") || !a.contains("max")) {
+    errors.addError("tile: POSITION has no min/max");
+    return false;
+  }
+  constexpr double kMarginM = 0.01;
+  double lo[3], hi[3];
+  for (std::size_t c = 0; c < 3; ++c) {
+    lo[c] = a["min"].at(c).get<double>() - kMarginM;
+    hi[c] = a["max"].at(c).get<double>() + kMarginM;
+  }
+  bool inside = true;
+  for (std::size_t k = 0; k + 2 < tile.positions.size(); k += 3)
+    for (std::size_t c = 0; c < 3; ++c) inside = inside && tile.positions[k + c] >= lo[c] && tile.positions[k + c] <= hi[c];
+  if (!inside) {
+    errors.addError("tile: a terrain position lies outside the POSITION accessor's min/max");
+    return false;
+  }
+  return true;
+}
+
+// The terrain primitive coded with KHR_draco_mesh_compression (every format).
+bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
+                        ErrorList& errors) {
+  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
+  const auto compressed =
+      bufferViewBytes(doc, draco.at("bufferView").get<std::size_t>(), bin, errors);
+  if (errors.hasErrors()) return false;
+
+  draco::DecoderBuffer buffer;
+  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
+  draco::Decoder decoder;
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
+  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+  if (!decoded.ok()) {
+    errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+    return false;
+  }
+  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+  const auto& ids = draco.at("attributes");
+  const bool yUp = tile.formatVersion < 3;  // format 3 positions are ECEF offsets, kept as stored
+  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, yUp, tile.positions, errors, "POSITION") ||
+      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, yUp, tile.normals, errors, "NORMAL"))
+    return false;
+  if (ids.contains("TEXCOORD_0")) {
+    // Format 1: inside the Draco data.
+    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, errors, "TEXCOORD_0")) return false;
+  } else {
+    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
+    constexpr int kUint16 = 5123;
+    std::vector<std::uint16_t> uv;
+    if (!readAccessor(doc, bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv,
+                      errors))
+      return false;
+    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
+      errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
+      return false;
+    }
+    tile.texcoords.resize(uv.size());
+    for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
+  }
+
+  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
+  // vectorisable range check.
+  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
+  const std::uint32_t points = mesh->num_points();
+  if (mesh->num_faces() > 0) {
+    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
+    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
+  }
+  std::uint32_t largest = 0;
+  for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
+  if (!tile.indices.empty() && largest >= points) {
+    errors.addError("tile: triangle index out of range");
+    return false;
+  }
+
+  return true;
+}
+
+void decodeInto(std::span<const std::uint8_t> bytes, TileDecodeWorkspace& workspace, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
     result.errors.merge(glb.errors);
@@ -333,60 +576,15 @@ void decodeInto(std::span<const std::uint8_t> bytes, Result<TileMesh>& result) {
   }
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
-  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed =
-      bufferViewBytes(doc, draco.at("bufferView").get<std::size_t>(), glb.value->bin, result.errors);
-  if (result.errors.hasErrors()) return;
-
-  draco::DecoderBuffer buffer;
-  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
-  draco::Decoder decoder;
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
-  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
-  if (!decoded.ok()) {
-    result.errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+  const bool draco = prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression");
+  if (!draco && tile.formatVersion < 4) {
+    result.errors.addError("tile: the terrain primitive of a format " + std::to_string(tile.formatVersion) +
+                           " tile is not Draco-compressed");
     return;
   }
-  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
-  const auto& ids = draco.at("attributes");
-  const bool yUp = tile.formatVersion < 3;  // format 3 positions are ECEF offsets, kept as stored
-  if (!copyAttribute(*mesh, ids.at("POSITION").get<int>(), 3, yUp, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, ids.at("NORMAL").get<int>(), 3, yUp, tile.normals, result.errors, "NORMAL"))
-    return;
-  if (ids.contains("TEXCOORD_0")) {
-    // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
-  } else {
-    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
-    constexpr int kUint16 = 5123;
-    std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, glb.value->bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv,
-                      result.errors))
-      return;
-    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
-      result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
-      return;
-    }
-    tile.texcoords.resize(uv.size());
-    for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
-  }
-
-  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
-  // vectorisable range check.
-  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
-  const std::uint32_t points = mesh->num_points();
-  if (mesh->num_faces() > 0) {
-    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
-    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
-  }
-  std::uint32_t largest = 0;
-  for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
-  if (!tile.indices.empty() && largest >= points) {
-    result.errors.addError("tile: triangle index out of range");
-    return;
-  }
+  const bool decoded = draco ? decodeDracoTerrain(doc, glb.value->bin, prim, tile, result.errors)
+                             : decodeMeshoptTerrain(doc, glb.value->bin, prim, tile, workspace, result.errors);
+  if (!decoded || !checkTerrain(doc, prim, tile, result.errors)) return;
 
   if (doc.contains("images") && !doc["images"].empty()) {
     const auto png = bufferViewBytes(doc, doc["images"][0].at("bufferView").get<std::size_t>(),
@@ -444,9 +642,14 @@ void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilese
 }
 
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb) {
+  TileDecodeWorkspace workspace;
+  return decodeTile(glb, workspace);
+}
+
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, TileDecodeWorkspace& workspace) {
   Result<TileMesh> result;
   try {
-    decodeInto(glb, result);
+    decodeInto(glb, workspace, result);
   } catch (const std::exception& e) {
     // nlohmann::json reports missing keys and wrong types by throwing; we turn that into data.
     result.value.reset();
