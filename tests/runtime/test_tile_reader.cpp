@@ -2,6 +2,7 @@
 // format 1 and 2 fixture tiles still decode; truncated, bit-flipped and JSON-damaged tiles give
 // errors, never a crash or an exception.
 #include "bake.h"
+#include "encode_tile.h"
 #include "test_support.h"
 
 #include <clearroute/glb.h>
@@ -57,7 +58,7 @@ TEST(TileReader, DecodesABakedTile) {
   EXPECT_EQ(tile.value->vertexCount(), 23u * 23u);
   EXPECT_EQ(tile.value->triangleCount(), 22u * 22u * 2u);
   EXPECT_EQ(tile.value->address, (TileAddress{29, 367, 0}));
-  EXPECT_EQ(tile.value->formatVersion, kTileFormatVersion);
+  EXPECT_EQ(tile.value->formatVersion, bake::tileFormatVersion(bake::TileCodec::Draco));
   EXPECT_EQ(tile.value->bakeId.size(), 64u);
   EXPECT_EQ(tile.value->frame.kind, TileFrame::Kind::EcefOffset);
   EXPECT_EQ(tile.value->gridRange, (std::array<int, 4>{7601, 94001, 7623, 94023}));
@@ -173,7 +174,7 @@ TEST(TileReader, DamagedJsonIsAnError) {
   const std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
            {"\"bufferView\":0", "\"bufferView\":9"},
-           {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":99"},
+           {"\"format_version\":" + std::to_string(bake::tileFormatVersion(bake::TileCodec::Draco)), "\"format_version\":99"},
            {"KHR_draco_mesh_compression\":{", "KHR_draco_mesh_compressionX\":{"},
            {"{", "["}}) {
     std::string bad = json;

@@ -144,14 +144,20 @@ struct TileMesh {
 /// stream. Thread-safe (no shared state); uses a workspace of its own.
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
 
-/// Scratch memory decodeTile reuses from one tile to the next: a meshopt tile's normals and
-/// texture coordinates are decoded into it before they are converted to floats, so a stream of
-/// tiles does not fault in fresh pages for them every time (a fresh process spends more time in
-/// page faults than in meshopt's decoder otherwise; docs/design/codec.md). Contents are
-/// unspecified between calls. Not thread-safe: one per thread (TileStream keeps one per loader).
+/// Memory decodeTile reuses from one tile to the next, so that a stream of tiles does not fault in
+/// fresh pages for every tile (in a fresh process page faults cost more than meshopt's decoding
+/// itself; docs/design/codec.md): the scratch buffers a meshopt tile's normals and texture
+/// coordinates are decoded into, and the buffers of tiles handed back with recycle(), which the
+/// next decode fills again (positions, normals, texture coordinates, indices, texture bytes).
+/// Contents are unspecified between calls. Not thread-safe: one per thread (TileStream keeps
+/// one per load in flight and recycles the tiles it evicts).
 struct TileDecodeWorkspace {
   std::vector<std::int16_t> normals;
   std::vector<std::uint16_t> texcoords;
+  TileMesh spare;  ///< the buffers of the last recycled tile
+
+  /// Hands back a tile the caller no longer needs; the next decode reuses its buffers.
+  void recycle(TileMesh&& tile) { spare = std::move(tile); }
 };
 
 /// decodeTile with the caller's workspace. Same results, same errors.

@@ -3,7 +3,9 @@
 // TileStream owns a Fetcher (fetch.h), the parsed tileset.json and an LRU cache of decoded tiles
 // (tile.h). The frame thread calls acquire() with the tiles it needs now; prefetch() queues tiles
 // it will need soon (along the route, tilesAlong()). Loader threads fetch and decode off the
-// frame thread.
+// frame thread, each load through a reused TileDecodeWorkspace; an evicted tile that nobody holds
+// any more gives its buffers to the next decode (at most one such tile per loader thread plus
+// one, outside the budget), so a long drive does not fault in fresh memory for every tile.
 //
 // Tile load states (per tile address, internal):
 //   absent  -> queued   (prefetch(), or acquire() of a tile not in the cache)

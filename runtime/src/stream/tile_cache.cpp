@@ -35,20 +35,21 @@ enum class LoadState { Queued, Loading, Ready, Failed };
 
 struct Entry {
   LoadState state = LoadState::Queued;
-  std::shared_ptr<const TileMesh> mesh;       // Ready
+  std::shared_ptr<TileMesh> mesh;             // Ready (handed out as const; mutable only for recycling)
   std::size_t bytes = 0;                      // Ready
   std::list<std::uint64_t>::iterator lru;     // Ready: position in State::lru
   ErrorList errors;                           // Failed
 };
 
-// Fetch + decode one tile and move it into the stream's frame, no lock held. Never throws.
+// Fetch + decode one tile (through the caller's workspace) and move it into the stream's frame,
+// no lock held. Never throws.
 Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile, const LocalFrame& frame,
-                          const LocalFrame& tilesetFrame) {
+                          const LocalFrame& tilesetFrame, TileDecodeWorkspace& workspace) {
   const std::string name = tileName(tile.address);
   try {
     auto bytes = fetcher.fetch(tile.uri);
     if (!bytes.ok()) return Result<TileMesh>::failure("tile " + name + ": " + bytes.errors.joinedErrors());
-    auto mesh = decodeTile(*bytes.value);
+    auto mesh = decodeTile(*bytes.value, workspace);
     if (!mesh.ok()) return Result<TileMesh>::failure("tile " + name + " (" + tile.uri + "): " + mesh.errors.joinedErrors());
     if (!(mesh.value->address == tile.address)) {
       return Result<TileMesh>::failure("tile " + name + " (" + tile.uri + "): holds tile " +
@@ -142,6 +143,27 @@ struct TileStream::State {
   bool stop = false;
 
   std::vector<std::thread> threads;
+  // Decode workspaces not in use (tile.h): each load takes one and gives it back, so loader
+  // threads and inline loads reuse their scratch memory from tile to tile.
+  // Evicted tiles nobody holds any more, at most one per load that can be in flight: their
+  // buffers are decoded into again, so a long drive stops faulting in fresh memory per tile.
+  std::vector<std::unique_ptr<TileDecodeWorkspace>> spareWorkspaces;
+  std::vector<TileMesh> recycledTiles;
+
+  std::unique_ptr<TileDecodeWorkspace> takeWorkspace() {  // lock held
+    std::unique_ptr<TileDecodeWorkspace> w;
+    if (spareWorkspaces.empty()) {
+      w = std::make_unique<TileDecodeWorkspace>();
+    } else {
+      w = std::move(spareWorkspaces.back());
+      spareWorkspaces.pop_back();
+    }
+    if (!recycledTiles.empty()) {
+      w->recycle(std::move(recycledTiles.back()));
+      recycledTiles.pop_back();
+    }
+    return w;
+  }
 
   const TilesetTile* find(TileAddress a) const {
     const auto it = tileIndex.find(key(a));
@@ -162,7 +184,7 @@ struct TileStream::State {
       ++stats.failed;
       return nullptr;
     }
-    auto mesh = std::make_shared<const TileMesh>(std::move(*loaded.value));
+    auto mesh = std::make_shared<TileMesh>(std::move(*loaded.value));
     e.mesh = mesh;
     e.bytes = tileByteSize(*mesh);
     e.state = LoadState::Ready;
@@ -174,6 +196,10 @@ struct TileStream::State {
       lru.pop_back();
       const auto it = entries.find(victim);
       stats.bytes -= it->second.bytes;
+      // Nobody else holds the tile (checked under the lock, and copies are only made under it):
+      // its buffers go to the next decode (TileDecodeWorkspace::recycle) instead of the heap.
+      if (it->second.mesh.use_count() == 1 && recycledTiles.size() < threads.size() + 1)
+        recycledTiles.push_back(std::move(*it->second.mesh));
       entries.erase(it);
       ++stats.evictions;
     }
@@ -199,9 +225,11 @@ struct TileStream::State {
       if (it == entries.end() || it->second.state != LoadState::Queued) continue;
       it->second.state = LoadState::Loading;
       const TilesetTile& tile = *tileIndex.at(k);
+      auto workspace = takeWorkspace();
       lock.unlock();
-      Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame);
+      Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame, *workspace);
       lock.lock();
+      spareWorkspaces.push_back(std::move(workspace));
       finish(k, std::move(loaded));
     }
   }
@@ -212,9 +240,11 @@ struct TileStream::State {
   std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, std::uint64_t k, ErrorList* errors) {
     entries[k].state = LoadState::Loading;
     const TilesetTile& tile = *tileIndex.at(k);
+    auto workspace = takeWorkspace();
     lock.unlock();
-    Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame);
+    Result<TileMesh> loaded = loadTile(*fetcher, tile, tileset.frame, tilesetFrame, *workspace);
     lock.lock();
+    spareWorkspaces.push_back(std::move(workspace));
     if (!loaded.ok() && errors != nullptr) errors->merge(loaded.errors);
     auto mesh = finish(k, std::move(loaded));
     if (!mesh && errors != nullptr) entries.erase(k);
