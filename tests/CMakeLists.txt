@@ -107,6 +107,39 @@ add_test(NAME andorra_cesium_tileset
 set_tests_properties(andorra_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
                      TIMEOUT 700)
 
+# The same Andorra bake with --codec meshopt (EXT_meshopt_compression): every tile decodes to the
+# Draco bake's geometry (tests/bake/test_codec_andorra.cpp), passes the Khronos validator, renders
+# in three.js with MeshoptDecoder, and the tileset loads in CesiumJS like the Draco one.
+set(ANDORRA_MESHOPT_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt")
+add_test(NAME andorra_meshopt_bake_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${ANDORRA_MESHOPT_OUT})
+set_tests_properties(andorra_meshopt_bake_clean PROPERTIES FIXTURES_SETUP andorra_meshopt_clean LABELS realdata)
+add_test(NAME andorra_meshopt_bake
+         COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF}
+                 --out ${ANDORRA_MESHOPT_OUT} --codec meshopt --no-progress)
+set_tests_properties(andorra_meshopt_bake PROPERTIES FIXTURES_SETUP andorra_meshopt FIXTURES_REQUIRED andorra_meshopt_clean
+                     SKIP_RETURN_CODE 77 LABELS realdata)
+add_executable(test_codec_andorra bake/test_codec_andorra.cpp)
+target_link_libraries(test_codec_andorra PRIVATE clearroute_test_support GTest::gtest_main clearroute::runtime)
+clearroute_set_warnings(test_codec_andorra)
+add_test(NAME andorra_meshopt_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_codec_andorra>)
+set_tests_properties(andorra_meshopt_tiles PROPERTIES FIXTURES_REQUIRED "andorra;andorra_meshopt"
+                     ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT};CLEARROUTE_ANDORRA_MESHOPT_OUT=${ANDORRA_MESHOPT_OUT}"
+                     LABELS realdata SKIP_RETURN_CODE 77)
+add_test(NAME andorra_meshopt_gltf_validator
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${ANDORRA_MESHOPT_OUT}/tiles)
+add_test(NAME andorra_meshopt_threejs_render
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs
+                 ${ANDORRA_MESHOPT_OUT}/tiles/0/29_367.glb ${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt_0_29_367.png
+                 --min-coverage 0.15)
+set_tests_properties(andorra_meshopt_gltf_validator andorra_meshopt_threejs_render
+                     PROPERTIES FIXTURES_REQUIRED andorra_meshopt LABELS realdata SKIP_RETURN_CODE 77)
+# The default zoomTo view only (the near view's crack check is the Draco test's): 1-2 minutes.
+add_test(NAME andorra_meshopt_cesium_tileset
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/cesium_tileset.mjs ${ANDORRA_MESHOPT_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt_cesium.png --max-fraction 0.25)
+set_tests_properties(andorra_meshopt_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra_meshopt LABELS realdata
+                     SKIP_RETURN_CODE 77 TIMEOUT 700)
+
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_resume_test.py $<TARGET_FILE:clearroute-bake>

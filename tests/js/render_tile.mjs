@@ -2,10 +2,10 @@
 //
 //   node render_tile.mjs TILE.glb OUT.png [--min-coverage 0.2]
 //
-// gltf-validator (validate_gltf.mjs) does not decode Draco, so this is the
-// check that the compressed mesh and its embedded texture actually decode and
-// draw: three.js GLTFLoader + DRACOLoader (the wasm decoder shipped in
-// node_modules/three) in headless Debian chromium driven by playwright-core
+// gltf-validator (validate_gltf.mjs) does not decode Draco or meshopt data, so
+// this is the check that the compressed mesh and its embedded texture actually
+// decode and draw: three.js GLTFLoader + DRACOLoader (the wasm decoder shipped
+// in node_modules/three) or its MeshoptDecoder (EXT_meshopt_compression) in headless Debian chromium driven by playwright-core
 // (software WebGL via SwiftShader). The page (render_page.html) frames an
 // oblique camera on the model's bounding box, renders, and compares the
 // framebuffer with an empty render of the same scene.
