@@ -131,7 +131,11 @@ add_test(NAME andorra_meshopt_threejs_render
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs
                  ${ANDORRA_MESHOPT_OUT}/tiles/0/29_367.glb ${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt_0_29_367.png
                  --min-coverage 0.15)
-set_tests_properties(andorra_meshopt_gltf_validator andorra_meshopt_threejs_render
+add_test(NAME andorra_meshopt_tileset_schema
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/py/validate_tileset.py ${ANDORRA_MESHOPT_OUT}/tileset.json
+                 --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1
+                 --extras-schema ${PROJECT_SOURCE_DIR}/schemas/tileset-extras.schema.json)
+set_tests_properties(andorra_meshopt_gltf_validator andorra_meshopt_threejs_render andorra_meshopt_tileset_schema
                      PROPERTIES FIXTURES_REQUIRED andorra_meshopt LABELS realdata SKIP_RETURN_CODE 77)
 # The default zoomTo view only (the near view's crack check is the Draco test's): 1-2 minutes.
 add_test(NAME andorra_meshopt_cesium_tileset
@@ -174,8 +178,9 @@ add_executable(bench_lod bench/bench_lod.cpp)
 target_link_libraries(bench_lod PRIVATE clearroute_bake_core)
 target_compile_definitions(bench_lod PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_lod)
+find_package(ZLIB REQUIRED)  # bench_decode: deflated sizes
 add_executable(bench_decode bench/bench_decode.cpp)
-target_link_libraries(bench_decode PRIVATE clearroute::runtime meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)
+target_link_libraries(bench_decode PRIVATE clearroute::runtime meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_decode)
 

@@ -1,7 +1,7 @@
 // Benchmark: tile decode time per vertex of both codecs, side by side (targets: Draco <= 150 ns,
 // meshopt <= 30 ns). Prints numbers; not a test.
 //
-//   bench_decode [DIR ...] [--runs N] [--passes P]
+//   bench_decode [DIR ...] [--runs N] [--passes P]   (about 2 minutes on Andorra)
 //
 // DIR: a bake (its level-0 tiles, tiles/0/*.glb, are read) or a folder of .glb files; default: the
 // Andorra fixture bakes $CLEARROUTE_TEST_SCRATCH/andorra (Draco) and andorra_meshopt (meshopt).
@@ -9,13 +9,19 @@
 //
 // For every DIR, with the tiles' bytes read into memory first and the decoded tiles dropped one by
 // one (as a stream whose cache evicts them), decodeTile with one TileDecodeWorkspace:
-//  * fresh process: N runs (default 5) of this program as a child process that decodes every
-//    tile once, glibc's default malloc, no tuning; runs of the DIRs alternate, so machine noise
-//    falls on both; minor page faults per run are shown;
-//  * warm loop: P passes (default 10) over all tiles in this process, after one untimed pass.
+//  * fresh process: N runs (default 5) of this program as a child process (glibc's default
+//    malloc, no tuning), whose first pass over the tiles is the fresh figure;
+//  * warm loop: the same child's P further passes (default 4), so every way of calling has a
+//    heap of its own history; runs of the DIRs and ways alternate, so machine noise falls on
+//    all of them; minor page faults per pass are shown.
+// Ways of calling: decodeTile(bytes) (a workspace per call), decodeTile(bytes, workspace), and
+// the same with every decoded tile given back (TileDecodeWorkspace::recycle, as TileStream does).
 // For meshopt DIRs also meshoptimizer's own decode of the same surface streams into buffers
 // allocated once (meshopt_decodeVertexBuffer, the filters, meshopt_decodeIndexBuffer: no JSON, no
 // conversion to floats, no overlay): the floor of what the reader can reach.
+// Bytes: the tiles' total and the terrain geometry's (surface and skirt: Draco's bitstreams and
+// plain texture coordinates, or meshopt's compressed streams), raw and deflated with zlib level 6
+// (what gzip -6 and HTTP compression do, without their few header bytes).
 // Figures: CPU time of the process per decoded vertex (other jobs on the machine do not inflate
 // it), best and median over the runs or passes; wall time beside it.
 #include <clearroute/glb.h>
@@ -24,6 +30,7 @@
 #include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 #include <sys/resource.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <array>
@@ -123,6 +130,54 @@ bool decodePass(Bake& b, clearroute::TileDecodeWorkspace& workspace, Reuse reuse
   return true;
 }
 
+std::size_t deflatedSize(std::span<const std::uint8_t> bytes) {
+  uLongf size = compressBound(static_cast<uLong>(bytes.size()));
+  std::vector<Bytef> out(size);
+  if (compress2(out.data(), &size, bytes.data(), static_cast<uLong>(bytes.size()), 6) != Z_OK) return 0;
+  return size;
+}
+
+struct Bytes {
+  std::size_t tiles = 0, tilesDeflated = 0, geometry = 0, geometryDeflated = 0;
+};
+
+// The terrain primitives' compressed geometry of every tile, concatenated per tile.
+Bytes measureBytes(const Bake& b) {
+  Bytes out;
+  for (const auto& bytes : b.tiles) {
+    out.tiles += bytes.size();
+    out.tilesDeflated += deflatedSize(bytes);
+    const auto glb = clearroute::parseGlb(bytes);
+    const json doc = json::parse(glb.value->json);
+    std::vector<std::uint8_t> geometry;
+    auto append = [&](std::size_t offset, std::size_t length) {
+      const auto part = glb.value->bin.subspan(offset, length);
+      geometry.insert(geometry.end(), part.begin(), part.end());
+    };
+    auto view = [&](std::size_t accessor) -> const json& {
+      return doc["bufferViews"][doc["accessors"][accessor]["bufferView"].get<std::size_t>()];
+    };
+    for (const json& prim : doc["meshes"][0]["primitives"]) {
+      if (prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression")) {
+        const json& v = doc["bufferViews"][prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
+        append(v.value("byteOffset", std::size_t{0}), v["byteLength"].get<std::size_t>());
+        const json& uv = view(prim["attributes"]["TEXCOORD_0"].get<std::size_t>());
+        append(uv.value("byteOffset", std::size_t{0}), uv["byteLength"].get<std::size_t>());
+        continue;
+      }
+      std::vector<std::size_t> accessors = {prim["indices"].get<std::size_t>()};
+      for (const auto& [name, a] : prim["attributes"].items()) accessors.push_back(a.get<std::size_t>());
+      for (const std::size_t a : accessors) {
+        const json& ext = view(a)["extensions"]["EXT_meshopt_compression"];
+        append(ext.value("byteOffset", std::size_t{0}), ext["byteLength"].get<std::size_t>());
+      }
+    }
+    out.geometry += geometry.size();
+    out.geometryDeflated += deflatedSize(geometry);
+  }
+  return out;
+}
+
 // The surface primitive's four meshopt streams of a tile, for the floor.
 struct SurfaceStreams {
   struct Stream {
@@ -188,29 +243,33 @@ bool floorPass(const std::vector<SurfaceStreams>& tiles, Timing& t) {
 
 const char* kReuseNames[] = {"plain", "workspace", "recycle"};
 
-// Child process: one pass over DIR ("floor", or decodeTile with the reuse named), printed as
-// "cpu_ns wall_ns faults".
-int child(const std::string& what, const std::string& dir) {
+// Child process: 1 + `passes` passes over DIR ("floor", or decodeTile with the reuse named), one
+// line "cpu_ns wall_ns faults" each: the first is the fresh process's, the others the warm loop's.
+int child(const std::string& what, const std::string& dir, int passes) {
   Bake b = loadBake(dir);
   if (b.tiles.empty()) return 1;
-  Timing t;
-  if (what == "floor") {
-    if (!floorPass(surfaceStreams(b), t)) return 1;
-  } else {
-    const Reuse reuse = what == "plain" ? Reuse::Plain : what == "workspace" ? Reuse::Workspace : Reuse::Recycle;
-    clearroute::TileDecodeWorkspace workspace;
-    if (!decodePass(b, workspace, reuse, t)) return 1;
+  const Reuse reuse = what == "plain" ? Reuse::Plain : what == "workspace" ? Reuse::Workspace : Reuse::Recycle;
+  clearroute::TileDecodeWorkspace workspace;
+  std::vector<SurfaceStreams> streams;
+  if (what == "floor") streams = surfaceStreams(b);
+  for (int p = 0; p <= passes; ++p) {
+    Timing t;
+    if (what == "floor" ? !floorPass(streams, t) : !decodePass(b, workspace, reuse, t)) return 1;
+    std::printf("%.3f %.3f %ld\n", t.cpuNs, t.wallNs, t.faults);
   }
-  std::printf("%.3f %.3f %ld\n", t.cpuNs, t.wallNs, t.faults);
   return 0;
 }
 
-bool runChild(const std::string& self, const std::string& what, const std::string& dir, Timing& t) {
-  const std::string command = "'" + self + "' --child " + what + " '" + dir + "'";
+// Runs a child; its first pass goes to `fresh`, the others to `warm`.
+bool runChild(const std::string& self, const std::string& what, const std::string& dir, int passes,
+              std::vector<Timing>& fresh, std::vector<Timing>& warm) {
+  const std::string command = "'" + self + "' --child " + what + " '" + dir + "' " + std::to_string(passes);
   FILE* p = popen(command.c_str(), "r");
   if (p == nullptr) return false;
-  const int got = std::fscanf(p, "%lf %lf %ld", &t.cpuNs, &t.wallNs, &t.faults);
-  return pclose(p) == 0 && got == 3;
+  Timing t;
+  int lines = 0;
+  while (std::fscanf(p, "%lf %lf %ld", &t.cpuNs, &t.wallNs, &t.faults) == 3) (lines++ == 0 ? fresh : warm).push_back(t);
+  return pclose(p) == 0 && lines == passes + 1;
 }
 
 struct Summary {
@@ -239,10 +298,10 @@ struct Summary {
 
 int main(int argc, char** argv) {
   std::vector<std::string> dirs;
-  int runs = 5, passes = 10;
+  int runs = 5, passes = 4;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--child" && i + 2 < argc) return child(argv[i + 1], argv[i + 2]);
+    if (a == "--child" && i + 3 < argc) return child(argv[i + 1], argv[i + 2], std::atoi(argv[i + 3]));
     if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
     else if (a == "--passes" && i + 1 < argc) passes = std::max(1, std::atoi(argv[++i]));
     else dirs.push_back(a);
@@ -260,42 +319,34 @@ int main(int argc, char** argv) {
   if (bakes.empty()) return 0;
   const std::string self = fs::canonical("/proc/self/exe").string();
 
-  // Per bake and way of calling: fresh-process runs and warm passes; for meshopt the floor too.
+  // Per bake and way of calling, `runs` child processes (alternating between the bakes and the
+  // ways, so that machine noise falls on all of them), each a fresh pass and `passes` warm ones.
   constexpr int kWays = 4;  // Reuse::Plain, Workspace, Recycle, then the floor
   std::vector<std::array<Summary, kWays>> fresh(bakes.size()), warm(bakes.size());
   for (int r = 0; r < runs; ++r) {
     for (std::size_t k = 0; k < bakes.size(); ++k) {
       for (int way = 0; way < kWays; ++way) {
         if (way == 3 && bakes[k].codec != "meshopt") continue;
-        Timing t;
-        if (!runChild(self, way == 3 ? "floor" : kReuseNames[way], bakes[k].dir, t)) {
+        const auto w = static_cast<std::size_t>(way);
+        if (!runChild(self, way == 3 ? "floor" : kReuseNames[way], bakes[k].dir, passes, fresh[k][w].runs, warm[k][w].runs)) {
           std::fprintf(stderr, "bench_decode: the child process failed on %s\n", bakes[k].dir.c_str());
           return 1;
         }
-        fresh[k][static_cast<std::size_t>(way)].runs.push_back(t);
       }
     }
   }
-  for (std::size_t k = 0; k < bakes.size(); ++k) {
-    for (int way = 0; way < 3; ++way) {
-      clearroute::TileDecodeWorkspace workspace;
-      Timing t;
-      const auto reuse = static_cast<Reuse>(way);
-      if (!decodePass(bakes[k], workspace, reuse, t)) return 1;  // untimed: warms the heap and the workspace
-      for (int p = 0; p < passes; ++p) {
-        if (!decodePass(bakes[k], workspace, reuse, t)) return 1;
-        warm[k][static_cast<std::size_t>(way)].runs.push_back(t);
-      }
-    }
-    if (bakes[k].codec == "meshopt") {
-      const auto streams = surfaceStreams(bakes[k]);
-      Timing t;
-      floorPass(streams, t);
-      for (int p = 0; p < passes; ++p)
-        if (floorPass(streams, t)) warm[k][3].runs.push_back(t);
-    }
+  for (auto& b : bakes) {  // the vertex count, for the report
+    clearroute::TileDecodeWorkspace workspace;
+    Timing t;
+    if (!decodePass(b, workspace, Reuse::Recycle, t)) return 1;
   }
 
+  std::printf("bench_decode: bytes of the level-0 tiles (deflate: zlib level 6)\n");
+  std::printf("  %-8s %12s %12s %14s %14s\n", "codec", "tiles", "deflated", "geometry", "deflated");
+  for (const Bake& b : bakes) {
+    const Bytes m = measureBytes(b);
+    std::printf("  %-8s %12zu %12zu %14zu %14zu\n", b.codec.c_str(), m.tiles, m.tilesDeflated, m.geometry, m.geometryDeflated);
+  }
   std::printf("bench_decode: ns per decoded vertex, CPU time: best median (wall best median, median minor page faults)\n");
   const char* rows[kWays] = {"decodeTile(bytes)                    ", "decodeTile(bytes, workspace)         ",
                              "decodeTile(bytes, workspace) + recycle", "meshoptimizer alone (floor)          "};
@@ -306,8 +357,8 @@ int main(int argc, char** argv) {
     for (int way = 0; way < kWays; ++way) {
       if (way == 3 && b.codec != "meshopt") continue;
       const auto w = static_cast<std::size_t>(way);
-      std::printf("  %s  fresh process (%d runs): %s\n", rows[way], runs, fresh[k][w].text().c_str());
-      std::printf("  %s  warm loop (%d passes):   %s\n", rows[way], passes, warm[k][w].text().c_str());
+      std::printf("  %s  fresh process (%d runs):    %s\n", rows[way], runs, fresh[k][w].text().c_str());
+      std::printf("  %s  warm loop (%d x %d passes): %s\n", rows[way], runs, passes, warm[k][w].text().c_str());
     }
   }
   return 0;
