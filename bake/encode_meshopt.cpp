@@ -21,22 +21,14 @@ constexpr const char* kStage = "encode_meshopt";
   throw BakeError(ExitCode::Internal, kStage, "", what, context);
 }
 
+// The extension's names of the modes and filters, in the enums' order.
 const char* modeName(MeshoptMode m) {
-  switch (m) {
-    case MeshoptMode::Attributes: return "ATTRIBUTES";
-    case MeshoptMode::Triangles: return "TRIANGLES";
-    case MeshoptMode::Indices: return "INDICES";
-  }
-  return "";
+  constexpr const char* kNames[] = {"ATTRIBUTES", "TRIANGLES", "INDICES"};
+  return kNames[static_cast<int>(m)];
 }
-
 const char* filterName(MeshoptFilter f) {
-  switch (f) {
-    case MeshoptFilter::None: return "NONE";
-    case MeshoptFilter::Octahedral: return "OCTAHEDRAL";
-    case MeshoptFilter::Exponential: return "EXPONENTIAL";
-  }
-  return "";
+  constexpr const char* kNames[] = {"NONE", "OCTAHEDRAL", "EXPONENTIAL"};
+  return kNames[static_cast<int>(f)];
 }
 
 // EXT_meshopt_compression requires index codec version 1 (headers 0xe1 and 0xd1); meshoptimizer
@@ -83,8 +75,9 @@ int appendMeshoptView(GltfAppender& out, std::span<const std::uint8_t> data, std
   if (indices && filter != MeshoptFilter::None) fail(context, "meshopt: index data takes no filter");
   if (mode == MeshoptMode::Triangles && count % 3 != 0) fail(context, "meshopt: triangle count not a multiple of 3");
 
-  // The codecs read indices as 32-bit values.
+  // The index codecs read indices as 32-bit values, and their bounds want the vertex count.
   std::vector<std::uint32_t> wide;
+  std::size_t vertices = 0;
   if (indices) {
     wide.resize(count);
     for (std::size_t k = 0; k < count; ++k) {
@@ -95,36 +88,26 @@ int appendMeshoptView(GltfAppender& out, std::span<const std::uint8_t> data, std
       } else {
         std::memcpy(&wide[k], data.data() + k * 4, 4);
       }
+      vertices = std::max<std::size_t>(vertices, std::size_t{wide[k]} + 1);
     }
+    useIndexCodecVersion1();
   }
   std::vector<std::uint8_t> stream;
   std::size_t size = 0;
   std::vector<std::uint8_t> back(data.size());
   int decoded = -1;
-  switch (mode) {
-    case MeshoptMode::Attributes:
-      stream.resize(meshopt_encodeVertexBufferBound(count, stride));
-      size = meshopt_encodeVertexBuffer(stream.data(), stream.size(), data.data(), count, stride);
-      decoded = meshopt_decodeVertexBuffer(back.data(), count, stride, stream.data(), size);
-      break;
-    case MeshoptMode::Triangles: {
-      useIndexCodecVersion1();
-      std::uint32_t largest = 0;
-      for (const std::uint32_t v : wide) largest = std::max(largest, v);
-      stream.resize(meshopt_encodeIndexBufferBound(count, std::size_t{largest} + 1));
-      size = meshopt_encodeIndexBuffer(stream.data(), stream.size(), wide.data(), count);
-      decoded = meshopt_decodeIndexBuffer(back.data(), count, stride, stream.data(), size);
-      break;
-    }
-    case MeshoptMode::Indices: {
-      useIndexCodecVersion1();
-      std::uint32_t largest = 0;
-      for (const std::uint32_t v : wide) largest = std::max(largest, v);
-      stream.resize(meshopt_encodeIndexSequenceBound(count, std::size_t{largest} + 1));
-      size = meshopt_encodeIndexSequence(stream.data(), stream.size(), wide.data(), count);
-      decoded = meshopt_decodeIndexSequence(back.data(), count, stride, stream.data(), size);
-      break;
-    }
+  if (mode == MeshoptMode::Attributes) {
+    stream.resize(meshopt_encodeVertexBufferBound(count, stride));
+    size = meshopt_encodeVertexBuffer(stream.data(), stream.size(), data.data(), count, stride);
+    decoded = meshopt_decodeVertexBuffer(back.data(), count, stride, stream.data(), size);
+  } else if (mode == MeshoptMode::Triangles) {
+    stream.resize(meshopt_encodeIndexBufferBound(count, vertices));
+    size = meshopt_encodeIndexBuffer(stream.data(), stream.size(), wide.data(), count);
+    decoded = meshopt_decodeIndexBuffer(back.data(), count, stride, stream.data(), size);
+  } else {
+    stream.resize(meshopt_encodeIndexSequenceBound(count, vertices));
+    size = meshopt_encodeIndexSequence(stream.data(), stream.size(), wide.data(), count);
+    decoded = meshopt_decodeIndexSequence(back.data(), count, stride, stream.data(), size);
   }
   bool same = std::equal(back.begin(), back.end(), data.begin());
   if (!same && decoded == 0 && mode == MeshoptMode::Triangles) same = sameTriangles(back, wide, stride);

@@ -39,12 +39,6 @@ TilesetInfo tilesetOf(const std::filesystem::path& dir) {
   return *t.value;
 }
 
-bool sameTriangle(const std::uint32_t* a, const std::uint32_t* b) {
-  for (int r = 0; r < 3; ++r)
-    if (a[0] == b[r] && a[1] == b[(r + 1) % 3] && a[2] == b[(r + 2) % 3]) return true;
-  return false;
-}
-
 }  // namespace
 
 TEST(CodecAndorra, MeshoptTilesDecodeToTheDracoGeometry) {
@@ -69,7 +63,7 @@ TEST(CodecAndorra, MeshoptTilesDecodeToTheDracoGeometry) {
     ASSERT_EQ(m.texcoords, d.texcoords) << t.uri;
     ASSERT_EQ(m.indices.size(), d.indices.size()) << t.uri;
     for (std::size_t k = 0; k < d.indices.size(); k += 3)
-      ASSERT_TRUE(sameTriangle(&m.indices[k], &d.indices[k])) << t.uri << " triangle " << k / 3;
+      ASSERT_TRUE(test::sameTriangle(&m.indices[k], &d.indices[k])) << t.uri << " triangle " << k / 3;
     float worst = 0;
     for (std::size_t k = 0; k < d.normals.size(); ++k) worst = std::max(worst, std::abs(m.normals[k] - d.normals[k]));
     EXPECT_LE(worst, 2e-3f) << t.uri;

@@ -101,12 +101,6 @@ json& meshoptOf(json& doc, const char* attribute) {
   return doc["bufferViews"][doc["accessors"][accessor]["bufferView"].get<std::size_t>()];
 }
 
-bool sameTriangle(const std::uint32_t* a, const std::uint32_t* b) {
-  for (int r = 0; r < 3; ++r)
-    if (a[0] == b[r] && a[1] == b[(r + 1) % 3] && a[2] == b[(r + 2) % 3]) return true;
-  return false;
-}
-
 }  // namespace
 
 TEST(EncodeMeshopt, KnownMeshRoundTrips) {
@@ -135,7 +129,7 @@ TEST(EncodeMeshopt, KnownMeshRoundTrips) {
   // Triangles in order; the codec may rotate a triangle's indices, never its winding.
   ASSERT_EQ(tile.value->indices.size(), source.indices.size());
   for (std::size_t t = 0; t < source.indices.size(); t += 3)
-    EXPECT_TRUE(sameTriangle(&tile.value->indices[t], &source.indices[t])) << "triangle " << t / 3;
+    EXPECT_TRUE(test::sameTriangle(&tile.value->indices[t], &source.indices[t])) << "triangle " << t / 3;
   EXPECT_EQ(tile.value->texturePng.size(), 4u);
 }
 
@@ -147,7 +141,7 @@ TEST(EncodeMeshopt, PositionsAndTrianglesEqualDraco) {
   EXPECT_EQ(meshopt.value->positions, draco.value->positions);
   EXPECT_EQ(meshopt.value->texcoords, draco.value->texcoords);
   for (std::size_t t = 0; t < draco.value->indices.size(); t += 3)
-    EXPECT_TRUE(sameTriangle(&meshopt.value->indices[t], &draco.value->indices[t]));
+    EXPECT_TRUE(test::sameTriangle(&meshopt.value->indices[t], &draco.value->indices[t]));
   for (std::size_t k = 0; k < draco.value->normals.size(); ++k)
     EXPECT_NEAR(meshopt.value->normals[k], draco.value->normals[k], 2e-3);  // both 12-bit octahedral
 }
@@ -314,6 +308,6 @@ TEST(EncodeMeshopt, BakeWithMeshoptDecodesToDracosGeometry) {
   EXPECT_EQ(tiles[1].positions, tiles[0].positions);
   EXPECT_EQ(tiles[1].texcoords, tiles[0].texcoords);
   ASSERT_EQ(tiles[1].indices.size(), tiles[0].indices.size());
-  for (std::size_t t = 0; t < tiles[0].indices.size(); t += 3) EXPECT_TRUE(sameTriangle(&tiles[1].indices[t], &tiles[0].indices[t]));
+  for (std::size_t t = 0; t < tiles[0].indices.size(); t += 3) EXPECT_TRUE(test::sameTriangle(&tiles[1].indices[t], &tiles[0].indices[t]));
   EXPECT_NE(tiles[1].bakeId, tiles[0].bakeId);  // the codec is part of the bake's identity
 }

@@ -65,4 +65,10 @@ void writeRaster(const std::filesystem::path& path, int width, int height, const
   GDALClose(ds);
 }
 
+bool sameTriangle(const std::uint32_t* a, const std::uint32_t* b) {
+  for (int r = 0; r < 3; ++r)
+    if (a[0] == b[r] && a[1] == b[(r + 1) % 3] && a[2] == b[(r + 2) % 3]) return true;
+  return false;
+}
+
 }  // namespace clearroute::test

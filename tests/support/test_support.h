@@ -29,6 +29,10 @@ std::filesystem::path scratchDir(const std::string& name);
 std::filesystem::path scratchDirForThisTest(const std::string& name);
 
 std::vector<std::uint8_t> readBytes(const std::filesystem::path& path);
+
+/// True when triangles a and b (three indices each) are the same with the same winding: equal up
+/// to a rotation of their indices (the meshopt triangle codec may rotate them).
+bool sameTriangle(const std::uint32_t* a, const std::uint32_t* b);
 std::string readText(const std::filesystem::path& path);
 
 /// Writes a single-band Float64 GeoTIFF. `heightAt(col, row)` gives each pixel (row 0 north);
