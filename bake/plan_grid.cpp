@@ -145,6 +145,14 @@ GridPlan planGrid(const DemSource& dem, [[maybe_unused]] const DemStats& stats, 
   if (!(settings.positionStepM > 0 && settings.positionStepM <= 0.5) ||
       std::frexp(settings.positionStepM, &stepExponent) != 0.5 || stepExponent < -19)
     throw BakeError(ExitCode::Usage, kStage, "", "--position-step must be a power of two from 2^-20 to 0.5 metres");
+  // meshopt stores positions as 24-bit lattice indices (encode_meshopt.h): offsets from the tile's
+  // centre (at most its half-diagonal plus the relief, bounded here by 0.75 of its side) must stay
+  // below 2^23 steps, at every level alike (the step doubles with the tile's size).
+  if (settings.codec == TileCodec::Meshopt &&
+      0.75 * settings.tileCells * settings.gridSpacingM / settings.positionStepM > 8388607.0)
+    throw BakeError(ExitCode::Usage, kStage, "",
+                    "--codec meshopt holds a tile's offsets below 2^23 lattice steps: --tile-cells x --grid is too large "
+                    "for --position-step (use a coarser step, smaller tiles or --codec draco)");
 
   OGRSpatialReference source;
   source.importFromWkt(dem.srsWkt.c_str());

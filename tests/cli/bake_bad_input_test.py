@@ -67,6 +67,9 @@ def main() -> int:
         ("empty intersection", ["--dem", str(good), "--bbox", "10,10,11,11"], EMPTY_INTERSECTION, "good.tif"),
         ("unwritable output", ["--dem", str(good)], OUTPUT_UNWRITABLE, "a_file"),
         ("bad option", ["--dem", str(good), "--grid", "-5"], USAGE, "--grid"),
+        ("unknown codec", ["--dem", str(good), "--codec", "zstd"], USAGE, "--codec"),
+        ("meshopt tiles too large", ["--dem", str(good), "--codec", "meshopt", "--tile-cells", "2000"], USAGE,
+         "--codec meshopt"),
         ("missing argument", ["--dem"], USAGE, ""),
     ]
     passed = failed = 0
@@ -81,7 +84,7 @@ def main() -> int:
         problems = []
         if run.returncode != code:
             problems.append(f"exit {run.returncode}, expected {code}")
-        if code != USAGE or name == "bad option":
+        if code != USAGE or name in ("bad option", "meshopt tiles too large"):
             if len(lines) != 1:
                 problems.append(f"expected one line on stderr, got {len(lines)}: {lines}")
             elif mention not in lines[0]:

@@ -8,11 +8,15 @@
 // up as an error. A file passes with 0 errors and 0 warnings; infos and hints
 // are counted but tolerated (Draco tiles always give two infos:
 // UNSUPPORTED_EXTENSION KHR_draco_mesh_compression and UNUSED_OBJECT for the
-// compressed bufferView).
+// compressed bufferView; meshopt tiles UNSUPPORTED_EXTENSION
+// EXT_meshopt_compression and UNUSED_OBJECT for the CESIUM_tile_edges accessors).
 //
-// What this does NOT check: the validator does not decode Draco data, so it
-// only sees the accessor headers (counts, min/max). Whether the compressed
-// mesh actually decodes and renders is checked by render_tile.mjs.
+// What this does NOT check: the validator decodes neither Draco nor meshopt
+// data, and does not know EXT_meshopt_compression's JSON, so it sees the
+// accessors, bufferViews and buffers around them (counts, strides, min/max, the
+// fallback buffer's size) only. Whether the compressed mesh actually decodes and
+// renders is checked by render_tile.mjs; the meshopt layout rules by
+// tests/bake/test_encode_meshopt.cpp.
 //
 // Output: one line per file `path: errors=E warnings=W infos=I hints=H`, then
 // each error/warning message indented, and a final `N passed, M failed`.

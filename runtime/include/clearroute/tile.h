@@ -38,9 +38,9 @@ namespace clearroute {
 /// "Versions" and "Codecs").
 inline constexpr int kTileFormatVersion = 4;
 
-/// Largest vertex or index count the reader accepts in one primitive (a tile of 4096 x 4096
-/// cells), so a lying count cannot make it allocate without bound.
-inline constexpr std::size_t kMaxTileElements = std::size_t{1} << 25;
+/// Largest vertex or index count the reader accepts in one meshopt primitive (2^27: the indices of
+/// a tile of 4096 x 4096 cells), so that a lying count cannot make it allocate without bound.
+inline constexpr std::size_t kMaxTileElements = std::size_t{1} << 27;
 
 /// A tile's place in the tile grid. Format 3: x counts eastwards and y northwards from the CRS
 /// origin, so tile (x, y) of level L covers CRS metres [x, x + 1) * tileCells * spacing * 2^L
