@@ -43,7 +43,7 @@ struct BakeSettings {
   /// decoded vertex within 6.8 mm of its exact point (half a step along each axis).
   double positionStepM = 0.0078125;
   TileCodec codec = TileCodec::Draco;  ///< --codec draco|meshopt
-  int normalBits = 12;            ///< octahedral normal quantisation bits (Draco, and meshopt's OCTAHEDRAL filter)
+  int normalBits = 12;                 ///< octahedral normal quantisation bits (Draco, and meshopt's OCTAHEDRAL filter)
   int texcoordBits = 12;          ///< Draco texture coordinate bits (4096 steps over 257 texels)
   DracoConnectivity dracoConnectivity = DracoConnectivity::Sequential;  ///< see TileEncoding
   bool dracoNormalPrediction = false;  ///< Draco delta prediction of normals; see TileEncoding

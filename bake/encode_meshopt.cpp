@@ -44,7 +44,8 @@ void useIndexCodecVersion1() {
 
 // The triangle codec keeps the triangles and their order but may rotate a triangle's three
 // indices (the winding stays): (a, b, c) may come back as (b, c, a) or (c, a, b).
-bool sameTriangles(const std::vector<std::uint8_t>& decoded, const std::vector<std::uint32_t>& source, std::size_t stride) {
+bool sameTriangles(const std::vector<std::uint8_t>& decoded, const std::vector<std::uint32_t>& source,
+                   std::size_t stride) {
   auto at = [&](std::size_t k) {
     std::uint32_t v = 0;
     if (stride == 2) {
@@ -117,8 +118,8 @@ int appendMeshoptView(GltfAppender& out, std::span<const std::uint8_t> data, std
   if (stream[0] != header) fail(context, "meshopt: unexpected codec version (header byte)");
 
   const std::size_t offset = out.append(stream.data(), size);
-  json ext = {{"buffer", 0},     {"byteOffset", offset},     {"byteLength", size},
-              {"byteStride", stride}, {"count", count}, {"mode", modeName(mode)}};
+  json ext = {{"buffer", 0},          {"byteOffset", offset}, {"byteLength", size},
+              {"byteStride", stride}, {"count", count},       {"mode", modeName(mode)}};
   if (filter != MeshoptFilter::None) ext["filter"] = filterName(filter);
   // Index views carry no byteStride (glTF allows it for vertex attributes only).
   return out.fallbackView(data.size(), indices ? 0 : stride, target, {{"EXT_meshopt_compression", ext}});
@@ -126,9 +127,11 @@ int appendMeshoptView(GltfAppender& out, std::span<const std::uint8_t> data, std
 
 int appendLatticePositions(GltfAppender& out, std::span<const float> xyz, double stepM, const std::string& context) {
   int exponent = 0;
-  if (!(stepM > 0) || std::frexp(stepM, &exponent) != 0.5) fail(context, "meshopt: the lattice step is not a power of two");
+  if (!(stepM > 0) || std::frexp(stepM, &exponent) != 0.5)
+    fail(context, "meshopt: the lattice step is not a power of two");
   exponent -= 1;  // stepM = 2^exponent
-  if (exponent < -100 || exponent > 100) fail(context, "meshopt: the lattice step is outside the EXPONENTIAL filter's range");
+  if (exponent < -100 || exponent > 100)
+    fail(context, "meshopt: the lattice step is outside the EXPONENTIAL filter's range");
   const std::size_t n = xyz.size() / 3;
   constexpr double kMaxMantissa = 8388607;  // 2^23 - 1: a signed 24-bit mantissa
   std::vector<std::uint32_t> words(n * 3);
@@ -195,8 +198,8 @@ int appendTriangles(GltfAppender& out, std::span<const std::uint32_t> indices, s
   if (narrow) {
     std::vector<std::uint16_t> small(indices.begin(), indices.end());
     const auto* bytes = reinterpret_cast<const std::uint8_t*>(small.data());
-    view = appendMeshoptView(out, {bytes, small.size() * 2}, small.size(), 2, MeshoptMode::Triangles, MeshoptFilter::None,
-                             kGltfElementArrayBuffer, context);
+    view = appendMeshoptView(out, {bytes, small.size() * 2}, small.size(), 2, MeshoptMode::Triangles,
+                             MeshoptFilter::None, kGltfElementArrayBuffer, context);
   } else {
     const auto* bytes = reinterpret_cast<const std::uint8_t*>(indices.data());
     view = appendMeshoptView(out, {bytes, indices.size() * 4}, indices.size(), 4, MeshoptMode::Triangles,
@@ -214,7 +217,8 @@ int appendIndexSequence(GltfAppender& out, std::span<const std::uint32_t> indice
 
 void finishMeshoptDocument(json& doc, const GltfAppender& out) {
   json& buffers = doc["buffers"];
-  while (buffers.size() < static_cast<std::size_t>(GltfAppender::kFallbackBuffer)) buffers.push_back({{"byteLength", 0}});
+  while (buffers.size() < static_cast<std::size_t>(GltfAppender::kFallbackBuffer))
+    buffers.push_back({{"byteLength", 0}});
   buffers.push_back({{"byteLength", std::max<std::size_t>(out.fallbackBytes(), 1)},
                      {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
   for (const char* name : {"EXT_meshopt_compression", "KHR_mesh_quantization"}) {

@@ -376,7 +376,9 @@ EncodedPrimitive encodePrimitive(GltfAppender& out, json& doc, const TileGeometr
 
 }  // namespace
 
-int tileFormatVersion(TileCodec codec) { return codec == TileCodec::Meshopt ? 4 : 3; }
+int tileFormatVersion(TileCodec codec) {
+  return codec == TileCodec::Meshopt ? 4 : 3;
+}
 
 EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_t> png, const TileLattice& lattice,
                        const TileEncoding& encoding, const TileMetadata& meta, const TileOverlay& overlay) {
@@ -429,8 +431,9 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   for (std::size_t side = 0; side < 4; ++side) {
     std::vector<std::uint32_t> idx;
     for (const std::uint32_t v : geometry.edges[side]) idx.push_back(surface.decodedIndexOfSource[v]);
-    edges[sides[side]] = draco ? appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR")
-                               : appendIndexSequence(appender, idx, tile);
+    edges[sides[side]] =
+        draco ? appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR")
+              : appendIndexSequence(appender, idx, tile);
   }
   surface.primitive["extensions"]["CESIUM_tile_edges"] = edges;
   json primitives = json::array({surface.primitive});

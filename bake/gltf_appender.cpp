@@ -34,7 +34,8 @@ int GltfAppender::fallbackView(std::size_t byteLength, std::size_t byteStride, i
 }
 
 int GltfAppender::accessor(int viewIndex, int componentType, std::size_t count, const char* type) {
-  doc_["accessors"].push_back({{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
+  doc_["accessors"].push_back(
+      {{"bufferView", viewIndex}, {"componentType", componentType}, {"count", count}, {"type", type}});
   return static_cast<int>(doc_["accessors"].size()) - 1;
 }
 
@@ -49,7 +50,8 @@ int GltfAppender::positions(const std::vector<std::array<float, 3>>& points) {
       hi[a] = std::max(hi[a], v[a]);
     }
   }
-  const int a = accessor(view(xyz.data(), xyz.size() * sizeof(float), kGltfArrayBuffer), kGltfFloat, points.size(), "VEC3");
+  const int a =
+      accessor(view(xyz.data(), xyz.size() * sizeof(float), kGltfArrayBuffer), kGltfFloat, points.size(), "VEC3");
   doc_["accessors"][static_cast<std::size_t>(a)]["min"] = lo;
   doc_["accessors"][static_cast<std::size_t>(a)]["max"] = hi;
   return a;
@@ -68,14 +70,16 @@ int GltfAppender::bytes4(const std::vector<std::array<std::uint8_t, 4>>& values)
 }
 
 int GltfAppender::indices(const std::vector<std::uint32_t>& values) {
-  return accessor(view(values.data(), values.size() * 4, kGltfElementArrayBuffer), kGltfUint32, values.size(), "SCALAR");
+  return accessor(view(values.data(), values.size() * 4, kGltfElementArrayBuffer), kGltfUint32, values.size(),
+                  "SCALAR");
 }
 
 int GltfAppender::unlitMaterial(const std::string& name, std::array<double, 3> rgb) {
-  doc_["materials"].push_back({{"name", name},
-                               {"pbrMetallicRoughness", {{"baseColorFactor", {rgb[0], rgb[1], rgb[2], 1.0}},
-                                                         {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}},
-                               {"extensions", {{"KHR_materials_unlit", json::object()}}}});
+  doc_["materials"].push_back(
+      {{"name", name},
+       {"pbrMetallicRoughness",
+        {{"baseColorFactor", {rgb[0], rgb[1], rgb[2], 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}},
+       {"extensions", {{"KHR_materials_unlit", json::object()}}}});
   return static_cast<int>(doc_["materials"].size()) - 1;
 }
 

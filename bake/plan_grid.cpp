@@ -150,9 +150,10 @@ GridPlan planGrid(const DemSource& dem, [[maybe_unused]] const DemStats& stats, 
   // below 2^23 steps, at every level alike (the step doubles with the tile's size).
   if (settings.codec == TileCodec::Meshopt &&
       0.75 * settings.tileCells * settings.gridSpacingM / settings.positionStepM > 8388607.0)
-    throw BakeError(ExitCode::Usage, kStage, "",
-                    "--codec meshopt holds a tile's offsets below 2^23 lattice steps: --tile-cells x --grid is too large "
-                    "for --position-step (use a coarser step, smaller tiles or --codec draco)");
+    throw BakeError(
+        ExitCode::Usage, kStage, "",
+        "--codec meshopt holds a tile's offsets below 2^23 lattice steps: --tile-cells x --grid is too large "
+        "for --position-step (use a coarser step, smaller tiles or --codec draco)");
 
   OGRSpatialReference source;
   source.importFromWkt(dem.srsWkt.c_str());

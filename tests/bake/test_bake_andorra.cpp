@@ -87,7 +87,7 @@ TEST(BakeAndorra, AllTilesAndStatistics) {
   CLEARROUTE_REQUIRE_DATA(demPath());
   const Fixture& f = fixture();
   EXPECT_EQ(f.tileset.crsName, "EPSG:32631");  // UTM zone of 1.5 E
-  EXPECT_EQ(f.tileset.formatVersion, 3);  // a Draco bake (format 4 is meshopt bakes only)
+  EXPECT_EQ(f.tileset.formatVersion, 3);       // a Draco bake (format 4 is meshopt bakes only)
   EXPECT_EQ(f.tiles.size(), f.tileset.tiles.size());
   EXPECT_EQ(f.tiles.size(), 63u);  // 7 x 9 tiles of 12.8 km at multiples of 12.8 km from the CRS origin
   EXPECT_EQ(f.extras["statistics"]["source_void_posts"].get<int>(), 7652);

@@ -30,8 +30,12 @@ std::filesystem::path bakeDir(const char* variable, const char* name) {
   return d ? std::filesystem::path(d) : std::filesystem::path(CLEARROUTE_TEST_SCRATCH) / name;
 }
 
-std::filesystem::path dracoDir() { return bakeDir("CLEARROUTE_ANDORRA_OUT", "andorra"); }
-std::filesystem::path meshoptDir() { return bakeDir("CLEARROUTE_ANDORRA_MESHOPT_OUT", "andorra_meshopt"); }
+std::filesystem::path dracoDir() {
+  return bakeDir("CLEARROUTE_ANDORRA_OUT", "andorra");
+}
+std::filesystem::path meshoptDir() {
+  return bakeDir("CLEARROUTE_ANDORRA_MESHOPT_OUT", "andorra_meshopt");
+}
 
 TilesetInfo tilesetOf(const std::filesystem::path& dir) {
   auto t = parseTileset(test::readText(dir / "tileset.json"));
@@ -94,7 +98,8 @@ TEST(CodecAndorra, TheStreamGivesTheSameHeights) {
     const TileMesh& d = *a.tiles[0];
     const TileMesh& m = *b.tiles[0];
     ASSERT_EQ(m.vertexCount(), d.vertexCount());
-    for (std::size_t v = 0; v < d.vertexCount(); ++v) ASSERT_EQ(m.positions[v * 3 + 2], d.positions[v * 3 + 2]) << tileName(t.address);
+    for (std::size_t v = 0; v < d.vertexCount(); ++v)
+      ASSERT_EQ(m.positions[v * 3 + 2], d.positions[v * 3 + 2]) << tileName(t.address);
     compared += d.vertexCount();
   }
   EXPECT_GT(compared, 3'500'000u);

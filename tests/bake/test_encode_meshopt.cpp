@@ -57,7 +57,8 @@ bake::TileGeometry planeGeometry(const bake::TileLattice& lattice) {
       g.positions.insert(g.positions.end(), p.begin(), p.end());
       g.normals.insert(g.normals.end(), {static_cast<float>(normal.x / length), static_cast<float>(normal.y / length),
                                          static_cast<float>(normal.z / length)});
-      g.texcoords.insert(g.texcoords.end(), {static_cast<float>((i + 0.5) / kSide), static_cast<float>((kSide - 1 - j + 0.5) / kSide)});
+      g.texcoords.insert(g.texcoords.end(),
+                         {static_cast<float>((i + 0.5) / kSide), static_cast<float>((kSide - 1 - j + 0.5) / kSide)});
     }
   }
   for (std::uint32_t j = 0; j + 1 < kSide; ++j)
@@ -66,10 +67,10 @@ bake::TileGeometry planeGeometry(const bake::TileLattice& lattice) {
       g.indices.insert(g.indices.end(), {a, b, d, a, d, c});
     }
   for (std::uint32_t k = 0; k < kSide; ++k) {
-    g.edges[0].push_back(k * kSide);                            // west, by increasing j
-    g.edges[1].push_back(k);                                    // south, by increasing i
-    g.edges[2].push_back(k * kSide + kSide - 1);                // east
-    g.edges[3].push_back((kSide - 1) * kSide + k);              // north
+    g.edges[0].push_back(k * kSide);                // west, by increasing j
+    g.edges[1].push_back(k);                        // south, by increasing i
+    g.edges[2].push_back(k * kSide + kSide - 1);    // east
+    g.edges[3].push_back((kSide - 1) * kSide + k);  // north
   }
   return g;
 }
@@ -96,8 +97,8 @@ std::vector<std::uint8_t> withJson(const std::vector<std::uint8_t>& glb, const s
 
 json& meshoptOf(json& doc, const char* attribute) {
   const json& prim = doc["meshes"][0]["primitives"][0];
-  const std::size_t accessor =
-      std::string(attribute) == "indices" ? prim["indices"].get<std::size_t>() : prim["attributes"][attribute].get<std::size_t>();
+  const std::size_t accessor = std::string(attribute) == "indices" ? prim["indices"].get<std::size_t>()
+                                                                   : prim["attributes"][attribute].get<std::size_t>();
   return doc["bufferViews"][doc["accessors"][accessor]["bufferView"].get<std::size_t>()];
 }
 
@@ -116,7 +117,8 @@ TEST(EncodeMeshopt, KnownMeshRoundTrips) {
   for (int j = 0; j < kSide; ++j)
     for (int i = 0; i < kSide; ++i) {
       const float* p = &tile.value->positions[static_cast<std::size_t>(j * kSide + i) * 3];
-      const Ecef exact = lattice.enu.toEcef({i * kSpacingM, j * kSpacingM, 1500 + 0.1 * i * kSpacingM + 0.05 * j * kSpacingM});
+      const Ecef exact =
+          lattice.enu.toEcef({i * kSpacingM, j * kSpacingM, 1500 + 0.1 * i * kSpacingM + 0.05 * j * kSpacingM});
       EXPECT_LE(std::abs(lattice.origin.x + p[0] - exact.x), kStepM / 2);
       EXPECT_LE(std::abs(lattice.origin.y + p[1] - exact.y), kStepM / 2);
       EXPECT_LE(std::abs(lattice.origin.z + p[2] - exact.z), kStepM / 2);
@@ -209,8 +211,9 @@ TEST(EncodeMeshopt, LyingCountIsAnError) {
     for (const std::size_t extra : {std::size_t{48}, std::size_t{1} << 28}) {
       const auto bad = withJson(glb, [&](json& doc) {
         const json& prim = doc["meshes"][0]["primitives"][0];
-        const std::size_t accessor = std::string(attribute) == "indices" ? prim["indices"].get<std::size_t>()
-                                                                         : prim["attributes"][attribute].get<std::size_t>();
+        const std::size_t accessor = std::string(attribute) == "indices"
+                                         ? prim["indices"].get<std::size_t>()
+                                         : prim["attributes"][attribute].get<std::size_t>();
         json& view = meshoptOf(doc, attribute);
         json& ext = view["extensions"]["EXT_meshopt_compression"];
         const std::size_t count = ext["count"].get<std::size_t>() + extra;
@@ -288,8 +291,9 @@ TEST(EncodeMeshopt, RecycledBuffersGiveTheSameTile) {
 
 TEST(EncodeMeshopt, BakeWithMeshoptDecodesToDracosGeometry) {
   const auto dir = test::scratchDirForThisTest("encode_meshopt");
-  test::writeRaster(dir / "dem.tif", 40, 40, {380000, 30, 0, 4701200, 0, -30}, 32631,
-                    [](int c, int r) { return 1200.0 + 3.0 * c - 2.0 * r + 40.0 * std::sin(c * 0.3) * std::cos(r * 0.2); });
+  test::writeRaster(dir / "dem.tif", 40, 40, {380000, 30, 0, 4701200, 0, -30}, 32631, [](int c, int r) {
+    return 1200.0 + 3.0 * c - 2.0 * r + 40.0 * std::sin(c * 0.3) * std::cos(r * 0.2);
+  });
   std::vector<TileMesh> tiles;
   for (const bake::TileCodec codec : {bake::TileCodec::Draco, bake::TileCodec::Meshopt}) {
     bake::BakeSettings s;
@@ -308,6 +312,7 @@ TEST(EncodeMeshopt, BakeWithMeshoptDecodesToDracosGeometry) {
   EXPECT_EQ(tiles[1].positions, tiles[0].positions);
   EXPECT_EQ(tiles[1].texcoords, tiles[0].texcoords);
   ASSERT_EQ(tiles[1].indices.size(), tiles[0].indices.size());
-  for (std::size_t t = 0; t < tiles[0].indices.size(); t += 3) EXPECT_TRUE(test::sameTriangle(&tiles[1].indices[t], &tiles[0].indices[t]));
+  for (std::size_t t = 0; t < tiles[0].indices.size(); t += 3)
+    EXPECT_TRUE(test::sameTriangle(&tiles[1].indices[t], &tiles[0].indices[t]));
   EXPECT_NE(tiles[1].bakeId, tiles[0].bakeId);  // the codec is part of the bake's identity
 }

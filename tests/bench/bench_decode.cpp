@@ -28,9 +28,9 @@
 #include <clearroute/tile.h>
 
 #include <meshoptimizer.h>
-#include <nlohmann/json.hpp>
 #include <sys/resource.h>
 #include <zlib.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
@@ -60,8 +60,10 @@ Bake loadBake(const std::string& path) {
   Bake b;
   b.dir = path;
   fs::path dir = path;
-  if (fs::is_directory(dir / "tiles" / "0")) dir /= "tiles/0";  // format 3 and up: level 0, full detail
-  else if (fs::is_directory(dir / "tiles")) dir /= "tiles";
+  if (fs::is_directory(dir / "tiles" / "0"))
+    dir /= "tiles/0";  // format 3 and up: level 0, full detail
+  else if (fs::is_directory(dir / "tiles"))
+    dir /= "tiles";
   std::vector<fs::path> files;
   if (fs::is_regular_file(dir)) {
     files.push_back(dir);
@@ -159,7 +161,8 @@ Bytes measureBytes(const Bake& b) {
     };
     for (const json& prim : doc["meshes"][0]["primitives"]) {
       if (prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression")) {
-        const json& v = doc["bufferViews"][prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
+        const json& v =
+            doc["bufferViews"][prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
         append(v.value("byteOffset", std::size_t{0}), v["byteLength"].get<std::size_t>());
         const json& uv = view(prim["attributes"]["TEXCOORD_0"].get<std::size_t>());
         append(uv.value("byteOffset", std::size_t{0}), uv["byteLength"].get<std::size_t>());
@@ -218,7 +221,8 @@ bool floorPass(const std::vector<SurfaceStreams>& tiles, Timing& t) {
   for (const auto& s : tiles)
     bytes = std::max({bytes, s.position.count * s.position.stride, s.normal.count * s.normal.stride,
                       s.texcoord.count * s.texcoord.stride, s.indices.count * 4});
-  std::vector<std::uint32_t> position(bytes / 4 + 1), normal(bytes / 4 + 1), texcoord(bytes / 4 + 1), index(bytes / 4 + 1);
+  std::vector<std::uint32_t> position(bytes / 4 + 1), normal(bytes / 4 + 1), texcoord(bytes / 4 + 1),
+      index(bytes / 4 + 1);
   const long faults0 = minorFaults();
   const double cpu0 = cpuSeconds(), wall0 = wallSeconds();
   std::size_t vertices = 0;
@@ -232,7 +236,8 @@ bool floorPass(const std::vector<SurfaceStreams>& tiles, Timing& t) {
     attribute(s.position, position);
     attribute(s.normal, normal);
     attribute(s.texcoord, texcoord);
-    failures += meshopt_decodeIndexBuffer(index.data(), s.indices.count, 4, s.indices.bytes.data(), s.indices.bytes.size()) != 0;
+    failures += meshopt_decodeIndexBuffer(index.data(), s.indices.count, 4, s.indices.bytes.data(),
+                                          s.indices.bytes.size()) != 0;
     vertices += s.position.count;
   }
   const double n = static_cast<double>(vertices);
@@ -288,8 +293,9 @@ struct Summary {
       return v.size() % 2 == 1 ? v[m] : (v[m - 1] + v[m]) / 2;
     };
     char s[160];
-    std::snprintf(s, sizeof s, "%6.1f %6.1f  (wall %6.1f %6.1f, faults %7.0f)", *std::min_element(cpu.begin(), cpu.end()),
-                  median(cpu), *std::min_element(wall.begin(), wall.end()), median(wall), median(faults));
+    std::snprintf(s, sizeof s, "%6.1f %6.1f  (wall %6.1f %6.1f, faults %7.0f)",
+                  *std::min_element(cpu.begin(), cpu.end()), median(cpu), *std::min_element(wall.begin(), wall.end()),
+                  median(wall), median(faults));
     return s;
   }
 };
@@ -302,16 +308,20 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--child" && i + 3 < argc) return child(argv[i + 1], argv[i + 2], std::atoi(argv[i + 3]));
-    if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--passes" && i + 1 < argc) passes = std::max(1, std::atoi(argv[++i]));
-    else dirs.push_back(a);
+    if (a == "--runs" && i + 1 < argc)
+      runs = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--passes" && i + 1 < argc)
+      passes = std::max(1, std::atoi(argv[++i]));
+    else
+      dirs.push_back(a);
   }
   if (dirs.empty()) dirs = {CLEARROUTE_TEST_SCRATCH "/andorra", CLEARROUTE_TEST_SCRATCH "/andorra_meshopt"};
   std::vector<Bake> bakes;
   for (const auto& d : dirs) {
     Bake b = loadBake(d);
     if (b.tiles.empty()) {
-      std::printf("bench_decode: skipped %s: no tiles there (bake Andorra there, or pass a bake directory)\n", d.c_str());
+      std::printf("bench_decode: skipped %s: no tiles there (bake Andorra there, or pass a bake directory)\n",
+                  d.c_str());
       continue;
     }
     bakes.push_back(std::move(b));
@@ -328,7 +338,8 @@ int main(int argc, char** argv) {
       for (int way = 0; way < kWays; ++way) {
         if (way == 3 && bakes[k].codec != "meshopt") continue;
         const auto w = static_cast<std::size_t>(way);
-        if (!runChild(self, way == 3 ? "floor" : kReuseNames[way], bakes[k].dir, passes, fresh[k][w].runs, warm[k][w].runs)) {
+        if (!runChild(self, way == 3 ? "floor" : kReuseNames[way], bakes[k].dir, passes, fresh[k][w].runs,
+                      warm[k][w].runs)) {
           std::fprintf(stderr, "bench_decode: the child process failed on %s\n", bakes[k].dir.c_str());
           return 1;
         }
@@ -345,15 +356,17 @@ int main(int argc, char** argv) {
   std::printf("  %-8s %12s %12s %14s %14s\n", "codec", "tiles", "deflated", "geometry", "deflated");
   for (const Bake& b : bakes) {
     const Bytes m = measureBytes(b);
-    std::printf("  %-8s %12zu %12zu %14zu %14zu\n", b.codec.c_str(), m.tiles, m.tilesDeflated, m.geometry, m.geometryDeflated);
+    std::printf("  %-8s %12zu %12zu %14zu %14zu\n", b.codec.c_str(), m.tiles, m.tilesDeflated, m.geometry,
+                m.geometryDeflated);
   }
-  std::printf("bench_decode: ns per decoded vertex, CPU time: best median (wall best median, median minor page faults)\n");
+  std::printf(
+      "bench_decode: ns per decoded vertex, CPU time: best median (wall best median, median minor page faults)\n");
   const char* rows[kWays] = {"decodeTile(bytes)                    ", "decodeTile(bytes, workspace)         ",
                              "decodeTile(bytes, workspace) + recycle", "meshoptimizer alone (floor)          "};
   for (std::size_t k = 0; k < bakes.size(); ++k) {
     const Bake& b = bakes[k];
-    std::printf("%s: %s, %zu tiles, %zu vertices, %.1f MB\n", b.codec.c_str(), b.dir.c_str(), b.tiles.size(), b.vertices,
-                static_cast<double>(b.bytes) / 1e6);
+    std::printf("%s: %s, %zu tiles, %zu vertices, %.1f MB\n", b.codec.c_str(), b.dir.c_str(), b.tiles.size(),
+                b.vertices, static_cast<double>(b.bytes) / 1e6);
     for (int way = 0; way < kWays; ++way) {
       if (way == 3 && b.codec != "meshopt") continue;
       const auto w = static_cast<std::size_t>(way);

@@ -174,7 +174,8 @@ TEST(TileReader, DamagedJsonIsAnError) {
   const std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
            {"\"bufferView\":0", "\"bufferView\":9"},
-           {"\"format_version\":" + std::to_string(bake::tileFormatVersion(bake::TileCodec::Draco)), "\"format_version\":99"},
+           {"\"format_version\":" + std::to_string(bake::tileFormatVersion(bake::TileCodec::Draco)),
+            "\"format_version\":99"},
            {"KHR_draco_mesh_compression\":{", "KHR_draco_mesh_compressionX\":{"},
            {"{", "["}}) {
     std::string bad = json;

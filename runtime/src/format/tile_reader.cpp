@@ -1,6 +1,6 @@
 // The one reader of clearroute tiles (schemas/tile-format.md), Draco and meshopt coded. The
-// bake's tests and the runtime both decode through here. Safe on untrusted bytes: every index and length is checked, and no
-// exception escapes.
+// bake's tests and the runtime both decode through here. Safe on untrusted bytes: every index and
+// length is checked, and no exception escapes.
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
 
@@ -393,7 +393,8 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
     return false;
   };
   MeshoptView v;
-  if (!meshoptAccessor(doc, bin, attrs.at("POSITION").get<std::size_t>(), kFloat, 3, "POSITION", v, errors)) return false;
+  if (!meshoptAccessor(doc, bin, attrs.at("POSITION").get<std::size_t>(), kFloat, 3, "POSITION", v, errors))
+    return false;
   if (v.mode != "ATTRIBUTES" || v.stride != 12 || v.filter == "OCTAHEDRAL") {
     errors.addError("tile: meshopt POSITION: unexpected layout");
     return false;
@@ -424,11 +425,13 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
   if (shorts) {
     const std::int16_t* q = workspace.normals.data();
     for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t c = 0; c < 3; ++c) out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 32767.0f), -1.0f);
+      for (std::size_t c = 0; c < 3; ++c)
+        out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 32767.0f), -1.0f);
   } else {
     const auto* q = reinterpret_cast<const std::int8_t*>(workspace.normals.data());
     for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t c = 0; c < 3; ++c) out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 127.0f), -1.0f);
+      for (std::size_t c = 0; c < 3; ++c)
+        out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 127.0f), -1.0f);
   }
 
   if (!meshoptAccessor(doc, bin, attrs.at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, "TEXCOORD_0", v, errors))
@@ -471,8 +474,10 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
     errors.addError("tile: triangle index out of range");
     return false;
   }
-  float lo[3] = {-std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(), -std::numeric_limits<float>::max()};
-  float hi[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  float lo[3] = {-std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(),
+                 -std::numeric_limits<float>::max()};
+  float hi[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
   if (tile.formatVersion >= 3) {
     const auto& a = doc.at("accessors").at(prim.at("attributes").at("POSITION").get<std::size_t>());
     if (!a.contains("min") || !a.contains("max")) {
@@ -489,8 +494,8 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
   std::uint32_t outside = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const float x = p[k * 3], y = p[k * 3 + 1], z = p[k * 3 + 2];
-    outside |= static_cast<std::uint32_t>(!((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) &
-                                            (z <= hi[2])));
+    outside |= static_cast<std::uint32_t>(
+        !((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])));
   }
   if (outside != 0) {
     errors.addError("tile: a terrain position is not finite or lies outside the POSITION accessor's min/max");
@@ -503,8 +508,7 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
 bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
                         ErrorList& errors) {
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed =
-      bufferViewBytes(doc, draco.at("bufferView").get<std::size_t>(), bin, errors);
+  const auto compressed = bufferViewBytes(doc, draco.at("bufferView").get<std::size_t>(), bin, errors);
   if (errors.hasErrors()) return false;
 
   draco::DecoderBuffer buffer;
@@ -526,13 +530,13 @@ bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, cons
     return false;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, errors, "TEXCOORD_0")) return false;
+    if (!copyAttribute(*mesh, ids.at("TEXCOORD_0").get<int>(), 2, false, tile.texcoords, errors, "TEXCOORD_0"))
+      return false;
   } else {
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
     std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv,
-                      errors))
+    if (!readAccessor(doc, bin, prim.at("attributes").at("TEXCOORD_0").get<std::size_t>(), kUint16, 2, uv, errors))
       return false;
     if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
       errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
