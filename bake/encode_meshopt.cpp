@@ -179,14 +179,18 @@ int appendOctahedralNormals(GltfAppender& out, std::span<const float> xyz, int b
   return a;
 }
 
-int appendTexcoords(GltfAppender& out, std::span<const std::uint16_t> uv, const std::string& context) {
-  const std::size_t n = uv.size() / 2;
-  const auto* bytes = reinterpret_cast<const std::uint8_t*>(uv.data());
-  const int view = appendMeshoptView(out, {bytes, n * 4}, n, 4, MeshoptMode::Attributes, MeshoptFilter::None,
-                                     kGltfArrayBuffer, context);
-  const int a = out.accessor(view, kGltfUint16, n, "VEC2");
-  out.document()["accessors"][static_cast<std::size_t>(a)]["normalized"] = true;
+int appendAttribute(GltfAppender& out, std::span<const std::uint8_t> data, std::size_t count, std::size_t stride,
+                    int componentType, const char* type, bool normalized, const std::string& context) {
+  const int view =
+      appendMeshoptView(out, data, count, stride, MeshoptMode::Attributes, MeshoptFilter::None, kGltfArrayBuffer, context);
+  const int a = out.accessor(view, componentType, count, type);
+  if (normalized) out.document()["accessors"][static_cast<std::size_t>(a)]["normalized"] = true;
   return a;
+}
+
+int appendTexcoords(GltfAppender& out, std::span<const std::uint16_t> uv, const std::string& context) {
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(uv.data());
+  return appendAttribute(out, {bytes, uv.size() * 2}, uv.size() / 2, 4, kGltfUint16, "VEC2", true, context);
 }
 
 int appendTriangles(GltfAppender& out, std::span<const std::uint32_t> indices, std::size_t vertexCount,
@@ -208,10 +212,10 @@ int appendTriangles(GltfAppender& out, std::span<const std::uint32_t> indices, s
   return out.accessor(view, narrow ? kGltfUint16 : kGltfUint32, indices.size(), "SCALAR");
 }
 
-int appendIndexSequence(GltfAppender& out, std::span<const std::uint32_t> indices, const std::string& context) {
+int appendIndexSequence(GltfAppender& out, std::span<const std::uint32_t> indices, int target, const std::string& context) {
   const auto* bytes = reinterpret_cast<const std::uint8_t*>(indices.data());
   const int view = appendMeshoptView(out, {bytes, indices.size() * 4}, indices.size(), 4, MeshoptMode::Indices,
-                                     MeshoptFilter::None, 0, context);
+                                     MeshoptFilter::None, target, context);
   return out.accessor(view, kGltfUint32, indices.size(), "SCALAR");
 }
 

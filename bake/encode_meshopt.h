@@ -47,6 +47,11 @@ int appendLatticePositions(GltfAppender& out, std::span<const float> xyz, double
 /// of stride 8 above. The accessor decodes to the vectors within the filter's precision.
 int appendOctahedralNormals(GltfAppender& out, std::span<const float> xyz, int bits, const std::string& context);
 
+/// Any vertex attribute as it is (mode ATTRIBUTES, no filter): `count` elements of `stride` bytes
+/// (a multiple of 4, the element's size) for an accessor of `componentType` and `type`.
+int appendAttribute(GltfAppender& out, std::span<const std::uint8_t> data, std::size_t count, std::size_t stride,
+                    int componentType, const char* type, bool normalized, const std::string& context);
+
 /// TEXCOORD_0: UNSIGNED_SHORT normalised VEC2 values as they are (u16 = round(u * 65535)).
 int appendTexcoords(GltfAppender& out, std::span<const std::uint16_t> uv, const std::string& context);
 
@@ -55,8 +60,9 @@ int appendTexcoords(GltfAppender& out, std::span<const std::uint16_t> uv, const 
 int appendTriangles(GltfAppender& out, std::span<const std::uint32_t> indices, std::size_t vertexCount,
                     const std::string& context);
 
-/// Any other index list (mode INDICES), UNSIGNED_INT, no target (CESIUM_tile_edges).
-int appendIndexSequence(GltfAppender& out, std::span<const std::uint32_t> indices, const std::string& context);
+/// Any other index list (mode INDICES), UNSIGNED_INT: the indices of LINES primitives (target
+/// ELEMENT_ARRAY_BUFFER), CESIUM_tile_edges (target 0: none).
+int appendIndexSequence(GltfAppender& out, std::span<const std::uint32_t> indices, int target, const std::string& context);
 
 /// Declares what the views above need: buffer 1 as the fallback buffer (no data, marked
 /// "fallback"), EXT_meshopt_compression and KHR_mesh_quantization in extensionsUsed and

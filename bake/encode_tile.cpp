@@ -51,7 +51,43 @@ std::array<double, 3> roadColour(RoadClass c) {
   }
 }
 
-void appendOverlay(GltfAppender& out, const TileOverlay& overlay) {
+// The overlay's accessors: plain (Draco tiles) or through the meshopt codec (meshopt tiles: points
+// exact on the lattice, like the terrain's), with the same component types either way.
+class OverlayAccessors {
+ public:
+  OverlayAccessors(GltfAppender& out, bool meshopt, double stepM, const std::string& tile)
+      : out_(out), meshopt_(meshopt), stepM_(stepM), tile_(tile) {}
+
+  int positions(const std::vector<std::array<float, 3>>& points) {
+    static_assert(sizeof(std::array<float, 3>) == 3 * sizeof(float));
+    if (!meshopt_) return out_.positions(points);
+    return appendLatticePositions(out_, {points.front().data(), points.size() * 3}, stepM_, tile_);
+  }
+  int limbs64(const std::vector<std::uint64_t>& values) {
+    if (!meshopt_) return out_.limbs64(values);
+    const std::vector<std::uint16_t> limbs = GltfAppender::toLimbs(values);
+    return appendAttribute(out_, {reinterpret_cast<const std::uint8_t*>(limbs.data()), limbs.size() * 2}, values.size(), 8,
+                           kGltfUint16, "VEC4", false, tile_);
+  }
+  int bytes4(const std::vector<std::array<std::uint8_t, 4>>& values) {
+    if (!meshopt_) return out_.bytes4(values);
+    return appendAttribute(out_, {values.front().data(), values.size() * 4}, values.size(), 4, kGltfUint8, "VEC4", false,
+                           tile_);
+  }
+  int indices(const std::vector<std::uint32_t>& values) {
+    return meshopt_ ? appendIndexSequence(out_, values, kGltfElementArrayBuffer, tile_) : out_.indices(values);
+  }
+  int unlitMaterial(const std::string& name, std::array<double, 3> rgb) { return out_.unlitMaterial(name, rgb); }
+  void node(const std::string& name, json primitive) { out_.node(name, std::move(primitive)); }
+
+ private:
+  GltfAppender& out_;
+  bool meshopt_;
+  double stepM_;
+  const std::string& tile_;
+};
+
+void appendOverlay(OverlayAccessors& out, const TileOverlay& overlay) {
   if (!overlay.terrainLandmarks.empty()) {
     std::vector<std::array<float, 3>> pos;
     std::vector<std::uint64_t> ids, lo, hi;
@@ -433,7 +469,7 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
     for (const std::uint32_t v : geometry.edges[side]) idx.push_back(surface.decodedIndexOfSource[v]);
     edges[sides[side]] =
         draco ? appender.accessor(appender.rawView(idx.data(), idx.size() * 4), kUint32, idx.size(), "SCALAR")
-              : appendIndexSequence(appender, idx, tile);
+              : appendIndexSequence(appender, idx, 0, tile);
   }
   surface.primitive["extensions"]["CESIUM_tile_edges"] = edges;
   json primitives = json::array({surface.primitive});
@@ -443,7 +479,8 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
       primitives.push_back(encodePrimitive(appender, doc, skirt, lattice.stepM, encoding, 1, tile).primitive);
   }
   doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
-  appendOverlay(appender, overlay);
+  OverlayAccessors overlayAccessors(appender, !draco, lattice.stepM, tile);
+  appendOverlay(overlayAccessors, overlay);
   const bool unlit = doc["materials"].size() > 2;
   if (unlit) doc["extensionsUsed"].push_back("KHR_materials_unlit");
   doc["buffers"] = {{{"byteLength", bin.size()}}};

@@ -57,11 +57,16 @@ int GltfAppender::positions(const std::vector<std::array<float, 3>>& points) {
   return a;
 }
 
-int GltfAppender::limbs64(const std::vector<std::uint64_t>& values) {
+std::vector<std::uint16_t> GltfAppender::toLimbs(const std::vector<std::uint64_t>& values) {
   std::vector<std::uint16_t> limbs;
   limbs.reserve(values.size() * 4);
   for (std::uint64_t v : values)
     for (int k = 0; k < 4; ++k) limbs.push_back(static_cast<std::uint16_t>(v >> (16 * k)));
+  return limbs;
+}
+
+int GltfAppender::limbs64(const std::vector<std::uint64_t>& values) {
+  const std::vector<std::uint16_t> limbs = toLimbs(values);
   return accessor(view(limbs.data(), limbs.size() * 2, kGltfArrayBuffer), kGltfUint16, values.size(), "VEC4");
 }
 

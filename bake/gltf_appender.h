@@ -52,6 +52,8 @@ class GltfAppender {
   /// 64-bit values as four little-endian 16-bit limbs (a VEC4 of UNSIGNED_SHORT), since glTF
   /// vertex attributes have no 64-bit (or 32-bit integer) component type.
   int limbs64(const std::vector<std::uint64_t>& values);
+  /// The limbs limbs64 stores, four per value.
+  static std::vector<std::uint16_t> toLimbs(const std::vector<std::uint64_t>& values);
   int bytes4(const std::vector<std::array<std::uint8_t, 4>>& values);
   int indices(const std::vector<std::uint32_t>& values);
   int unlitMaterial(const std::string& name, std::array<double, 3> rgb);

@@ -5,10 +5,11 @@
 //    points in both neighbours, which andorra_tiles checks on the Draco bake), the same texture
 //    coordinates, the same triangles in the same order (the meshopt codec may rotate a
 //    triangle's indices, never its winding), normals within 2e-3 (both 12-bit octahedral), and
-//    the same landmarks and roads;
+//    the same landmarks and roads (meshopt-coded too);
 //  - the runtime's TileStream (a small budget, so evicted tiles' buffers are recycled) gives
 //    every level-0 vertex the same ENU height from both bakes.
 #include "test_support.h"
+#include "tile_compare.h"
 
 #include <clearroute/fetch.h>
 #include <clearroute/tile.h>
@@ -71,9 +72,7 @@ TEST(CodecAndorra, MeshoptTilesDecodeToTheDracoGeometry) {
     float worst = 0;
     for (std::size_t k = 0; k < d.normals.size(); ++k) worst = std::max(worst, std::abs(m.normals[k] - d.normals[k]));
     EXPECT_LE(worst, 2e-3f) << t.uri;
-    EXPECT_EQ(m.terrainLandmarks.size(), d.terrainLandmarks.size());
-    EXPECT_EQ(m.roadLandmarks.size(), d.roadLandmarks.size());
-    EXPECT_EQ(m.roads.size(), d.roads.size());
+    test::expectSameOverlay(m, d);
     EXPECT_EQ(m.texturePng, d.texturePng);
     vertices += m.vertexCount();
     workspace.recycle(std::move(*b.value));

@@ -2,13 +2,15 @@
 // known small mesh (a plane on the lattice, analytic normals) round-trips with its positions
 // exactly on the lattice (so within half a step of the exact points), its normals within the
 // octahedral step, its texture coordinates to the 16-bit value and its triangles in order; the
-// GLB follows EXT_meshopt_compression's layout rules; a truncated stream, a lying count, an
+// landmarks and roads come back as Draco tiles store them; the GLB follows
+// EXT_meshopt_compression's layout rules; a truncated stream, a lying count, an
 // implausible count and a position outside the declared box are errors; truncated and
 // bit-flipped tiles never crash. And a small bake with --codec meshopt decodes to Draco's
 // positions and triangles.
 #include "bake.h"
 #include "encode_tile.h"
 #include "test_support.h"
+#include "tile_compare.h"
 
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
@@ -75,6 +77,19 @@ bake::TileGeometry planeGeometry(const bake::TileLattice& lattice) {
   return g;
 }
 
+// Two terrain landmarks, two linked road landmarks and a road on the plane's vertices.
+bake::TileOverlay planeOverlay(const bake::TileGeometry& g) {
+  auto at = [&](std::size_t v) { return std::array<float, 3>{g.positions[v * 3], g.positions[v * 3 + 1], g.positions[v * 3 + 2]}; };
+  bake::TileOverlay o;
+  o.terrainLandmarks = {{(std::uint64_t{7} << 32) | 3, at(6), {0x80000001u, 2, 0, 0xffffffffu}},
+                        {std::uint64_t{1} << 63, at(18), {0, 0, 1, 0}}};
+  o.roadLandmarks = {{11, at(1), RoadLandmarkKind::Junction, RoadClass::Primary, 123456789012, -42, true},
+                     {12, at(23), RoadLandmarkKind::DeadEnd, RoadClass::Primary, 123456789012, 77, false}};
+  o.landmarkLinks = {{0, 1}};
+  o.roads = {{123456789012, RoadClass::Primary, 1, {at(1), at(7), at(13), at(23)}}};
+  return o;
+}
+
 std::vector<std::uint8_t> encodePlane(bake::TileCodec codec, double skirtDepthM = 0) {
   const auto lattice = testLattice();
   bake::TileEncoding encoding;
@@ -84,7 +99,8 @@ std::vector<std::uint8_t> encodePlane(bake::TileCodec codec, double skirtDepthM 
   bake::TileMetadata meta;
   meta.address = {3, 4, 0};
   meta.bakeId = std::string(64, 'a');
-  return bake::encodeTile(planeGeometry(lattice), png, lattice, encoding, meta).glb;
+  const bake::TileGeometry g = planeGeometry(lattice);
+  return bake::encodeTile(g, png, lattice, encoding, meta, planeOverlay(g)).glb;
 }
 
 // The GLB's JSON, changed by `edit`, with the same binary chunk.
@@ -146,6 +162,16 @@ TEST(EncodeMeshopt, PositionsAndTrianglesEqualDraco) {
     EXPECT_TRUE(test::sameTriangle(&meshopt.value->indices[t], &draco.value->indices[t]));
   for (std::size_t k = 0; k < draco.value->normals.size(); ++k)
     EXPECT_NEAR(meshopt.value->normals[k], draco.value->normals[k], 2e-3);  // both 12-bit octahedral
+  // The landmarks and roads (plain in Draco tiles, meshopt-coded in meshopt tiles) are the same.
+  const TileMesh &d = *draco.value, &m = *meshopt.value;
+  test::expectSameOverlay(m, d);
+  ASSERT_EQ(m.terrainLandmarks.size(), 2u);
+  EXPECT_EQ(m.terrainLandmarks[0].viewMask[3], 0xffffffffu);
+  ASSERT_EQ(m.roadLandmarks.size(), 2u);
+  EXPECT_EQ(m.roadLandmarks[0].osmNodeId, -42);
+  ASSERT_EQ(m.roads.size(), 1u);
+  EXPECT_EQ(m.roads[0].wayId, 123456789012);
+  EXPECT_EQ(m.roads[0].flags, 1);
 }
 
 TEST(EncodeMeshopt, FollowsTheExtensionsLayoutRules) {
@@ -184,8 +210,9 @@ TEST(EncodeMeshopt, FollowsTheExtensionsLayoutRules) {
     EXPECT_LE(end, chunks.value->bin.size());
     fallbackEnd = std::max(fallbackEnd, view["byteOffset"].get<std::size_t>() + view["byteLength"].get<std::size_t>());
   }
-  // Surface and skirt: 4 views each; 4 CESIUM_tile_edges index lists (mode INDICES).
-  EXPECT_EQ(compressed, 12);
+  // Surface and skirt: 4 views each; 4 CESIUM_tile_edges index lists (mode INDICES); the overlay:
+  // terrain landmarks 4, road landmarks 5, links 1, the road 4.
+  EXPECT_EQ(compressed, 26);
   EXPECT_LE(fallbackEnd, doc["buffers"][1]["byteLength"].get<std::size_t>());
 }
 

@@ -4,6 +4,7 @@
 // budget, the tile selection helpers, and a decode-time measurement on a 257 x 257 tile.
 #include "bake.h"
 #include "test_support.h"
+#include "tile_compare.h"
 
 #include <clearroute/fetch.h>
 #include <clearroute/tile_cache.h>
@@ -83,15 +84,7 @@ void expectSameTile(const TileMesh& a, const TileMesh& b) {
   EXPECT_EQ(a.indices, b.indices);
   EXPECT_EQ(a.texturePng, b.texturePng);
   EXPECT_EQ(a.bakeId, b.bakeId);
-  ASSERT_EQ(a.terrainLandmarks.size(), b.terrainLandmarks.size());
-  for (std::size_t i = 0; i < a.terrainLandmarks.size(); ++i) {
-    EXPECT_EQ(a.terrainLandmarks[i].id, b.terrainLandmarks[i].id);
-    EXPECT_EQ(a.terrainLandmarks[i].position, b.terrainLandmarks[i].position);
-    EXPECT_EQ(a.terrainLandmarks[i].viewMask, b.terrainLandmarks[i].viewMask);
-  }
-  EXPECT_EQ(a.roadLandmarks.size(), b.roadLandmarks.size());
-  EXPECT_EQ(a.landmarkLinks, b.landmarkLinks);
-  EXPECT_EQ(a.roads.size(), b.roads.size());
+  test::expectSameOverlay(a, b);
   EXPECT_EQ(tileByteSize(a), tileByteSize(b));
 }
 

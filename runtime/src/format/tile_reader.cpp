@@ -18,6 +18,7 @@
 #include <exception>
 #include <limits>
 #include <map>
+#include <type_traits>
 
 namespace clearroute {
 namespace {
@@ -150,166 +151,6 @@ std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
   return bin.subspan(offset, length);
 }
 
-// Reads a plain (uncompressed) accessor as `components` values of type T per element. Checks
-// type, count and that every byte lies inside its bufferView and the binary chunk.
-template <typename T>
-bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
-                  int components, std::vector<T>& out, ErrorList& errors) {
-  const auto& accessors = doc.at("accessors");
-  if (index >= accessors.size()) {
-    errors.addError("tile: accessor index out of range");
-    return false;
-  }
-  const auto& a = accessors[index];
-  static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
-  const auto type = kComponents.find(a.at("type").get<std::string>());
-  if (a.at("componentType").get<int>() != componentType || type == kComponents.end() || type->second != components ||
-      !a.contains("bufferView")) {
-    errors.addError("tile: accessor " + std::to_string(index) + " has an unexpected type");
-    return false;
-  }
-  const std::size_t count = a.at("count").get<std::size_t>();
-  const auto bytes = bufferViewBytes(doc, a.at("bufferView").get<std::size_t>(), bin, errors);
-  const std::size_t offset = a.value("byteOffset", std::size_t{0});
-  const std::size_t element = sizeof(T) * static_cast<std::size_t>(components);
-  if (errors.hasErrors() || count > (bytes.size() - std::min(offset, bytes.size())) / element) {
-    errors.addError("tile: accessor " + std::to_string(index) + " runs past its bufferView");
-    return false;
-  }
-  out.resize(count * static_cast<std::size_t>(components));
-  if (!out.empty()) std::memcpy(out.data(), bytes.data() + offset, count * element);
-  return true;
-}
-
-// Overlay points as the tile's frame holds them: format 3 stores them as they are (ECEF
-// offsets), formats 1 and 2 as glTF y-up ENU, turned back to z up here.
-std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
-  std::vector<std::array<float, 3>> points(gltf.size() / 3);
-  for (std::size_t k = 0; k < points.size(); ++k)
-    points[k] = yUp ? std::array<float, 3>{gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]}
-                    : std::array<float, 3>{gltf[k * 3], gltf[k * 3 + 1], gltf[k * 3 + 2]};
-  return points;
-}
-
-std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) {
-  std::uint64_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 16) | limbs[k * 4 + static_cast<std::size_t>(i)];
-  return v;
-}
-
-// The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
-void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
-  constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
-  const bool yUp = tile.formatVersion < 3;
-  if (!doc.contains("meshes")) return;
-  for (const auto& mesh : doc["meshes"]) {
-    const std::string name = mesh.value("name", std::string{});
-    const auto& prim = mesh.at("primitives").at(0);
-    const auto& attrs = prim.at("attributes");
-    auto attr = [&](const char* semantic) { return attrs.at(semantic).get<std::size_t>(); };
-    std::vector<float> pos;
-    std::vector<std::uint16_t> a, b, c;
-    std::vector<std::uint8_t> info;
-    std::vector<std::uint32_t> idx;
-    if (name == "terrain_landmarks") {
-      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
-          !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
-          !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
-          !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
-        return;
-      const auto points = framePoints(pos, yUp);
-      if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
-        errors.addError("tile: terrain landmark attributes disagree in count");
-        return;
-      }
-      for (std::size_t k = 0; k < points.size(); ++k) {
-        const std::uint64_t lo = fromLimbs(b, k), hi = fromLimbs(c, k);
-        tile.terrainLandmarks.push_back({fromLimbs(a, k), points[k],
-                                         {static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(lo >> 32),
-                                          static_cast<std::uint32_t>(hi), static_cast<std::uint32_t>(hi >> 32)}});
-      }
-    } else if (name == "road_landmarks") {
-      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
-          !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
-          !readAccessor(doc, bin, attr("_OSM_WAY"), kUint16, 4, b, errors) ||
-          !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
-          !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
-        return;
-      const auto points = framePoints(pos, yUp);
-      if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
-        errors.addError("tile: road landmark attributes disagree in count");
-        return;
-      }
-      for (std::size_t k = 0; k < points.size(); ++k) {
-        const std::uint8_t kind = info[k * 4];
-        if (kind < 1 || kind > 4) {
-          errors.addError("tile: unknown road landmark kind " + std::to_string(kind));
-          return;
-        }
-        tile.roadLandmarks.push_back({fromLimbs(a, k), points[k], static_cast<RoadLandmarkKind>(kind),
-                                      static_cast<RoadClass>(info[k * 4 + 1]),
-                                      static_cast<std::int64_t>(fromLimbs(b, k)),
-                                      static_cast<std::int64_t>(fromLimbs(c, k)), info[k * 4 + 2] != 0});
-      }
-    } else if (name == "landmark_links") {
-      if (!readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors)) return;
-      for (std::size_t k = 0; k + 1 < idx.size(); k += 2) tile.landmarkLinks.push_back({idx[k], idx[k + 1]});
-    } else if (name.rfind("roads_", 0) == 0) {
-      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
-          !readAccessor(doc, bin, attr("_OSM_WAY"), kUint16, 4, b, errors) ||
-          !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
-          !readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors))
-        return;
-      const auto points = framePoints(pos, yUp);
-      if (b.size() != points.size() * 4 || info.size() != b.size()) {
-        errors.addError("tile: road attributes disagree in count");
-        return;
-      }
-      // Pieces are stored one after another; a segment that does not continue the previous one
-      // starts a new piece.
-      for (std::size_t k = 0; k + 1 < idx.size(); k += 2) {
-        const std::uint32_t from = idx[k], to = idx[k + 1];
-        if (from >= points.size() || to >= points.size()) {
-          errors.addError("tile: road index out of range");
-          return;
-        }
-        if (tile.roads.empty() || k == 0 || idx[k - 1] != from) {
-          tile.roads.push_back({static_cast<std::int64_t>(fromLimbs(b, from)), static_cast<RoadClass>(info[from * 4]),
-                                info[from * 4 + 1], {points[from]}});
-        }
-        tile.roads.back().points.push_back(points[to]);
-      }
-    }
-  }
-  for (const auto& link : tile.landmarkLinks)
-    if (link[0] >= tile.roadLandmarks.size() || link[1] >= tile.roadLandmarks.size()) {
-      errors.addError("tile: landmark link index out of range");
-      return;
-    }
-}
-
-// Format 3: the tile's level, grid range and frame (schemas/tile-format.md, "Frames"). The ECEF
-// origin must be a finite point within 10,000 km of the earth's centre, whole metres.
-bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
-  tile.address.level = meta.at("level").get<int>();
-  if (tile.address.level < 0 || tile.address.level > kMaxTileLevel) {
-    errors.addError("tile: level " + std::to_string(tile.address.level) + " is out of range");
-    return false;
-  }
-  const auto& g = meta.at("grid_range");
-  tile.gridRange = {g.at(0).get<int>(), g.at(1).get<int>(), g.at(2).get<int>(), g.at(3).get<int>()};
-  const auto& o = meta.at("frame").at("ecef_origin_m");
-  tile.frame.kind = TileFrame::Kind::EcefOffset;
-  tile.frame.ecefOrigin = {o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>()};
-  tile.frame.latticeStepM = meta.at("frame").at("lattice_step_m").get<double>();
-  const double r = std::hypot(tile.frame.ecefOrigin.x, tile.frame.ecefOrigin.y, tile.frame.ecefOrigin.z);
-  if (!(r < 1e7) || tile.gridRange[2] < tile.gridRange[0] || tile.gridRange[3] < tile.gridRange[1]) {
-    errors.addError("tile: the frame origin or grid range is not plausible");
-    return false;
-  }
-  return true;
-}
-
 // UNSIGNED_SHORT normalised texture coordinates to floats (glTF: c / 65535), as both codecs store them.
 void texcoordsFromUnorm16(std::span<const std::uint16_t> uv, std::vector<float>& out) {
   out.resize(uv.size());
@@ -375,6 +216,210 @@ bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::si
   if (a.at("count").get<std::size_t>() != out.count) return fail("accessor and extension counts differ");
   const std::size_t plausible = out.mode == "ATTRIBUTES" ? (length * 64 / out.stride + 64) : length * 3;
   if (out.count > kMaxTileElements || out.count > plausible) return fail("element count is implausibly large");
+  return true;
+}
+
+// An accessor of the landmark and road primitives in a meshopt tile: its view decoded into `out`,
+// tightly packed (byteStride = the element's size; EXPONENTIAL filter for float data only).
+template <typename T>
+bool readMeshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
+                         int components, std::vector<T>& out, ErrorList& errors) {
+  const std::string name = "accessor " + std::to_string(index);
+  MeshoptView v;
+  if (!meshoptAccessor(doc, bin, index, componentType, components, name.c_str(), v, errors)) return false;
+  const std::size_t element = sizeof(T) * static_cast<std::size_t>(components);
+  const bool attributes = v.mode == "ATTRIBUTES";
+  if (v.stride != element || (v.filter == "EXPONENTIAL" && !std::is_same_v<T, float>) || v.filter == "OCTAHEDRAL" ||
+      (!attributes && components != 1)) {
+    errors.addError("tile: meshopt " + name + ": unexpected layout");
+    return false;
+  }
+  out.resize(v.count * static_cast<std::size_t>(components));
+  const int rc = attributes              ? meshopt_decodeVertexBuffer(out.data(), v.count, v.stride, v.bytes.data(), v.bytes.size())
+                 : v.mode == "INDICES" ? meshopt_decodeIndexSequence(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size())
+                                       : meshopt_decodeIndexBuffer(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size());
+  if (rc != 0) {
+    errors.addError("tile: meshopt " + name + " stream is malformed");
+    return false;
+  }
+  if (v.filter == "EXPONENTIAL") meshopt_decodeFilterExp(out.data(), v.count, v.stride);
+  return true;
+}
+
+// Reads an accessor as `components` values of type T per element: plain, or compressed with
+// EXT_meshopt_compression (readMeshoptAccessor). Checks type, count and that every byte lies
+// inside its bufferView and the binary chunk.
+template <typename T>
+bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
+                  int components, std::vector<T>& out, ErrorList& errors) {
+  const auto& accessors = doc.at("accessors");
+  if (index >= accessors.size()) {
+    errors.addError("tile: accessor index out of range");
+    return false;
+  }
+  const auto& a = accessors[index];
+  const auto& views = doc.at("bufferViews");
+  const std::size_t view = a.value("bufferView", views.size());
+  if (view < views.size() && views[view].contains("extensions") &&
+      views[view]["extensions"].contains("EXT_meshopt_compression"))
+    return readMeshoptAccessor(doc, bin, index, componentType, components, out, errors);
+  static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
+  const auto type = kComponents.find(a.at("type").get<std::string>());
+  if (a.at("componentType").get<int>() != componentType || type == kComponents.end() || type->second != components ||
+      !a.contains("bufferView")) {
+    errors.addError("tile: accessor " + std::to_string(index) + " has an unexpected type");
+    return false;
+  }
+  const std::size_t count = a.at("count").get<std::size_t>();
+  const auto bytes = bufferViewBytes(doc, a.at("bufferView").get<std::size_t>(), bin, errors);
+  const std::size_t offset = a.value("byteOffset", std::size_t{0});
+  const std::size_t element = sizeof(T) * static_cast<std::size_t>(components);
+  if (errors.hasErrors() || count > (bytes.size() - std::min(offset, bytes.size())) / element) {
+    errors.addError("tile: accessor " + std::to_string(index) + " runs past its bufferView");
+    return false;
+  }
+  out.resize(count * static_cast<std::size_t>(components));
+  if (!out.empty()) std::memcpy(out.data(), bytes.data() + offset, count * element);
+  return true;
+}
+
+// Overlay points as the tile's frame holds them: format 3 stores them as they are (ECEF
+// offsets), formats 1 and 2 as glTF y-up ENU, turned back to z up here.
+std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
+  std::vector<std::array<float, 3>> points(gltf.size() / 3);
+  for (std::size_t k = 0; k < points.size(); ++k)
+    points[k] = yUp ? std::array<float, 3>{gltf[k * 3], -gltf[k * 3 + 2], gltf[k * 3 + 1]}
+                    : std::array<float, 3>{gltf[k * 3], gltf[k * 3 + 1], gltf[k * 3 + 2]};
+  return points;
+}
+
+// Landmark and road points must be finite, like the terrain's (checkTerrain).
+bool finitePoints(const std::vector<float>& xyz, ErrorList& errors) {
+  std::uint32_t bad = 0;
+  for (const float v : xyz) bad |= static_cast<std::uint32_t>(!std::isfinite(v));
+  if (bad != 0) errors.addError("tile: a landmark or road point is not finite");
+  return bad == 0;
+}
+
+std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) {
+  std::uint64_t v = 0;
+  for (int i = 3; i >= 0; --i) v = (v << 16) | limbs[k * 4 + static_cast<std::size_t>(i)];
+  return v;
+}
+
+// The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
+void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
+  constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
+  const bool yUp = tile.formatVersion < 3;
+  if (!doc.contains("meshes")) return;
+  for (const auto& mesh : doc["meshes"]) {
+    const std::string name = mesh.value("name", std::string{});
+    const auto& prim = mesh.at("primitives").at(0);
+    const auto& attrs = prim.at("attributes");
+    auto attr = [&](const char* semantic) { return attrs.at(semantic).get<std::size_t>(); };
+    std::vector<float> pos;
+    std::vector<std::uint16_t> a, b, c;
+    std::vector<std::uint8_t> info;
+    std::vector<std::uint32_t> idx;
+    if (name == "terrain_landmarks") {
+      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
+          !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
+          !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
+          !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
+        return;
+      if (!finitePoints(pos, errors)) return;
+      const auto points = framePoints(pos, yUp);
+      if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
+        errors.addError("tile: terrain landmark attributes disagree in count");
+        return;
+      }
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        const std::uint64_t lo = fromLimbs(b, k), hi = fromLimbs(c, k);
+        tile.terrainLandmarks.push_back({fromLimbs(a, k), points[k],
+                                         {static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(lo >> 32),
+                                          static_cast<std::uint32_t>(hi), static_cast<std::uint32_t>(hi >> 32)}});
+      }
+    } else if (name == "road_landmarks") {
+      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
+          !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
+          !readAccessor(doc, bin, attr("_OSM_WAY"), kUint16, 4, b, errors) ||
+          !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
+          !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
+        return;
+      if (!finitePoints(pos, errors)) return;
+      const auto points = framePoints(pos, yUp);
+      if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
+        errors.addError("tile: road landmark attributes disagree in count");
+        return;
+      }
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        const std::uint8_t kind = info[k * 4];
+        if (kind < 1 || kind > 4) {
+          errors.addError("tile: unknown road landmark kind " + std::to_string(kind));
+          return;
+        }
+        tile.roadLandmarks.push_back({fromLimbs(a, k), points[k], static_cast<RoadLandmarkKind>(kind),
+                                      static_cast<RoadClass>(info[k * 4 + 1]),
+                                      static_cast<std::int64_t>(fromLimbs(b, k)),
+                                      static_cast<std::int64_t>(fromLimbs(c, k)), info[k * 4 + 2] != 0});
+      }
+    } else if (name == "landmark_links") {
+      if (!readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors)) return;
+      for (std::size_t k = 0; k + 1 < idx.size(); k += 2) tile.landmarkLinks.push_back({idx[k], idx[k + 1]});
+    } else if (name.rfind("roads_", 0) == 0) {
+      if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
+          !readAccessor(doc, bin, attr("_OSM_WAY"), kUint16, 4, b, errors) ||
+          !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
+          !readAccessor(doc, bin, prim.at("indices").get<std::size_t>(), kUint32, 1, idx, errors))
+        return;
+      if (!finitePoints(pos, errors)) return;
+      const auto points = framePoints(pos, yUp);
+      if (b.size() != points.size() * 4 || info.size() != b.size()) {
+        errors.addError("tile: road attributes disagree in count");
+        return;
+      }
+      // Pieces are stored one after another; a segment that does not continue the previous one
+      // starts a new piece.
+      for (std::size_t k = 0; k + 1 < idx.size(); k += 2) {
+        const std::uint32_t from = idx[k], to = idx[k + 1];
+        if (from >= points.size() || to >= points.size()) {
+          errors.addError("tile: road index out of range");
+          return;
+        }
+        if (tile.roads.empty() || k == 0 || idx[k - 1] != from) {
+          tile.roads.push_back({static_cast<std::int64_t>(fromLimbs(b, from)), static_cast<RoadClass>(info[from * 4]),
+                                info[from * 4 + 1], {points[from]}});
+        }
+        tile.roads.back().points.push_back(points[to]);
+      }
+    }
+  }
+  for (const auto& link : tile.landmarkLinks)
+    if (link[0] >= tile.roadLandmarks.size() || link[1] >= tile.roadLandmarks.size()) {
+      errors.addError("tile: landmark link index out of range");
+      return;
+    }
+}
+
+// Format 3: the tile's level, grid range and frame (schemas/tile-format.md, "Frames"). The ECEF
+// origin must be a finite point within 10,000 km of the earth's centre, whole metres.
+bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
+  tile.address.level = meta.at("level").get<int>();
+  if (tile.address.level < 0 || tile.address.level > kMaxTileLevel) {
+    errors.addError("tile: level " + std::to_string(tile.address.level) + " is out of range");
+    return false;
+  }
+  const auto& g = meta.at("grid_range");
+  tile.gridRange = {g.at(0).get<int>(), g.at(1).get<int>(), g.at(2).get<int>(), g.at(3).get<int>()};
+  const auto& o = meta.at("frame").at("ecef_origin_m");
+  tile.frame.kind = TileFrame::Kind::EcefOffset;
+  tile.frame.ecefOrigin = {o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>()};
+  tile.frame.latticeStepM = meta.at("frame").at("lattice_step_m").get<double>();
+  const double r = std::hypot(tile.frame.ecefOrigin.x, tile.frame.ecefOrigin.y, tile.frame.ecefOrigin.z);
+  if (!(r < 1e7) || tile.gridRange[2] < tile.gridRange[0] || tile.gridRange[3] < tile.gridRange[1]) {
+    errors.addError("tile: the frame origin or grid range is not plausible");
+    return false;
+  }
   return true;
 }
 
