@@ -147,13 +147,18 @@ Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb);
 /// Memory decodeTile reuses from one tile to the next, so that a stream of tiles does not fault in
 /// fresh pages for every tile (in a fresh process page faults cost more than meshopt's decoding
 /// itself; docs/design/codec.md): the scratch buffers a meshopt tile's normals and texture
-/// coordinates are decoded into, and the buffers of tiles handed back with recycle(), which the
-/// next decode fills again (positions, normals, texture coordinates, indices, texture bytes).
+/// coordinates and every tile's landmark and road accessors are decoded into, and the buffers of
+/// tiles handed back with recycle(), which the next decode fills again (positions, normals,
+/// texture coordinates, indices, texture bytes, landmark and link arrays).
 /// Contents are unspecified between calls. Not thread-safe: one per thread (TileStream keeps
 /// one per load in flight and recycles the tiles it evicts).
 struct TileDecodeWorkspace {
-  std::vector<std::int16_t> normals;
-  std::vector<std::uint16_t> texcoords;
+  std::vector<std::int16_t> normals;      ///< meshopt NORMAL, as stored
+  std::vector<std::uint16_t> texcoords;   ///< meshopt TEXCOORD_0, as stored
+  std::vector<float> points;              ///< landmark and road points, as stored
+  std::vector<std::uint16_t> limbs[3];    ///< their 64-bit attributes, as stored
+  std::vector<std::uint8_t> info;         ///< their 4-byte attributes
+  std::vector<std::uint32_t> lineIndices; ///< their LINES indices
   TileMesh spare;  ///< the buffers of the last recycled tile
 
   /// Hands back a tile the caller no longer needs; the next decode reuses its buffers.

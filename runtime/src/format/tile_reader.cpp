@@ -308,7 +308,9 @@ std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) 
 }
 
 // The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
-void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
+// Their accessors are read into the workspace's scratch vectors, reused from tile to tile.
+void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, TileDecodeWorkspace& workspace,
+                   ErrorList& errors) {
   constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
   const bool yUp = tile.formatVersion < 3;
   if (!doc.contains("meshes")) return;
@@ -317,10 +319,10 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
     const auto& prim = mesh.at("primitives").at(0);
     const auto& attrs = prim.at("attributes");
     auto attr = [&](const char* semantic) { return attrs.at(semantic).get<std::size_t>(); };
-    std::vector<float> pos;
-    std::vector<std::uint16_t> a, b, c;
-    std::vector<std::uint8_t> info;
-    std::vector<std::uint32_t> idx;
+    std::vector<float>& pos = workspace.points;
+    std::vector<std::uint16_t>&a = workspace.limbs[0], &b = workspace.limbs[1], &c = workspace.limbs[2];
+    std::vector<std::uint8_t>& info = workspace.info;
+    std::vector<std::uint32_t>& idx = workspace.lineIndices;
     if (name == "terrain_landmarks") {
       if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
@@ -333,6 +335,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
         errors.addError("tile: terrain landmark attributes disagree in count");
         return;
       }
+      tile.terrainLandmarks.reserve(tile.terrainLandmarks.size() + points.size());
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint64_t lo = fromLimbs(b, k), hi = fromLimbs(c, k);
         tile.terrainLandmarks.push_back({fromLimbs(a, k), points[k],
@@ -352,6 +355,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
         errors.addError("tile: road landmark attributes disagree in count");
         return;
       }
+      tile.roadLandmarks.reserve(tile.roadLandmarks.size() + points.size());
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint8_t kind = info[k * 4];
         if (kind < 1 || kind > 4) {
@@ -618,6 +622,12 @@ void decodeInto(std::span<const std::uint8_t> bytes, TileDecodeWorkspace& worksp
   tile.texcoords = std::move(workspace.spare.texcoords);
   tile.indices = std::move(workspace.spare.indices);
   tile.texturePng = std::move(workspace.spare.texturePng);
+  tile.terrainLandmarks = std::move(workspace.spare.terrainLandmarks);
+  tile.roadLandmarks = std::move(workspace.spare.roadLandmarks);
+  tile.landmarkLinks = std::move(workspace.spare.landmarkLinks);
+  tile.terrainLandmarks.clear();  // filled by push_back: only their capacity is reused
+  tile.roadLandmarks.clear();
+  tile.landmarkLinks.clear();
   workspace.spare = TileMesh{};
 
   const auto& meta = doc.at("asset").at("extras").at("clearroute");
@@ -653,7 +663,7 @@ void decodeInto(std::span<const std::uint8_t> bytes, TileDecodeWorkspace& worksp
     if (result.errors.hasErrors()) return;
     tile.texturePng.assign(png.begin(), png.end());
   }
-  decodeOverlay(doc, glb.value->bin, tile, result.errors);
+  decodeOverlay(doc, glb.value->bin, tile, workspace, result.errors);
   if (result.errors.hasErrors()) return;
   result.value = std::move(tile);
 }
