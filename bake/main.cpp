@@ -125,6 +125,10 @@ int main(int argc, char** argv) {
                                      "(CesiumJS globe terrain, terrain only)")
       ->check(CLI::IsMember({"tileset", "cesium-terrain"}))
       ->capture_default_str();
+  std::string codec = "draco";
+  app.add_option("--codec", codec, "tile geometry codec: draco (smallest) or meshopt (fastest to decode)")
+      ->check(CLI::IsMember({"draco", "meshopt"}))
+      ->capture_default_str();
   app.add_flag("--resume", s.resume, "keep tiles already complete and valid for the same inputs and settings");
   bool noProgress = false;
   app.add_flag("--no-progress", noProgress, "no progress bar, even on a terminal (log lines instead)");
@@ -175,6 +179,7 @@ int main(int argc, char** argv) {
     s.heights.minPlausibleM = plausible[0];
     s.heights.maxPlausibleM = plausible[1];
   }
+  s.codec = codec == "meshopt" ? TileCodec::Meshopt : TileCodec::Draco;
   s.layout = layout == "cesium-terrain" ? BakeLayout::CesiumTerrain : BakeLayout::Tileset;
   s.simplify = simplify == "openmesh" ? SimplifyMethod::OpenMesh : simplify == "grid" ? SimplifyMethod::Grid : SimplifyMethod::Meshopt;
   s.progressBar = !noProgress;

@@ -6,6 +6,7 @@ include(GenerateExportHeader)
 
 find_package(Threads REQUIRED)
 find_package(draco CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)  # the meshopt tile codec's decoder (tile.cpp)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)  # libcrypto: the tiles' SHA-256 (sha256.h)
 find_package(CURL REQUIRED)
@@ -67,7 +68,7 @@ endfunction()
 clearroute_add_library(core src/geo/geodesy.cpp src/geo/projection.cpp)
 target_link_libraries(clearroute_core PRIVATE GeographicLib::GeographicLib)
 
-# Floor 1, format: the one reader and writer of our formats (tiles: Draco; tileset.json, GLB).
+# Floor 1, format: the one reader and writer of our formats (tiles: Draco or meshopt; tileset.json, GLB).
 clearroute_add_library(format
   src/format/glb.cpp
   src/format/glb_write.cpp
@@ -79,7 +80,7 @@ clearroute_add_library(format
   src/format/tileset.cpp
 )
 target_link_libraries(clearroute_format PUBLIC clearroute_core
-                                        PRIVATE draco::draco OpenSSL::Crypto $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+                                        PRIVATE draco::draco meshoptimizer::meshoptimizer OpenSSL::Crypto $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 # Floor 2, stream: fetchers (a directory, HTTP through libcurl) and the tile cache with its
 # prefetch threads.

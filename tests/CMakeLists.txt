@@ -14,6 +14,7 @@ find_package(benchmark CONFIG REQUIRED)
 find_package(CGAL CONFIG REQUIRED)
 find_package(GDAL CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)  # bench_decode: meshoptimizer's own decoders as the floor
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 # Tests may include the runtime's private headers by their path under runtime/src ("deform/mba.h").
@@ -67,6 +68,8 @@ target_compile_definitions(test_tile_reader PRIVATE CLEARROUTE_FUZZ_DIR="${CMAKE
 clearroute_add_gtest(test_tileset_reader runtime/test_tileset_reader.cpp LIBS clearroute::runtime clearroute_test_bake
                      clearroute_test_tiles nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_encode_meshopt bake/test_encode_meshopt.cpp LIBS clearroute::runtime clearroute_bake_core
+                     nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
@@ -189,6 +192,42 @@ add_test(NAME andorra_cesium_terrain
                  ${ANDORRA_OUT}/tiles/0 --box 1.41,42.43,1.78,42.65 --count 200 --seed 2026 --max-diff-m 1)
 set_tests_properties(andorra_cesium_terrain PROPERTIES FIXTURES_REQUIRED "andorra;andorra_terrain" LABELS realdata
                      SKIP_RETURN_CODE 77 TIMEOUT 700)
+# The same Andorra bake with --codec meshopt (EXT_meshopt_compression): every tile decodes to the
+# Draco bake's geometry (tests/bake/test_codec_andorra.cpp), passes the Khronos validator, renders
+# in three.js with MeshoptDecoder, and the tileset loads in CesiumJS like the Draco one.
+set(ANDORRA_MESHOPT_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt")
+add_test(NAME andorra_meshopt_bake_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${ANDORRA_MESHOPT_OUT})
+set_tests_properties(andorra_meshopt_bake_clean PROPERTIES FIXTURES_SETUP andorra_meshopt_clean LABELS realdata)
+add_test(NAME andorra_meshopt_bake
+         COMMAND ${_needs_andorra} $<TARGET_FILE:clearroute-bake> --dem ${ANDORRA_DEM} --roads ${ANDORRA_PBF}
+                 --out ${ANDORRA_MESHOPT_OUT} --codec meshopt --no-progress)
+set_tests_properties(andorra_meshopt_bake PROPERTIES FIXTURES_SETUP andorra_meshopt FIXTURES_REQUIRED andorra_meshopt_clean
+                     SKIP_RETURN_CODE 77 LABELS realdata)
+add_executable(test_codec_andorra bake/test_codec_andorra.cpp)
+target_link_libraries(test_codec_andorra PRIVATE clearroute_test_support GTest::gtest_main clearroute::runtime)
+clearroute_set_warnings(test_codec_andorra)
+add_test(NAME andorra_meshopt_tiles COMMAND ${_needs_andorra} $<TARGET_FILE:test_codec_andorra>)
+set_tests_properties(andorra_meshopt_tiles PROPERTIES FIXTURES_REQUIRED "andorra;andorra_meshopt"
+                     ENVIRONMENT "CLEARROUTE_ANDORRA_OUT=${ANDORRA_OUT};CLEARROUTE_ANDORRA_MESHOPT_OUT=${ANDORRA_MESHOPT_OUT}"
+                     LABELS realdata SKIP_RETURN_CODE 77)
+add_test(NAME andorra_meshopt_gltf_validator
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/validate_gltf.mjs ${ANDORRA_MESHOPT_OUT}/tiles)
+add_test(NAME andorra_meshopt_threejs_render
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs
+                 ${ANDORRA_MESHOPT_OUT}/tiles/0/29_367.glb ${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt_0_29_367.png
+                 --min-coverage 0.15)
+add_test(NAME andorra_meshopt_tileset_schema
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/py/validate_tileset.py ${ANDORRA_MESHOPT_OUT}/tileset.json
+                 --schema-dir ${CLEARROUTE_SHARED_DIR}/schemas/3d-tiles-1.1
+                 --extras-schema ${PROJECT_SOURCE_DIR}/schemas/tileset-extras.schema.json)
+set_tests_properties(andorra_meshopt_gltf_validator andorra_meshopt_threejs_render andorra_meshopt_tileset_schema
+                     PROPERTIES FIXTURES_REQUIRED andorra_meshopt LABELS realdata SKIP_RETURN_CODE 77)
+# The default zoomTo view only (the near view's crack check is the Draco test's): 1-2 minutes.
+add_test(NAME andorra_meshopt_cesium_tileset
+         COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/cesium_tileset.mjs ${ANDORRA_MESHOPT_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_meshopt_cesium.png --max-fraction 0.25)
+set_tests_properties(andorra_meshopt_cesium_tileset PROPERTIES FIXTURES_REQUIRED andorra_meshopt LABELS realdata
+                     SKIP_RETURN_CODE 77 TIMEOUT 700)
 
 # Determinism and resume: bakes Andorra twice more, once killed halfway and resumed.
 add_test(NAME andorra_deterministic_resume
@@ -255,8 +294,9 @@ add_executable(bench_lod bench/bench_lod.cpp)
 target_link_libraries(bench_lod PRIVATE clearroute_bake_core)
 target_compile_definitions(bench_lod PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_lod)
+find_package(ZLIB REQUIRED)  # bench_decode: deflated sizes
 add_executable(bench_decode bench/bench_decode.cpp)
-target_link_libraries(bench_decode PRIVATE clearroute::runtime benchmark::benchmark)
+target_link_libraries(bench_decode PRIVATE clearroute::runtime meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_definitions(bench_decode PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_decode)
 

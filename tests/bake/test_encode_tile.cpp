@@ -130,7 +130,7 @@ TEST(EncodeTile, TheReaderGetsTheExactRoadPointsAndEveryLandmark) {
   const bake::TileOverlay in = overlay(true);
   const auto tile = decodeTile(encode(in));
   ASSERT_TRUE(tile.ok()) << tile.errors.joinedErrors();
-  EXPECT_EQ(tile.value->formatVersion, kTileFormatVersion);
+  EXPECT_EQ(tile.value->formatVersion, bake::tileFormatVersion(bake::TileCodec::Draco));
   ASSERT_EQ(tile.value->roads.size(), in.roads.size());
   for (std::size_t r = 0; r < in.roads.size(); ++r) {
     EXPECT_EQ(tile.value->roads[r].wayId, in.roads[r].wayId);

@@ -4,6 +4,7 @@
 // positions, normals, texture coordinates and landmarks are refused (tile.h's guarantee that
 // decoded positions are finite and bounded).
 #include "bake.h"
+#include "encode_tile.h"
 #include "test_support.h"
 #include "tile_builder.h"
 
@@ -60,7 +61,7 @@ TEST(TileReader, DecodesABakedTile) {
   EXPECT_EQ(tile.value->vertexCount(), 23u * 23u);
   EXPECT_EQ(tile.value->triangleCount(), 22u * 22u * 2u);
   EXPECT_EQ(tile.value->address, (TileAddress{29, 367, 0}));
-  EXPECT_EQ(tile.value->formatVersion, kTileFormatVersion);
+  EXPECT_EQ(tile.value->formatVersion, bake::tileFormatVersion(bake::TileCodec::Draco));
   EXPECT_EQ(tile.value->bakeId.size(), 64u);
   EXPECT_EQ(tile.value->frame.kind, TileFrame::Kind::EcefOffset);
   EXPECT_EQ(tile.value->gridRange, (std::array<int, 4>{7601, 94001, 7623, 94023}));
@@ -183,14 +184,15 @@ TEST(TileReader, DamagedJsonIsAnError) {
   const std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
            {"\"bufferView\":0", "\"bufferView\":9"},
-           {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":99"},
+           {"\"format_version\":" + std::to_string(bake::tileFormatVersion(bake::TileCodec::Draco)),
+            "\"format_version\":99"},
            {"KHR_draco_mesh_compression\":{", "KHR_draco_mesh_compressionX\":{"},
            {"{", "["},
            // Numbers of the wrong type or range: checked before any cast (no undefined behaviour).
            {"\"componentType\":5123,\"count\":529", "\"componentType\":5123,\"count\":1e300"},
            {"\"componentType\":5123,\"count\":529", "\"componentType\":5123,\"count\":-529"},
            {"\"componentType\":5123,\"count\":529", "\"componentType\":5123.0,\"count\":529"},
-           {"\"format_version\":" + std::to_string(kTileFormatVersion), "\"format_version\":2.5"},
+           {"\"format_version\":" + std::to_string(bake::tileFormatVersion(bake::TileCodec::Draco)), "\"format_version\":2.5"},
            {"\"bufferView\":0", "\"bufferView\":1e30"},
            {"\"tile\":[29,367]", "\"tile\":[1e99,367]"}}) {
     std::string bad = json;

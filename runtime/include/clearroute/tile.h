@@ -2,8 +2,9 @@
 //
 // Tile format (version kTileFormatVersion; full spec in schemas/tile-format.md): one GLB per
 // tile. Its terrain is a triangle primitive compressed with KHR_draco_mesh_compression (POSITION,
-// NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) with an embedded PNG
-// base-colour texture. Further nodes hold the
+// NORMAL, indices; TEXCOORD_0 a plain 16-bit accessor since version 2) or, since version 4, with
+// EXT_meshopt_compression on KHR_mesh_quantization layouts, with an embedded PNG base-colour
+// texture. Further nodes hold the
 // landmarks of Takahashi et al. 2006 (Sec. 4.2 terrain silhouettes, Sec. 4.3 road landmarks) as
 // POINTS, their connectivity and the roads as LINES.
 //
@@ -25,6 +26,7 @@
 #include <clearroute/road_class.h>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -33,14 +35,19 @@
 
 namespace clearroute {
 
-/// Version of the tile format this code writes. Readers accept every version up to this one.
+/// Newest version of the tile format. Readers accept every version up to this one.
 /// 1: TEXCOORD_0 inside the Draco data. 2: TEXCOORD_0 a plain UNSIGNED_SHORT normalised accessor
 /// beside it (Draco's texture-coordinate decoding was a sixth of the decode time). 3: what
 /// viewers draw: the landmark nodes in a second, non-default scene, the road nodes lifted for
 /// display by a node translation (their points unchanged). 4: global tile addresses anchored to
-/// the CRS origin, per-tile frames (ECEF offsets on an exact lattice), a level-of-detail pyramid
-/// (schemas/tile-format.md, "Versions").
-inline constexpr int kTileFormatVersion = 4;
+/// the CRS origin, per-tile frames (ECEF offsets on an exact lattice), a level-of-detail pyramid.
+/// 5: the terrain may be coded with EXT_meshopt_compression instead of Draco; the bake writes 5
+/// for meshopt tiles only, 4 for Draco tiles (schemas/tile-format.md, "Versions" and "Codecs").
+inline constexpr int kTileFormatVersion = 5;
+
+/// Largest vertex or index count the reader accepts in one meshopt primitive (2^27: the indices of
+/// a tile of 4096 x 4096 cells), so that a lying count cannot make it allocate without bound.
+inline constexpr std::size_t kMaxTileElements = std::size_t{1} << 27;
 
 /// A tile's place in the tile grid. Format 4: x counts eastwards and y northwards from the CRS
 /// origin, so tile (x, y) of level L covers CRS metres [x, x + 1) * tileCells * spacing * 2^L
@@ -161,17 +168,45 @@ struct TileMesh {
 };
 
 /// Decodes a tile GLB, positions in the tile's own frame (TileMesh::frame). Never throws; bad
-/// bytes give errors. Thread-safe (no shared state). `bounds`, the tile's bounding box from the
-/// tileset (TileStream passes it), bounds every position: terrain vertices within
-/// kTileBoxMarginM of it, roads and owned landmarks within kOverlayBoxMarginM (for a format 4
-/// tile, of the axis-aligned box around it in the tile's ECEF-offset frame); anything outside, or
-/// not finite, is an error. Without bounds every coordinate must still be finite and within
-/// kMaxTileCoordinateM. Normals and texture coordinates must be finite.
+/// bytes give errors, among them: positions that are not finite or lie outside the POSITION
+/// accessor's min/max (plus 1 cm; format 4 and up), triangle indices out of range, counts above
+/// kMaxTileElements or beyond what the compressed bytes can hold, a malformed Draco or meshopt
+/// stream. Thread-safe (no shared state); uses a workspace of its own. `bounds`, the tile's
+/// bounding box from the tileset (TileStream passes it), bounds every position: terrain vertices
+/// within kTileBoxMarginM of it, roads and owned landmarks within kOverlayBoxMarginM (for a tile
+/// in its own frame, of the axis-aligned box around it in the tile's ECEF-offset frame); anything
+/// outside, or not finite, is an error. Without bounds every coordinate must still be finite and
+/// within kMaxTileCoordinateM. Normals and texture coordinates must be finite.
 CLEARROUTE_FORMAT_EXPORT Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb,
                                                      const std::optional<TileBoxInFrame>& bounds = std::nullopt);
 
+/// Memory decodeTile reuses from one tile to the next, so that a stream of tiles does not fault in
+/// fresh pages for every tile (in a fresh process page faults cost more than meshopt's decoding
+/// itself; docs/design/codec.md): the scratch buffers a meshopt tile's normals and texture
+/// coordinates and every tile's landmark and road accessors are decoded into, and the buffers of
+/// tiles handed back with recycle(), which the next decode fills again (positions, normals,
+/// texture coordinates, indices, texture bytes, landmark and link arrays).
+/// Contents are unspecified between calls. Not thread-safe: one per thread (TileStream keeps
+/// one per load in flight and recycles the tiles it evicts).
+struct TileDecodeWorkspace {
+  std::vector<std::int16_t> normals;      ///< meshopt NORMAL, as stored
+  std::vector<std::uint16_t> texcoords;   ///< meshopt TEXCOORD_0, as stored
+  std::vector<float> points;              ///< landmark and road points, as stored
+  std::vector<std::uint16_t> limbs[3];    ///< their 64-bit attributes, as stored
+  std::vector<std::uint8_t> info;         ///< their 4-byte attributes
+  std::vector<std::uint32_t> lineIndices; ///< their LINES indices
+  TileMesh spare;  ///< the buffers of the last recycled tile
+
+  /// Hands back a tile the caller no longer needs; the next decode reuses its buffers.
+  void recycle(TileMesh&& tile) { spare = std::move(tile); }
+};
+
+/// decodeTile with the caller's workspace. Same results, same errors.
+CLEARROUTE_FORMAT_EXPORT Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, TileDecodeWorkspace& workspace,
+                                                     const std::optional<TileBoxInFrame>& bounds = std::nullopt);
+
 /// Moves every position, normal, landmark and road point of `tile` into the ENU frame `to`
-/// (z up). A format 4 tile goes through its exact ECEF points, so a border vertex two tiles
+/// (z up). A tile in its own frame (format 4 and up) goes through its exact ECEF points, so a border vertex two tiles
 /// share lands on the same floats in both. `tilesetFrame` is the frame format 1 to 3 tiles are
 /// stored in (TilesetInfo::frame); a tile already in `to` is left as it is. Terrain landmark
 /// view masks are not changed: their directions are ENU vectors of the tile's own region

@@ -109,8 +109,10 @@ CLEARROUTE_FORMAT_EXPORT void indexTiles(TilesetInfo& tileset);
 /// `clearroute-bake inspect`: its size and SHA-256 against the entry's record (when recorded),
 /// then decodeTile() within the entry's box (localBox in its transform's frame), then its address and bake_id (the entry's, or else
 /// `tilesetBakeId`; empty: not checked). Errors do not name the tile: callers do.
+/// `workspace`, when given, is decodeTile's (tile.h): buffers reused from tile to tile.
 CLEARROUTE_FORMAT_EXPORT Result<TileMesh> decodeTilesetTile(std::span<const std::uint8_t> bytes,
-                                                            const TilesetTile& entry, const std::string& tilesetBakeId);
+                                                            const TilesetTile& entry, const std::string& tilesetBakeId,
+                                                            TileDecodeWorkspace* workspace = nullptr);
 
 /// The same tileset described in another ENU frame: `frame` replaced and every tile's `box`
 /// recomputed in it (from localBox and transform). What a TileStream opened with its own frame

@@ -1,7 +1,7 @@
-// The one reader of clearroute tiles (schemas/tile-format.md). The bake's tests and the runtime
-// both decode through here. Safe on untrusted bytes: every index and length is checked, every
-// number read from the JSON is type- and range-checked (json_read.h), every decoded position is
-// finite and bounded (tile.h), and no exception escapes.
+// The one reader of clearroute tiles (schemas/tile-format.md), Draco and meshopt coded. The
+// bake's tests and the runtime both decode through here. Safe on untrusted bytes: every index and
+// length is checked, every number read from the JSON is type- and range-checked (json_read.h),
+// every decoded position is finite and bounded (tile.h), and no exception escapes.
 #include "format/json_read.h"
 
 #include <clearroute/glb.h>
@@ -12,6 +12,7 @@
 #include <draco/compression/attributes/normal_compression_utils.h>
 #include <draco/compression/decode.h>
 #include <draco/core/quantization_utils.h>
+#include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -19,7 +20,9 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <map>
+#include <type_traits>
 
 namespace clearroute {
 namespace {
@@ -163,8 +166,104 @@ std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
   return bin.subspan(offset, length);
 }
 
-// Reads a plain (uncompressed) accessor as `components` values of type T per element. Checks
-// type, count and that every byte lies inside its bufferView and the binary chunk.
+// UNSIGNED_SHORT normalised texture coordinates to floats (glTF: c / 65535), as both codecs store them.
+void texcoordsFromUnorm16(std::span<const std::uint16_t> uv, std::vector<float>& out) {
+  out.resize(uv.size());
+  for (std::size_t k = 0; k < uv.size(); ++k) out[k] = static_cast<float>(uv[k]) / 65535.0f;
+}
+
+// One bufferView compressed with EXT_meshopt_compression: its compressed bytes and their layout.
+struct MeshoptView {
+  std::span<const std::uint8_t> bytes;
+  std::size_t count = 0, stride = 0;
+  std::string mode, filter;
+};
+
+// The view behind accessor `index` of a meshopt primitive, checked against the spec
+// (EXT_meshopt_compression: strides per mode and filter, byteLength = byteStride * count) and
+// against the accessor (`componentType`, `components`, the count, no byte offset), with a count
+// the compressed bytes can plausibly hold (the attribute codec spends at least a byte per 64
+// elements and byte of stride, the triangle codec a byte per triangle), so that a lying count
+// cannot make the reader allocate much more than the tile's own size.
+bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
+                     int components, const char* name, MeshoptView& out, ErrorList& errors) {
+  auto fail = [&](const std::string& why) {
+    errors.addError(std::string("tile: meshopt ") + name + ": " + why);
+    return false;
+  };
+  const auto& accessors = doc.at("accessors");
+  if (index >= accessors.size()) return fail("accessor index out of range");
+  const auto& a = accessors[index];
+  static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
+  const auto type = kComponents.find(a.at("type").get<std::string>());
+  if (jr::small(a.at("componentType"), 0, 1 << 16, "componentType") != componentType || type == kComponents.end() || type->second != components ||
+      !a.contains("bufferView") || (a.contains("byteOffset") && jr::count(a["byteOffset"], kMaxJsonIndex, "byteOffset") != 0))
+    return fail("unexpected accessor layout");
+  const auto& views = doc.at("bufferViews");
+  const std::size_t viewIndex = jr::count(a.at("bufferView"), kMaxJsonIndex, "bufferView");
+  if (viewIndex >= views.size()) return fail("bufferView index out of range");
+  const auto& view = views[viewIndex];
+  if (!view.contains("extensions") || !view["extensions"].contains("EXT_meshopt_compression"))
+    return fail("the bufferView is not meshopt-compressed");
+  const auto& ext = view["extensions"]["EXT_meshopt_compression"];
+  if (!ext.contains("buffer") || jr::count(ext["buffer"], kMaxJsonIndex, "buffer") != 0) return fail("compressed data outside the binary chunk");
+  const std::size_t offset = ext.contains("byteOffset") ? jr::count(ext["byteOffset"], std::size_t{1} << 40, "byteOffset") : 0;
+  const std::size_t length = jr::count(ext.at("byteLength"), std::size_t{1} << 40, "byteLength");
+  if (offset > bin.size() || length > bin.size() - offset) return fail("compressed data runs past the binary chunk");
+  out.bytes = bin.subspan(offset, length);
+  out.count = jr::count(ext.at("count"), std::size_t{1} << 40, "count");
+  out.stride = jr::count(ext.at("byteStride"), 1 << 16, "byteStride");
+  out.mode = ext.at("mode").get<std::string>();
+  out.filter = ext.value("filter", std::string("NONE"));
+  const bool indices = out.mode == "TRIANGLES" || out.mode == "INDICES";
+  if (!indices && out.mode != "ATTRIBUTES") return fail("unknown mode " + out.mode);
+  if (indices ? ((out.stride != 2 && out.stride != 4) || out.filter != "NONE")
+              : (out.stride == 0 || out.stride % 4 != 0 || out.stride > 256))
+    return fail("byteStride or filter not allowed for mode " + out.mode);
+  if (out.filter != "NONE" && out.filter != "OCTAHEDRAL" && out.filter != "EXPONENTIAL")
+    return fail("unsupported filter " + out.filter);
+  if ((out.filter == "OCTAHEDRAL" && out.stride != 4 && out.stride != 8) ||
+      (out.mode == "TRIANGLES" && out.count % 3 != 0))
+    return fail("layout not allowed by EXT_meshopt_compression");
+  if (jr::count(view.at("byteLength"), std::size_t{1} << 40, "byteLength") != out.stride * out.count ||
+      (view.contains("byteStride") && jr::count(view["byteStride"], 1 << 16, "byteStride") != out.stride))
+    return fail("bufferView and extension disagree on the layout");
+  if (jr::count(a.at("count"), std::size_t{1} << 40, "count") != out.count) return fail("accessor and extension counts differ");
+  const std::size_t plausible = out.mode == "ATTRIBUTES" ? (length * 64 / out.stride + 64) : length * 3;
+  if (out.count > kMaxTileElements || out.count > plausible) return fail("element count is implausibly large");
+  return true;
+}
+
+// An accessor of the landmark and road primitives in a meshopt tile: its view decoded into `out`,
+// tightly packed (byteStride = the element's size; EXPONENTIAL filter for float data only).
+template <typename T>
+bool readMeshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
+                         int components, std::vector<T>& out, ErrorList& errors) {
+  const std::string name = "accessor " + std::to_string(index);
+  MeshoptView v;
+  if (!meshoptAccessor(doc, bin, index, componentType, components, name.c_str(), v, errors)) return false;
+  const std::size_t element = sizeof(T) * static_cast<std::size_t>(components);
+  const bool attributes = v.mode == "ATTRIBUTES";
+  if (v.stride != element || (v.filter == "EXPONENTIAL" && !std::is_same_v<T, float>) || v.filter == "OCTAHEDRAL" ||
+      (!attributes && components != 1)) {
+    errors.addError("tile: meshopt " + name + ": unexpected layout");
+    return false;
+  }
+  out.resize(v.count * static_cast<std::size_t>(components));
+  const int rc = attributes              ? meshopt_decodeVertexBuffer(out.data(), v.count, v.stride, v.bytes.data(), v.bytes.size())
+                 : v.mode == "INDICES" ? meshopt_decodeIndexSequence(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size())
+                                       : meshopt_decodeIndexBuffer(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size());
+  if (rc != 0) {
+    errors.addError("tile: meshopt " + name + " stream is malformed");
+    return false;
+  }
+  if (v.filter == "EXPONENTIAL") meshopt_decodeFilterExp(out.data(), v.count, v.stride);
+  return true;
+}
+
+// Reads an accessor as `components` values of type T per element: plain, or compressed with
+// EXT_meshopt_compression (readMeshoptAccessor). Checks type, count and that every byte lies
+// inside its bufferView and the binary chunk.
 template <typename T>
 bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_t index, int componentType,
                   int components, std::vector<T>& out, ErrorList& errors) {
@@ -174,6 +273,11 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
     return false;
   }
   const auto& a = accessors[index];
+  const auto& views = doc.at("bufferViews");
+  const std::size_t view = a.value("bufferView", views.size());
+  if (view < views.size() && views[view].contains("extensions") &&
+      views[view]["extensions"].contains("EXT_meshopt_compression"))
+    return readMeshoptAccessor(doc, bin, index, componentType, components, out, errors);
   static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
   const auto type = kComponents.find(a.at("type").get<std::string>());
   if (jr::small(a.at("componentType"), 0, 1 << 30, "componentType") != componentType || type == kComponents.end() ||
@@ -204,6 +308,14 @@ std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bo
   return points;
 }
 
+// Landmark and road points must be finite, like the terrain's (checkTerrain).
+bool finitePoints(const std::vector<float>& xyz, ErrorList& errors) {
+  std::uint32_t bad = 0;
+  for (const float v : xyz) bad |= static_cast<std::uint32_t>(!std::isfinite(v));
+  if (bad != 0) errors.addError("tile: a landmark or road point is not finite");
+  return bad == 0;
+}
+
 std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) {
   std::uint64_t v = 0;
   for (int i = 3; i >= 0; --i) v = (v << 16) | limbs[k * 4 + static_cast<std::size_t>(i)];
@@ -211,7 +323,9 @@ std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) 
 }
 
 // The landmark and road nodes (schemas/tile-format.md), recognised by their mesh names.
-void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, ErrorList& errors) {
+// Their accessors are read into the workspace's scratch vectors, reused from tile to tile.
+void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh& tile, TileDecodeWorkspace& workspace,
+                   ErrorList& errors) {
   constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kUint8 = 5121;
   const bool yUp = tile.formatVersion < 4;  // format 4 points are ECEF offsets
   if (!doc.contains("meshes")) return;
@@ -221,21 +335,23 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
     const auto& attrs = prim.at("attributes");
     auto attr = [&](const char* semantic) { return jr::count(attrs.at(semantic), kMaxJsonIndex, semantic); };
     auto indices = [&] { return jr::count(prim.at("indices"), kMaxJsonIndex, "indices"); };
-    std::vector<float> pos;
-    std::vector<std::uint16_t> a, b, c;
-    std::vector<std::uint8_t> info;
-    std::vector<std::uint32_t> idx;
+    std::vector<float>& pos = workspace.points;
+    std::vector<std::uint16_t>&a = workspace.limbs[0], &b = workspace.limbs[1], &c = workspace.limbs[2];
+    std::vector<std::uint8_t>& info = workspace.info;
+    std::vector<std::uint32_t>& idx = workspace.lineIndices;
     if (name == "terrain_landmarks") {
       if (!readAccessor(doc, bin, attr("POSITION"), kFloat, 3, pos, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_ID"), kUint16, 4, a, errors) ||
           !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
           !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
         return;
+      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
         errors.addError("tile: terrain landmark attributes disagree in count");
         return;
       }
+      tile.terrainLandmarks.reserve(tile.terrainLandmarks.size() + points.size());
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint64_t lo = fromLimbs(b, k), hi = fromLimbs(c, k);
         tile.terrainLandmarks.push_back({fromLimbs(a, k), points[k],
@@ -249,11 +365,13 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
         return;
+      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
         errors.addError("tile: road landmark attributes disagree in count");
         return;
       }
+      tile.roadLandmarks.reserve(tile.roadLandmarks.size() + points.size());
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint8_t kind = info[k * 4];
         if (kind < 1 || kind > 4) {
@@ -274,6 +392,7 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
           !readAccessor(doc, bin, indices(), kUint32, 1, idx, errors))
         return;
+      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (b.size() != points.size() * 4 || info.size() != b.size()) {
         errors.addError("tile: road attributes disagree in count");
@@ -428,14 +547,211 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
   return true;
 }
 
-void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds, Result<TileMesh>& result) {
+// The terrain primitive coded with EXT_meshopt_compression (format 5): POSITION FLOAT VEC3
+// (filter NONE or EXPONENTIAL), NORMAL BYTE or SHORT normalised VEC3 (filter OCTAHEDRAL or NONE),
+// TEXCOORD_0 UNSIGNED_SHORT normalised VEC2, indices UNSIGNED_SHORT or UNSIGNED_INT in mode
+// TRIANGLES (schemas/tile-format.md, "Codecs"). Positions and indices decode straight into the
+// tile; normals and texture coordinates through the workspace. Positions are kept as stored
+// (format 5 is in tile frames).
+bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
+                          TileDecodeWorkspace& workspace, ErrorList& errors) {
+  constexpr int kFloat = 5126, kUint32 = 5125, kUint16 = 5123, kInt16 = 5122, kInt8 = 5120;
+  const auto& attrs = prim.at("attributes");
+  auto malformed = [&](const char* name) {
+    errors.addError(std::string("tile: meshopt ") + name + " stream is malformed");
+    return false;
+  };
+  MeshoptView v;
+  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("POSITION"), kMaxJsonIndex, "POSITION"), kFloat, 3, "POSITION", v, errors))
+    return false;
+  if (v.mode != "ATTRIBUTES" || v.stride != 12 || v.filter == "OCTAHEDRAL") {
+    errors.addError("tile: meshopt POSITION: unexpected layout");
+    return false;
+  }
+  const std::size_t n = v.count;
+  tile.positions.resize(n * 3);
+  if (meshopt_decodeVertexBuffer(tile.positions.data(), n, 12, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("POSITION");
+  if (v.filter == "EXPONENTIAL") meshopt_decodeFilterExp(tile.positions.data(), n, 12);
+
+  // NORMAL: octahedral (or plain) 8- or 16-bit normalised components, converted to floats with
+  // glTF's rule for normalised integers (c / max, at least -1).
+  const std::size_t normalAccessor = jr::count(attrs.at("NORMAL"), kMaxJsonIndex, "NORMAL");
+  const int normalType = jr::small(doc.at("accessors").at(normalAccessor).at("componentType"), 0, 1 << 16, "NORMAL componentType");
+  if (!meshoptAccessor(doc, bin, normalAccessor, normalType, 3, "NORMAL", v, errors)) return false;
+  const bool shorts = normalType == kInt16 && v.stride == 8, bytes = normalType == kInt8 && v.stride == 4;
+  if (v.count != n || v.mode != "ATTRIBUTES" || (!shorts && !bytes) || v.filter == "EXPONENTIAL") {
+    errors.addError("tile: meshopt NORMAL: unexpected layout or count");
+    return false;
+  }
+  workspace.normals.resize(n * 4);  // 8 bytes per vertex: room for either stride
+  if (meshopt_decodeVertexBuffer(workspace.normals.data(), n, v.stride, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("NORMAL");
+  if (v.filter == "OCTAHEDRAL") meshopt_decodeFilterOct(workspace.normals.data(), n, v.stride);
+  tile.normals.resize(n * 3);
+  // (A multiplication by the reciprocal: within an ulp of the division, and 5 times faster here.)
+  float* out = tile.normals.data();
+  if (shorts) {
+    const std::int16_t* q = workspace.normals.data();
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t c = 0; c < 3; ++c)
+        out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 32767.0f), -1.0f);
+  } else {
+    const auto* q = reinterpret_cast<const std::int8_t*>(workspace.normals.data());
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t c = 0; c < 3; ++c)
+        out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 127.0f), -1.0f);
+  }
+
+  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, "TEXCOORD_0", v, errors))
+    return false;
+  if (v.count != n || v.mode != "ATTRIBUTES" || v.stride != 4 || v.filter != "NONE") {
+    errors.addError("tile: meshopt TEXCOORD_0: unexpected layout or count");
+    return false;
+  }
+  workspace.texcoords.resize(n * 2);
+  if (meshopt_decodeVertexBuffer(workspace.texcoords.data(), n, 4, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("TEXCOORD_0");
+  texcoordsFromUnorm16(workspace.texcoords, tile.texcoords);
+
+  const std::size_t indexAccessor = jr::count(prim.at("indices"), kMaxJsonIndex, "indices");
+  const int indexType = jr::small(doc.at("accessors").at(indexAccessor).at("componentType"), 0, 1 << 16, "indices componentType");
+  if (indexType != kUint16 && indexType != kUint32) {
+    errors.addError("tile: meshopt indices: unexpected component type");
+    return false;
+  }
+  if (!meshoptAccessor(doc, bin, indexAccessor, indexType, 1, "indices", v, errors)) return false;
+  if (v.mode != "TRIANGLES" || v.stride != (indexType == kUint16 ? 2u : 4u)) {
+    errors.addError("tile: meshopt indices: unexpected layout");
+    return false;
+  }
+  tile.indices.resize(v.count);  // the decoder writes 32-bit indices whatever the stored width
+  if (meshopt_decodeIndexBuffer(tile.indices.data(), v.count, 4, v.bytes.data(), v.bytes.size()) != 0)
+    return malformed("indices");
+  return true;
+}
+
+// Checks every codec's output the same way: triangle indices below the vertex count, finite
+// positions and, in format 4 and up (positions as stored, the accessor's frame), positions inside
+// the POSITION accessor's min/max plus 1 cm. Branch-free loops (the compiler vectorises them):
+// a comparison with NaN is false, so NaN and infinities fail the bounds.
+bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, ErrorList& errors) {
+  const auto n = static_cast<std::uint32_t>(tile.vertexCount());
+  std::uint32_t outOfRange = 0;
+  for (const std::uint32_t v : tile.indices) outOfRange |= static_cast<std::uint32_t>(v >= n);
+  if (outOfRange != 0 || tile.indices.size() % 3 != 0) {
+    errors.addError("tile: triangle index out of range");
+    return false;
+  }
+  float lo[3] = {-std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(),
+                 -std::numeric_limits<float>::max()};
+  float hi[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  if (tile.formatVersion >= 4) {
+    const auto& a = doc.at("accessors").at(jr::count(prim.at("attributes").at("POSITION"), kMaxJsonIndex, "POSITION"));
+    if (!a.contains("min") || !a.contains("max")) {
+      errors.addError("tile: POSITION has no min/max");
+      return false;
+    }
+    constexpr double kMarginM = 0.01;
+    for (std::size_t c = 0; c < 3; ++c) {
+      lo[c] = static_cast<float>(std::max(jr::finite(a["min"].at(c), "POSITION min") - kMarginM, -1e30));
+      hi[c] = static_cast<float>(std::min(jr::finite(a["max"].at(c), "POSITION max") + kMarginM, 1e30));
+    }
+  }
+  const float* p = tile.positions.data();
+  std::uint32_t outside = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const float x = p[k * 3], y = p[k * 3 + 1], z = p[k * 3 + 2];
+    outside |= static_cast<std::uint32_t>(
+        !((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])));
+  }
+  if (outside != 0) {
+    errors.addError("tile: a terrain position is not finite or lies outside the POSITION accessor's min/max");
+    return false;
+  }
+  return true;
+}
+
+// The terrain primitive coded with KHR_draco_mesh_compression (every format).
+bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
+                        ErrorList& errors) {
+  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
+  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), bin, errors);
+  if (errors.hasErrors()) return false;
+
+  draco::DecoderBuffer buffer;
+  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
+  draco::Decoder decoder;
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
+  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+  if (!decoded.ok()) {
+    errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+    return false;
+  }
+  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+  const auto& ids = draco.at("attributes");
+  auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
+  const bool yUp = tile.formatVersion < 4;  // format 4 positions are ECEF offsets, kept as stored
+  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, yUp, tile.positions, errors, "POSITION") ||
+      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, yUp, tile.normals, errors, "NORMAL"))
+    return false;
+  if (ids.contains("TEXCOORD_0")) {
+    // Format 1: inside the Draco data.
+    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, errors, "TEXCOORD_0"))
+      return false;
+  } else {
+    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
+    constexpr int kUint16 = 5123;
+    std::vector<std::uint16_t> uv;
+    if (!readAccessor(doc, bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2,
+                      uv, errors))
+      return false;
+    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
+      errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
+      return false;
+    }
+    texcoordsFromUnorm16(uv, tile.texcoords);
+  }
+
+  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy (checkTerrain
+  // checks their range).
+  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
+  tile.indices.clear();
+  if (mesh->num_faces() > 0) {
+    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
+    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
+  }
+
+  return true;
+}
+
+void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds,
+                TileDecodeWorkspace& workspace, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
     result.errors.merge(glb.errors);
     return;
   }
   const json doc = json::parse(glb.value->json);  // throws on malformed JSON; caught by caller
+  // The buffers of a recycled tile (TileDecodeWorkspace::recycle): a tile of the same size then
+  // decodes into memory already faulted in, and resize() does not even zero it (the decoders
+  // overwrite every element).
   TileMesh tile;
+  tile.positions = std::move(workspace.spare.positions);
+  tile.normals = std::move(workspace.spare.normals);
+  tile.texcoords = std::move(workspace.spare.texcoords);
+  tile.indices = std::move(workspace.spare.indices);
+  tile.texturePng = std::move(workspace.spare.texturePng);
+  tile.terrainLandmarks = std::move(workspace.spare.terrainLandmarks);
+  tile.roadLandmarks = std::move(workspace.spare.roadLandmarks);
+  tile.landmarkLinks = std::move(workspace.spare.landmarkLinks);
+  tile.terrainLandmarks.clear();  // filled by push_back: only their capacity is reused
+  tile.roadLandmarks.clear();
+  tile.landmarkLinks.clear();
+  workspace.spare = TileMesh{};
 
   const auto& meta = doc.at("asset").at("extras").at("clearroute");
   tile.formatVersion = jr::small(meta.at("format_version"), 0, 1 << 30, "format_version");
@@ -451,63 +767,17 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   if (tile.formatVersion < 4 && meta.contains("grid_range")) readGridRange(meta, tile);
 
   const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
-  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"),
-                                          glb.value->bin, result.errors);
-  if (result.errors.hasErrors()) return;
-
-  draco::DecoderBuffer buffer;
-  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
-  draco::Decoder decoder;
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
-  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
-  if (!decoded.ok()) {
-    result.errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+  const bool draco = prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression");
+  if (!draco && tile.formatVersion < 5) {
+    result.errors.addError("tile: the terrain primitive of a format " + std::to_string(tile.formatVersion) +
+                           " tile is not Draco-compressed");
     return;
   }
-  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
-  const auto& ids = draco.at("attributes");
-  auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
-  const bool yUp = tile.formatVersion < 4;  // format 4 positions are ECEF offsets, kept as stored
-  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, yUp, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, yUp, tile.normals, result.errors, "NORMAL"))
-    return;
-  if (ids.contains("TEXCOORD_0")) {
-    // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
-  } else {
-    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
-    constexpr int kUint16 = 5123;
-    std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, glb.value->bin,
-                      jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, uv,
-                      result.errors))
-      return;
-    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
-      result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
-      return;
-    }
-    tile.texcoords.resize(uv.size());
-    for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
-  }
+  const bool decoded = draco ? decodeDracoTerrain(doc, glb.value->bin, prim, tile, result.errors)
+                             : decodeMeshoptTerrain(doc, glb.value->bin, prim, tile, workspace, result.errors);
+  if (!decoded || !checkTerrain(doc, prim, tile, result.errors)) return;
 
-  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
-  // vectorisable range check.
-  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
-  const std::uint32_t points = mesh->num_points();
-  if (mesh->num_faces() > 0) {
-    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
-    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
-  }
-  std::uint32_t largest = 0;
-  for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
-  if (!tile.indices.empty() && largest >= points) {
-    result.errors.addError("tile: triangle index out of range");
-    return;
-  }
-
+  tile.texturePng.clear();
   if (doc.contains("images") && !doc["images"].empty()) {
     const auto png =
         bufferViewBytes(doc, jr::count(doc["images"][0].at("bufferView"), kMaxJsonIndex, "image bufferView"),
@@ -515,7 +785,7 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
     if (result.errors.hasErrors()) return;
     tile.texturePng.assign(png.begin(), png.end());
   }
-  decodeOverlay(doc, glb.value->bin, tile, result.errors);
+  decodeOverlay(doc, glb.value->bin, tile, workspace, result.errors);
   if (result.errors.hasErrors() || !checkDecodedTile(tile, bounds, result.errors)) return;
   result.value = std::move(tile);
 }
@@ -565,9 +835,15 @@ void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilese
 }
 
 Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, const std::optional<TileBoxInFrame>& bounds) {
+  TileDecodeWorkspace workspace;
+  return decodeTile(glb, workspace, bounds);
+}
+
+Result<TileMesh> decodeTile(std::span<const std::uint8_t> glb, TileDecodeWorkspace& workspace,
+                            const std::optional<TileBoxInFrame>& bounds) {
   Result<TileMesh> result;
   try {
-    decodeInto(glb, bounds, result);
+    decodeInto(glb, bounds, workspace, result);
   } catch (const std::exception& e) {
     // nlohmann::json reports missing keys and wrong types by throwing; we turn that into data.
     result.value.reset();

@@ -274,14 +274,15 @@ Result<TilesetInfo> parseTileset(std::string_view text, const TilesetLimits& lim
 }
 
 Result<TileMesh> decodeTilesetTile(std::span<const std::uint8_t> bytes, const TilesetTile& entry,
-                                   const std::string& tilesetBakeId) {
+                                   const std::string& tilesetBakeId, TileDecodeWorkspace* workspace) {
   using R = Result<TileMesh>;
   if (entry.bytes != 0 && bytes.size() != entry.bytes)
     return R::failure(std::to_string(bytes.size()) + " bytes, the tileset records " + std::to_string(entry.bytes) +
                       " (truncated, or from another bake)");
   if (!entry.sha256.empty() && sha256Hex(bytes) != entry.sha256)
     return R::failure("SHA-256 differs from the tileset's (tampered, or from another bake)");
-  auto tile = decodeTile(bytes, TileBoxInFrame{entry.localBox, entry.transform});
+  const TileBoxInFrame bounds{entry.localBox, entry.transform};
+  auto tile = workspace ? decodeTile(bytes, *workspace, bounds) : decodeTile(bytes, bounds);
   if (!tile.ok()) return tile;
   if (!(tile.value->address == entry.address)) return R::failure("holds tile " + tileName(tile.value->address));
   const std::string& expected = entry.bakeId.empty() ? tilesetBakeId : entry.bakeId;

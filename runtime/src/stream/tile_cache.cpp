@@ -47,7 +47,7 @@ enum class LoadState { Queued, Loading, Ready, Failed };
 struct Entry {
   LoadState state = LoadState::Queued;
   const TilesetTile* tile = nullptr;          // its entry in the tileset
-  std::shared_ptr<const TileMesh> mesh;       // Ready
+  std::shared_ptr<TileMesh> mesh;             // Ready (handed out as const; mutable only for recycling)
   std::size_t bytes = 0;                      // Ready
   std::list<std::uint64_t>::iterator lru;     // Ready: position in State::lru
   ErrorList errors;                           // Failed: not yet reported
@@ -56,14 +56,16 @@ struct Entry {
   bool permanent = false;                     // Failed: never retried (larger than the budget)
 };
 
-// Fetch, check and decode one tile and move it into the stream's frame, no lock held. Never throws.
+// Fetch, check and decode one tile (through the caller's workspace) and move it into the stream's
+// frame, no lock held. Never throws.
 Result<TileMesh> loadTile(Fetcher& fetcher, const TilesetTile& tile, const std::string& tilesetBakeId,
-                          std::size_t maxBytes, const LocalFrame& frame, const LocalFrame& tilesetFrame) {
+                          std::size_t maxBytes, const LocalFrame& frame, const LocalFrame& tilesetFrame,
+                          TileDecodeWorkspace& workspace) {
   const std::string name = "tile " + tileName(tile.address) + " (" + tile.uri + ")";
   try {
     auto bytes = fetcher.fetch(tile.uri, maxBytes);
     if (!bytes.ok()) return Result<TileMesh>::failure(name + ": " + bytes.errors.joinedErrors());
-    auto mesh = decodeTilesetTile(*bytes.value, tile, tilesetBakeId);
+    auto mesh = decodeTilesetTile(*bytes.value, tile, tilesetBakeId, &workspace);
     if (!mesh.ok()) return Result<TileMesh>::failure(name + ": " + mesh.errors.joinedErrors());
     toLocalFrame(*mesh.value, frame, tilesetFrame);
     return mesh;
@@ -163,6 +165,27 @@ struct TileStream::State {
   bool stop = false;
 
   std::vector<std::thread> threads;
+  // Decode workspaces not in use (tile.h): each load takes one and gives it back, so loader
+  // threads and inline loads reuse their scratch memory from tile to tile.
+  // Evicted tiles nobody holds any more, at most one per load that can be in flight: their
+  // buffers are decoded into again, so a long drive stops faulting in fresh memory per tile.
+  std::vector<std::unique_ptr<TileDecodeWorkspace>> spareWorkspaces;
+  std::vector<TileMesh> recycledTiles;
+
+  std::unique_ptr<TileDecodeWorkspace> takeWorkspace() {  // lock held
+    std::unique_ptr<TileDecodeWorkspace> w;
+    if (spareWorkspaces.empty()) {
+      w = std::make_unique<TileDecodeWorkspace>();
+    } else {
+      w = std::move(spareWorkspaces.back());
+      spareWorkspaces.pop_back();
+    }
+    if (!recycledTiles.empty()) {
+      w->recycle(std::move(recycledTiles.back()));
+      recycledTiles.pop_back();
+    }
+    return w;
+  }
 
   const TilesetTile* find(TileAddress a) const {
     if (a.level > 0) {
@@ -175,8 +198,8 @@ struct TileStream::State {
 
   void touch(Entry& e) { lru.splice(lru.begin(), lru, e.lru); }
 
-  Result<TileMesh> load(const TilesetTile& tile) {
-    return loadTile(*fetcher, tile, tileset.bakeId, maxTileBytes, tileset.frame, tilesetFrame);
+  Result<TileMesh> load(const TilesetTile& tile, TileDecodeWorkspace& workspace) {
+    return loadTile(*fetcher, tile, tileset.bakeId, maxTileBytes, tileset.frame, tilesetFrame, workspace);
   }
 
   void fail(Entry& e, ErrorList errors, bool permanent) {
@@ -209,7 +232,7 @@ struct TileStream::State {
       fail(e, std::move(errors), true);
       return nullptr;
     }
-    auto mesh = std::make_shared<const TileMesh>(std::move(*loaded.value));
+    auto mesh = std::make_shared<TileMesh>(std::move(*loaded.value));
     e = Entry{};
     e.tile = find(a);
     e.mesh = mesh;
@@ -223,6 +246,10 @@ struct TileStream::State {
       lru.pop_back();
       const auto it = entries.find(victim);
       stats.bytes -= it->second.bytes;
+      // Nobody else holds the tile (checked under the lock, and copies are only made under it):
+      // its buffers go to the next decode (TileDecodeWorkspace::recycle) instead of the heap.
+      if (it->second.mesh.use_count() == 1 && recycledTiles.size() < threads.size() + 1)
+        recycledTiles.push_back(std::move(*it->second.mesh));
       entries.erase(it);
       ++stats.evictions;
     }
@@ -253,9 +280,11 @@ struct TileStream::State {
       if (it == entries.end() || it->second.state != LoadState::Queued) continue;
       it->second.state = LoadState::Loading;
       const TilesetTile& tile = *it->second.tile;
+      auto workspace = takeWorkspace();
       lock.unlock();
-      Result<TileMesh> loaded = load(tile);
+      Result<TileMesh> loaded = load(tile, *workspace);
       lock.lock();
+      spareWorkspaces.push_back(std::move(workspace));
       finish(k, tile.address, std::move(loaded));
     }
   }
@@ -266,9 +295,11 @@ struct TileStream::State {
                                              ErrorList* errors) {
     const std::uint64_t k = key(tile.address);
     entries[k].state = LoadState::Loading;
+    auto workspace = takeWorkspace();
     lock.unlock();
-    Result<TileMesh> loaded = load(tile);
+    Result<TileMesh> loaded = load(tile, *workspace);
     lock.lock();
+    spareWorkspaces.push_back(std::move(workspace));
     auto mesh = finish(k, tile.address, std::move(loaded));
     if (!mesh && errors != nullptr) {
       Entry& e = entries[k];
