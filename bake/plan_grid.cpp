@@ -46,6 +46,18 @@ int quantizationBits(double extentM, double stepM) {
   return bits;
 }
 
+// The --max-cells cap: a grid of more cells is a slip in --grid or --bbox, refused before
+// anything walks it.
+void checkGridCells(double cellsX, double cellsY, const BakeSettings& settings, const std::string& dem) {
+  if (!(cellsX * cellsY > static_cast<double>(settings.maxGridCells))) return;
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "the grid would have %.4g cells (%.0f x %.0f at --grid %g m), more than --max-cells %lld; use a "
+                "coarser --grid or a smaller --bbox, or raise --max-cells",
+                cellsX * cellsY, cellsX, cellsY, settings.gridSpacingM, static_cast<long long>(settings.maxGridCells));
+  throw BakeError(ExitCode::Usage, "plan_grid", dem, text);
+}
+
 int floorDiv(int a, int b) { return a / b - ((a % b != 0) && ((a < 0) != (b < 0))); }
 
 std::size_t tileSlot(const GridPlan& plan, TileAddress t) {
@@ -239,6 +251,9 @@ GridPlan planGrid(const DemSource& dem, [[maybe_unused]] const DemStats& stats, 
   const double g = settings.gridSpacingM;
   const double fi0 = std::ceil(xmin / g), fi1 = std::floor(xmax / g), fj0 = std::ceil(ymin / g), fj1 = std::floor(ymax / g);
   constexpr double kMaxIndex = 1 << 30;  // vertex indices must fit an int, with room for margins
+  // A slip in --grid fails at once, with the cap it breaks (with --bbox the tiles it selects are
+  // counted below instead).
+  if (!settings.bboxDeg) checkGridCells(fi1 - fi0, fj1 - fj0, settings, dem.displayName);
   if (!(std::abs(fi0) < kMaxIndex && std::abs(fi1) < kMaxIndex && std::abs(fj0) < kMaxIndex && std::abs(fj1) < kMaxIndex))
     throw BakeError(ExitCode::Usage, kStage, "", "the DEM lies too far from the origin of " + plan.crsName + " for --grid " +
                                                      std::to_string(g));
@@ -269,14 +284,7 @@ GridPlan planGrid(const DemSource& dem, [[maybe_unused]] const DemStats& stats, 
   // The size cap comes before anything walks the grid: a typo in --grid must fail at once.
   const double cellsX = std::min<double>(fi1 - fi0, (wanted.x1 - wanted.x0 + 1.0) * c);
   const double cellsY = std::min<double>(fj1 - fj0, (wanted.y1 - wanted.y0 + 1.0) * c);
-  if (cellsX > 0 && cellsY > 0 && cellsX * cellsY > static_cast<double>(settings.maxGridCells)) {
-    char text[320];
-    std::snprintf(text, sizeof text,
-                  "the grid would have %.4g cells (%.0f x %.0f at --grid %g m), more than --max-cells %lld; use a "
-                  "coarser --grid or a smaller --bbox, or raise --max-cells",
-                  cellsX * cellsY, cellsX, cellsY, g, static_cast<long long>(settings.maxGridCells));
-    throw BakeError(ExitCode::Usage, kStage, dem.displayName, text);
-  }
+  if (cellsX > 0 && cellsY > 0) checkGridCells(cellsX, cellsY, settings, dem.displayName);
   for (int y = wanted.y0; y <= wanted.y1; ++y)
     for (int x = wanted.x0; x <= wanted.x1; ++x) {
       const bool meets = !bboxRect || (x * size <= (*bboxRect)[2] && (x + 1) * size >= (*bboxRect)[0] &&

@@ -265,7 +265,7 @@ def main() -> int:
 
     # GDAL /vsi paths give the same tiles as the plain file.
     def tiles_of(out):
-        return {p.name: p.read_bytes() for p in sorted((out / "tiles").glob("*.glb"))}
+        return {str(p.relative_to(out)): p.read_bytes() for p in sorted((out / "tiles").rglob("*.glb"))}
     plain = out_dir("plain")
     baseline = run(exe, ["--dem", str(good), "--out", str(plain), "-q"])
     for name, path in [("/vsigzip/", f"/vsigzip/{gz}"), ("/vsizip/", f"/vsizip/{zipped}/inner/good.tif")]:

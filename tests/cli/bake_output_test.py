@@ -59,7 +59,7 @@ def main() -> int:
     def wait_for_staged(proc: subprocess.Popen, count: int) -> int:
         deadline = time.time() + 120
         while time.time() < deadline and proc.poll() is None:
-            n = len(list(staged.glob("*.glb"))) if staged.exists() else 0
+            n = len(list(staged.rglob("*.glb"))) if staged.exists() else 0
             if n >= count:
                 return n
             time.sleep(0.01)
@@ -86,7 +86,7 @@ def main() -> int:
     inspect("after two bakes at once")
     if landmark_spacing(out) != 100:
         problems.append("the tileset is not the first bake's")
-    tiles = len(list((out / "tiles").glob("*.glb")))
+    tiles = len(list((out / "tiles").rglob("*.glb")))  # every level
     tileset = json.loads((out / "tileset.json").read_text())
     if tiles != len(tileset["root"]["children"]):
         problems.append(f"{tiles} tiles in the directory, {len(tileset['root']['children'])} in the tileset")
@@ -105,7 +105,7 @@ def main() -> int:
     print(f"2. killed after {staged_at_kill}/{tiles} staged tiles; previous bake unchanged: {after == before}")
     resumed = subprocess.run([*base, "--landmark-spacing", "200", "--resume"], capture_output=True, text=True,
                              timeout=300)
-    kept = re.search(r"\((\d+) written, (\d+) kept\)", resumed.stdout)
+    kept = re.search(r"\((\d+) written, (\d+) kept[;)]", resumed.stdout)
     if resumed.returncode != 0 or not kept or not staged_at_kill <= int(kept[2]) < tiles:
         problems.append(f"--resume after the kill: expected at least {staged_at_kill} kept: {resumed.stdout.strip()}"
                         f" {resumed.stderr.strip()}")
@@ -117,7 +117,7 @@ def main() -> int:
         problems.append("a staging directory, journal or temporary file is left after the bake")
 
     # 3. --resume after one texture byte of a tile is flipped.
-    tile = out / "tiles" / "3_4.glb"
+    tile = sorted((out / "tiles" / "0").glob("*.glb"))[len(list((out / "tiles" / "0").glob("*.glb"))) // 2]
     original = tile.read_bytes()
     flipped = bytearray(original)
     flipped[original.index(b"IDAT") + 12] ^= 1
@@ -127,7 +127,7 @@ def main() -> int:
         problems.append(f"inspect did not notice the flipped byte (exit {broken.returncode})")
     again = subprocess.run([*base, "--landmark-spacing", "200", "--resume"], capture_output=True, text=True,
                            timeout=300)
-    if again.returncode != 0 or f"(1 written, {tiles - 1} kept)" not in again.stdout:
+    if again.returncode != 0 or f"(1 written, {tiles - 1} kept;" not in again.stdout:
         problems.append(f"--resume after a flipped byte: expected 1 written: {again.stdout.strip()}")
     if tile.read_bytes() != original:
         problems.append("the re-baked tile differs from the original")

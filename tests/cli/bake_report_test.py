@@ -54,7 +54,8 @@ BYTES = re.compile(r"([\d.]+) MB of tiles written")
 def tiles_geographic_bbox(out):
     """The WGS84 box around the level-0 tiles of a bake (--bbox selects whole tiles, anchored to the
     CRS origin), from their grid squares clipped to grid.vertex_range, edges densified and
-    transformed by GDAL's gdaltransform, grown by one post."""
+    transformed by GDAL's gdaltransform, grown by the posts the scan reads around the grid (two,
+    after rounding outwards: open_dem.cpp's postsUnderGrid) plus one."""
     ts = json.load(open(os.path.join(out, "tileset.json")))
     meta = ts["extras"]["clearroute"]
     grid, crs = meta["grid"], meta["crs"]["name"]
@@ -77,7 +78,7 @@ def tiles_geographic_bbox(out):
     r = subprocess.run(["gdaltransform", "-s_srs", crs, "-t_srs", "EPSG:4326", "-output_xy"], capture_output=True,
                        text=True, input="".join(f"{e} {n}\n" for e, n in points), timeout=60, check=True)
     lonlat = [tuple(map(float, line.split())) for line in r.stdout.split("\n") if line.strip()]
-    post = 1 / 1200
+    post = 4 / 1200
     return (min(p[0] for p in lonlat) - post, min(p[1] for p in lonlat) - post, max(p[0] for p in lonlat) + post,
             max(p[1] for p in lonlat) + post)
 

@@ -298,8 +298,9 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
   return true;
 }
 
-// Overlay points as the tile's frame holds them: format 3 stores them as they are (ECEF
-// offsets), formats 1 and 2 as glTF y-up ENU, turned back to z up here.
+// Overlay points as the tile's frame holds them: format 4 and up store them as they are (ECEF
+// offsets), formats 1 to 3 as glTF y-up ENU, turned back to z up here. checkDecodedTile checks
+// them (finite, near the tile's box) once the tile is complete.
 std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
   std::vector<std::array<float, 3>> points(gltf.size() / 3);
   for (std::size_t k = 0; k < points.size(); ++k)
@@ -308,13 +309,6 @@ std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bo
   return points;
 }
 
-// Landmark and road points must be finite, like the terrain's (checkTerrain).
-bool finitePoints(const std::vector<float>& xyz, ErrorList& errors) {
-  std::uint32_t bad = 0;
-  for (const float v : xyz) bad |= static_cast<std::uint32_t>(!std::isfinite(v));
-  if (bad != 0) errors.addError("tile: a landmark or road point is not finite");
-  return bad == 0;
-}
 
 std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) {
   std::uint64_t v = 0;
@@ -345,7 +339,6 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_VIEW_MASK_LO"), kUint16, 4, b, errors) ||
           !readAccessor(doc, bin, attr("_VIEW_MASK_HI"), kUint16, 4, c, errors))
         return;
-      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size()) {
         errors.addError("tile: terrain landmark attributes disagree in count");
@@ -365,7 +358,6 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_OSM_NODE"), kUint16, 4, c, errors) ||
           !readAccessor(doc, bin, attr("_LANDMARK_INFO"), kUint8, 4, info, errors))
         return;
-      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (a.size() != points.size() * 4 || b.size() != a.size() || c.size() != a.size() || info.size() != a.size()) {
         errors.addError("tile: road landmark attributes disagree in count");
@@ -392,7 +384,6 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           !readAccessor(doc, bin, attr("_ROAD_INFO"), kUint8, 4, info, errors) ||
           !readAccessor(doc, bin, indices(), kUint32, 1, idx, errors))
         return;
-      if (!finitePoints(pos, errors)) return;
       const auto points = framePoints(pos, yUp);
       if (b.size() != points.size() * 4 || info.size() != b.size()) {
         errors.addError("tile: road attributes disagree in count");
@@ -666,8 +657,15 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
     outside |= static_cast<std::uint32_t>(
         !((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])));
   }
-  if (outside != 0) {
-    errors.addError("tile: a terrain position is not finite or lies outside the POSITION accessor's min/max");
+  if (outside != 0) {  // name the first offending vertex, as checkDecodedTile does
+    std::size_t k = 0;
+    while (k + 1 < n && (p[k * 3] >= lo[0]) && (p[k * 3] <= hi[0]) && (p[k * 3 + 1] >= lo[1]) && (p[k * 3 + 1] <= hi[1]) &&
+           (p[k * 3 + 2] >= lo[2]) && (p[k * 3 + 2] <= hi[2]))
+      ++k;
+    const float* v = &p[k * 3];
+    const bool finite = std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+    errors.addError("tile: vertex " + std::to_string(k) + " at " + pointText(v) +
+                    (finite ? " lies outside the POSITION accessor's min/max" : " is not finite"));
     return false;
   }
   return true;
