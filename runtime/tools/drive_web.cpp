@@ -331,7 +331,8 @@ ErrorList WebExport::finish(const fs::path& metricsJson) {
     const auto bytes = fetcher->fetch(uri->second);
     if (!bytes.ok()) return fail(s.settings.tiles + "/" + uri->second + ": " + bytes.errors.joinedErrors());
     const std::string name = "tiles/" + tileName(a) + ".glb";
-    if (!writeFile(s.partial / name, *bytes.value)) return fail((s.partial / name).string() + ": cannot write");
+    fs::create_directories((s.partial / name).parent_path(), ec);  // tiles/{level}/
+    if (ec || !writeFile(s.partial / name, *bytes.value)) return fail((s.partial / name).string() + ": cannot write");
     tiles.push_back(name);
   }
 
@@ -371,6 +372,9 @@ ErrorList WebExport::finish(const fs::path& metricsJson) {
         {"depth_slope_bias_px", o.visibility.depthSlopeBiasPx}}},
       {"route", {{"points", o.route->points.size()}, {"offset", s.routeBlock[0]}, {"bytes", s.routeBlock[1]}}},
       {"frame_offsets", s.frameOffsets},
+      // The frame of the field, the camera and the route, for tiles stored in their own frames
+      // (tile format 4: ECEF offsets from the tile's lattice origin, asset.extras.clearroute.frame).
+      {"enu_to_ecef", s.settings.tileset->frame.enuToEcefColumnMajor()},
       {"binary", "drive.bin"}};
   if (!writeText(s.partial / "drive.json", drive.dump(1) + "\n"))
     return fail((s.partial / "drive.json").string() + ": cannot write");

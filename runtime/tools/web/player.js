@@ -314,9 +314,20 @@ class ViewRenderer {
 
   // A tile: its terrain (ENU positions, normals, its texture as RGB8UI) and its roads as segments.
   addTile(gltf) {
-    const enu = (a) => {  // glTF y-up (east, up, -north) to ENU
+    // Tile format 4 stores ECEF offsets from the tile's lattice origin: in double precision, the
+    // origin plus the offset, then the drive's ENU (drive.enu_to_ecef, column-major). Formats 1 to
+    // 3 store glTF y-up (east, up, -north) of that ENU.
+    const frame = gltf.asset?.extras?.clearroute?.frame;
+    const m = this.drive.enu_to_ecef;
+    const ecef = frame?.kind === 'ecef-offset' && m ? frame.ecef_origin_m : null;
+    const toEnu = (x, y, z, point) => {
+      if (!ecef) return [x, -z, y];
+      const d = point ? [ecef[0] + x - m[12], ecef[1] + y - m[13], ecef[2] + z - m[14]] : [x, y, z];
+      return [0, 4, 8].map((c) => d[0] * m[c] + d[1] * m[c + 1] + d[2] * m[c + 2]);
+    };
+    const enu = (a, point = true) => {
       const out = new Float32Array(a.count * 3);
-      for (let i = 0; i < a.count; i++) out.set([a.getX(i), -a.getZ(i), a.getY(i)], 3 * i);
+      for (let i = 0; i < a.count; i++) out.set(toEnu(a.getX(i), a.getY(i), a.getZ(i), point), 3 * i);
       return out;
     };
     let terrain = null;
@@ -326,14 +337,15 @@ class ViewRenderer {
       if (o.isLineSegments && o.name.startsWith('roads_')) {
         const p = o.geometry.attributes.position, idx = o.geometry.index.array;
         for (let k = 0; k + 1 < idx.length; k += 2)
-          roads.push([[p.getX(idx[k]), -p.getZ(idx[k]), p.getY(idx[k])], [p.getX(idx[k + 1]), -p.getZ(idx[k + 1]), p.getY(idx[k + 1])]]);
+          roads.push([toEnu(p.getX(idx[k]), p.getY(idx[k]), p.getZ(idx[k]), true),
+                      toEnu(p.getX(idx[k + 1]), p.getY(idx[k + 1]), p.getZ(idx[k + 1]), true)]);
       }
     });
     if (!terrain) throw new Error('a tile without terrain');
     const src = terrain.geometry, g = new THREE.BufferGeometry();
     g.setAttribute('aPosition', new THREE.BufferAttribute(enu(src.attributes.position), 3));
     const hasNormals = Boolean(src.attributes.normal);
-    g.setAttribute('aNormal', new THREE.BufferAttribute(hasNormals ? enu(src.attributes.normal) : new Float32Array(3 * src.attributes.position.count), 3));
+    g.setAttribute('aNormal', new THREE.BufferAttribute(hasNormals ? enu(src.attributes.normal, false) : new Float32Array(3 * src.attributes.position.count), 3));
     g.setAttribute('aTexcoord', src.attributes.uv ?? new THREE.BufferAttribute(new Float32Array(2 * src.attributes.position.count), 2));
     g.setIndex(src.index);
     const image = terrain.material.map?.image;
