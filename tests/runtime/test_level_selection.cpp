@@ -1,14 +1,18 @@
 // Level-of-detail selection (level_selection.h) on a synthetic three-level pyramid over a flat
 // 51.2 km square: the tile under a low camera is full detail, distant ones coarse; the selected
 // tiles cover every visible level-0 tile exactly once; the pixel budget, the triangle bound,
-// frustum culling and missing children behave as stated.
+// frustum culling and missing children behave as stated; the level-0 area and the horizon
+// distance of the navigation view to the horizon (frameTiles with HorizonOptions, tile_cache.h)
+// give the tiles worked out by hand.
 #include <clearroute/level_selection.h>
+#include <clearroute/tile_cache.h>
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 
 using namespace clearroute;
 
@@ -39,6 +43,8 @@ TilesetInfo pyramid() {
         (level == 0 ? ts.tiles : ts.coarseTiles).push_back(t);
       }
   }
+  ts.tileCount = {4, 4};
+  indexTiles(ts);
   return ts;
 }
 
@@ -133,4 +139,114 @@ TEST(LevelSelection, TilesBehindTheCameraAreCulledAndHolesAreNeverMade) {
   const LevelSelection holed = selectLevels(ts, cam, {2.0, 10'000'000});
   for (const TileAddress& a : holed.tiles) EXPECT_FALSE(a.level == 0 && a.x >= 2 && a.x <= 3 && a.y <= 1) << a.x << "," << a.y;
   EXPECT_TRUE(std::find(holed.tiles.begin(), holed.tiles.end(), TileAddress{1, 0, 1}) != holed.tiles.end());
+}
+
+namespace {
+
+// Every level-0 place under the selection, with how often it is covered.
+std::map<std::pair<int, int>, int> coverage(const std::vector<TileAddress>& tiles) {
+  std::map<std::pair<int, int>, int> drawn;
+  for (const TileAddress& a : tiles)
+    for (const auto& leaf : leaves(a)) ++drawn[leaf];
+  return drawn;
+}
+
+std::vector<TileAddress> sortedTiles(std::vector<TileAddress> v) {
+  std::sort(v.begin(), v.end(), [](TileAddress a, TileAddress b) { return std::tuple(a.level, a.y, a.x) < std::tuple(b.level, b.y, b.x); });
+  return v;
+}
+
+}  // namespace
+
+TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
+  const TilesetInfo ts = pyramid();
+  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
+  // A bound that alone allows only the root (see BudgetsBoundTheSelection); a 1 m level-0 area
+  // around (3 km, 3 km) forces the chain root -> (0, 0, 1) -> (0, 0, 0). What the refinements
+  // bring in beside it stays as it is: three level-1 tiles and (0, 0, 1)'s other three children.
+  LevelSelectionOptions o{0.5, 50'000};
+  o.centre = {3000, 3000, 0};
+  o.levelZeroRadiusM = 1;
+  const LevelSelection s = selectLevels(ts, cam, o);
+  const std::vector<TileAddress> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
+  EXPECT_EQ(sortedTiles(s.tiles), expected);
+  EXPECT_EQ(s.triangles, 4u * 100000 + 3u * 30000);
+  for (const auto& [leaf, count] : coverage(s.tiles)) EXPECT_EQ(count, 1) << leaf.first << "," << leaf.second;
+  EXPECT_EQ(coverage(s.tiles).size(), 16u);
+  // The bound applies to what the rest adds: 900,000 allows one more level-1 tile to be refined,
+  // not two: the nearest, (0, 1, 1) (its tie with (1, 0, 1) goes to the later address), whose
+  // child (0, 3, 0) lies outside the 45 degree frustum: 490,000 - 30,000 + 3 x 100,000.
+  o.maxTriangles = 900'000;
+  const LevelSelection one = selectLevels(ts, cam, o);
+  EXPECT_EQ(one.triangles, 760'000u);
+  EXPECT_EQ(sortedTiles(one.tiles), (std::vector<TileAddress>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 2, 0}, {1, 2, 0}, {1, 3, 0}, {1, 0, 1}, {1, 1, 1}}));
+
+  EXPECT_LE(one.triangles, o.maxTriangles);
+  for (const auto& [leaf, count] : coverage(one.tiles)) EXPECT_EQ(count, 1) << leaf.first << "," << leaf.second;
+}
+
+TEST(LevelSelection, NothingIsDrawnBeyondTheHorizonDistance) {
+  const TilesetInfo ts = pyramid();
+  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
+  LevelSelectionOptions o{0.5, 50'000};
+  o.centre = {3000, 3000, 0};
+  o.levelZeroRadiusM = 1;
+  // Plan distances from (3 km, 3 km): level-1 tiles (1, 0) and (0, 1) at 22.6 km, (1, 1) at
+  // 32.0 km; the level-0 tiles of (0, 0, 1) within 13.9 km.
+  o.maxDistanceM = 25'000;
+  const LevelSelection within25 = selectLevels(ts, cam, o);
+  EXPECT_EQ(sortedTiles(within25.tiles),
+            (std::vector<TileAddress>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}}));
+  EXPECT_EQ(within25.culled, 1u);
+  o.maxDistanceM = 20'000;
+  const LevelSelection within20 = selectLevels(ts, cam, o);
+  EXPECT_EQ(sortedTiles(within20.tiles), (std::vector<TileAddress>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}));
+  EXPECT_EQ(within20.triangles, 400'000u);
+}
+
+TEST(LevelSelection, TheFrameToTheHorizonDrawsLevelZeroNearTheCarAndCoarseTilesBeyond) {
+  const TilesetInfo ts = pyramid();
+  const Enu car{3000, 3000, 0};
+  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
+  HorizonOptions horizon;
+  horizon.horizonM = 1e6;
+  horizon.levels.maxPixelError = 0.5;
+  horizon.levels.maxTriangles = 50'000;
+  // Level 0 within 13 km of the car: tiles (0, 0), (1, 0) and (0, 1) (9.8 km; (1, 1) is at
+  // 13.9 km, a sibling the refinement brings in); the deformation's area within 5 km: (0, 0) only.
+  const FrameTiles f = frameTiles(ts, cam, car, 13'000, 5'000, horizon);
+  ASSERT_TRUE(f.selection.has_value());
+  EXPECT_EQ(f.drawn, 7u);
+  EXPECT_EQ(f.tiles.size(), 7u);  // the deformation's tile is drawn already
+  // Level 0 nearest first (ties by address), then the coarse tiles by row and column.
+  EXPECT_EQ(f.tiles, (std::vector<TileAddress>{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}}));
+  EXPECT_EQ(f.selection->triangles, 490'000u);
+  // The same frame without the pyramid draws level 0 within the radius only, and the level-0
+  // tiles it draws are the pyramid frame's first ones.
+  const FrameTiles flat = frameTiles(ts, cam, car, 13'000, 5'000);
+  EXPECT_FALSE(flat.selection.has_value());
+  EXPECT_EQ(flat.tiles, (std::vector<TileAddress>{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}));
+  EXPECT_TRUE(std::equal(flat.tiles.begin(), flat.tiles.end(), f.tiles.begin()));
+  // A horizon not beyond the draw radius is the frame without the pyramid.
+  horizon.horizonM = 13'000;
+  EXPECT_EQ(frameTiles(ts, cam, car, 13'000, 5'000, horizon).tiles, flat.tiles);
+}
+
+TEST(LevelSelection, InTheLevelZeroAreaTilesOutsideTheFrustumAreNotDrawn) {
+  const TilesetInfo ts = pyramid();
+  // Looking east from the middle of the west edge, low; the whole square is the level-0 area.
+  const Enu car{26000, 25600, 0};
+  const CameraView cam = camera({26000, 25600, 300}, {60000, 25600, 0});
+  HorizonOptions horizon;
+  horizon.horizonM = 1e6;
+  const FrameTiles f = frameTiles(ts, cam, car, 1e5, 0, horizon);
+  ASSERT_TRUE(f.selection.has_value());
+  // Exactly the level-0 tiles the frame without the pyramid draws, in its order.
+  EXPECT_EQ(f.tiles, frameTiles(ts, cam, car, 1e5, 0).tiles);
+  for (const TileAddress& a : f.tiles) {
+    EXPECT_EQ(a.level, 0);
+    EXPECT_GE(a.x, 1) << "a tile behind the eye was drawn";
+  }
+  EXPECT_GT(f.selection->culled, 0u);
+
 }

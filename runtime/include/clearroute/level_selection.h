@@ -8,15 +8,23 @@
 // triangles than allowed (beyond the coarsest tiles themselves) and the pixels it gives up go
 // where they matter least. Tiles outside the view frustum are neither drawn nor refined.
 //
-// Frames: the camera and the boxes in the same ENU frame (TilesetInfo::frame; a TileStream's
-// tileset() is in the stream's frame). Pure, thread-safe.
+// A navigation view to the horizon (frameTiles in tile_cache.h) adds two plan areas around the
+// car: within levelZeroRadiusM every tile is refined to level 0 whatever its error and the
+// triangle bound (the deformation and the route-visibility metric work on level 0 there), and
+// beyond maxDistanceM nothing is drawn. Why and what it costs: docs/design/lod.md, "The
+// navigation view to the horizon".
+//
+// Frames: the camera, the centre and the boxes in the same ENU frame (TilesetInfo::frame; a
+// TileStream's tileset() is in the stream's frame), metres. Pure, thread-safe.
 #pragma once
 
+#include <clearroute/geodesy.h>
 #include <clearroute/projection.h>
 #include <clearroute/stream_export.h>
 #include <clearroute/tileset.h>
 
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 namespace clearroute {
@@ -29,6 +37,15 @@ struct LevelSelectionOptions {
   /// Most triangles the selection may hold (the coarsest visible tiles are always drawn). One
   /// million: about 8 level-0 tiles of 257 x 257 vertices, what the renderer draws in a frame.
   std::size_t maxTriangles = 1'000'000;
+  /// Plan (east, north) centre of the two areas below, ENU metres: the car.
+  Enu centre{};
+  /// Tiles whose box comes within this plan distance of `centre` (metres) are refined down to
+  /// level 0 whatever their error and the triangle bound, and are refined first, so the bound
+  /// applies to what the rest of the view adds. 0: no such area.
+  double levelZeroRadiusM = 0;
+  /// Tiles whose box lies farther than this plan distance from `centre` (metres) are neither
+  /// drawn nor refined (counted in LevelSelection::culled). Infinite: no limit.
+  double maxDistanceM = std::numeric_limits<double>::infinity();
 };
 
 /// The tiles to draw and what the budgets allowed.
@@ -36,11 +53,13 @@ struct LevelSelection {
   std::vector<TileAddress> tiles;  ///< no tile and its ancestor both; by level (coarse first), then y, x
   std::size_t triangles = 0;       ///< their TilesetTile::triangles
   double largestPixelError = 0;    ///< the largest screen-space error among them
-  std::size_t culled = 0;          ///< tiles visited and found outside the frustum
+  std::size_t culled = 0;          ///< tiles visited and found outside the frustum or beyond maxDistanceM
 };
 
 /// Selects the tiles of `tileset` (all levels) for `camera`. A tile is refined only when all of
 /// its children that hold terrain are in the tileset, so the drawn tiles never leave a hole.
+/// Within levelZeroRadiusM a tile is visited even outside the frustum (a coarse box can miss a
+/// peak of its children), and only level-0 tiles in the frustum are drawn there.
 CLEARROUTE_STREAM_EXPORT LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera, const LevelSelectionOptions& options = {});
 
 /// Screen-space error of a geometric error `errorM` at distance `distanceM` for `camera`, pixels

@@ -38,6 +38,7 @@
 #include <clearroute/stream_export.h>
 #include <clearroute/fetch.h>
 #include <clearroute/geodesy.h>
+#include <clearroute/level_selection.h>
 #include <clearroute/projection.h>
 #include <clearroute/result.h>
 #include <clearroute/tile.h>
@@ -165,16 +166,39 @@ class CLEARROUTE_STREAM_EXPORT TileStream {
 /// with the tiles near the circle, not with the tileset.
 CLEARROUTE_STREAM_EXPORT std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
 
-/// The tiles one frame wants, in the order to acquire() them: first those it draws, whose box
-/// (TilesetTile::box) comes within drawRadiusM of the car in plan (metres) and lies at least partly
-/// in the camera's frustum (boxInView), nearest first; then the others within extraRadiusM of the
-/// car (the deformation's area, OcclusionFreeView::wantedRadiusM; <= 0: none), nearest first.
+/// The view to the horizon with the pyramid (frameTiles). Plain value.
+struct HorizonOptions {
+  /// Tiles whose box comes within this plan distance of the car are drawn, metres; beyond the
+  /// level-0 area coarser tiles are chosen by screen-space error within the triangle bound
+  /// (selectLevels, level_selection.h). Not above the draw radius (0): level 0 within the draw
+  /// radius only, no pyramid.
+  double horizonM = 0;
+  /// The screen-space error budget and the triangle bound (level_selection.h); frameTiles sets
+  /// their centre, levelZeroRadiusM and maxDistanceM.
+  LevelSelectionOptions levels;
+};
+
+/// The tiles one frame wants, in the order to acquire() them: first those it draws, then the
+/// others within extraRadiusM of the car (the deformation's area, OcclusionFreeView::wantedRadiusM;
+/// <= 0: none), level 0, nearest first.
+/// Drawn without the pyramid: the level-0 tiles whose box (TilesetTile::box) comes within
+/// drawRadiusM of the car in plan (metres) and lies at least partly in the camera's frustum
+/// (boxInView), nearest first.
+/// Drawn to the horizon (horizon.horizonM > drawRadiusM): level 0 in the frustum within the
+/// larger of drawRadiusM and extraRadiusM (the area the deformation and the route-visibility
+/// metric work on, which therefore draws the tiles it draws without the pyramid), coarser tiles
+/// beyond it out to horizonM by selectLevels; no tile with its ancestor, no holes. The level-0
+/// tiles come first, nearest first, then the coarse ones (coarse first, then by row and column).
+/// Pure; the triangles drawn and the budgets' outcome are in `selection`.
 struct FrameTiles {
   std::vector<TileAddress> tiles;
   std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
+  /// With the pyramid: what selectLevels reported (triangles drawn, largest error, culled).
+  std::optional<LevelSelection> selection;
 };
-CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
-                      double extraRadiusM);
+CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car,
+                                               double drawRadiusM, double extraRadiusM,
+                                               const HorizonOptions& horizon = {});
 
 /// Level-0 tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that

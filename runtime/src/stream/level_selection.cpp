@@ -1,6 +1,8 @@
 // Level-of-detail selection by screen-space error (level_selection.h).
 #include <clearroute/level_selection.h>
 
+#include <clearroute/tile_index.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -29,6 +31,14 @@ double boxDistance(const std::array<double, 12>& b, const std::array<double, 3>&
   return std::sqrt(d2);
 }
 
+// Plan (east, north) distance from `centre` to the box's plan rectangle, metres (0 inside).
+double planDistance(const TileBox& box, const Enu& centre) {
+  const PlanRect r = planRectOfBox(box);
+  const double de = std::max({r.e0 - centre.e, 0.0, centre.e - r.e1});
+  const double dn = std::max({r.n0 - centre.n, 0.0, centre.n - r.n1});
+  return std::hypot(de, dn);
+}
+
 // The output order: coarse levels first, then by row (y) and column (x).
 bool before(TileAddress a, TileAddress b) { return std::tuple(-a.level, a.y, a.x) < std::tuple(-b.level, b.y, b.x); }
 
@@ -49,20 +59,28 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
   struct Candidate {
     double pixelError;
     const TilesetTile* tile;
+    bool levelZero;  // in the level-0 area: refined whatever its error and the triangle bound
   };
-  // Largest error first; ties by address, so the order never depends on hashing.
+  // The level-0 area first, then the largest error; ties by address, so the order never depends
+  // on hashing.
   const auto lower = [](const Candidate& a, const Candidate& b) {
+    if (a.levelZero != b.levelZero) return b.levelZero;
     if (a.pixelError != b.pixelError) return a.pixelError < b.pixelError;
     return before(a.tile->address, b.tile->address);
   };
   std::priority_queue<Candidate, std::vector<Candidate>, decltype(lower)> open(lower);
   LevelSelection out;
   auto visit = [&](const TilesetTile& t) {
-    if (!boxInView(camera, t.box)) {
+    const double plan = planDistance(t.box, options.centre);
+    const bool levelZero = options.levelZeroRadiusM > 0 && plan <= options.levelZeroRadiusM;
+    // In the level-0 area a coarse tile is refined even out of view: its children's boxes can
+    // reach into the frustum where its own does not (a peak the coarse grid misses).
+    const bool inView = boxInView(camera, t.box);
+    if (!(plan <= options.maxDistanceM) || (!inView && !(levelZero && t.address.level > 0))) {
       ++out.culled;
       return;
     }
-    open.push({screenSpaceError(camera, t.geometricError, boxDistance(t.box, camera.eye)), &t});
+    open.push({screenSpaceError(camera, t.geometricError, boxDistance(t.box, camera.eye)), &t, levelZero});
     out.triangles += static_cast<std::size_t>(t.triangles);
   };
   // Roots: tiles whose parent is not in the tileset.
@@ -92,8 +110,9 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
     std::size_t added = 0;
     for (const TilesetTile* ch : children) added += static_cast<std::size_t>(ch->triangles);
     const std::size_t after = out.triangles - static_cast<std::size_t>(c.tile->triangles) + added;
-    if (!(c.pixelError > options.maxPixelError) || !complete || children.empty() ||
-        (after > options.maxTriangles && added > static_cast<std::size_t>(c.tile->triangles))) {
+    const bool refine = c.levelZero || (c.pixelError > options.maxPixelError &&
+                                        !(after > options.maxTriangles && added > static_cast<std::size_t>(c.tile->triangles)));
+    if (!refine || !complete || children.empty()) {
       kept.push_back(c.tile);
       out.largestPixelError = std::max(out.largestPixelError, c.pixelError);
       continue;

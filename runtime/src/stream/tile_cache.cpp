@@ -497,10 +497,32 @@ std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& cent
 }
 
 FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
-                      double extraRadiusM) {
+                      double extraRadiusM, const HorizonOptions& horizon) {
   FrameTiles out;
-  for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
-    if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+  if (horizon.horizonM > drawRadiusM) {
+    LevelSelectionOptions levels = horizon.levels;
+    levels.centre = car;
+    levels.levelZeroRadiusM = std::max(drawRadiusM, extraRadiusM);
+    levels.maxDistanceM = horizon.horizonM;
+    LevelSelection selection = selectLevels(tileset, camera, levels);
+    // Level 0 first, nearest first (as without the pyramid), then the coarse tiles as selected.
+    std::vector<std::pair<double, TileAddress>> levelZero;
+    for (const TileAddress& a : selection.tiles) {
+      const std::int32_t i = a.level == 0 ? tileset.index.find(a) : -1;
+      if (i >= 0 && static_cast<std::size_t>(i) < tileset.index.rects.size())
+        levelZero.emplace_back(pointRectDistance(car.e, car.n, tileset.index.rects[static_cast<std::size_t>(i)]), a);
+    }
+    std::sort(levelZero.begin(), levelZero.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first < b.first : addressLess(a.second, b.second);
+    });
+    for (const auto& z : levelZero) out.tiles.push_back(z.second);
+    for (const TileAddress& a : selection.tiles)
+      if (a.level > 0) out.tiles.push_back(a);
+    out.selection = std::move(selection);
+  } else {
+    for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
+      if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+  }
   out.drawn = out.tiles.size();
   if (!(extraRadiusM > 0)) return out;
   for (const TilesetTile* t : tileEntriesAround(tileset, car, extraRadiusM)) {
