@@ -115,10 +115,14 @@ TileEncoding tileEncoding(const BakeSettings& settings, const GridPlan& plan, in
 
 // What the runtime's cache will count for the tile once decoded (tileByteSize, tile_cache.h).
 std::uint64_t decodedBytes(const EncodedTile& encoded, const std::vector<std::uint8_t>& png, const std::string& bakeId,
-                           const TileOverlay* overlay) {
+                           int level, const TileOverlay* overlay) {
   TileSizeCounts size;
   size.vertices = encoded.vertices;
   size.indices = encoded.triangles * 3;
+  if (level > 0) {  // the runtime reads coarse tiles' skirts only (tile.h)
+    size.skirtVertices = encoded.skirtVertices;
+    size.skirtTriangles = encoded.skirtTriangles;
+  }
   size.textureBytes = png.size();
   size.bakeIdBytes = bakeId.size();
   if (overlay) {
@@ -197,7 +201,7 @@ TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
   record.origin = lattice.origin;
   record.bounds = encoded.bounds;
   record.triangles = static_cast<std::int64_t>(encoded.triangles);
-  record.decodedBytes = decodedBytes(encoded, png, bakeId, &overlay);
+  record.decodedBytes = decodedBytes(encoded, png, bakeId, address.level, &overlay);
   writeTile(path, encoded.glb, record, journal);
   return result;
 }
@@ -231,7 +235,7 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
   record.geometricErrorM = coarse.geometricErrorM;
   record.triangles = static_cast<std::int64_t>(encoded.triangles);
   record.partial = grid.partial;
-  record.decodedBytes = decodedBytes(encoded, png, bakeId, nullptr);
+  record.decodedBytes = decodedBytes(encoded, png, bakeId, address.level, nullptr);
   writeTile(path, encoded.glb, record, journal);
   return result;
 }

@@ -522,10 +522,15 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
                        {{"bufferView", 0}, {"attributes", {{"POSITION", surface.positionId}, {"NORMAL", surface.normalId}}}}},
                       {"CESIUM_tile_edges", edges}}}};
   json primitives = json::array({primitive});
+  std::size_t skirtVertices = 0, skirtTriangles = 0;
   if (encoding.skirtDepthM > 0) {
     const TileGeometry skirt = makeSkirt(geometry, lattice, encoding.skirtDepthM);
-    if (!skirt.indices.empty())
-      primitives.push_back(dracoPrimitiveJson(appender, doc, encodeDraco(skirt, lattice.stepM, encoding, tile), 1));
+    if (!skirt.indices.empty()) {
+      const DracoPrimitive encodedSkirt = encodeDraco(skirt, lattice.stepM, encoding, tile);
+      skirtVertices = encodedSkirt.positions.size() / 3;
+      skirtTriangles = encodedSkirt.faces;
+      primitives.push_back(dracoPrimitiveJson(appender, doc, encodedSkirt, 1));
+    }
   }
   doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
   appendOverlay(appender, overlay, encoding.roadDisplayLiftM);
@@ -538,6 +543,8 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   out.glb = composeGlb(doc.dump(), bin);
   out.vertices = points;
   out.triangles = surface.faces;
+  out.skirtVertices = skirtVertices;
+  out.skirtTriangles = skirtTriangles;
   out.bounds = tileBounds(surface.positions, lattice.enu);
   return out;
 }

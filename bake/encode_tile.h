@@ -97,6 +97,7 @@ struct EncodedTile {
   std::vector<std::uint8_t> glb;
   TileBounds bounds;  ///< of the decoded positions
   std::size_t vertices = 0, triangles = 0;
+  std::size_t skirtVertices = 0, skirtTriangles = 0;  ///< its skirt's (primitive 1), 0 without one
 };
 
 /// Builds the tile's GLB, positions on `lattice`. Throws BakeError(Internal) if Draco fails or

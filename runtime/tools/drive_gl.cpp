@@ -45,14 +45,12 @@ std::string DriveGl::deviceLine() const {
   return d.renderer + "; " + d.version + "; EGL " + d.platform + "; " + (d.software ? "software" : "hardware");
 }
 
-ErrorList DriveGl::draw(const CameraView& camera, std::span<const std::shared_ptr<const TileMesh>> tiles,
-                        std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
+ErrorList DriveGl::draw(const CameraView& camera, std::span<const std::uint64_t> keys, std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
                         double headingRad, const ShadingOptions& shading, const ViewDeformation* field,
                         FrameBuffers& out) {
   std::vector<GlMesh>& glMeshes = state_->meshes;
   glMeshes.clear();
-  for (std::size_t k = 0; k < tiles.size() && k < meshes.size(); ++k)
-    glMeshes.push_back({glMeshKey(tiles[k]->address), meshes[k]});
+  for (std::size_t k = 0; k < keys.size() && k < meshes.size(); ++k) glMeshes.push_back({keys[k], meshes[k]});
   return state_->gl->draw(camera, driveGlScene(glMeshes, lines, car, headingRad), shading, field, out);
 }
 
@@ -72,8 +70,7 @@ std::string DriveGl::deviceLine() const {
   return {};
 }
 
-ErrorList DriveGl::draw(const CameraView&, std::span<const std::shared_ptr<const TileMesh>>,
-                        std::span<const RenderMesh>, std::span<const RenderLine>, const Enu&, double,
+ErrorList DriveGl::draw(const CameraView&, std::span<const std::uint64_t>, std::span<const RenderMesh>, std::span<const RenderLine>, const Enu&, double,
                         const ShadingOptions&, const ViewDeformation*, FrameBuffers&) {
   ErrorList e;
   e.addError("this build has no GL renderer");

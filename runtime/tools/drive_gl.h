@@ -49,13 +49,13 @@ class DriveGl {
   /// 22.3.6; EGL surfaceless; software".
   [[nodiscard]] std::string deviceLine() const;
 
-  /// Draws one view: `tiles[k]`'s mesh is `meshes[k]` (original positions, its texture), `lines`
+  /// Draws one view: `meshes[k]` (original positions, its texture) is cached under `keys[k]`
+  /// (glMeshKey: a tile's surface or skirt), `lines`
   /// as driveLines makes them (see driveGlScene), `field` null for the perspective view. Fills
   /// `out` with the colour and the terrain's depth (render.h's convention), so
   /// measureRouteVisibility reads it as it reads the CPU's. Errors: GL errors, a viewport the GL
   /// cannot hold, packDeformation's (gl_renderer.h); `out` is then cleared.
-  ErrorList draw(const CameraView& camera, std::span<const std::shared_ptr<const TileMesh>> tiles,
-                 std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
+  ErrorList draw(const CameraView& camera, std::span<const std::uint64_t> keys, std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
                  double headingRad, const ShadingOptions& shading, const ViewDeformation* field, FrameBuffers& out);
 
  private:

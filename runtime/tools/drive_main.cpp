@@ -76,6 +76,15 @@ int main(int argc, char** argv) {
   app.add_option("--deform-radius", o.deform.selection.region.radiusM,
                  "radius of the deformation area around the car, metres")
       ->capture_default_str();
+  app.add_option("--horizon-m", o.horizon.horizonM,
+                 "draw to this distance from the car with the level-of-detail pyramid: level 0 within 8 km, coarser "
+                 "tiles beyond by screen-space error within --horizon-triangles (0: level 0 within 8 km only)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--horizon-triangles", o.horizon.levels.maxTriangles,
+                 "with --horizon-m: the most triangles a frame draws, beyond the level-0 tiles near the car")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--temporal-m", o.deform.temporalM, "frames blended on each side (Sec. 7.2: 2M + 1 frames)")
       ->capture_default_str();
   app.add_option("--keyframe-hz", o.deform.keyframeRateHz, "deformation keyframes per second")->capture_default_str();
@@ -158,6 +167,8 @@ int main(int argc, char** argv) {
     mode = cli::chooseValue("--mode", mode, {"perspective", "occlusion-free", "both"}, {{"nonperspective", "occlusion-free"}});
     solver = cli::chooseValue("--solver", solver, {"landmark", "variational"});
     floorRange = cli::chooseValue("--floor-range", floorRange, {"window", "made"});
+    if (o.horizon.horizonM > 0 && cli::given(app, "--export-web"))
+      throw cli::UsageError("--horizon-m: the web export draws level 0 only; drop one of --horizon-m and --export-web");
     if (mode != "perspective") {
       const ErrorList e = validate(o.deform);
       if (e.hasErrors()) throw cli::UsageError(e.joinedErrors());

@@ -72,10 +72,19 @@ json visibilityJson(const ViewFrame& v) {
 // for the GL renderer undeformed, with the field it applies: drive_gl.h).
 struct ViewScene {
   std::vector<RenderMesh> meshes;
+  std::vector<std::uint64_t> keys;  // meshes[k]'s GL cache key (glMeshKey: its tile, surface or skirt)
   std::vector<RenderLine> lines;
   Enu car;
-  std::span<const std::shared_ptr<const TileMesh>> tiles;  // meshes[k] is tiles[k]'s (the GL cache keys)
-  const ViewDeformation* field = nullptr;                  // GL: applied by the vertex shader
+  const ViewDeformation* field = nullptr;  // GL: applied by the vertex shader
+
+  // A tile's surface drawn at `positions`, and a coarse tile's skirt at `skirtPositions`.
+  void addTile(const TileMesh& tile, RenderMesh surface, std::span<const float> skirtPositions, const Image* texture) {
+    meshes.push_back(surface);
+    keys.push_back(glMeshKey(tile.address));
+    if (tile.skirt.indices.empty()) return;
+    meshes.push_back({skirtPositions, tile.skirt.normals, tile.skirt.texcoords, tile.skirt.indices, texture, nullptr});
+    keys.push_back(glMeshKey(tile.address, true));
+  }
 };
 
 // Whether the terrain covers any pixel. Scanned from the bottom row up: in a navigation view the
@@ -96,7 +105,7 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
   auto t = Clock::now();
   if (gl != nullptr)  // the GL renderer draws the lines and the car too, without depth writes
     out.errors =
-        gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
+        gl->draw(view, scene.keys, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
   else
     renderTerrain(view, scene.meshes, buffers, shading);
   out.renderMs = msSince(t);
@@ -389,8 +398,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     occlusionFree = std::move(*created.value);
   }
 
-  std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;  // tile address -> bounding box, ENU
-  for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
+  std::map<std::string, const std::array<double, 12>*> boxes;  // tile name (every level) -> bounding box, ENU
+  for (const auto* list : {&tileset.tiles, &tileset.coarseTiles})
+    for (const TilesetTile& t : *list) boxes[tileName(t.address)] = &t.box;
 
   std::error_code ec;
   std::filesystem::create_directories(o.outDir / "frames", ec);
@@ -449,10 +459,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     // cull: the tiles near the car in view, and for the deformation those within its radius;
     // prefetch those along the next stretch of the route.
     auto t = Clock::now();
-    const FrameTiles wanted =
-        frameTiles(tileset, view, frame.car, o.viewRadiusM, wantDeformed ? occlusionFree->wantedRadiusM() : 0);
-    std::set<std::pair<int, int>> drawn;
-    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert({wanted.tiles[k].x, wanted.tiles[k].y});
+    const FrameTiles wanted = frameTiles(tileset, view, frame.car, o.viewRadiusM,
+                                         wantDeformed ? occlusionFree->wantedRadiusM() : 0, o.horizon);
+    std::set<std::string> drawn;
+    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert(tileName(wanted.tiles[k]));
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
     const double cullMs = msSince(t);
@@ -464,10 +474,21 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     if (firstError.empty() && got.errors.hasErrors()) firstError = got.errors.errors.front();
     const bool tilesComplete = got.missing.empty();
     framesWithMissing += tilesComplete ? 0 : 1;
-    std::vector<std::shared_ptr<const TileMesh>> visible;
+    // The drawn tiles (level 0 and, to the horizon, coarse ones) and the level-0 tiles the
+    // deformation and the roads work on (coarse tiles carry no landmarks or roads).
+    std::vector<std::shared_ptr<const TileMesh>> visible, levelZero;
+    std::size_t coarseDrawn = 0, trianglesDrawn = 0, skirtTriangles = 0;
     for (const auto& tile : got.tiles) {
-      if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
+      if (tile->address.level == 0) levelZero.push_back(tile);
+      if (drawn.count(tileName(tile->address)) == 0) continue;
+      visible.push_back(tile);
+      coarseDrawn += tile->address.level > 0 ? 1 : 0;
+      trianglesDrawn += tile->triangleCount();
+      skirtTriangles += tile->skirt.indices.size() / 6;  // both windings kept: one wall triangle each
     }
+    std::vector<std::shared_ptr<const TileMesh>> visibleLevelZero;
+    for (const auto& tile : visible)
+      if (tile->address.level == 0) visibleLevelZero.push_back(tile);
 
     // Textures and triangle clusters (render.h) of the drawn tiles, made once while they stay in
     // view, and kept in place meanwhile (the GL renderer's cache knows a mesh's texture by its
@@ -493,6 +514,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       return RenderMesh{positions,   tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
                         meshClusters};
     };
+    auto addUndeformed = [&](ViewScene& scene, const TileMesh& tile) {
+      const RenderMesh surface = meshOf(tile, tile.positions);
+      scene.addTile(tile, surface, tile.skirt.positions, surface.texture);
+    };
 
     // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
     json variationalJson;
@@ -503,7 +528,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       vin.headingRad = frame.headingRad;
       vin.route = &route;
       vin.carDistanceM = frame.distanceM;
-      vin.tiles = visible;
+      vin.tiles = visibleLevelZero;
       vin.textures = &textures;
       vin.tileset = &tileset;
       vin.visibility = o.visibility;
@@ -554,10 +579,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     ViewFrame perspective;
     if (wantPerspective) {
       ViewScene scene;
-      for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-      scene.lines = driveLines(visible, route, frame.distanceM, o.visibility);
+      for (const auto& tile : visible) addUndeformed(scene, *tile);
+      scene.lines = driveLines(visibleLevelZero, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
-      scene.tiles = visible;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
                                perspectiveBuffers, o.writeFrames && o.annotateFrames ? &perspectiveSamples : nullptr, gl);
       if (perspective.errors.hasErrors())
@@ -582,7 +606,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       input.speedMps = o.drive.speedKmh / 3.6;
       input.camera = view;
       input.car = frame.car;
-      input.tiles = got.tiles;
+      input.tiles = levelZero;
       input.tilesComplete = got.missing.empty();
       const ViewUpdate update = occlusionFree->update(input);
       deformErrors += static_cast<int>(update.errors.errors.size());
@@ -603,25 +627,30 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       ViewScene scene;
       const bool glbDue = o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0;
       std::map<std::string, std::vector<float>> keepXyz;
+      // Every drawn tile the field reaches is deformed, whatever its level (the level-0 area
+      // covers the field, so coarse tiles lie beyond it: drawn as they are).
+      auto deformInto = [&](const std::string& key, std::span<const float> positions) -> std::span<const float> {
+        std::vector<float> xyz = std::move(deformedXyz[key]);
+        xyz.resize(positions.size());
+        deformPositions(*field, positions, xyz);
+        return keepXyz[key] = std::move(xyz);
+      };
       for (const auto& tile : visible) {
         const std::string key = tileName(tile->address);
-        const auto box = boxes.find({tile->address.x, tile->address.y});
+        const auto box = boxes.find(key);
         if (!field || (gl != nullptr && !glbDue) || box == boxes.end() ||
             !boxTouchesField(*box->second, field->flattening)) {
-          scene.meshes.push_back(meshOf(*tile, tile->positions));
+          addUndeformed(scene, *tile);
           continue;
         }
-        std::vector<float> xyz = std::move(deformedXyz[key]);
-        xyz.resize(tile->positions.size());
-        deformPositions(*field, tile->positions, xyz);
-        auto& stored = keepXyz[key] = std::move(xyz);
-        scene.meshes.push_back(meshOf(*tile, stored));
+        const RenderMesh surface = meshOf(*tile, deformInto(key, tile->positions));
+        scene.addTile(*tile, surface, deformInto(key + " skirt", tile->skirt.positions), surface.texture);
       }
       deformedXyz = std::move(keepXyz);
       if (gl != nullptr) {  // the original meshes, the field for the shader
         scene.meshes.clear();
-        for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-        scene.tiles = visible;
+        scene.keys.clear();
+        for (const auto& tile : visible) addUndeformed(scene, *tile);
         scene.field = field ? &*field : nullptr;
       }
       deformedRoute = route;
@@ -629,7 +658,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
         for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
       PointMap map;
       if (field && gl == nullptr) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
-      scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility, map);
+      scene.lines = driveLines(visibleLevelZero, deformedRoute, frame.distanceM, o.visibility, map);
       scene.car = field && gl == nullptr ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);
 
@@ -686,7 +715,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                         .car = frame.car,
                         .headingRad = frame.headingRad,
                         .camera = view,
-                        .tiles = visible,
+                        .tiles = visibleLevelZero,
                         .field = field ? &*field : nullptr,
                         .placedRoute = wantDeformed ? &deformedRoute : nullptr};
       if (const ErrorList e = web->addFrame(wf); e.hasErrors()) return fail(e.joinedErrors());
@@ -765,6 +794,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                             {"projection", matrixJson(view.projection)},
                             {"viewport", {0, 0, view.width, view.height}}}},
                           {"tiles_drawn", visible.size()},
+                          {"coarse_tiles_drawn", coarseDrawn},
+                          {"triangles_drawn", trianglesDrawn},
+                          {"skirt_triangles_drawn", skirtTriangles},
                           {"tile_names",
                            [&] {
                              json names = json::array();

@@ -66,7 +66,12 @@ struct DriveToolOptions {
   VisibilityOptions visibility;      ///< every 10 m up to 3 km ahead
   DeformOptions deform;              ///< the occlusion-free deformation (Takahashi 2006 Sec. 4.4 to 7)
   TileCacheOptions cache;            ///< 64 MB head-unit budget
-  double viewRadiusM = 8000;         ///< tiles within this distance of the car (and in the frustum) are drawn
+  double viewRadiusM = 8000;         ///< level-0 tiles within this distance of the car (and in the frustum) are drawn
+  /// To the horizon with the pyramid (--horizon-m): horizon.horizonM > viewRadiusM draws coarser
+  /// tiles beyond the level-0 area (viewRadiusM, at least the deformation's radius) out to it, by
+  /// screen-space error within horizon.levels.maxTriangles (frameTiles, tile_cache.h). Off (0) by
+  /// default: it draws more than the default radius (README, "The navigation view to the horizon").
+  HorizonOptions horizon;
   /// Tiles within prefetchRadiusM of the next prefetchAheadM of route are loaded in the background:
   /// the stretch the car reaches in ~4 minutes at 50 km/h, about one tile ahead.
   double prefetchAheadM = 3000, prefetchRadiusM = 2000;

@@ -69,8 +69,9 @@ struct GlDeviceInfo {
   bool software = false;                  ///< a software rasteriser (llvmpipe, softpipe, swrast)
 };
 
-/// The cache key of a baked tile's mesh (its address).
-CLEARROUTE_GL_EXPORT std::uint64_t glMeshKey(TileAddress address);
+/// The cache key of a baked tile's mesh: its address (every level), its surface or its skirt
+/// (TileMesh::skirt).
+CLEARROUTE_GL_EXPORT std::uint64_t glMeshKey(TileAddress address, bool skirt = false);
 
 /// A mesh to draw, with the key it is cached under: the same key must always name the same
 /// mesh (a tile address does); a key whose vertex or index count, data or texture changed is

@@ -136,6 +136,13 @@ struct TileRoad {
 };
 
 /// A decoded terrain tile. Plain value; not synchronised.
+/// A triangle mesh of a tile (its surface, or its skirt): positions xyz and normals xyz per vertex (in the tile's frame),
+/// texture coordinates uv per vertex (glTF convention), three indices per triangle.
+struct TileSurface {
+  std::vector<float> positions, normals, texcoords;
+  std::vector<std::uint32_t> indices;
+};
+
 struct TileMesh {
   TileAddress address;
   int formatVersion = 0;
@@ -155,6 +162,12 @@ struct TileMesh {
   /// pairs into roadLandmarks. The runtime's arrangement keeps these as constraint edges.
   std::vector<std::array<std::uint32_t, 2>> landmarkLinks;
   std::vector<TileRoad> roads;
+  /// Coarse tiles (level > 0) only: the skirt (schemas/tile-format.md, "Skirts"), a wall below
+  /// the tile's edges, in the same frame and texture as the surface, that hides the cracks
+  /// between neighbours of different levels; its triangles in both windings (the wall is
+  /// double-sided). Empty for level 0: its neighbours in the navigation view are level 0 too,
+  /// which share their borders exactly (and it keeps what the deformation reads unchanged).
+  TileSurface skirt;
 
   [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }

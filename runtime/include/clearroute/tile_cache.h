@@ -106,7 +106,8 @@ struct TileRequestResult {
   double waitMs = 0;
 };
 
-/// Decoded size of a tile as the cache counts it: positions, normals, uvs, indices, texture bytes,
+/// Decoded size of a tile as the cache counts it: positions, normals, uvs, indices (the surface's
+/// and a coarse tile's skirt's), texture bytes,
 /// landmarks, landmark links, roads and the bake id, in bytes (element sizes, not capacities).
 CLEARROUTE_STREAM_EXPORT std::size_t tileByteSize(const TileMesh& tile);
 
@@ -116,6 +117,9 @@ struct TileSizeCounts {
   std::size_t vertices = 0, indices = 0, textureBytes = 0, bakeIdBytes = 0;
   std::size_t terrainLandmarks = 0, roadLandmarks = 0, landmarkLinks = 0;
   std::size_t roadPieces = 0, roadPoints = 0;
+  /// A coarse tile's skirt as the reader keeps it (TileMesh::skirt): its vertices and triangles
+  /// as stored, which the reader keeps in both windings. 0 for level 0.
+  std::size_t skirtVertices = 0, skirtTriangles = 0;
 };
 CLEARROUTE_STREAM_EXPORT std::size_t tileByteSize(const TileSizeCounts& counts);
 

@@ -387,6 +387,17 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
   for (std::size_t v = 0; v < tile.vertexCount(); ++v)
     if (!checkPoint(&tile.positions[v * 3], terrain, "vertex " + std::to_string(v), terrainWhere, errors)) return false;
   if (!checkFinite(tile.normals, "NORMAL", errors) || !checkFinite(tile.texcoords, "TEXCOORD_0", errors)) return false;
+  // The skirt hangs below the edges: within the box grown by its largest half-extent.
+  double largestHalf = 0;
+  if (box)
+    for (std::size_t k = 3; k < 12; ++k) largestHalf = std::max(largestHalf, std::abs((*box)[k]));
+  const Bounds skirt = boundsOf(box, largestHalf);
+  const char* skirtWhere = box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
+  for (std::size_t v = 0; v < tile.skirt.positions.size() / 3; ++v)
+    if (!checkPoint(&tile.skirt.positions[v * 3], skirt, "skirt vertex " + std::to_string(v), skirtWhere, errors))
+      return false;
+  if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) || !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
+    return false;
   for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
     if (!checkPoint(l.position.data(), overlay, "terrain landmark " + std::to_string(l.id), overlayWhere, errors))
       return false;
@@ -428,6 +439,70 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
   return true;
 }
 
+// One Draco-compressed triangle primitive of the terrain mesh (the surface, or the skirt) into
+// `out`: positions (as stored), normals, texture coordinates and indices, each index in range.
+bool decodeSurface(const json& doc, std::span<const std::uint8_t> bin, const json& prim, int formatVersion,
+                   TileSurface& out, ErrorList& errors) {
+  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
+  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"),
+                                          bin, errors);
+  if (errors.hasErrors()) return false;
+
+  draco::DecoderBuffer buffer;
+  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
+  draco::Decoder decoder;
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
+  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
+  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+  if (!decoded.ok()) {
+    errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+    return false;
+  }
+  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+  const auto& ids = draco.at("attributes");
+  auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
+  const bool yUp = formatVersion < 4;  // format 4 positions are ECEF offsets, kept as stored
+  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, yUp, out.positions, errors, "POSITION") ||
+      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, yUp, out.normals, errors, "NORMAL"))
+    return false;
+  if (ids.contains("TEXCOORD_0")) {
+    // Format 1: inside the Draco data.
+    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, out.texcoords, errors, "TEXCOORD_0")) return false;
+  } else {
+    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
+    constexpr int kUint16 = 5123;
+    std::vector<std::uint16_t> uv;
+    if (!readAccessor(doc, bin,
+                      jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, uv,
+                      errors))
+      return false;
+    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
+      errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
+      return false;
+    }
+    out.texcoords.resize(uv.size());
+    for (std::size_t k = 0; k < uv.size(); ++k) out.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
+  }
+
+  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
+  // vectorisable range check.
+  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
+  const std::uint32_t points = mesh->num_points();
+  if (mesh->num_faces() > 0) {
+    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
+    out.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
+  }
+  std::uint32_t largest = 0;
+  for (const std::uint32_t v : out.indices) largest = std::max(largest, v);
+  if (!out.indices.empty() && largest >= points) {
+    errors.addError("tile: triangle index out of range");
+    return false;
+  }
+
+  return true;
+}
+
 void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds, Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
@@ -450,62 +525,26 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   if (tile.formatVersion >= 4 && !readTileFrame(meta, tile, result.errors)) return;
   if (tile.formatVersion < 4 && meta.contains("grid_range")) readGridRange(meta, tile);
 
-  const auto& prim = doc.at("meshes").at(0).at("primitives").at(0);
-  const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"),
-                                          glb.value->bin, result.errors);
-  if (result.errors.hasErrors()) return;
-
-  draco::DecoderBuffer buffer;
-  buffer.Init(reinterpret_cast<const char*>(compressed.data()), compressed.size());
-  draco::Decoder decoder;
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::POSITION);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::NORMAL);
-  decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
-  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
-  if (!decoded.ok()) {
-    result.errors.addError(std::string("tile: Draco decode failed: ") + decoded.status().error_msg());
+  TileSurface surface;
+  if (!decodeSurface(doc, glb.value->bin, doc.at("meshes").at(0).at("primitives").at(0), tile.formatVersion, surface,
+                     result.errors))
     return;
-  }
-  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
-  const auto& ids = draco.at("attributes");
-  auto uniqueId = [&](const char* semantic) { return jr::small(ids.at(semantic), 0, 1 << 30, semantic); };
-  const bool yUp = tile.formatVersion < 4;  // format 4 positions are ECEF offsets, kept as stored
-  if (!copyAttribute(*mesh, uniqueId("POSITION"), 3, yUp, tile.positions, result.errors, "POSITION") ||
-      !copyAttribute(*mesh, uniqueId("NORMAL"), 3, yUp, tile.normals, result.errors, "NORMAL"))
-    return;
-  if (ids.contains("TEXCOORD_0")) {
-    // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, result.errors, "TEXCOORD_0")) return;
-  } else {
-    // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
-    constexpr int kUint16 = 5123;
-    std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, glb.value->bin,
-                      jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, uv,
-                      result.errors))
-      return;
-    if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
-      result.errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
-      return;
+  tile.positions = std::move(surface.positions);
+  tile.normals = std::move(surface.normals);
+  tile.texcoords = std::move(surface.texcoords);
+  tile.indices = std::move(surface.indices);
+  // A coarse tile's skirt (primitive 1): the wall is double-sided, so its triangles are kept in
+  // both windings for renderers that cull back faces.
+  const auto& primitives = doc.at("meshes").at(0).at("primitives");
+  if (tile.address.level > 0 && primitives.size() > 1) {
+    if (!decodeSurface(doc, glb.value->bin, primitives.at(1), tile.formatVersion, tile.skirt, result.errors)) return;
+    const std::size_t n = tile.skirt.indices.size();
+    tile.skirt.indices.resize(2 * n);
+    for (std::size_t k = 0; k < n; k += 3) {
+      tile.skirt.indices[n + k] = tile.skirt.indices[k];
+      tile.skirt.indices[n + k + 1] = tile.skirt.indices[k + 2];
+      tile.skirt.indices[n + k + 2] = tile.skirt.indices[k + 1];
     }
-    tile.texcoords.resize(uv.size());
-    for (std::size_t k = 0; k < uv.size(); ++k) tile.texcoords[k] = static_cast<float>(uv[k]) / 65535.0f;
-  }
-
-  // Draco keeps its faces as contiguous triples of 32-bit point indices: one copy, then one
-  // vectorisable range check.
-  static_assert(sizeof(draco::Mesh::Face) == 3 * sizeof(std::uint32_t));
-  const std::uint32_t points = mesh->num_points();
-  if (mesh->num_faces() > 0) {
-    const auto* first = reinterpret_cast<const std::uint32_t*>(&mesh->face(draco::FaceIndex(0)));
-    tile.indices.assign(first, first + static_cast<std::size_t>(mesh->num_faces()) * 3);
-  }
-  std::uint32_t largest = 0;
-  for (const std::uint32_t v : tile.indices) largest = std::max(largest, v);
-  if (!tile.indices.empty() && largest >= points) {
-    result.errors.addError("tile: triangle index out of range");
-    return;
   }
 
   if (doc.contains("images") && !doc["images"].empty()) {
@@ -526,6 +565,8 @@ template <typename Point, typename Vector>
 void forEachPoint(TileMesh& t, const Point& point, const Vector& vector) {
   for (std::size_t k = 0; k + 2 < t.positions.size(); k += 3) point(&t.positions[k]);
   for (std::size_t k = 0; k + 2 < t.normals.size(); k += 3) vector(&t.normals[k]);
+  for (std::size_t k = 0; k + 2 < t.skirt.positions.size(); k += 3) point(&t.skirt.positions[k]);
+  for (std::size_t k = 0; k + 2 < t.skirt.normals.size(); k += 3) vector(&t.skirt.normals[k]);
   for (auto& l : t.terrainLandmarks) point(l.position.data());
   for (auto& l : t.roadLandmarks) point(l.position.data());
   for (auto& r : t.roads)

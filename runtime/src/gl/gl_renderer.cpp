@@ -281,8 +281,12 @@ struct Culling {
 
 }  // namespace
 
-std::uint64_t glMeshKey(TileAddress a) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 32) | static_cast<std::uint32_t>(a.y);
+// The skirt bit, then the level (5 bits: kMaxTileLevel is 24), then x and y, 29 bits each with
+// their sign, as the tile cache keys tiles.
+std::uint64_t glMeshKey(TileAddress a, bool skirt) {
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(skirt ? 1 : 0) << 63) | (static_cast<std::uint64_t>(a.level) << 58) |
+         ((static_cast<std::uint64_t>(a.x) & kMask) << 29) | (static_cast<std::uint64_t>(a.y) & kMask);
 }
 
 struct GlRenderer::State {

@@ -122,6 +122,7 @@ std::size_t tileByteSize(const TileSizeCounts& c) {
   std::size_t n = sizeof(TileMesh);
   n += c.vertices * 8 * sizeof(float);  // positions, normals, uvs
   n += c.indices * sizeof(std::uint32_t);
+  n += c.skirtVertices * 8 * sizeof(float) + c.skirtTriangles * 6 * sizeof(std::uint32_t);
   n += c.textureBytes + c.bakeIdBytes;
   n += c.terrainLandmarks * sizeof(TerrainLandmarkPoint);
   n += c.roadLandmarks * sizeof(RoadLandmarkPoint);
@@ -134,6 +135,8 @@ std::size_t tileByteSize(const TileMesh& t) {
   TileSizeCounts c;
   c.vertices = t.vertexCount();
   c.indices = t.indices.size();
+  c.skirtVertices = t.skirt.positions.size() / 3;
+  c.skirtTriangles = t.skirt.indices.size() / 6;  // kept in both windings
   c.textureBytes = t.texturePng.size();
   c.bakeIdBytes = t.bakeId.size();
   c.terrainLandmarks = t.terrainLandmarks.size();
