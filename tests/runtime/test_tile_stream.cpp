@@ -713,3 +713,90 @@ TEST(TileStream, DecodeTimeOfA257Tile) {
   RecordProperty("decode_ms", std::to_string(ms));
   RecordProperty("decode_ns_per_vertex", std::to_string(nsPerVertex));
 }
+
+TEST(TileStream, CoarseTilesComeWithTheirSkirtAndTheHorizonFrameLoadsWithinTheBudget) {
+  const fs::path dir = bakeSmall("horizon");
+  TileCacheOptions o;
+  o.synchronous = true;
+  auto stream = openStream(dir, o);
+  ASSERT_TRUE(stream);
+  const TilesetInfo& info = stream->tileset();
+  ASSERT_FALSE(info.coarseTiles.empty());
+  // Level 0 has no skirt; a level-1 tile has its wall, 4 cells of 100 m deep, in both windings.
+  const TileAddress levelZero = at(1, 1);
+  TileAddress levelOne{0, 0, -1};
+  for (const TilesetTile& t : info.coarseTiles)
+    if (t.address.level == 1) levelOne = t.address;
+  ASSERT_EQ(levelOne.level, 1);
+  const std::array<TileAddress, 2> wanted = {levelZero, levelOne};
+  const TileRequestResult got = stream->acquire(wanted);
+  ASSERT_EQ(got.tiles.size(), 2u) << got.errors.joinedErrors();
+  EXPECT_TRUE(got.tiles[0]->skirt.indices.empty());
+  const TileMesh& coarse = *got.tiles[1];
+  const TileSurface& skirt = coarse.skirt;
+  ASSERT_FALSE(skirt.indices.empty());
+  ASSERT_EQ(skirt.indices.size() % 6, 0u);
+  const std::size_t half = skirt.indices.size() / 2;
+  for (std::size_t k = 0; k < half; k += 3) {
+    EXPECT_EQ(skirt.indices[half + k], skirt.indices[k]);
+    EXPECT_EQ(skirt.indices[half + k + 1], skirt.indices[k + 2]);
+    EXPECT_EQ(skirt.indices[half + k + 2], skirt.indices[k + 1]);
+  }
+  EXPECT_EQ(skirt.normals.size(), skirt.positions.size());
+  EXPECT_EQ(skirt.texcoords.size() * 3, skirt.positions.size() * 2);
+  // Every skirt vertex is a surface vertex (the wall's top, the same float triple) or 400 m
+  // below one (its bottom; "below" along the tile's own vertical, within a metre in this ENU).
+  int tops = 0, bottoms = 0;
+  for (std::size_t v = 0; v < skirt.positions.size() / 3; ++v) {
+    const float* p = &skirt.positions[3 * v];
+    bool top = false, bottom = false;
+    for (std::size_t s = 0; s < coarse.vertexCount() && !top; ++s) {
+      const float* q = &coarse.positions[3 * s];
+      top = p[0] == q[0] && p[1] == q[1] && p[2] == q[2];
+      bottom = bottom || (std::hypot(p[0] - q[0], p[1] - q[1]) < 1.0 && std::abs(q[2] - p[2] - 400.0) < 1.0);
+    }
+    tops += top ? 1 : 0;
+    bottoms += !top && bottom ? 1 : 0;
+    EXPECT_TRUE(top || bottom) << "skirt vertex " << v;
+  }
+  EXPECT_EQ(tops, bottoms);
+  // The decoded size counts the skirt.
+  TileMesh withoutSkirt = coarse;
+  withoutSkirt.skirt = {};
+  EXPECT_EQ(tileByteSize(coarse) - tileByteSize(withoutSkirt),
+            skirt.positions.size() / 3 * 8 * sizeof(float) + skirt.indices.size() * sizeof(std::uint32_t));
+
+  // A frame to the horizon: level 0 under a low camera, coarse tiles beyond, all acquired, the
+  // cache within its budget.
+  TileCacheOptions small;
+  small.synchronous = true;
+  small.budgetBytes = 4 * tileByteSize(*got.tiles[0]);
+  auto bounded = openStream(dir, small);
+  ASSERT_TRUE(bounded);
+  const TilesetInfo& ts = bounded->tileset();
+  const TilesetTile* sw = nullptr;
+  for (const auto& t : ts.tiles)
+    if (t.address == at(0, 0)) sw = &t;
+  ASSERT_NE(sw, nullptr);
+  const Enu car{sw->box[0], sw->box[1], sw->box[2]};
+  CameraView cam;
+  cam.eye = {car.e, car.n, car.u + 300};
+  cam.view = lookAt(Enu{cam.eye[0], cam.eye[1], cam.eye[2]}, Enu{car.e + 3000, car.n + 3000, car.u}, Enu{0, 0, 1});
+  cam.fovyDeg = 45;
+  cam.projection = perspective(45, 4.0 / 3.0, 10, 100000);
+  HorizonOptions horizon;
+  horizon.horizonM = 1e5;
+  horizon.levels.maxTriangles = 1;  // nothing beyond the level-0 area is refined
+  const FrameTiles frame = frameTiles(ts, cam, car, 500, 0, horizon);
+  ASSERT_TRUE(frame.selection.has_value());
+  int coarseCount = 0;
+  for (const TileAddress& a : frame.tiles) coarseCount += a.level > 0 ? 1 : 0;
+  EXPECT_GT(coarseCount, 0);
+  EXPECT_EQ(frame.tiles.front(), at(0, 0));
+  for (int pass = 0; pass < 3; ++pass) {
+    const TileRequestResult r = bounded->acquire(frame.tiles);
+    EXPECT_EQ(r.tiles.size(), frame.tiles.size()) << r.errors.joinedErrors();
+    EXPECT_TRUE(r.missing.empty());
+    EXPECT_LE(bounded->stats().bytes, small.budgetBytes);
+  }
+}
