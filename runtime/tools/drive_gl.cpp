@@ -22,7 +22,7 @@ GlScene driveGlScene(std::span<const GlMesh> meshes, std::span<const RenderLine>
 
 struct DriveGl::State {
   std::unique_ptr<GlRenderer> gl;
-  std::vector<GlMesh> meshes;  // reused from view to view
+  std::vector<GlMesh> meshes, distantMeshes;  // reused from view to view
 };
 
 DriveGl::DriveGl(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -45,13 +45,21 @@ std::string DriveGl::deviceLine() const {
   return d.renderer + "; " + d.version + "; EGL " + d.platform + "; " + (d.software ? "software" : "hardware");
 }
 
-ErrorList DriveGl::draw(const CameraView& camera, std::span<const std::uint64_t> keys, std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
+ErrorList DriveGl::draw(const CameraView& camera, const DriveGlMeshes& near, const DriveGlMeshes& distant,
+                        const CameraView* distantCamera, std::span<const RenderLine> lines, const Enu& car,
                         double headingRad, const ShadingOptions& shading, const ViewDeformation* field,
                         FrameBuffers& out) {
-  std::vector<GlMesh>& glMeshes = state_->meshes;
-  glMeshes.clear();
-  for (std::size_t k = 0; k < keys.size() && k < meshes.size(); ++k) glMeshes.push_back({keys[k], meshes[k]});
-  return state_->gl->draw(camera, driveGlScene(glMeshes, lines, car, headingRad), shading, field, out);
+  auto glMeshes = [](const DriveGlMeshes& layer, std::vector<GlMesh>& into) {
+    into.clear();
+    for (std::size_t k = 0; k < layer.keys.size() && k < layer.meshes.size(); ++k)
+      into.push_back({layer.keys[k], layer.meshes[k]});
+  };
+  glMeshes(near, state_->meshes);
+  glMeshes(distant, state_->distantMeshes);
+  GlScene scene = driveGlScene(state_->meshes, lines, car, headingRad);
+  scene.distantMeshes = state_->distantMeshes;
+  scene.distantCamera = distantCamera;
+  return state_->gl->draw(camera, scene, shading, field, out);
 }
 
 #else  // built without the GL renderer (CLEARROUTE_BUILD_GL=OFF)
@@ -70,7 +78,7 @@ std::string DriveGl::deviceLine() const {
   return {};
 }
 
-ErrorList DriveGl::draw(const CameraView&, std::span<const std::uint64_t>, std::span<const RenderMesh>, std::span<const RenderLine>, const Enu&, double,
+ErrorList DriveGl::draw(const CameraView&, const DriveGlMeshes&, const DriveGlMeshes&, const CameraView*, std::span<const RenderLine>, const Enu&, double,
                         const ShadingOptions&, const ViewDeformation*, FrameBuffers&) {
   ErrorList e;
   e.addError("this build has no GL renderer");

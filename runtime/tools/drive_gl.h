@@ -35,6 +35,12 @@ namespace clearroute::tools {
 GlScene driveGlScene(std::span<const GlMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
                      double headingRad);
 
+/// One layer's meshes and their GL cache keys (glMeshKey: a tile's surface or skirt).
+struct DriveGlMeshes {
+  std::vector<RenderMesh> meshes;
+  std::vector<std::uint64_t> keys;  ///< keys[k] is meshes[k]'s
+};
+
 /// The GL renderer as clearroute-drive uses it.
 class DriveGl {
  public:
@@ -49,13 +55,14 @@ class DriveGl {
   /// 22.3.6; EGL surfaceless; software".
   [[nodiscard]] std::string deviceLine() const;
 
-  /// Draws one view: `meshes[k]` (original positions, its texture) is cached under `keys[k]`
-  /// (glMeshKey: a tile's surface or skirt), `lines`
+  /// Draws one view: `near` (original positions, their textures) with `camera`, after `distant`
+  /// with `distantCamera` when it is not null (GlScene's distant layer), `lines`
   /// as driveLines makes them (see driveGlScene), `field` null for the perspective view. Fills
   /// `out` with the colour and the terrain's depth (render.h's convention), so
   /// measureRouteVisibility reads it as it reads the CPU's. Errors: GL errors, a viewport the GL
   /// cannot hold, packDeformation's (gl_renderer.h); `out` is then cleared.
-  ErrorList draw(const CameraView& camera, std::span<const std::uint64_t> keys, std::span<const RenderMesh> meshes, std::span<const RenderLine> lines, const Enu& car,
+  ErrorList draw(const CameraView& camera, const DriveGlMeshes& near, const DriveGlMeshes& distant,
+                 const CameraView* distantCamera, std::span<const RenderLine> lines, const Enu& car,
                  double headingRad, const ShadingOptions& shading, const ViewDeformation* field, FrameBuffers& out);
 
  private:

@@ -71,19 +71,22 @@ json visibilityJson(const ViewFrame& v) {
 // The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not;
 // for the GL renderer undeformed, with the field it applies: drive_gl.h).
 struct ViewScene {
-  std::vector<RenderMesh> meshes;
-  std::vector<std::uint64_t> keys;  // meshes[k]'s GL cache key (glMeshKey: its tile, surface or skirt)
+  DriveGlMeshes near, distant;  // the frame's own layer, and (to the horizon) the distant one
+  const CameraView* distantCamera = nullptr;  // the distant layer's (FrameTiles::distantCamera)
   std::vector<RenderLine> lines;
   Enu car;
   const ViewDeformation* field = nullptr;  // GL: applied by the vertex shader
 
-  // A tile's surface drawn at `positions`, and a coarse tile's skirt at `skirtPositions`.
-  void addTile(const TileMesh& tile, RenderMesh surface, std::span<const float> skirtPositions, const Image* texture) {
-    meshes.push_back(surface);
-    keys.push_back(glMeshKey(tile.address));
+  // A tile's surface drawn at `positions`, and a coarse tile's skirt at `skirtPositions`, in the
+  // near or the distant layer.
+  void addTile(const TileMesh& tile, RenderMesh surface, std::span<const float> skirtPositions, bool inDistantLayer) {
+    DriveGlMeshes& layer = inDistantLayer ? distant : near;
+    layer.meshes.push_back(surface);
+    layer.keys.push_back(glMeshKey(tile.address));
     if (tile.skirt.indices.empty()) return;
-    meshes.push_back({skirtPositions, tile.skirt.normals, tile.skirt.texcoords, tile.skirt.indices, texture, nullptr});
-    keys.push_back(glMeshKey(tile.address, true));
+    layer.meshes.push_back(
+        {skirtPositions, tile.skirt.normals, tile.skirt.texcoords, tile.skirt.indices, surface.texture, nullptr});
+    layer.keys.push_back(glMeshKey(tile.address, true));
   }
 };
 
@@ -104,10 +107,12 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
   ViewFrame out;
   auto t = Clock::now();
   if (gl != nullptr)  // the GL renderer draws the lines and the car too, without depth writes
-    out.errors =
-        gl->draw(view, scene.keys, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
+    out.errors = gl->draw(view, scene.near, scene.distant, scene.distantCamera, scene.lines, scene.car, headingRad,
+                          shading, scene.field, buffers);
+  else if (scene.distantCamera != nullptr)
+    renderTerrain(view, scene.near.meshes, DistantLayer{*scene.distantCamera, scene.distant.meshes}, buffers, shading);
   else
-    renderTerrain(view, scene.meshes, buffers, shading);
+    renderTerrain(view, scene.near.meshes, buffers, shading);
   out.renderMs = msSince(t);
   t = Clock::now();
   out.terrainDrawn = drewTerrain(buffers);
@@ -461,8 +466,12 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     auto t = Clock::now();
     const FrameTiles wanted = frameTiles(tileset, view, frame.car, o.viewRadiusM,
                                          wantDeformed ? occlusionFree->wantedRadiusM() : 0, o.horizon);
-    std::set<std::string> drawn;
-    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert(tileName(wanted.tiles[k]));
+    std::set<std::string> drawn, distantLayer;
+    for (std::size_t k = 0; k < wanted.drawn; ++k) {
+      drawn.insert(tileName(wanted.tiles[k]));
+      if (k >= wanted.nearDrawn) distantLayer.insert(tileName(wanted.tiles[k]));
+    }
+    const CameraView* distantCamera = wanted.distantCamera ? &*wanted.distantCamera : nullptr;
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
     const double cullMs = msSince(t);
@@ -477,7 +486,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     // The drawn tiles (level 0 and, to the horizon, coarse ones) and the level-0 tiles the
     // deformation and the roads work on (coarse tiles carry no landmarks or roads).
     std::vector<std::shared_ptr<const TileMesh>> visible, levelZero;
-    std::size_t coarseDrawn = 0, trianglesDrawn = 0, skirtTriangles = 0;
+    std::size_t coarseDrawn = 0, trianglesDrawn = 0, skirtTriangles = 0, distantInField = 0;
     for (const auto& tile : got.tiles) {
       if (tile->address.level == 0) levelZero.push_back(tile);
       if (drawn.count(tileName(tile->address)) == 0) continue;
@@ -514,9 +523,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       return RenderMesh{positions,   tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
                         meshClusters};
     };
+    auto inDistantLayer = [&](const TileMesh& tile) { return distantLayer.contains(tileName(tile.address)); };
     auto addUndeformed = [&](ViewScene& scene, const TileMesh& tile) {
-      const RenderMesh surface = meshOf(tile, tile.positions);
-      scene.addTile(tile, surface, tile.skirt.positions, surface.texture);
+      scene.addTile(tile, meshOf(tile, tile.positions), tile.skirt.positions, inDistantLayer(tile));
     };
 
     // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
@@ -580,6 +589,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     if (wantPerspective) {
       ViewScene scene;
       for (const auto& tile : visible) addUndeformed(scene, *tile);
+      scene.distantCamera = distantCamera;
       scene.lines = driveLines(visibleLevelZero, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
@@ -627,8 +637,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       ViewScene scene;
       const bool glbDue = o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0;
       std::map<std::string, std::vector<float>> keepXyz;
-      // Every drawn tile the field reaches is deformed, whatever its level (the level-0 area
-      // covers the field, so coarse tiles lie beyond it: drawn as they are).
+      // Every tile of the near layer the field reaches is deformed. The distant layer lies beyond
+      // the level-0 area, which covers the field: drawn as it is (and counted if it is not).
       auto deformInto = [&](const std::string& key, std::span<const float> positions) -> std::span<const float> {
         std::vector<float> xyz = std::move(deformedXyz[key]);
         xyz.resize(positions.size());
@@ -638,21 +648,23 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       for (const auto& tile : visible) {
         const std::string key = tileName(tile->address);
         const auto box = boxes.find(key);
-        if (!field || (gl != nullptr && !glbDue) || box == boxes.end() ||
-            !boxTouchesField(*box->second, field->flattening)) {
+        const bool touches = field && box != boxes.end() && boxTouchesField(*box->second, field->flattening);
+        if (inDistantLayer(*tile)) distantInField += touches ? 1 : 0;
+        if (!touches || inDistantLayer(*tile) || (gl != nullptr && !glbDue)) {
           addUndeformed(scene, *tile);
           continue;
         }
-        const RenderMesh surface = meshOf(*tile, deformInto(key, tile->positions));
-        scene.addTile(*tile, surface, deformInto(key + " skirt", tile->skirt.positions), surface.texture);
+        scene.addTile(*tile, meshOf(*tile, deformInto(key, tile->positions)),
+                      deformInto(key + " skirt", tile->skirt.positions), false);
       }
       deformedXyz = std::move(keepXyz);
       if (gl != nullptr) {  // the original meshes, the field for the shader
-        scene.meshes.clear();
-        scene.keys.clear();
+        scene.near = {};
+        scene.distant = {};
         for (const auto& tile : visible) addUndeformed(scene, *tile);
         scene.field = field ? &*field : nullptr;
       }
+      scene.distantCamera = distantCamera;
       deformedRoute = route;
       if (field)
         for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
@@ -797,6 +809,8 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                           {"coarse_tiles_drawn", coarseDrawn},
                           {"triangles_drawn", trianglesDrawn},
                           {"skirt_triangles_drawn", skirtTriangles},
+                          {"distant_tiles_drawn", distantLayer.size()},
+                          {"distant_tiles_in_field", distantInField},
                           {"tile_names",
                            [&] {
                              json names = json::array();

@@ -84,6 +84,11 @@ struct GlMesh {
 /// One frame's scene, in original (undeformed) world coordinates except `placedLines`.
 struct GlScene {
   std::span<const GlMesh> meshes;
+  /// The distant layer of a view to the horizon (render.h's DistantLayer): drawn first with
+  /// `distantCamera` (the frame's camera with its own depth range) and no field, then the depth
+  /// is cleared for `meshes`. Ignored without a camera or with another viewport.
+  std::span<const GlMesh> distantMeshes;
+  const CameraView* distantCamera = nullptr;
   /// Lines on the original terrain (roads): every point goes through the field as deformPoint.
   std::span<const RenderLine> lines;
   /// Lines already where they are drawn, drawn after `lines`: the field does not move them (a

@@ -18,6 +18,7 @@
 #include <clearroute/geodesy.h>
 
 #include <array>
+#include <optional>
 
 namespace clearroute {
 
@@ -82,6 +83,16 @@ CLEARROUTE_CORE_EXPORT Enu unprojectAtEyeDepth(const CameraView& camera, double 
 /// The eye depth (metres in front of the camera) of a depth-buffer value ([0, 1], render.h) for
 /// the camera's projection (perspective or orthographic). NaN for a singular projection.
 CLEARROUTE_CORE_EXPORT double eyeDepthFromDepth01(const CameraView& camera, double depth01);
+
+/// The near and far clip planes (metres of eye depth) of a perspective projection (m[11] == -1,
+/// m[15] == 0, as perspective() makes it); empty for any other projection. Pure.
+CLEARROUTE_CORE_EXPORT std::optional<std::array<double, 2>> perspectiveDepthRange(const CameraView& camera);
+
+/// The same camera (view, viewport, field of view, and the projection's x and y rows) with other
+/// near and far planes, 0 < nearM < farM (metres): the distant layer of a view to the horizon
+/// (render.h's DistantLayer). A projection that is not a perspective one, or planes that are not
+/// finite and ordered, give the camera unchanged. Pure.
+CLEARROUTE_CORE_EXPORT CameraView withDepthRange(const CameraView& camera, double nearM, double farM);
 
 /// Tile-level frustum culling: false when all 8 corners of the oriented box (3D Tiles layout:
 /// centre, then the three half-axis vectors; ENU metres, as TilesetTile::box) lie outside the same

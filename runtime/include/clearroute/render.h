@@ -122,6 +122,23 @@ CLEARROUTE_RENDER_EXPORT void clearFrame(const CameraView& camera, FrameBuffers&
 CLEARROUTE_RENDER_EXPORT void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
                    const ShadingOptions& shading);
 
+/// The distant layer of a view to the horizon (frameTiles' tiles beyond the level-0 area,
+/// tile_cache.h): meshes drawn with a camera of their own depth range (withDepthRange,
+/// projection.h), the frame's camera but for its near and far planes.
+struct DistantLayer {
+  CameraView camera;
+  std::span<const RenderMesh> meshes;
+};
+
+/// Clears the frame, draws `distant` with its camera, clears the depth to 1 and draws `meshes`
+/// with `camera` as renderTerrain does: where the near meshes cover a pixel, its colour and depth
+/// are renderTerrain's; elsewhere the distant layer's colour shows (its depth stays 1, so what is
+/// tested against the depth buffer, such as the route's visibility, sees the near layer only).
+/// The near meshes are in front of the distant ones wherever both cover a pixel (the area they
+/// cover holds the eye). Same scratch memory as renderTerrain.
+CLEARROUTE_RENDER_EXPORT void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes,
+                                            const DistantLayer& distant, FrameBuffers& frame, const ShadingOptions& shading);
+
 /// A point drawn on the terrain (a draped route or road) is tested against the depth buffer with
 /// a bias of depthBiasM metres plus this many pixels' worth of the terrain's eye-depth change per
 /// pixel at its pixel (terrainDepthSlopeM): the slope-scaled offset GPUs apply to decals. Why: the

@@ -188,16 +188,26 @@ struct HorizonOptions {
 /// Drawn without the pyramid: the level-0 tiles whose box (TilesetTile::box) comes within
 /// drawRadiusM of the car in plan (metres) and lies at least partly in the camera's frustum
 /// (boxInView), nearest first.
-/// Drawn to the horizon (horizon.horizonM > drawRadiusM): level 0 in the frustum within the
-/// larger of drawRadiusM and extraRadiusM (the area the deformation and the route-visibility
-/// metric work on, which therefore draws the tiles it draws without the pyramid), coarser tiles
-/// beyond it out to horizonM by selectLevels; no tile with its ancestor, no holes. The level-0
-/// tiles come first, nearest first, then the coarse ones (coarse first, then by row and column).
-/// Pure; the triangles drawn and the budgets' outcome are in `selection`.
+/// Drawn to the horizon (horizon.horizonM > drawRadiusM), in two layers. The near layer: the
+/// level-0 tiles in the frustum within R, the larger of drawRadiusM and extraRadiusM (the area
+/// the deformation and the route-visibility metric work on), drawn with the frame's camera; when
+/// drawRadiusM >= extraRadiusM these are the tiles drawn without the pyramid, in the same order,
+/// so the near layer's pixels and depth are the same. The distant layer: the rest of
+/// selectLevels' choice out to horizonM (coarser tiles by screen-space error within the triangle
+/// bound, and any level-0 tile beyond R), drawn first with `distantCamera`, the frame's camera
+/// with its own depth range (near plane half-way from the eye to R's edge, far plane at twice
+/// horizonM: withDepthRange, projection.h), so the distant terrain keeps its depth resolution
+/// and the near layer's depth buffer is the frame's own (render.h's DistantLayer). No tile with
+/// its ancestor, no holes; the distant layer's level-0 tiles nearest first, then its coarse
+/// ones (coarse first, then by row and column). Assumes a perspective camera whose eye lies
+/// within R of the car in plan (the navigation camera's 1 km). Pure.
 struct FrameTiles {
   std::vector<TileAddress> tiles;
-  std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
-  /// With the pyramid: what selectLevels reported (triangles drawn, largest error, culled).
+  std::size_t drawn = 0;      ///< tiles[0 .. drawn) are drawn
+  std::size_t nearDrawn = 0;  ///< tiles[0 .. nearDrawn) with the frame's camera, the rest of the drawn with distantCamera
+  /// To the horizon only: the camera of the distant layer, and what selectLevels reported
+  /// (triangles drawn in both layers, largest error, culled).
+  std::optional<CameraView> distantCamera;
   std::optional<LevelSelection> selection;
 };
 CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car,

@@ -76,6 +76,22 @@ Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM) {
   return m;
 }
 
+std::optional<std::array<double, 2>> perspectiveDepthRange(const CameraView& camera) {
+  const Mat4& m = camera.projection;
+  if (m[11] != -1 || m[15] != 0 || m[3] != 0 || m[7] != 0 || !(m[10] - 1 != 0) || !(m[10] + 1 != 0)) return std::nullopt;
+  const double nearM = m[14] / (m[10] - 1), farM = m[14] / (m[10] + 1);
+  if (!(nearM > 0) || !(farM > nearM) || !std::isfinite(farM)) return std::nullopt;
+  return std::array<double, 2>{nearM, farM};
+}
+
+CameraView withDepthRange(const CameraView& camera, double nearM, double farM) {
+  if (!perspectiveDepthRange(camera) || !(nearM > 0) || !(farM > nearM) || !std::isfinite(farM)) return camera;
+  CameraView out = camera;
+  out.projection[10] = (farM + nearM) / (nearM - farM);
+  out.projection[14] = 2.0 * farM * nearM / (nearM - farM);
+  return out;
+}
+
 Mat4 orthographic(double left, double right, double bottom, double top, double nearM, double farM) {
   const bool finite = std::isfinite(left) && std::isfinite(right) && std::isfinite(bottom) && std::isfinite(top) &&
                       std::isfinite(nearM) && std::isfinite(farM);

@@ -823,10 +823,10 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   glUniform1f(s.tAmbient, static_cast<float>(ambient));
   glUniform1i(s.tTexture, kTextureUnit);
   glUniform3ui(s.tBaseColor, shading.baseColor[0], shading.baseColor[1], shading.baseColor[2]);
-  const Culling culling(camera, v, deformation);
-  for (const GlMesh& mesh : scene.meshes) {
+  auto drawMeshes = [&](std::span<const GlMesh> meshes, const Culling& culling) {
+  for (const GlMesh& mesh : meshes) {
     const MeshEntry* e = s.meshFor(mesh, errors);
-    if (e == nullptr) return fail();
+    if (e == nullptr) return false;
     if (e->indexCount == 0) continue;
     glUniform1i(s.tShaded, e->hasNormals && ambient < 1 ? 1 : 0);
     glUniform1i(s.tTextured, e->textured ? 1 : 0);
@@ -852,6 +852,25 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
     }
     flush();
   }
+  return true;
+  };
+  // The distant layer first, with its own depth range and no field; then the depth (and its
+  // bits for the read-back) cleared for the frame's own meshes.
+  if (scene.distantCamera != nullptr && !scene.distantMeshes.empty() && scene.distantCamera->width == camera.width &&
+      scene.distantCamera->height == camera.height) {
+    const auto distant = packDeformation(*scene.distantCamera, nullptr);
+    if (!distant.ok()) {
+      errors.merge(distant.errors);
+      return fail();
+    }
+    s.terrainDeform.set(*distant.value);
+    if (!drawMeshes(scene.distantMeshes, Culling(*scene.distantCamera, *distant.value, nullptr))) return fail();
+    glClearBufferuiv(GL_COLOR, 1, farBits);
+    glClearBufferfv(GL_DEPTH, 0, &far);
+    s.terrainDeform.set(v);
+  }
+  const Culling culling(camera, v, deformation);
+  if (!drawMeshes(scene.meshes, culling)) return fail();
   glBindVertexArray(0);
 
   // 2. Lines, over the terrain's colour, tested against its depth.

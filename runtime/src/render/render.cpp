@@ -555,17 +555,28 @@ void clearFrame(const CameraView& camera, FrameBuffers& frame, const ShadingOpti
   frame.depth.assign(n, 1.0f);
 }
 
-void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
-                   const ShadingOptions& shading) {
+void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, const DistantLayer& distant,
+                   FrameBuffers& frame, const ShadingOptions& shading) {
   clearFrame(camera, frame, shading);
   if (!detail::validViewport(camera)) return;
-  const Mat4 viewProj = multiply(camera.projection, camera.view);
   // Scratch reused across frames on the same thread: a frame of a few tiles transforms ~250k
   // vertices, and reallocating their screen positions every frame costs measurable time.
   thread_local std::vector<ScreenVert> screen;
   thread_local std::vector<std::uint8_t> codes;
   thread_local std::vector<std::uint8_t> done;
+  if (!distant.meshes.empty() && distant.camera.width == camera.width && distant.camera.height == camera.height) {
+    const Mat4 distantViewProj = multiply(distant.camera.projection, distant.camera.view);
+    for (const RenderMesh& mesh : distant.meshes)
+      drawMesh(distant.camera, distantViewProj, mesh, frame, shading, screen, codes, done);
+    std::fill(frame.depth.begin(), frame.depth.end(), 1.0f);
+  }
+  const Mat4 viewProj = multiply(camera.projection, camera.view);
   for (const RenderMesh& mesh : meshes) drawMesh(camera, viewProj, mesh, frame, shading, screen, codes, done);
+}
+
+void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes, FrameBuffers& frame,
+                   const ShadingOptions& shading) {
+  renderTerrain(camera, meshes, DistantLayer{camera, {}}, frame, shading);
 }
 
 void drawCar(const CameraView& camera, const Enu& position, double headingRad, FrameBuffers& frame) {

@@ -502,29 +502,43 @@ std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& cent
 FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
                       double extraRadiusM, const HorizonOptions& horizon) {
   FrameTiles out;
-  if (horizon.horizonM > drawRadiusM) {
+  const auto range = perspectiveDepthRange(camera);
+  if (horizon.horizonM > drawRadiusM && range) {
+    const double levelZeroRadiusM = std::max(drawRadiusM, extraRadiusM);
+    const double farM = std::max((*range)[1], 2 * horizon.horizonM);
+    const double eyeToCarM = std::hypot(camera.eye[0] - car.e, camera.eye[1] - car.n);
+    out.distantCamera = withDepthRange(camera, std::max((*range)[0], 0.5 * (levelZeroRadiusM - eyeToCarM)), farM);
     LevelSelectionOptions levels = horizon.levels;
     levels.centre = car;
-    levels.levelZeroRadiusM = std::max(drawRadiusM, extraRadiusM);
+    levels.levelZeroRadiusM = levelZeroRadiusM;
     levels.maxDistanceM = horizon.horizonM;
-    LevelSelection selection = selectLevels(tileset, camera, levels);
-    // Level 0 first, nearest first (as without the pyramid), then the coarse tiles as selected.
-    std::vector<std::pair<double, TileAddress>> levelZero;
+    LevelSelection selection = selectLevels(tileset, withDepthRange(camera, (*range)[0], farM), levels);
+    // The near layer: the selected level-0 tiles within R that the frame's own camera sees, nearest
+    // first, as without the pyramid; then the distant layer's level-0 tiles, nearest first, then
+    // its coarse ones as selected.
+    std::vector<std::pair<double, TileAddress>> nearTiles, distantLevelZero;
     for (const TileAddress& a : selection.tiles) {
       const std::int32_t i = a.level == 0 ? tileset.index.find(a) : -1;
-      if (i >= 0 && static_cast<std::size_t>(i) < tileset.index.rects.size())
-        levelZero.emplace_back(pointRectDistance(car.e, car.n, tileset.index.rects[static_cast<std::size_t>(i)]), a);
+      if (i < 0 || static_cast<std::size_t>(i) >= tileset.index.rects.size()) continue;
+      const double d = pointRectDistance(car.e, car.n, tileset.index.rects[static_cast<std::size_t>(i)]);
+      const bool nearLayer = d <= levelZeroRadiusM && boxInView(camera, tileset.tiles[static_cast<std::size_t>(i)].box);
+      (nearLayer ? nearTiles : distantLevelZero).emplace_back(d, a);
     }
-    std::sort(levelZero.begin(), levelZero.end(), [](const auto& a, const auto& b) {
+    const auto nearestFirst = [](const auto& a, const auto& b) {
       return a.first != b.first ? a.first < b.first : addressLess(a.second, b.second);
-    });
-    for (const auto& z : levelZero) out.tiles.push_back(z.second);
+    };
+    std::sort(nearTiles.begin(), nearTiles.end(), nearestFirst);
+    std::sort(distantLevelZero.begin(), distantLevelZero.end(), nearestFirst);
+    for (const auto& z : nearTiles) out.tiles.push_back(z.second);
+    out.nearDrawn = out.tiles.size();
+    for (const auto& z : distantLevelZero) out.tiles.push_back(z.second);
     for (const TileAddress& a : selection.tiles)
       if (a.level > 0) out.tiles.push_back(a);
     out.selection = std::move(selection);
   } else {
     for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
       if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+    out.nearDrawn = out.tiles.size();
   }
   out.drawn = out.tiles.size();
   if (!(extraRadiusM > 0)) return out;
