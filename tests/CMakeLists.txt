@@ -253,6 +253,12 @@ target_link_libraries(bench_drive_render PRIVATE clearroute_render clearroute::s
 target_compile_definitions(bench_drive_render PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_drive_render)
 
+# --- the navigation view to the horizon with the pyramid (tests/bench/bench_horizon.cpp) ---
+add_executable(bench_horizon bench/bench_horizon.cpp)
+target_link_libraries(bench_horizon PRIVATE clearroute_render clearroute::stream)
+target_compile_definitions(bench_horizon PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_horizon)
+
 # --- variational panorama solver (Degener & Klein 2009; panorama.h) ---
 clearroute_add_gtest(test_panorama runtime/test_panorama.cpp LIBS clearroute_panorama clearroute_render)
 add_executable(bench_panorama bench/bench_panorama.cpp)
