@@ -211,6 +211,13 @@ add_test(NAME andorra_drive
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
                  ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# clearroute-drive --horizon-m on Andorra route 1: the near layer and the route visibility are the
+# drive's without the pyramid, coarse tiles beyond, the triangle bound (tests/cli/drive_horizon_test.py).
+add_test(NAME andorra_drive_horizon
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_horizon_test.py $<TARGET_FILE:clearroute-drive>
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive_horizon)
+set_tests_properties(andorra_drive_horizon PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 1800)
 # Culling cost per frame against the tileset's size (tile_index.h): 63, 3,519 and 200,000 tiles.
 add_executable(bench_cull bench/bench_cull.cpp)
 target_link_libraries(bench_cull PRIVATE clearroute::runtime clearroute_test_tiles)

@@ -811,6 +811,13 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                           {"skirt_triangles_drawn", skirtTriangles},
                           {"distant_tiles_drawn", distantLayer.size()},
                           {"distant_tiles_in_field", distantInField},
+                          {"selection",
+                           wanted.selection
+                               ? json{{"triangles", wanted.selection->triangles},
+                                      {"level_zero_area_triangles", wanted.selection->levelZeroAreaTriangles},
+                                      {"largest_pixel_error", wanted.selection->largestPixelError},
+                                      {"culled", wanted.selection->culled}}
+                               : json(nullptr)},
                           {"tile_names",
                            [&] {
                              json names = json::array();

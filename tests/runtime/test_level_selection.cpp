@@ -171,6 +171,7 @@ TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
   const std::vector<TileAddress> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
   EXPECT_EQ(sortedTiles(s.tiles), expected);
   EXPECT_EQ(s.triangles, 4u * 100000 + 3u * 30000);
+  EXPECT_EQ(s.levelZeroAreaTriangles, s.triangles);  // nothing beyond the area could be refined
   for (const auto& [leaf, count] : coverage(s.tiles)) EXPECT_EQ(count, 1) << leaf.first << "," << leaf.second;
   EXPECT_EQ(coverage(s.tiles).size(), 16u);
   // The bound applies to what the rest adds: 900,000 allows one more level-1 tile to be refined,
@@ -179,6 +180,7 @@ TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
   o.maxTriangles = 900'000;
   const LevelSelection one = selectLevels(ts, cam, o);
   EXPECT_EQ(one.triangles, 760'000u);
+  EXPECT_EQ(one.levelZeroAreaTriangles, 490'000u);
   EXPECT_EQ(sortedTiles(one.tiles), (std::vector<TileAddress>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 2, 0}, {1, 2, 0}, {1, 3, 0}, {1, 0, 1}, {1, 1, 1}}));
 
   EXPECT_LE(one.triangles, o.maxTriangles);

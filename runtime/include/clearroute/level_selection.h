@@ -54,6 +54,10 @@ struct LevelSelection {
   std::size_t triangles = 0;       ///< their TilesetTile::triangles
   double largestPixelError = 0;    ///< the largest screen-space error among them
   std::size_t culled = 0;          ///< tiles visited and found outside the frustum or beyond maxDistanceM
+  /// The triangles once the level-0 area is refined (its level-0 tiles and the tiles the
+  /// refinements brought in beside them); the selection holds at most the larger of this and
+  /// maxTriangles. 0 without a level-0 area.
+  std::size_t levelZeroAreaTriangles = 0;
 };
 
 /// Selects the tiles of `tileset` (all levels) for `camera`. A tile is refined only when all of

@@ -89,9 +89,14 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
     if (!byAddress.count(key({a.x >> 1, a.y >> 1, a.level + 1}))) visit(*t);
   }
   std::vector<const TilesetTile*> kept;
+  bool areaDone = !(options.levelZeroRadiusM > 0);
   while (!open.empty()) {
     const Candidate c = open.top();
     open.pop();
+    if (!areaDone && !c.levelZero) {  // the level-0 area's candidates all come first
+      out.levelZeroAreaTriangles = out.triangles;
+      areaDone = true;
+    }
     const TileAddress a = c.tile->address;
     std::vector<const TilesetTile*> children;
     bool complete = a.level > 0;
@@ -120,6 +125,7 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
     out.triangles -= static_cast<std::size_t>(c.tile->triangles);
     for (const TilesetTile* ch : children) visit(*ch);
   }
+  if (!areaDone) out.levelZeroAreaTriangles = out.triangles;
   std::sort(kept.begin(), kept.end(), [](const TilesetTile* a, const TilesetTile* b) { return before(a->address, b->address); });
   for (const TilesetTile* t : kept) out.tiles.push_back(t->address);
   return out;
