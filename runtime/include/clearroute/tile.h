@@ -135,14 +135,15 @@ struct TileRoad {
   std::vector<std::array<float, 3>> points;  ///< metres in the tile's frame
 };
 
-/// A decoded terrain tile. Plain value; not synchronised.
-/// A triangle mesh of a tile (its surface, or its skirt): positions xyz and normals xyz per vertex (in the tile's frame),
-/// texture coordinates uv per vertex (glTF convention), three indices per triangle.
+/// A triangle mesh of a tile (its surface, or its skirt): positions xyz and normals xyz per
+/// vertex (in the tile's frame), texture coordinates uv per vertex (glTF convention), three
+/// indices per triangle.
 struct TileSurface {
   std::vector<float> positions, normals, texcoords;
   std::vector<std::uint32_t> indices;
 };
 
+/// A decoded terrain tile. Plain value; not synchronised.
 struct TileMesh {
   TileAddress address;
   int formatVersion = 0;

@@ -203,8 +203,10 @@ struct HorizonOptions {
 /// within R of the car in plan (the navigation camera's 1 km). Pure.
 struct FrameTiles {
   std::vector<TileAddress> tiles;
-  std::size_t drawn = 0;      ///< tiles[0 .. drawn) are drawn
-  std::size_t nearDrawn = 0;  ///< tiles[0 .. nearDrawn) with the frame's camera, the rest of the drawn with distantCamera
+  std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
+  /// tiles[0 .. nearDrawn) are drawn with the frame's camera, tiles[nearDrawn .. drawn) with
+  /// distantCamera (without the pyramid: all of them, nearDrawn == drawn).
+  std::size_t nearDrawn = 0;
   /// To the horizon only: the camera of the distant layer, and what selectLevels reported
   /// (triangles drawn in both layers, largest error, culled).
   std::optional<CameraView> distantCamera;
