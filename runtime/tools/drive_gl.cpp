@@ -78,8 +78,9 @@ std::string DriveGl::deviceLine() const {
   return {};
 }
 
-ErrorList DriveGl::draw(const CameraView&, const DriveGlMeshes&, const DriveGlMeshes&, const CameraView*, std::span<const RenderLine>, const Enu&, double,
-                        const ShadingOptions&, const ViewDeformation*, FrameBuffers&) {
+ErrorList DriveGl::draw(const CameraView&, const DriveGlMeshes&, const DriveGlMeshes&, const CameraView*,
+                        std::span<const RenderLine>, const Enu&, double, const ShadingOptions&, const ViewDeformation*,
+                        FrameBuffers&) {
   ErrorList e;
   e.addError("this build has no GL renderer");
   return e;

@@ -62,8 +62,8 @@ class DriveGl {
   /// measureRouteVisibility reads it as it reads the CPU's. Errors: GL errors, a viewport the GL
   /// cannot hold, packDeformation's (gl_renderer.h); `out` is then cleared.
   ErrorList draw(const CameraView& camera, const DriveGlMeshes& near, const DriveGlMeshes& distant,
-                 const CameraView* distantCamera, std::span<const RenderLine> lines, const Enu& car,
-                 double headingRad, const ShadingOptions& shading, const ViewDeformation* field, FrameBuffers& out);
+                 const CameraView* distantCamera, std::span<const RenderLine> lines, const Enu& car, double headingRad,
+                 const ShadingOptions& shading, const ViewDeformation* field, FrameBuffers& out);
 
  private:
   struct State;

@@ -71,7 +71,7 @@ json visibilityJson(const ViewFrame& v) {
 // The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not;
 // for the GL renderer undeformed, with the field it applies: drive_gl.h).
 struct ViewScene {
-  DriveGlMeshes near, distant;  // the frame's own layer, and (to the horizon) the distant one
+  DriveGlMeshes near, distant;                // the frame's own layer, and (to the horizon) the distant one
   const CameraView* distantCamera = nullptr;  // the distant layer's (FrameTiles::distantCamera)
   std::vector<RenderLine> lines;
   Enu car;
@@ -787,45 +787,44 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     brief.tilesComplete = tilesComplete;
     briefs.push_back(brief);
     json frameJson = visibilityJson(main);
-    frameJson.update(json{{"index", fi},
-                          {"time_s", frame.timeS},
-                          {"distance_m", frame.distanceM},
-                          {"tiles_complete", tilesComplete},
-                          {"timings_ms",
-                           {{"cull", cullMs},
-                            {"decode_wait", waitMs},
-                            {"render", perspective.renderMs + deformed.renderMs},
-                            {"metrics", perspective.metricsMs + deformed.metricsMs},
-                            {"write_png", writeMs}}},
-                          {"camera",
-                           {{"frame",
-                             "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
-                             "space; screen pixels x right, y down"},
-                            {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
-                            {"view", matrixJson(view.view)},
-                            {"projection", matrixJson(view.projection)},
-                            {"viewport", {0, 0, view.width, view.height}}}},
-                          {"tiles_drawn", visible.size()},
-                          {"coarse_tiles_drawn", coarseDrawn},
-                          {"triangles_drawn", trianglesDrawn},
-                          {"skirt_triangles_drawn", skirtTriangles},
-                          {"distant_tiles_drawn", distantLayer.size()},
-                          {"distant_tiles_in_field", distantInField},
-                          {"selection",
-                           wanted.selection
-                               ? json{{"triangles", wanted.selection->triangles},
-                                      {"level_zero_area_triangles", wanted.selection->levelZeroAreaTriangles},
-                                      {"largest_pixel_error", wanted.selection->largestPixelError},
-                                      {"culled", wanted.selection->culled}}
-                               : json(nullptr)},
-                          {"tile_names",
-                           [&] {
-                             json names = json::array();
-                             for (const auto& tile : visible) names.push_back(tileName(tile->address));
-                             return names;
-                           }()},
-                          {"missing_tiles", missing},
-                          {"errors", got.errors.errors}});
+    frameJson.update(json{
+        {"index", fi},
+        {"time_s", frame.timeS},
+        {"distance_m", frame.distanceM},
+        {"tiles_complete", tilesComplete},
+        {"timings_ms",
+         {{"cull", cullMs},
+          {"decode_wait", waitMs},
+          {"render", perspective.renderMs + deformed.renderMs},
+          {"metrics", perspective.metricsMs + deformed.metricsMs},
+          {"write_png", writeMs}}},
+        {"camera",
+         {{"frame",
+           "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
+           "space; screen pixels x right, y down"},
+          {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
+          {"view", matrixJson(view.view)},
+          {"projection", matrixJson(view.projection)},
+          {"viewport", {0, 0, view.width, view.height}}}},
+        {"tiles_drawn", visible.size()},
+        {"coarse_tiles_drawn", coarseDrawn},
+        {"triangles_drawn", trianglesDrawn},
+        {"skirt_triangles_drawn", skirtTriangles},
+        {"distant_tiles_drawn", distantLayer.size()},
+        {"distant_tiles_in_field", distantInField},
+        {"selection", wanted.selection ? json{{"triangles", wanted.selection->triangles},
+                                              {"level_zero_area_triangles", wanted.selection->levelZeroAreaTriangles},
+                                              {"largest_pixel_error", wanted.selection->largestPixelError},
+                                              {"culled", wanted.selection->culled}}
+                                       : json(nullptr)},
+        {"tile_names",
+         [&] {
+           json names = json::array();
+           for (const auto& tile : visible) names.push_back(tileName(tile->address));
+           return names;
+         }()},
+        {"missing_tiles", missing},
+        {"errors", got.errors.errors}});
     if (wantPerspective) {
       frameJson["perspective"] = visibilityJson(perspective);
       frameJson["perspective"]["timings_ms"] = {{"render", perspective.renderMs}, {"metrics", perspective.metricsMs}};

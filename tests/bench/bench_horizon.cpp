@@ -128,7 +128,9 @@ std::size_t holes(const Image& a, const Image& reference, const Rgb8& sky) {
   return n;
 }
 
-double maxOf(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
+double maxOf(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+}
 double meanOf(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
@@ -144,13 +146,20 @@ int main(int argc, char** argv) {
   LevelSelectionOptions budgets;  // the pyramid's: HorizonOptions' defaults unless given
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--tiles") dir = argv[i + 1];
-    else if (a == "--tilt") tilt = std::atof(argv[i + 1]);
-    else if (a == "--horizon-m") horizonM = std::atof(argv[i + 1]);
-    else if (a == "--stride") stride = std::max(1, std::atoi(argv[i + 1]));
-    else if (a == "--passes") passes = std::max(1, std::atoi(argv[i + 1]));
-    else if (a == "--pixel-error") budgets.maxPixelError = std::atof(argv[i + 1]);
-    else if (a == "--max-triangles") budgets.maxTriangles = static_cast<std::size_t>(std::atof(argv[i + 1]));
+    if (a == "--tiles")
+      dir = argv[i + 1];
+    else if (a == "--tilt")
+      tilt = std::atof(argv[i + 1]);
+    else if (a == "--horizon-m")
+      horizonM = std::atof(argv[i + 1]);
+    else if (a == "--stride")
+      stride = std::max(1, std::atoi(argv[i + 1]));
+    else if (a == "--passes")
+      passes = std::max(1, std::atoi(argv[i + 1]));
+    else if (a == "--pixel-error")
+      budgets.maxPixelError = std::atof(argv[i + 1]);
+    else if (a == "--max-triangles")
+      budgets.maxTriangles = static_cast<std::size_t>(std::atof(argv[i + 1]));
     else {
       std::fprintf(stderr, "bench_horizon: unknown option %s\n", a.c_str());
       return 2;
@@ -172,7 +181,8 @@ int main(int argc, char** argv) {
   TileStream& stream = **opened.value;
   const TilesetInfo& tileset = stream.tileset();
   const auto graph = fetchRoutingGraph(dir);
-  const auto route = graph.ok() ? findRoute(*graph.value, kFromNode, kToNode) : Result<Route>::failure(graph.errors.joinedErrors());
+  const auto route =
+      graph.ok() ? findRoute(*graph.value, kFromNode, kToNode) : Result<Route>::failure(graph.errors.joinedErrors());
   if (!route.ok()) {
     std::fprintf(stderr, "bench_horizon: route 1: %s\n", route.errors.joinedErrors().c_str());
     return 1;
@@ -208,7 +218,8 @@ int main(int argc, char** argv) {
         horizon.levels.maxPixelError = 0;
         horizon.levels.maxTriangles = std::numeric_limits<std::size_t>::max();
       }
-      frame[c] = sceneOf(frameTiles(tileset, *camera.value, df.car, kRadiusM, 0, horizon), tiles, stream, configs[c].skirts);
+      frame[c] =
+          sceneOf(frameTiles(tileset, *camera.value, df.car, kRadiusM, 0, horizon), tiles, stream, configs[c].skirts);
     }
     scenes.push_back(std::move(frame));
   }
@@ -246,21 +257,24 @@ int main(int argc, char** argv) {
       passMedians[c].push_back(median(ms));
     }
 
-  std::printf("bench_horizon: route 1, %zu frames (every %d-th at 10 fps), tilt %.0f deg, %d x %d px, horizon %.0f km, "
-              "pyramid %.1f px within %zu triangles, reference renderer, thread CPU ms\n",
-              frames, stride, tilt, cameraOptions.width, cameraOptions.height, horizonM / 1000, budgets.maxPixelError,
-              budgets.maxTriangles);
+  std::printf(
+      "bench_horizon: route 1, %zu frames (every %d-th at 10 fps), tilt %.0f deg, %d x %d px, horizon %.0f km, "
+      "pyramid %.1f px within %zu triangles, reference renderer, thread CPU ms\n",
+      frames, stride, tilt, cameraOptions.width, cameraOptions.height, horizonM / 1000, budgets.maxPixelError,
+      budgets.maxTriangles);
   std::printf("%-8s %12s %12s %9s %9s %10s %10s %10s %10s %10s %10s\n", "config", "tri_median", "tri_max", "MB_max",
               "sky_mean", "holes_mean", "holes_max", "fresh_med", "fresh_best", "warm_best", "warm_med");
   for (std::size_t c = 0; c < kConfigs; ++c) {
     std::printf("%-8s %12.0f %12.0f %9.1f %9.0f %10.1f %10.0f %10.1f %10.1f %10.1f %10.1f\n", configs[c].name,
-                median(triangles[c]), maxOf(triangles[c]), maxOf(megabytes[c]), meanOf(sky[c]), meanOf(holesVsLevel0[c]),
-                maxOf(holesVsLevel0[c]), median(freshMs[c]), *std::min_element(freshMs[c].begin(), freshMs[c].end()),
+                median(triangles[c]), maxOf(triangles[c]), maxOf(megabytes[c]), meanOf(sky[c]),
+                meanOf(holesVsLevel0[c]), maxOf(holesVsLevel0[c]), median(freshMs[c]),
+                *std::min_element(freshMs[c].begin(), freshMs[c].end()),
                 *std::min_element(passMedians[c].begin(), passMedians[c].end()), median(passMedians[c]));
   }
-  std::printf("(sky: pixels of the sky colour per frame; holes: pixels that are sky here and terrain in level0; "
-              "fresh: this process's first render of each frame, median and best over frames; warm: the best and "
-              "the median of %d passes' medians)\n",
-              passes);
+  std::printf(
+      "(sky: pixels of the sky colour per frame; holes: pixels that are sky here and terrain in level0; "
+      "fresh: this process's first render of each frame, median and best over frames; warm: the best and "
+      "the median of %d passes' medians)\n",
+      passes);
   return 0;
 }

@@ -152,7 +152,8 @@ std::map<std::pair<int, int>, int> coverage(const std::vector<TileAddress>& tile
 }
 
 std::vector<TileAddress> sortedTiles(std::vector<TileAddress> v) {
-  std::sort(v.begin(), v.end(), [](TileAddress a, TileAddress b) { return std::tuple(a.level, a.y, a.x) < std::tuple(b.level, b.y, b.x); });
+  std::sort(v.begin(), v.end(),
+            [](TileAddress a, TileAddress b) { return std::tuple(a.level, a.y, a.x) < std::tuple(b.level, b.y, b.x); });
   return v;
 }
 
@@ -168,7 +169,8 @@ TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
   o.centre = {3000, 3000, 0};
   o.levelZeroRadiusM = 1;
   const LevelSelection s = selectLevels(ts, cam, o);
-  const std::vector<TileAddress> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
+  const std::vector<TileAddress> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0},
+                                             {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
   EXPECT_EQ(sortedTiles(s.tiles), expected);
   EXPECT_EQ(s.triangles, 4u * 100000 + 3u * 30000);
   EXPECT_EQ(s.levelZeroAreaTriangles, s.triangles);  // nothing beyond the area could be refined
@@ -181,7 +183,9 @@ TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
   const LevelSelection one = selectLevels(ts, cam, o);
   EXPECT_EQ(one.triangles, 760'000u);
   EXPECT_EQ(one.levelZeroAreaTriangles, 490'000u);
-  EXPECT_EQ(sortedTiles(one.tiles), (std::vector<TileAddress>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 2, 0}, {1, 2, 0}, {1, 3, 0}, {1, 0, 1}, {1, 1, 1}}));
+  EXPECT_EQ(sortedTiles(one.tiles),
+            (std::vector<TileAddress>{
+                {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 2, 0}, {1, 2, 0}, {1, 3, 0}, {1, 0, 1}, {1, 1, 1}}));
 
   EXPECT_LE(one.triangles, o.maxTriangles);
   for (const auto& [leaf, count] : coverage(one.tiles)) EXPECT_EQ(count, 1) << leaf.first << "," << leaf.second;
@@ -221,7 +225,8 @@ TEST(LevelSelection, TheFrameToTheHorizonDrawsLevelZeroNearTheCarAndCoarseTilesB
   EXPECT_EQ(f.drawn, 7u);
   EXPECT_EQ(f.tiles.size(), 7u);  // the deformation's tile is drawn already
   // Level 0 nearest first (ties by address), then the coarse tiles by row and column.
-  EXPECT_EQ(f.tiles, (std::vector<TileAddress>{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}}));
+  EXPECT_EQ(f.tiles,
+            (std::vector<TileAddress>{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}}));
   EXPECT_EQ(f.selection->triangles, 490'000u);
   // The same frame without the pyramid draws level 0 within the radius only, and the level-0
   // tiles it draws are the pyramid frame's first ones.
@@ -250,5 +255,4 @@ TEST(LevelSelection, InTheLevelZeroAreaTilesOutsideTheFrustumAreNotDrawn) {
     EXPECT_GE(a.x, 1) << "a tile behind the eye was drawn";
   }
   EXPECT_GT(f.selection->culled, 0u);
-
 }

@@ -137,7 +137,8 @@ struct DistantLayer {
 /// The near meshes are in front of the distant ones wherever both cover a pixel (the area they
 /// cover holds the eye). Same scratch memory as renderTerrain.
 CLEARROUTE_RENDER_EXPORT void renderTerrain(const CameraView& camera, std::span<const RenderMesh> meshes,
-                                            const DistantLayer& distant, FrameBuffers& frame, const ShadingOptions& shading);
+                                            const DistantLayer& distant, FrameBuffers& frame,
+                                            const ShadingOptions& shading);
 
 /// A point drawn on the terrain (a draped route or road) is tested against the depth buffer with
 /// a bias of depthBiasM metres plus this many pixels' worth of the terrain's eye-depth change per

@@ -35,12 +35,12 @@
 // back in TileRequestResult::errors and the tile in `missing`.
 #pragma once
 
-#include <clearroute/stream_export.h>
 #include <clearroute/fetch.h>
 #include <clearroute/geodesy.h>
 #include <clearroute/level_selection.h>
 #include <clearroute/projection.h>
 #include <clearroute/result.h>
+#include <clearroute/stream_export.h>
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
 

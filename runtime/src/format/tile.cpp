@@ -392,11 +392,13 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
   if (box)
     for (std::size_t k = 3; k < 12; ++k) largestHalf = std::max(largestHalf, std::abs((*box)[k]));
   const Bounds skirt = boundsOf(box, largestHalf);
-  const char* skirtWhere = box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
+  const char* skirtWhere =
+      box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
   for (std::size_t v = 0; v < tile.skirt.positions.size() / 3; ++v)
     if (!checkPoint(&tile.skirt.positions[v * 3], skirt, "skirt vertex " + std::to_string(v), skirtWhere, errors))
       return false;
-  if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) || !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
+  if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) ||
+      !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
     return false;
   for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
     if (!checkPoint(l.position.data(), overlay, "terrain landmark " + std::to_string(l.id), overlayWhere, errors))
@@ -444,8 +446,8 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
 bool decodeSurface(const json& doc, std::span<const std::uint8_t> bin, const json& prim, int formatVersion,
                    TileSurface& out, ErrorList& errors) {
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"),
-                                          bin, errors);
+  const auto compressed =
+      bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), bin, errors);
   if (errors.hasErrors()) return false;
 
   draco::DecoderBuffer buffer;
@@ -473,9 +475,8 @@ bool decodeSurface(const json& doc, std::span<const std::uint8_t> bin, const jso
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
     std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, bin,
-                      jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, uv,
-                      errors))
+    if (!readAccessor(doc, bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16,
+                      2, uv, errors))
       return false;
     if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
       errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
@@ -503,7 +504,8 @@ bool decodeSurface(const json& doc, std::span<const std::uint8_t> bin, const jso
   return true;
 }
 
-void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds, Result<TileMesh>& result) {
+void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBoxInFrame>& bounds,
+                Result<TileMesh>& result) {
   auto glb = parseGlb(bytes);
   if (!glb.ok()) {
     result.errors.merge(glb.errors);

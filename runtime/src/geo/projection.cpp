@@ -78,7 +78,8 @@ Mat4 perspective(double fovyDeg, double aspect, double nearM, double farM) {
 
 std::optional<std::array<double, 2>> perspectiveDepthRange(const CameraView& camera) {
   const Mat4& m = camera.projection;
-  if (m[11] != -1 || m[15] != 0 || m[3] != 0 || m[7] != 0 || !(m[10] - 1 != 0) || !(m[10] + 1 != 0)) return std::nullopt;
+  if (m[11] != -1 || m[15] != 0 || m[3] != 0 || m[7] != 0 || !(m[10] - 1 != 0) || !(m[10] + 1 != 0))
+    return std::nullopt;
   const double nearM = m[14] / (m[10] - 1), farM = m[14] / (m[10] + 1);
   if (!(nearM > 0) || !(farM > nearM) || !std::isfinite(farM)) return std::nullopt;
   return std::array<double, 2>{nearM, farM};

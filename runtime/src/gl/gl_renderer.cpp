@@ -824,35 +824,35 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   glUniform1i(s.tTexture, kTextureUnit);
   glUniform3ui(s.tBaseColor, shading.baseColor[0], shading.baseColor[1], shading.baseColor[2]);
   auto drawMeshes = [&](std::span<const GlMesh> meshes, const Culling& culling) {
-  for (const GlMesh& mesh : meshes) {
-    const MeshEntry* e = s.meshFor(mesh, errors);
-    if (e == nullptr) return false;
-    if (e->indexCount == 0) continue;
-    glUniform1i(s.tShaded, e->hasNormals && ambient < 1 ? 1 : 0);
-    glUniform1i(s.tTextured, e->textured ? 1 : 0);
-    glUniform2i(s.tTextureSize, e->textureWidth, e->textureHeight);
-    glActiveTexture(GL_TEXTURE0 + kTextureUnit);
-    glBindTexture(GL_TEXTURE_2D, e->texture);
-    glBindVertexArray(e->vao);
-    // Consecutive runs on screen go in one call; triangles keep their order (ties: the first drawn).
-    std::size_t first = 0, count = 0;
-    auto flush = [&] {
-      if (count > 0)
-        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
-                       reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
-      count = 0;
-    };
-    for (const Run& run : e->runs) {
-      if (culling.culled(run)) {
-        flush();
-        continue;
+    for (const GlMesh& mesh : meshes) {
+      const MeshEntry* e = s.meshFor(mesh, errors);
+      if (e == nullptr) return false;
+      if (e->indexCount == 0) continue;
+      glUniform1i(s.tShaded, e->hasNormals && ambient < 1 ? 1 : 0);
+      glUniform1i(s.tTextured, e->textured ? 1 : 0);
+      glUniform2i(s.tTextureSize, e->textureWidth, e->textureHeight);
+      glActiveTexture(GL_TEXTURE0 + kTextureUnit);
+      glBindTexture(GL_TEXTURE_2D, e->texture);
+      glBindVertexArray(e->vao);
+      // Consecutive runs on screen go in one call; triangles keep their order (ties: the first drawn).
+      std::size_t first = 0, count = 0;
+      auto flush = [&] {
+        if (count > 0)
+          glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
+                         reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
+        count = 0;
+      };
+      for (const Run& run : e->runs) {
+        if (culling.culled(run)) {
+          flush();
+          continue;
+        }
+        if (count == 0) first = run.firstIndex;
+        count += run.indexCount;
       }
-      if (count == 0) first = run.firstIndex;
-      count += run.indexCount;
+      flush();
     }
-    flush();
-  }
-  return true;
+    return true;
   };
   // The distant layer first, with its own depth range and no field; then the depth (and its
   // bits for the read-back) cleared for the frame's own meshes.

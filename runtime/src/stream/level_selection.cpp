@@ -115,8 +115,9 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
     std::size_t added = 0;
     for (const TilesetTile* ch : children) added += static_cast<std::size_t>(ch->triangles);
     const std::size_t after = out.triangles - static_cast<std::size_t>(c.tile->triangles) + added;
-    const bool refine = c.levelZero || (c.pixelError > options.maxPixelError &&
-                                        !(after > options.maxTriangles && added > static_cast<std::size_t>(c.tile->triangles)));
+    const bool refine =
+        c.levelZero || (c.pixelError > options.maxPixelError &&
+                        !(after > options.maxTriangles && added > static_cast<std::size_t>(c.tile->triangles)));
     if (!refine || !complete || children.empty()) {
       kept.push_back(c.tile);
       out.largestPixelError = std::max(out.largestPixelError, c.pixelError);
