@@ -215,12 +215,6 @@ struct HostPass {
   int keyframes = 0, errors = 0;
 };
 
-double mean(const std::vector<double>& v) {
-  double sum = 0;
-  for (double x : v) sum += x;
-  return v.empty() ? 0 : sum / static_cast<double>(v.size());
-}
-
 double p90(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[std::min(v.size() - 1, v.size() * 9 / 10)];

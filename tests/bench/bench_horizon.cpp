@@ -128,14 +128,7 @@ std::size_t holes(const Image& a, const Image& reference, const Rgb8& sky) {
   return n;
 }
 
-double maxOf(const std::vector<double>& v) {
-  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
-}
-double meanOf(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0 : s / static_cast<double>(v.size());
-}
+double maxOf(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
 
 }  // namespace
 
@@ -266,8 +259,8 @@ int main(int argc, char** argv) {
               "sky_mean", "holes_mean", "holes_max", "fresh_med", "fresh_best", "warm_best", "warm_med");
   for (std::size_t c = 0; c < kConfigs; ++c) {
     std::printf("%-8s %12.0f %12.0f %9.1f %9.0f %10.1f %10.0f %10.1f %10.1f %10.1f %10.1f\n", configs[c].name,
-                median(triangles[c]), maxOf(triangles[c]), maxOf(megabytes[c]), meanOf(sky[c]),
-                meanOf(holesVsLevel0[c]), maxOf(holesVsLevel0[c]), median(freshMs[c]),
+                median(triangles[c]), maxOf(triangles[c]), maxOf(megabytes[c]), mean(sky[c]),
+                mean(holesVsLevel0[c]), maxOf(holesVsLevel0[c]), median(freshMs[c]),
                 *std::min_element(freshMs[c].begin(), freshMs[c].end()),
                 *std::min_element(passMedians[c].begin(), passMedians[c].end()), median(passMedians[c]));
   }

@@ -157,17 +157,26 @@ std::vector<TileAddress> sortedTiles(std::vector<TileAddress> v) {
   return v;
 }
 
+// 0.5 px within a bound that alone allows only the root (see BudgetsBoundTheSelection), and a
+// level-0 area of 1 m around (3 km, 3 km), under the eye of lowCamera().
+LevelSelectionOptions levelZeroAtTheEye() {
+  LevelSelectionOptions o{0.5, 50'000};
+  o.centre = {3000, 3000, 0};
+  o.levelZeroRadiusM = 1;
+  return o;
+}
+
+// Low over the south-west corner, looking north-east across the whole square.
+CameraView lowCamera() { return camera({3000, 3000, 800}, {40000, 40000, 0}); }
+
 }  // namespace
 
 TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
   const TilesetInfo ts = pyramid();
-  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
-  // A bound that alone allows only the root (see BudgetsBoundTheSelection); a 1 m level-0 area
-  // around (3 km, 3 km) forces the chain root -> (0, 0, 1) -> (0, 0, 0). What the refinements
+  const CameraView cam = lowCamera();
+  // The level-0 area forces the chain root -> (0, 0, 1) -> (0, 0, 0). What the refinements
   // bring in beside it stays as it is: three level-1 tiles and (0, 0, 1)'s other three children.
-  LevelSelectionOptions o{0.5, 50'000};
-  o.centre = {3000, 3000, 0};
-  o.levelZeroRadiusM = 1;
+  LevelSelectionOptions o = levelZeroAtTheEye();
   const LevelSelection s = selectLevels(ts, cam, o);
   const std::vector<TileAddress> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0},
                                              {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
@@ -193,10 +202,8 @@ TEST(LevelSelection, TheLevelZeroAreaIsFullDetailWhateverTheBounds) {
 
 TEST(LevelSelection, NothingIsDrawnBeyondTheHorizonDistance) {
   const TilesetInfo ts = pyramid();
-  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
-  LevelSelectionOptions o{0.5, 50'000};
-  o.centre = {3000, 3000, 0};
-  o.levelZeroRadiusM = 1;
+  const CameraView cam = lowCamera();
+  LevelSelectionOptions o = levelZeroAtTheEye();
   // Plan distances from (3 km, 3 km): level-1 tiles (1, 0) and (0, 1) at 22.6 km, (1, 1) at
   // 32.0 km; the level-0 tiles of (0, 0, 1) within 13.9 km.
   o.maxDistanceM = 25'000;
@@ -213,7 +220,7 @@ TEST(LevelSelection, NothingIsDrawnBeyondTheHorizonDistance) {
 TEST(LevelSelection, TheFrameToTheHorizonDrawsLevelZeroNearTheCarAndCoarseTilesBeyond) {
   const TilesetInfo ts = pyramid();
   const Enu car{3000, 3000, 0};
-  const CameraView cam = camera({3000, 3000, 800}, {40000, 40000, 0});
+  const CameraView cam = lowCamera();
   HorizonOptions horizon;
   horizon.horizonM = 1e6;
   horizon.levels.maxPixelError = 0.5;

@@ -17,4 +17,11 @@ inline double median(std::vector<double> v) {
   return *mid;
 }
 
+/// The arithmetic mean of `v`, in the values' own units; 0 for an empty vector.
+inline double mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0 : sum / static_cast<double>(v.size());
+}
+
 }  // namespace clearroute
