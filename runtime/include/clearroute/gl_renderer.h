@@ -84,11 +84,6 @@ struct GlMesh {
 /// One frame's scene, in original (undeformed) world coordinates except `placedLines`.
 struct GlScene {
   std::span<const GlMesh> meshes;
-  /// The distant layer of a view to the horizon (render.h's DistantLayer): drawn first with
-  /// `distantCamera` (the frame's camera with its own depth range) and no field, then the depth
-  /// is cleared for `meshes`. Ignored without a camera or with another viewport.
-  std::span<const GlMesh> distantMeshes;
-  const CameraView* distantCamera = nullptr;
   /// Lines on the original terrain (roads): every point goes through the field as deformPoint.
   std::span<const RenderLine> lines;
   /// Lines already where they are drawn, drawn after `lines`: the field does not move them (a
@@ -97,6 +92,11 @@ struct GlScene {
   bool drawCar = true;
   Enu car;                   ///< the car's original position, ENU metres: the wedge's centroid goes through the field
   double carHeadingRad = 0;  ///< camera.h's heading convention
+  /// The distant layer of a view to the horizon (render.h's DistantLayer): drawn first with
+  /// `distantCamera` (the frame's camera with its own depth range) and no field, then the depth
+  /// is cleared for `meshes`. Ignored without a camera or with another viewport.
+  std::span<const GlMesh> distantMeshes;
+  const CameraView* distantCamera = nullptr;
 };
 
 /// What a draw call reads back. Without colour, FrameBuffers::color keeps its size but not its
