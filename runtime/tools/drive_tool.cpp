@@ -466,11 +466,16 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     auto t = Clock::now();
     const FrameTiles wanted = frameTiles(tileset, view, frame.car, o.viewRadiusM,
                                          wantDeformed ? occlusionFree->wantedRadiusM() : 0, o.horizon);
-    std::set<std::string> drawn, distantLayer;
-    for (std::size_t k = 0; k < wanted.drawn; ++k) {
-      drawn.insert(tileName(wanted.tiles[k]));
-      if (k >= wanted.nearDrawn) distantLayer.insert(tileName(wanted.tiles[k]));
+    // Drawn, in the distant layer, and what the deformation works on: the near layer and the
+    // deformation's area, as without the pyramid.
+    std::set<std::string> drawn, distantLayer, forView;
+    for (std::size_t k = 0; k < wanted.tiles.size(); ++k) {
+      const std::string name = tileName(wanted.tiles[k]);
+      if (k < wanted.drawn) drawn.insert(name);
+      (k >= wanted.nearDrawn && k < wanted.drawn ? distantLayer : forView).insert(name);
     }
+    if (wantDeformed && wanted.nearDrawn < wanted.drawn)
+      for (const TileAddress& a : tilesAround(tileset, frame.car, occlusionFree->wantedRadiusM())) forView.insert(tileName(a));
     const CameraView* distantCamera = wanted.distantCamera ? &*wanted.distantCamera : nullptr;
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
@@ -483,12 +488,12 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     if (firstError.empty() && got.errors.hasErrors()) firstError = got.errors.errors.front();
     const bool tilesComplete = got.missing.empty();
     framesWithMissing += tilesComplete ? 0 : 1;
-    // The drawn tiles (level 0 and, to the horizon, coarse ones) and the level-0 tiles the
-    // deformation and the roads work on (coarse tiles carry no landmarks or roads).
-    std::vector<std::shared_ptr<const TileMesh>> visible, levelZero;
+    // The drawn tiles (level 0 and, to the horizon, coarse ones), the tiles the deformation works
+    // on, and the drawn level-0 tiles whose roads are drawn (coarse tiles carry no landmarks or roads).
+    std::vector<std::shared_ptr<const TileMesh>> visible, viewTiles;
     std::size_t coarseDrawn = 0, trianglesDrawn = 0, skirtTriangles = 0, distantInField = 0;
     for (const auto& tile : got.tiles) {
-      if (tile->address.level == 0) levelZero.push_back(tile);
+      if (forView.contains(tileName(tile->address))) viewTiles.push_back(tile);
       if (drawn.count(tileName(tile->address)) == 0) continue;
       visible.push_back(tile);
       coarseDrawn += tile->address.level > 0 ? 1 : 0;
@@ -576,7 +581,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
 
     // Terrain vertices tracked for the jitter metric: on screen, within the deformation radius.
     std::vector<Enu> tracked;
-    for (const auto& tile : visible)
+    for (const auto& tile : visibleLevelZero)
       for (std::size_t v = 0; v < tile->vertexCount(); v += static_cast<std::size_t>(std::max(1, o.jitterStride))) {
         const Enu p{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]};
         if (std::hypot(p.e - frame.car.e, p.n - frame.car.n) > o.deform.selection.region.radiusM) continue;
@@ -616,7 +621,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       input.speedMps = o.drive.speedKmh / 3.6;
       input.camera = view;
       input.car = frame.car;
-      input.tiles = levelZero;
+      input.tiles = viewTiles;
       input.tilesComplete = got.missing.empty();
       const ViewUpdate update = occlusionFree->update(input);
       deformErrors += static_cast<int>(update.errors.errors.size());

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <optional>
 #include <random>
+#include <tuple>
 #include <vector>
 
 using namespace clearroute;
@@ -788,4 +789,60 @@ TEST(RenderTerrain, ClustersGiveBitIdenticalFrames) {
     for (float d : a.depth) drawn += d < 1.0f;
   }
   EXPECT_GT(drawn, 10000);
+}
+
+TEST(RenderTerrain, TheDistantLayerFillsTheSkyAndLeavesTheNearFrameAsItIs) {
+  // The near layer: a 1 km ground square around the eye, inside the frame camera's far plane
+  // (1.5 km). The distant layer: ground from 2 km to 60 km north, beyond it.
+  OwnedMesh nearGround, farGround;
+  for (const auto& [m, n0, n1] : {std::tuple{&nearGround, -500.0, 500.0}, std::tuple{&farGround, 2000.0, 60000.0}}) {
+    const double w = n1 - n0;
+    m->vertex(-w, n0, 0);
+    m->vertex(w, n0, 0);
+    m->vertex(w, n1, 0);
+    m->vertex(-w, n1, 0);
+    m->tri(0, 1, 2);
+    m->tri(0, 2, 3);
+  }
+  // 300 m up: the near ground fills the view from 26.6 degrees below the horizontal down, the
+  // distant ground lies between 8.5 and 0.3 degrees below it (about 22 rows).
+  const CameraView cam = makeCamera({0, -100, 300}, {0, 1000, 0}, {0, 0, 1}, 45, 160, 120, 1, 1500);
+  const CameraView distant = withDepthRange(cam, 1000, 100000);
+  const auto range = perspectiveDepthRange(distant);
+  ASSERT_TRUE(range.has_value());
+  EXPECT_NEAR((*range)[0], 1000, 1e-6);
+  EXPECT_NEAR((*range)[1], 100000, 1e-3);
+  EXPECT_NEAR((*perspectiveDepthRange(cam))[1], 1500, 1e-9);
+  for (const Enu p : {Enu{0, 200, 0}, Enu{300, 30000, 50}}) {  // the same pixels, other depths
+    const ScreenPoint a = projectToScreen(cam, p), b = projectToScreen(distant, p);
+    EXPECT_NEAR(a.x, b.x, 1e-9);
+    EXPECT_NEAR(a.y, b.y, 1e-9);
+  }
+  EXPECT_EQ(withDepthRange(cam, 10, 5).projection, cam.projection);  // planes out of order: unchanged
+
+  ShadingOptions shading;
+  shading.ambient = 1;  // unshaded: every drawn pixel is baseColor
+  const RenderMesh nearMesh = nearGround.view(), farMesh = farGround.view();
+  FrameBuffers plain, layered, clipped;
+  renderTerrain(cam, std::span(&nearMesh, 1), plain, shading);
+  renderTerrain(cam, std::span(&nearMesh, 1), DistantLayer{distant, std::span(&farMesh, 1)}, layered, shading);
+  renderTerrain(cam, std::span(&farMesh, 1), clipped, shading);
+  EXPECT_EQ(std::count(clipped.depth.begin(), clipped.depth.end(), 1.0f), static_cast<long>(clipped.depth.size()))
+      << "the frame camera alone clips the distant ground";
+  int nearPixels = 0, filled = 0;
+  for (std::size_t p = 0; p < plain.depth.size(); ++p) {
+    const bool sky = plain.depth[p] == 1.0f;
+    if (!sky) {
+      ++nearPixels;
+      EXPECT_EQ(layered.depth[p], plain.depth[p]) << p;
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(layered.color.rgb[3 * p + k], plain.color.rgb[3 * p + k]) << p;
+      continue;
+    }
+    EXPECT_EQ(layered.depth[p], 1.0f) << "the distant layer leaves no depth";
+    const bool ground = layered.color.rgb[3 * p] == shading.baseColor[0] && layered.color.rgb[3 * p + 1] == shading.baseColor[1] &&
+                        layered.color.rgb[3 * p + 2] == shading.baseColor[2];
+    filled += ground ? 1 : 0;
+  }
+  EXPECT_GT(nearPixels, 160 * 20);
+  EXPECT_GT(filled, 160 * 15);
 }
