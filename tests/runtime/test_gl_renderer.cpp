@@ -412,3 +412,38 @@ TEST(GlRenderer, ReportsItsDevice) {
 }
 
 }  // namespace
+
+// The distant layer (GlScene::distantMeshes, render.h's DistantLayer): ground beyond the frame
+// camera's far plane drawn with its own depth range, then the near ground over it with the depth
+// cleared; as the CPU renderer draws it, and the depth read back is the near layer's alone.
+TEST(GlRenderer, TheDistantLayerIsDrawnAsTheCpuDrawsIt) {
+  CLEARROUTE_REQUIRE_GL();
+  const auto flat = [](double, double) { return 0.0; };
+  const auto level = [](double, double) { return std::pair{0.0, 0.0}; };
+  const OwnedMesh nearGround = terrain(8, 1000, flat, level);  // 500 m around the origin
+  OwnedMesh farGround = terrain(8, 58000, flat, level);        // moved to 2 .. 60 km north
+  for (std::size_t k = 1; k < farGround.positions.size(); k += 3) farGround.positions[k] += 31000;
+  CameraView c;
+  c.eye = {0, -100, 300};
+  c.view = lookAt(c.eye, {0, 1000, 0}, {0, 0, 1});
+  c.projection = perspective(45, 160.0 / 120.0, 1, 1500);
+  c.width = 160;
+  c.height = 120;
+  const CameraView distant = withDepthRange(c, 1000, 100000);
+  ShadingOptions shading;
+  shading.ambient = 1;
+  const RenderMesh nearMesh = nearGround.view(nullptr), farMesh = farGround.view(nullptr);
+  FrameBuffers cpu, gl, glNear;
+  renderTerrain(c, {&nearMesh, 1}, DistantLayer{distant, {&farMesh, 1}}, cpu, shading);
+  const GlMesh nearGl{11, nearMesh}, farGl{12, farMesh};
+  GlScene scene = meshesOnly({&nearGl, 1});
+  ASSERT_FALSE(test::glRenderer()->draw(c, scene, shading, nullptr, glNear).hasErrors());
+  scene.distantMeshes = {&farGl, 1};
+  scene.distantCamera = &distant;
+  ASSERT_FALSE(test::glRenderer()->draw(c, scene, shading, nullptr, gl).hasErrors());
+  // The distant ground shows (about 22 rows between 8.5 and 0.3 degrees below the horizontal).
+  EXPECT_GT(countColor(gl.color, shading.baseColor), countColor(glNear.color, shading.baseColor) + 160 * 15);
+  EXPECT_LT(difference(cpu.color, gl.color, 0).share, 0.002);
+  ASSERT_EQ(gl.depth.size(), glNear.depth.size());
+  EXPECT_EQ(gl.depth, glNear.depth) << "the depth read back is the near layer's";
+}

@@ -95,7 +95,7 @@ struct GlScene {
   /// The distant layer of a view to the horizon (render.h's DistantLayer): drawn first with
   /// `distantCamera` (the frame's camera with its own depth range) and no field, then the depth
   /// is cleared for `meshes`. Ignored without a camera or with another viewport.
-  std::span<const GlMesh> distantMeshes;
+  std::span<const GlMesh> distantMeshes{};
   const CameraView* distantCamera = nullptr;
 };
 
