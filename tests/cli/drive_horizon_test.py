@@ -6,7 +6,8 @@ usage: drive_horizon_test.py DRIVE_EXE TILESET_DIR ROUTES_JSON SCRATCH
 
 Route 1 (Encamp to Port d'Envalira) at one frame every 5 s, --mode both, the camera tilted 20
 degrees (the lowest tilt, where the horizon is in view), with and without --horizon-m 100000:
-  1. both drives run and exit 0, with no tile missing or rejected;
+  1. both drives run and exit 0, with no tile missing or rejected, the tile cache within its
+     budget (the default 64 MiB) with coarse tiles in it;
   2. the near layer of every frame (the tiles it draws with the frame's camera) is the drive
      without the pyramid's drawn tiles, in the same order, and every frame's route visibility, in
      both views, and the summaries' are the same to the bit;
@@ -69,10 +70,17 @@ def main() -> int:
         elif m["summary"]["frames_with_missing_tiles"] or m["summary"]["tile_errors"]:
             problems.append(f"{name}: {m['summary']['frames_with_missing_tiles']} frames with missing tiles, "
                             f"{m['summary']['tile_errors']} tile errors")
-    checks["both drives run"] = problems
+        elif m["cache"]["peak_bytes"] > m["cache"]["budget_bytes"]:
+            problems.append(f"{name}: the cache held {m['cache']['peak_bytes']} bytes, over its budget of "
+                            f"{m['cache']['budget_bytes']}")
+    checks["both drives run, the cache within its budget"] = problems
     if problems:
         return report(checks)
     print(run.stdout.strip())
+    c = horizon["cache"]
+    print(f"cache to the horizon: peak {c['peak_bytes'] / 2**20:.1f} of {c['budget_bytes'] / 2**20:.0f} MiB, "
+          f"{c['misses']} loads, {c['evictions']} evictions (without: {base['cache']['misses']} loads, "
+          f"{base['cache']['evictions']} evictions)")
 
     problems = []
     if len(base["frames"]) != len(horizon["frames"]):
