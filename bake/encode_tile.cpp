@@ -486,10 +486,15 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   }
   surface.primitive["extensions"]["CESIUM_tile_edges"] = edges;
   json primitives = json::array({surface.primitive});
+  std::size_t skirtVertices = 0, skirtTriangles = 0;
   if (encoding.skirtDepthM > 0) {
     const TileGeometry skirt = makeSkirt(geometry, lattice, encoding.skirtDepthM);
-    if (!skirt.indices.empty())
-      primitives.push_back(encodePrimitive(appender, doc, skirt, lattice.stepM, encoding, 1, tile).primitive);
+    if (!skirt.indices.empty()) {
+      EncodedPrimitive wall = encodePrimitive(appender, doc, skirt, lattice.stepM, encoding, 1, tile);
+      skirtVertices = wall.positions.size() / 3;
+      skirtTriangles = wall.faces;
+      primitives.push_back(std::move(wall.primitive));
+    }
   }
   doc["meshes"] = {{{"name", "terrain"}, {"primitives", primitives}}};
   OverlayAccessors overlayAccessors(appender, !draco, lattice.stepM, tile);
@@ -505,6 +510,8 @@ EncodedTile encodeTile(const TileGeometry& geometry, std::span<const std::uint8_
   out.glb = composeGlb(doc.dump(), bin);
   out.vertices = surface.positions.size() / 3;
   out.triangles = surface.faces;
+  out.skirtVertices = skirtVertices;
+  out.skirtTriangles = skirtTriangles;
   out.bounds = tileBounds(surface.positions, lattice.enu);
   return out;
 }

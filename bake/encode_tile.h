@@ -100,6 +100,7 @@ struct EncodedTile {
   std::vector<std::uint8_t> glb;
   TileBounds bounds;  ///< of the decoded positions
   std::size_t vertices = 0, triangles = 0;
+  std::size_t skirtVertices = 0, skirtTriangles = 0;  ///< its skirt's (primitive 1), 0 without one
 };
 
 /// The format_version a tile of `codec` is written with: 4 for Draco (readers of version 4 read

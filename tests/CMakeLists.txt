@@ -147,10 +147,12 @@ add_test(NAME andorra_threejs_render
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/render_tile.mjs ${ANDORRA_OUT}/tiles/0/29_367.glb
                  ${CLEARROUTE_TEST_SCRATCH}/andorra_0_29_367.png --min-coverage 0.15)
 # What viewers draw of a tile (three.js and CesiumJS, from straight above): roads continuous over
-# their terrain, no landmarks (tests/js/roads_continuous.mjs; docs/design/viewer-display.md).
+# their terrain, no landmarks (tests/js/roads_continuous.mjs; docs/design/viewer-display.md). At
+# least 89 % of the road pixels (tile 0/29_367: 91.3 % in three.js, 89.8 % in CesiumJS; without
+# the display lift about a third).
 add_test(NAME andorra_viewers_roads
          COMMAND ${_needs_andorra} ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/js/roads_continuous.mjs ${ANDORRA_OUT}
-                 tiles/0/29_367.glb --screenshots ${CLEARROUTE_TEST_SCRATCH}/andorra_viewers)
+                 tiles/0/29_367.glb --min-fraction 0.89 --screenshots ${CLEARROUTE_TEST_SCRATCH}/andorra_viewers)
 set_tests_properties(andorra_viewers_roads PROPERTIES TIMEOUT 400)
 set_tests_properties(andorra_gltf_validator andorra_tileset_schema andorra_threejs_render andorra_viewers_roads
                      PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
@@ -280,6 +282,13 @@ add_test(NAME andorra_drive
          COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_test.py $<TARGET_FILE:clearroute-drive> ${ANDORRA_OUT}
                  ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive)
 set_tests_properties(andorra_drive PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77)
+# clearroute-drive --horizon-m on Andorra route 1: the near layer and the route visibility are the
+# drive's without the pyramid, coarse tiles beyond, the triangle bound (tests/cli/drive_horizon_test.py).
+add_test(NAME andorra_drive_horizon
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/drive_horizon_test.py $<TARGET_FILE:clearroute-drive>
+                 ${ANDORRA_OUT} ${ANDORRA_ROUTES} ${CLEARROUTE_TEST_SCRATCH}/drive_horizon)
+set_tests_properties(andorra_drive_horizon PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 1800)
 # Culling cost per frame against the tileset's size (tile_index.h): 63, 3,519 and 200,000 tiles.
 add_executable(bench_cull bench/bench_cull.cpp)
 target_link_libraries(bench_cull PRIVATE clearroute::runtime clearroute_test_tiles)
@@ -322,6 +331,12 @@ add_executable(bench_drive_render bench/bench_drive_render.cpp)
 target_link_libraries(bench_drive_render PRIVATE clearroute_render clearroute::stream benchmark::benchmark)
 target_compile_definitions(bench_drive_render PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
 clearroute_set_warnings(bench_drive_render)
+
+# --- the navigation view to the horizon with the pyramid (tests/bench/bench_horizon.cpp) ---
+add_executable(bench_horizon bench/bench_horizon.cpp)
+target_link_libraries(bench_horizon PRIVATE clearroute_render clearroute::stream)
+target_compile_definitions(bench_horizon PRIVATE CLEARROUTE_TEST_SCRATCH="${CLEARROUTE_TEST_SCRATCH}")
+clearroute_set_warnings(bench_horizon)
 
 # --- variational panorama solver (Degener & Klein 2009; panorama.h) ---
 clearroute_add_gtest(test_panorama runtime/test_panorama.cpp LIBS clearroute_panorama clearroute_render)

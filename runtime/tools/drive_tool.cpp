@@ -71,11 +71,23 @@ json visibilityJson(const ViewFrame& v) {
 // The scene of one view: the terrain meshes and the lines, in world coordinates (deformed or not;
 // for the GL renderer undeformed, with the field it applies: drive_gl.h).
 struct ViewScene {
-  std::vector<RenderMesh> meshes;
+  DriveGlMeshes near, distant;                // the frame's own layer, and (to the horizon) the distant one
+  const CameraView* distantCamera = nullptr;  // the distant layer's (FrameTiles::distantCamera)
   std::vector<RenderLine> lines;
   Enu car;
-  std::span<const std::shared_ptr<const TileMesh>> tiles;  // meshes[k] is tiles[k]'s (the GL cache keys)
-  const ViewDeformation* field = nullptr;                  // GL: applied by the vertex shader
+  const ViewDeformation* field = nullptr;  // GL: applied by the vertex shader
+
+  // A tile's surface drawn at `positions`, and a coarse tile's skirt at `skirtPositions`, in the
+  // near or the distant layer.
+  void addTile(const TileMesh& tile, RenderMesh surface, std::span<const float> skirtPositions, bool inDistantLayer) {
+    DriveGlMeshes& layer = inDistantLayer ? distant : near;
+    layer.meshes.push_back(surface);
+    layer.keys.push_back(glMeshKey(tile.address));
+    if (tile.skirt.indices.empty()) return;
+    layer.meshes.push_back(
+        {skirtPositions, tile.skirt.normals, tile.skirt.texcoords, tile.skirt.indices, surface.texture, nullptr});
+    layer.keys.push_back(glMeshKey(tile.address, true));
+  }
 };
 
 // Whether the terrain covers any pixel. Scanned from the bottom row up: in a navigation view the
@@ -95,10 +107,12 @@ ViewFrame renderView(const CameraView& view, const ViewScene& scene, const Route
   ViewFrame out;
   auto t = Clock::now();
   if (gl != nullptr)  // the GL renderer draws the lines and the car too, without depth writes
-    out.errors =
-        gl->draw(view, scene.tiles, scene.meshes, scene.lines, scene.car, headingRad, shading, scene.field, buffers);
+    out.errors = gl->draw(view, scene.near, scene.distant, scene.distantCamera, scene.lines, scene.car, headingRad,
+                          shading, scene.field, buffers);
+  else if (scene.distantCamera != nullptr)
+    renderTerrain(view, scene.near.meshes, DistantLayer{*scene.distantCamera, scene.distant.meshes}, buffers, shading);
   else
-    renderTerrain(view, scene.meshes, buffers, shading);
+    renderTerrain(view, scene.near.meshes, buffers, shading);
   out.renderMs = msSince(t);
   t = Clock::now();
   out.terrainDrawn = drewTerrain(buffers);
@@ -389,8 +403,9 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     occlusionFree = std::move(*created.value);
   }
 
-  std::map<std::pair<int, int>, const std::array<double, 12>*> boxes;  // tile address -> bounding box, ENU
-  for (const TilesetTile& t : tileset.tiles) boxes[{t.address.x, t.address.y}] = &t.box;
+  std::map<std::string, const std::array<double, 12>*> boxes;  // tile name (every level) -> bounding box, ENU
+  for (const auto* list : {&tileset.tiles, &tileset.coarseTiles})
+    for (const TilesetTile& t : *list) boxes[tileName(t.address)] = &t.box;
 
   std::error_code ec;
   std::filesystem::create_directories(o.outDir / "frames", ec);
@@ -449,10 +464,19 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     // cull: the tiles near the car in view, and for the deformation those within its radius;
     // prefetch those along the next stretch of the route.
     auto t = Clock::now();
-    const FrameTiles wanted =
-        frameTiles(tileset, view, frame.car, o.viewRadiusM, wantDeformed ? occlusionFree->wantedRadiusM() : 0);
-    std::set<std::pair<int, int>> drawn;
-    for (std::size_t k = 0; k < wanted.drawn; ++k) drawn.insert({wanted.tiles[k].x, wanted.tiles[k].y});
+    const FrameTiles wanted = frameTiles(tileset, view, frame.car, o.viewRadiusM,
+                                         wantDeformed ? occlusionFree->wantedRadiusM() : 0, o.horizon);
+    // Drawn, in the distant layer, and what the deformation works on: the near layer and the
+    // deformation's area, as without the pyramid.
+    std::set<std::string> drawn, distantLayer, forView;
+    for (std::size_t k = 0; k < wanted.tiles.size(); ++k) {
+      const std::string name = tileName(wanted.tiles[k]);
+      if (k < wanted.drawn) drawn.insert(name);
+      (k >= wanted.nearDrawn && k < wanted.drawn ? distantLayer : forView).insert(name);
+    }
+    if (wantDeformed && wanted.nearDrawn < wanted.drawn)
+      for (const TileAddress& a : tilesAround(tileset, frame.car, occlusionFree->wantedRadiusM())) forView.insert(tileName(a));
+    const CameraView* distantCamera = wanted.distantCamera ? &*wanted.distantCamera : nullptr;
     const auto ahead = routeSlice(route, frame.distanceM, frame.distanceM + o.prefetchAheadM);
     if (!ahead.empty()) stream.prefetch(tilesAlong(tileset, ahead, o.prefetchRadiusM));
     const double cullMs = msSince(t);
@@ -464,10 +488,21 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     if (firstError.empty() && got.errors.hasErrors()) firstError = got.errors.errors.front();
     const bool tilesComplete = got.missing.empty();
     framesWithMissing += tilesComplete ? 0 : 1;
-    std::vector<std::shared_ptr<const TileMesh>> visible;
+    // The drawn tiles (level 0 and, to the horizon, coarse ones), the tiles the deformation works
+    // on, and the drawn level-0 tiles whose roads are drawn (coarse tiles carry no landmarks or roads).
+    std::vector<std::shared_ptr<const TileMesh>> visible, viewTiles;
+    std::size_t coarseDrawn = 0, trianglesDrawn = 0, skirtTriangles = 0, distantInField = 0;
     for (const auto& tile : got.tiles) {
-      if (drawn.count({tile->address.x, tile->address.y}) != 0) visible.push_back(tile);
+      if (forView.contains(tileName(tile->address))) viewTiles.push_back(tile);
+      if (drawn.count(tileName(tile->address)) == 0) continue;
+      visible.push_back(tile);
+      coarseDrawn += tile->address.level > 0 ? 1 : 0;
+      trianglesDrawn += tile->triangleCount();
+      skirtTriangles += tile->skirt.indices.size() / 6;  // both windings kept: one wall triangle each
     }
+    std::vector<std::shared_ptr<const TileMesh>> visibleLevelZero;
+    for (const auto& tile : visible)
+      if (tile->address.level == 0) visibleLevelZero.push_back(tile);
 
     // Textures and triangle clusters (render.h) of the drawn tiles, made once while they stay in
     // view, and kept in place meanwhile (the GL renderer's cache knows a mesh's texture by its
@@ -493,6 +528,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       return RenderMesh{positions,   tile.normals, tile.texcoords, tile.indices, texture.width > 0 ? &texture : nullptr,
                         meshClusters};
     };
+    auto inDistantLayer = [&](const TileMesh& tile) { return distantLayer.contains(tileName(tile.address)); };
+    auto addUndeformed = [&](ViewScene& scene, const TileMesh& tile) {
+      scene.addTile(tile, meshOf(tile, tile.positions), tile.skirt.positions, inDistantLayer(tile));
+    };
 
     // Degener & Klein's variational solver on this frame, to compare (DriveSolver::Variational).
     json variationalJson;
@@ -503,7 +542,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       vin.headingRad = frame.headingRad;
       vin.route = &route;
       vin.carDistanceM = frame.distanceM;
-      vin.tiles = visible;
+      vin.tiles = visibleLevelZero;
       vin.textures = &textures;
       vin.tileset = &tileset;
       vin.visibility = o.visibility;
@@ -542,7 +581,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
 
     // Terrain vertices tracked for the jitter metric: on screen, within the deformation radius.
     std::vector<Enu> tracked;
-    for (const auto& tile : visible)
+    for (const auto& tile : visibleLevelZero)
       for (std::size_t v = 0; v < tile->vertexCount(); v += static_cast<std::size_t>(std::max(1, o.jitterStride))) {
         const Enu p{tile->positions[3 * v], tile->positions[3 * v + 1], tile->positions[3 * v + 2]};
         if (std::hypot(p.e - frame.car.e, p.n - frame.car.n) > o.deform.selection.region.radiusM) continue;
@@ -554,10 +593,10 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     ViewFrame perspective;
     if (wantPerspective) {
       ViewScene scene;
-      for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-      scene.lines = driveLines(visible, route, frame.distanceM, o.visibility);
+      for (const auto& tile : visible) addUndeformed(scene, *tile);
+      scene.distantCamera = distantCamera;
+      scene.lines = driveLines(visibleLevelZero, route, frame.distanceM, o.visibility);
       scene.car = frame.car;
-      scene.tiles = visible;
       perspective = renderView(view, scene, route, frame.distanceM, frame.headingRad, o.visibility, shading,
                                perspectiveBuffers, o.writeFrames && o.annotateFrames ? &perspectiveSamples : nullptr, gl);
       if (perspective.errors.hasErrors())
@@ -582,7 +621,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       input.speedMps = o.drive.speedKmh / 3.6;
       input.camera = view;
       input.car = frame.car;
-      input.tiles = got.tiles;
+      input.tiles = viewTiles;
       input.tilesComplete = got.missing.empty();
       const ViewUpdate update = occlusionFree->update(input);
       deformErrors += static_cast<int>(update.errors.errors.size());
@@ -603,33 +642,40 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
       ViewScene scene;
       const bool glbDue = o.exportGlbEvery > 0 && fi % o.exportGlbEvery == 0;
       std::map<std::string, std::vector<float>> keepXyz;
+      // Every tile of the near layer the field reaches is deformed. The distant layer lies beyond
+      // the level-0 area, which covers the field: drawn as it is (and counted if it is not).
+      auto deformInto = [&](const std::string& key, std::span<const float> positions) -> std::span<const float> {
+        std::vector<float> xyz = std::move(deformedXyz[key]);
+        xyz.resize(positions.size());
+        deformPositions(*field, positions, xyz);
+        return keepXyz[key] = std::move(xyz);
+      };
       for (const auto& tile : visible) {
         const std::string key = tileName(tile->address);
-        const auto box = boxes.find({tile->address.x, tile->address.y});
-        if (!field || (gl != nullptr && !glbDue) || box == boxes.end() ||
-            !boxTouchesField(*box->second, field->flattening)) {
-          scene.meshes.push_back(meshOf(*tile, tile->positions));
+        const auto box = boxes.find(key);
+        const bool touches = field && box != boxes.end() && boxTouchesField(*box->second, field->flattening);
+        if (inDistantLayer(*tile)) distantInField += touches ? 1 : 0;
+        if (!touches || inDistantLayer(*tile) || (gl != nullptr && !glbDue)) {
+          addUndeformed(scene, *tile);
           continue;
         }
-        std::vector<float> xyz = std::move(deformedXyz[key]);
-        xyz.resize(tile->positions.size());
-        deformPositions(*field, tile->positions, xyz);
-        auto& stored = keepXyz[key] = std::move(xyz);
-        scene.meshes.push_back(meshOf(*tile, stored));
+        scene.addTile(*tile, meshOf(*tile, deformInto(key, tile->positions)),
+                      deformInto(key + " skirt", tile->skirt.positions), false);
       }
       deformedXyz = std::move(keepXyz);
       if (gl != nullptr) {  // the original meshes, the field for the shader
-        scene.meshes.clear();
-        for (const auto& tile : visible) scene.meshes.push_back(meshOf(*tile, tile->positions));
-        scene.tiles = visible;
+        scene.near = {};
+        scene.distant = {};
+        for (const auto& tile : visible) addUndeformed(scene, *tile);
         scene.field = field ? &*field : nullptr;
       }
+      scene.distantCamera = distantCamera;
       deformedRoute = route;
       if (field)
         for (Enu& p : deformedRoute.points) p = occlusionFree->deformDraped(p);
       PointMap map;
       if (field && gl == nullptr) map = [&](const Enu& p, bool) { return deformPoint(*field, p); };
-      scene.lines = driveLines(visible, deformedRoute, frame.distanceM, o.visibility, map);
+      scene.lines = driveLines(visibleLevelZero, deformedRoute, frame.distanceM, o.visibility, map);
       scene.car = field && gl == nullptr ? deformPoint(*field, frame.car) : frame.car;
       stage["mba_eval"] = msSince(t);
 
@@ -686,7 +732,7 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
                         .car = frame.car,
                         .headingRad = frame.headingRad,
                         .camera = view,
-                        .tiles = visible,
+                        .tiles = visibleLevelZero,
                         .field = field ? &*field : nullptr,
                         .placedRoute = wantDeformed ? &deformedRoute : nullptr};
       if (const ErrorList e = web->addFrame(wf); e.hasErrors()) return fail(e.joinedErrors());
@@ -746,33 +792,44 @@ Result<DriveSummary> runDrive(const DriveToolOptions& o, DriveGl* gl) {
     brief.tilesComplete = tilesComplete;
     briefs.push_back(brief);
     json frameJson = visibilityJson(main);
-    frameJson.update(json{{"index", fi},
-                          {"time_s", frame.timeS},
-                          {"distance_m", frame.distanceM},
-                          {"tiles_complete", tilesComplete},
-                          {"timings_ms",
-                           {{"cull", cullMs},
-                            {"decode_wait", waitMs},
-                            {"render", perspective.renderMs + deformed.renderMs},
-                            {"metrics", perspective.metricsMs + deformed.metricsMs},
-                            {"write_png", writeMs}}},
-                          {"camera",
-                           {{"frame",
-                             "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
-                             "space; screen pixels x right, y down"},
-                            {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
-                            {"view", matrixJson(view.view)},
-                            {"projection", matrixJson(view.projection)},
-                            {"viewport", {0, 0, view.width, view.height}}}},
-                          {"tiles_drawn", visible.size()},
-                          {"tile_names",
-                           [&] {
-                             json names = json::array();
-                             for (const auto& tile : visible) names.push_back(tileName(tile->address));
-                             return names;
-                           }()},
-                          {"missing_tiles", missing},
-                          {"errors", got.errors.errors}});
+    frameJson.update(json{
+        {"index", fi},
+        {"time_s", frame.timeS},
+        {"distance_m", frame.distanceM},
+        {"tiles_complete", tilesComplete},
+        {"timings_ms",
+         {{"cull", cullMs},
+          {"decode_wait", waitMs},
+          {"render", perspective.renderMs + deformed.renderMs},
+          {"metrics", perspective.metricsMs + deformed.metricsMs},
+          {"write_png", writeMs}}},
+        {"camera",
+         {{"frame",
+           "tileset ENU (metres, z up); view and projection column-major, OpenGL clip "
+           "space; screen pixels x right, y down"},
+          {"eye", {view.eye[0], view.eye[1], view.eye[2]}},
+          {"view", matrixJson(view.view)},
+          {"projection", matrixJson(view.projection)},
+          {"viewport", {0, 0, view.width, view.height}}}},
+        {"tiles_drawn", visible.size()},
+        {"coarse_tiles_drawn", coarseDrawn},
+        {"triangles_drawn", trianglesDrawn},
+        {"skirt_triangles_drawn", skirtTriangles},
+        {"distant_tiles_drawn", distantLayer.size()},
+        {"distant_tiles_in_field", distantInField},
+        {"selection", wanted.selection ? json{{"triangles", wanted.selection->triangles},
+                                              {"level_zero_area_triangles", wanted.selection->levelZeroAreaTriangles},
+                                              {"largest_pixel_error", wanted.selection->largestPixelError},
+                                              {"culled", wanted.selection->culled}}
+                                       : json(nullptr)},
+        {"tile_names",
+         [&] {
+           json names = json::array();
+           for (const auto& tile : visible) names.push_back(tileName(tile->address));
+           return names;
+         }()},
+        {"missing_tiles", missing},
+        {"errors", got.errors.errors}});
     if (wantPerspective) {
       frameJson["perspective"] = visibilityJson(perspective);
       frameJson["perspective"]["timings_ms"] = {{"render", perspective.renderMs}, {"metrics", perspective.metricsMs}};

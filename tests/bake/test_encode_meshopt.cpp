@@ -331,7 +331,7 @@ TEST(EncodeMeshopt, BakeWithMeshoptDecodesToDracosGeometry) {
     bake::runBake(s);
     const auto tileset = parseTileset(test::readText(s.outDir / "tileset.json"));
     ASSERT_TRUE(tileset.ok()) << tileset.errors.joinedErrors();
-    EXPECT_EQ(tileset.value->formatVersion, codec == bake::TileCodec::Draco ? 3 : 4);
+    EXPECT_EQ(tileset.value->formatVersion, bake::tileFormatVersion(codec));
     auto tile = decodeTile(test::readBytes(s.outDir / "tiles" / "0" / "29_367.glb"));
     ASSERT_TRUE(tile.ok()) << tile.errors.joinedErrors();
     tiles.push_back(std::move(*tile.value));

@@ -69,8 +69,9 @@ struct GlDeviceInfo {
   bool software = false;                  ///< a software rasteriser (llvmpipe, softpipe, swrast)
 };
 
-/// The cache key of a baked tile's mesh (its address).
-CLEARROUTE_GL_EXPORT std::uint64_t glMeshKey(TileAddress address);
+/// The cache key of a baked tile's mesh: its address (every level), its surface or its skirt
+/// (TileMesh::skirt).
+CLEARROUTE_GL_EXPORT std::uint64_t glMeshKey(TileAddress address, bool skirt = false);
 
 /// A mesh to draw, with the key it is cached under: the same key must always name the same
 /// mesh (a tile address does); a key whose vertex or index count, data or texture changed is
@@ -91,6 +92,11 @@ struct GlScene {
   bool drawCar = true;
   Enu car;                   ///< the car's original position, ENU metres: the wedge's centroid goes through the field
   double carHeadingRad = 0;  ///< camera.h's heading convention
+  /// The distant layer of a view to the horizon (render.h's DistantLayer): drawn first with
+  /// `distantCamera` (the frame's camera with its own depth range) and no field, then the depth
+  /// is cleared for `meshes`. Ignored without a camera or with another viewport.
+  std::span<const GlMesh> distantMeshes{};
+  const CameraView* distantCamera = nullptr;
 };
 
 /// What a draw call reads back. Without colour, FrameBuffers::color keeps its size but not its

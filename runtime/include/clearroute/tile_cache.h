@@ -37,11 +37,12 @@
 // back in TileRequestResult::errors and the tile in `missing`.
 #pragma once
 
-#include <clearroute/stream_export.h>
 #include <clearroute/fetch.h>
 #include <clearroute/geodesy.h>
+#include <clearroute/level_selection.h>
 #include <clearroute/projection.h>
 #include <clearroute/result.h>
+#include <clearroute/stream_export.h>
 #include <clearroute/tile.h>
 #include <clearroute/tileset.h>
 
@@ -107,7 +108,8 @@ struct TileRequestResult {
   double waitMs = 0;
 };
 
-/// Decoded size of a tile as the cache counts it: positions, normals, uvs, indices, texture bytes,
+/// Decoded size of a tile as the cache counts it: positions, normals, uvs, indices (the surface's
+/// and a coarse tile's skirt's), texture bytes,
 /// landmarks, landmark links, roads and the bake id, in bytes (element sizes, not capacities).
 CLEARROUTE_STREAM_EXPORT std::size_t tileByteSize(const TileMesh& tile);
 
@@ -117,6 +119,9 @@ struct TileSizeCounts {
   std::size_t vertices = 0, indices = 0, textureBytes = 0, bakeIdBytes = 0;
   std::size_t terrainLandmarks = 0, roadLandmarks = 0, landmarkLinks = 0;
   std::size_t roadPieces = 0, roadPoints = 0;
+  /// A coarse tile's skirt as the reader keeps it (TileMesh::skirt): its vertices and triangles
+  /// as stored, which the reader keeps in both windings. 0 for level 0.
+  std::size_t skirtVertices = 0, skirtTriangles = 0;
 };
 CLEARROUTE_STREAM_EXPORT std::size_t tileByteSize(const TileSizeCounts& counts);
 
@@ -167,16 +172,51 @@ class CLEARROUTE_STREAM_EXPORT TileStream {
 /// with the tiles near the circle, not with the tileset.
 CLEARROUTE_STREAM_EXPORT std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& centre, double radiusM);
 
-/// The tiles one frame wants, in the order to acquire() them: first those it draws, whose box
-/// (TilesetTile::box) comes within drawRadiusM of the car in plan (metres) and lies at least partly
-/// in the camera's frustum (boxInView), nearest first; then the others within extraRadiusM of the
-/// car (the deformation's area, OcclusionFreeView::wantedRadiusM; <= 0: none), nearest first.
+/// The view to the horizon with the pyramid (frameTiles). Plain value.
+struct HorizonOptions {
+  /// Tiles whose box comes within this plan distance of the car are drawn, metres; beyond the
+  /// level-0 area coarser tiles are chosen by screen-space error within the triangle bound
+  /// (selectLevels, level_selection.h). Not above the draw radius (0): level 0 within the draw
+  /// radius only, no pyramid.
+  double horizonM = 0;
+  /// The screen-space error budget and the triangle bound (level_selection.h); frameTiles sets
+  /// their centre, levelZeroRadiusM and maxDistanceM.
+  LevelSelectionOptions levels;
+};
+
+/// The tiles one frame wants, in the order to acquire() them: first those it draws, then the
+/// others within extraRadiusM of the car (the deformation's area, OcclusionFreeView::wantedRadiusM;
+/// <= 0: none), level 0, nearest first.
+/// Drawn without the pyramid: the level-0 tiles whose box (TilesetTile::box) comes within
+/// drawRadiusM of the car in plan (metres) and lies at least partly in the camera's frustum
+/// (boxInView), nearest first.
+/// Drawn to the horizon (horizon.horizonM > drawRadiusM), in two layers. The near layer: the
+/// level-0 tiles in the frustum within R, the larger of drawRadiusM and extraRadiusM (the area
+/// the deformation and the route-visibility metric work on), drawn with the frame's camera; when
+/// drawRadiusM >= extraRadiusM these are the tiles drawn without the pyramid, in the same order,
+/// so the near layer's pixels and depth are the same. The distant layer: the rest of
+/// selectLevels' choice out to horizonM (coarser tiles by screen-space error within the triangle
+/// bound, and any level-0 tile beyond R), drawn first with `distantCamera`, the frame's camera
+/// with its own depth range (near plane half-way from the eye to R's edge, far plane at twice
+/// horizonM: withDepthRange, projection.h), so the distant terrain keeps its depth resolution
+/// and the near layer's depth buffer is the frame's own (render.h's DistantLayer). No tile with
+/// its ancestor, no holes; the distant layer's level-0 tiles nearest first, then its coarse
+/// ones (coarse first, then by row and column). Assumes a perspective camera whose eye lies
+/// within R of the car in plan (the navigation camera's 1 km). Pure.
 struct FrameTiles {
   std::vector<TileAddress> tiles;
   std::size_t drawn = 0;  ///< tiles[0 .. drawn) are drawn
+  /// tiles[0 .. nearDrawn) are drawn with the frame's camera, tiles[nearDrawn .. drawn) with
+  /// distantCamera (without the pyramid: all of them, nearDrawn == drawn).
+  std::size_t nearDrawn = 0;
+  /// To the horizon only: the camera of the distant layer, and what selectLevels reported
+  /// (triangles drawn in both layers, largest error, culled).
+  std::optional<CameraView> distantCamera;
+  std::optional<LevelSelection> selection;
 };
-CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
-                      double extraRadiusM);
+CLEARROUTE_STREAM_EXPORT FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car,
+                                               double drawRadiusM, double extraRadiusM,
+                                               const HorizonOptions& horizon = {});
 
 /// Level-0 tiles whose box comes within `radiusM` (plan distance, metres) of the polyline through `points`
 /// (ENU metres; one point is a circle), each once, in route order: by the first segment that

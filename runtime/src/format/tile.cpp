@@ -497,6 +497,19 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
   for (std::size_t v = 0; v < tile.vertexCount(); ++v)
     if (!checkPoint(&tile.positions[v * 3], terrain, "vertex " + std::to_string(v), terrainWhere, errors)) return false;
   if (!checkFinite(tile.normals, "NORMAL", errors) || !checkFinite(tile.texcoords, "TEXCOORD_0", errors)) return false;
+  // The skirt hangs below the edges: within the box grown by its largest half-extent.
+  double largestHalf = 0;
+  if (box)
+    for (std::size_t k = 3; k < 12; ++k) largestHalf = std::max(largestHalf, std::abs((*box)[k]));
+  const Bounds skirt = boundsOf(box, largestHalf);
+  const char* skirtWhere =
+      box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
+  for (std::size_t v = 0; v < tile.skirt.positions.size() / 3; ++v)
+    if (!checkPoint(&tile.skirt.positions[v * 3], skirt, "skirt vertex " + std::to_string(v), skirtWhere, errors))
+      return false;
+  if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) ||
+      !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
+    return false;
   for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
     if (!checkPoint(l.position.data(), overlay, "terrain landmark " + std::to_string(l.id), overlayWhere, errors))
       return false;
@@ -774,6 +787,27 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
   const bool decoded = draco ? decodeDracoTerrain(doc, glb.value->bin, prim, tile, result.errors)
                              : decodeMeshoptTerrain(doc, glb.value->bin, prim, tile, workspace, result.errors);
   if (!decoded || !checkTerrain(doc, prim, tile, result.errors)) return;
+  // A coarse tile's skirt (primitive 1), decoded and checked like the surface: the wall is
+  // double-sided, so its triangles are kept in both windings for renderers that cull back faces.
+  const auto& primitives = doc.at("meshes").at(0).at("primitives");
+  if (tile.address.level > 0 && primitives.size() > 1) {
+    const json& wall = primitives.at(1);
+    const bool dracoWall = wall.contains("extensions") && wall["extensions"].contains("KHR_draco_mesh_compression");
+    TileMesh skirt;
+    skirt.formatVersion = tile.formatVersion;
+    const bool ok = dracoWall ? decodeDracoTerrain(doc, glb.value->bin, wall, skirt, result.errors)
+                              : decodeMeshoptTerrain(doc, glb.value->bin, wall, skirt, workspace, result.errors);
+    if (!ok || !checkTerrain(doc, wall, skirt, result.errors)) return;
+    tile.skirt = {std::move(skirt.positions), std::move(skirt.normals), std::move(skirt.texcoords),
+                  std::move(skirt.indices)};
+    const std::size_t n = tile.skirt.indices.size();
+    tile.skirt.indices.resize(2 * n);
+    for (std::size_t k = 0; k < n; k += 3) {
+      tile.skirt.indices[n + k] = tile.skirt.indices[k];
+      tile.skirt.indices[n + k + 1] = tile.skirt.indices[k + 2];
+      tile.skirt.indices[n + k + 2] = tile.skirt.indices[k + 1];
+    }
+  }
 
   tile.texturePng.clear();
   if (doc.contains("images") && !doc["images"].empty()) {
@@ -794,6 +828,8 @@ template <typename Point, typename Vector>
 void forEachPoint(TileMesh& t, const Point& point, const Vector& vector) {
   for (std::size_t k = 0; k + 2 < t.positions.size(); k += 3) point(&t.positions[k]);
   for (std::size_t k = 0; k + 2 < t.normals.size(); k += 3) vector(&t.normals[k]);
+  for (std::size_t k = 0; k + 2 < t.skirt.positions.size(); k += 3) point(&t.skirt.positions[k]);
+  for (std::size_t k = 0; k + 2 < t.skirt.normals.size(); k += 3) vector(&t.skirt.normals[k]);
   for (auto& l : t.terrainLandmarks) point(l.position.data());
   for (auto& l : t.roadLandmarks) point(l.position.data());
   for (auto& r : t.roads)

@@ -281,8 +281,12 @@ struct Culling {
 
 }  // namespace
 
-std::uint64_t glMeshKey(TileAddress a) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 32) | static_cast<std::uint32_t>(a.y);
+// The skirt bit, then the level (5 bits: kMaxTileLevel is 24), then x and y, 29 bits each with
+// their sign, as the tile cache keys tiles.
+std::uint64_t glMeshKey(TileAddress a, bool skirt) {
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(skirt ? 1 : 0) << 63) | (static_cast<std::uint64_t>(a.level) << 58) |
+         ((static_cast<std::uint64_t>(a.x) & kMask) << 29) | (static_cast<std::uint64_t>(a.y) & kMask);
 }
 
 struct GlRenderer::State {
@@ -819,35 +823,54 @@ ErrorList GlRenderer::draw(const CameraView& camera, const GlScene& scene, const
   glUniform1f(s.tAmbient, static_cast<float>(ambient));
   glUniform1i(s.tTexture, kTextureUnit);
   glUniform3ui(s.tBaseColor, shading.baseColor[0], shading.baseColor[1], shading.baseColor[2]);
-  const Culling culling(camera, v, deformation);
-  for (const GlMesh& mesh : scene.meshes) {
-    const MeshEntry* e = s.meshFor(mesh, errors);
-    if (e == nullptr) return fail();
-    if (e->indexCount == 0) continue;
-    glUniform1i(s.tShaded, e->hasNormals && ambient < 1 ? 1 : 0);
-    glUniform1i(s.tTextured, e->textured ? 1 : 0);
-    glUniform2i(s.tTextureSize, e->textureWidth, e->textureHeight);
-    glActiveTexture(GL_TEXTURE0 + kTextureUnit);
-    glBindTexture(GL_TEXTURE_2D, e->texture);
-    glBindVertexArray(e->vao);
-    // Consecutive runs on screen go in one call; triangles keep their order (ties: the first drawn).
-    std::size_t first = 0, count = 0;
-    auto flush = [&] {
-      if (count > 0)
-        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
-                       reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
-      count = 0;
-    };
-    for (const Run& run : e->runs) {
-      if (culling.culled(run)) {
-        flush();
-        continue;
+  auto drawMeshes = [&](std::span<const GlMesh> meshes, const Culling& culling) {
+    for (const GlMesh& mesh : meshes) {
+      const MeshEntry* e = s.meshFor(mesh, errors);
+      if (e == nullptr) return false;
+      if (e->indexCount == 0) continue;
+      glUniform1i(s.tShaded, e->hasNormals && ambient < 1 ? 1 : 0);
+      glUniform1i(s.tTextured, e->textured ? 1 : 0);
+      glUniform2i(s.tTextureSize, e->textureWidth, e->textureHeight);
+      glActiveTexture(GL_TEXTURE0 + kTextureUnit);
+      glBindTexture(GL_TEXTURE_2D, e->texture);
+      glBindVertexArray(e->vao);
+      // Consecutive runs on screen go in one call; triangles keep their order (ties: the first drawn).
+      std::size_t first = 0, count = 0;
+      auto flush = [&] {
+        if (count > 0)
+          glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
+                         reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
+        count = 0;
+      };
+      for (const Run& run : e->runs) {
+        if (culling.culled(run)) {
+          flush();
+          continue;
+        }
+        if (count == 0) first = run.firstIndex;
+        count += run.indexCount;
       }
-      if (count == 0) first = run.firstIndex;
-      count += run.indexCount;
+      flush();
     }
-    flush();
+    return true;
+  };
+  // The distant layer first, with its own depth range and no field; then the depth (and its
+  // bits for the read-back) cleared for the frame's own meshes.
+  if (scene.distantCamera != nullptr && !scene.distantMeshes.empty() && scene.distantCamera->width == camera.width &&
+      scene.distantCamera->height == camera.height) {
+    const auto distant = packDeformation(*scene.distantCamera, nullptr);
+    if (!distant.ok()) {
+      errors.merge(distant.errors);
+      return fail();
+    }
+    s.terrainDeform.set(*distant.value);
+    if (!drawMeshes(scene.distantMeshes, Culling(*scene.distantCamera, *distant.value, nullptr))) return fail();
+    glClearBufferuiv(GL_COLOR, 1, farBits);
+    glClearBufferfv(GL_DEPTH, 0, &far);
+    s.terrainDeform.set(v);
   }
+  const Culling culling(camera, v, deformation);
+  if (!drawMeshes(scene.meshes, culling)) return fail();
   glBindVertexArray(0);
 
   // 2. Lines, over the terrain's colour, tested against its depth.

@@ -124,6 +124,7 @@ std::size_t tileByteSize(const TileSizeCounts& c) {
   std::size_t n = sizeof(TileMesh);
   n += c.vertices * 8 * sizeof(float);  // positions, normals, uvs
   n += c.indices * sizeof(std::uint32_t);
+  n += c.skirtVertices * 8 * sizeof(float) + c.skirtTriangles * 6 * sizeof(std::uint32_t);
   n += c.textureBytes + c.bakeIdBytes;
   n += c.terrainLandmarks * sizeof(TerrainLandmarkPoint);
   n += c.roadLandmarks * sizeof(RoadLandmarkPoint);
@@ -136,6 +137,8 @@ std::size_t tileByteSize(const TileMesh& t) {
   TileSizeCounts c;
   c.vertices = t.vertexCount();
   c.indices = t.indices.size();
+  c.skirtVertices = t.skirt.positions.size() / 3;
+  c.skirtTriangles = t.skirt.indices.size() / 6;  // kept in both windings
   c.textureBytes = t.texturePng.size();
   c.bakeIdBytes = t.bakeId.size();
   c.terrainLandmarks = t.terrainLandmarks.size();
@@ -528,10 +531,46 @@ std::vector<TileAddress> tilesAround(const TilesetInfo& tileset, const Enu& cent
 }
 
 FrameTiles frameTiles(const TilesetInfo& tileset, const CameraView& camera, const Enu& car, double drawRadiusM,
-                      double extraRadiusM) {
+                      double extraRadiusM, const HorizonOptions& horizon) {
   FrameTiles out;
-  for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
-    if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+  const auto range = perspectiveDepthRange(camera);
+  if (horizon.horizonM > drawRadiusM && range) {
+    const double levelZeroRadiusM = std::max(drawRadiusM, extraRadiusM);
+    const double farM = std::max((*range)[1], 2 * horizon.horizonM);
+    const double eyeToCarM = std::hypot(camera.eye[0] - car.e, camera.eye[1] - car.n);
+    out.distantCamera = withDepthRange(camera, std::max((*range)[0], 0.5 * (levelZeroRadiusM - eyeToCarM)), farM);
+    LevelSelectionOptions levels = horizon.levels;
+    levels.centre = car;
+    levels.levelZeroRadiusM = levelZeroRadiusM;
+    levels.maxDistanceM = horizon.horizonM;
+    LevelSelection selection = selectLevels(tileset, withDepthRange(camera, (*range)[0], farM), levels);
+    // The near layer: the selected level-0 tiles within R that the frame's own camera sees, nearest
+    // first, as without the pyramid; then the distant layer's level-0 tiles, nearest first, then
+    // its coarse ones as selected.
+    std::vector<std::pair<double, TileAddress>> nearTiles, distantLevelZero;
+    for (const TileAddress& a : selection.tiles) {
+      const std::int32_t i = a.level == 0 ? tileset.index.find(a) : -1;
+      if (i < 0 || static_cast<std::size_t>(i) >= tileset.index.rects.size()) continue;
+      const double d = pointRectDistance(car.e, car.n, tileset.index.rects[static_cast<std::size_t>(i)]);
+      const bool nearLayer = d <= levelZeroRadiusM && boxInView(camera, tileset.tiles[static_cast<std::size_t>(i)].box);
+      (nearLayer ? nearTiles : distantLevelZero).emplace_back(d, a);
+    }
+    const auto nearestFirst = [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first < b.first : addressLess(a.second, b.second);
+    };
+    std::sort(nearTiles.begin(), nearTiles.end(), nearestFirst);
+    std::sort(distantLevelZero.begin(), distantLevelZero.end(), nearestFirst);
+    for (const auto& z : nearTiles) out.tiles.push_back(z.second);
+    out.nearDrawn = out.tiles.size();
+    for (const auto& z : distantLevelZero) out.tiles.push_back(z.second);
+    for (const TileAddress& a : selection.tiles)
+      if (a.level > 0) out.tiles.push_back(a);
+    out.selection = std::move(selection);
+  } else {
+    for (const TilesetTile* t : tileEntriesAround(tileset, car, drawRadiusM))
+      if (boxInView(camera, t->box)) out.tiles.push_back(t->address);
+    out.nearDrawn = out.tiles.size();
+  }
   out.drawn = out.tiles.size();
   if (!(extraRadiusM > 0)) return out;
   for (const TilesetTile* t : tileEntriesAround(tileset, car, extraRadiusM)) {
