@@ -5,6 +5,7 @@
 #include <clearroute/camera.h>
 #include <clearroute/deform.h>
 #include <clearroute/drive.h>
+#include <clearroute/occlusion_free_view.h>
 #include <clearroute/render.h>
 #include <clearroute/visibility.h>
 
@@ -17,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -395,4 +397,36 @@ TEST(Deform, OptionsAreValidated) {
   auto empty = deformFrame(o, c, {0, 0, 0}, {}, {}, Route{}, 0);
   ASSERT_TRUE(empty.ok());
   for (double v : empty.value->field.control) EXPECT_EQ(v, 0);
+}
+
+// A frame long after the last (a paused drive, a clock jump) makes only its own window's
+// keyframes, as the first frame does, not every keyframe in between (fuzz_c_api found 8,940 made
+// in one update after a 2.5 h jump: tests/fuzz/regressions/c_api/time_jump_keyframes.bin).
+TEST(OcclusionFreeView, AFrameLongAfterTheLastMakesOnlyItsWindow) {
+  auto h = [](double, double n) { return 150 * std::exp(-0.5 * (n - 1300) * (n - 1300) / (150.0 * 150.0)); };
+  auto tile = std::make_shared<const TileMesh>(gridTile(-2000, -1000, 50, 81, h));
+  const std::vector<std::shared_ptr<const TileMesh>> tiles = {tile};
+  OcclusionFreeViewOptions options;
+  auto view = OcclusionFreeView::create(options, straightRoute(-200, 2800, h), {});
+  ASSERT_TRUE(view.ok()) << view.errors.joinedErrors();
+  auto frame = [&](double timeS) {
+    ViewFrameInput in;
+    in.timeS = timeS;
+    in.carDistanceM = 200;
+    in.car = {0, 0, h(0, 0)};
+    in.camera = navCamera(in.car, kPi / 2);
+    in.tiles = tiles;
+    return (*view.value)->update(in);
+  };
+  const ViewUpdate first = frame(0);
+  ASSERT_GT(first.keyframesMade, 0) << first.errors.joinedErrors();
+  const ViewUpdate later = frame(200);  // 200 keyframe intervals later (1 Hz)
+  EXPECT_FALSE(later.errors.hasErrors()) << later.errors.joinedErrors();
+  EXPECT_NE(later.deformation, nullptr);
+  EXPECT_GT(later.keyframesMade, 0);
+  EXPECT_LE(later.keyframesMade, first.keyframesMade + options.deform.temporalM);
+  // A time whose keyframe index would not fit an int is refused, not converted.
+  const ViewUpdate far = frame(1e300);
+  EXPECT_TRUE(far.errors.hasErrors());
+  EXPECT_EQ(far.deformation, nullptr);
 }

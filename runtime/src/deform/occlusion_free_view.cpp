@@ -246,6 +246,13 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
     }
     const int m = o.temporalM;
     const double position = (in.timeS - s.t0) / s.intervalS;
+    // Keyframe indices are ints: a frame a billion keyframe intervals from the first (years) is
+    // refused like a non-finite time, before the conversion would overflow.
+    if (!(std::abs(position) < 1e9)) {
+      out.errors.addError("view: the frame's time is too far from the first frame's");
+      s.haveDeformation = false;
+      return out;
+    }
     const int base = static_cast<int>(std::floor(position + 1e-9));
     const double phase = std::clamp(position - base, 0.0, std::nextafter(1.0, 0.0));
 
@@ -365,6 +372,13 @@ ViewUpdate OcclusionFreeView::update(const ViewFrameInput& in) {
         }
       s.provisional.clear();
       for (int k = std::max(firstFloor, base - m); k < s.nextFloor; ++k) makeFloor(k);
+    }
+    // A frame long after the last one (a paused drive, a clock jump) needs only the keyframes of
+    // its own window, as the first frame does: the ones in between would be made and dropped at
+    // once (8,940 of them after a 2.5 h jump that fuzz_c_api made: 14 s and 1.3 GB).
+    if (s.nextField < base - m) {
+      s.nextField = base - m;
+      s.nextFloor = std::max(s.nextFloor, s.nextField);
     }
     for (; s.nextField <= base + fieldLead && !pastEnd(s.nextField); ++s.nextField) {
       makeField(s.nextField);
