@@ -26,7 +26,7 @@ endfunction()
 clearroute_add_fuzzer(tile_reader fuzz_tile_reader.cpp LIBS clearroute::runtime nlohmann_json::nlohmann_json)
 clearroute_add_fuzzer(tileset_reader fuzz_tileset_reader.cpp LIBS clearroute::runtime)
 clearroute_add_fuzzer(routing_graph_reader fuzz_routing_graph_reader.cpp LIBS clearroute::runtime)
-clearroute_add_fuzzer(c_api fuzz_c_api.cpp LIBS clearroute::c)
+clearroute_add_fuzzer(c_api fuzz_c_api.cpp LIBS clearroute::c nlohmann_json::nlohmann_json)
 
 if(NOT CLEARROUTE_BUILD_FUZZERS)
   # The C API harness's tileset: the synthetic region, baked small (a fixture, no real data).

@@ -1,20 +1,30 @@
 // libFuzzer harness: the C API (clearroute.h) driven by a stream of calls decoded from the input,
 // as a careless or hostile head unit might make them: routes from input bytes (ENU and WGS84,
 // non-finite coordinates, any point count), updates with arbitrary frames and cameras (NaN, inf,
-// huge, zero and negative viewports), the field, deformations of arbitrary vertex counts (null
-// and aliased arrays), tiles by any index, views with arbitrary options, and tilesets whose
+// huge, zero and negative viewports), the field, deformations of up to 2,048 vertices (null and
+// aliased arrays), tiles by any index, views with arbitrary options, and tilesets whose
 // tileset.json is the input's bytes.
 //
-// The tileset is a small bake the set-up made (CLEARROUTE_FUZZ_TILESET: a directory; ctest's
-// fixture fuzz_c_api_tileset and scripts/fuzz make it from the synthetic region), opened once.
+// The tileset is a tiny bake the set-up made (CLEARROUTE_FUZZ_TILESET: a directory; ctest's
+// fixture fuzz_c_api_tileset and scripts/fuzz make it with make_c_api_tileset.py: two 800 m tiles
+// and their parent on the synthetic region's hairpins), opened once per process; ENU coordinates
+// in the input are offsets from the scene's centre. Frames (cr_view_update: keyframes and the
+// field) run in one input in 64, picked by a hash of the input (c_api_input.h), so that most
+// inputs are argument checks and cheap calls and the update and keyframe path runs on a tiny
+// scene.
 // Besides ASan and UBSan, it checks the header's contract: every status is a cr_status, a failed
 // call leaves a one-line message, a field's values lie in [0, 1], tile indices past the count
 // are CR_ERROR_ARGUMENT, and a frame's tiles have the arrays their counts promise.
+#include "c_api_input.h"
+
 #include <clearroute/clearroute.h>
+
+#include <nlohmann/json.hpp>
 
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -126,6 +136,27 @@ cr_tileset* sharedTileset() {
   return tileset;
 }
 
+// The centre of the baked box (tileset.json's bake bbox_deg) in the tileset's ENU frame, whose
+// origin is the DEM's centre, kilometres away: inputs' ENU positions are offsets from it, so that
+// they land in the scene. (0, 0, 0) when the tileset states no box.
+const std::array<double, 3>& sceneCentre() {
+  static const std::array<double, 3> centre = [] {
+    std::ifstream file(tilesetDir() / "tileset.json");
+    const auto doc = nlohmann::json::parse(file, nullptr, false);
+    const auto box = doc.is_discarded() ? nlohmann::json()
+                                        : doc.value("/extras/clearroute/bake/bbox_deg"_json_pointer, nlohmann::json());
+    std::array<double, 3> enu{0, 0, 0};
+    if (box.is_array() && box.size() == 4 &&
+        std::all_of(box.begin(), box.end(), [](const auto& v) { return v.is_number(); })) {
+      const double lon = (box[0].get<double>() + box[2].get<double>()) / 2;
+      const double lat = (box[1].get<double>() + box[3].get<double>()) / 2;
+      if (cr_tileset_to_enu(sharedTileset(), lon, lat, 0, enu.data()) != CR_OK) enu = {0, 0, 0};
+    }
+    return enu;
+  }();
+  return centre;
+}
+
 // A directory whose tiles/ and routing_graph.bin are the shared tileset's, for tileset.json
 // files made of input bytes.
 std::filesystem::path scratchTilesetName() {
@@ -150,8 +181,10 @@ const std::filesystem::path& scratchTilesetDir() {
 }
 
 constexpr std::size_t kMaxOps = 48;
-constexpr int kMaxUpdates = 6;
-constexpr std::size_t kMaxVertices = 20000;
+constexpr int kMaxUpdates = 3;  // in inputs that may run frames (c_api_input.h)
+// Deformations of up to this many vertices: the calls have no size-dependent path, and larger
+// arrays only cost the harness page faults (filling 20,000 took two thirds of its time).
+constexpr std::size_t kMaxVertices = 2048;
 
 void toEnu(const cr_tileset* tileset, Input& in) {
   const double lon = in.number(180);
@@ -166,9 +199,9 @@ void setRouteEnu(cr_view* view, Input& in) {
   std::vector<double> points(count * 3);
   for (std::size_t k = 0; k < count; ++k) {
     const bool edge = (in.byte() & 15) == 0;
-    // Within the tileset (its ENU origin is the grid centre), 0.5 m steps, +-16 km.
-    points[k * 3] = edge ? in.number(1e4) : static_cast<std::int16_t>(in.u16()) * 0.5;
-    points[k * 3 + 1] = edge ? in.number(1e4) : static_cast<std::int16_t>(in.u16()) * 0.5;
+    // Around the scene's centre, 0.5 m steps, +-16 km.
+    points[k * 3] = sceneCentre()[0] + (edge ? in.number(1e4) : static_cast<std::int16_t>(in.u16()) * 0.5);
+    points[k * 3 + 1] = sceneCentre()[1] + (edge ? in.number(1e4) : static_cast<std::int16_t>(in.u16()) * 0.5);
     points[k * 3 + 2] = (in.byte() & 1) ? std::numeric_limits<double>::quiet_NaN() : in.number(3000);
   }
   checked(cr_view_set_route_enu(view, count > 0 ? points.data() : nullptr, count));
@@ -233,8 +266,8 @@ void update(cr_view* view, Input& in, double& time) {
   cr_frame_result result{};
   const cr_status status = checked(cr_view_update(view, &frame, (in.byte() & 7) ? &result : nullptr));
   if (kVerbose)
-    std::fprintf(stderr, "  update at %.0f m: field %d, %zu tiles, %d keyframes\n", frame.car_distance_m,
-                 result.has_field, result.tiles, result.keyframes_made);
+    std::fprintf(stderr, "  update at %.0f m, %g s: field %d, %zu tiles, %d keyframes\n", frame.car_distance_m,
+                 frame.time_s, result.has_field, result.tiles, result.keyframes_made);
   if (status == CR_OK || status == CR_ERROR_DATA) {
     // The field: [0, 1] everywhere, as many values as it says.
     cr_field field;
@@ -253,7 +286,8 @@ void deform(const cr_view* view, Input& in) {
   if (flags & 1) {
     std::vector<float> xyz(count * 3);
     for (std::size_t k = 0; k < xyz.size(); ++k)
-      xyz[k] = static_cast<float>(base + step * static_cast<double>(k % 97) + static_cast<double>(k % 3) * 1000.0);
+      xyz[k] = static_cast<float>(sceneCentre()[k % 3] + base + step * static_cast<double>(k % 97) +
+                                  static_cast<double>(k % 3) * 1000.0);
     std::vector<float> out(count * 3);
     const float* src = (flags & 2) && count > 0 ? nullptr : xyz.data();
     float* dst = (flags & 4) ? xyz.data() : ((flags & 8) && count > 0 ? nullptr : out.data());
@@ -261,7 +295,7 @@ void deform(const cr_view* view, Input& in) {
   } else {
     std::vector<double> enu(count * 3);
     for (std::size_t k = 0; k < enu.size(); ++k)
-      enu[k] = base + step * static_cast<double>(k % 89) + static_cast<double>(k % 3) * 1000.0;
+      enu[k] = sceneCentre()[k % 3] + base + step * static_cast<double>(k % 89) + static_cast<double>(k % 3) * 1000.0;
     std::vector<double> out(count * 3);
     const double* src = (flags & 2) && count > 0 ? nullptr : enu.data();
     double* dst = (flags & 4) ? enu.data() : ((flags & 8) && count > 0 ? nullptr : out.data());
@@ -369,7 +403,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   cr_view* view = newView(tileset, in, (in.byte() & 3) == 0);
   if (view == nullptr) view = newView(tileset, in, false);
   double time = 0;
-  int updates = 0;
+  int updates = clearroute::fuzz::mayUpdate({data, size}) ? 0 : kMaxUpdates;
   for (std::size_t op = 0; op < kMaxOps && !in.empty(); ++op) {
     switch (in.byte() % 10) {
       case 0:

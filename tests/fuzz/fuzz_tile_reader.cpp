@@ -16,6 +16,8 @@
 #include <cstdint>
 #include <cstring>
 #include <random>
+#include <string>
+#include <string_view>
 #include <vector>
 
 namespace {
@@ -51,18 +53,49 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 #ifdef CLEARROUTE_LIBFUZZER
 extern "C" std::size_t LLVMFuzzerMutate(std::uint8_t* data, std::size_t size, std::size_t maxSize);
 
+namespace {
+
+// One bufferView's place in the binary chunk.
+struct ViewRange {
+  std::uint64_t offset = 0, length = 0;
+};
+
+// The bufferViews of a GLB's JSON text. libFuzzer mutates an input several times in a row, and a
+// mutation of the binary chunk leaves the JSON as it was, so the last text's views are kept: the
+// JSON is parsed again only when it changed (parsing it was 40 % of the mutator's time).
+const std::vector<ViewRange>& bufferViews(std::string_view text) {
+  static std::string lastText;
+  static std::vector<ViewRange> lastViews;
+  if (text == lastText && !lastText.empty()) return lastViews;
+  lastText.assign(text);
+  lastViews.clear();
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("bufferViews") || !doc["bufferViews"].is_array())
+    return lastViews;
+  for (const auto& v : doc["bufferViews"]) {
+    // Only unsigned integers: get<uint64_t>() of a mutated 2.9e59 is undefined behaviour (UBSan
+    // found it here in the mutator; the readers check the same way through json_read.h).
+    auto field = [&](const char* key) -> std::uint64_t {
+      return v.is_object() && v.contains(key) && v[key].is_number_unsigned() ? v[key].get<std::uint64_t>() : 0;
+    };
+    lastViews.push_back({field("byteOffset"), field("byteLength")});
+  }
+  return lastViews;
+}
+
+}  // namespace
+
 extern "C" std::size_t LLVMFuzzerCustomMutator(std::uint8_t* data, std::size_t size, std::size_t maxSize,
                                                unsigned int seed) {
-  using nlohmann::json;
   const auto glb = clearroute::parseGlb(std::span<const std::uint8_t>(data, size));
   std::minstd_rand rng(seed);
   if (!glb.ok() || rng() % 16 == 0) return LLVMFuzzerMutate(data, size, maxSize);
   std::string text(glb.value->json);
   std::vector<std::uint8_t> bin(glb.value->bin.begin(), glb.value->bin.end());
-  const json doc = json::parse(text, nullptr, false);
   const unsigned choice = rng() % 8;
-  if (choice < 2 || doc.is_discarded() || !doc.contains("bufferViews") || !doc["bufferViews"].is_array() ||
-      doc["bufferViews"].empty()) {
+  const std::vector<ViewRange> none;
+  const std::vector<ViewRange>& views = choice < 2 ? none : bufferViews(text);
+  if (views.empty()) {
     // The JSON text (numbers, keys, structure), within a little room to grow.
     const std::size_t room = text.size() + 64;
     text.resize(room);
@@ -70,19 +103,11 @@ extern "C" std::size_t LLVMFuzzerCustomMutator(std::uint8_t* data, std::size_t s
     text.resize(n);
   } else {
     // One bufferView's bytes, in place: the Draco bitstream (view 0) half of the time.
-    const json& views = doc["bufferViews"];
-    const std::size_t pick = choice < 5 ? 0 : rng() % views.size();
-    const json& v = views[pick];
-    // Only unsigned integers: get<uint64_t>() of a mutated 2.9e59 is undefined behaviour (UBSan
-    // found it here in the mutator; the readers check the same way through json_read.h).
-    auto field = [&](const char* key) -> std::uint64_t {
-      return v.is_object() && v.contains(key) && v[key].is_number_unsigned() ? v[key].get<std::uint64_t>() : 0;
-    };
-    const std::uint64_t offset = field("byteOffset"), length = field("byteLength");
-    if (offset > bin.size() || length > bin.size() - offset || length == 0)
+    const ViewRange v = views[choice < 5 ? 0 : rng() % views.size()];
+    if (v.offset > bin.size() || v.length > bin.size() - v.offset || v.length == 0)
       return LLVMFuzzerMutate(data, size, maxSize);
-    std::uint8_t* region = bin.data() + offset;
-    std::vector<std::uint8_t> scratch(region, region + length);
+    std::uint8_t* region = bin.data() + v.offset;
+    std::vector<std::uint8_t> scratch(region, region + v.length);
     const std::size_t n = LLVMFuzzerMutate(scratch.data(), scratch.size(), scratch.size());
     std::memcpy(region, scratch.data(), n);  // a shrink leaves the old tail: same layout
   }

@@ -4,6 +4,7 @@
 // instead of committing them (a tileset nested 20,000 deep, 313 KB). Real-data seeds
 // (Andorra tiles, tileset and graph) are made by scripts/fuzz too.
 #include "build_road_network.h"
+#include "c_api_input.h"
 #include "road_fixtures.h"
 #include "tile_builder.h"
 #include "write_routing_graph.h"
@@ -63,7 +64,9 @@ struct CallStream {
   CallStream& u16(int v) { return u8(v & 0xff).u8((v >> 8) & 0xff); }
   CallStream& number(int scaled) { return u8(9).u16(scaled); }  // a plain number: scaled / 32768 * scale
   CallStream& nan() { return u8(0); }
-  // A route of `count` ENU points on a line across the tileset, 1,500 m up.
+  // A route of `count` ENU points on a line across the scene, 1,500 m up, in metres from the
+  // scene's centre (the harness's scene, make_c_api_tileset.py, spans about +-800 m east and
+  // +-400 m north of it).
   CallStream& routeEnu(int count, int x0, int y0, int dx, int dy) {
     u8(0).u8(count);
     for (int k = 0; k < count; ++k) u8(1).u16((x0 + k * dx) * 2).u16((y0 + k * dy) * 2).u8(0).number(16384);
@@ -76,30 +79,35 @@ struct CallStream {
   }
   CallStream& deform(int count, int flags) { return u8(4).u16(count).u8(flags).number(1000).number(3000); }
   CallStream& tiles(int index) { return u8(5).u16(index); }
+  // Null-argument sweeps (op 9, cheap) until the input is one of those that run frames.
+  std::vector<std::uint8_t> withFrames() {
+    while (!fuzz::mayUpdate(bytes)) bytes.push_back(9);
+    return bytes;
+  }
 };
 
 void writeCApiSeeds(const fs::path& dir) {
   // A drive: a route across the tileset, updates along it, the field, deformations, tiles.
   CallStream drive;
-  drive.routeEnu(5, -6000, -5000, 3000, 2500);
+  drive.routeEnu(5, -700, -300, 350, 150);
   for (int f = 0; f < 6; ++f) drive.update(40 + f * 3);
   drive.deform(2000, 1).deform(500, 0).deform(300, 1 | 4).tiles(3).u8(2).number(2000).number(5000).u8(1).u8(1);
-  write(dir / "drive.bin", drive.bytes);
+  write(dir / "drive.bin", drive.withFrames());
   // Non-finite and spoilt frames, null and aliased deformation arrays, nonsense indices.
   CallStream spoilt;
-  spoilt.routeEnu(3, -2000, 0, 2000, 100).update(10, 3).update(20, 1).deform(10, 1 | 2).deform(10, 8).tiles(65535);
+  spoilt.routeEnu(3, -600, 0, 600, 50).update(10, 3).update(20, 1).deform(10, 1 | 2).deform(10, 8).tiles(65535);
   spoilt.u8(9).u8(1).u8(3).u8(3).u8(0).u8(1);  // the null sweep, then a WGS84 route of NaN and inf
-  write(dir / "spoilt.bin", spoilt.bytes);
+  write(dir / "spoilt.bin", spoilt.withFrames());
   // Views with spoilt options, and a tileset.json made of the input.
   CallStream options;
   options.u8(7).u8(1).u8(1).nan().u8(13).u16(0);             // refused: NaN tilt, zero height
   options.u8(7).u8(1).u8(3).number(32767).u8(12).u16(8192);  // accepted: a 180-degree fovy?
-  options.routeEnu(2, 0, 0, 500, 0).update(128);
+  options.routeEnu(2, -300, 0, 600, 0).update(128);
   const std::string tileset = test::minimalTilesetJson(3, 2);
   options.u8(8).u16(static_cast<int>(tileset.size()));
   options.bytes.insert(options.bytes.end(), tileset.begin(), tileset.end());
   options.number(100).number(100).number(0).u8(6).number(100).number(200).number(0);
-  write(dir / "options_and_tileset.bin", options.bytes);
+  write(dir / "options_and_tileset.bin", options.withFrames());
 }
 
 }  // namespace
