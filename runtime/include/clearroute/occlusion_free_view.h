@@ -11,6 +11,8 @@
 //   - the landmark fields and floors of the 2M + 2 keyframes of the blend window;
 //   - provisional keyframes: one made while tiles were missing is made again once they are all
 //     there, while it is still in the window;
+//   - time jumps: a frame past the window of the last one (a paused drive) starts the schedule
+//     again at its own window, as the first frame does, instead of making the keyframes between;
 //   - the height rasters of the tiles in use (for the floor and for draping the route);
 //   - the blend (gaussianWeights), the floor maximum and the clamp to [0, 1];
 //   - the frame's visibility repair in its own camera (deform.h VisibilityRepairOptions).
@@ -27,8 +29,9 @@
 // belongs to ViewDeformation::camera and to the plane at ViewDeformation::planeHeightM (ENU
 // metres); deformPoint (deform.h) is the reference of how it is applied.
 //
-// Errors: update() never throws and never fails the caller's frame: bad tiles, a failed keyframe
-// or an internal error come back in ViewUpdate::errors, and the view carries on (the frame is then
+// Errors: update() never throws and never fails the caller's frame: bad tiles, a failed keyframe,
+// a non-finite frame, a time a billion keyframe intervals from the first frame's, or an internal
+// error come back in ViewUpdate::errors, and the view carries on (the frame is then
 // drawn with the keyframes it has, or undeformed when it has none).
 // Thread-safety: one object per view; its member functions must not be called concurrently.
 // Different objects are independent.
