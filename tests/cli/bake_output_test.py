@@ -88,8 +88,13 @@ def main() -> int:
         problems.append("the tileset is not the first bake's")
     tiles = len(list((out / "tiles").rglob("*.glb")))  # every level
     tileset = json.loads((out / "tileset.json").read_text())
-    if tiles != len(tileset["root"]["children"]):
-        problems.append(f"{tiles} tiles in the directory, {len(tileset['root']['children'])} in the tileset")
+    listed, nodes = 0, [tileset["root"]]  # content tiles of every level of the pyramid
+    while nodes:
+        node = nodes.pop()
+        listed += "content" in node
+        nodes += node.get("children", [])
+    if tiles != listed:
+        problems.append(f"{tiles} tiles in the directory, {listed} in the tileset")
 
     # 2. A bake with other settings killed halfway over the previous bake.
     before = files(out)
