@@ -234,6 +234,10 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
   }
   const double maxErrorM = settings.lodMaxErrorCells * std::ldexp(plan.spacingM, address.level);
   const CoarseTile coarse = simplifyLevel(grid, lattice.enu, settings.simplify, maxErrorM);
+  if (coarse.geometry.indices.empty()) {  // no cell of its grid has data (--bbox baked none under it)
+    result.empty = true;
+    return result;
+  }
   const auto png = encodePng(grid.rgb, grid.range.width(), grid.range.height());
   const TileMetadata meta{address, bakeId, 0, coarse.geometricErrorM, grid.partial};
   const EncodedTile encoded =
