@@ -155,9 +155,12 @@ def main() -> int:
 
     # 4. The view object's classic pipeline (the floor over the keyframes made before it, no
     # per-frame repair, the metric's fixed 2 m bias) against the tool before the view object
-    # (tests/data/golden): the perspective view frame for frame the same; the occlusion-free view
-    # the same up to the arithmetic that changed with it (our triangulation numbers its vertices in
-    # another order, the floor's worst case is sampled), which moves a few marginal samples.
+    # (tests/data/golden, baked in tile format 2): the perspective view's samples frame for frame
+    # the same, their visibility the same up to tile format 4's other tiling (tiles on the grid
+    # anchored to the CRS origin: other terrain at the draw radius; measured: 12-19 % of the frames,
+    # by at most 1.7 pp, means within 0.03 pp); the occlusion-free view the same up to the
+    # arithmetic that changed with it (our triangulation numbers its vertices in another order, the
+    # floor's worst case is sampled), which moves a few marginal samples.
     problems = []
     golden = json.load(open(os.path.join(os.path.dirname(__file__), "..", "data", "golden", "route_visibility_1fps.json")))
     for index in (0, 2, 3):
@@ -168,14 +171,20 @@ def main() -> int:
             problems.append(f"route {index + 1}: {len(a['frames'])} frames, the golden drive had {len(rows)}")
             continue
         differing, worst, sums = 0, 0.0, [0.0, 0.0]
+        persp_differing, persp_worst, persp_sum = 0, 0.0, 0.0
         for f, (ps, pv, ns, nv) in zip(a["frames"], rows):
             p, n = f["perspective"], f["occlusion_free"]
             if p["route_visible_fraction"] is None or n["route_visible_fraction"] is None or ps == 0 or ns == 0:
                 problems.append(f"route {index + 1} frame {f['index']}: unknown visibility (golden {pv}/{ps}, {nv}/{ns})")
                 continue
-            if (p["route_samples"], round(p["route_visible_fraction"] * p["route_samples"])) != (ps, pv):
-                problems.append(f"route {index + 1} frame {f['index']}: perspective {p['route_visible_fraction']:.4f} "
-                                f"of {p['route_samples']} samples, golden {pv}/{ps}")
+            if p["route_samples"] != ps:
+                problems.append(f"route {index + 1} frame {f['index']}: perspective {p['route_samples']} samples, "
+                                f"golden {ps}")
+            d = p["route_visible_fraction"] - pv / ps
+            persp_sum += d
+            if round(p["route_visible_fraction"] * p["route_samples"]) != pv:
+                persp_differing += 1
+                persp_worst = max(persp_worst, abs(d))
             now, then = n["route_visible_fraction"], nv / ns
             sums[0] += now
             sums[1] += then
@@ -183,7 +192,13 @@ def main() -> int:
                 differing += 1
                 worst = max(worst, abs(now - then))
         print(f"route {index + 1} classic: {differing} of {len(rows)} occlusion-free frames differ from the golden "
-              f"drive, by at most {100 * worst:.2f} pp; means {sums[0] / len(rows):.5f} vs {sums[1] / len(rows):.5f}")
+              f"drive, by at most {100 * worst:.2f} pp; means {sums[0] / len(rows):.5f} vs {sums[1] / len(rows):.5f}; "
+              f"perspective: {persp_differing} frames differ, by at most {100 * persp_worst:.2f} pp, mean "
+              f"{100 * persp_sum / len(rows):+.3f} pp")
+        if persp_differing > 0.25 * len(rows) or persp_worst > 0.02 or abs(persp_sum) / len(rows) > 5e-4:
+            problems.append(f"route {index + 1}: the perspective view differs from the golden drive in {persp_differing} "
+                            f"frames (at most 25 %), by up to {100 * persp_worst:.2f} pp (at most 2), mean "
+                            f"{100 * persp_sum / len(rows):+.3f} pp (at most 0.05)")
         if differing > 0.03 * len(rows) or worst > 0.02 or abs(sums[0] - sums[1]) / len(rows) > 1e-4:
             problems.append(f"route {index + 1}: {differing} occlusion-free frames differ (at most 3 %), by up to "
                             f"{100 * worst:.2f} pp (at most 2), means {sums[0] / len(rows):.5f} vs {sums[1] / len(rows):.5f}")
