@@ -470,21 +470,44 @@ std::string pointText(const float* p) {
 }
 
 // Names the first point outside `bounds`. `where` says which bounds they are, for the message.
-bool checkPoint(const float* p, const Bounds& bounds, const std::string& what, const char* where, ErrorList& errors) {
+// `what` names the point ("vertex", "terrain landmark", ...) and `id` numbers it: the message is
+// made only for a point that fails (the check runs on every vertex of every tile).
+bool checkPoint(const float* p, const Bounds& bounds, const char* what, std::int64_t id, const char* where,
+                ErrorList& errors) {
   if (bounds.contains(p)) return true;
   const bool finite = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
-  errors.addError("tile: " + what + " at " + pointText(p) +
+  errors.addError(std::string("tile: ") + what + " " + std::to_string(id) + " at " + pointText(p) +
                   (finite ? std::string(" lies outside ") + where : " is not finite"));
   return false;
 }
 
+// Every point of `xyz` inside `bounds`: one branch-free pass over all of them (it runs on every
+// vertex of every tile, so the compiler may vectorise it), then checkPoint names the first that
+// is not.
+bool checkPoints(std::span<const float> xyz, const Bounds& b, const char* what, const char* where, ErrorList& errors) {
+  const std::size_t n = xyz.size() / 3;
+  std::uint32_t out = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    const double x = xyz[v * 3], y = xyz[v * 3 + 1], z = xyz[v * 3 + 2];
+    out |= static_cast<std::uint32_t>(
+        !((x >= b.lo[0]) & (x <= b.hi[0]) & (y >= b.lo[1]) & (y <= b.hi[1]) & (z >= b.lo[2]) & (z <= b.hi[2])));
+  }
+  if (out == 0) return true;
+  for (std::size_t v = 0; v < n; ++v)
+    if (!checkPoint(&xyz[v * 3], b, what, static_cast<std::int64_t>(v), where, errors)) return false;
+  return false;
+}
+
 bool checkFinite(std::span<const float> values, const char* what, ErrorList& errors) {
+  std::uint32_t bad = 0;  // one branch-free pass, then the first offender for the message
+  for (const float v : values) bad |= static_cast<std::uint32_t>(!std::isfinite(v));
+  if (bad == 0) return true;
   for (std::size_t i = 0; i < values.size(); ++i)
     if (!std::isfinite(values[i])) {
       errors.addError(std::string("tile: ") + what + " value " + std::to_string(i) + " is not finite");
       return false;
     }
-  return true;
+  return false;
 }
 
 // The guarantees of tile.h: every position finite and bounded, normals and uvs finite.
@@ -494,8 +517,7 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
   const char* overlayWhere = box ? "the tile's bounding box (plus 1 km)" : "the plausible coordinate range";
   const Bounds terrain = boundsOf(box, kTileBoxMarginM), overlay = boundsOf(box, kOverlayBoxMarginM),
                anywhere = boundsOf(std::nullopt, 0);
-  for (std::size_t v = 0; v < tile.vertexCount(); ++v)
-    if (!checkPoint(&tile.positions[v * 3], terrain, "vertex " + std::to_string(v), terrainWhere, errors)) return false;
+  if (!checkPoints(tile.positions, terrain, "vertex", terrainWhere, errors)) return false;
   if (!checkFinite(tile.normals, "NORMAL", errors) || !checkFinite(tile.texcoords, "TEXCOORD_0", errors)) return false;
   // The skirt hangs below the edges: within the box grown by its largest half-extent.
   double largestHalf = 0;
@@ -504,22 +526,20 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
   const Bounds skirt = boundsOf(box, largestHalf);
   const char* skirtWhere =
       box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
-  for (std::size_t v = 0; v < tile.skirt.positions.size() / 3; ++v)
-    if (!checkPoint(&tile.skirt.positions[v * 3], skirt, "skirt vertex " + std::to_string(v), skirtWhere, errors))
-      return false;
+  if (!checkPoints(tile.skirt.positions, skirt, "skirt vertex", skirtWhere, errors)) return false;
   if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) ||
       !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
     return false;
   for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
-    if (!checkPoint(l.position.data(), overlay, "terrain landmark " + std::to_string(l.id), overlayWhere, errors))
+    if (!checkPoint(l.position.data(), overlay, "terrain landmark", static_cast<std::int64_t>(l.id), overlayWhere, errors))
       return false;
   for (const RoadLandmarkPoint& l : tile.roadLandmarks)
-    if (!checkPoint(l.position.data(), l.owned ? overlay : anywhere, "road landmark " + std::to_string(l.id),
+    if (!checkPoint(l.position.data(), l.owned ? overlay : anywhere, "road landmark", static_cast<std::int64_t>(l.id),
                     l.owned ? overlayWhere : "the plausible coordinate range", errors))
       return false;
   for (const TileRoad& r : tile.roads)
     for (const auto& p : r.points)
-      if (!checkPoint(p.data(), overlay, "road point of way " + std::to_string(r.wayId), overlayWhere, errors))
+      if (!checkPoint(p.data(), overlay, "road point of way", r.wayId, overlayWhere, errors))
         return false;
   return true;
 }
