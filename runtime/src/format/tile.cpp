@@ -24,6 +24,10 @@
 #include <map>
 #include <type_traits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace clearroute {
 namespace {
 
@@ -63,11 +67,14 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, 
   out.resize(n * static_cast<std::size_t>(dims));
   const draco::AttributeTransformData* transform = attr->GetAttributeTransformData();
   const int components = attr->num_components();
-  const bool portable = transform != nullptr && attr->data_type() == draco::DT_INT32 &&
-                        attr->byte_stride() == static_cast<std::int64_t>(sizeof(std::int32_t)) * components &&
-                        attr->buffer() != nullptr &&
-                        attr->buffer()->data_size() >= attr->size() * sizeof(std::int32_t) * static_cast<std::size_t>(components);
-  auto valueIndex = [&](std::size_t p) { return attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p))).value(); };
+  const bool portable =
+      transform != nullptr && attr->data_type() == draco::DT_INT32 &&
+      attr->byte_stride() == static_cast<std::int64_t>(sizeof(std::int32_t)) * components &&
+      attr->buffer() != nullptr &&
+      attr->buffer()->data_size() >= attr->size() * sizeof(std::int32_t) * static_cast<std::size_t>(components);
+  auto valueIndex = [&](std::size_t p) {
+    return attr->mapped_index(draco::PointIndex(static_cast<uint32_t>(p))).value();
+  };
   auto fail = [&] {
     errors.addError(std::string("tile: cannot read ") + name + " values");
     return false;
@@ -98,15 +105,18 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, 
       if (v >= attr->size()) return fail();
       for (int c = 0; c < dims; ++c)
         out[p * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)] =
-            dequantizer.DequantizeFloat(q[v * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)]) + minValue[c];
+            dequantizer.DequantizeFloat(q[v * static_cast<std::size_t>(dims) + static_cast<std::size_t>(c)]) +
+            minValue[c];
     }
     if (toEnu) yUpToEnu(out);
     return true;
   }
-  if (portable && transform->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM && components == 2 && dims == 3) {
+  if (portable && transform->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM && components == 2 &&
+      dims == 3) {
     draco::AttributeOctahedronTransform octahedron;
     draco::OctahedronToolBox toolBox;
-    if (!octahedron.InitFromAttribute(*attr) || !toolBox.SetQuantizationBits(octahedron.quantization_bits())) return fail();
+    if (!octahedron.InitFromAttribute(*attr) || !toolBox.SetQuantizationBits(octahedron.quantization_bits()))
+      return fail();
     const auto* q = reinterpret_cast<const std::int32_t*>(attr->GetAddress(draco::AttributeValueIndex(0)));
     const std::int32_t maxValue = toolBox.max_quantized_value();
     for (std::size_t p = 0; p < n; ++p) {
@@ -145,8 +155,8 @@ bool copyAttribute(const draco::Mesh& mesh, int uniqueId, int dims, bool toEnu, 
   return true;
 }
 
-std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
-                                              std::span<const std::uint8_t> bin, ErrorList& errors) {
+std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view, std::span<const std::uint8_t> bin,
+                                              ErrorList& errors) {
   const auto& views = doc.at("bufferViews");
   if (view >= views.size()) {
     errors.addError("tile: bufferView index out of range");
@@ -166,10 +176,23 @@ std::span<const std::uint8_t> bufferViewBytes(const json& doc, std::size_t view,
   return bin.subspan(offset, length);
 }
 
-// UNSIGNED_SHORT normalised texture coordinates to floats (glTF: c / 65535), as both codecs store them.
+// Sizes a buffer the decoder then overwrites whole. A buffer too small is freed before the new
+// one is allocated, not copied into it: its old contents are not needed, and the heap can reuse
+// its memory (fewer fresh pages to fault in).
+template <typename T>
+void resizeForOverwrite(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() < n) {
+    v = std::vector<T>();
+    v.reserve(n);
+  }
+  v.resize(n);
+}
+
+// UNSIGNED_SHORT normalised texture coordinates to floats (glTF: c / 65535, as a multiplication
+// by the reciprocal: within an ulp of the division), as both codecs store them.
 void texcoordsFromUnorm16(std::span<const std::uint16_t> uv, std::vector<float>& out) {
-  out.resize(uv.size());
-  for (std::size_t k = 0; k < uv.size(); ++k) out[k] = static_cast<float>(uv[k]) / 65535.0f;
+  resizeForOverwrite(out, uv.size());
+  for (std::size_t k = 0; k < uv.size(); ++k) out[k] = static_cast<float>(uv[k]) * (1.0f / 65535.0f);
 }
 
 // One bufferView compressed with EXT_meshopt_compression: its compressed bytes and their layout.
@@ -196,8 +219,9 @@ bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::si
   const auto& a = accessors[index];
   static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}};
   const auto type = kComponents.find(a.at("type").get<std::string>());
-  if (jr::small(a.at("componentType"), 0, 1 << 16, "componentType") != componentType || type == kComponents.end() || type->second != components ||
-      !a.contains("bufferView") || (a.contains("byteOffset") && jr::count(a["byteOffset"], kMaxJsonIndex, "byteOffset") != 0))
+  if (jr::small(a.at("componentType"), 0, 1 << 16, "componentType") != componentType || type == kComponents.end() ||
+      type->second != components || !a.contains("bufferView") ||
+      (a.contains("byteOffset") && jr::count(a["byteOffset"], kMaxJsonIndex, "byteOffset") != 0))
     return fail("unexpected accessor layout");
   const auto& views = doc.at("bufferViews");
   const std::size_t viewIndex = jr::count(a.at("bufferView"), kMaxJsonIndex, "bufferView");
@@ -206,8 +230,10 @@ bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::si
   if (!view.contains("extensions") || !view["extensions"].contains("EXT_meshopt_compression"))
     return fail("the bufferView is not meshopt-compressed");
   const auto& ext = view["extensions"]["EXT_meshopt_compression"];
-  if (!ext.contains("buffer") || jr::count(ext["buffer"], kMaxJsonIndex, "buffer") != 0) return fail("compressed data outside the binary chunk");
-  const std::size_t offset = ext.contains("byteOffset") ? jr::count(ext["byteOffset"], std::size_t{1} << 40, "byteOffset") : 0;
+  if (!ext.contains("buffer") || jr::count(ext["buffer"], kMaxJsonIndex, "buffer") != 0)
+    return fail("compressed data outside the binary chunk");
+  const std::size_t offset =
+      ext.contains("byteOffset") ? jr::count(ext["byteOffset"], std::size_t{1} << 40, "byteOffset") : 0;
   const std::size_t length = jr::count(ext.at("byteLength"), std::size_t{1} << 40, "byteLength");
   if (offset > bin.size() || length > bin.size() - offset) return fail("compressed data runs past the binary chunk");
   out.bytes = bin.subspan(offset, length);
@@ -228,7 +254,8 @@ bool meshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std::si
   if (jr::count(view.at("byteLength"), std::size_t{1} << 40, "byteLength") != out.stride * out.count ||
       (view.contains("byteStride") && jr::count(view["byteStride"], 1 << 16, "byteStride") != out.stride))
     return fail("bufferView and extension disagree on the layout");
-  if (jr::count(a.at("count"), std::size_t{1} << 40, "count") != out.count) return fail("accessor and extension counts differ");
+  if (jr::count(a.at("count"), std::size_t{1} << 40, "count") != out.count)
+    return fail("accessor and extension counts differ");
   const std::size_t plausible = out.mode == "ATTRIBUTES" ? (length * 64 / out.stride + 64) : length * 3;
   if (out.count > kMaxTileElements || out.count > plausible) return fail("element count is implausibly large");
   return true;
@@ -250,9 +277,10 @@ bool readMeshoptAccessor(const json& doc, std::span<const std::uint8_t> bin, std
     return false;
   }
   out.resize(v.count * static_cast<std::size_t>(components));
-  const int rc = attributes              ? meshopt_decodeVertexBuffer(out.data(), v.count, v.stride, v.bytes.data(), v.bytes.size())
-                 : v.mode == "INDICES" ? meshopt_decodeIndexSequence(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size())
-                                       : meshopt_decodeIndexBuffer(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size());
+  const int rc = attributes ? meshopt_decodeVertexBuffer(out.data(), v.count, v.stride, v.bytes.data(), v.bytes.size())
+                 : v.mode == "INDICES"
+                     ? meshopt_decodeIndexSequence(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size())
+                     : meshopt_decodeIndexBuffer(out.data(), v.count, sizeof(T), v.bytes.data(), v.bytes.size());
   if (rc != 0) {
     errors.addError("tile: meshopt " + name + " stream is malformed");
     return false;
@@ -299,7 +327,7 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
 }
 
 // Overlay points as the tile's frame holds them: format 4 and up store them as they are (ECEF
-// offsets), formats 1 to 3 as glTF y-up ENU, turned back to z up here. checkDecodedTile checks
+// offsets), formats 1 to 3 as glTF y-up ENU, turned back to z up here. checkOverlay checks
 // them (finite, near the tile's box) once the tile is complete.
 std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bool yUp) {
   std::vector<std::array<float, 3>> points(gltf.size() / 3);
@@ -308,7 +336,6 @@ std::vector<std::array<float, 3>> framePoints(const std::vector<float>& gltf, bo
                     : std::array<float, 3>{gltf[k * 3], gltf[k * 3 + 1], gltf[k * 3 + 2]};
   return points;
 }
-
 
 std::uint64_t fromLimbs(const std::vector<std::uint16_t>& limbs, std::size_t k) {
   std::uint64_t v = 0;
@@ -347,7 +374,8 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
       tile.terrainLandmarks.reserve(tile.terrainLandmarks.size() + points.size());
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint64_t lo = fromLimbs(b, k), hi = fromLimbs(c, k);
-        tile.terrainLandmarks.push_back({fromLimbs(a, k), points[k],
+        tile.terrainLandmarks.push_back({fromLimbs(a, k),
+                                         points[k],
                                          {static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(lo >> 32),
                                           static_cast<std::uint32_t>(hi), static_cast<std::uint32_t>(hi >> 32)}});
       }
@@ -398,8 +426,10 @@ void decodeOverlay(const json& doc, std::span<const std::uint8_t> bin, TileMesh&
           return;
         }
         if (tile.roads.empty() || k == 0 || idx[k - 1] != from) {
-          tile.roads.push_back({static_cast<std::int64_t>(fromLimbs(b, from)), static_cast<RoadClass>(info[from * 4]),
-                                info[from * 4 + 1], {points[from]}});
+          tile.roads.push_back({static_cast<std::int64_t>(fromLimbs(b, from)),
+                                static_cast<RoadClass>(info[from * 4]),
+                                info[from * 4 + 1],
+                                {points[from]}});
         }
         tile.roads.back().points.push_back(points[to]);
       }
@@ -442,8 +472,18 @@ std::optional<TileBox> boxInTileFrame(const std::optional<TileBoxInFrame>& bound
       hi[a] = std::max(hi[a], v[a]);
     }
   }
-  return TileBox{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2, (hi[0] - lo[0]) / 2, 0, 0,
-                 0,                   (hi[1] - lo[1]) / 2, 0, 0, 0, (hi[2] - lo[2]) / 2};
+  return TileBox{(lo[0] + hi[0]) / 2,
+                 (lo[1] + hi[1]) / 2,
+                 (lo[2] + hi[2]) / 2,
+                 (hi[0] - lo[0]) / 2,
+                 0,
+                 0,
+                 0,
+                 (hi[1] - lo[1]) / 2,
+                 0,
+                 0,
+                 0,
+                 (hi[2] - lo[2]) / 2};
 }
 
 Bounds boundsOf(const std::optional<TileBox>& box, double marginM) {
@@ -469,32 +509,19 @@ std::string pointText(const float* p) {
   return text;
 }
 
-// Names the first point outside `bounds`. `where` says which bounds they are, for the message.
-// `what` names the point ("vertex", "terrain landmark", ...) and `id` numbers it: the message is
-// made only for a point that fails (the check runs on every vertex of every tile).
-bool checkPoint(const float* p, const Bounds& bounds, const char* what, std::int64_t id, const char* where,
-                ErrorList& errors) {
-  if (bounds.contains(p)) return true;
+// Names a point outside its bounds. `where` says which bounds they are, for the message. `what`
+// names the point ("vertex", "terrain landmark", ...) and `id` numbers it. Out of line: the check
+// (checkPoint) runs on every overlay point of every tile, the message only for one that fails.
+[[gnu::noinline]] void reportPoint(const float* p, const char* what, std::int64_t id, const char* where,
+                                   ErrorList& errors) {
   const bool finite = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
   errors.addError(std::string("tile: ") + what + " " + std::to_string(id) + " at " + pointText(p) +
                   (finite ? std::string(" lies outside ") + where : " is not finite"));
-  return false;
 }
-
-// Every point of `xyz` inside `bounds`: one branch-free pass over all of them (it runs on every
-// vertex of every tile, so the compiler may vectorise it), then checkPoint names the first that
-// is not.
-bool checkPoints(std::span<const float> xyz, const Bounds& b, const char* what, const char* where, ErrorList& errors) {
-  const std::size_t n = xyz.size() / 3;
-  std::uint32_t out = 0;
-  for (std::size_t v = 0; v < n; ++v) {
-    const double x = xyz[v * 3], y = xyz[v * 3 + 1], z = xyz[v * 3 + 2];
-    out |= static_cast<std::uint32_t>(
-        !((x >= b.lo[0]) & (x <= b.hi[0]) & (y >= b.lo[1]) & (y <= b.hi[1]) & (z >= b.lo[2]) & (z <= b.hi[2])));
-  }
-  if (out == 0) return true;
-  for (std::size_t v = 0; v < n; ++v)
-    if (!checkPoint(&xyz[v * 3], b, what, static_cast<std::int64_t>(v), where, errors)) return false;
+inline bool checkPoint(const float* p, const Bounds& bounds, const char* what, std::int64_t id, const char* where,
+                       ErrorList& errors) {
+  if (bounds.contains(p)) return true;
+  reportPoint(p, what, id, where, errors);
   return false;
 }
 
@@ -510,28 +537,39 @@ bool checkFinite(std::span<const float> values, const char* what, ErrorList& err
   return false;
 }
 
-// The guarantees of tile.h: every position finite and bounded, normals and uvs finite.
-bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>& bounds, ErrorList& errors) {
-  const std::optional<TileBox> box = boxInTileFrame(bounds, tile.frame);
-  const char* terrainWhere = box ? "the tile's bounding box (plus 1 m)" : "the plausible coordinate range";
-  const char* overlayWhere = box ? "the tile's bounding box (plus 1 km)" : "the plausible coordinate range";
-  const Bounds terrain = boundsOf(box, kTileBoxMarginM), overlay = boundsOf(box, kOverlayBoxMarginM),
-               anywhere = boundsOf(std::nullopt, 0);
-  if (!checkPoints(tile.positions, terrain, "vertex", terrainWhere, errors)) return false;
-  if (!checkFinite(tile.normals, "NORMAL", errors) || !checkFinite(tile.texcoords, "TEXCOORD_0", errors)) return false;
-  // The skirt hangs below the edges: within the box grown by its largest half-extent.
+// Where a tile's terrain and skirt positions must lie (tile.h): the tile's bounding box placed in
+// its frame, plus 1 m for the surface; the skirt hangs below the edges, so the box grown by its
+// largest half-extent. Without a box, the plausible coordinate range.
+struct TerrainBounds {
+  Bounds surface, skirt;
+  const char* surfaceWhere = "the plausible coordinate range";
+  const char* skirtWhere = "the plausible coordinate range";
+};
+
+TerrainBounds terrainBounds(const std::optional<TileBoxInFrame>& bounds, const TileFrame& frame) {
+  const std::optional<TileBox> box = boxInTileFrame(bounds, frame);
+  TerrainBounds t;
+  t.surface = boundsOf(box, kTileBoxMarginM);
   double largestHalf = 0;
   if (box)
     for (std::size_t k = 3; k < 12; ++k) largestHalf = std::max(largestHalf, std::abs((*box)[k]));
-  const Bounds skirt = boundsOf(box, largestHalf);
-  const char* skirtWhere =
-      box ? "the tile's bounding box grown by its largest half-extent" : "the plausible coordinate range";
-  if (!checkPoints(tile.skirt.positions, skirt, "skirt vertex", skirtWhere, errors)) return false;
-  if (!checkFinite(tile.skirt.normals, "skirt NORMAL", errors) ||
-      !checkFinite(tile.skirt.texcoords, "skirt TEXCOORD_0", errors))
-    return false;
+  t.skirt = boundsOf(box, largestHalf);
+  if (box) {
+    t.surfaceWhere = "the tile's bounding box (plus 1 m)";
+    t.skirtWhere = "the tile's bounding box grown by its largest half-extent";
+  }
+  return t;
+}
+
+// The overlay's guarantees of tile.h (the terrain's are checkTerrain's): every landmark and road
+// point finite and near the tile's box.
+bool checkOverlay(const TileMesh& tile, const std::optional<TileBoxInFrame>& bounds, ErrorList& errors) {
+  const std::optional<TileBox> box = boxInTileFrame(bounds, tile.frame);
+  const char* overlayWhere = box ? "the tile's bounding box (plus 1 km)" : "the plausible coordinate range";
+  const Bounds overlay = boundsOf(box, kOverlayBoxMarginM), anywhere = boundsOf(std::nullopt, 0);
   for (const TerrainLandmarkPoint& l : tile.terrainLandmarks)
-    if (!checkPoint(l.position.data(), overlay, "terrain landmark", static_cast<std::int64_t>(l.id), overlayWhere, errors))
+    if (!checkPoint(l.position.data(), overlay, "terrain landmark", static_cast<std::int64_t>(l.id), overlayWhere,
+                    errors))
       return false;
   for (const RoadLandmarkPoint& l : tile.roadLandmarks)
     if (!checkPoint(l.position.data(), l.owned ? overlay : anywhere, "road landmark", static_cast<std::int64_t>(l.id),
@@ -539,11 +577,9 @@ bool checkDecodedTile(const TileMesh& tile, const std::optional<TileBoxInFrame>&
       return false;
   for (const TileRoad& r : tile.roads)
     for (const auto& p : r.points)
-      if (!checkPoint(p.data(), overlay, "road point of way", r.wayId, overlayWhere, errors))
-        return false;
+      if (!checkPoint(p.data(), overlay, "road point of way", r.wayId, overlayWhere, errors)) return false;
   return true;
 }
-
 
 // The grid vertices a tile covers, {i0, j0, i1, j1} (tile.h).
 void readGridRange(const json& meta, TileMesh& tile) {
@@ -571,6 +607,26 @@ bool readTileFrame(const json& meta, TileMesh& tile, ErrorList& errors) {
   return true;
 }
 
+// 16-bit normalised normals, 4 per vertex as meshopt stores them (the 4th unused), to 3 floats
+// per vertex by glTF's rule for normalised integers, max(c / 32767, -1) (as a multiplication by
+// the reciprocal: within an ulp of the division). With SSE2 each vertex is one 16-byte store that
+// overlaps the next vertex's slot, which the next store overwrites (the same floats as the scalar
+// loop, 3 times faster; the compiler does not vectorise the 4-to-3 stride itself).
+void normalsFromSnorm16(const std::int16_t* q, std::size_t n, float* out) {
+  constexpr float kScale = 1.0f / 32767.0f;
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128 scale = _mm_set1_ps(kScale), minusOne = _mm_set1_ps(-1.0f);
+  for (; k + 1 < n; ++k) {
+    const __m128i packed = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(q + k * 4));
+    const __m128i wide = _mm_srai_epi32(_mm_unpacklo_epi16(packed, packed), 16);  // sign-extended
+    _mm_storeu_ps(out + k * 3, _mm_max_ps(_mm_mul_ps(_mm_cvtepi32_ps(wide), scale), minusOne));
+  }
+#endif
+  for (; k < n; ++k)
+    for (std::size_t c = 0; c < 3; ++c) out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * kScale, -1.0f);
+}
+
 // The terrain primitive coded with EXT_meshopt_compression (format 5): POSITION FLOAT VEC3
 // (filter NONE or EXPONENTIAL), NORMAL BYTE or SHORT normalised VEC3 (filter OCTAHEDRAL or NONE),
 // TEXCOORD_0 UNSIGNED_SHORT normalised VEC2, indices UNSIGNED_SHORT or UNSIGNED_INT in mode
@@ -586,14 +642,15 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
     return false;
   };
   MeshoptView v;
-  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("POSITION"), kMaxJsonIndex, "POSITION"), kFloat, 3, "POSITION", v, errors))
+  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("POSITION"), kMaxJsonIndex, "POSITION"), kFloat, 3, "POSITION", v,
+                       errors))
     return false;
   if (v.mode != "ATTRIBUTES" || v.stride != 12 || v.filter == "OCTAHEDRAL") {
     errors.addError("tile: meshopt POSITION: unexpected layout");
     return false;
   }
   const std::size_t n = v.count;
-  tile.positions.resize(n * 3);
+  resizeForOverwrite(tile.positions, n * 3);
   if (meshopt_decodeVertexBuffer(tile.positions.data(), n, 12, v.bytes.data(), v.bytes.size()) != 0)
     return malformed("POSITION");
   if (v.filter == "EXPONENTIAL") meshopt_decodeFilterExp(tile.positions.data(), n, 12);
@@ -601,25 +658,23 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
   // NORMAL: octahedral (or plain) 8- or 16-bit normalised components, converted to floats with
   // glTF's rule for normalised integers (c / max, at least -1).
   const std::size_t normalAccessor = jr::count(attrs.at("NORMAL"), kMaxJsonIndex, "NORMAL");
-  const int normalType = jr::small(doc.at("accessors").at(normalAccessor).at("componentType"), 0, 1 << 16, "NORMAL componentType");
+  const int normalType =
+      jr::small(doc.at("accessors").at(normalAccessor).at("componentType"), 0, 1 << 16, "NORMAL componentType");
   if (!meshoptAccessor(doc, bin, normalAccessor, normalType, 3, "NORMAL", v, errors)) return false;
   const bool shorts = normalType == kInt16 && v.stride == 8, bytes = normalType == kInt8 && v.stride == 4;
   if (v.count != n || v.mode != "ATTRIBUTES" || (!shorts && !bytes) || v.filter == "EXPONENTIAL") {
     errors.addError("tile: meshopt NORMAL: unexpected layout or count");
     return false;
   }
-  workspace.normals.resize(n * 4);  // 8 bytes per vertex: room for either stride
+  resizeForOverwrite(workspace.normals, n * 4);  // 8 bytes per vertex: room for either stride
   if (meshopt_decodeVertexBuffer(workspace.normals.data(), n, v.stride, v.bytes.data(), v.bytes.size()) != 0)
     return malformed("NORMAL");
   if (v.filter == "OCTAHEDRAL") meshopt_decodeFilterOct(workspace.normals.data(), n, v.stride);
-  tile.normals.resize(n * 3);
+  resizeForOverwrite(tile.normals, n * 3);
   // (A multiplication by the reciprocal: within an ulp of the division, and 5 times faster here.)
   float* out = tile.normals.data();
   if (shorts) {
-    const std::int16_t* q = workspace.normals.data();
-    for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t c = 0; c < 3; ++c)
-        out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 32767.0f), -1.0f);
+    normalsFromSnorm16(workspace.normals.data(), n, out);
   } else {
     const auto* q = reinterpret_cast<const std::int8_t*>(workspace.normals.data());
     for (std::size_t k = 0; k < n; ++k)
@@ -627,19 +682,21 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
         out[k * 3 + c] = std::max(static_cast<float>(q[k * 4 + c]) * (1.0f / 127.0f), -1.0f);
   }
 
-  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2, "TEXCOORD_0", v, errors))
+  if (!meshoptAccessor(doc, bin, jr::count(attrs.at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2,
+                       "TEXCOORD_0", v, errors))
     return false;
   if (v.count != n || v.mode != "ATTRIBUTES" || v.stride != 4 || v.filter != "NONE") {
     errors.addError("tile: meshopt TEXCOORD_0: unexpected layout or count");
     return false;
   }
-  workspace.texcoords.resize(n * 2);
+  resizeForOverwrite(workspace.texcoords, n * 2);
   if (meshopt_decodeVertexBuffer(workspace.texcoords.data(), n, 4, v.bytes.data(), v.bytes.size()) != 0)
     return malformed("TEXCOORD_0");
   texcoordsFromUnorm16(workspace.texcoords, tile.texcoords);
 
   const std::size_t indexAccessor = jr::count(prim.at("indices"), kMaxJsonIndex, "indices");
-  const int indexType = jr::small(doc.at("accessors").at(indexAccessor).at("componentType"), 0, 1 << 16, "indices componentType");
+  const int indexType =
+      jr::small(doc.at("accessors").at(indexAccessor).at("componentType"), 0, 1 << 16, "indices componentType");
   if (indexType != kUint16 && indexType != kUint32) {
     errors.addError("tile: meshopt indices: unexpected component type");
     return false;
@@ -649,17 +706,20 @@ bool decodeMeshoptTerrain(const json& doc, std::span<const std::uint8_t> bin, co
     errors.addError("tile: meshopt indices: unexpected layout");
     return false;
   }
-  tile.indices.resize(v.count);  // the decoder writes 32-bit indices whatever the stored width
+  resizeForOverwrite(tile.indices, v.count);  // the decoder writes 32-bit indices whatever the stored width
   if (meshopt_decodeIndexBuffer(tile.indices.data(), v.count, 4, v.bytes.data(), v.bytes.size()) != 0)
     return malformed("indices");
   return true;
 }
 
-// Checks every codec's output the same way: triangle indices below the vertex count, finite
-// positions and, in format 4 and up (positions as stored, the accessor's frame), positions inside
-// the POSITION accessor's min/max plus 1 cm. Branch-free loops (the compiler vectorises them):
-// a comparison with NaN is false, so NaN and infinities fail the bounds.
-bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, ErrorList& errors) {
+// Checks every codec's output the same way, in one pass over the positions: triangle indices
+// below the vertex count; positions finite and inside `bounds` (the tile's box, TerrainBounds)
+// and, in format 4 and up (positions as stored, the accessor's frame), inside the POSITION
+// accessor's min/max plus 1 cm. Branch-free loops (the compiler vectorises them): a comparison
+// with NaN is false, so NaN and infinities fail the bounds. `what` names the part ("vertex",
+// "skirt vertex") and `where` the bounds, for the message made only when a point fails.
+bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, const Bounds& bounds, const char* what,
+                  const char* where, ErrorList& errors) {
   const auto n = static_cast<std::uint32_t>(tile.vertexCount());
   std::uint32_t outOfRange = 0;
   for (const std::uint32_t v : tile.indices) outOfRange |= static_cast<std::uint32_t>(v >= n);
@@ -667,10 +727,8 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
     errors.addError("tile: triangle index out of range");
     return false;
   }
-  float lo[3] = {-std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(),
-                 -std::numeric_limits<float>::max()};
-  float hi[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
+  constexpr float kHuge = std::numeric_limits<float>::max();
+  float accessorLo[3] = {-kHuge, -kHuge, -kHuge}, accessorHi[3] = {kHuge, kHuge, kHuge};
   if (tile.formatVersion >= 4) {
     const auto& a = doc.at("accessors").at(jr::count(prim.at("attributes").at("POSITION"), kMaxJsonIndex, "POSITION"));
     if (!a.contains("min") || !a.contains("max")) {
@@ -679,9 +737,17 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
     }
     constexpr double kMarginM = 0.01;
     for (std::size_t c = 0; c < 3; ++c) {
-      lo[c] = static_cast<float>(std::max(jr::finite(a["min"].at(c), "POSITION min") - kMarginM, -1e30));
-      hi[c] = static_cast<float>(std::min(jr::finite(a["max"].at(c), "POSITION max") + kMarginM, 1e30));
+      accessorLo[c] = static_cast<float>(std::max(jr::finite(a["min"].at(c), "POSITION min") - kMarginM, -1e30));
+      accessorHi[c] = static_cast<float>(std::min(jr::finite(a["max"].at(c), "POSITION max") + kMarginM, 1e30));
     }
+  }
+  // Both bounds in one: their intersection, the box's rounded outwards to floats (an ulp of
+  // slack on a bound of 1 m or more).
+  float lo[3], hi[3];
+  for (std::size_t c = 0; c < 3; ++c) {
+    const auto boxLo = static_cast<float>(bounds.lo[c]), boxHi = static_cast<float>(bounds.hi[c]);
+    lo[c] = std::max(accessorLo[c], static_cast<double>(boxLo) > bounds.lo[c] ? std::nextafter(boxLo, -kHuge) : boxLo);
+    hi[c] = std::min(accessorHi[c], static_cast<double>(boxHi) < bounds.hi[c] ? std::nextafter(boxHi, kHuge) : boxHi);
   }
   const float* p = tile.positions.data();
   std::uint32_t outside = 0;
@@ -690,25 +756,36 @@ bool checkTerrain(const json& doc, const json& prim, const TileMesh& tile, Error
     outside |= static_cast<std::uint32_t>(
         !((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])));
   }
-  if (outside != 0) {  // name the first offending vertex, as checkDecodedTile does
-    std::size_t k = 0;
-    while (k + 1 < n && (p[k * 3] >= lo[0]) && (p[k * 3] <= hi[0]) && (p[k * 3 + 1] >= lo[1]) && (p[k * 3 + 1] <= hi[1]) &&
-           (p[k * 3 + 2] >= lo[2]) && (p[k * 3 + 2] <= hi[2]))
-      ++k;
-    const float* v = &p[k * 3];
-    const bool finite = std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
-    errors.addError("tile: vertex " + std::to_string(k) + " at " + pointText(v) +
-                    (finite ? " lies outside the POSITION accessor's min/max" : " is not finite"));
-    return false;
-  }
-  return true;
+  if (outside == 0) return true;
+  // Name the first offending vertex and the bound it breaks.
+  auto inside = [](const float* v, const float* l, const float* h) {
+    return (v[0] >= l[0]) && (v[0] <= h[0]) && (v[1] >= l[1]) && (v[1] <= h[1]) && (v[2] >= l[2]) && (v[2] <= h[2]);
+  };
+  std::size_t k = 0;
+  while (k + 1 < n && inside(&p[k * 3], lo, hi)) ++k;
+  const float* v = &p[k * 3];
+  const bool finite = std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+  const bool inAccessor = inside(v, accessorLo, accessorHi);
+  errors.addError(std::string("tile: ") + what + " " + std::to_string(k) + " at " + pointText(v) +
+                  (!finite      ? " is not finite"
+                   : inAccessor ? std::string(" lies outside ") + where
+                                : std::string(" lies outside the POSITION accessor's min/max")));
+  return false;
+}
+
+// Draco may carry raw float normals and texture coordinates; meshopt's are converted from
+// integers (decodeMeshoptTerrain), finite by construction.
+bool checkDracoFloats(const TileMesh& tile, const char* part, ErrorList& errors) {
+  const std::string normal = std::string(part) + "NORMAL", texcoord = std::string(part) + "TEXCOORD_0";
+  return checkFinite(tile.normals, normal.c_str(), errors) && checkFinite(tile.texcoords, texcoord.c_str(), errors);
 }
 
 // The terrain primitive coded with KHR_draco_mesh_compression (every format).
 bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, const json& prim, TileMesh& tile,
                         ErrorList& errors) {
   const auto& draco = prim.at("extensions").at("KHR_draco_mesh_compression");
-  const auto compressed = bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), bin, errors);
+  const auto compressed =
+      bufferViewBytes(doc, jr::count(draco.at("bufferView"), kMaxJsonIndex, "Draco bufferView"), bin, errors);
   if (errors.hasErrors()) return false;
 
   draco::DecoderBuffer buffer;
@@ -731,14 +808,13 @@ bool decodeDracoTerrain(const json& doc, std::span<const std::uint8_t> bin, cons
     return false;
   if (ids.contains("TEXCOORD_0")) {
     // Format 1: inside the Draco data.
-    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, errors, "TEXCOORD_0"))
-      return false;
+    if (!copyAttribute(*mesh, uniqueId("TEXCOORD_0"), 2, false, tile.texcoords, errors, "TEXCOORD_0")) return false;
   } else {
     // Format 2: a plain UNSIGNED_SHORT normalised accessor in Draco's decoded point order.
     constexpr int kUint16 = 5123;
     std::vector<std::uint16_t> uv;
-    if (!readAccessor(doc, bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16, 2,
-                      uv, errors))
+    if (!readAccessor(doc, bin, jr::count(prim.at("attributes").at("TEXCOORD_0"), kMaxJsonIndex, "TEXCOORD_0"), kUint16,
+                      2, uv, errors))
       return false;
     if (uv.size() != static_cast<std::size_t>(mesh->num_points()) * 2) {
       errors.addError("tile: TEXCOORD_0 count differs from the Draco point count");
@@ -804,9 +880,11 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
                            " tile is not Draco-compressed");
     return;
   }
-  const bool decoded = draco ? decodeDracoTerrain(doc, glb.value->bin, prim, tile, result.errors)
+  const bool decoded = draco ? decodeDracoTerrain(doc, glb.value->bin, prim, tile, result.errors) &&
+                                   checkDracoFloats(tile, "", result.errors)
                              : decodeMeshoptTerrain(doc, glb.value->bin, prim, tile, workspace, result.errors);
-  if (!decoded || !checkTerrain(doc, prim, tile, result.errors)) return;
+  const TerrainBounds where = terrainBounds(bounds, tile.frame);
+  if (!decoded || !checkTerrain(doc, prim, tile, where.surface, "vertex", where.surfaceWhere, result.errors)) return;
   // A coarse tile's skirt (primitive 1), decoded and checked like the surface: the wall is
   // double-sided, so its triangles are kept in both windings for renderers that cull back faces.
   const auto& primitives = doc.at("meshes").at(0).at("primitives");
@@ -815,9 +893,10 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
     const bool dracoWall = wall.contains("extensions") && wall["extensions"].contains("KHR_draco_mesh_compression");
     TileMesh skirt;
     skirt.formatVersion = tile.formatVersion;
-    const bool ok = dracoWall ? decodeDracoTerrain(doc, glb.value->bin, wall, skirt, result.errors)
+    const bool ok = dracoWall ? decodeDracoTerrain(doc, glb.value->bin, wall, skirt, result.errors) &&
+                                    checkDracoFloats(skirt, "skirt ", result.errors)
                               : decodeMeshoptTerrain(doc, glb.value->bin, wall, skirt, workspace, result.errors);
-    if (!ok || !checkTerrain(doc, wall, skirt, result.errors)) return;
+    if (!ok || !checkTerrain(doc, wall, skirt, where.skirt, "skirt vertex", where.skirtWhere, result.errors)) return;
     tile.skirt = {std::move(skirt.positions), std::move(skirt.normals), std::move(skirt.texcoords),
                   std::move(skirt.indices)};
     const std::size_t n = tile.skirt.indices.size();
@@ -838,7 +917,7 @@ void decodeInto(std::span<const std::uint8_t> bytes, const std::optional<TileBox
     tile.texturePng.assign(png.begin(), png.end());
   }
   decodeOverlay(doc, glb.value->bin, tile, workspace, result.errors);
-  if (result.errors.hasErrors() || !checkDecodedTile(tile, bounds, result.errors)) return;
+  if (result.errors.hasErrors() || !checkOverlay(tile, bounds, result.errors)) return;
   result.value = std::move(tile);
 }
 
@@ -872,16 +951,26 @@ void toLocalFrame(TileMesh& tile, const LocalFrame& to, const LocalFrame& tilese
     // Exact ECEF (a lattice origin plus a lattice offset: no rounding), then the target frame.
     const Ecef o = tile.frame.ecefOrigin;
     forEachPoint(
-        tile, [&](float* p) { store(p, to.fromEcef({o.x + p[0], o.y + p[1], o.z + p[2]})); },
-        [&](float* n) { store(n, to.rotateFromEcef({n[0], n[1], n[2]})); });
+        tile,
+        [&](float* p) {
+          store(p, to.fromEcef({o.x + p[0], o.y + p[1], o.z + p[2]}));
+        },
+        [&](float* n) {
+          store(n, to.rotateFromEcef({n[0], n[1], n[2]}));
+        });
   } else {
     const LocalFrame from(tile.frame.enuOrigin.value_or(tilesetFrame.origin()));
     const Geodetic& a = from.origin();
     const Geodetic& b = to.origin();
     if (a.latDeg != b.latDeg || a.lonDeg != b.lonDeg || a.heightM != b.heightM) {
       forEachPoint(
-          tile, [&](float* p) { store(p, to.fromEcef(from.toEcef({p[0], p[1], p[2]}))); },
-          [&](float* n) { store(n, to.rotateFromEcef(from.rotateToEcef({n[0], n[1], n[2]}))); });
+          tile,
+          [&](float* p) {
+            store(p, to.fromEcef(from.toEcef({p[0], p[1], p[2]})));
+          },
+          [&](float* n) {
+            store(n, to.rotateFromEcef(from.rotateToEcef({n[0], n[1], n[2]})));
+          });
     }
   }
   tile.frame.kind = TileFrame::Kind::Enu;
