@@ -33,10 +33,6 @@ Matrix tileTransform(const TileRecord& t) {
 // inverse(a) * b for rigid transforms (a's 3x3 part a rotation).
 Matrix relative(const Matrix& a, const Matrix& b) { return multiply(rigidInverse(a), b); }
 
-std::uint64_t addressKey(TileAddress a) {
-  return (static_cast<std::uint64_t>(a.level) << 56) ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a.x)) << 28) ^
-         static_cast<std::uint32_t>(a.y);
-}
 
 // The tree of the pyramid: each tile with its children (the tiles of the level below inside it).
 struct Node {
@@ -175,8 +171,8 @@ std::string makeTilesetJson(const TilesetContent& content) {
       n.lo = t->bounds.min;
       n.hi = t->bounds.max;
       n.geometricErrorM = t->geometricErrorM;
-      nodes.emplace(addressKey(t->address), std::move(n));
-      order.push_back(addressKey(t->address));
+      nodes.emplace(tileKey(t->address), std::move(n));
+      order.push_back(tileKey(t->address));
     }
     // A tile goes under its ancestor of this level. Where the level has no tile there (its range
     // is one row or column of the level's vertices: no cell, no tile), it waits for the next.
@@ -184,7 +180,7 @@ std::string makeTilesetJson(const TilesetContent& content) {
     for (Node& child : pending) {
       const TileAddress a = child.record->address;
       const int up = level - a.level;
-      const auto it = nodes.find(addressKey({a.x >> up, a.y >> up, level}));
+      const auto it = nodes.find(tileKey({a.x >> up, a.y >> up, level}));
       if (it == nodes.end()) {
         waiting.push_back(std::move(child));
         continue;

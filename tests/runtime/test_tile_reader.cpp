@@ -17,6 +17,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,25 @@ std::filesystem::path legacyDir(int version) {
 }
 
 }  // namespace
+
+// tileKey tells apart every address the readers accept: each level, the coordinate range's ends
+// and zero, negative coordinates (a key made of 4 level bits above 30-bit coordinates used to put
+// levels 8 and 24 on one key).
+TEST(TileKey, DistinctForEveryAcceptedAddress) {
+  const int m = clearroute::kMaxTileCoordinate;
+  const std::vector<int> coordinates = {-m, -m + 1, -1, 0, 1, m - 2, m - 1};
+  std::set<std::uint64_t> keys;
+  std::size_t addresses = 0;
+  for (int level = 0; level <= clearroute::kMaxTileLevel; ++level)
+    for (const int x : coordinates)
+      for (const int y : coordinates) {
+        keys.insert(clearroute::tileKey({x, y, level}));
+        ++addresses;
+      }
+  EXPECT_EQ(keys.size(), addresses);
+  EXPECT_NE(clearroute::tileKey({3, 5, 8}), clearroute::tileKey({3, 5, 24}));
+  EXPECT_NE(clearroute::tileKey({-1, 0, 0}), clearroute::tileKey({m - 1, 0, 0}));
+}
 
 TEST(TileReader, DecodesABakedTile) {
   const auto bytes = bakeOneTile();

@@ -67,6 +67,25 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
                 })->bytes);
 }
 
+// A format 4 grid whose tiles would lie beyond kMaxTileCoordinate (where tile keys would meet) is
+// refused with a message, before any tile is read.
+TEST(TilesetReader, GridsBeyondTheTileCoordinateRangeAreErrors) {
+  const fs::path dir = bakeSmall("far_grid");
+  json doc = json::parse(test::readText(dir / "tileset.json"));
+  json& grid = doc["extras"]["clearroute"]["grid"];
+  ASSERT_TRUE(grid.contains("vertex_range"));
+  // 1-cell tiles (vertex ranges are bounded by +-2^29, so only tiles of under 2 cells get there):
+  // the tiles of vertices 2^28 - 1 .. 2^28 + 1 reach x = 2^28.
+  json moved = doc;
+  moved["extras"]["clearroute"]["grid"]["tile_cells"] = 1;
+  moved["extras"]["clearroute"]["grid"]["vertex_range"] = {kMaxTileCoordinate - 1, 0, kMaxTileCoordinate + 1, 1};
+  const auto r = parseTileset(moved.dump());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.errors.joinedErrors().find("beyond +-2^28"), std::string::npos) << r.errors.joinedErrors();
+  // The same tileset as baked loads.
+  EXPECT_TRUE(parseTileset(doc.dump()).ok());
+}
+
 TEST(TilesetReader, TilesetsWithoutIntegrityRecordsStillLoad) {
   // The compatibility promise: tilesets baked before the per-tile record (no content.extras).
   const fs::path dir = bakeSmall("old");

@@ -64,6 +64,19 @@ struct TileAddress {
 /// 4 billion metres across).
 inline constexpr int kMaxTileLevel = 24;
 
+/// Tile coordinates the readers accept lie in [-kMaxTileCoordinate, kMaxTileCoordinate): 2^28
+/// tiles along an axis, 3.4 billion km of 256 cells of 50 m.
+inline constexpr int kMaxTileCoordinate = 1 << 28;
+
+/// A 64-bit key for maps of tiles: the level in the top 6 bits, then x and y in 29 bits each,
+/// two's complement. Distinct for every address the readers accept (level <= kMaxTileLevel,
+/// coordinates within kMaxTileCoordinate).
+constexpr std::uint64_t tileKey(TileAddress a) {
+  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
+  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
+         (static_cast<std::uint64_t>(a.y) & kMask);
+}
+
 /// "L/x_y", the path of a tile below tiles/ without its extension ("tiles/0/3_4.glb").
 CLEARROUTE_FORMAT_EXPORT std::string tileName(TileAddress a);
 

@@ -176,11 +176,8 @@ void readTree(const json& root, TilesetInfo& info, const TilesetLimits& limits) 
   std::unordered_set<std::uint64_t> seen;
   for (const auto* list : {&info.tiles, &info.coarseTiles})
     for (const TilesetTile& t : *list) {
-      // Addresses are bounded by the grid (readNode): 30 bits each, 4 for the level.
-      const std::uint64_t key = (static_cast<std::uint64_t>(t.address.level) << 60) |
-                                (static_cast<std::uint64_t>(static_cast<std::uint32_t>(t.address.x)) << 30) |
-                                static_cast<std::uint32_t>(t.address.y);
-      if (!seen.insert(key).second) throw TilesetError("tile " + tileName(t.address) + " is listed twice");
+      // Addresses are bounded by the grid (readNode, checkTileRange): tileKey tells them apart.
+      if (!seen.insert(tileKey(t.address)).second) throw TilesetError("tile " + tileName(t.address) + " is listed twice");
     }
 }
 
@@ -204,6 +201,9 @@ void readLevelGrid(const json& grid, TilesetInfo& info, const TilesetLimits& lim
   info.firstTile = {floorDiv(info.gridRange[0], cells), floorDiv(info.gridRange[1], cells)};
   const std::array<int, 2> last = {floorDiv(info.gridRange[2] - 1, cells), floorDiv(info.gridRange[3] - 1, cells)};
   for (std::size_t k = 0; k < 2; ++k) info.tileCount[k] = last[k] - info.firstTile[k] + 1;
+  for (std::size_t k = 0; k < 2; ++k)
+    if (info.firstTile[k] < -kMaxTileCoordinate || last[k] >= kMaxTileCoordinate)
+      throw TilesetError("grid vertex_range reaches tiles beyond +-2^28 (tile_cells " + std::to_string(cells) + ")");
   if (static_cast<double>(info.tileCount[0]) * info.tileCount[1] > static_cast<double>(limits.maxTiles))
     throw TilesetError("the grid has more than " + std::to_string(limits.maxTiles) + " tiles");
 }
@@ -241,7 +241,7 @@ void parseInto(std::string_view text, const TilesetLimits& limits, Result<Tilese
     const int vx = jr::small(grid.at("vertices").at(0), 2, 1 << 30, "grid vertices x");
     const int vy = jr::small(grid.at("vertices").at(1), 2, 1 << 30, "grid vertices y");
     info.gridRange = {0, 0, vx - 1, vy - 1};
-    const int maxCount = static_cast<int>(std::min<std::size_t>(limits.maxTiles, std::size_t{1} << 30));
+    const int maxCount = static_cast<int>(std::min<std::size_t>(limits.maxTiles, kMaxTileCoordinate));
     info.tileCount = {jr::small(grid.at("tiles").at(0), 1, maxCount, "grid tiles x"),
                       jr::small(grid.at("tiles").at(1), 1, maxCount, "grid tiles y")};
     if (static_cast<std::size_t>(info.tileCount[0]) * static_cast<std::size_t>(info.tileCount[1]) > limits.maxTiles)

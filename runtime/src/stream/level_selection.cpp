@@ -14,11 +14,6 @@
 namespace clearroute {
 namespace {
 
-std::uint64_t key(TileAddress a) {
-  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
-  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
-         (static_cast<std::uint64_t>(a.y) & kMask);
-}
 
 // Eye to the nearest point of an axis-aligned box (centre, half-extents as TilesetTile::box).
 double boxDistance(const std::array<double, 12>& b, const std::array<double, 3>& eye) {
@@ -54,7 +49,7 @@ double screenSpaceError(const CameraView& camera, double errorM, double distance
 LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera, const LevelSelectionOptions& options) {
   std::unordered_map<std::uint64_t, const TilesetTile*> byAddress;
   for (const auto* list : {&tileset.tiles, &tileset.coarseTiles})
-    for (const TilesetTile& t : *list) byAddress.emplace(key(t.address), &t);
+    for (const TilesetTile& t : *list) byAddress.emplace(tileKey(t.address), &t);
 
   struct Candidate {
     double pixelError;
@@ -86,7 +81,7 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
   // Roots: tiles whose parent is not in the tileset.
   for (const auto& [k, t] : byAddress) {
     const TileAddress a = t->address;
-    if (!byAddress.count(key({a.x >> 1, a.y >> 1, a.level + 1}))) visit(*t);
+    if (!byAddress.count(tileKey({a.x >> 1, a.y >> 1, a.level + 1}))) visit(*t);
   }
   std::vector<const TilesetTile*> kept;
   bool areaDone = !(options.levelZeroRadiusM > 0);
@@ -105,7 +100,7 @@ LevelSelection selectLevels(const TilesetInfo& tileset, const CameraView& camera
         const TileAddress child{2 * a.x + dx, 2 * a.y + dy, a.level - 1};
         const auto range = tileGridRange(tileset, child);
         if (range[2] <= range[0] || range[3] <= range[1]) continue;  // no cell of terrain there
-        const auto it = byAddress.find(key(child));
+        const auto it = byAddress.find(tileKey(child));
         if (it == byAddress.end()) {
           complete = false;  // refining would leave a hole
           break;

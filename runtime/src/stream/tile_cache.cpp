@@ -20,13 +20,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Level (5 bits: kMaxTileLevel is 24), then x and y, 29 bits each with their sign: far beyond any
-// address a tileset can hold (2^28 tiles of 256 cells of 1 m along an axis).
-std::uint64_t key(TileAddress a) {
-  constexpr std::uint64_t kMask = (std::uint64_t{1} << 29) - 1;
-  return (static_cast<std::uint64_t>(a.level) << 58) | ((static_cast<std::uint64_t>(a.x) & kMask) << 29) |
-         (static_cast<std::uint64_t>(a.y) & kMask);
-}
 
 double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -192,7 +185,7 @@ struct TileStream::State {
 
   const TilesetTile* find(TileAddress a) const {
     if (a.level > 0) {
-      const auto it = coarseIndex.find(key(a));
+      const auto it = coarseIndex.find(tileKey(a));
       return it == coarseIndex.end() ? nullptr : it->second;
     }
     const std::int32_t i = tileset.index.find(a);
@@ -261,7 +254,7 @@ struct TileStream::State {
   }
 
   void enqueue(const TilesetTile& tile, bool front) {
-    const std::uint64_t k = key(tile.address);
+    const std::uint64_t k = tileKey(tile.address);
     entries[k].state = LoadState::Queued;
     entries[k].tile = &tile;
     if (front) queue.push_front(k);
@@ -296,7 +289,7 @@ struct TileStream::State {
   // as Failed; with `errors`, it is reported there at once.
   std::shared_ptr<const TileMesh> loadInline(std::unique_lock<std::mutex>& lock, const TilesetTile& tile,
                                              ErrorList* errors) {
-    const std::uint64_t k = key(tile.address);
+    const std::uint64_t k = tileKey(tile.address);
     entries[k].state = LoadState::Loading;
     auto workspace = takeWorkspace();
     lock.unlock();
@@ -350,7 +343,7 @@ Result<std::unique_ptr<TileStream>> TileStream::open(std::unique_ptr<Fetcher> fe
     state->tilesetFrame = info.value->frame;
     state->tileset = options.frameOrigin ? inFrame(*info.value, LocalFrame(*options.frameOrigin)) : std::move(*info.value);
     state->maxTileBytes = options.maxTileBytes > 0 ? options.maxTileBytes : maxTileFileBytes(state->tileset);
-    for (const TilesetTile& t : state->tileset.coarseTiles) state->coarseIndex.emplace(key(t.address), &t);
+    for (const TilesetTile& t : state->tileset.coarseTiles) state->coarseIndex.emplace(tileKey(t.address), &t);
     R result;
     result.errors = info.errors;  // warnings
     std::unique_ptr<TileStream> stream(new TileStream(std::move(state)));
@@ -373,7 +366,7 @@ void TileStream::prefetch(std::span<const TileAddress> tiles) {
   for (const TileAddress a : tiles) {
     const TilesetTile* tile = s.find(a);
     if (tile == nullptr) continue;
-    const std::uint64_t k = key(a);
+    const std::uint64_t k = tileKey(a);
     const auto it = s.entries.find(k);
     if (it != s.entries.end()) {
       // Ready: keep it longer. Queued/Loading: already on its way. Failed: again once its retry
@@ -413,7 +406,7 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
       out.errors.addError("tile " + tileName(a) + " is not in the tileset");
       continue;
     }
-    const std::uint64_t k = key(a);
+    const std::uint64_t k = tileKey(a);
     auto it = s.entries.find(k);
     if (it != s.entries.end() && it->second.state == LoadState::Ready) {
       ++s.stats.hits;
@@ -453,7 +446,7 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
     const auto pending = [&] {
       for (std::size_t i = 0; i < handled; ++i) {
         if (!wait[i]) continue;
-        const auto it = s.entries.find(key(wanted[i]));
+        const auto it = s.entries.find(tileKey(wanted[i]));
         if (it != s.entries.end() && (it->second.state == LoadState::Queued || it->second.state == LoadState::Loading))
           return true;
       }
@@ -464,7 +457,7 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
     waitedMs += msSince(t1);
     for (std::size_t i = 0; i < handled; ++i) {
       if (!wait[i]) continue;
-      const auto it = s.entries.find(key(wanted[i]));
+      const auto it = s.entries.find(tileKey(wanted[i]));
       if (it == s.entries.end()) continue;  // loaded and evicted by a later load already
       Entry& e = it->second;
       if (e.state == LoadState::Ready) {
@@ -489,7 +482,7 @@ TileRequestResult TileStream::acquire(std::span<const TileAddress> wanted) {
 
 bool TileStream::cached(TileAddress address) const {
   std::lock_guard lock(state_->mutex);
-  const auto it = state_->entries.find(key(address));
+  const auto it = state_->entries.find(tileKey(address));
   return it != state_->entries.end() && it->second.state == LoadState::Ready;
 }
 
