@@ -55,6 +55,7 @@ add_library(clearroute_bake_core STATIC
   write_file.cpp
   lock_output.cpp
   publish_bake.cpp
+  fingerprint_tile.cpp
   keep_tiles.cpp
   checksum.cpp
   progress.cpp

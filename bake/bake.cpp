@@ -12,6 +12,7 @@
 #include "checksum.h"
 #include "encode_tile.h"
 #include "fill_voids.h"
+#include "fingerprint_tile.h"
 #include "input_file.h"
 #include "keep_tiles.h"
 #include "lock_output.h"
@@ -153,7 +154,7 @@ void writeTile(const std::filesystem::path& path, const std::vector<std::uint8_t
 }
 
 TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                    const std::string& bakeId, const std::filesystem::path& path, TileOverlay overlay, int topLevel,
+                    const std::string& settingsId, const std::filesystem::path& path, TileOverlay overlay, int topLevel,
                     KeptTiles& journal) {
   const std::string name = tileName(address);
   const VertexRange tile = tileVertices(plan, address);
@@ -183,17 +184,22 @@ TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
       if (s == kFilledCell && own.contains(i, j)) ++record.filledVertices;
     }
 
+  // What the tile reads (fingerprint_tile.h): its terrain for the pyramid, and with its roads for
+  // the tile itself.
+  const std::string terrainId = terrainFingerprint(settingsId, address, record.partial, window);
+  record.fingerprint = levelZeroFingerprint(terrainId, overlay);
   const EcefGrid ecef = toEcefGrid(window, grownRange(plan, tile, look));
   const TileGeometry geometry = buildMesh(window, ecef, tile, plan, lattice);
   const auto rgb = paintTexture(geometry.heightM, geometry.normalEnu, tile.width(), tile.height());
   if (address.level < topLevel) {
     const TileAddress parent = ancestor(address, 1);
-    result.patch = makePatch(levelZeroGrid(geometry, rgb, lattice, address, record.partial, topLevel), parent,
-                             tileLattice(plan, parent, worker.projection));
+    LevelGrid grid = levelZeroGrid(geometry, rgb, lattice, address, record.partial, topLevel);
+    grid.fingerprint = terrainId;
+    result.patch = makePatch(grid, parent, tileLattice(plan, parent, worker.projection));
   }
-  // An earlier bake's intact tile is kept (keep_tiles.h); its share of the parent was made above
-  // all the same: the pyramid needs it.
-  if (auto kept = journal.keep(address)) {
+  // An earlier bake's intact tile that read the same is kept (keep_tiles.h); its share of the
+  // parent was made above all the same: the pyramid needs it.
+  if (auto kept = journal.keep(address, record.fingerprint)) {
     result.record = *kept;
     result.record.partial = record.partial;
     result.kept = true;
@@ -202,22 +208,25 @@ TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
   if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto png = encodePng(rgb, tile.width(), tile.height());
-  TileMetadata meta{address, bakeId, record.filledVertices, 0.0, record.partial};
+  TileMetadata meta{address, record.fingerprint, record.filledVertices, 0.0, record.partial};
   const EncodedTile encoded = encodeTile(geometry, png, lattice, tileEncoding(settings, plan, 0), meta, overlay);
   record.origin = lattice.origin;
   record.bounds = encoded.bounds;
   record.triangles = static_cast<std::int64_t>(encoded.triangles);
-  record.decodedBytes = decodedBytes(encoded, png, bakeId, address.level, &overlay);
+  record.decodedBytes = decodedBytes(encoded, png, record.fingerprint, address.level, &overlay);
   writeTile(path, encoded.glb, record, journal);
   return result;
 }
 
 // A tile of level 1 and up, from its children's shares (build_pyramid.h).
 TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettings& settings, TileAddress address,
-                          const std::string& bakeId, const std::filesystem::path& path,
+                          const std::string& settingsId, const std::filesystem::path& path,
                           std::span<const LevelGrid> patches, int topLevel, KeptTiles& journal) {
   const TileLattice lattice = tileLattice(plan, address, worker.projection);
-  const LevelGrid grid = assembleGrid(plan, address, lattice, patches);
+  LevelGrid grid = assembleGrid(plan, address, lattice, patches);
+  std::vector<std::string> children;
+  for (const LevelGrid& p : patches) children.push_back(p.fingerprint);
+  grid.fingerprint = coarseFingerprint(settingsId, address, topLevel, children);
   TileResult result;
   if (address.level < topLevel) {
     const TileAddress parent = ancestor(address, address.level + 1);
@@ -227,7 +236,7 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
     result.empty = true;
     return result;
   }
-  if (auto kept = journal.keep(address)) {
+  if (auto kept = journal.keep(address, grid.fingerprint)) {
     result.record = *kept;
     result.kept = true;
     return result;
@@ -239,7 +248,7 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
     return result;
   }
   const auto png = encodePng(grid.rgb, grid.range.width(), grid.range.height());
-  const TileMetadata meta{address, bakeId, 0, coarse.geometricErrorM, grid.partial};
+  const TileMetadata meta{address, grid.fingerprint, 0, coarse.geometricErrorM, grid.partial};
   const EncodedTile encoded =
       encodeTile(coarse.geometry, png, lattice, tileEncoding(settings, plan, address.level), meta);
   TileRecord& record = result.record;
@@ -249,7 +258,8 @@ TileResult bakeCoarseTile(Worker& worker, const GridPlan& plan, const BakeSettin
   record.geometricErrorM = coarse.geometricErrorM;
   record.triangles = static_cast<std::int64_t>(encoded.triangles);
   record.partial = grid.partial;
-  record.decodedBytes = decodedBytes(encoded, png, bakeId, address.level, nullptr);
+  record.fingerprint = grid.fingerprint;
+  record.decodedBytes = decodedBytes(encoded, png, grid.fingerprint, address.level, nullptr);
   writeTile(path, encoded.glb, record, journal);
   return result;
 }
@@ -451,6 +461,7 @@ BakeReport runBake(const BakeSettings& settings) {
       "clearroute tile format " + std::to_string(tileFormatVersion(settings.codec)) + "\n" + content.bakeParametersJson;
   for (const auto& in : content.inputs) identity += "\n" + in.sha256;
   content.bakeId = sha256Text(identity);
+  const std::string settingsId = settingsFingerprint(tileFormatVersion(settings.codec), content.bakeParametersJson);
 
   // 5. Roads on the terrain: draped from the same filled grid as the tiles, their landmarks,
   //    and each tile's share.
@@ -477,7 +488,7 @@ BakeReport runBake(const BakeSettings& settings) {
   // 6. Tiles, in parallel, into the staging directory: the previous bake stays whole and
   //    readable until the new one is published (step 8).
   const Staging staging = prepareStaging(settings.outDir, settings.resume);
-  KeptTiles kept(staging, content.bakeId, settings.resume);
+  KeptTiles kept(staging, settings.resume);
 
   // Level 0 in blocks of 2^K x 2^K tiles (the tiles of one level-K tile), each block's levels 1
   // to K right after it, so only one block's shares of coarser grids are held at a time; then
@@ -528,7 +539,7 @@ BakeReport runBake(const BakeSettings& settings) {
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
         const TileAddress a = jobs[k].first;
-        results[k] = bakeCoarseTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+        results[k] = bakeCoarseTile(worker(), plan, settings, a, settingsId, tilesDir / (tileName(a) + ".glb"),
                                     jobs[k].second, top, kept);
         progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
       });
@@ -541,7 +552,7 @@ BakeReport runBake(const BakeSettings& settings) {
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
         const TileAddress a = tiles[k];
-        results[k] = bakeTile(worker(), plan, settings, a, content.bakeId, tilesDir / (tileName(a) + ".glb"),
+        results[k] = bakeTile(worker(), plan, settings, a, settingsId, tilesDir / (tileName(a) + ".glb"),
                               std::move(overlays[tileSlot(plan, a)]), top, kept);
         progress.tick(tileName(a) + (results[k].kept ? " kept" : ""));
       });

@@ -86,6 +86,7 @@ LevelGrid makePatch(const LevelGrid& child, TileAddress parent, const TileLattic
   // The child's even points, in parent indices.
   p.range = {-floorDiv(-c.i0, 2), -floorDiv(-c.j0, 2), floorDiv(c.i1, 2), floorDiv(c.j1, 2)};
   p.partial = child.partial;
+  p.fingerprint = child.fingerprint;
   if (p.range.empty()) return p;
   const int w = p.range.width(), h = p.range.height();
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);

@@ -26,6 +26,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace clearroute::bake {
@@ -45,6 +46,9 @@ struct LevelGrid {
   /// levels above this one that level 0 measured (0 where not measured).
   std::vector<double> levelErrorsM;
   bool partial = false;            ///< not every point of the tile's range has terrain, or a child is partial
+  /// The terrain fingerprint of the tile this grid or share was made from (fingerprint_tile.h);
+  /// a coarse tile's fingerprint is made of its children's.
+  std::string fingerprint;
   [[nodiscard]] std::size_t index(int i, int j) const {
     return static_cast<std::size_t>(j - range.j0) * static_cast<std::size_t>(range.width()) +
            static_cast<std::size_t>(i - range.i0);

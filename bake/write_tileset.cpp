@@ -58,15 +58,16 @@ void growBox(Node& parent, const Node& child) {
   }
 }
 
-json nodeJson(const Node& node, const Matrix& parentTransform, double rootError, const std::string& bakeId) {
+json nodeJson(const Node& node, const Matrix& parentTransform, double rootError) {
   json j;
   j["transform"] = relative(parentTransform, node.transform);
   j["boundingVolume"] = {{"box", box(node.lo, node.hi)}};
   if (node.record) {
     const TileRecord& t = *node.record;
     j["geometricError"] = node.geometricErrorM;
-    // The tile's integrity record: the runtime and `inspect` check the file against it.
-    const json integrity = {{"bake_id", bakeId}, {"sha256", t.sha256}, {"bytes", t.bytes}};
+    // The tile's integrity record: the runtime and `inspect` check the file against it. Its
+    // bake_id is the tile's fingerprint (fingerprint_tile.h), which the GLB carries too.
+    const json integrity = {{"bake_id", t.fingerprint}, {"sha256", t.sha256}, {"bytes", t.bytes}};
     j["content"] = {{"uri", "tiles/" + tileName(t.address) + ".glb"}, {"extras", {{"clearroute", integrity}}}};
     json meta = {{"tile", {t.address.x, t.address.y}}, {"level", t.address.level}, {"triangles", t.triangles}};
     if (t.partial) meta["partial"] = true;
@@ -76,7 +77,7 @@ json nodeJson(const Node& node, const Matrix& parentTransform, double rootError,
   }
   if (!node.children.empty()) {
     j["children"] = json::array();
-    for (const Node& c : node.children) j["children"].push_back(nodeJson(c, node.transform, rootError, bakeId));
+    for (const Node& c : node.children) j["children"].push_back(nodeJson(c, node.transform, rootError));
   }
   return j;
 }
@@ -210,7 +211,7 @@ std::string makeTilesetJson(const TilesetContent& content) {
   }
   constexpr Matrix kIdentity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   const double rootError = root.geometricErrorM;
-  json rootJson = nodeJson(root, kIdentity, rootError, content.bakeId);
+  json rootJson = nodeJson(root, kIdentity, rootError);
   rootJson["refine"] = "REPLACE";
 
   json inputs = json::array();

@@ -33,6 +33,8 @@ struct TileRecord {
   std::int64_t terrainLandmarks = 0;
   std::uint64_t bytes = 0;         ///< size of the GLB file
   std::string sha256;              ///< of the GLB file's bytes, lower-case hex
+  /// What the tile read (fingerprint_tile.h): its GLB's bake_id, and tileset.json's for it.
+  std::string fingerprint;
   std::uint64_t decodedBytes = 0;  ///< what the runtime's cache counts for it (tileByteSize)
 };
 

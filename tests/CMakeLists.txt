@@ -99,6 +99,7 @@ set(ANDORRA_PBF "${CLEARROUTE_SHARED_DIR}/data/andorra/andorra.osm.pbf")
 set(ANDORRA_OUT "${CLEARROUTE_TEST_SCRATCH}/andorra")
 set(_py ${Python3_EXECUTABLE})
 set(ANDORRA_ROUTES "${CLEARROUTE_SHARED_DIR}/data/andorra/routes.json")
+set(ANDORRA_OSM_XML "${CLEARROUTE_SHARED_DIR}/data/andorra/andorra-highways.osm")  # the roads as OSM XML, for edits
 # Prefix of every real-data test: skips (exit 77) without the data, fails under CI=true.
 set(_needs_andorra ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM}
                    --require ${ANDORRA_PBF} --require ${ANDORRA_ROUTES} --)
@@ -237,6 +238,15 @@ add_test(NAME andorra_deterministic_resume
                  ${ANDORRA_DEM} ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/resume --roads ${ANDORRA_PBF})
 set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata
                      SKIP_RETURN_CODE 77)
+
+# Incremental re-bakes: an edit of one road and of the DEM rewrites exactly the tiles whose bytes
+# change, byte-identical to a bake from scratch; a smaller --bbox leaves exactly what tileset.json
+# lists (tests/cli/bake_incremental_test.py; five Andorra bakes, about 40 s).
+add_test(NAME andorra_incremental_rebake
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/require_data.py --require ${ANDORRA_DEM} --require ${ANDORRA_OSM_XML} --
+                 ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_incremental_test.py $<TARGET_FILE:clearroute-bake>
+                 ${ANDORRA_DEM} ${ANDORRA_OSM_XML} ${CLEARROUTE_TEST_SCRATCH}/incremental)
+set_tests_properties(andorra_incremental_rebake PROPERTIES LABELS realdata SKIP_RETURN_CODE 77)
 
 # Bad input: one failure class each, distinct exit codes, one line naming the file, nothing written.
 add_test(NAME bake_bad_input

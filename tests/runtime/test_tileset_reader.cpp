@@ -55,9 +55,15 @@ TEST(TilesetReader, RecordsEachTilesIntegrity) {
     const auto bytes = test::readBytes(dir / t.uri);
     EXPECT_EQ(t.bytes, bytes.size()) << t.uri;
     EXPECT_EQ(t.sha256, sha256Hex(bytes)) << t.uri;
-    EXPECT_EQ(t.bakeId, ts.value->bakeId) << t.uri;
+    // Each tile's record names its fingerprint (what it read), which its GLB carries too; the
+    // tileset's bake_id names the whole bake.
+    EXPECT_TRUE(isSha256Hex(t.bakeId)) << t.uri;
+    EXPECT_NE(t.bakeId, ts.value->bakeId) << t.uri;
     const auto tile = decodeTilesetTile(bytes, t, ts.value->bakeId);
     EXPECT_TRUE(tile.ok()) << t.uri << ": " << tile.errors.joinedErrors();
+    if (tile.ok()) {
+      EXPECT_EQ(tile.value->bakeId, t.bakeId) << t.uri;
+    }
     EXPECT_EQ(ts.value->index.find(t.address), static_cast<std::int32_t>(&t - ts.value->tiles.data()));
   }
   EXPECT_EQ(ts.value->index.find(test::smallRegionTile(5, 0)), -1);
@@ -87,19 +93,10 @@ TEST(TilesetReader, GridsBeyondTheTileCoordinateRangeAreErrors) {
 }
 
 TEST(TilesetReader, TilesetsWithoutIntegrityRecordsStillLoad) {
-  // The compatibility promise: tilesets baked before the per-tile record (no content.extras).
-  const fs::path dir = bakeSmall("old");
-  json doc = json::parse(test::readText(dir / "tileset.json"));
-  std::vector<json*> nodes = {&doc["root"]};  // every node of the pyramid
-  while (!nodes.empty()) {
-    json& node = *nodes.back();
-    nodes.pop_back();
-    if (node.contains("content")) node["content"].erase("extras");
-    if (node.contains("children"))
-      for (auto& child : node["children"]) nodes.push_back(&child);
-  }
-  std::ofstream(dir / "tileset.json", std::ios::trunc) << doc.dump(1);
-  const auto ts = parseTileset(doc.dump());
+  // The compatibility promise: a tileset baked before the per-tile record (no content.extras;
+  // its tiles carry the tileset's bake_id), the format 2 fixture.
+  const fs::path dir = fs::path(CLEARROUTE_SOURCE_DIR) / "tests" / "data" / "legacy_v2";
+  const auto ts = parseTileset(test::readText(dir / "tileset.json"));
   ASSERT_TRUE(ts.ok()) << ts.errors.joinedErrors();
   EXPECT_TRUE(ts.value->tiles[0].sha256.empty());
   EXPECT_EQ(ts.value->tiles[0].bytes, 0u);
