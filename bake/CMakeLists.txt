@@ -58,6 +58,13 @@ add_library(clearroute_bake_core STATIC
   keep_tiles.cpp
   checksum.cpp
   progress.cpp
+  prepare_bake.cpp
+  bake_blocks.cpp
+  plan_shards.cpp
+  finish_bake.cpp
+  shard_files.cpp
+  bake_shard.cpp
+  merge_shards.cpp
   inspect.cpp
   library_versions.cpp
   bake.cpp

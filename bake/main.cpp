@@ -1,11 +1,14 @@
 // clearroute-bake command line: the conventions every tool shares (cli/command_line.h), then one
-// call of runBake or inspectTileset. Catches BakeError once and exits with its code (the table
+// call of runBake, inspectTileset, or of a sharded bake's writeShardPlan, bakeShard, mergeShards. Catches BakeError once and exits with its code (the table
 // of cli/exit_codes.h).
 #include "bake.h"
 #include "bake_error.h"
+#include "bake_shard.h"
 #include "command_line.h"
 #include "inspect.h"
 #include "library_versions.h"
+#include "merge_shards.h"
+#include "plan_shards.h"
 
 #include <cpl_conv.h>
 
@@ -138,14 +141,46 @@ int main(int argc, char** argv) {
   bool inspectJson = false;
   inspect->add_option("DIR", inspectDir, "a directory holding tileset.json");
   inspect->add_flag("--json", inspectJson, "machine-readable output");
+  // A sharded bake (README "Sharded bakes"): plan takes every bake option (they fall through to
+  // the main command) and --out names the plan file; tiles and merge take the plan.
+  CLI::App* plan = app.add_subcommand("plan", "cut a bake into shards: writes the plan (JSON) named by --out");
+  plan->fallthrough();
+  int shardCount = 0;
+  std::string bakeDir, planPath;
+  plan->add_option("--shards", shardCount, "number of shards, >= 1 (required)");
+  plan->add_option("--bake-dir", bakeDir, "the final bake's directory, where merge publishes it (required)");
+  CLI::App* tiles = app.add_subcommand("tiles", "bake one shard of a plan into DIR.shards/I beside its bake directory");
+  tiles->fallthrough();
+  int shardIndex = -1;
+  tiles->add_option("--plan", planPath, "the plan file (required)");
+  tiles->add_option("--shard", shardIndex, "the shard, 0 .. N - 1 (required)");
+  CLI::App* merge = app.add_subcommand("merge", "check every shard of a plan and publish the bake they make");
+  merge->fallthrough();
+  merge->add_option("--plan", planPath, "the plan file (required)");
   const auto exit = cli::parse(app, argc, argv, [&] {
     if (*inspect) {
       if (inspectDir.empty()) throw cli::UsageError(cli::missingOptionsMessage({"DIR (clearroute-bake inspect DIR)"}));
       return;
     }
-    cli::requireOptions(app, {"--dem", "--out"});
     if (cli::given(app, "--threads") && s.threads < 1)
       throw cli::UsageError("--threads " + std::to_string(s.threads) + ": must be at least 1 (leave it out for all cores)");
+    if (*tiles || *merge) {
+      std::vector<std::string> missing;
+      if (planPath.empty()) missing.push_back("--plan");
+      if (*tiles && !cli::given(*tiles, "--shard")) missing.push_back("--shard");
+      if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+      return;
+    }
+    if (*plan) {
+      std::vector<std::string> missing;
+      for (const char* o : {"--dem", "--out"})
+        if (!cli::given(app, o)) missing.push_back(o);
+      if (!cli::given(*plan, "--shards")) missing.push_back("--shards");
+      if (!cli::given(*plan, "--bake-dir")) missing.push_back("--bake-dir");
+      if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+    } else {
+      cli::requireOptions(app, {"--dem", "--out"});
+    }
     if (!classes.empty()) {
       s.roadOptions.highwayClasses.clear();
       for (const std::string& c : cli::splitList(classes))
@@ -172,6 +207,34 @@ int main(int argc, char** argv) {
       return cli::exitStatus(e.code());
     }
   }
+  if (*tiles || *merge) {
+    try {
+      if (*tiles) {
+        const ShardReport r = bakeShard(planPath, shardIndex, s.threads, !noProgress, s.quiet);
+        if (!s.quiet)
+          std::printf("clearroute-bake: shard %d of %d: %d tiles of %d blocks (%.1f MB) in %s, %.2f s\n", r.shard, r.shards,
+                      r.tiles, r.blocks, static_cast<double>(r.tileBytes) / 1e6, r.dir.c_str(), r.seconds);
+        return 0;
+      }
+      const BakeReport r = mergeShards(planPath, s.threads, !noProgress, s.quiet);
+      const ShardPlan merged = readPlan(planPath);
+      if (!s.quiet) {
+        for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
+        printReport(merged.settings, r);
+      }
+      if (r.roadsError) {
+        std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
+        return cli::exitStatus(r.roadsError->code());
+      }
+      return 0;
+    } catch (const BakeError& e) {
+      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
+      return cli::exitStatus(e.code());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
+      return cli::exitStatus(ExitCode::Internal);
+    }
+  }
   for (const auto& d : dems) s.demPaths.emplace_back(d);
   s.outDir = out;
   if (!bbox.empty()) s.bboxDeg = std::array<double, 4>{bbox[0], bbox[1], bbox[2], bbox[3]};
@@ -185,6 +248,31 @@ int main(int argc, char** argv) {
   s.progressBar = !noProgress;
   s.roadsPath = roads;
 
+  if (*plan) {
+    s.outDir = bakeDir;
+    try {
+      const ShardPlan written = writeShardPlan(s, shardCount, out);
+      if (!s.quiet) {
+        std::printf("clearroute-bake: plan %s: %d shards of blocks of level %d (tiles of levels 0 .. %d in the shards, "
+                    "%d .. %d in merge) for %s\n",
+                    out.c_str(), written.shardCount, written.blockLevel, written.blockLevel, written.blockLevel + 1,
+                    written.topLevel, written.settings.outDir.c_str());
+        for (std::size_t k = 0; k < written.shards.size(); ++k) {
+          std::size_t n = 0;
+          for (const TileBlock& b : written.shards[k]) n += b.tiles.size();
+          std::printf("  shard %zu: %zu blocks, %zu level-0 tiles, %lld DEM posts with data\n", k, written.shards[k].size(),
+                      n, static_cast<long long>(written.landPosts[k]));
+        }
+      }
+      return 0;
+    } catch (const BakeError& e) {
+      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
+      return cli::exitStatus(e.code());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
+      return cli::exitStatus(ExitCode::Internal);
+    }
+  }
   try {
     const BakeReport r = runBake(s);
     if (!s.quiet) {

@@ -196,6 +196,9 @@ DemStats scanDem(const DemSource& dem, const PostWindow& window, const HeightChe
   stats.window = window;
   stats.minM = std::numeric_limits<double>::infinity();
   stats.maxM = -std::numeric_limits<double>::infinity();
+  stats.landBinsX = (window.width + kLandBinPosts - 1) / kLandBinPosts;
+  stats.landBinsY = (window.height + kLandBinPosts - 1) / kLandBinPosts;
+  stats.landPostsByBin.assign(static_cast<std::size_t>(stats.landBinsX) * static_cast<std::size_t>(stats.landBinsY), 0);
   // Strips of about 4 M values keep memory flat whatever the raster size.
   const int w = window.width;
   const int rows = std::max(1, std::min(window.height, (1 << 22) / std::max(1, w)));
@@ -228,6 +231,9 @@ DemStats scanDem(const DemSource& dem, const PostWindow& window, const HeightChe
       }
       stats.minM = std::min(stats.minM, h);
       stats.maxM = std::max(stats.maxM, h);
+      ++stats.landPostsByBin[static_cast<std::size_t>((py - window.y0) / kLandBinPosts) *
+                                 static_cast<std::size_t>(stats.landBinsX) +
+                             static_cast<std::size_t>((px - window.x0) / kLandBinPosts)];
     }
     stats.posts += static_cast<std::int64_t>(count);
   }

@@ -54,7 +54,15 @@ struct DemStats {
   std::int64_t implausiblePosts = 0;  ///< valid posts outside the HeightChecks range
   int firstImplausibleX = -1, firstImplausibleY = -1;  ///< the first of them (column, row of the raster)
   double firstImplausibleM = 0;
+  /// Valid posts per square bin of kLandBinPosts x kLandBinPosts posts of the window, row-major
+  /// from its first row (landBinsX bins a row): where the land is, for balancing shards
+  /// (plan_shards.h).
+  std::vector<std::int64_t> landPostsByBin;
+  int landBinsX = 0, landBinsY = 0;
 };
+
+/// Side of DemStats' land bins, in posts.
+inline constexpr int kLandBinPosts = 16;
 
 /// Opens and checks the inputs. Throws BakeError: InputMissing (no such file, or unreadable),
 /// NotARaster (not a raster, a directory, a FIFO or device, rotated), NoCrs.
