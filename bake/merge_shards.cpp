@@ -55,7 +55,6 @@ CheckedShard checkShard(const ShardPlan& plan, int index) {
     fail(ExitCode::BadData, "baked from another plan (plan_sha256 " + m.planSha256.substr(0, 12) + "..., this plan's " +
                                 plan.sha256.substr(0, 12) + "...)");
   if (m.shard != index) fail(ExitCode::BadData, "its manifest says it is shard " + std::to_string(m.shard));
-  if (m.bakeId != plan.bakeId) fail(ExitCode::BadData, "baked with another bake id");
   if (m.inputs.size() != plan.inputs.size()) fail(ExitCode::BadData, "baked from other inputs (another list of files)");
   for (std::size_t k = 0; k < m.inputs.size(); ++k)
     if (m.inputs[k].path != plan.inputs[k].path || m.inputs[k].bytes != plan.inputs[k].bytes ||
@@ -64,6 +63,7 @@ CheckedShard checkShard(const ShardPlan& plan, int index) {
                                   " bytes, SHA-256 " + m.inputs[k].sha256.substr(0, 12) + "...) is not the plan's " +
                                   plan.inputs[k].path + " (" + std::to_string(plan.inputs[k].bytes) + " bytes, " +
                                   plan.inputs[k].sha256.substr(0, 12) + "...)");
+  if (m.bakeId != plan.bakeId) fail(ExitCode::BadData, "baked with another bake id");
   // Its level-0 tiles are the plan's, and every file is the one its record describes.
   std::set<std::pair<int, int>> expected, found;
   for (const TileBlock& b : plan.shards[static_cast<std::size_t>(index)])

@@ -238,6 +238,33 @@ add_test(NAME andorra_deterministic_resume
 set_tests_properties(andorra_deterministic_resume PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata
                      SKIP_RETURN_CODE 77)
 
+# Sharded bakes (plan / tiles / merge): byte-identical to the single-process bake for 1, 3 and 7
+# shards, on the synthetic region and on Andorra (against the fixture's bake); the synthetic run
+# also checks every bad input of a sharded bake (tests/cli/bake_shards_test.py).
+add_test(NAME bake_shards
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_shards_test.py synthetic $<TARGET_FILE:clearroute-synth>
+                 $<TARGET_FILE:clearroute-bake> ${CLEARROUTE_TEST_SCRATCH}/bake_shards)
+set_tests_properties(bake_shards PROPERTIES TIMEOUT 600)
+add_test(NAME andorra_bake_shards
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_shards_test.py andorra
+                 $<TARGET_FILE:clearroute-bake> ${ANDORRA_DEM} ${ANDORRA_PBF} ${ANDORRA_OUT}
+                 ${CLEARROUTE_TEST_SCRATCH}/andorra_shards)
+set_tests_properties(andorra_bake_shards PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 900)
+# The same on a one-node Slurm cluster started on localhost (munged, slurmctld, slurmd; Debian's
+# slurm-wlm and munge): scripts/slurm/submit-bake as a 4-task array job and the dependent merge.
+# Skips where Slurm cannot start; fails then under CI=true (tests/cli/bake_slurm_test.py).
+add_test(NAME andorra_bake_slurm
+         COMMAND ${_needs_andorra} ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_slurm_test.py
+                 ${CMAKE_SOURCE_DIR}/scripts/slurm/submit-bake $<TARGET_FILE:clearroute-bake> ${ANDORRA_DEM} ${ANDORRA_PBF}
+                 ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/andorra_slurm)
+set_tests_properties(andorra_bake_slurm PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
+                     TIMEOUT 900)
+# The Kubernetes Indexed Job of a sharded bake: the fields Kubernetes requires (tests/cli/kubernetes_job_test.py).
+add_test(NAME kubernetes_bake_job
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/kubernetes_job_test.py
+                 ${CMAKE_SOURCE_DIR}/deploy/kubernetes/bake-job.yaml)
+
 # Bad input: one failure class each, distinct exit codes, one line naming the file, nothing written.
 add_test(NAME bake_bad_input
          COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/bake_bad_input_test.py $<TARGET_FILE:clearroute-bake>
