@@ -260,10 +260,11 @@ add_test(NAME andorra_bake_slurm
                  ${ANDORRA_OUT} ${CLEARROUTE_TEST_SCRATCH}/andorra_slurm)
 set_tests_properties(andorra_bake_slurm PROPERTIES FIXTURES_REQUIRED andorra LABELS realdata SKIP_RETURN_CODE 77
                      TIMEOUT 900)
-# The Kubernetes Indexed Job of a sharded bake: the fields Kubernetes requires (tests/cli/kubernetes_job_test.py).
-add_test(NAME kubernetes_bake_job
-         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/kubernetes_job_test.py
-                 ${CMAKE_SOURCE_DIR}/deploy/kubernetes/bake-job.yaml)
+# The Kubernetes Jobs of a sharded bake (plan, the Indexed Job of the shards, merge): the fields
+# Kubernetes requires, and options clearroute-bake knows (tests/cli/kubernetes_job_test.py).
+add_test(NAME kubernetes_bake_jobs
+         COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/cli/kubernetes_job_test.py ${CMAKE_SOURCE_DIR}/deploy/kubernetes
+                 $<TARGET_FILE:clearroute-bake>)
 
 # Bad input: one failure class each, distinct exit codes, one line naming the file, nothing written.
 add_test(NAME bake_bad_input
