@@ -157,7 +157,7 @@ BakeReport runBake(const BakeSettings& settings) {
   const ShardPlan plan = planShards(bake, 1);
 
   // 4. Tiles, in parallel, into the staging directory: the previous bake stays whole and
-  //    readable until the new one is published (step 6).
+  //    readable until the new one is published (step 5).
   const Staging staging = prepareStaging(settings.outDir, settings.resume);
   KeptTiles kept(staging, bake.bakeId, settings.resume);
   makeLevelDirectories(staging.tilesDir(), bake.topLevel);
@@ -166,12 +166,9 @@ BakeReport runBake(const BakeSettings& settings) {
   BakedTiles baked;
   baker.bakeBlocks(plan.shards.front(), plan.blockLevel, baked);
 
-  // 5. The levels above the blocks, the routing graph and tileset.json (finish_bake.h).
-  BakeReport report = finishBake(bake, plan.blockLevel, std::move(baked), baker, staging.dir);
-  progress.finish();
-
-  // 6. The new bake replaces the previous one in one step (publish_bake.h).
-  publishBake(staging);
+  // 5. The levels above the blocks, the routing graph and tileset.json; then the new bake
+  //    replaces the previous one in one step (finish_bake.h).
+  BakeReport report = finishBake(bake, plan.blockLevel, std::move(baked), baker, progress, staging);
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
 }

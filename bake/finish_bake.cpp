@@ -11,10 +11,12 @@
 
 namespace clearroute::bake {
 
-BakeReport finishBake(const PreparedBake& bake, int blockLevel, BakedTiles baked, TileBaker& baker,
-                      const std::filesystem::path& stagingDir) {
+BakeReport finishBake(const PreparedBake& bake, int blockLevel, BakedTiles baked, TileBaker& baker, Progress& progress,
+                      const Staging& staging) {
   for (int level = blockLevel + 1; level <= bake.topLevel; ++level) baker.buildLevel(level, baked);
+  progress.finish();
   sortRecords(baked);
+  const std::filesystem::path& stagingDir = staging.dir;
 
   TilesetContent content;
   content.plan = &bake.plan;
@@ -70,6 +72,8 @@ BakeReport finishBake(const PreparedBake& bake, int blockLevel, BakedTiles baked
   const std::string tileset = makeTilesetJson(content);
   writeFileAtomically(stagingDir / "tileset.json", tileset);
   report.bytesWritten += tileset.size();
+  // The new bake replaces the previous one in one step.
+  publishBake(staging);
   return content.report;
 }
 

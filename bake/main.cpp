@@ -15,16 +15,18 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <functional>
 
 namespace {
 
 using namespace clearroute;
 
-void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+void printReport(const std::filesystem::path& outDir, const bake::BakeReport& r) {
   std::printf("clearroute-bake: %d tiles (%d written, %d kept; %d of level 0, %d partial; %d levels) in %s, CRS %s, "
               "%lld grid vertices\n",
               r.tilesTotal, r.tilesWritten, r.tilesResumed, r.levelZeroTiles, r.tilesPartial, r.levels,
-              (s.outDir / "tiles").c_str(), r.crsName.c_str(), static_cast<long long>(r.gridVertices));
+              (outDir / "tiles").c_str(), r.crsName.c_str(), static_cast<long long>(r.gridVertices));
   std::printf("  DEM under the baked area: %lld posts (of %lld in the file), %lld voids; %lld grid vertices filled by "
               "interpolation; heights %.1f .. %.1f m\n",
               static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceFilePosts),
@@ -54,7 +56,7 @@ void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
 }
 
 // --layout cesium-terrain: the quadtree's levels and their measured errors.
-void printTerrainReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+void printTerrainReport(const std::filesystem::path& outDir, const bake::BakeReport& r) {
   const bake::TerrainLayoutReport& t = *r.terrain;
   std::string levels;
   for (const auto& [level, n] : t.tilesByLevel) levels += " " + std::to_string(level) + ":" + std::to_string(n);
@@ -67,9 +69,37 @@ void printTerrainReport(const bake::BakeSettings& s, const bake::BakeReport& r) 
       "  DEM: %lld posts, %lld voids; heights %.1f .. %.1f m\n"
       "  measured error of the coarse levels, m (level:error):%s; finest level's positions within %.3f m\n"
       "  %.2f s, %.1f MB written\n",
-      (s.outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
+      (outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
       r.crsName.c_str(), static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceVoidPosts), r.heightMinM,
       r.heightMaxM, errors.c_str(), t.finestQuantizationErrorM, r.seconds, static_cast<double>(t.bytes) / 1e6);
+}
+
+// A finished bake's warnings and report (unless quiet), then its exit status: a road file that
+// could not be used is the roads' error (the terrain is baked and valid; the roads are not in it).
+int reportBake(const std::filesystem::path& outDir, bool quiet, const bake::BakeReport& r) {
+  if (!quiet) {
+    for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
+    if (r.terrain) printTerrainReport(outDir, r);
+    else printReport(outDir, r);
+  }
+  if (r.roadsError) {
+    std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
+    return cli::exitStatus(r.roadsError->code());
+  }
+  return 0;
+}
+
+// Runs one command under the bake's error policy: a BakeError is one line and its exit code.
+int runCommand(const std::function<int()>& command) {
+  try {
+    return command();
+  } catch (const bake::BakeError& e) {
+    std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
+    return cli::exitStatus(e.code());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
+    return cli::exitStatus(cli::ExitCode::Internal);
+  }
 }
 
 }  // namespace
@@ -194,7 +224,7 @@ int main(int argc, char** argv) {
   for (std::size_t k = 0; k + 1 < config.size(); k += 2) CPLSetConfigOption(config[k].c_str(), config[k + 1].c_str());
 
   if (*inspect) {
-    try {
+    return runCommand([&] {
       const InspectReport r = inspectTileset(inspectDir);
       std::fputs((inspectJson ? formatInspectJson(r) : formatInspectText(r)).c_str(), stdout);
       if (r.unreadableTiles > 0) {
@@ -202,38 +232,22 @@ int main(int argc, char** argv) {
         return cli::exitStatus(ExitCode::BadData);
       }
       return 0;
-    } catch (const BakeError& e) {
-      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-      return cli::exitStatus(e.code());
-    }
+    });
   }
-  if (*tiles || *merge) {
-    try {
-      if (*tiles) {
-        const ShardReport r = bakeShard(planPath, shardIndex, s.threads, !noProgress, s.quiet);
-        if (!s.quiet)
-          std::printf("clearroute-bake: shard %d of %d: %d tiles of %d blocks (%.1f MB) in %s, %.2f s\n", r.shard, r.shards,
-                      r.tiles, r.blocks, static_cast<double>(r.tileBytes) / 1e6, r.dir.c_str(), r.seconds);
-        return 0;
-      }
-      const BakeReport r = mergeShards(planPath, s.threads, !noProgress, s.quiet);
-      const ShardPlan merged = readPlan(planPath);
-      if (!s.quiet) {
-        for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
-        printReport(merged.settings, r);
-      }
-      if (r.roadsError) {
-        std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
-        return cli::exitStatus(r.roadsError->code());
-      }
+  if (*tiles) {
+    return runCommand([&] {
+      const ShardReport r = bakeShard(planPath, shardIndex, s.threads, !noProgress, s.quiet);
+      if (!s.quiet)
+        std::printf("clearroute-bake: shard %d of %d: %d tiles of %d blocks (%.1f MB) in %s, %.2f s\n", r.shard, r.shards,
+                    r.tiles, r.blocks, static_cast<double>(r.tileBytes) / 1e6, r.dir.c_str(), r.seconds);
       return 0;
-    } catch (const BakeError& e) {
-      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-      return cli::exitStatus(e.code());
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
-      return cli::exitStatus(ExitCode::Internal);
-    }
+    });
+  }
+  if (*merge) {
+    return runCommand([&] {
+      const BakeReport r = mergeShards(planPath, s.threads, !noProgress, s.quiet);
+      return reportBake(readPlan(planPath).settings.outDir, s.quiet, r);
+    });
   }
   for (const auto& d : dems) s.demPaths.emplace_back(d);
   s.outDir = out;
@@ -250,7 +264,7 @@ int main(int argc, char** argv) {
 
   if (*plan) {
     s.outDir = bakeDir;
-    try {
+    return runCommand([&] {
       const ShardPlan written = writeShardPlan(s, shardCount, out);
       if (!s.quiet) {
         std::printf("clearroute-bake: plan %s: %d shards of blocks of level %d (tiles of levels 0 .. %d in the shards, "
@@ -265,32 +279,7 @@ int main(int argc, char** argv) {
         }
       }
       return 0;
-    } catch (const BakeError& e) {
-      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-      return cli::exitStatus(e.code());
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
-      return cli::exitStatus(ExitCode::Internal);
-    }
+    });
   }
-  try {
-    const BakeReport r = runBake(s);
-    if (!s.quiet) {
-      for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
-      if (r.terrain) printTerrainReport(s, r);
-      else printReport(s, r);
-    }
-    if (r.roadsError) {
-      // The terrain is baked and valid; the roads are not in it.
-      std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
-      return cli::exitStatus(r.roadsError->code());
-    }
-    return 0;
-  } catch (const BakeError& e) {
-    std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-    return cli::exitStatus(e.code());
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
-    return cli::exitStatus(ExitCode::Internal);
-  }
+  return runCommand([&] { return reportBake(s.outDir, s.quiet, runBake(s)); });
 }

@@ -139,9 +139,7 @@ BakeReport mergeShards(const std::filesystem::path& planPath, int threads, bool 
   Progress progress(plan.blockLevel >= bake.topLevel ? 0 : tilesAtLevels(bake.plan.tiles, plan.blockLevel + 1, bake.topLevel),
                     progressBar, quiet);
   TileBaker baker(bake, staging.tilesDir(), journal, progress, workerThreads(threads));
-  BakeReport report = finishBake(bake, plan.blockLevel, std::move(baked), baker, staging.dir);
-  progress.finish();
-  publishBake(staging);
+  BakeReport report = finishBake(bake, plan.blockLevel, std::move(baked), baker, progress, staging);
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
 }

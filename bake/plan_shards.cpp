@@ -67,8 +67,6 @@ std::map<std::pair<int, int>, std::int64_t> landByBlock(const PreparedBake& bake
 json settingsJson(const BakeSettings& s) {
   json dems = json::array();
   for (const auto& p : s.demPaths) dems.push_back(p.string());
-  const RoadLandmarkOptions& r = s.roadLandmarks;
-  const SilhouetteOptions& t = s.silhouettes;
   return {
       {"layout", s.layout == BakeLayout::Tileset ? "tileset" : "cesium-terrain"},
       {"bake_dir", s.outDir.string()},
@@ -86,21 +84,8 @@ json settingsJson(const BakeSettings& s) {
       {"draco_connectivity", s.dracoConnectivity == DracoConnectivity::Sequential ? "sequential" : "edgebreaker"},
       {"draco_normal_prediction", s.dracoNormalPrediction},
       {"void_search_cells", s.voidSearchCells},
-      {"road_landmarks",
-       {{"resample_step_m", r.resampleStepM},
-        {"smoothing_sigma_m", r.smoothingSigmaM},
-        {"min_curvature_per_m", r.minCurvature},
-        {"extremum_prominence", r.extremumProminence},
-        {"inflection_hysteresis_per_m", r.inflectionHysteresis},
-        {"min_inflection_separation_m", r.minInflectionSeparationM},
-        {"min_bend_turn_deg", r.minBendTurnDeg},
-        {"end_margin_m", r.endMarginM}}},
-      {"silhouettes",
-       {{"direction_count", t.directionCount},
-        {"min_elevation_deg", t.minElevationDeg},
-        {"max_elevation_deg", t.maxElevationDeg},
-        {"smoothing_sigma_m", t.smoothingSigmaM},
-        {"min_spacing_m", t.minSpacingM}}},
+      {"road_landmarks", json::parse(roadLandmarkParametersJson(s.roadLandmarks))},
+      {"silhouettes", json::parse(terrainLandmarkParametersJson(s.silhouettes))},
       {"tile_budget_mb", s.tileBudgetMb},
       {"levels", s.levels},
       {"simplify", s.simplify == SimplifyMethod::Meshopt ? "meshopt" : s.simplify == SimplifyMethod::OpenMesh ? "openmesh" : "grid"},

@@ -115,16 +115,9 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
     const RoadLandmarkOptions& ro = settings.roadLandmarks;
     // "drape" names the rule that puts road polylines on the mesh (place_roads.h); it is part of
     // the bake's identity, so --resume does not keep tiles whose roads were draped otherwise.
-    bake["roads"] = {{"highway_classes", settings.roadOptions.highwayClasses},
-                     {"drape", "mesh-triangle-crossings"},
-                     {"resample_step_m", ro.resampleStepM},
-                     {"smoothing_sigma_m", ro.smoothingSigmaM},
-                     {"min_curvature_per_m", ro.minCurvature},
-                     {"extremum_prominence", ro.extremumProminence},
-                     {"inflection_hysteresis_per_m", ro.inflectionHysteresis},
-                     {"min_inflection_separation_m", ro.minInflectionSeparationM},
-                     {"min_bend_turn_deg", ro.minBendTurnDeg},
-                     {"end_margin_m", ro.endMarginM}};
+    bake["roads"] = json::parse(roadLandmarkParametersJson(ro));
+    bake["roads"]["highway_classes"] = settings.roadOptions.highwayClasses;
+    bake["roads"]["drape"] = "mesh-triangle-crossings";
   }
   bake["pyramid"] = {{"levels", settings.levels},
                      {"simplify", settings.simplify == SimplifyMethod::Meshopt    ? "meshoptimizer"
@@ -132,13 +125,29 @@ std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan) {
                                                                                    : "grid"},
                      {"max_error_cells", settings.lodMaxErrorCells},
                      {"skirt_cells", settings.skirtCells}};
-  const SilhouetteOptions& so = settings.silhouettes;
-  bake["terrain_landmarks"] = {{"direction_count", so.directionCount},
-                               {"min_elevation_deg", so.minElevationDeg},
-                               {"max_elevation_deg", so.maxElevationDeg},
-                               {"smoothing_sigma_m", so.smoothingSigmaM},
-                               {"min_spacing_m", so.minSpacingM}};
+  bake["terrain_landmarks"] = json::parse(terrainLandmarkParametersJson(settings.silhouettes));
   return bake.dump();
+}
+
+std::string roadLandmarkParametersJson(const RoadLandmarkOptions& ro) {
+  return json{{"resample_step_m", ro.resampleStepM},
+              {"smoothing_sigma_m", ro.smoothingSigmaM},
+              {"min_curvature_per_m", ro.minCurvature},
+              {"extremum_prominence", ro.extremumProminence},
+              {"inflection_hysteresis_per_m", ro.inflectionHysteresis},
+              {"min_inflection_separation_m", ro.minInflectionSeparationM},
+              {"min_bend_turn_deg", ro.minBendTurnDeg},
+              {"end_margin_m", ro.endMarginM}}
+      .dump();
+}
+
+std::string terrainLandmarkParametersJson(const SilhouetteOptions& so) {
+  return json{{"direction_count", so.directionCount},
+              {"min_elevation_deg", so.minElevationDeg},
+              {"max_elevation_deg", so.maxElevationDeg},
+              {"smoothing_sigma_m", so.smoothingSigmaM},
+              {"min_spacing_m", so.minSpacingM}}
+      .dump();
 }
 
 namespace {

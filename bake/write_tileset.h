@@ -61,6 +61,11 @@ struct TilesetContent {
 /// selects tiles, and how --crs was asked for) are left out.
 std::string bakeParameters(const BakeSettings& settings, const GridPlan& plan);
 
+/// The road and terrain landmark options as JSON objects (text), as bakeParameters states them
+/// and a bake plan records them (plan_shards.h). Pure.
+std::string roadLandmarkParametersJson(const RoadLandmarkOptions& options);
+std::string terrainLandmarkParametersJson(const SilhouetteOptions& options);
+
 /// The tileset.json text. Pure (deterministic for equal content).
 std::string makeTilesetJson(const TilesetContent& content);
 

@@ -8,7 +8,6 @@ that every output file is byte-identical; then starts a third bake, kills it (SI
 tiles are written (into its staging directory, bake/publish_bake.h), checks that no output
 directory is left that a reader could mistake for output, resumes it with --resume, and checks
 the result is byte-identical too."""
-import filecmp
 import os
 import pathlib
 import shutil
@@ -17,20 +16,7 @@ import subprocess
 import sys
 import time
 
-
-def tree(root: pathlib.Path) -> dict:
-    return {str(p.relative_to(root)): p for p in sorted(root.rglob("*")) if p.is_file()}
-
-
-def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
-    ta, tb = tree(a), tree(b)
-    problems = []
-    if set(ta) != set(tb):
-        problems.append(f"file sets differ: only in {a}: {sorted(set(ta) - set(tb))[:5]}, only in {b}: {sorted(set(tb) - set(ta))[:5]}")
-    for name in sorted(set(ta) & set(tb)):
-        if not filecmp.cmp(ta[name], tb[name], shallow=False):
-            problems.append(f"{name} differs")
-    return problems
+from checks import same_tree
 
 
 def main() -> int:

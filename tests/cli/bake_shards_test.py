@@ -11,7 +11,6 @@ usage:
       plan's, an input changed after the plan, a shard tile with one byte flipped.
   bake_shards_test.py andorra BAKE_EXE DEM ROADS REFERENCE SCRATCH
       REFERENCE is the single-process bake of DEM and ROADS (the ctest fixture)."""
-import filecmp
 import json
 import pathlib
 import shutil
@@ -19,24 +18,10 @@ import subprocess
 import sys
 import time
 
+from checks import fresh_directory, report, same_tree, tree
+
 USAGE, INPUT_MISSING, BAD_DATA = 2, 3, 9
 TIMEOUT_S = 600
-
-
-def tree(root: pathlib.Path) -> dict:
-    return {str(p.relative_to(root)): p for p in sorted(root.rglob("*")) if p.is_file()}
-
-
-def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
-    ta, tb = tree(a), tree(b)
-    problems = []
-    if set(ta) != set(tb):
-        problems.append(f"file sets differ: only in {a}: {sorted(set(ta) - set(tb))[:5]}, "
-                        f"only in {b}: {sorted(set(tb) - set(ta))[:5]}")
-    for name in sorted(set(ta) & set(tb)):
-        if not filecmp.cmp(ta[name], tb[name], shallow=False):
-            problems.append(f"{name} differs")
-    return problems
 
 
 def run(cmd: list) -> subprocess.CompletedProcess:
@@ -62,8 +47,8 @@ def sharded_bake(bake: str, inputs: list, shards: int, bake_dir: pathlib.Path, p
     return time.monotonic() - start
 
 
-def byte_identity(bake: str, inputs: list, reference: pathlib.Path, scratch: pathlib.Path, threads: int = 0) -> list:
-    problems = []
+def byte_identity(bake: str, inputs: list, reference: pathlib.Path, scratch: pathlib.Path, threads: int = 0) -> dict:
+    checks = {}
     for n in (1, 3, 7):
         out = scratch / f"sharded{n}"
         plan = scratch / f"plan{n}.json"
@@ -72,13 +57,13 @@ def byte_identity(bake: str, inputs: list, reference: pathlib.Path, scratch: pat
         land = [s["land_posts"] for s in p["shards"]]
         print(f"{n} shards (blocks of level {p['block_level']}, DEM posts with data per shard {land}): "
               f"plan + tiles + merge {seconds:.1f} s")
-        problems += [f"{n} shards: {q}" for q in same_tree(reference, out)]
-    return problems
+        checks[f"{n} shards: plan + tiles + merge byte-identical to the single bake"] = same_tree(reference, out)
+    return checks
 
 
-def expect_failure(what: str, cmd: list, code: int, mention: str, untouched: list) -> list:
-    """The command exits `code` with one line on stderr naming `mention`; the paths in `untouched`
-    (path, expected state: None for absent, or a dict of file bytes) are as they were."""
+def expect_failure(checks: dict, what: str, cmd: list, code: int, mention: str, untouched: list) -> None:
+    """Check `what`: the command exits `code` with one line on stderr naming `mention`, and the paths
+    in `untouched` (files or directories, or absent) are as they were."""
     before = {str(p): (tree_bytes(p) if p.exists() else None) for p in untouched}
     r = run(cmd)
     problems = []
@@ -94,8 +79,8 @@ def expect_failure(what: str, cmd: list, code: int, mention: str, untouched: lis
         if now != before[str(p)]:
             problems.append(f"{p} was changed")
     if not problems:
-        print(f"ok: {what}: exit {code}: {lines[0]}")
-    return [f"{what}: {q}" for q in problems]
+        print(f"{what}: exit {code}: {lines[0]}")
+    checks[what] = problems
 
 
 def tree_bytes(root: pathlib.Path) -> dict:
@@ -104,8 +89,8 @@ def tree_bytes(root: pathlib.Path) -> dict:
     return {k: p.read_bytes() for k, p in tree(root).items()}
 
 
-def bad_inputs(bake: str, region: pathlib.Path, scratch: pathlib.Path) -> list:
-    problems = []
+def bad_inputs(bake: str, region: pathlib.Path, scratch: pathlib.Path) -> dict:
+    checks = {}
     roads = scratch / "roads.osm"
     shutil.copy(region / "roads.osm", roads)
     inputs = ["--dem", region / "dem.tif", "--roads", roads, "--grid", "100", "--tile-cells", "16"]
@@ -117,30 +102,30 @@ def bad_inputs(bake: str, region: pathlib.Path, scratch: pathlib.Path) -> list:
 
     # --shard out of range.
     for index in ("3", "-1"):
-        problems += expect_failure(f"--shard {index}", [bake, "tiles", "--plan", plan, "--shard", index], USAGE,
-                                   f"--shard {index}", [scratch / "bad.shards"])
+        expect_failure(checks, f"--shard {index}", [bake, "tiles", "--plan", plan, "--shard", index], USAGE,
+                       f"--shard {index}", [scratch / "bad.shards"])
     # A plan edited by hand: one tile moved to another shard.
     edited = scratch / "edited-plan.json"
     p = json.loads(plan.read_text())
     p["shards"][1]["tiles"].append(p["shards"][0]["tiles"].pop())
     edited.write_text(json.dumps(p, indent=1))
     for command in (["tiles", "--plan", edited, "--shard", "0"], ["merge", "--plan", edited]):
-        problems += expect_failure(f"a plan edited by hand ({command[0]})", [bake, *command], BAD_DATA, "edited by hand",
-                                   [scratch / "bad.shards", out])
+        expect_failure(checks, f"a plan edited by hand ({command[0]})", [bake, *command], BAD_DATA, "edited by hand",
+                       [scratch / "bad.shards", out])
 
     # Shards 0 and 1 baked; shard 2 missing.
     for i in (0, 1):
         check([bake, "tiles", "--plan", plan, "--shard", i, "--no-progress", "-q"])
-    problems += expect_failure("a shard missing", [bake, "merge", "--plan", plan], INPUT_MISSING, "shard 2 of 3",
-                               [out, staging, scratch / "bad.shards"])
+    expect_failure(checks, "a shard missing", [bake, "merge", "--plan", plan], INPUT_MISSING, "shard 2 of 3",
+                   [out, staging, scratch / "bad.shards"])
     check([bake, "tiles", "--plan", plan, "--shard", 2, "--no-progress", "-q"])
 
     # Shard 1 incomplete: its manifest (written last) absent, as when it was killed.
     manifest = shard_dirs[1] / "manifest.json"
     saved = manifest.read_bytes()
     manifest.unlink()
-    problems += expect_failure("a shard incomplete", [bake, "merge", "--plan", plan], INPUT_MISSING,
-                               "shard 1 of 3: incomplete", [out, staging, scratch / "bad.shards"])
+    expect_failure(checks, "a shard incomplete", [bake, "merge", "--plan", plan], INPUT_MISSING,
+                   "shard 1 of 3: incomplete", [out, staging, scratch / "bad.shards"])
     manifest.write_bytes(saved)
 
     # Shard 2's work directory from a plan of other inputs (a different road file, same settings).
@@ -154,25 +139,24 @@ def bad_inputs(bake: str, region: pathlib.Path, scratch: pathlib.Path) -> list:
     check([bake, "tiles", "--plan", other_plan, "--shard", 2, "--no-progress", "-q"])
     shutil.move(str(shard_dirs[2]), str(scratch / "shard2-aside"))
     shutil.copytree(scratch / "other.shards" / "2", shard_dirs[2])
-    problems += expect_failure("a shard of another plan (other roads)", [bake, "merge", "--plan", plan], BAD_DATA,
-                               "shard 2 of 3: baked from another plan", [out, staging, scratch / "bad.shards"])
+    expect_failure(checks, "a shard of another plan (other roads)", [bake, "merge", "--plan", plan], BAD_DATA,
+                   "shard 2 of 3: baked from another plan", [out, staging, scratch / "bad.shards"])
     # The same shard with its manifest claiming this plan: its inputs still differ from the plan's.
     m = json.loads((shard_dirs[2] / "manifest.json").read_text())
-    m["plan_sha256"] = p_sha = json.loads(plan.read_text())["plan_sha256"]
+    m["plan_sha256"] = json.loads(plan.read_text())["plan_sha256"]
     (shard_dirs[2] / "manifest.json").write_text(json.dumps(m, indent=1))
-    problems += expect_failure("a shard baked from other inputs", [bake, "merge", "--plan", plan], BAD_DATA,
-                               "shard 2 of 3: baked from other inputs", [out, staging, scratch / "bad.shards"])
-    assert p_sha
+    expect_failure(checks, "a shard baked from other inputs", [bake, "merge", "--plan", plan], BAD_DATA,
+                   "shard 2 of 3: baked from other inputs", [out, staging, scratch / "bad.shards"])
     shutil.rmtree(shard_dirs[2])
     shutil.move(str(scratch / "shard2-aside"), str(shard_dirs[2]))
 
     # An input changed after the plan: tiles and merge refuse it, naming the file.
     roads.write_text(text.replace("</osm>", "<!-- edited -->\n</osm>"))
-    problems += expect_failure("an input changed after the plan (tiles)",
-                               [bake, "tiles", "--plan", plan, "--shard", "0"], BAD_DATA, str(roads),
-                               [scratch / "bad.shards"])
-    problems += expect_failure("an input changed after the plan (merge)", [bake, "merge", "--plan", plan], BAD_DATA,
-                               str(roads), [out, staging, scratch / "bad.shards"])
+    expect_failure(checks, "an input changed after the plan (tiles)",
+                   [bake, "tiles", "--plan", plan, "--shard", "0"], BAD_DATA, str(roads),
+                   [scratch / "bad.shards"])
+    expect_failure(checks, "an input changed after the plan (merge)", [bake, "merge", "--plan", plan], BAD_DATA,
+                   str(roads), [out, staging, scratch / "bad.shards"])
     roads.write_text(text)
 
     # A shard's tile with one byte flipped.
@@ -180,51 +164,46 @@ def bad_inputs(bake: str, region: pathlib.Path, scratch: pathlib.Path) -> list:
     data = bytearray(tile.read_bytes())
     data[len(data) // 2] ^= 0x01
     tile.write_bytes(bytes(data))
-    problems += expect_failure("a shard tile with one byte flipped", [bake, "merge", "--plan", plan], BAD_DATA,
-                               f"tile 0/{tile.stem}.glb differs from its record", [out, staging, scratch / "bad.shards"])
+    expect_failure(checks, "a shard tile with one byte flipped", [bake, "merge", "--plan", plan], BAD_DATA,
+                   f"tile 0/{tile.stem}.glb differs from its record", [out, staging, scratch / "bad.shards"])
     data[len(data) // 2] ^= 0x01
     tile.write_bytes(bytes(data))
 
     # Sound again: the merge publishes, and a shard's files are still there (hard links, not moves).
     r = run([bake, "merge", "--plan", plan, "--no-progress", "-q"])
+    repaired = checks["the repaired shards merge, their files kept"] = []
     if r.returncode != 0:
-        problems.append(f"the repaired shards do not merge: exit {r.returncode}: {r.stderr.strip()}")
+        repaired.append(f"exit {r.returncode}: {r.stderr.strip()}")
     elif not (shard_dirs[0] / "manifest.json").exists() or not tile.exists():
-        problems.append("the merge removed shard files")
+        repaired.append("the merge removed shard files")
     # --resume and --layout cesium-terrain are single-process only.
     for flag in (["--resume"], ["--layout", "cesium-terrain"]):
-        problems += expect_failure(f"plan {' '.join(flag)}", [bake, "plan", *inputs, *flag, "--shards", "2", "--bake-dir",
-                                                              scratch / "never", "--out", scratch / "never.json"],
-                                   USAGE, flag[0], [scratch / "never", scratch / "never.json"])
-    return problems
+        expect_failure(checks, f"plan {' '.join(flag)}", [bake, "plan", *inputs, *flag, "--shards", "2", "--bake-dir",
+                       scratch / "never", "--out", scratch / "never.json"],
+                       USAGE, flag[0], [scratch / "never", scratch / "never.json"])
+    return checks
 
 
 def main() -> int:
     mode = sys.argv[1]
     if mode == "synthetic":
         synth, bake, scratch = sys.argv[2], sys.argv[3], pathlib.Path(sys.argv[4])
-        shutil.rmtree(scratch, ignore_errors=True)
-        scratch.mkdir(parents=True)
+        fresh_directory(str(scratch))
         check([synth, "--out", scratch / "region"])
         region = scratch / "region"
         inputs = ["--dem", region / "dem.tif", "--roads", region / "roads.osm", "--grid", "100", "--tile-cells", "16"]
         reference = scratch / "single"
         check([bake, *inputs, "--out", reference, "--no-progress", "-q"])
-        problems = byte_identity(bake, inputs, reference, scratch)
-        problems += bad_inputs(bake, region, scratch)
+        checks = byte_identity(bake, inputs, reference, scratch)
+        checks.update(bad_inputs(bake, region, scratch))
     elif mode == "andorra":
         bake, dem, roads, reference, scratch = sys.argv[2:7]
-        scratch = pathlib.Path(scratch)
-        shutil.rmtree(scratch, ignore_errors=True)
-        scratch.mkdir(parents=True)
-        problems = byte_identity(bake, ["--dem", dem, "--roads", roads], pathlib.Path(reference), scratch)
+        scratch = pathlib.Path(fresh_directory(scratch))
+        checks = byte_identity(bake, ["--dem", dem, "--roads", roads], pathlib.Path(reference), scratch)
     else:
         print(__doc__, file=sys.stderr)
         return 2
-    for p in problems:
-        print("FAIL:", p)
-    print("every check passed" if not problems else f"{len(problems)} problems")
-    return 1 if problems else 0
+    return report(checks)
 
 
 if __name__ == "__main__":

@@ -12,13 +12,12 @@ usage: bake_slurm_test.py SUBMIT_BAKE BAKE_EXE DEM ROADS REFERENCE SCRATCH"""
 import os
 import pathlib
 import re
-import shutil
 import subprocess
 import sys
 import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from bake_shards_test import same_tree  # noqa: E402
+from checks import fresh_directory, report, same_tree  # noqa: E402
 from slurm_cluster import SlurmCluster, SlurmUnavailable  # noqa: E402
 
 SHARDS = 4
@@ -34,9 +33,7 @@ def job_states(cluster: SlurmCluster, job: str) -> list:
 
 def main() -> int:
     submit, bake, dem, roads, reference, scratch = sys.argv[1:7]
-    scratch = pathlib.Path(scratch)
-    shutil.rmtree(scratch, ignore_errors=True)
-    scratch.mkdir(parents=True)
+    scratch = pathlib.Path(fresh_directory(scratch))
     cluster = SlurmCluster(scratch / "slurm")
     try:
         cluster.start()
@@ -47,7 +44,8 @@ def main() -> int:
             return 1
         print(f"Slurm could not be started, skipping: {e}")
         return 77
-    problems = []
+    jobs = []  # problems of the submission and of the jobs
+    identical = ["not compared: the jobs did not complete"]
     try:
         out = scratch / "bake"
         env = dict(cluster.env, CLEARROUTE_BAKE=str(pathlib.Path(bake).resolve()))
@@ -55,8 +53,8 @@ def main() -> int:
         r = subprocess.run([submit, "--shards", str(SHARDS), "--bake-dir", str(out), "--plan", str(scratch / "plan.json"),
                             "--", "--dem", dem, "--roads", roads], env=env, capture_output=True, text=True, timeout=300)
         if r.returncode != 0:
-            problems.append(f"submit-bake exited {r.returncode}: {r.stderr.strip()}")
-            return 1
+            jobs.append(f"submit-bake exited {r.returncode}: {r.stderr.strip()}")
+            return report({"submit-bake": jobs})
         array, merge = r.stdout.split()
         print(f"submitted: array job {array} ({SHARDS} shards), merge job {merge} (afterok:{array})")
         deadline = time.monotonic() + WAIT_S
@@ -65,22 +63,20 @@ def main() -> int:
             if len(states["array"]) >= SHARDS and states["merge"] and all(s in DONE for v in states.values() for s in v):
                 break
             if time.monotonic() > deadline:
-                problems.append(f"the jobs did not finish in {WAIT_S} s: {states}")
+                jobs.append(f"the jobs did not finish in {WAIT_S} s: {states}")
                 break
             time.sleep(1)
         print(f"jobs finished in {time.monotonic() - start:.1f} s: {states}")
         if any(s != "COMPLETED" for v in states.values() for s in v):
             logs = sorted((scratch / "bake.shards" / "logs").glob("*.out"))
             tails = "\n".join(f"--- {p.name}:\n" + p.read_text(errors="replace")[-600:] for p in logs)
-            problems.append(f"not every task completed: {states}\n{tails}")
+            jobs.append(f"not every task completed: {states}\n{tails}")
         else:
-            problems += same_tree(pathlib.Path(reference), out)
+            identical = same_tree(pathlib.Path(reference), out)
     finally:
         cluster.stop()
-    for p in problems:
-        print("FAIL:", p)
-    print("every check passed" if not problems else f"{len(problems)} problems")
-    return 1 if problems else 0
+    return report({f"{SHARDS} shards as an array job and the dependent merge complete": jobs,
+                   "the merged bake is byte-identical to the single bake": identical})
 
 
 if __name__ == "__main__":

@@ -1,12 +1,14 @@
-"""The CLI tests' one way of reporting (named checks, each with the problems it found), and the checks
-every clearroute-drive test shares: the acceptance of the occlusion-free view, the summary against
+"""The CLI tests' one way of reporting (named checks, each with the problems it found), the comparison
+of two bake directories file by file, and the checks every clearroute-drive test shares: the acceptance of the occlusion-free view, the summary against
 the frames, report.html against metrics.json, and the labels and ghost in the written frames; and their
 scratch directory and routes."""
 import base64
 import bisect
+import filecmp
 import html.parser
 import json
 import os
+import pathlib
 import re
 import shutil
 import struct
@@ -23,6 +25,24 @@ def report(checks: dict) -> int:
         failed += bool(problems)
     print(f"{len(checks) - failed} passed, {failed} failed")
     return 1 if failed else 0
+
+
+def tree(root: pathlib.Path) -> dict:
+    """Every file under root, by its path relative to root."""
+    return {str(p.relative_to(root)): p for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def same_tree(a: pathlib.Path, b: pathlib.Path) -> list:
+    """The problems that keep two directories from being byte-identical, file by file."""
+    ta, tb = tree(a), tree(b)
+    problems = []
+    if set(ta) != set(tb):
+        problems.append(f"file sets differ: only in {a}: {sorted(set(ta) - set(tb))[:5]}, "
+                        f"only in {b}: {sorted(set(tb) - set(ta))[:5]}")
+    for name in sorted(set(ta) & set(tb)):
+        if not filecmp.cmp(ta[name], tb[name], shallow=False):
+            problems.append(f"{name} differs")
+    return problems
 
 
 def fresh_directory(path: str) -> str:

@@ -15,6 +15,8 @@ import sys
 
 import yaml
 
+from checks import report
+
 DNS_LABEL = re.compile(r"^[a-z0-9]([-a-z0-9]{0,61}[a-z0-9])?$")
 
 
@@ -72,9 +74,7 @@ def main() -> int:
             jobs[words[1]] = (path.name, doc, words)
     if set(jobs) != {"plan", "tiles", "merge"}:
         problems.append(f"expected the Jobs plan, tiles and merge, found {sorted(jobs)}")
-        for p in problems:
-            print("FAIL:", p)
-        return 1
+        return report({"the Jobs of a sharded bake": problems})
     tiles = jobs["tiles"][1]["spec"]
     if tiles.get("completionMode") != "Indexed" or not isinstance(tiles.get("completions"), int):
         problems.append("the tiles Job must be completionMode: Indexed with a number of completions")
@@ -95,10 +95,7 @@ def main() -> int:
         for w in words[2:]:
             if w.startswith("--") and not re.search(r"(?<![\w-])" + re.escape(w) + r"(?![\w-])", helps):
                 problems.append(f"{name}: clearroute-bake {sub} has no option {w}")
-    for p in problems:
-        print("FAIL:", p)
-    print("every check passed" if not problems else f"{len(problems)} problems")
-    return 1 if problems else 0
+    return report({"the Jobs of a sharded bake (deploy/kubernetes)": problems})
 
 
 if __name__ == "__main__":
