@@ -36,7 +36,6 @@ struct BakeWorker {
 
 namespace {
 
-
 // The margin a level-0 tile reads around itself, in vertices: one ring for the normals, the
 // landmark margin for the silhouettes, and the void search on top (a filled height is final once
 // all its search rays fit in the window).
@@ -44,7 +43,9 @@ int lookMargin(const BakeSettings& settings, const GridPlan& plan) {
   const bool silhouettes = settings.silhouettes.directionCount > 0;
   return silhouettes ? std::max(1, terrainLandmarkMarginCells(settings.silhouettes, plan.spacingM)) : 1;
 }
-int readMargin(const BakeSettings& settings, const GridPlan& plan) { return settings.voidSearchCells + lookMargin(settings, plan); }
+int readMargin(const BakeSettings& settings, const GridPlan& plan) {
+  return settings.voidSearchCells + lookMargin(settings, plan);
+}
 
 // Terrain silhouette landmarks owned by `tile`, from the filled heights around it, computed in the
 // tile's ENU frame and stored on its lattice.
@@ -176,7 +177,8 @@ TileResult bakeTile(BakeWorker& worker, const GridPlan& plan, const BakeSettings
     result.kept = true;
     return result;
   }
-  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
+  if (silhouettes)
+    overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto png = encodePng(rgb, tile.width(), tile.height());
   TileMetadata meta{address, bakeId, record.filledVertices, 0.0, record.partial};

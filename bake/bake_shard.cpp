@@ -45,7 +45,9 @@ ShardReport bakeShard(const std::filesystem::path& planPath, int index, int thre
   std::error_code ec;
   std::filesystem::remove(dir / kShardManifestName, ec);
   std::filesystem::remove_all(dir, ec);
-  if (ec) throw BakeError(ExitCode::OutputUnwritable, "bake_shard", dir.string(), "cannot empty the shard directory: " + ec.message());
+  if (ec)
+    throw BakeError(ExitCode::OutputUnwritable, "bake_shard", dir.string(),
+                    "cannot empty the shard directory: " + ec.message());
   const Staging staging{dir, dir};
   makeLevelDirectories(staging.tilesDir(), plan.blockLevel);
   KeptTiles journal(staging, bake.bakeId, false);

@@ -7,16 +7,17 @@
 // The work directory is emptied first and locked (lock_output.h) while the shard runs.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 
 namespace clearroute::bake {
 
 struct ShardReport {
   int shard = 0, shards = 0;
-  int tiles = 0;               ///< tiles written (levels 0 .. S)
+  int tiles = 0;  ///< tiles written (levels 0 .. S)
   int blocks = 0;
   std::uint64_t tileBytes = 0;
-  std::filesystem::path dir;   ///< the shard's work directory
+  std::filesystem::path dir;  ///< the shard's work directory
   double seconds = 0;
 };
 

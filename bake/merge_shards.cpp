@@ -44,11 +44,16 @@ struct CheckedShard {
 CheckedShard checkShard(const ShardPlan& plan, int index) {
   const std::filesystem::path dir = shardDirectory(plan.settings.outDir, index);
   const std::string shard = "shard " + std::to_string(index) + " of " + std::to_string(plan.shardCount);
-  auto fail = [&](ExitCode code, const std::string& what) { throw BakeError(code, kStage, dir.string(), shard + ": " + what); };
-  if (!std::filesystem::is_directory(dir)) fail(ExitCode::InputMissing, "missing (not baked yet, or it failed): run clearroute-bake tiles --shard " + std::to_string(index));
+  auto fail = [&](ExitCode code, const std::string& what) {
+    throw BakeError(code, kStage, dir.string(), shard + ": " + what);
+  };
+  if (!std::filesystem::is_directory(dir))
+    fail(ExitCode::InputMissing,
+         "missing (not baked yet, or it failed): run clearroute-bake tiles --shard " + std::to_string(index));
   const std::filesystem::path manifestPath = dir / kShardManifestName;
   if (!std::filesystem::is_regular_file(manifestPath))
-    fail(ExitCode::InputMissing, "incomplete: no " + std::string(kShardManifestName) + " (still running, or killed); bake it again");
+    fail(ExitCode::InputMissing,
+         "incomplete: no " + std::string(kShardManifestName) + " (still running, or killed); bake it again");
   CheckedShard checked{dir, parseShardManifest(readText(manifestPath), manifestPath)};
   const ShardManifest& m = checked.manifest;
   if (m.planSha256 != plan.sha256)
@@ -59,10 +64,10 @@ CheckedShard checkShard(const ShardPlan& plan, int index) {
   for (std::size_t k = 0; k < m.inputs.size(); ++k)
     if (m.inputs[k].path != plan.inputs[k].path || m.inputs[k].bytes != plan.inputs[k].bytes ||
         m.inputs[k].sha256 != plan.inputs[k].sha256)
-      fail(ExitCode::BadData, "baked from other inputs: " + m.inputs[k].path + " (" + std::to_string(m.inputs[k].bytes) +
-                                  " bytes, SHA-256 " + m.inputs[k].sha256.substr(0, 12) + "...) is not the plan's " +
-                                  plan.inputs[k].path + " (" + std::to_string(plan.inputs[k].bytes) + " bytes, " +
-                                  plan.inputs[k].sha256.substr(0, 12) + "...)");
+      fail(ExitCode::BadData,
+           "baked from other inputs: " + m.inputs[k].path + " (" + std::to_string(m.inputs[k].bytes) +
+               " bytes, SHA-256 " + m.inputs[k].sha256.substr(0, 12) + "...) is not the plan's " + plan.inputs[k].path +
+               " (" + std::to_string(plan.inputs[k].bytes) + " bytes, " + plan.inputs[k].sha256.substr(0, 12) + "...)");
   if (m.bakeId != plan.bakeId) fail(ExitCode::BadData, "baked with another bake id");
   // Its level-0 tiles are the plan's, and every file is the one its record describes.
   std::set<std::pair<int, int>> expected, found;
@@ -70,7 +75,8 @@ CheckedShard checkShard(const ShardPlan& plan, int index) {
     for (const TileAddress& t : b.tiles) expected.insert({t.x, t.y});
   for (const TileRecord& r : m.tiles) {
     if (r.address.level < 0 || r.address.level > plan.blockLevel)
-      fail(ExitCode::BadData, "tile " + tileName(r.address) + " is not of levels 0 .. " + std::to_string(plan.blockLevel));
+      fail(ExitCode::BadData,
+           "tile " + tileName(r.address) + " is not of levels 0 .. " + std::to_string(plan.blockLevel));
     if (r.address.level == 0) found.insert({r.address.x, r.address.y});
     const std::filesystem::path file = dir / "tiles" / (tileName(r.address) + ".glb");
     std::error_code ec;
@@ -95,7 +101,9 @@ void linkOrCopy(const std::filesystem::path& from, const std::filesystem::path& 
   std::filesystem::create_hard_link(from, to, ec);
   if (!ec) return;
   std::filesystem::copy_file(from, to, std::filesystem::copy_options::overwrite_existing, ec);
-  if (ec) throw BakeError(ExitCode::OutputUnwritable, kStage, to.string(), "cannot link or copy " + from.string() + ": " + ec.message());
+  if (ec)
+    throw BakeError(ExitCode::OutputUnwritable, kStage, to.string(),
+                    "cannot link or copy " + from.string() + ": " + ec.message());
 }
 
 }  // namespace
@@ -130,14 +138,16 @@ BakeReport mergeShards(const std::filesystem::path& planPath, int threads, bool 
     }
     const std::filesystem::path sharesPath = s.dir / kShardSharesName;
     const std::string bytes = readText(sharesPath);
-    for (LevelGrid& g : parseLevelGrids({reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()}, sharesPath))
+    for (LevelGrid& g :
+         parseLevelGrids({reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()}, sharesPath))
       baked.shares[{g.address.y, g.address.x}].push_back(std::move(g));
   }
 
   // 4. The levels above S, the routing graph and tileset.json; then publish.
   KeptTiles journal(staging, bake.bakeId, false);
-  Progress progress(plan.blockLevel >= bake.topLevel ? 0 : tilesAtLevels(bake.plan.tiles, plan.blockLevel + 1, bake.topLevel),
-                    progressBar, quiet);
+  Progress progress(
+      plan.blockLevel >= bake.topLevel ? 0 : tilesAtLevels(bake.plan.tiles, plan.blockLevel + 1, bake.topLevel),
+      progressBar, quiet);
   TileBaker baker(bake, staging.tilesDir(), journal, progress, workerThreads(threads));
   BakeReport report = finishBake(bake, plan.blockLevel, std::move(baked), baker, progress, staging);
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

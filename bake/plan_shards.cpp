@@ -3,9 +3,9 @@
 
 #include "bake_error.h"
 #include "build_pyramid.h"
+#include "check_settings.h"
 #include "checksum.h"
 #include "coordinate_transform.h"
-#include "check_settings.h"
 #include "input_file.h"
 #include "write_file.h"
 
@@ -37,7 +37,8 @@ std::map<std::pair<int, int>, std::int64_t> landByBlock(const PreparedBake& bake
   TransformPtr toGrid;
   if (!source.IsSame(&target)) {
     toGrid.reset(OGRCreateCoordinateTransformation(&source, &target));
-    if (!toGrid) throw BakeError(ExitCode::Internal, kStage, bake.dem.displayName, "cannot transform the DEM's CRS to the grid's");
+    if (!toGrid)
+      throw BakeError(ExitCode::Internal, kStage, bake.dem.displayName, "cannot transform the DEM's CRS to the grid's");
   }
   std::vector<double> xs, ys;
   std::vector<std::int64_t> counts;
@@ -48,8 +49,10 @@ std::map<std::pair<int, int>, std::int64_t> landByBlock(const PreparedBake& bake
                                               static_cast<std::size_t>(bx)];
       if (n == 0) continue;
       // The bin's centre in the raster's continuous pixel coordinates.
-      const double px = s.window.x0 + bx * kLandBinPosts + 0.5 * std::min(kLandBinPosts, s.window.width - bx * kLandBinPosts);
-      const double py = s.window.y0 + by * kLandBinPosts + 0.5 * std::min(kLandBinPosts, s.window.height - by * kLandBinPosts);
+      const double px =
+          s.window.x0 + bx * kLandBinPosts + 0.5 * std::min(kLandBinPosts, s.window.width - bx * kLandBinPosts);
+      const double py =
+          s.window.y0 + by * kLandBinPosts + 0.5 * std::min(kLandBinPosts, s.window.height - by * kLandBinPosts);
       xs.push_back(gt[0] + px * gt[1] + py * gt[2]);
       ys.push_back(gt[3] + px * gt[4] + py * gt[5]);
       counts.push_back(n);
@@ -88,11 +91,15 @@ json settingsJson(const BakeSettings& s) {
       {"silhouettes", json::parse(terrainLandmarkParametersJson(s.silhouettes))},
       {"tile_budget_mb", s.tileBudgetMb},
       {"levels", s.levels},
-      {"simplify", s.simplify == SimplifyMethod::Meshopt ? "meshopt" : s.simplify == SimplifyMethod::OpenMesh ? "openmesh" : "grid"},
+      {"simplify", s.simplify == SimplifyMethod::Meshopt    ? "meshopt"
+                   : s.simplify == SimplifyMethod::OpenMesh ? "openmesh"
+                                                            : "grid"},
       {"lod_max_error_cells", s.lodMaxErrorCells},
       {"skirt_cells", s.skirtCells},
       {"plausible_heights",
-       {{"min_m", s.heights.minPlausibleM}, {"max_m", s.heights.maxPlausibleM}, {"max_share", s.heights.maxImplausibleShare}}},
+       {{"min_m", s.heights.minPlausibleM},
+        {"max_m", s.heights.maxPlausibleM},
+        {"max_share", s.heights.maxImplausibleShare}}},
       {"max_grid_cells", s.maxGridCells},
   };
 }
@@ -146,7 +153,9 @@ BakeSettings settingsFrom(const json& j) {
   s.tileBudgetMb = j.at("tile_budget_mb").get<double>();
   s.levels = j.at("levels").get<int>();
   const int simplify = choice(j, "simplify", {"meshopt", "openmesh", "grid"});
-  s.simplify = simplify == 0 ? SimplifyMethod::Meshopt : simplify == 1 ? SimplifyMethod::OpenMesh : SimplifyMethod::Grid;
+  s.simplify = simplify == 0   ? SimplifyMethod::Meshopt
+               : simplify == 1 ? SimplifyMethod::OpenMesh
+                               : SimplifyMethod::Grid;
   s.lodMaxErrorCells = j.at("lod_max_error_cells").get<double>();
   s.skirtCells = j.at("skirt_cells").get<double>();
   const json& h = j.at("plausible_heights");
@@ -218,7 +227,8 @@ ShardPlan planShards(const PreparedBake& bake, int shards) {
   if (shards > 1) {
     plan.blockLevel = 0;
     for (int s = highest; s > 0; --s)
-      if (blocksOf(bake.plan.tiles, s).size() >= static_cast<std::size_t>(kBlocksPerShard) * static_cast<std::size_t>(shards)) {
+      if (blocksOf(bake.plan.tiles, s).size() >=
+          static_cast<std::size_t>(kBlocksPerShard) * static_cast<std::size_t>(shards)) {
         plan.blockLevel = s;
         break;
       }
@@ -232,13 +242,14 @@ ShardPlan planShards(const PreparedBake& bake, int shards) {
   // Largest first (ties by address), each onto the least-loaded shard (ties: the lowest index).
   std::vector<std::size_t> order(blocks.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return landOf(blocks[a]) > landOf(blocks[b]); });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return landOf(blocks[a]) > landOf(blocks[b]); });
   plan.shards.assign(static_cast<std::size_t>(shards), {});
   plan.landPosts.assign(static_cast<std::size_t>(shards), 0);
   std::vector<std::vector<std::size_t>> chosen(static_cast<std::size_t>(shards));
   for (const std::size_t k : order) {
-    const std::size_t s = static_cast<std::size_t>(
-        std::min_element(plan.landPosts.begin(), plan.landPosts.end()) - plan.landPosts.begin());
+    const std::size_t s = static_cast<std::size_t>(std::min_element(plan.landPosts.begin(), plan.landPosts.end()) -
+                                                   plan.landPosts.begin());
     plan.landPosts[s] += landOf(blocks[k]);
     chosen[s].push_back(k);
   }
@@ -250,11 +261,14 @@ ShardPlan planShards(const PreparedBake& bake, int shards) {
 }
 
 ShardPlan writeShardPlan(BakeSettings settings, int shards, const std::filesystem::path& planPath) {
-  if (settings.resume) throw BakeError(ExitCode::Usage, kStage, "", "--resume is for single-process bakes; a sharded bake starts whole");
+  if (settings.resume)
+    throw BakeError(ExitCode::Usage, kStage, "", "--resume is for single-process bakes; a sharded bake starts whole");
   if (settings.layout != BakeLayout::Tileset)
-    throw BakeError(ExitCode::Usage, kStage, "", "--layout cesium-terrain is for single-process bakes; shards bake the tileset layout");
+    throw BakeError(ExitCode::Usage, kStage, "",
+                    "--layout cesium-terrain is for single-process bakes; shards bake the tileset layout");
   if (shards < 1 || shards > kMaxShards)
-    throw BakeError(ExitCode::Usage, kStage, "", "--shards " + std::to_string(shards) + ": must be 1 .. " + std::to_string(kMaxShards));
+    throw BakeError(ExitCode::Usage, kStage, "",
+                    "--shards " + std::to_string(shards) + ": must be 1 .. " + std::to_string(kMaxShards));
   if (settings.outDir.empty()) throw BakeError(ExitCode::Usage, kStage, "", "no --bake-dir given");
   settings.outDir = std::filesystem::absolute(settings.outDir).lexically_normal();
   if (!settings.outDir.has_filename()) settings.outDir = settings.outDir.parent_path();  // no trailing separator
@@ -284,10 +298,12 @@ ShardPlan readPlan(const std::filesystem::path& path) {
   try {
     json j = json::parse(text.str());
     if (!j.is_object() || j.value("format", "") != kPlanFormat)
-      throw BakeError(ExitCode::BadData, kStage, path.string(), "not a clearroute-bake plan (no \"format\": \"clearroute-bake-plan\")");
+      throw BakeError(ExitCode::BadData, kStage, path.string(),
+                      "not a clearroute-bake plan (no \"format\": \"clearroute-bake-plan\")");
     if (j.at("version").get<int>() != kPlanVersion)
       throw BakeError(ExitCode::BadData, kStage, path.string(),
-                      "plan version " + j.at("version").dump() + ", this clearroute-bake reads version " + std::to_string(kPlanVersion));
+                      "plan version " + j.at("version").dump() + ", this clearroute-bake reads version " +
+                          std::to_string(kPlanVersion));
     const std::string recorded = j.at("plan_sha256").get<std::string>();
     j.erase("plan_sha256");
     if (sha256Text(j.dump()) != recorded)
@@ -303,7 +319,8 @@ ShardPlan readPlan(const std::filesystem::path& path) {
     plan.shardCount = j.at("shard_count").get<int>();
     plan.bakeId = j.at("bake_id").get<std::string>();
     for (const json& i : j.at("inputs"))
-      plan.inputs.push_back({i.at("path").get<std::string>(), i.at("bytes").get<std::uint64_t>(), i.at("sha256").get<std::string>()});
+      plan.inputs.push_back(
+          {i.at("path").get<std::string>(), i.at("bytes").get<std::uint64_t>(), i.at("sha256").get<std::string>()});
     const json& shards = j.at("shards");
     if (plan.shardCount < 1 || shards.size() != static_cast<std::size_t>(plan.shardCount))
       throw BakeError(ExitCode::BadData, kStage, path.string(), "shard_count does not match the shards listed");
@@ -316,16 +333,19 @@ ShardPlan readPlan(const std::filesystem::path& path) {
         const auto it = std::find_if(blocks.begin(), blocks.end(),
                                      [&](const TileBlock& b) { return ancestor(a, plan.blockLevel) == b.address; });
         if (it == blocks.end())
-          throw BakeError(ExitCode::BadData, kStage, path.string(), "tile " + tileName(a) + " lies in none of its shard's blocks");
+          throw BakeError(ExitCode::BadData, kStage, path.string(),
+                          "tile " + tileName(a) + " lies in none of its shard's blocks");
         it->tiles.push_back(a);
       }
       plan.landPosts.push_back(s.at("land_posts").get<std::int64_t>());
       plan.shards.push_back(std::move(blocks));
     }
   } catch (const json::exception& e) {
-    throw BakeError(ExitCode::BadData, kStage, path.string(), std::string("not a valid clearroute-bake plan: ") + e.what());
+    throw BakeError(ExitCode::BadData, kStage, path.string(),
+                    std::string("not a valid clearroute-bake plan: ") + e.what());
   } catch (const std::invalid_argument& e) {
-    throw BakeError(ExitCode::BadData, kStage, path.string(), std::string("not a valid clearroute-bake plan: ") + e.what());
+    throw BakeError(ExitCode::BadData, kStage, path.string(),
+                    std::string("not a valid clearroute-bake plan: ") + e.what());
   }
   return plan;
 }
@@ -344,8 +364,9 @@ void checkInputsAgainstPlan(const ShardPlan& plan, const std::filesystem::path& 
 void checkPreparedAgainstPlan(const ShardPlan& plan, const PreparedBake& bake, const std::filesystem::path& planPath) {
   auto differs = [&](const std::string& what) {
     throw BakeError(ExitCode::BadData, kStage, planPath.string(),
-                    what + " made here differs from the plan's (another clearroute-bake, GDAL or PROJ version, or other "
-                           "inputs?); every shard must run the same build on the same inputs");
+                    what +
+                        " made here differs from the plan's (another clearroute-bake, GDAL or PROJ version, or other "
+                        "inputs?); every shard must run the same build on the same inputs");
   };
   if (inputsJson(bake.inputs) != inputsJson(plan.inputs)) differs("the list of inputs");
   if (gridJsonOf(bake) != plan.gridJson) differs("the CRS or grid");

@@ -10,7 +10,7 @@
 // agree on: every setting, the CRS and grid, the top and block levels, the bake id, the size and
 // SHA-256 of every input, and each shard's blocks and tiles (objects, so later fields, such as
 // per-tile fingerprints, fit in); plus the SHA-256 of its own canonical content, so a plan
-// edited by hand is refused.
+// edited by hand is refused. Choices and measurements: docs/design/sharded-bake.md.
 #pragma once
 
 #include "bake.h"
@@ -31,17 +31,17 @@ inline constexpr int kMaxBlockLevel = 3;
 inline constexpr int kBlocksPerShard = 4;
 
 struct ShardPlan {
-  BakeSettings settings;   ///< outDir: the final bake's directory (--bake-dir)
+  BakeSettings settings;  ///< outDir: the final bake's directory (--bake-dir)
   int shardCount = 1;
   int topLevel = 0;
-  int blockLevel = 0;      ///< S
+  int blockLevel = 0;  ///< S
   std::string bakeId;
   std::vector<InputRecord> inputs;
-  std::vector<std::vector<TileBlock>> shards;    ///< each shard's blocks, by address
-  std::vector<std::int64_t> landPosts;           ///< each shard's DEM posts with data
-  std::string bakeParametersJson;  ///< bakeParameters()
-  std::string gridJson;    ///< CRS and grid, as the plan records them (compared by the shards)
-  std::string sha256;      ///< of the plan's canonical content (planJsonText)
+  std::vector<std::vector<TileBlock>> shards;  ///< each shard's blocks, by address
+  std::vector<std::int64_t> landPosts;         ///< each shard's DEM posts with data
+  std::string bakeParametersJson;              ///< bakeParameters()
+  std::string gridJson;                        ///< CRS and grid, as the plan records them (compared by the shards)
+  std::string sha256;                          ///< of the plan's canonical content (planJsonText)
 };
 
 /// Most shards a plan makes: more than blocks exist is pointless, and each is a process.

@@ -76,9 +76,11 @@ PreparedBake prepareBake(const BakeSettings& settings, DemSource dem, bool place
   report.crsName = plan.crsName;
   if (stats.implausiblePosts > 0) {
     char text[300];
-    std::snprintf(text, sizeof text, "%lld heights are outside the plausible %g .. %g m (--plausible-heights), the first %g m at (%d, %d)",
+    std::snprintf(text, sizeof text,
+                  "%lld heights are outside the plausible %g .. %g m (--plausible-heights), the first %g m at (%d, %d)",
                   static_cast<long long>(stats.implausiblePosts), settings.heights.minPlausibleM,
-                  settings.heights.maxPlausibleM, stats.firstImplausibleM, stats.firstImplausibleX, stats.firstImplausibleY);
+                  settings.heights.maxPlausibleM, stats.firstImplausibleM, stats.firstImplausibleX,
+                  stats.firstImplausibleY);
     report.warnings.push_back(bake.dem.displayName + ": " + text);
   }
 
@@ -120,7 +122,8 @@ PreparedBake prepareBake(const BakeSettings& settings, DemSource dem, bool place
 
   // 4. Roads on the terrain: draped from the same filled grid as the tiles, their landmarks,
   //    and each tile's share.
-  bake.overlays.resize(static_cast<std::size_t>(plan.tileRange.width()) * static_cast<std::size_t>(plan.tileRange.height()));
+  bake.overlays.resize(static_cast<std::size_t>(plan.tileRange.width()) *
+                       static_cast<std::size_t>(plan.tileRange.height()));
   if (network) {
     const NetworkCounts& c = network->counts;
     report.roadWays = c.waysKept;
@@ -137,7 +140,8 @@ PreparedBake prepareBake(const BakeSettings& settings, DemSource dem, bool place
       drapeRoads(*network, bake.dem, plan, settings);
       const RoadLandmarks landmarks = findRoadLandmarks(*network, plan, settings.roadLandmarks);
       bake.overlays = cutRoads(*network, landmarks, plan);
-      std::copy(std::begin(landmarks.countByKind), std::end(landmarks.countByKind), std::begin(report.roadLandmarksByKind));
+      std::copy(std::begin(landmarks.countByKind), std::end(landmarks.countByKind),
+                std::begin(report.roadLandmarksByKind));
     }
   }
   return bake;

@@ -89,7 +89,8 @@ struct Reader {
   template <class T>
   std::vector<T> getArray(std::size_t expected) {
     const auto n = get<std::uint64_t>();
-    if (n != expected) fail("an array of " + std::to_string(n) + " values where its range holds " + std::to_string(expected));
+    if (n != expected)
+      fail("an array of " + std::to_string(n) + " values where its range holds " + std::to_string(expected));
     if ((in.size() - at) / sizeof(T) < n) fail("truncated at byte " + std::to_string(at));
     std::vector<T> v(n);
     std::memcpy(v.data(), in.data() + at, n * sizeof(T));
@@ -102,7 +103,8 @@ struct Reader {
 
 std::string shardManifestText(const ShardManifest& m) {
   json inputs = json::array(), tiles = json::array();
-  for (const InputRecord& in : m.inputs) inputs.push_back({{"path", in.path}, {"bytes", in.bytes}, {"sha256", in.sha256}});
+  for (const InputRecord& in : m.inputs)
+    inputs.push_back({{"path", in.path}, {"bytes", in.bytes}, {"sha256", in.sha256}});
   for (const TileRecord& t : m.tiles) tiles.push_back(recordJson(t));
   const json j = {{"format", kManifestFormat},
                   {"version", kManifestVersion},
@@ -125,7 +127,8 @@ ShardManifest parseShardManifest(const std::string& text, const std::filesystem:
     m.planSha256 = j.at("plan_sha256").get<std::string>();
     m.bakeId = j.at("bake_id").get<std::string>();
     for (const json& i : j.at("inputs"))
-      m.inputs.push_back({i.at("path").get<std::string>(), i.at("bytes").get<std::uint64_t>(), i.at("sha256").get<std::string>()});
+      m.inputs.push_back(
+          {i.at("path").get<std::string>(), i.at("bytes").get<std::uint64_t>(), i.at("sha256").get<std::string>()});
     for (const json& t : j.at("tiles")) m.tiles.push_back(recordFrom(t));
     m.sharesBytes = j.at("shares").at("bytes").get<std::uint64_t>();
     m.sharesSha256 = j.at("shares").at("sha256").get<std::string>();
@@ -177,11 +180,14 @@ std::vector<LevelGrid> parseLevelGrids(std::span<const std::uint8_t> bytes, cons
     g.origin.z = r.get<double>();
     g.gridErrorM = r.get<double>();
     g.partial = r.get<std::uint8_t>() != 0;
-    if (g.address.level < 1 || g.address.level > kMaxTileLevel || g.range.width() > (1 << 16) || g.range.height() > (1 << 16))
+    if (g.address.level < 1 || g.address.level > kMaxTileLevel || g.range.width() > (1 << 16) ||
+        g.range.height() > (1 << 16))
       r.fail("grid " + std::to_string(k) + " has an impossible address or range");
-    const std::size_t n = g.range.empty() ? 0 : static_cast<std::size_t>(g.range.width()) * static_cast<std::size_t>(g.range.height());
+    const std::size_t n =
+        g.range.empty() ? 0 : static_cast<std::size_t>(g.range.width()) * static_cast<std::size_t>(g.range.height());
     const auto levels = r.get<std::uint64_t>();
-    if (levels > static_cast<std::uint64_t>(kMaxTileLevel) + 1) r.fail("grid " + std::to_string(k) + " has too many level errors");
+    if (levels > static_cast<std::uint64_t>(kMaxTileLevel) + 1)
+      r.fail("grid " + std::to_string(k) + " has too many level errors");
     r.at -= sizeof(std::uint64_t);
     g.levelErrorsM = r.getArray<double>(static_cast<std::size_t>(levels));
     g.positions = r.getArray<float>(3 * n);

@@ -49,7 +49,7 @@ class SlurmCluster:
     def start(self) -> "SlurmCluster":
         for tool in ("munged", "mungekey", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo", "sacct"):
             if tool != "sacct" and shutil.which(tool) is None:
-                raise SlurmUnavailable(f"{tool} is not installed (apt-get install -y slurm-wlm munge)")
+                raise SlurmUnavailable(f"{tool} is not on PATH (apt-get install -y slurm-wlm munge)")
         if os.geteuid() != 0:
             raise SlurmUnavailable("the test cluster runs its daemons as root (SlurmUser=root)")
         shutil.rmtree(self.root, ignore_errors=True)
