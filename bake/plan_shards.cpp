@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 namespace clearroute::bake {
@@ -373,6 +374,22 @@ void checkPreparedAgainstPlan(const ShardPlan& plan, const PreparedBake& bake, c
   if (bake.topLevel != plan.topLevel) differs("the top level");
   if (json::parse(bake.bakeParametersJson) != json::parse(plan.bakeParametersJson)) differs("the bake parameters");
   if (bake.bakeId != plan.bakeId) differs("the bake id");
+  // Every level-0 tile of the bake in exactly one shard, in a block of the block level.
+  if (plan.blockLevel < 0 || plan.blockLevel > std::min(bake.topLevel, kMaxBlockLevel))
+    throw BakeError(ExitCode::BadData, kStage, planPath.string(),
+                    "block_level " + std::to_string(plan.blockLevel) + " is out of range");
+  std::set<std::pair<int, int>> wanted, listed;
+  for (const TileAddress& t : bake.plan.tiles) wanted.insert({t.x, t.y});
+  std::size_t count = 0;
+  for (const std::vector<TileBlock>& shard : plan.shards)
+    for (const TileBlock& b : shard)
+      for (const TileAddress& t : b.tiles) {
+        listed.insert({t.x, t.y});
+        ++count;
+      }
+  if (listed != wanted || count != wanted.size())
+    throw BakeError(ExitCode::BadData, kStage, planPath.string(),
+                    "the shards' tiles are not the bake's level-0 tiles, each in one shard");
 }
 
 std::filesystem::path shardDirectory(const std::filesystem::path& bakeDir, int index) {

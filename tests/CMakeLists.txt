@@ -71,6 +71,7 @@ clearroute_add_gtest(test_fill_voids bake/test_fill_voids.cpp LIBS clearroute_ba
 clearroute_add_gtest(test_encode_meshopt bake/test_encode_meshopt.cpp LIBS clearroute::runtime clearroute_bake_core
                      nlohmann_json::nlohmann_json)
 clearroute_add_gtest(test_plan_grid bake/test_plan_grid.cpp LIBS clearroute_bake_core)
+clearroute_add_gtest(test_shard_files bake/test_shard_files.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_sample_dem bake/test_sample_dem.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_build_mesh bake/test_build_mesh.cpp LIBS clearroute_bake_core)
 clearroute_add_gtest(test_bake_small bake/test_bake_small.cpp LIBS clearroute_bake_core clearroute_tinygltf)
