@@ -1,27 +1,32 @@
 // clearroute-bake command line: the conventions every tool shares (cli/command_line.h), then one
-// call of runBake or inspectTileset. Catches BakeError once and exits with its code (the table
+// call of runBake, inspectTileset, or of a sharded bake's writeShardPlan, bakeShard, mergeShards. Catches BakeError once and exits with its code (the table
 // of cli/exit_codes.h).
 #include "bake.h"
 #include "bake_error.h"
+#include "bake_shard.h"
 #include "command_line.h"
 #include "inspect.h"
 #include "library_versions.h"
+#include "merge_shards.h"
+#include "plan_shards.h"
 
 #include <cpl_conv.h>
 
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <functional>
 
 namespace {
 
 using namespace clearroute;
 
-void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+void printReport(const std::filesystem::path& outDir, const bake::BakeReport& r) {
   std::printf("clearroute-bake: %d tiles (%d written, %d kept; %d of level 0, %d partial; %d levels) in %s, CRS %s, "
               "%lld grid vertices\n",
               r.tilesTotal, r.tilesWritten, r.tilesResumed, r.levelZeroTiles, r.tilesPartial, r.levels,
-              (s.outDir / "tiles").c_str(), r.crsName.c_str(), static_cast<long long>(r.gridVertices));
+              (outDir / "tiles").c_str(), r.crsName.c_str(), static_cast<long long>(r.gridVertices));
   std::printf("  DEM under the baked area: %lld posts (of %lld in the file), %lld voids; %lld grid vertices filled by "
               "interpolation; heights %.1f .. %.1f m\n",
               static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceFilePosts),
@@ -51,7 +56,7 @@ void printReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
 }
 
 // --layout cesium-terrain: the quadtree's levels and their measured errors.
-void printTerrainReport(const bake::BakeSettings& s, const bake::BakeReport& r) {
+void printTerrainReport(const std::filesystem::path& outDir, const bake::BakeReport& r) {
   const bake::TerrainLayoutReport& t = *r.terrain;
   std::string levels;
   for (const auto& [level, n] : t.tilesByLevel) levels += " " + std::to_string(level) + ":" + std::to_string(n);
@@ -64,9 +69,37 @@ void printTerrainReport(const bake::BakeSettings& s, const bake::BakeReport& r) 
       "  DEM: %lld posts, %lld voids; heights %.1f .. %.1f m\n"
       "  measured error of the coarse levels, m (level:error):%s; finest level's positions within %.3f m\n"
       "  %.2f s, %.1f MB written\n",
-      (s.outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
+      (outDir / "tileset.json").c_str(), t.tiles, levels.c_str(), t.subtrees, t.finestLevel, r.levelZeroTiles,
       r.crsName.c_str(), static_cast<long long>(r.sourcePosts), static_cast<long long>(r.sourceVoidPosts), r.heightMinM,
       r.heightMaxM, errors.c_str(), t.finestQuantizationErrorM, r.seconds, static_cast<double>(t.bytes) / 1e6);
+}
+
+// A finished bake's warnings and report (unless quiet), then its exit status: a road file that
+// could not be used is the roads' error (the terrain is baked and valid; the roads are not in it).
+int reportBake(const std::filesystem::path& outDir, bool quiet, const bake::BakeReport& r) {
+  if (!quiet) {
+    for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
+    if (r.terrain) printTerrainReport(outDir, r);
+    else printReport(outDir, r);
+  }
+  if (r.roadsError) {
+    std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
+    return cli::exitStatus(r.roadsError->code());
+  }
+  return 0;
+}
+
+// Runs one command under the bake's error policy: a BakeError is one line and its exit code.
+int runCommand(const std::function<int()>& command) {
+  try {
+    return command();
+  } catch (const bake::BakeError& e) {
+    std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
+    return cli::exitStatus(e.code());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
+    return cli::exitStatus(cli::ExitCode::Internal);
+  }
 }
 
 }  // namespace
@@ -138,14 +171,46 @@ int main(int argc, char** argv) {
   bool inspectJson = false;
   inspect->add_option("DIR", inspectDir, "a directory holding tileset.json");
   inspect->add_flag("--json", inspectJson, "machine-readable output");
+  // A sharded bake (README "Sharded bakes"): plan takes every bake option (they fall through to
+  // the main command) and --out names the plan file; tiles and merge take the plan.
+  CLI::App* plan = app.add_subcommand("plan", "cut a bake into shards: writes the plan (JSON) named by --out");
+  plan->fallthrough();
+  int shardCount = 0;
+  std::string bakeDir, planPath;
+  plan->add_option("--shards", shardCount, "number of shards, >= 1 (required)");
+  plan->add_option("--bake-dir", bakeDir, "the final bake's directory, where merge publishes it (required)");
+  CLI::App* tiles = app.add_subcommand("tiles", "bake one shard of a plan into DIR.shards/I beside its bake directory");
+  tiles->fallthrough();
+  int shardIndex = -1;
+  tiles->add_option("--plan", planPath, "the plan file (required)");
+  tiles->add_option("--shard", shardIndex, "the shard, 0 .. N - 1 (required)");
+  CLI::App* merge = app.add_subcommand("merge", "check every shard of a plan and publish the bake they make");
+  merge->fallthrough();
+  merge->add_option("--plan", planPath, "the plan file (required)");
   const auto exit = cli::parse(app, argc, argv, [&] {
     if (*inspect) {
       if (inspectDir.empty()) throw cli::UsageError(cli::missingOptionsMessage({"DIR (clearroute-bake inspect DIR)"}));
       return;
     }
-    cli::requireOptions(app, {"--dem", "--out"});
     if (cli::given(app, "--threads") && s.threads < 1)
       throw cli::UsageError("--threads " + std::to_string(s.threads) + ": must be at least 1 (leave it out for all cores)");
+    if (*tiles || *merge) {
+      std::vector<std::string> missing;
+      if (planPath.empty()) missing.push_back("--plan");
+      if (*tiles && !cli::given(*tiles, "--shard")) missing.push_back("--shard");
+      if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+      return;
+    }
+    if (*plan) {
+      std::vector<std::string> missing;
+      for (const char* o : {"--dem", "--out"})
+        if (!cli::given(app, o)) missing.push_back(o);
+      if (!cli::given(*plan, "--shards")) missing.push_back("--shards");
+      if (!cli::given(*plan, "--bake-dir")) missing.push_back("--bake-dir");
+      if (!missing.empty()) throw cli::UsageError(cli::missingOptionsMessage(missing));
+    } else {
+      cli::requireOptions(app, {"--dem", "--out"});
+    }
     if (!classes.empty()) {
       s.roadOptions.highwayClasses.clear();
       for (const std::string& c : cli::splitList(classes))
@@ -159,7 +224,7 @@ int main(int argc, char** argv) {
   for (std::size_t k = 0; k + 1 < config.size(); k += 2) CPLSetConfigOption(config[k].c_str(), config[k + 1].c_str());
 
   if (*inspect) {
-    try {
+    return runCommand([&] {
       const InspectReport r = inspectTileset(inspectDir);
       std::fputs((inspectJson ? formatInspectJson(r) : formatInspectText(r)).c_str(), stdout);
       if (r.unreadableTiles > 0) {
@@ -167,10 +232,22 @@ int main(int argc, char** argv) {
         return cli::exitStatus(ExitCode::BadData);
       }
       return 0;
-    } catch (const BakeError& e) {
-      std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-      return cli::exitStatus(e.code());
-    }
+    });
+  }
+  if (*tiles) {
+    return runCommand([&] {
+      const ShardReport r = bakeShard(planPath, shardIndex, s.threads, !noProgress, s.quiet);
+      if (!s.quiet)
+        std::printf("clearroute-bake: shard %d of %d: %d tiles of %d blocks (%.1f MB) in %s, %.2f s\n", r.shard, r.shards,
+                    r.tiles, r.blocks, static_cast<double>(r.tileBytes) / 1e6, r.dir.c_str(), r.seconds);
+      return 0;
+    });
+  }
+  if (*merge) {
+    return runCommand([&] {
+      const BakeReport r = mergeShards(planPath, s.threads, !noProgress, s.quiet);
+      return reportBake(readPlan(planPath).settings.outDir, s.quiet, r);
+    });
   }
   for (const auto& d : dems) s.demPaths.emplace_back(d);
   s.outDir = out;
@@ -185,24 +262,24 @@ int main(int argc, char** argv) {
   s.progressBar = !noProgress;
   s.roadsPath = roads;
 
-  try {
-    const BakeReport r = runBake(s);
-    if (!s.quiet) {
-      for (const auto& w : r.warnings) std::fprintf(stderr, "clearroute-bake: warning: %s\n", w.c_str());
-      if (r.terrain) printTerrainReport(s, r);
-      else printReport(s, r);
-    }
-    if (r.roadsError) {
-      // The terrain is baked and valid; the roads are not in it.
-      std::fprintf(stderr, "clearroute-bake: error: %s; the terrain was baked without roads\n", r.roadsError->what());
-      return cli::exitStatus(r.roadsError->code());
-    }
-    return 0;
-  } catch (const BakeError& e) {
-    std::fprintf(stderr, "clearroute-bake: error: %s\n", e.what());
-    return cli::exitStatus(e.code());
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "clearroute-bake: internal error: %s\n", e.what());
-    return cli::exitStatus(ExitCode::Internal);
+  if (*plan) {
+    s.outDir = bakeDir;
+    return runCommand([&] {
+      const ShardPlan written = writeShardPlan(s, shardCount, out);
+      if (!s.quiet) {
+        std::printf("clearroute-bake: plan %s: %d shards of blocks of level %d (tiles of levels 0 .. %d in the shards, "
+                    "%d .. %d in merge) for %s\n",
+                    out.c_str(), written.shardCount, written.blockLevel, written.blockLevel, written.blockLevel + 1,
+                    written.topLevel, written.settings.outDir.c_str());
+        for (std::size_t k = 0; k < written.shards.size(); ++k) {
+          std::size_t n = 0;
+          for (const TileBlock& b : written.shards[k]) n += b.tiles.size();
+          std::printf("  shard %zu: %zu blocks, %zu level-0 tiles, %lld DEM posts with data\n", k, written.shards[k].size(),
+                      n, static_cast<long long>(written.landPosts[k]));
+        }
+      }
+      return 0;
+    });
   }
+  return runCommand([&] { return reportBake(s.outDir, s.quiet, runBake(s)); });
 }
