@@ -53,10 +53,12 @@ namespace {
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
 
-// What one worker thread keeps between tiles: its DEM reader and its PROJ transformation.
+// What one worker thread keeps between tiles: its DEM reader, its PROJ transformation and its
+// window's storage.
 struct Worker {
   DemSampler sampler;
   GridProjection projection;
+  VertexWindow window;
   Worker(const DemSource& dem, const GridPlan& plan) : sampler(dem, plan), projection(plan) {}
 };
 
@@ -162,7 +164,9 @@ TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
   const TileLattice lattice = tileLattice(plan, address, worker.projection);
   const bool silhouettes = settings.silhouettes.directionCount > 0;
   const int look = lookMargin(settings, plan);
-  VertexWindow window = worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look));
+  // WGS84 positions are needed where ECEF points are made: the tile and its look margin.
+  VertexWindow& window = worker.window;
+  worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look), grownRange(plan, tile, look), window);
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
   TileResult result;

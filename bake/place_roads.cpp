@@ -121,7 +121,9 @@ void drapeRoads(RoadNetwork& network, const DemSource& dem, const GridPlan& plan
       if (!sampler) sampler = std::make_unique<DemSampler>(dem, plan);
       // The same window and fill as the terrain tile, so heights agree with its mesh.
       const VertexRange tile = tileVertices(plan, address);
-      VertexWindow window = sampler->sample(grownRange(plan, tile, settings.voidSearchCells + 1));
+      constexpr VertexRange kNoPositions{0, 0, -1, -1};  // heights only: no WGS84 positions needed
+      VertexWindow window;
+      sampler->sample(grownRange(plan, tile, settings.voidSearchCells + 1), kNoPositions, window);
       fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
       const auto& targets = heights.at(t);
       const auto& coords = where.at(t);

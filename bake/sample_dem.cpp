@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace clearroute::bake {
 namespace {
@@ -59,28 +60,63 @@ struct DemSampler::Impl {
   }
   ~Impl() { GDALClose(dataset); }
 
-  VertexWindow sample(const VertexRange& range) {
-    VertexWindow w;
+  // Per-call scratch, kept between calls so that steady-state windows allocate nothing.
+  std::vector<double> sx, sy, gx, gy;
+  std::vector<int> ok, okGeo, okSource;
+
+  void sample(const VertexRange& range, const VertexRange& geographic, VertexWindow& w) {
     w.range = range;
     const std::size_t n = static_cast<std::size_t>(range.width()) * static_cast<std::size_t>(range.height());
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     w.heightM.assign(n, 0.0);
     w.state.assign(n, 0);
-    w.lonDeg.resize(n);
-    w.latDeg.resize(n);
-    std::vector<double> sx(n), sy(n);
+    w.lonDeg.assign(n, kNaN);
+    w.latDeg.assign(n, kNaN);
+    sx.resize(n);
+    sy.resize(n);
+    ok.assign(n, 1);
     for (int j = range.j0; j <= range.j1; ++j)
       for (int i = range.i0; i <= range.i1; ++i) {
         const std::size_t k = w.index(i, j);
-        w.lonDeg[k] = sx[k] = i * plan.spacingM;  // the grid is anchored to the CRS origin
-        w.latDeg[k] = sy[k] = j * plan.spacingM;
+        sx[k] = i * plan.spacingM;  // the grid is anchored to the CRS origin
+        sy[k] = j * plan.spacingM;
       }
-    std::vector<int> ok(n, 0);
-    toGeo->Transform(static_cast<int>(n), w.lonDeg.data(), w.latDeg.data(), nullptr, ok.data());
     if (sourceIsGeo) {
-      sx = w.lonDeg;
-      sy = w.latDeg;
-    } else if (toSource) {
-      toSource->Transform(static_cast<int>(n), sx.data(), sy.data(), nullptr, ok.data());
+      // The DEM's own coordinates are the WGS84 positions: every vertex needs them.
+      toGeo->Transform(static_cast<int>(n), sx.data(), sy.data(), nullptr, ok.data());
+      std::copy(sx.begin(), sx.end(), w.lonDeg.begin());
+      std::copy(sy.begin(), sy.end(), w.latDeg.begin());
+    } else {
+      // WGS84 positions only where asked; then the DEM's coordinates (none to compute when the
+      // DEM is in the grid's CRS).
+      const VertexRange g{std::max(range.i0, geographic.i0), std::max(range.j0, geographic.j0),
+                          std::min(range.i1, geographic.i1), std::min(range.j1, geographic.j1)};
+      if (!g.empty()) {
+        const std::size_t m = static_cast<std::size_t>(g.width()) * static_cast<std::size_t>(g.height());
+        gx.resize(m);
+        gy.resize(m);
+        okGeo.assign(m, 0);
+        std::size_t q = 0;
+        for (int j = g.j0; j <= g.j1; ++j)
+          for (int i = g.i0; i <= g.i1; ++i, ++q) {
+            gx[q] = sx[w.index(i, j)];
+            gy[q] = sy[w.index(i, j)];
+          }
+        toGeo->Transform(static_cast<int>(m), gx.data(), gy.data(), nullptr, okGeo.data());
+        q = 0;
+        for (int j = g.j0; j <= g.j1; ++j)
+          for (int i = g.i0; i <= g.i1; ++i, ++q) {
+            const std::size_t k = w.index(i, j);
+            w.lonDeg[k] = gx[q];
+            w.latDeg[k] = gy[q];
+            if (!okGeo[q]) ok[k] = 0;
+          }
+      }
+      if (toSource) {
+        okSource.assign(n, 0);
+        toSource->Transform(static_cast<int>(n), sx.data(), sy.data(), nullptr, okSource.data());
+        for (std::size_t k = 0; k < n; ++k) ok[k] = ok[k] && okSource[k];
+      }
     }
 
     // Fractional post coordinates: post (c, r) is the centre of pixel (c, r).
@@ -98,7 +134,7 @@ struct DemSampler::Impl {
     const int r0 = std::max(0, static_cast<int>(std::floor(fy0)) - 1);
     const int c1 = std::min(dem.width - 1, static_cast<int>(std::ceil(fx1)) + 1);
     const int r1 = std::min(dem.height - 1, static_cast<int>(std::ceil(fy1)) + 1);
-    if (c1 < c0 || r1 < r0) return w;  // entirely outside the DEM: all invalid
+    if (c1 < c0 || r1 < r0) return;  // entirely outside the DEM: all invalid
     const int pw = c1 - c0 + 1, ph = r1 - r0 + 1;
     posts.resize(static_cast<std::size_t>(pw) * static_cast<std::size_t>(ph));
     GDALRasterBand* band = dataset->GetRasterBand(1);
@@ -114,12 +150,18 @@ struct DemSampler::Impl {
         w.state[k] = 1;
       }
     }
-    return w;
   }
 };
 
 DemSampler::DemSampler(const DemSource& dem, const GridPlan& plan) : impl_(std::make_unique<Impl>(dem, plan)) {}
 DemSampler::~DemSampler() = default;
-VertexWindow DemSampler::sample(const VertexRange& range) { return impl_->sample(range); }
+VertexWindow DemSampler::sample(const VertexRange& range) {
+  VertexWindow w;
+  impl_->sample(range, range, w);
+  return w;
+}
+void DemSampler::sample(const VertexRange& range, const VertexRange& geographic, VertexWindow& out) {
+  impl_->sample(range, geographic, out);
+}
 
 }  // namespace clearroute::bake

@@ -40,8 +40,17 @@ class DemSampler {
   DemSampler(const DemSampler&) = delete;
   DemSampler& operator=(const DemSampler&) = delete;
 
-  /// Samples every vertex of `range`. Throws BakeError on a read failure.
+  /// Samples every vertex of `range`, with the WGS84 position of each. Throws BakeError on a
+  /// read failure.
   VertexWindow sample(const VertexRange& range);
+
+  /// The same heights into `out`, reusing its storage (a worker's workspace: no allocation once
+  /// it has held a window this large), with latDeg/lonDeg only on the vertices of `geographic`
+  /// (NaN elsewhere): the inverse projection is most of this stage's time, and a DEM in a
+  /// projected CRS needs it only where positions are made (docs/design/bake-throughput.md).
+  /// A vertex is invalid where its DEM position, or inside `geographic` its WGS84 position,
+  /// cannot be computed. Heights and positions are those of sample(range), to the bit.
+  void sample(const VertexRange& range, const VertexRange& geographic, VertexWindow& out);
 
  private:
   struct Impl;

@@ -11,6 +11,9 @@
 #include <gtest/gtest.h>
 #include <ogr_spatialref.h>
 
+#include <cmath>
+#include <string>
+
 using namespace clearroute;
 using namespace clearroute::bake;
 
@@ -77,4 +80,54 @@ TEST(SampleDem, VoidInvalidatesItsNeighbourhoodOnly) {
   int invalid = 0;
   for (std::size_t k = 0; k < w.state.size(); ++k) invalid += w.state[k] == kVoidCell;
   EXPECT_EQ(invalid, 4);  // the four vertices whose bilinear cell touches the void post
+}
+
+// The workspace overload: into a reused window, WGS84 positions only on the asked sub-range (NaN
+// elsewhere), heights, states and positions bit-identical to sample(range), for a DEM in the grid's
+// CRS (no projection needed for the heights) and a geographic one (the projection is the DEM's
+// coordinates, so every vertex has its position).
+TEST(SampleDem, WorkspaceOverloadMatchesPlainSampleToTheBit) {
+  GDALAllRegister();
+  const auto dir = test::scratchDir("sample_workspace");
+  const double step = 1.0 / 1200;
+  test::writeRaster(dir / "geo.tif", 121, 121, {1.5 - step / 2, step, 0, 42.6 + step / 2, 0, -step}, 4326,
+                    [&](int c, int r) { return 1000.0 + 3.0 * c + 0.5 * r * r; });
+  test::writeRaster(dir / "utm.tif", 100, 80, {380000, 30, 0, 4710000, 0, -30}, 32631,
+                    [&](int c, int r) { return 800.0 + 0.7 * c * c - 2.0 * r; });
+  for (const char* name : {"geo.tif", "utm.tif"}) {
+    SCOPED_TRACE(name);
+    const DemSource dem = openDem({dir / name});
+    BakeSettings s;
+    s.tileCells = 16;
+    const GridPlan plan = planGrid(dem, scanDem(dem), s);
+    const bool geographic = std::string(name) == "geo.tif";
+    DemSampler sampler(dem, plan);
+    VertexWindow reused;
+    const int i0 = plan.data.i0, j0 = plan.data.j0;
+    // A large window first, then a smaller one into the same storage.
+    for (const VertexRange range : {plan.data, VertexRange{i0 + 3, j0 + 2, i0 + 25, j0 + 20}}) {
+      const VertexRange asked{range.i0 + 4, range.j0 + 3, range.i1 - 5, range.j1 - 2};
+      const VertexWindow plain = sampler.sample(range);
+      sampler.sample(range, asked, reused);
+      ASSERT_EQ(reused.heightM.size(), plain.heightM.size());
+      for (int j = range.j0; j <= range.j1; ++j)
+        for (int i = range.i0; i <= range.i1; ++i) {
+          const std::size_t k = plain.index(i, j);
+          ASSERT_EQ(reused.index(i, j), k);
+          EXPECT_EQ(reused.state[k], plain.state[k]);
+          EXPECT_EQ(reused.heightM[k], plain.heightM[k]);
+          if (geographic || asked.contains(i, j)) {
+            EXPECT_EQ(reused.lonDeg[k], plain.lonDeg[k]);
+            EXPECT_EQ(reused.latDeg[k], plain.latDeg[k]);
+          } else {
+            EXPECT_TRUE(std::isnan(reused.lonDeg[k]) && std::isnan(reused.latDeg[k]));
+          }
+        }
+    }
+    // No positions asked: heights alone, the same.
+    const VertexWindow plain = sampler.sample(plan.data);
+    sampler.sample(plan.data, VertexRange{0, 0, -1, -1}, reused);
+    EXPECT_EQ(reused.heightM, plain.heightM);
+    EXPECT_EQ(reused.state, plain.state);
+  }
 }
