@@ -53,12 +53,13 @@ namespace {
 // GDAL's block cache defaults to 5 % of RAM; a fixed budget keeps peak memory flat.
 constexpr const char* kGdalCacheMegabytes = "256";
 
-// What one worker thread keeps between tiles: its DEM reader, its PROJ transformation and its
-// window's storage.
+// What one worker thread keeps between tiles: its DEM reader, its PROJ transformation and the
+// storage of its window and landmarks (fresh buffers cost page faults, docs/design/bake-throughput.md).
 struct Worker {
   DemSampler sampler;
   GridProjection projection;
   VertexWindow window;
+  TerrainLandmarkWorkspace landmarks;
   Worker(const DemSource& dem, const GridPlan& plan) : sampler(dem, plan), projection(plan) {}
 };
 
@@ -75,11 +76,13 @@ int readMargin(const BakeSettings& settings, const GridPlan& plan) { return sett
 // tile's ENU frame and stored on its lattice.
 std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EcefGrid& ecef,
                                                        const OwnedRange& own, const GridPlan& plan,
-                                                       const SilhouetteOptions& options, const TileLattice& lattice) {
+                                                       const SilhouetteOptions& options, const TileLattice& lattice,
+                                                       TerrainLandmarkWorkspace& workspace) {
   const VertexRange& r = ecef.range;
-  std::vector<double> heights, xyz;
-  heights.reserve(ecef.points.size());
-  xyz.reserve(ecef.points.size() * 3);
+  std::vector<double>& heights = workspace.heightM;
+  std::vector<double>& xyz = workspace.enu;
+  heights.clear();
+  xyz.clear();
   for (int j = r.j0; j <= r.j1; ++j)
     for (int i = r.i0; i <= r.i1; ++i) {
       heights.push_back(window.heightM[window.index(i, j)]);
@@ -95,7 +98,7 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   w.heightM = heights;
   w.enu = xyz;
   std::vector<TerrainLandmarkPoint> out;
-  for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options))
+  for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options, workspace))
     out.push_back({l.id, latticeOffset(lattice, lattice.enu.toEcef({l.enu[0], l.enu[1], l.enu[2]})), l.viewMask});
   return out;
 }
@@ -203,7 +206,7 @@ TileResult bakeTile(Worker& worker, const GridPlan& plan, const BakeSettings& se
     result.kept = true;
     return result;
   }
-  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
+  if (silhouettes) overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice, worker.landmarks);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto png = encodePng(rgb, tile.width(), tile.height());
   TileMetadata meta{address, bakeId, record.filledVertices, 0.0, record.partial};

@@ -105,10 +105,20 @@ int smoothingRadiusCells(double smoothingSigmaM, double spacingM) {
 
 std::vector<double> smoothHeights(std::span<const double> heightM, int width, int height, double smoothingSigmaM,
                                   double spacingM) {
+  std::vector<double> rows, smoothed;
+  smoothHeights(heightM, width, height, smoothingSigmaM, spacingM, rows, smoothed);
+  return smoothed;
+}
+
+void smoothHeights(std::span<const double> heightM, int width, int height, double smoothingSigmaM, double spacingM,
+                   std::vector<double>& rows, std::vector<double>& smoothed) {
   if (width < 1 || height < 1 || heightM.size() != sz(width) * sz(height))
     throw std::invalid_argument("smoothHeights: heightM must hold width * height values");
   const int radius = smoothingRadiusCells(smoothingSigmaM, spacingM);
-  if (radius == 0) return {heightM.begin(), heightM.end()};
+  if (radius == 0) {
+    smoothed.assign(heightM.begin(), heightM.end());
+    return;
+  }
   const std::vector<double> taps = gaussianTaps(smoothingSigmaM / spacingM, radius);
 
   // Every output is sum_k taps[k] * f(x + k), accumulated from 0 in tap order (f continued past
@@ -116,7 +126,7 @@ std::vector<double> smoothHeights(std::span<const double> heightM, int width, in
   // outputs; they add in the same order as the edge code, so a value does not depend on which
   // path computed it (needed for bit-identical values across windows).
   const std::size_t w = sz(width);
-  std::vector<double> rows(heightM.size(), 0.0);
+  rows.assign(heightM.size(), 0.0);
   const int lo = std::min(radius, width), hi = std::max(lo, width - radius);  // interior x in [lo, hi)
   for (int y = 0; y < height; ++y) {
     const double* in = heightM.data() + sz(y) * w;
@@ -136,7 +146,7 @@ std::vector<double> smoothHeights(std::span<const double> heightM, int width, in
       for (int x = lo; x < hi; ++x) out[x] += t * in[x + k];
     }
   }
-  std::vector<double> smoothed(heightM.size(), 0.0);
+  smoothed.assign(heightM.size(), 0.0);
   for (int y = 0; y < height; ++y) {
     double* out = smoothed.data() + sz(y) * w;
     for (int k = -radius; k <= radius; ++k) {
@@ -151,18 +161,23 @@ std::vector<double> smoothHeights(std::span<const double> heightM, int width, in
       }
     }
   }
-  return smoothed;
 }
 
 EdgeSilhouetteMasks silhouetteEdgeMasks(std::span<const double> positionsEnu, int width, int height,
                                         std::span<const std::array<double, 3>> directions) {
+  EdgeSilhouetteMasks out;
+  silhouetteEdgeMasks(positionsEnu, width, height, directions, out);
+  return out;
+}
+
+void silhouetteEdgeMasks(std::span<const double> positionsEnu, int width, int height,
+                         std::span<const std::array<double, 3>> directions, EdgeSilhouetteMasks& out) {
   if (width < 2 || height < 2 || positionsEnu.size() != 3 * sz(width) * sz(height))
     throw std::invalid_argument("silhouetteEdgeMasks: need >= 2 x 2 vertices and 3 coordinates per vertex");
   if (directions.size() > sz(kMaxDirections))
     throw std::invalid_argument("silhouetteEdgeMasks: at most 128 directions");
   const int cells = width - 1;
   const std::size_t nc = sz(cells);
-  EdgeSilhouetteMasks out;
   out.width = width;
   out.height = height;
   out.lo.assign(3 * nc * sz(height - 1), 0);
@@ -230,7 +245,6 @@ EdgeSilhouetteMasks silhouetteEdgeMasks(std::span<const double> positionsEnu, in
     std::copy(lo.begin() + static_cast<std::ptrdiff_t>(nc), lo.end(), prevLoB.begin());
     std::copy(hi.begin() + static_cast<std::ptrdiff_t>(nc), hi.end(), prevHiB.begin());
   }
-  return out;
 }
 
 int terrainLandmarkMarginCells(const SilhouetteOptions& options, double spacingM) {
@@ -242,15 +256,7 @@ int terrainLandmarkMarginCells(const SilhouetteOptions& options, double spacingM
 
 namespace {
 
-// A thinning cell's representative while candidates are binned.
-struct Cell {
-  std::uint64_t orLo = 0, orHi = 0;  // OR of the cell's candidate masks
-  int count = -1;                    // directions of the representative; -1: no candidate yet
-  double dist2 = 0;                  // its squared distance to the cell centre, grid units
-  int gi2 = 0, gj2 = 0;              // its doubled global grid coordinates (unique per edge)
-  std::size_t va = 0, vb = 0;        // its edge's window vertices
-  enum : std::uint8_t { kEmpty, kOpen, kKept, kDropped } state = kEmpty;
-};
+using Cell = ThinningCell;
 
 // Ordering of candidates inside a cell: most directions, nearest the centre, smallest (j, i).
 bool better(int count, double dist2, int gi2, int gj2, const Cell& c) {
@@ -264,6 +270,13 @@ bool better(int count, double dist2, int gi2, int gj2, const Cell& c) {
 
 std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window, int ownI0, int ownJ0, int ownI1,
                                                      int ownJ1, const SilhouetteOptions& options) {
+  TerrainLandmarkWorkspace workspace;
+  return extractTerrainLandmarks(window, ownI0, ownJ0, ownI1, ownJ1, options, workspace);
+}
+
+std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window, int ownI0, int ownJ0, int ownI1,
+                                                     int ownJ1, const SilhouetteOptions& options,
+                                                     TerrainLandmarkWorkspace& workspace) {
   validate(options);
   const int w = window.width, h = window.height;
   if (w < 2 || h < 2) throw std::invalid_argument("extractTerrainLandmarks: window needs >= 2 x 2 vertices");
@@ -273,14 +286,16 @@ std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window
     throw std::invalid_argument("extractTerrainLandmarks: heightM / enu size does not match the window");
 
   // (1) Smoothed mesh: heights filtered, vertices moved along the tileset up.
-  const std::vector<double> smoothed =
-      smoothHeights(window.heightM, w, h, options.smoothingSigmaM, window.spacingM);
-  std::vector<double> positions(window.enu.begin(), window.enu.end());
+  std::vector<double>& smoothed = workspace.smoothed;
+  smoothHeights(window.heightM, w, h, options.smoothingSigmaM, window.spacingM, workspace.rows, smoothed);
+  std::vector<double>& positions = workspace.positions;
+  positions.assign(window.enu.begin(), window.enu.end());
   for (std::size_t v = 0; v < nv; ++v) positions[3 * v + 2] += smoothed[v] - window.heightM[v];
 
   // (2-4) Silhouette masks of every edge.
   const std::vector<std::array<double, 3>> dirs = sampleViewDirections(options);
-  const EdgeSilhouetteMasks masks = silhouetteEdgeMasks(positions, w, h, dirs);
+  EdgeSilhouetteMasks& masks = workspace.masks;
+  silhouetteEdgeMasks(positions, w, h, dirs, masks);
 
   // (5) Candidates binned into thinning cells of side s grid units, over the cells the window
   // touches. Grid coordinates are handled doubled (2 i, 2 j) so that edge midpoints are integers.
@@ -288,7 +303,8 @@ std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window
   auto cellOf = [s](double g) { return static_cast<int>(std::floor(g / s)); };
   const int cx0 = cellOf(window.i0), cy0 = cellOf(window.j0);
   const int ncx = cellOf(window.i0 + w - 1) - cx0 + 1, ncy = cellOf(window.j0 + h - 1) - cy0 + 1;
-  std::vector<Cell> grid(sz(ncx) * sz(ncy));
+  std::vector<Cell>& grid = workspace.cells;
+  grid.assign(sz(ncx) * sz(ncy), Cell{});
   // Per axis, for each doubled window coordinate: the cell (relative to the first) and the offset
   // from that cell's centre, grid units. A function of the global coordinate only.
   struct AxisBin {

@@ -113,6 +113,10 @@ int smoothingRadiusCells(double smoothingSigmaM, double spacingM);
 /// edges is bit-identical in every field that holds its neighbourhood. Pure.
 std::vector<double> smoothHeights(std::span<const double> heightM, int width, int height, double smoothingSigmaM,
                                   double spacingM);
+/// The same into `out`, with `rows` as scratch: both reuse their storage (no allocation once
+/// they have held a field this large). Pure apart from the two buffers.
+void smoothHeights(std::span<const double> heightM, int width, int height, double smoothingSigmaM, double spacingM,
+                   std::vector<double>& rows, std::vector<double>& out);
 
 /// Silhouette masks of the edges of a width x height vertex grid mesh, triangulated as the bake
 /// does (build_mesh.cpp): cell (c, r) with v00 = r * width + c, v10 = v00 + 1, v01 = v00 + width,
@@ -135,6 +139,9 @@ struct EdgeSilhouetteMasks {
 /// vectorised over the triangles of a row; no branch per direction. Pure.
 EdgeSilhouetteMasks silhouetteEdgeMasks(std::span<const double> positionsEnu, int width, int height,
                                         std::span<const std::array<double, 3>> directions);
+/// The same into `out`, reusing its storage.
+void silhouetteEdgeMasks(std::span<const double> positionsEnu, int width, int height,
+                         std::span<const std::array<double, 3>> directions, EdgeSilhouetteMasks& out);
 
 /// The margin, in grid cells, that a window needs around an owned region for
 /// extractTerrainLandmarks to return exactly what it would return from the whole grid:
@@ -173,5 +180,32 @@ int terrainLandmarkMarginCells(const SilhouetteOptions& options, double spacingM
 /// Throws std::invalid_argument for bad options or spans of the wrong size. Pure, thread-safe.
 std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window, int ownI0, int ownJ0, int ownI1,
                                                      int ownJ1, const SilhouetteOptions& options);
+
+/// A thinning cell's representative while candidates are binned (extractTerrainLandmarks, step 6).
+struct ThinningCell {
+  std::uint64_t orLo = 0, orHi = 0;  ///< OR of the cell's candidate masks
+  int count = -1;                    ///< directions of the representative; -1: no candidate yet
+  double dist2 = 0;                  ///< its squared distance to the cell centre, grid units
+  int gi2 = 0, gj2 = 0;              ///< its doubled global grid coordinates (unique per edge)
+  std::size_t va = 0, vb = 0;        ///< its edge's window vertices
+  enum : std::uint8_t { kEmpty, kOpen, kKept, kDropped } state = kEmpty;
+};
+
+/// The storage of one extractTerrainLandmarks call, kept between calls by one thread (a bake
+/// worker): with it, steady-state calls allocate nothing but their result, where fresh buffers
+/// of a 256-cell tile's window (about 8 MB) cost a page fault per 4 KB page each time
+/// (docs/design/bake-throughput.md). `heightM` and `enu` are free for the caller to build its
+/// TerrainWindow in. Not thread-safe: one per thread.
+struct TerrainLandmarkWorkspace {
+  std::vector<double> heightM, enu;  ///< the caller's window, if it likes
+  std::vector<double> rows, smoothed, positions;
+  EdgeSilhouetteMasks masks;
+  std::vector<ThinningCell> cells;
+};
+
+/// extractTerrainLandmarks with its storage in `workspace`; the same result, bit for bit.
+std::vector<TerrainLandmark> extractTerrainLandmarks(const TerrainWindow& window, int ownI0, int ownJ0, int ownI1,
+                                                     int ownJ1, const SilhouetteOptions& options,
+                                                     TerrainLandmarkWorkspace& workspace);
 
 }  // namespace clearroute::bake

@@ -466,3 +466,33 @@ TEST(TerrainLandmarks, TileIndependent) {
       tiles = merged(tiles, own(withMargin(i0, j0, i1, j1), i0, j0, i1, j1));
   expectSame(tiles, own(all, 0, 0, g.nx, g.ny));
 }
+
+TEST(TerrainLandmarks, WorkspaceGivesTheSameLandmarks) {
+  // One workspace through windows of different sizes and places, large, small, large again (its
+  // buffers then hold stale values from the others): every result equals the allocating call's.
+  const Grid g = makeGrid(
+      150, 130, 50,
+      [](double x, double y) { return 350 * std::sin(x / 800) * std::cos(y / 600) + 90 * std::sin((x - y) / 230); },
+      1 / (2 * 6.371e6));
+  const SilhouetteOptions o;
+  TerrainLandmarkWorkspace workspace;
+  std::size_t found = 0;
+  for (const auto& [i0, j0, i1, j1] : {std::array{0, 0, 149, 129}, std::array{30, 40, 80, 75}, std::array{10, 5, 140, 120}}) {
+    const Window w = cut(g, i0, j0, i1, j1);
+    const auto reused = extractTerrainLandmarks(w.view, i0 + 20, j0 + 20, i1 - 20, j1 - 20, o, workspace);
+    expectSame(reused, extractTerrainLandmarks(w.view, i0 + 20, j0 + 20, i1 - 20, j1 - 20, o));
+    found += reused.size();
+  }
+  EXPECT_GT(found, 100u);
+  // The masks and the smoothing into reused buffers, too.
+  const Window w = cut(g, 0, 0, g.nx - 1, g.ny - 1);
+  EdgeSilhouetteMasks masks;
+  silhouetteEdgeMasks(w.view.enu, g.nx, g.ny, sampleViewDirections(o), masks);
+  const EdgeSilhouetteMasks fresh = silhouetteEdgeMasks(w.view.enu, g.nx, g.ny, sampleViewDirections(o));
+  EXPECT_EQ(masks.lo, fresh.lo);
+  EXPECT_EQ(masks.hi, fresh.hi);
+  EXPECT_EQ(masks.interiorEdges, fresh.interiorEdges);
+  std::vector<double> rows(7, 1.0), smoothed(3, 2.0);
+  smoothHeights(w.view.heightM, g.nx, g.ny, 150, 50, rows, smoothed);
+  EXPECT_EQ(smoothed, smoothHeights(w.view.heightM, g.nx, g.ny, 150, 50));
+}
