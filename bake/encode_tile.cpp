@@ -6,6 +6,7 @@
 
 #include <clearroute/glb.h>
 
+#include <draco/attributes/attribute_quantization_transform.h>
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
@@ -297,24 +298,52 @@ DracoPrimitive encodeDraco(const TileGeometry& geometry, double stepM, const Til
     }
   }
 
-  // Decode once: the accessors must state the decoded counts and bounds, and this proves the
-  // bitstream round-trips before it is written.
-  draco::DecoderBuffer in;
-  in.Init(buffer.data(), buffer.size());
-  draco::Decoder decoder;
-  auto decoded = decoder.DecodeMeshFromBuffer(&in);
-  if (!decoded.ok())
-    throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco round trip: ") + decoded.status().error_msg(), tile);
-  const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
-  const draco::PointAttribute* pos = back->GetAttributeByUniqueId(mesh.attribute(posId)->unique_id());
+  // The positions a reader decodes, in its point order: the accessors must state their count and
+  // bounds. Sequential coding keeps the source's points in their order and codes the quantised
+  // integers losslessly, so those positions are Draco's own quantisation and dequantisation of
+  // the source (AttributeQuantizationTransform: the code its encoder and decoder run), computed
+  // here without decoding the bitstream, which was a third of this stage's time
+  // (docs/design/bake-throughput.md; test_encode_tile checks them against Draco's decoder).
+  // Edgebreaker reorders the points: its bitstream is decoded once.
   DracoPrimitive out;
   out.bitstream.assign(buffer.data(), buffer.data() + buffer.size());
-  out.positions.resize(static_cast<std::size_t>(back->num_points()) * 3);
+  std::unique_ptr<draco::Mesh> back;
+  std::unique_ptr<draco::PointAttribute> dequantized;
+  const draco::PointAttribute* pos = nullptr;
+  std::size_t points = n;
+  if (sequential) {
+    const draco::PointAttribute& source = *mesh.attribute(posId);
+    draco::AttributeQuantizationTransform quantization;
+    if (!quantization.SetParameters(bits, origin, 3, static_cast<float>(stepM * (std::ldexp(1.0, bits) - 1.0))))
+      throw BakeError(ExitCode::Internal, kStage, "", "Draco: invalid position quantisation", tile);
+    const std::unique_ptr<draco::PointAttribute> integers =
+        quantization.InitTransformedAttribute(source, static_cast<int>(n));
+    dequantized = std::make_unique<draco::PointAttribute>();
+    dequantized->Init(draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, n);
+    if (!quantization.TransformAttribute(source, {}, integers.get()) ||
+        !quantization.InverseTransformAttribute(*integers, dequantized.get()))
+      throw BakeError(ExitCode::Internal, kStage, "", "Draco: position quantisation failed", tile);
+    pos = dequantized.get();
+    out.faces = faces;
+  } else {
+    draco::DecoderBuffer in;
+    in.Init(buffer.data(), buffer.size());
+    draco::Decoder decoder;
+    auto decoded = decoder.DecodeMeshFromBuffer(&in);
+    if (!decoded.ok())
+      throw BakeError(ExitCode::Internal, kStage, "", std::string("Draco round trip: ") + decoded.status().error_msg(),
+                      tile);
+    back = std::move(decoded).value();
+    pos = back->GetAttributeByUniqueId(mesh.attribute(posId)->unique_id());
+    points = back->num_points();
+    out.faces = back->num_faces();
+  }
+  out.positions.resize(points * 3);
   out.lo = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
   out.hi = {-out.lo[0], -out.lo[1], -out.lo[2]};
-  for (draco::PointIndex p(0); p < back->num_points(); ++p) {
-    float* v = &out.positions[p.value() * 3];
-    pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
+  for (std::uint32_t p = 0; p < points; ++p) {
+    float* v = &out.positions[static_cast<std::size_t>(p) * 3];
+    pos->ConvertValue<float, 3>(back ? pos->mapped_index(draco::PointIndex(p)) : draco::AttributeValueIndex(p), v);
     for (int a = 0; a < 3; ++a) {
       out.lo[a] = std::min(out.lo[a], static_cast<double>(v[a]));
       out.hi[a] = std::max(out.hi[a], static_cast<double>(v[a]));
@@ -325,7 +354,6 @@ DracoPrimitive encodeDraco(const TileGeometry& geometry, double stepM, const Til
   out.texcoords = texcoordsInDecodedOrder(out.positions, geometry, origin, stepM, tile, &sourceOf);
   out.decodedIndexOfSource.assign(n, 0);
   for (std::uint32_t d = 0; d < sourceOf.size(); ++d) out.decodedIndexOfSource[sourceOf[d]] = d;
-  out.faces = back->num_faces();
   out.positionId = mesh.attribute(posId)->unique_id();
   out.normalId = mesh.attribute(norId)->unique_id();
   return out;

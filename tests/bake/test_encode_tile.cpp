@@ -9,10 +9,14 @@
 #include <clearroute/glb.h>
 #include <clearroute/tile.h>
 
+#include <draco/compression/decode.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <string>
 #include <vector>
@@ -151,4 +155,91 @@ TEST(EncodeTile, WithoutLandmarksThereIsOneScene) {
   ASSERT_EQ(doc["scenes"].size(), 1u);
   ASSERT_EQ(doc["scenes"][0]["nodes"].size(), 1u);
   EXPECT_EQ(doc["nodes"][0]["children"].size() + 1, doc["nodes"].size());
+}
+
+// Sequential Draco coding: the bake states each primitive's decoded positions (accessor count,
+// min and max) without decoding its bitstream (encode_tile.cpp); Draco's own decoder is the
+// oracle. A 12.8 km tile of 100 m cells with a 2 km skirt: far from the quantisation origin
+// Draco's float dequantisation can land off the lattice, which the bounds must follow: at the
+// bake's power-of-two step it does not here; at a step of 0.01 m (which no bake uses) most
+// coordinates do.
+TEST(EncodeTile, DracoBoundsAreThoseOfDracosDecoder) {
+  for (const double step : {1.0 / 128, 0.01}) {
+    SCOPED_TRACE(step);
+    bake::TileLattice l = lattice();
+    l.stepM = step;
+    bake::TileGeometry g;
+    constexpr int kSide = 129;
+    g.range = {0, 0, kSide - 1, kSide - 1};
+    for (int j = 0; j < kSide; ++j)
+      for (int i = 0; i < kSide; ++i) {
+        const double e = 100.0 * i - 6400, n = 100.0 * j - 6400;
+        const auto p =
+            bake::latticeOffset(l, l.enu.toEcef({e, n, 1500 + 700 * std::sin(e / 1900) * std::cos(n / 1300)}));
+        g.positions.insert(g.positions.end(), p.begin(), p.end());
+        const Ecef up = l.enu.rotateToEcef({0, 0, 1});
+        g.normals.insert(g.normals.end(),
+                         {static_cast<float>(up.x), static_cast<float>(up.y), static_cast<float>(up.z)});
+        g.texcoords.insert(g.texcoords.end(),
+                           {static_cast<float>((i + 0.5) / kSide), static_cast<float>((kSide - 1 - j + 0.5) / kSide)});
+      }
+    for (int r = 0; r + 1 < kSide; ++r)
+      for (int c = 0; c + 1 < kSide; ++c) {
+        const auto v = static_cast<std::uint32_t>(r * kSide + c), w = static_cast<std::uint32_t>(kSide);
+        g.indices.insert(g.indices.end(), {v, v + 1, v + w, v + 1, v + w + 1, v + w});
+      }
+    for (int k = 0; k < kSide; ++k) {
+      g.edges[0].push_back(static_cast<std::uint32_t>(k * kSide));
+      g.edges[1].push_back(static_cast<std::uint32_t>(k));
+      g.edges[2].push_back(static_cast<std::uint32_t>(k * kSide + kSide - 1));
+      g.edges[3].push_back(static_cast<std::uint32_t>((kSide - 1) * kSide + k));
+    }
+    bake::TileEncoding encoding;
+    encoding.skirtDepthM = 2000;
+    const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G'};
+    const auto glb = bake::encodeTile(g, png, l, encoding, {{0, 0}, std::string(64, 'a'), 0}).glb;
+    const auto chunks = parseGlb(glb);
+    ASSERT_TRUE(chunks.ok());
+    const json doc = json::parse(chunks.value->json);
+    const auto& primitives = doc["meshes"][0]["primitives"];
+    ASSERT_EQ(primitives.size(), 2u);  // the surface and its skirt
+    int offLattice = 0;
+    for (const auto& primitive : primitives) {
+      const json& view =
+          doc["bufferViews"][primitive["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
+      draco::DecoderBuffer in;
+      in.Init(reinterpret_cast<const char*>(chunks.value->bin.data()) + view.value("byteOffset", std::size_t{0}),
+              view["byteLength"].get<std::size_t>());
+      draco::Decoder decoder;
+      auto decoded = decoder.DecodeMeshFromBuffer(&in);
+      ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
+      const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+      const draco::PointAttribute* pos = mesh->GetAttributeByUniqueId(
+          primitive["extensions"]["KHR_draco_mesh_compression"]["attributes"]["POSITION"].get<std::uint32_t>());
+      ASSERT_NE(pos, nullptr);
+      std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+      for (draco::PointIndex p(0); p < mesh->num_points(); ++p) {
+        float v[3];
+        pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::min(lo[a], static_cast<double>(v[a]));
+          hi[a] = std::max(hi[a], static_cast<double>(v[a]));
+          const double steps = v[a] / l.stepM;
+          offLattice += steps != std::round(steps);
+        }
+      }
+      const json& accessor = doc["accessors"][primitive["attributes"]["POSITION"].get<std::size_t>()];
+      EXPECT_EQ(accessor["count"].get<std::size_t>(), mesh->num_points());
+      EXPECT_EQ(doc["accessors"][primitive["indices"].get<std::size_t>()]["count"].get<std::size_t>(),
+                mesh->num_faces() * 3);
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(accessor["min"][a].get<double>(), lo[a]) << a;  // to the bit
+        EXPECT_EQ(accessor["max"][a].get<double>(), hi[a]) << a;
+      }
+    }
+    std::printf("step %g m: %d decoded coordinates off the lattice\n", step, offLattice);
+    if (step == 0.01) {
+      EXPECT_GT(offLattice, 1000);
+    }
+  }
 }

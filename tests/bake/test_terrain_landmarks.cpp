@@ -477,7 +477,8 @@ TEST(TerrainLandmarks, WorkspaceGivesTheSameLandmarks) {
   const SilhouetteOptions o;
   TerrainLandmarkWorkspace workspace;
   std::size_t found = 0;
-  for (const auto& [i0, j0, i1, j1] : {std::array{0, 0, 149, 129}, std::array{30, 40, 80, 75}, std::array{10, 5, 140, 120}}) {
+  for (const auto& [i0, j0, i1, j1] :
+       {std::array{0, 0, 149, 129}, std::array{30, 40, 80, 75}, std::array{10, 5, 140, 120}}) {
     const Window w = cut(g, i0, j0, i1, j1);
     const auto reused = extractTerrainLandmarks(w.view, i0 + 20, j0 + 20, i1 - 20, j1 - 20, o, workspace);
     expectSame(reused, extractTerrainLandmarks(w.view, i0 + 20, j0 + 20, i1 - 20, j1 - 20, o));
