@@ -170,6 +170,13 @@ EdgeSilhouetteMasks silhouetteEdgeMasks(std::span<const double> positionsEnu, in
   return out;
 }
 
+// Compiled twice, for AVX2 and for baseline x86-64, the loader picking the one the CPU runs: the
+// facing loop below then tests 4 triangles per instruction instead of 2. Without FMA in either
+// (AVX2 does not imply it) each dot product is the same three products and two sums, rounded
+// alike, so the masks are the same bits on every CPU (docs/design/bake-throughput.md).
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 void silhouetteEdgeMasks(std::span<const double> positionsEnu, int width, int height,
                          std::span<const std::array<double, 3>> directions, EdgeSilhouetteMasks& out) {
   if (width < 2 || height < 2 || positionsEnu.size() != 3 * sz(width) * sz(height))
