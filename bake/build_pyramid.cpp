@@ -50,7 +50,10 @@ LevelGrid levelZeroGrid(const TileGeometry& geometry, std::span<const std::uint8
   // does not hold whole are skipped.
   const VertexRange& r = g.range;
   const Ecef up = lattice.enu.rotateToEcef({0, 0, 1});
-  auto upAt = [&](int i, int j) { return dot(up, &g.positions[g.index(i, j) * 3]); };
+  // Each vertex's height along the tile's up, once: every level below reads it several times.
+  std::vector<double> ups(g.valid.size());
+  for (std::size_t v = 0; v < ups.size(); ++v) ups[v] = dot(up, &g.positions[v * 3]);
+  auto upAt = [&](int i, int j) { return ups[g.index(i, j)]; };
   g.levelErrorsM.assign(static_cast<std::size_t>(std::max(topLevel, 0)) + 1, 0.0);
   for (int level = 1; level <= std::min(topLevel, kMeasuredLevels); ++level) {
     const int step = 1 << level;
