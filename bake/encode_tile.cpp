@@ -176,7 +176,11 @@ std::vector<std::uint16_t> texcoordsInDecodedOrder(const std::vector<float>& dec
       k[a] = std::llround((static_cast<double>(v[a]) - static_cast<double>(origin[a])) / stepM);
     return k;
   };
-  auto same = [&](std::size_t s, const float* v) { return indexOf(&geometry.positions[s * 3]) == indexOf(v); };
+  auto same = [&](std::size_t s, const float* v) {
+    const float* q = &geometry.positions[s * 3];
+    if (q[0] == v[0] && q[1] == v[1] && q[2] == v[2]) return true;  // the lattice floats themselves (nearly always)
+    return indexOf(q) == indexOf(v);
+  };
   // Built on first need only: with sequential coding every point is its own source vertex.
   std::map<Index, std::uint32_t> bySource;
   auto toU16 = [](float t) {
