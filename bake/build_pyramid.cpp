@@ -219,9 +219,10 @@ GridMesh gridMeshOf(const LevelGrid& grid, std::span<const std::uint32_t> triang
 CoarseTile simplifyLevel(const LevelGrid& grid, const LocalFrame& enu, SimplifyMethod method, double maxErrorM) {
   const std::vector<std::uint32_t> regular = gridTriangles(grid);
   const GridMesh mesh = gridMeshOf(grid, regular, enu);
-  const std::vector<std::uint32_t> kept = simplifyGrid(mesh, method, maxErrorM);
+  const SimplifiedGrid simplified = simplifyGrid(mesh, method, maxErrorM);
+  const std::vector<std::uint32_t>& kept = simplified.triangles;
   CoarseTile out;
-  out.geometricErrorM = grid.gridErrorM + maxVerticalError(mesh, kept);
+  out.geometricErrorM = grid.gridErrorM + simplified.maxVerticalErrorM;
   // Compact to the points the triangles use, in grid order (row by row, as Draco and meshopt
   // code best), with the texel-centre texture coordinates of build_mesh.
   std::vector<std::uint32_t> compact(grid.valid.size(), kNone);

@@ -103,8 +103,9 @@ CoarseTerrainTile buildCoarseTerrainTile(const SurfaceSampler& sampler, GeoTile 
   std::vector<std::uint32_t> kept = triangles;
   double simplificationErrorM = 0;
   if (tile.level >= options.simplifyFromLevel) {
-    kept = simplifyGrid(grid, options.method, options.maxErrorCells * cellM);
-    simplificationErrorM = maxVerticalError(grid, kept);
+    SimplifiedGrid simplified = simplifyGrid(grid, options.method, options.maxErrorCells * cellM);
+    kept = std::move(simplified.triangles);
+    simplificationErrorM = simplified.maxVerticalErrorM;
   }
 
   // Measured error: every level-0 vertex in a cell whose corners all lie on the surface, against

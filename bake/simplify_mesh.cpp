@@ -111,16 +111,22 @@ double maxVerticalError(const GridMesh& g, std::span<const std::uint32_t> triang
   return worst;
 }
 
-std::vector<std::uint32_t> simplifyGrid(const GridMesh& grid, SimplifyMethod method, double maxErrorM) {
-  std::vector<std::uint32_t> regular(grid.indices.begin(), grid.indices.end());
-  if (method == SimplifyMethod::Grid || grid.indices.empty() || !(maxErrorM > 0)) return regular;
+SimplifiedGrid simplifyGrid(const GridMesh& grid, SimplifyMethod method, double maxErrorM) {
+  auto regular = [&] {
+    std::vector<std::uint32_t> triangles(grid.indices.begin(), grid.indices.end());
+    const double errorM = maxVerticalError(grid, triangles);
+    return SimplifiedGrid{std::move(triangles), errorM};
+  };
+  if (method == SimplifyMethod::Grid || grid.indices.empty() || !(maxErrorM > 0)) return regular();
   double bound = maxErrorM * kFirstBoundFactor;
   for (int attempt = 0; attempt <= kRetries; ++attempt, bound *= 0.5) {
     std::vector<std::uint32_t> simplified =
         method == SimplifyMethod::Meshopt ? meshoptSimplify(grid, bound) : openMeshSimplify(grid, bound);
-    if (!simplified.empty() && maxVerticalError(grid, simplified) <= maxErrorM) return simplified;
+    if (simplified.empty()) continue;
+    const double errorM = maxVerticalError(grid, simplified);
+    if (errorM <= maxErrorM) return {std::move(simplified), errorM};
   }
-  return regular;
+  return regular();
 }
 
 }  // namespace clearroute::bake

@@ -42,9 +42,15 @@ struct GridMesh {
 /// skipped. Pure.
 double maxVerticalError(const GridMesh& grid, std::span<const std::uint32_t> triangles);
 
+/// simplifyGrid's triangles and their measured maxVerticalError (the check that accepted them).
+struct SimplifiedGrid {
+  std::vector<std::uint32_t> triangles;
+  double maxVerticalErrorM = 0;  ///< maxVerticalError(grid, triangles), metres
+};
+
 /// The triangles of `grid` simplified by `method` so that maxVerticalError stays within
 /// `maxErrorM` (metres): a subset of the grid's points, every vertex on the border of the valid
 /// area kept. Deterministic. Pure (no I/O).
-std::vector<std::uint32_t> simplifyGrid(const GridMesh& grid, SimplifyMethod method, double maxErrorM);
+SimplifiedGrid simplifyGrid(const GridMesh& grid, SimplifyMethod method, double maxErrorM);
 
 }  // namespace clearroute::bake

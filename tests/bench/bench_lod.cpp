@@ -240,7 +240,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "  level %d tile %d,%d %s: %.0f ms CPU\n", level, parent.x, parent.y, name.c_str(), ms);
         // The same simplification, in g's point indices, for the measurement.
         const std::vector<std::uint32_t> regular = gridTriangles(g);
-        const std::vector<std::uint32_t> tris = simplifyGrid(gridMeshOf(g, regular, lattice.enu), method, boundM);
+        const std::vector<std::uint32_t> tris = simplifyGrid(gridMeshOf(g, regular, lattice.enu), method, boundM).triangles;
         measure(g, tris, stride, row);
         row.triangles += static_cast<double>(c.geometry.indices.size() / 3);
         row.bytes += bytesOf(c);
