@@ -192,9 +192,9 @@ struct ThinningCell {
 };
 
 /// The storage of one extractTerrainLandmarks call, kept between calls by one thread (a bake
-/// worker): with it, steady-state calls allocate nothing but their result, where fresh buffers
-/// of a 256-cell tile's window (about 8 MB) cost a page fault per 4 KB page each time
-/// (docs/design/bake-throughput.md). `heightM` and `enu` are free for the caller to build its
+/// worker): with it, steady-state calls allocate only row-sized scratch and their result, where
+/// fresh buffers of a 256-cell tile's window (about 11 MB) can cost a page fault per 4 KB page
+/// each time (docs/design/bake-throughput.md). `heightM` and `enu` are free for the caller to build its
 /// TerrainWindow in. Not thread-safe: one per thread.
 struct TerrainLandmarkWorkspace {
   std::vector<double> heightM, enu;  ///< the caller's window, if it likes
