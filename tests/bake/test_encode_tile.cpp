@@ -194,52 +194,58 @@ TEST(EncodeTile, DracoBoundsAreThoseOfDracosDecoder) {
       g.edges[2].push_back(static_cast<std::uint32_t>(k * kSide + kSide - 1));
       g.edges[3].push_back(static_cast<std::uint32_t>((kSide - 1) * kSide + k));
     }
-    bake::TileEncoding encoding;
-    encoding.skirtDepthM = 2000;
-    const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G'};
-    const auto glb = bake::encodeTile(g, png, l, encoding, {{0, 0}, std::string(64, 'a'), 0}).glb;
-    const auto chunks = parseGlb(glb);
-    ASSERT_TRUE(chunks.ok());
-    const json doc = json::parse(chunks.value->json);
-    const auto& primitives = doc["meshes"][0]["primitives"];
-    ASSERT_EQ(primitives.size(), 2u);  // the surface and its skirt
-    int offLattice = 0;
-    for (const auto& primitive : primitives) {
-      const json& view =
-          doc["bufferViews"][primitive["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
-      draco::DecoderBuffer in;
-      in.Init(reinterpret_cast<const char*>(chunks.value->bin.data()) + view.value("byteOffset", std::size_t{0}),
-              view["byteLength"].get<std::size_t>());
-      draco::Decoder decoder;
-      auto decoded = decoder.DecodeMeshFromBuffer(&in);
-      ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
-      const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
-      const draco::PointAttribute* pos = mesh->GetAttributeByUniqueId(
-          primitive["extensions"]["KHR_draco_mesh_compression"]["attributes"]["POSITION"].get<std::uint32_t>());
-      ASSERT_NE(pos, nullptr);
-      std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-      for (draco::PointIndex p(0); p < mesh->num_points(); ++p) {
-        float v[3];
-        pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
+    // Edgebreaker reorders the points and is decoded by the writer: the same check holds.
+    for (const auto connectivity : {bake::DracoConnectivity::Sequential, bake::DracoConnectivity::Edgebreaker}) {
+      SCOPED_TRACE(connectivity == bake::DracoConnectivity::Sequential ? "sequential" : "edgebreaker");
+      bake::TileEncoding encoding;
+      encoding.skirtDepthM = 2000;
+      encoding.connectivity = connectivity;
+      const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G'};
+      const auto glb = bake::encodeTile(g, png, l, encoding, {{0, 0}, std::string(64, 'a'), 0}).glb;
+      const auto chunks = parseGlb(glb);
+      ASSERT_TRUE(chunks.ok());
+      const json doc = json::parse(chunks.value->json);
+      const auto& primitives = doc["meshes"][0]["primitives"];
+      ASSERT_EQ(primitives.size(), 2u);  // the surface and its skirt
+      int offLattice = 0;
+      for (const auto& primitive : primitives) {
+        const json& view =
+            doc["bufferViews"][primitive["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
+        draco::DecoderBuffer in;
+        in.Init(reinterpret_cast<const char*>(chunks.value->bin.data()) + view.value("byteOffset", std::size_t{0}),
+                view["byteLength"].get<std::size_t>());
+        draco::Decoder decoder;
+        auto decoded = decoder.DecodeMeshFromBuffer(&in);
+        ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
+        const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+        const draco::PointAttribute* pos = mesh->GetAttributeByUniqueId(
+            primitive["extensions"]["KHR_draco_mesh_compression"]["attributes"]["POSITION"].get<std::uint32_t>());
+        ASSERT_NE(pos, nullptr);
+        std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+        for (draco::PointIndex p(0); p < mesh->num_points(); ++p) {
+          float v[3];
+          pos->ConvertValue<float, 3>(pos->mapped_index(p), v);
+          for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], static_cast<double>(v[a]));
+            hi[a] = std::max(hi[a], static_cast<double>(v[a]));
+            const double steps = v[a] / l.stepM;
+            offLattice += steps != std::round(steps);
+          }
+        }
+        const json& accessor = doc["accessors"][primitive["attributes"]["POSITION"].get<std::size_t>()];
+        EXPECT_EQ(accessor["count"].get<std::size_t>(), mesh->num_points());
+        EXPECT_EQ(doc["accessors"][primitive["indices"].get<std::size_t>()]["count"].get<std::size_t>(),
+                  mesh->num_faces() * 3);
         for (int a = 0; a < 3; ++a) {
-          lo[a] = std::min(lo[a], static_cast<double>(v[a]));
-          hi[a] = std::max(hi[a], static_cast<double>(v[a]));
-          const double steps = v[a] / l.stepM;
-          offLattice += steps != std::round(steps);
+          EXPECT_EQ(accessor["min"][a].get<double>(), lo[a]) << a;  // to the bit
+          EXPECT_EQ(accessor["max"][a].get<double>(), hi[a]) << a;
         }
       }
-      const json& accessor = doc["accessors"][primitive["attributes"]["POSITION"].get<std::size_t>()];
-      EXPECT_EQ(accessor["count"].get<std::size_t>(), mesh->num_points());
-      EXPECT_EQ(doc["accessors"][primitive["indices"].get<std::size_t>()]["count"].get<std::size_t>(),
-                mesh->num_faces() * 3);
-      for (int a = 0; a < 3; ++a) {
-        EXPECT_EQ(accessor["min"][a].get<double>(), lo[a]) << a;  // to the bit
-        EXPECT_EQ(accessor["max"][a].get<double>(), hi[a]) << a;
+      std::printf("step %g m, %s: %d decoded coordinates off the lattice\n", step,
+                  connectivity == bake::DracoConnectivity::Sequential ? "sequential" : "edgebreaker", offLattice);
+      if (step == 0.01) {
+        EXPECT_GT(offLattice, 1000);
       }
-    }
-    std::printf("step %g m: %d decoded coordinates off the lattice\n", step, offLattice);
-    if (step == 0.01) {
-      EXPECT_GT(offLattice, 1000);
     }
   }
 }
