@@ -28,10 +28,13 @@
 
 namespace clearroute::bake {
 
-// What one worker thread keeps between tiles: its DEM reader and its PROJ transformation.
+// What one worker thread keeps between tiles: its DEM reader, its PROJ transformation and the
+// storage of its window and landmarks (fresh buffers cost page faults, docs/design/bake-throughput.md).
 struct BakeWorker {
   DemSampler sampler;
   GridProjection projection;
+  VertexWindow window;
+  TerrainLandmarkWorkspace landmarks;
   BakeWorker(const DemSource& dem, const GridPlan& plan) : sampler(dem, plan), projection(plan) {}
 };
 
@@ -52,11 +55,13 @@ int readMargin(const BakeSettings& settings, const GridPlan& plan) {
 // tile's ENU frame and stored on its lattice.
 std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& window, const EcefGrid& ecef,
                                                        const OwnedRange& own, const GridPlan& plan,
-                                                       const SilhouetteOptions& options, const TileLattice& lattice) {
+                                                       const SilhouetteOptions& options, const TileLattice& lattice,
+                                                       TerrainLandmarkWorkspace& workspace) {
   const VertexRange& r = ecef.range;
-  std::vector<double> heights, xyz;
-  heights.reserve(ecef.points.size());
-  xyz.reserve(ecef.points.size() * 3);
+  std::vector<double>& heights = workspace.heightM;
+  std::vector<double>& xyz = workspace.enu;
+  heights.clear();
+  xyz.clear();
   for (int j = r.j0; j <= r.j1; ++j)
     for (int i = r.i0; i <= r.i1; ++i) {
       heights.push_back(window.heightM[window.index(i, j)]);
@@ -72,7 +77,7 @@ std::vector<TerrainLandmarkPoint> findTerrainLandmarks(const VertexWindow& windo
   w.heightM = heights;
   w.enu = xyz;
   std::vector<TerrainLandmarkPoint> out;
-  for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options))
+  for (const TerrainLandmark& l : extractTerrainLandmarks(w, own.i0, own.j0, own.i1, own.j1, options, workspace))
     out.push_back({l.id, latticeOffset(lattice, lattice.enu.toEcef({l.enu[0], l.enu[1], l.enu[2]})), l.viewMask});
   return out;
 }
@@ -141,7 +146,9 @@ TileResult bakeTile(BakeWorker& worker, const GridPlan& plan, const BakeSettings
   const TileLattice lattice = tileLattice(plan, address, worker.projection);
   const bool silhouettes = settings.silhouettes.directionCount > 0;
   const int look = lookMargin(settings, plan);
-  VertexWindow window = worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look));
+  // WGS84 positions are needed where ECEF points are made: the tile and its look margin.
+  VertexWindow& window = worker.window;
+  worker.sampler.sample(grownRange(plan, tile, settings.voidSearchCells + look), grownRange(plan, tile, look), window);
   fillVoids(window.heightM, window.state, window.range.width(), window.range.height(), settings.voidSearchCells);
 
   TileResult result;
@@ -184,7 +191,8 @@ TileResult bakeTile(BakeWorker& worker, const GridPlan& plan, const BakeSettings
     return result;
   }
   if (silhouettes)
-    overlay.terrainLandmarks = findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice);
+    overlay.terrainLandmarks =
+        findTerrainLandmarks(window, ecef, own, plan, settings.silhouettes, lattice, worker.landmarks);
   record.terrainLandmarks = static_cast<std::int64_t>(overlay.terrainLandmarks.size());
   const auto png = encodePng(rgb, tile.width(), tile.height());
   TileMetadata meta{address, record.fingerprint, record.filledVertices, 0.0, record.partial};
@@ -321,8 +329,9 @@ void TileBaker::bakeBlock(std::span<const TileAddress> tiles, int blockLevel, Ba
   arena_.execute([&] {
     tbb::parallel_for(std::size_t{0}, tiles.size(), [&](std::size_t k) {
       const TileAddress a = tiles[k];
-      results[k] = bakeTile(worker(), bake_.plan, bake_.settings, a, bake_.settingsId, tilesDir_ / (tileName(a) + ".glb"),
-                            bake_.overlays[tileSlot(bake_.plan, a)], bake_.topLevel, journal_);
+      results[k] =
+          bakeTile(worker(), bake_.plan, bake_.settings, a, bake_.settingsId, tilesDir_ / (tileName(a) + ".glb"),
+                   bake_.overlays[tileSlot(bake_.plan, a)], bake_.topLevel, journal_);
       progress_.tick(tileName(a) + (results[k].kept ? " kept" : ""));
     });
   });
