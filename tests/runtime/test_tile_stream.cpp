@@ -586,7 +586,7 @@ TEST(TileStream, TilesAroundAndAlong) {
 }
 
 TEST(TileStream, FrameTilesAreTheDrawnOnesFirstThenTheDeformationsArea) {
-  const fs::path dir = bakeSmall("select");
+  const fs::path dir = bakeSmall("frame_tiles");
   const auto ts = parseTileset(test::readText(dir / "tileset.json"));
   ASSERT_TRUE(ts.ok());
   const TilesetInfo& info = *ts.value;
