@@ -302,7 +302,10 @@ bool readAccessor(const json& doc, std::span<const std::uint8_t> bin, std::size_
   }
   const auto& a = accessors[index];
   const auto& views = doc.at("bufferViews");
-  const std::size_t view = a.value("bufferView", views.size());
+  // Checked like every JSON number the reader takes (json_read.h): value() would cast a
+  // bufferView of 4e25 to an integer, which is undefined (the tile reader's fuzzer found it).
+  const std::size_t view =
+      a.contains("bufferView") ? jr::count(a["bufferView"], kMaxJsonIndex, "bufferView") : views.size();
   if (view < views.size() && views[view].contains("extensions") &&
       views[view]["extensions"].contains("EXT_meshopt_compression"))
     return readMeshoptAccessor(doc, bin, index, componentType, components, out, errors);
