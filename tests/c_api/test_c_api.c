@@ -246,6 +246,8 @@ static void test_drive(const char* tiles, const char* reference_path) {
     CHECK(cr_view_set_route_wgs84(view, polyline, (size_t)point_count, 4) == CR_ERROR_ARGUMENT, "4 values a point");
     double nan_route[6] = {1.5, 42.5, 0, NAN, 42.5, 0};
     CHECK(cr_view_set_route_wgs84(view, nan_route, 2, 3) == CR_ERROR_ROUTE, "a non-finite coordinate");
+    double high_route[6] = {1.5, 42.5, 0, 1.51, 42.5, 1e77}; /* found by fuzz_c_api */
+    CHECK(cr_view_set_route_wgs84(view, high_route, 2, 3) == CR_ERROR_ROUTE, "a height of 1e77 m");
     frame.camera.width = 0;
     CHECK(cr_view_update(view, &frame, NULL) == CR_ERROR_ARGUMENT, "a zero viewport");
     frame.camera.width = 640;

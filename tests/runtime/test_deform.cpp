@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -389,6 +390,20 @@ TEST(Deform, OptionsAreValidated) {
   o = {};
   o.temporalSigmaFrames = 0;
   EXPECT_TRUE(validate(o).hasErrors());
+  // Route samples: off, or at least 1 m apart (a spacing of 1e-300 m would loop for ever).
+  for (const double spacing : {0.0, 1.0, 100.0}) {
+    o = {};
+    o.selection.routeSampleSpacingM = spacing;
+    EXPECT_FALSE(validate(o).hasErrors()) << spacing;
+  }
+  for (const double spacing : {-1.0, 1e-300, 0.5, std::numeric_limits<double>::infinity(), std::nan("")}) {
+    o = {};
+    o.selection.routeSampleSpacingM = spacing;
+    EXPECT_EQ(validate(o).joinedErrors(), "deform: selection.routeSampleSpacingM must be 0 (off) or at least 1 m")
+        << spacing;
+  }
+  o = {};
+  o.temporalSigmaFrames = 0;
   const CameraView c = navCamera({0, 0, 0}, 0);
   EXPECT_FALSE(deformFrame(o, c, {0, 0, 0}, {}, {}, Route{}, 0).ok());
   o = {};

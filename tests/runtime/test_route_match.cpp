@@ -490,6 +490,15 @@ TEST(RouteMatch, BadInputGivesOneClearError) {
   EXPECT_EQ(error({{1, 1, 0}, {1, 1, 5}}), "route: fewer than two distinct points");
   EXPECT_EQ(error({{1, 1, 0}, {std::nan(""), 1, 0}}), "route: point 1 has a non-finite coordinate");
   EXPECT_EQ(error({{1, 1, 0}, {2, 1, INFINITY}}), "route: point 1 has a non-finite coordinate");
+  // Heights beyond 1,000 km (a fuzzed 1e77 m made a route of 1e77 m, whose sample indices
+  // overflowed), and heights that zigzag within that bound: 200 points alternating +-900 km
+  // over 1 km of road make 180,000 km in 3D.
+  EXPECT_EQ(error({{1, 1, 0}, {2, 1, 1e77}}), "route: point 1: height 1e+77 m beyond +-1e+06 m");
+  EXPECT_EQ(error({{1, 1, -2e6}, {2, 1, 0}}), "route: point 0: height -2e+06 m beyond +-1e+06 m");
+  std::vector<Enu> zigzag;
+  for (int k = 0; k < 200; ++k) zigzag.push_back({k * 5.0, 50, k % 2 ? 9e5 : -9e5});
+  EXPECT_TRUE(contains(error(zigzag), "m long in 3D (its heights); at most 2000.00 km are accepted"))
+      << error(zigzag);
   EXPECT_TRUE(contains(error({{5000, 5000, 0}, {6000, 5000, 0}}), "lies entirely outside the tileset's extent"));
   EXPECT_EQ(error({{0, 0, 0}, {500, 0, 0}, {1500, 0, 0}}),
             "route: 1 of 3 points lie outside the tileset's extent (the first, point 2 (east 1500.0 m, north 0.0 m), "
@@ -507,6 +516,8 @@ TEST(RouteMatch, BadInputGivesOneClearError) {
   const LocalFrame frame(Geodetic{42.5, 1.5, 0});
   auto r = m.match(std::vector<Geodetic>{{42.5, 1.5, 0}, {95, 1.5, 0}}, frame);
   EXPECT_EQ(r.errors.joinedErrors(), "route: point 1: latitude 95.000000 outside [-90, 90]");
+  r = m.match(std::vector<Geodetic>{{42.5, 1.5, 0}, {42.5, 1.5001, 3e6}}, frame);
+  EXPECT_EQ(r.errors.joinedErrors(), "route: point 1: height 3e+06 m beyond +-1e+06 m");
   r = m.match(std::vector<Geodetic>{{42.5, 1.5, 0}, {42.5, 181, 0}}, frame);
   EXPECT_EQ(r.errors.joinedErrors(), "route: point 1: longitude 181.000000 outside [-180, 180]");
   r = m.match(std::vector<Geodetic>{{42.5, 1.5, 0}, {10, 10, 0}}, frame);

@@ -69,7 +69,8 @@ struct SelectionOptions {
   /// route are kept too, so the shapes of the roads leaving the route survive (Sec. 4.4, Fig. 5b).
   double junctionRadiusM = 300;
   /// Where we add to the paper: points of the route itself every routeSampleSpacingM metres
-  /// (route distance) become road landmarks too (0 = off, the paper's road landmarks only). The
+  /// (route distance) become road landmarks too (0 = off, the paper's road landmarks only; else at
+  /// least 1 m). The
   /// paper's road landmarks sit at curvature extrema, inflections, junctions and dead ends; on a
   /// long straight or gently bending stretch behind a ridge they are too sparse for the side test
   /// (Sec. 5.2) to keep the ridge's landmarks off the route between them.

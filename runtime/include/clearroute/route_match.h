@@ -32,8 +32,10 @@
 //
 // Frames: ENU = the tileset frame (geodesy.h), metres, z up; distances along the route are 3D
 // (Route::distanceM), tolerances and the matching's lengths horizontal (east, north).
-// Errors (never throws): fewer than two distinct points, a non-finite coordinate, more than
-// maxPoints points or a route longer than maxLengthM, latitude or longitude out of range, any
+// Errors (never throws): fewer than two distinct points, a non-finite coordinate, a height
+// beyond kMaxRouteHeightM, more than maxPoints points or a route longer than maxLengthM
+// (horizontal; twice that in 3D, along the matched route's heights), latitude
+// or longitude out of range, any
 // point outside the tileset's extent (grown by toleranceM: a head unit clips its route to the
 // baked area first), and a graph without roads. Thread-safety: a RouteMatcher is immutable after
 // construction; any number of threads may call match() at once. Snapping functions are pure.
@@ -57,6 +59,11 @@ namespace clearroute {
 /// Largest number of points a route polyline may have (route files, matching). A 1,000 km route
 /// with a point every 10 m has 100,000; beyond 200,000 the input is taken as absurd.
 inline constexpr std::size_t kMaxRoutePoints = 200000;
+
+/// Largest height a route point may have, metres, either sign (ENU u, or WGS84 height above the
+/// ellipsoid): 1,000 km, far beyond any road and any tileset's curvature drop, yet small enough
+/// that a route's 3D length stays within what its distances (double, sample indices) can count.
+inline constexpr double kMaxRouteHeightM = 1.0e6;
 
 /// The horizontal extent of a tileset in its ENU frame, metres.
 struct EnuRect {

@@ -93,7 +93,8 @@ ErrorList validate(const DeformOptions& o) {
   if (!(o.selection.silhouetteAngleDeg > 0 && o.selection.silhouetteAngleDeg < 90))
     e.addError("deform: selection.silhouetteAngleDeg must be in (0, 90)");
   if (!(o.selection.junctionRadiusM >= 0)) e.addError("deform: selection.junctionRadiusM must be >= 0");
-  if (!(o.selection.routeSampleSpacingM >= 0)) e.addError("deform: selection.routeSampleSpacingM must be >= 0");
+  if (!(o.selection.routeSampleSpacingM == 0 || (o.selection.routeSampleSpacingM >= 1 && std::isfinite(o.selection.routeSampleSpacingM))))
+    e.addError("deform: selection.routeSampleSpacingM must be 0 (off) or at least 1 m");
   if (o.mba.levels < 1 || o.mba.levels > 10) e.addError("deform: mba.levels must be in 1 .. 10");
   const int coarsest = 1 << std::clamp(o.mba.levels - 1, 0, 10);
   if (o.latticeCells < 8 || o.latticeCells > 1024 || o.latticeCells % coarsest != 0)

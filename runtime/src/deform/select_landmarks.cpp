@@ -155,10 +155,13 @@ SelectedLandmarks selectLandmarks(const SelectionOptions& o, const CameraView& c
   }
 
   // Route samples at fixed route distances (so they are the same points from frame to frame).
-  if (routeOk && o.routeSampleSpacingM > 0) {
-    const double from = std::max(0.0, carDistanceM - o.region.radiusM);
-    const double to = std::min(route.lengthM, carDistanceM + o.region.radiusM);
-    for (auto k = static_cast<std::uint64_t>(std::ceil(from / o.routeSampleSpacingM));
+  // A sample's index is its id: the first one's is checked before the cast (a route of 1e77 m, or
+  // a tiny spacing, would overflow it; the route matcher and validate() refuse both).
+  const double from = std::max(0.0, carDistanceM - o.region.radiusM);
+  const double to = std::min(route.lengthM, carDistanceM + o.region.radiusM);
+  const double firstSample = o.routeSampleSpacingM > 0 ? std::ceil(from / o.routeSampleSpacingM) : 0;
+  if (routeOk && o.routeSampleSpacingM > 0 && firstSample < 0x1p53) {
+    for (auto k = static_cast<std::uint64_t>(firstSample);
          static_cast<double>(k) * o.routeSampleSpacingM <= to; ++k) {
       const double s = static_cast<double>(k) * o.routeSampleSpacingM;
       if (tunnelAt(route, s)) continue;

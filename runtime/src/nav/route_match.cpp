@@ -36,6 +36,13 @@ std::string fixed(double v, int decimals) {
   return buf;
 }
 
+/// "%g": a number of any magnitude, 6 significant digits.
+std::string general(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 /// "1.23 km" above 1 km, else "230 m".
 std::string lengthText(double m) {
   return m >= 1000 ? fixed(m / 1000, 2) + " km" : fixed(m, 0) + " m";
@@ -491,6 +498,12 @@ class RouteMatcher::Run {
           " points lie outside the tileset's extent (the first, " + describe(firstOutside) + ", by " +
           lengthText(outsideBy(m_.extent_, polyline[firstOutside].e, polyline[firstOutside].n)) +
           "); clip the route to the baked area");
+    // After the extent: a point far outside it has a large u from the Earth's curvature alone.
+    for (std::size_t i = 0; i < polyline.size(); ++i)
+      if (std::abs(polyline[i].u) > kMaxRouteHeightM)
+        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": height " +
+                                             general(polyline[i].u) + " m beyond +-" + general(kMaxRouteHeightM) +
+                                             " m");
 
     // Distinct consecutive points, their horizontal arc lengths, and the samples.
     std::vector<Enu> points;
@@ -583,6 +596,11 @@ class RouteMatcher::Run {
     MatchedRoute matched;
     matched.route = builder.finish();
     const Route& route = matched.route;
+    // The horizontal length was checked above; heights that climb and drop from point to point
+    // can still make the 3D length (Route::distanceM, what the view counts in) absurd.
+    if (!(route.lengthM <= 2 * o_.maxLengthM))
+      return Result<MatchedRoute>::failure("route: " + general(route.lengthM) + " m long in 3D (its heights); at most " +
+                                           lengthText(2 * o_.maxLengthM) + " are accepted");
     for (UnmatchedStretch& s : gaps) {
       s.fromM = route.distanceM[s.firstPoint];
       s.toM = route.distanceM[s.lastPoint];
@@ -745,6 +763,9 @@ Result<MatchedRoute> RouteMatcher::match(std::span<const Geodetic> polyline, con
       const Geodetic& p = polyline[i];
       if (!std::isfinite(p.latDeg) || !std::isfinite(p.lonDeg) || std::isinf(p.heightM))
         return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + " has a non-finite coordinate");
+      if (std::abs(p.heightM) > kMaxRouteHeightM)
+        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": height " + general(p.heightM) +
+                                             " m beyond +-" + general(kMaxRouteHeightM) + " m");
       if (std::abs(p.latDeg) > 90)
         return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": latitude " + fixed(p.latDeg, 6) +
                                              " outside [-90, 90]");
