@@ -251,8 +251,19 @@ static void test_drive(const char* tiles, const char* reference_path) {
     frame.camera.width = 0;
     CHECK(cr_view_update(view, &frame, NULL) == CR_ERROR_ARGUMENT, "a zero viewport");
     frame.camera.width = 640;
+    const double view0 = frame.camera.view[0];
     frame.camera.view[0] = NAN;
     CHECK(cr_view_update(view, &frame, NULL) == CR_ERROR_ARGUMENT, "a non-finite camera");
+    frame.camera.view[0] = view0;
+    /* Found by fuzz_c_api: an eye 1e17 m away, and a car 1e17 m before the route's start, made the
+     * frame's sight-line walks step for ever (20 m added to 1e17 m is 1e17 m). */
+    const double eye0 = frame.camera.eye[0], car0 = frame.car_distance_m;
+    frame.camera.eye[0] = 1e17;
+    frame.car_distance_m = -1e17;
+    frame.time_s += 0.1;
+    CHECK(cr_view_update(view, &frame, NULL) == CR_OK, "a frame seen from 1e17 m away: %s", cr_last_error());
+    frame.camera.eye[0] = eye0;
+    frame.car_distance_m = car0;
     size_t index_out = 0;
     cr_tile tile;
     CHECK(cr_view_tile_count(view, &index_out) == CR_OK &&

@@ -12,6 +12,7 @@
 #include "deform/deform_frame.h"
 #include "deform/mba.h"
 #include "deform/select_landmarks.h"
+#include "deform/sight_lines.h"
 #include "deform/temporal_blend.h"
 
 #include <gtest/gtest.h>
@@ -377,6 +378,23 @@ TEST(Deform, RidgeInFrontOfAStraightRoad) {
   const ScreenPoint carOnScreen = projectToScreen(view, deformPoint(d, car));
   EXPECT_NEAR(carOnScreen.x, view.width / 2.0, 0.5);
   EXPECT_NEAR(carOnScreen.y, 0.8 * view.height, 0.5);
+}
+
+// Found by the C API's long fuzz run: a frame whose camera eye was 1e17 m away walked its sight
+// lines in 25 m steps that, added to 1e17, never got anywhere (a hang). Such a walk is refused.
+TEST(SightLines, AWalkFromAnEyeThousandsOfKilometresAwayIsRefused) {
+  CameraView c = navCamera({0, 0, 0}, 0);
+  HeightRaster heights;
+  heights.x0 = -1000, heights.y0 = -1000, heights.step = 100, heights.nx = 21, heights.ny = 21;
+  heights.h.assign(21 * 21, 0.0f);
+  const DeformOptions o;
+  detail::SightLine line;
+  const Enu s{0, 500, 0};
+  EXPECT_TRUE(detail::walkSightLine(o.floor, 1, c, 0, s, heights, line));  // the ordinary walk
+  for (const double far : {2.6e6, 1e12, 1e17}) {
+    c.eye = {far, 0, 100};
+    EXPECT_FALSE(detail::walkSightLine(o.floor, 1, c, 0, s, heights, line)) << far;
+  }
 }
 
 TEST(Deform, OptionsAreValidated) {

@@ -238,6 +238,12 @@ struct DeformOptions {
 /// Checks the options; the errors name the wrong field.
 CLEARROUTE_DEFORM_EXPORT ErrorList validate(const DeformOptions& options);
 
+/// The most steps one walk may take: route samples over the look-ahead (lookAheadM / the floor's or
+/// the repair's sampleSpacingM, checked by validate()), a sight line's fine steps (fineRunM /
+/// fineStepM, the same), and a sight line's coarse steps from the eye (run / marchStepM: a sight
+/// line longer than that, from an eye thousands of kilometres away, is not walked).
+inline constexpr double kMaxWalkSteps = 100000;
+
 /// Terrain heights on a regular ENU grid (metres), for sight-line tests. NaN where the tile has
 /// no triangle.
 struct HeightRaster {

@@ -103,8 +103,11 @@ ErrorList validate(const DeformOptions& o) {
   if (o.floor.coarsening < 1 || o.latticeCells % o.floor.coarsening != 0 ||
       (o.latticeCells / o.floor.coarsening) % (1 << std::clamp(o.floor.levels - 1, 0, 10)) != 0)
     e.addError("deform: floor.coarsening must divide latticeCells into cells divisible by 2^(floor.levels - 1)");
-  if (!(o.floor.sampleSpacingM > 0) || !(o.floor.marchStepM > 0) || !(o.floor.cellM > 0))
+  if (!(o.floor.sampleSpacingM > 0) || !(o.floor.marchStepM > 0) || !(o.floor.cellM > 0) || !(o.floor.fineStepM > 0))
     e.addError("deform: floor spacings must be > 0");
+  if (!(o.floor.lookAheadM >= 0) || !(o.floor.fineRunM >= 0) || !(o.floor.lookAheadM / o.floor.sampleSpacingM <= kMaxWalkSteps) ||
+      !(o.floor.lookAheadM / o.repair.sampleSpacingM <= kMaxWalkSteps) || !(o.floor.fineRunM / o.floor.fineStepM <= kMaxWalkSteps))
+    e.addError("deform: floor.lookAheadM and fineRunM must be >= 0 and at most 100000 floor, repair and fine steps long");
   if (!(o.repair.sampleSpacingM > 0) || !(o.repair.marchStepM > 0) || !(o.repair.marginPx >= 0) || !(o.repair.innerRadiusM > 0) ||
       !(o.repair.outerRadiusM > o.repair.innerRadiusM))
     e.addError("deform: repair spacing must be > 0, margin >= 0 and 0 < innerRadiusM < outerRadiusM");

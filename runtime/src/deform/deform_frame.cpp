@@ -187,8 +187,9 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
       auto& cell = cells[static_cast<std::size_t>(i) * rows + j];  // column-major: ordered by (east, north)
       if (phi > cell.second) cell = {p, phi};
     };
-    for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + fo.lookAheadM);
-         dist += fo.sampleSpacingM) {
+    const double end = std::min(route.lengthM, carDistanceM + fo.lookAheadM);
+    for (int k = 0; k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * fo.sampleSpacingM <= end; ++k) {
+      const double dist = carDistanceM + k * fo.sampleSpacingM;  // counted: see repairVisibility
       const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
       if (!sample) continue;
       const Enu s = *sample;

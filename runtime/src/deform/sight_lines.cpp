@@ -123,6 +123,9 @@ bool walkSightLine(const VisibilityFloorOptions& o, double marginPx, const Camer
   // so each step costs a few multiply-adds.
   const double de = s.e - camera.eye[0], dn = s.n - camera.eye[1];
   const double run = std::hypot(de, dn);
+  // Bounded: an eye thousands of kilometres away would take for ever (and a step added to a
+  // distance of 1e17 m leaves it as it was).
+  if (!(run / o.marchStepM <= kMaxWalkSteps)) return false;
   const Vec4 A = clipOf(camera, camera.eye[0], camera.eye[1], 0, 1), B = clipOf(camera, de, dn, 0, 0),
              U = clipOf(camera, 0, 0, 1, 0);
   const Mat4& v = camera.view;
@@ -223,8 +226,10 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
       raised = true;
       stamp(phi, ws.raise, e, n, value, r.innerRadiusM, r.outerRadiusM);
     };
-    for (double dist = carDistanceM; dist <= std::min(route.lengthM, carDistanceM + walk.lookAheadM);
-         dist += r.sampleSpacingM) {
+    // Counted, not summed: a car distance of 1e17 m plus a spacing of 20 m is 1e17 again.
+    const double end = std::min(route.lengthM, carDistanceM + walk.lookAheadM);
+    for (int k = 0; k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * r.sampleSpacingM <= end; ++k) {
+      const double dist = carDistanceM + k * r.sampleSpacingM;
       const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
       if (!sample) continue;
       const Enu s = *sample;
