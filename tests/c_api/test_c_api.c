@@ -264,6 +264,11 @@ static void test_drive(const char* tiles, const char* reference_path) {
     CHECK(cr_view_update(view, &frame, NULL) == CR_OK, "a frame seen from 1e17 m away: %s", cr_last_error());
     frame.camera.eye[0] = eye0;
     frame.car_distance_m = car0;
+    const double car_e = frame.car_enu[0]; /* and a car 3.5e306 m east (fuzz_c_api: UBSan, int casts) */
+    frame.car_enu[0] = 3.5e306;
+    frame.time_s += 0.1;
+    CHECK(cr_view_update(view, &frame, NULL) == CR_OK, "a car 3.5e306 m away: %s", cr_last_error());
+    frame.car_enu[0] = car_e;
     size_t index_out = 0;
     cr_tile tile;
     CHECK(cr_view_tile_count(view, &index_out) == CR_OK &&

@@ -61,6 +61,11 @@ struct Keyframe {
   FrameDeformation stats;   // the measures (its lattices are moved out to field and floor)
 };
 
+// A grid index from a coordinate in grid units, clamped to 0 .. n - 1 as a double before the cast:
+// a car or an eye far from the grid (3.5e306 m, found by the C API's fuzz run) gives values far
+// outside int. NaN gives 0.
+int gridIndex(double v, int n) { return !(v >= 0) ? 0 : !(v <= n - 1) ? n - 1 : static_cast<int>(v); }
+
 // phi = max(phi, floor) sample by sample, the floor sampled only over the samples its non-zero
 // control points reach (a cubic B-spline is exactly 0 where its 16 controls are): the floor is
 // zero over most of the area in most frames, and phi is clamped to [0, 1] afterwards, so the max
@@ -77,10 +82,10 @@ void raiseToFloor(const MbaLattice& floor, SampledField& phi, SampledField& part
   // Control i (at u = i - 1 cells from the origin) reaches u in (i - 3, i + 1).
   const double ex0 = floor.x0 + (i0 - 3) * floor.spacing, ex1 = floor.x0 + (i1 + 1) * floor.spacing;
   const double ey0 = floor.y0 + (j0 - 3) * floor.spacing, ey1 = floor.y0 + (j1 + 1) * floor.spacing;
-  const int a0 = std::max(0, static_cast<int>(std::floor((ex0 - phi.x0) / phi.step)));
-  const int a1 = std::min(phi.nx - 1, static_cast<int>(std::ceil((ex1 - phi.x0) / phi.step)));
-  const int b0 = std::max(0, static_cast<int>(std::floor((ey0 - phi.y0) / phi.step)));
-  const int b1 = std::min(phi.ny - 1, static_cast<int>(std::ceil((ey1 - phi.y0) / phi.step)));
+  const int a0 = gridIndex(std::floor((ex0 - phi.x0) / phi.step), phi.nx);
+  const int a1 = gridIndex(std::ceil((ex1 - phi.x0) / phi.step), phi.nx);
+  const int b0 = gridIndex(std::floor((ey0 - phi.y0) / phi.step), phi.ny);
+  const int b1 = gridIndex(std::ceil((ey1 - phi.y0) / phi.step), phi.ny);
   if (a0 > a1 || b0 > b1) return;
   part.x0 = phi.x0 + a0 * phi.step, part.y0 = phi.y0 + b0 * phi.step, part.step = phi.step;
   part.nx = a1 - a0 + 1, part.ny = b1 - b0 + 1;
@@ -126,10 +131,10 @@ bool clipToArea(const DeformOptions& o, const CameraView& camera, const Enu& car
     // The 72 points cut corners of the circle by at most r (1 - cos 2.5 deg), under a metre.
   }
   const double pad = 2 * grid.step / o.sampleStepKnots;
-  const int i0 = std::max(0, static_cast<int>(std::floor((x0 - pad - grid.x0) / grid.step)));
-  const int j0 = std::max(0, static_cast<int>(std::floor((y0 - pad - grid.y0) / grid.step)));
-  const int i1 = std::min(grid.nx - 1, static_cast<int>(std::ceil((x1 + pad - grid.x0) / grid.step)));
-  const int j1 = std::min(grid.ny - 1, static_cast<int>(std::ceil((y1 + pad - grid.y0) / grid.step)));
+  const int i0 = gridIndex(std::floor((x0 - pad - grid.x0) / grid.step), grid.nx);
+  const int j0 = gridIndex(std::floor((y0 - pad - grid.y0) / grid.step), grid.ny);
+  const int i1 = gridIndex(std::ceil((x1 + pad - grid.x0) / grid.step), grid.nx);
+  const int j1 = gridIndex(std::ceil((y1 + pad - grid.y0) / grid.step), grid.ny);
   if (i1 - i0 < 1 || j1 - j0 < 1) return false;
   grid.x0 += i0 * grid.step;
   grid.y0 += j0 * grid.step;
