@@ -269,6 +269,26 @@ static void test_drive(const char* tiles, const char* reference_path) {
     frame.time_s += 0.1;
     CHECK(cr_view_update(view, &frame, NULL) == CR_OK, "a car 3.5e306 m away: %s", cr_last_error());
     frame.car_enu[0] = car_e;
+    /* A view whose navigation camera stands 1e12 m behind the car: its keyframes' sight lines
+     * spanned a box of 1e20 floor cells (an int overflow, then an allocation that throws). */
+    cr_view_options far_options;
+    cr_view_options_init(&far_options);
+    far_options.distance_m = 1e12;
+    far_options.far_m = 1e13; /* the car must lie within the clip planes */
+    cr_view* far_view = NULL;
+    CHECK(cr_view_create(tileset, &far_options, &far_view) == CR_OK &&
+              cr_view_set_route_wgs84(far_view, polyline, (size_t)point_count, 3) == CR_OK,
+          "a view with a camera 1e12 m back: %s", cr_last_error());
+    cr_camera far_camera;
+    if (far_view != NULL && cr_view_navigation_camera(far_view, start, &far_camera) == CR_OK) {
+      cr_frame far_frame = frame;
+      far_frame.camera = far_camera;
+      far_frame.car_distance_m = start;
+      CHECK(cr_view_route_point(far_view, start, far_frame.car_enu) == CR_OK &&
+                cr_view_update(far_view, &far_frame, NULL) == CR_OK,
+            "a frame from a camera 1e12 m back: %s", cr_last_error());
+    }
+    cr_view_destroy(far_view);
     size_t index_out = 0;
     cr_tile tile;
     CHECK(cr_view_tile_count(view, &index_out) == CR_OK &&

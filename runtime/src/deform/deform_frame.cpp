@@ -21,6 +21,10 @@
 namespace clearroute::detail {
 namespace {
 
+// The most floor cells one keyframe's sight lines may cover: 4,096 x 4,096, 164 km square at the
+// default 40 m (the look-ahead and the eye span a few kilometres).
+constexpr double kMaxFloorCells = 1 << 24;
+
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
@@ -177,8 +181,12 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
     // it. A dense grid over the sight lines' box (every point raised lies in it), columns east.
     const std::array<double, 4> box = floorWalkBounds(o, camera, route, carDistanceM);
     const double c0 = std::floor(box[0] / fo.cellM), r0 = std::floor(box[1] / fo.cellM);
-    const int cols = static_cast<int>(std::floor(box[2] / fo.cellM) - c0) + 1;
-    const int rows = static_cast<int>(std::floor(box[3] / fo.cellM) - r0) + 1;
+    // Counted as doubles before the casts: an eye 1e12 m from the route (a camera distance the
+    // options allow) would overflow int and ask for 1e20 cells. Such a box gets no floor.
+    const double colsD = std::floor(box[2] / fo.cellM) - c0 + 1, rowsD = std::floor(box[3] / fo.cellM) - r0 + 1;
+    const bool boxOk = colsD * rowsD <= kMaxFloorCells;
+    const int cols = boxOk ? static_cast<int>(colsD) : 0;
+    const int rows = boxOk ? static_cast<int>(rowsD) : 0;
     std::vector<std::pair<Enu, double>>& cells = scratch.floorCells;
     cells.assign(static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows), {Enu{}, -1.0});
     auto raise = [&](const Enu& p, double phi) {
@@ -188,7 +196,7 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
       if (phi > cell.second) cell = {p, phi};
     };
     const double end = std::min(route.lengthM, carDistanceM + fo.lookAheadM);
-    for (int k = 0; k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * fo.sampleSpacingM <= end; ++k) {
+    for (int k = 0; boxOk && k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * fo.sampleSpacingM <= end; ++k) {
       const double dist = carDistanceM + k * fo.sampleSpacingM;  // counted: see repairVisibility
       const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
       if (!sample) continue;
