@@ -195,9 +195,9 @@ void addVisibilityFloor(const DeformOptions& o, const CameraView& camera, const 
       auto& cell = cells[static_cast<std::size_t>(i) * rows + j];  // column-major: ordered by (east, north)
       if (phi > cell.second) cell = {p, phi};
     };
-    const double end = std::min(route.lengthM, carDistanceM + fo.lookAheadM);
-    for (int k = 0; boxOk && k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * fo.sampleSpacingM <= end; ++k) {
-      const double dist = carDistanceM + k * fo.sampleSpacingM;  // counted: see repairVisibility
+    const int samples = boxOk ? routeSamplesAhead(route, carDistanceM, fo.lookAheadM, fo.sampleSpacingM) : 0;
+    for (int k = 0; k < samples; ++k) {
+      const double dist = carDistanceM + k * fo.sampleSpacingM;
       const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
       if (!sample) continue;
       const Enu s = *sample;

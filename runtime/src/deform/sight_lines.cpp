@@ -50,6 +50,13 @@ std::optional<Enu> routeSampleOutsideTunnel(const Route& route, double distanceM
   return pointAtDistance(route, distanceM);
 }
 
+int routeSamplesAhead(const Route& route, double carDistanceM, double lookAheadM, double spacingM) {
+  const double end = std::min(route.lengthM, carDistanceM + lookAheadM);
+  int count = 0;
+  while (count <= static_cast<int>(kMaxWalkSteps) && carDistanceM + count * spacingM <= end) ++count;
+  return count;
+}
+
 HeightRaster mergeHeightRasters(std::span<const HeightRaster* const> rasters) {
   HeightRaster out;
   double step = 0, x0 = 0, y0 = 0, x1 = 0, y1 = 0;
@@ -226,9 +233,8 @@ RepairResult repairVisibility(const DeformOptions& o, ViewDeformation& frame, co
       raised = true;
       stamp(phi, ws.raise, e, n, value, r.innerRadiusM, r.outerRadiusM);
     };
-    // Counted, not summed: a car distance of 1e17 m plus a spacing of 20 m is 1e17 again.
-    const double end = std::min(route.lengthM, carDistanceM + walk.lookAheadM);
-    for (int k = 0; k <= static_cast<int>(kMaxWalkSteps) && carDistanceM + k * r.sampleSpacingM <= end; ++k) {
+    const int samples = routeSamplesAhead(route, carDistanceM, walk.lookAheadM, r.sampleSpacingM);
+    for (int k = 0; k < samples; ++k) {
       const double dist = carDistanceM + k * r.sampleSpacingM;
       const std::optional<Enu> sample = routeSampleOutsideTunnel(route, dist);
       if (!sample) continue;

@@ -30,6 +30,11 @@ namespace clearroute::detail {
 /// and the repair walk sight lines to. Pure.
 CLEARROUTE_DEFORM_EXPORT std::optional<Enu> routeSampleOutsideTunnel(const Route& route, double distanceM);
 
+/// How many route samples a walk ahead of the car takes: those at carDistanceM + k * spacingM
+/// (k = 0, 1, ...) up to lookAheadM ahead and the route's end, at most kMaxWalkSteps + 1. Callers
+/// compute each distance from k, never by summing: a spacing added to 1e17 m is 1e17 m again.
+CLEARROUTE_DEFORM_EXPORT int routeSamplesAhead(const Route& route, double carDistanceM, double lookAheadM, double spacingM);
+
 /// Height rasters of several tiles (rasterizeHeights, all with the same step and origins on one
 /// grid of that step) merged into one over their union; NaN where none has terrain. Rasters on
 /// another grid are skipped.

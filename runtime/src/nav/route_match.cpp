@@ -43,6 +43,12 @@ std::string general(double v) {
   return buf;
 }
 
+/// The error for route point i whose height (ENU u, or WGS84 height) is beyond kMaxRouteHeightM.
+Result<MatchedRoute> heightError(std::size_t i, double heightM) {
+  return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": height " + general(heightM) +
+                                       " m beyond +-" + general(kMaxRouteHeightM) + " m");
+}
+
 /// "1.23 km" above 1 km, else "230 m".
 std::string lengthText(double m) {
   return m >= 1000 ? fixed(m / 1000, 2) + " km" : fixed(m, 0) + " m";
@@ -501,9 +507,7 @@ class RouteMatcher::Run {
     // After the extent: a point far outside it has a large u from the Earth's curvature alone.
     for (std::size_t i = 0; i < polyline.size(); ++i)
       if (std::abs(polyline[i].u) > kMaxRouteHeightM)
-        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": height " +
-                                             general(polyline[i].u) + " m beyond +-" + general(kMaxRouteHeightM) +
-                                             " m");
+        return heightError(i, polyline[i].u);
 
     // Distinct consecutive points, their horizontal arc lengths, and the samples.
     std::vector<Enu> points;
@@ -764,8 +768,7 @@ Result<MatchedRoute> RouteMatcher::match(std::span<const Geodetic> polyline, con
       if (!std::isfinite(p.latDeg) || !std::isfinite(p.lonDeg) || std::isinf(p.heightM))
         return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + " has a non-finite coordinate");
       if (std::abs(p.heightM) > kMaxRouteHeightM)
-        return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": height " + general(p.heightM) +
-                                             " m beyond +-" + general(kMaxRouteHeightM) + " m");
+        return heightError(i, p.heightM);
       if (std::abs(p.latDeg) > 90)
         return Result<MatchedRoute>::failure("route: point " + std::to_string(i) + ": latitude " + fixed(p.latDeg, 6) +
                                              " outside [-90, 90]");
